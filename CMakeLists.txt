@@ -1,0 +1,61 @@
+# CurricuLLM-C++: one static library per top-level folder; includes only go downwards
+# (core < robots < kernels < jit < learners < curriculum < apps). See ../shared/DESIGN.md.
+cmake_minimum_required(VERSION 3.25)
+project(curricullm VERSION 0.1 LANGUAGES C CXX)  # C is needed by LLVMConfig
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+
+option(CURRICULLM_NATIVE "Compile for the host CPU (-march=native)" ON)
+if(CURRICULLM_NATIVE)
+  add_compile_options(-march=native)
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -fno-math-errno)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_C_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CCACHE_PROGRAM})
+endif()
+include(CheckLinkerFlag)
+check_linker_flag(CXX "-fuse-ld=lld" CURRICULLM_HAS_LLD)
+if(CURRICULLM_HAS_LLD)
+  add_link_options(-fuse-ld=lld)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(TBB REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+find_package(LLVM 16 REQUIRED CONFIG PATHS /usr/lib/llvm-16/lib/cmake/llvm NO_DEFAULT_PATH)
+find_package(Clang REQUIRED CONFIG PATHS /usr/lib/llvm-16/lib/cmake/clang NO_DEFAULT_PATH)
+find_package(CURL REQUIRED)
+find_package(RapidJSON REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+# MuJoCo (peer benchmark only). Debian's mujocoConfig.cmake names a missing qhull include
+# directory, so locate the library directly.
+find_library(MUJOCO_LIBRARY NAMES mujoco libmujoco.so.2.2.2)
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h)
+
+enable_testing()
+include_directories(${CMAKE_SOURCE_DIR})
+
+add_subdirectory(core)
+add_subdirectory(robots)
+add_subdirectory(kernels)
+add_subdirectory(jit)
+add_subdirectory(learners)
+add_subdirectory(curriculum)
+add_subdirectory(apps)
+add_subdirectory(bench)
+add_subdirectory(tests)

@@ -1,0 +1,45 @@
+// `curricullm bench env ...`: throughput measurements with their baselines in the same run.
+#include <cstdio>
+#include <memory>
+
+#include "apps/commands.h"
+#include "bench/env_bench.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+void add_bench_env(CLI::App& bench) {
+  CLI::App* cmd = bench.add_subcommand("env", "Env stepping: batch vs raw loop (vs MuJoCo)");
+  auto config = std::make_shared<EnvBenchConfig>();
+  auto json = std::make_shared<bool>(false);
+  auto vs = std::make_shared<std::string>();
+  cmd->add_option("--env", config->env, "Env name")->required();
+  cmd->add_option("--num-envs", config->num_envs, "Number of envs")->check(CLI::PositiveNumber);
+  cmd->add_option("--steps", config->steps, "Env steps to time")->check(CLI::PositiveNumber);
+  cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--block-size", config->block_size, "Envs per task")->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", config->seed, "Seed of the random actions");
+  cmd->add_option("--vs", *vs, "Peer to compare against (mujoco)")
+      ->check(CLI::IsMember({"mujoco"}));
+  cmd->add_flag("--json", *json, "One JSON object on the last line");
+  cmd->callback([config, json, vs] {
+    find_env_spec(config->env);  // unknown env: usage error before any work
+    config->vs_mujoco = *vs == "mujoco";
+    EnvBenchResult r = run_env_bench(*config);
+    std::printf("%s", r.text().c_str());
+    if (*json) std::printf("%s\n", r.json().c_str());
+  });
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& app) {
+  CLI::App* bench = app.add_subcommand("bench", "Throughput benchmarks (with baselines)");
+  bench->require_subcommand(1);
+  add_bench_env(*bench);
+}
+
+}  // namespace curricullm

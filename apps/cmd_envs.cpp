@@ -1,0 +1,87 @@
+// `curricullm envs [--json]`: every env with its schema.
+#include <cstdio>
+#include <string>
+
+#include "apps/commands.h"
+#include "core/json_line.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+int& command_exit_code() {
+  static int code = 0;
+  return code;
+}
+
+namespace {
+
+std::string schema_json(const Schema& schema) {
+  std::string out = "[";
+  for (size_t i = 0; i < schema.variables().size(); ++i) {
+    const Variable& v = schema.variables()[i];
+    std::string scales = "[";
+    for (size_t k = 0; k < v.scales.size(); ++k) {
+      JsonLine tmp;
+      tmp.add("s", static_cast<double>(v.scales[k]));
+      std::string s = tmp.str();  // {"s": x}
+      scales += (k ? ", " : "") + s.substr(6, s.size() - 7);
+    }
+    scales += "]";
+    JsonLine j;
+    j.add("name", v.name).add("width", v.width).add("unit", v.unit).add_raw("scale", scales);
+    j.add("description", v.description);
+    out += (i ? ", " : "") + j.str();
+  }
+  return out + "]";
+}
+
+void print_envs(bool json) {
+  std::string all = "[";
+  bool first = true;
+  for (const EnvEntry& e : env_registry()) {
+    const EnvSpec& s = e.spec();
+    if (json) {
+      JsonLine j;
+      j.add("name", s.name).add("obs_dim", s.obs_dim).add("action_dim", s.action_dim);
+      j.add("max_episode_steps", s.max_episode_steps)
+          .add("control_dt", static_cast<double>(s.control_dt));
+      j.add_raw("schema", schema_json(s.schema));
+      std::string goals = "[";
+      for (size_t g = 0; g < s.goal_space.size(); ++g) {
+        const GoalDimension& d = s.goal_space[g];
+        JsonLine gj;
+        gj.add("name", d.name).add("target_lo", static_cast<double>(d.target_lo));
+        gj.add("target_hi", static_cast<double>(d.target_hi));
+        gj.add("outer_lo", static_cast<double>(d.outer_lo))
+            .add("outer_hi", static_cast<double>(d.outer_hi));
+        gj.add("unit", d.unit);
+        goals += (g ? ", " : "") + gj.str();
+      }
+      j.add_raw("goal_space", goals + "]");
+      all += (first ? "" : ", ") + j.str();
+      first = false;
+      continue;
+    }
+    std::printf("%s  (obs %d, actions %d, %d steps of %.3f s)\n", s.name.c_str(), s.obs_dim,
+                s.action_dim, s.max_episode_steps, s.control_dt);
+    for (const Variable& v : s.schema.variables()) {
+      std::string scale;
+      for (size_t k = 0; k < v.scales.size(); ++k)
+        scale += (k ? "," : "") + std::to_string(v.scales[k]).substr(0, 8);
+      std::printf("  %-26s %2d  %-16s x%-20s %s\n", v.name.c_str(), v.width, v.unit.c_str(),
+                  scale.c_str(), v.description.c_str());
+    }
+  }
+  if (json) std::printf("{\"envs\": %s]}\n", all.c_str());
+}
+
+}  // namespace
+
+void add_envs_command(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand("envs", "List envs and their schemas");
+  auto json = std::make_shared<bool>(false);
+  cmd->add_flag("--json", *json, "One JSON object on the last line");
+  cmd->callback([json] { print_envs(*json); });
+}
+
+}  // namespace curricullm

@@ -1,0 +1,24 @@
+// The `curricullm` CLI's subcommands. Each add_* registers one verb on the app; the handlers only
+// parse flags, call library functions and print. Exit codes: 0 ok, 1 failure of the work itself
+// (e.g. a reward that does not compile), 2 usage errors (bad flag, unknown env, unreadable file).
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+namespace curricullm {
+
+// Thrown by handlers for usage errors (exit 2); other exceptions exit 1.
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// The exit code a handler asks for; set by the callback, read by main().
+int& command_exit_code();
+
+void add_envs_command(CLI::App& app);
+void add_bench_command(CLI::App& app);
+
+}  // namespace curricullm

@@ -1,0 +1,175 @@
+#include "bench/env_bench.h"
+
+#include <malloc.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+#include "bench/mujoco_ant.h"
+#include "core/batch_env.h"
+#include "core/json_line.h"
+#include "kernels/reward_kernel.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+double elapsed(clock_type::time_point start) {
+  return std::chrono::duration<double>(clock_type::now() - start).count();
+}
+
+size_t heap_in_use() {
+  struct mallinfo2 mi = mallinfo2();
+  return mi.uordblks + mi.hblkhd;
+}
+
+// A ring of seeded random action buffers shared by every measurement.
+struct ActionRing {
+  std::vector<std::vector<float>> buffers;
+  ActionRing(int num_envs, int action_dim, uint64_t seed) {
+    Rng rng(seed, 0xac7105);
+    buffers.resize(8);
+    for (auto& b : buffers) {
+      b.resize(static_cast<size_t>(num_envs) * action_dim);
+      for (float& a : b) a = rng.uniform(-1, 1);
+    }
+  }
+  const std::vector<float>& at(int step) const { return buffers[step % buffers.size()]; }
+};
+
+std::unique_ptr<BatchEnv> make_batch(const EnvBenchConfig& c, ThreadPool& pool) {
+  auto batch = std::make_unique<BatchEnv>(make_env(c.env, c.num_envs), pool,
+                                          BatchConfig{c.seed, c.block_size});
+  const EnvSpec& spec = batch->spec();
+  if (!spec.human_reward.empty()) batch->set_reward(builtin_reward_kernel(spec.human_reward).fn());
+  batch->reset();
+  return batch;
+}
+
+double batch_env_steps_per_s(BatchEnv& batch, const ActionRing& actions, int steps) {
+  batch.step(actions.at(0));  // warm-up
+  auto start = clock_type::now();
+  for (int s = 0; s < steps; ++s) batch.step(actions.at(s + 1));
+  return static_cast<double>(batch.num_envs()) * steps / elapsed(start);
+}
+
+// The raw baseline: the env's own step (physics only) on each world in a plain loop: no
+// blocks, no features, no reward kernel, no bookkeeping, no auto-reset.
+double raw_env_steps_per_s(const EnvBenchConfig& c, const ActionRing& actions) {
+  std::unique_ptr<EnvInstances> envs = make_env(c.env, c.num_envs);
+  const EnvSpec& spec = envs->spec();
+  GoalRanges goals = spec.target_ranges();
+  std::vector<Rng> rngs;
+  for (int i = 0; i < c.num_envs; ++i) rngs.emplace_back(c.seed, static_cast<uint64_t>(i));
+  for (int i = 0; i < c.num_envs; ++i) envs->reset(i, rngs[i], goals);
+  auto step_all = [&](const std::vector<float>& a) {
+    for (int i = 0; i < c.num_envs; ++i)
+      envs->step(i, a.data() + static_cast<size_t>(i) * spec.action_dim, rngs[i], goals);
+  };
+  step_all(actions.at(0));
+  auto start = clock_type::now();
+  for (int s = 0; s < c.steps; ++s) step_all(actions.at(s + 1));
+  return static_cast<double>(c.num_envs) * c.steps / elapsed(start);
+}
+
+}  // namespace
+
+EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
+  if (c.num_envs <= 0)
+    throw std::invalid_argument("--num-envs must be >= 1 (got " + std::to_string(c.num_envs) + ")");
+  if (c.steps <= 0)
+    throw std::invalid_argument("--steps must be >= 1 (got " + std::to_string(c.steps) + ")");
+  const EnvSpec& spec = find_env_spec(c.env);
+  EnvBenchResult r;
+  r.env = c.env;
+  r.num_envs = c.num_envs;
+  r.substeps = spec.physics_substeps;
+  ActionRing actions(c.num_envs, spec.action_dim, c.seed);
+
+  double raw = raw_env_steps_per_s(c, actions);
+  r.raw_physics_steps_per_s = raw * r.substeps;
+
+  ThreadPool one(1);
+  size_t before = heap_in_use();
+  {
+    std::unique_ptr<BatchEnv> batch = make_batch(c, one);
+    r.bytes_per_env = static_cast<double>(heap_in_use() - before) / c.num_envs;
+    r.env_steps_per_s_1thread = batch_env_steps_per_s(*batch, actions, c.steps);
+  }
+  ThreadPool many(c.threads);
+  r.threads = many.threads();
+  {
+    std::unique_ptr<BatchEnv> batch = make_batch(c, many);
+    r.env_steps_per_s = batch_env_steps_per_s(*batch, actions, c.steps);
+  }
+  r.physics_steps_per_s = r.env_steps_per_s * r.substeps;
+  r.overhead = 1.0 - r.env_steps_per_s_1thread / raw;
+  r.scaling = r.env_steps_per_s / r.env_steps_per_s_1thread;
+
+  if (c.vs_mujoco) {
+    if (c.env != "ant" && c.env != "antmaze-umaze")
+      throw std::invalid_argument("--vs mujoco is available for --env ant only (got '" + c.env +
+                                  "')");
+    MujocoBenchResult rk4 =
+        run_mujoco_ant(c.num_envs, c.steps, r.threads, c.block_size, "RK4", c.seed);
+    if (!rk4.available) throw std::runtime_error(rk4.error);
+    MujocoBenchResult euler =
+        run_mujoco_ant(c.num_envs, c.steps, r.threads, c.block_size, "Euler", c.seed);
+    r.has_mujoco = true;
+    r.mujoco_rk4_steps_per_s = rk4.physics_steps_per_s;
+    r.mujoco_euler_steps_per_s = euler.physics_steps_per_s;
+    r.ratio_vs_mujoco_rk4 = r.physics_steps_per_s / r.mujoco_rk4_steps_per_s;
+    r.ratio_vs_mujoco_euler = r.physics_steps_per_s / r.mujoco_euler_steps_per_s;
+  }
+  return r;
+}
+
+std::string EnvBenchResult::json() const {
+  JsonLine j;
+  j.add("env", env).add("num_envs", num_envs).add("threads", threads);
+  j.add("env_steps_per_s", env_steps_per_s).add("physics_steps_per_s", physics_steps_per_s);
+  j.add("env_steps_per_s_1thread", env_steps_per_s_1thread);
+  j.add("raw_physics_steps_per_s", raw_physics_steps_per_s);
+  j.add("overhead", overhead).add("scaling", scaling).add("bytes_per_env", bytes_per_env);
+  if (has_mujoco) {
+    j.add("mujoco_rk4_steps_per_s", mujoco_rk4_steps_per_s);
+    j.add("mujoco_euler_steps_per_s", mujoco_euler_steps_per_s);
+    j.add("ratio_vs_mujoco_rk4", ratio_vs_mujoco_rk4);
+    j.add("ratio_vs_mujoco_euler", ratio_vs_mujoco_euler);
+  }
+  return j.str();
+}
+
+std::string EnvBenchResult::text() const {
+  char buf[1024];
+  std::ostringstream out;
+  std::snprintf(buf, sizeof buf,
+                "env %s: %d envs, %d threads\n"
+                "  batch         %12.0f env-steps/s  %12.0f physics-steps/s\n"
+                "  batch 1 thread%12.0f env-steps/s  %12.0f physics-steps/s\n"
+                "  raw loop      %12.0f env-steps/s  %12.0f physics-steps/s\n"
+                "  overhead %.3f (1 - batch_1thread / raw)   scaling %.2fx   %.1f kB per env\n",
+                env.c_str(), num_envs, threads, env_steps_per_s, physics_steps_per_s,
+                env_steps_per_s_1thread, env_steps_per_s_1thread * substeps,
+                raw_physics_steps_per_s / substeps, raw_physics_steps_per_s, overhead, scaling,
+                bytes_per_env / 1024.0);
+  out << buf;
+  if (has_mujoco) {
+    std::snprintf(buf, sizeof buf,
+                  "  MuJoCo RK4    %12.0f physics-steps/s  (ratio %.2f)\n"
+                  "  MuJoCo Euler  %12.0f physics-steps/s  (ratio %.2f)\n",
+                  mujoco_rk4_steps_per_s, ratio_vs_mujoco_rk4, mujoco_euler_steps_per_s,
+                  ratio_vs_mujoco_euler);
+    out << buf;
+  }
+  return out.str();
+}
+
+}  // namespace curricullm

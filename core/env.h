@@ -1,0 +1,115 @@
+// Env: the static description of an environment (EnvSpec, like MuJoCo's mjModel) and the
+// interface a robot implements for N instances of it (EnvInstances).
+//
+// An env declares its schema, goal space, action/observation sizes and termination causes once
+// in its EnvSpec; core/ does the batching, threads, RNG streams and episode bookkeeping
+// (BatchEnv). No env writes its own thread loop or buffer management: EnvInstances methods act on
+// one env index at a time and may be called concurrently for *different* indices.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/columns.h"
+#include "core/rng.h"
+#include "core/schema.h"
+
+namespace curricullm {
+
+// One dimension of the command/goal distribution a task code may change, e.g. lin_vel_x.
+struct GoalDimension {
+  std::string name;
+  float target_lo = 0, target_hi = 0;  // the target task's range
+  float outer_lo = 0, outer_hi = 0;    // hard bounds any task code must stay inside
+  std::string unit;
+  std::string description;
+};
+
+// Sampling ranges, one [lo, hi] per GoalDimension, in the same order as EnvSpec::goal_space.
+struct GoalRanges {
+  std::vector<float> lo, hi;
+};
+
+// How a goal-conditioned env exposes its goals (for HER and goal metrics); dim == 0 when none.
+struct GoalConditioning {
+  int dim = 0;
+  int achieved_variable = -1;        // schema variable index holding the achieved goal (scale 1)
+  int desired_variable = -1;         // schema variable index holding the desired goal (scale 1)
+  int obs_desired_offset = -1;       // where the desired goal sits in the policy observation
+  float success_distance = 0;        // success iff |achieved - desired| < success_distance
+  float sparse_success_reward = 0;   // sparse reward on success ...
+  float sparse_failure_reward = -1;  // ... and otherwise (Fetch: 0 / -1, AntMaze: 1 / 0)
+};
+
+// Termination cause codes recorded per episode.
+enum : uint8_t { kCauseRunning = 0, kCauseTimeout = 1, kFirstEnvCause = 2 };
+
+struct EnvSpec {
+  std::string name;               // registry name, e.g. "ant"
+  std::string robot_description;  // prose for prompts: body, actuators, sensors
+  std::string target_task;        // the target task in words (the paper's l_T)
+  std::string initial_state;      // how episodes start (prompts' initial-state note)
+  Schema schema;                  // reward-visible variables (normalised in the columns)
+  int obs_dim = 0;
+  int action_dim = 0;         // actions are in [-1, 1]^action_dim
+  int max_episode_steps = 0;  // truncation (kCauseTimeout) after this many steps
+  float control_dt = 0;       // seconds per env step
+  int physics_substeps = 1;   // physics steps per env step
+  std::vector<GoalDimension> goal_space;
+  // Names of causes kFirstEnvCause, kFirstEnvCause + 1, ... (e.g. "unhealthy").
+  std::vector<std::string> termination_causes;
+  std::string human_reward;  // name of the built-in human-designed reward kernel
+  GoalConditioning goal;     // goal-conditioned envs only
+
+  GoalRanges target_ranges() const;
+  GoalRanges outer_ranges() const;
+  std::string cause_name(int cause) const;
+};
+
+// What an env reports after a step (before the batch adds timeouts).
+struct EnvStatus {
+  uint8_t cause = kCauseRunning;  // kCauseRunning, or kFirstEnvCause + k
+  bool success = false;           // the task's success test holds at this step
+  float reward_bonus = 0;         // fixed terms the env adds to any task reward (e.g. safety)
+};
+
+// Row `row` of a batch's columns; writes raw values, stores them normalised (raw * scale).
+class StateRow {
+ public:
+  StateRow(ColumnStore& columns, const Schema& schema, int row)
+      : columns_(columns), schema_(schema), row_(row) {}
+  void set(int variable, int component, float raw) {
+    const Variable& v = schema_.variables()[variable];
+    columns_.at(schema_.first_column(variable) + component, row_) = raw * v.scale(component);
+  }
+  void set(int variable, float raw) { set(variable, 0, raw); }
+  void set(int variable, const float* raw) {
+    for (int k = 0; k < schema_.variables()[variable].width; ++k) set(variable, k, raw[k]);
+  }
+  int row() const { return row_; }
+
+ private:
+  ColumnStore& columns_;
+  const Schema& schema_;
+  int row_;
+};
+
+class EnvInstances {
+ public:
+  virtual ~EnvInstances() = default;
+  virtual const EnvSpec& spec() const = 0;
+  virtual int num_envs() const = 0;
+  // Starts a new episode in env `env`: initial state and command/goal drawn from `rng`/`goals`.
+  virtual void reset(int env, Rng& rng, const GoalRanges& goals) = 0;
+  // Advances env `env` by one control step; `action` has spec().action_dim values in [-1, 1].
+  virtual void step(int env, const float* action, Rng& rng, const GoalRanges& goals) = 0;
+  // Writes the schema variables of env `env` (its current state) into `row`.
+  virtual void write_state(int env, StateRow& row) = 0;
+  // Writes the policy observation (spec().obs_dim floats).
+  virtual void write_obs(int env, float* obs) = 0;
+  // Termination and success tests on the current state.
+  virtual EnvStatus status(int env) = 0;
+};
+
+}  // namespace curricullm

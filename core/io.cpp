@@ -1,0 +1,96 @@
+#include "core/io.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+namespace curricullm {
+
+namespace {
+
+std::runtime_error io_error(const std::string& what, const std::string& path, int err) {
+  return std::runtime_error(what + " " + path + ": " + std::strerror(err));
+}
+
+void write_all(int fd, std::string_view data, const std::string& path) {
+  const char* p = data.data();
+  size_t left = data.size();
+  while (left > 0) {
+    ssize_t n = ::write(fd, p, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      int err = errno;
+      ::close(fd);
+      throw io_error("cannot write", path, err);
+    }
+    p += n;
+    left -= static_cast<size_t>(n);
+  }
+}
+
+}  // namespace
+
+std::string read_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw std::runtime_error("cannot read " + path + ": is a directory");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw io_error("cannot read", path, errno ? errno : ENOENT);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw io_error("cannot read", path, errno);
+  return ss.str();
+}
+
+void make_directories(const std::string& path) {
+  if (path.empty()) return;
+  std::error_code ec;
+  std::filesystem::create_directories(path, ec);
+  if (ec) throw std::runtime_error("cannot create directory " + path + ": " + ec.message());
+}
+
+void write_file_atomic(const std::string& path, std::string_view data) {
+  std::filesystem::path target(path);
+  if (target.has_parent_path()) make_directories(target.parent_path().string());
+  std::string tmp = path + ".tmp." + std::to_string(::getpid());
+  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw io_error("cannot create", tmp, errno);
+  write_all(fd, data, tmp);
+  if (::fsync(fd) != 0) {
+    int err = errno;
+    ::close(fd);
+    throw io_error("cannot sync", tmp, err);
+  }
+  ::close(fd);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    int err = errno;
+    ::unlink(tmp.c_str());
+    throw io_error("cannot rename onto", path, err);
+  }
+}
+
+void append_line_durable(const std::string& path, std::string_view line) {
+  std::filesystem::path target(path);
+  if (target.has_parent_path()) make_directories(target.parent_path().string());
+  int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) throw io_error("cannot open", path, errno);
+  std::string buf(line);
+  buf.push_back('\n');
+  write_all(fd, buf, path);
+  ::fdatasync(fd);
+  ::close(fd);
+}
+
+bool file_exists(const std::string& path) {
+  struct stat st;
+  return ::stat(path.c_str(), &st) == 0;
+}
+
+}  // namespace curricullm

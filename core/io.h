@@ -1,0 +1,21 @@
+// File helpers shared by every layer: whole-file reads with errors that name the file, and
+// atomic writes (temp file in the same directory + fsync + rename) so that a run directory never
+// holds a half-written file, even after kill -9.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+namespace curricullm {
+
+// Throws std::runtime_error("cannot read PATH: <reason>").
+std::string read_file(const std::string& path);
+// Writes `data` to PATH atomically; creates parent directories. Throws std::runtime_error.
+void write_file_atomic(const std::string& path, std::string_view data);
+// Appends one line (a '\n' is added) and flushes it to disk before returning.
+void append_line_durable(const std::string& path, std::string_view line);
+bool file_exists(const std::string& path);
+// Creates the directory and its parents; throws std::runtime_error naming it on failure.
+void make_directories(const std::string& path);
+
+}  // namespace curricullm

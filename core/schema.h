@@ -1,0 +1,66 @@
+// Schema: the one declaration of an env's reward-visible variables.
+//
+// Every env declares each of its variables once (name, width, unit, normalisation scale, one-line
+// description). That single list drives the struct-of-arrays column layout (a width-w variable is
+// w float32 columns), the variable list in every LLM prompt, the generated `State` struct the
+// reward JIT compiles against, the trajectory statistics table and the log column names.
+// No second list of variable names may exist anywhere: derive it from here.
+//
+// Invariants: names are unique C identifiers; widths are in [1, 64]; scales are finite and > 0,
+// and there is either one scale or one per component.
+// Columns are numbered in declaration order; variable v occupies columns
+// [first_column(v), first_column(v) + width(v)).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace curricullm {
+
+struct Variable {
+  std::string name;  // C identifier, e.g. "base_lin_vel"
+  int width = 1;     // number of float32 columns
+  std::string unit;  // unit of the raw (unnormalised) value, e.g. "m/s"
+  // normalised value = raw * scale (what reward code sees); one entry for all components, or
+  // one per component (e.g. command: xy x1.5, yaw rate x0.3)
+  std::vector<float> scales = {1.0f};
+  std::string description;  // one line, used verbatim in prompts
+
+  float scale(int component) const {
+    return scales.size() == 1 ? scales[0] : scales[static_cast<size_t>(component)];
+  }
+};
+
+class Schema {
+ public:
+  Schema() = default;
+  // Throws std::invalid_argument naming the offending variable when an invariant is broken.
+  explicit Schema(std::vector<Variable> variables);
+
+  const std::vector<Variable>& variables() const { return variables_; }
+  int num_variables() const { return static_cast<int>(variables_.size()); }
+  int num_columns() const { return num_columns_; }
+
+  // Index of the variable called `name`, or -1.
+  int find(std::string_view name) const;
+  // First column of variable `index` (0 <= index < num_variables()).
+  int first_column(int index) const { return first_columns_[index]; }
+  // First column of the variable called `name`; throws std::out_of_range naming it if absent.
+  int column_of(std::string_view name) const;
+  // "command[2]" for a column inside a wide variable, "is_alive" for a width-1 variable.
+  std::string column_name(int column) const;
+  // Stable 64-bit hash of names, widths and scales (part of JIT cache keys).
+  uint64_t fingerprint() const;
+
+ private:
+  std::vector<Variable> variables_;
+  std::vector<int> first_columns_;
+  int num_columns_ = 0;
+};
+
+// FNV-1a 64-bit hash of bytes, used for fingerprints and cache keys across the project.
+uint64_t fnv1a64(std::string_view bytes, uint64_t seed = 0xcbf29ce484222325ull);
+
+}  // namespace curricullm

@@ -1,0 +1,1 @@
+# curriculum: added by its issue

@@ -1,0 +1,1 @@
+# jit: added by its issue

@@ -1,0 +1,160 @@
+#include "robots/bullet_world.h"
+
+#include <cmath>
+
+namespace curricullm {
+
+JointDrive::JointDrive(btMultiBody* body, int link)
+    : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, 1, true,
+                            MULTIBODY_CONSTRAINT_1DOF_JOINT_MOTOR) {
+  m_maxAppliedImpulse = BT_LARGE_FLOAT;
+}
+
+void JointDrive::finalizeMultiDof() {
+  allocateJacobiansMultiDof();
+  jacobianA(0)[6 + m_bodyA->getLink(m_linkA).m_dofOffset] = 1;
+  m_numDofsFinalized = m_jacSizeBoth;
+}
+
+int JointDrive::getIslandIdA() const {
+  if (m_bodyA->getBaseCollider()) return m_bodyA->getBaseCollider()->getIslandTag();
+  for (int i = 0; i < m_bodyA->getNumLinks(); ++i)
+    if (m_bodyA->getLink(i).m_collider) return m_bodyA->getLink(i).m_collider->getIslandTag();
+  return -1;
+}
+
+int JointDrive::getIslandIdB() const {
+  return getIslandIdA();
+}
+
+void JointDrive::createConstraintRows(btMultiBodyConstraintArray& rows,
+                                      btMultiBodyJacobianData& data,
+                                      const btContactSolverInfo& info) {
+  if (m_numDofsFinalized != m_jacSizeBoth) finalizeMultiDof();
+  btMultiBodySolverConstraint& row = rows.expandNonInitializing();
+  const btVector3 zero(0, 0, 0);
+  btScalar velocity =
+      fillMultiBodyConstraint(row, data, jacobianA(0), jacobianB(0), zero, zero, zero, zero, 0,
+                              info, -m_maxAppliedImpulse, m_maxAppliedImpulse, true, 1, false, 0);
+  // Soften the row:  J v' + c lambda = v_target  (Bullet's PGS uses rhs - lambda * cfm).
+  btScalar inverse_mass = row.m_jacDiagABInv > 0 ? 1 / row.m_jacDiagABInv : 0;
+  btScalar inv = 1 / (inverse_mass + compliance_);
+  row.m_jacDiagABInv = inv;
+  row.m_rhs = (target_velocity_ - velocity) * inv;
+  row.m_rhsPenetration = 0;
+  row.m_cfm = compliance_ * inv;
+  row.m_orgConstraint = this;
+  row.m_orgDofIndex = 0;
+  const btMultibodyLink& link = m_bodyA->getLink(m_linkA);
+  btVector3 axis = quatRotate(link.m_cachedWorldTransform.getRotation(), link.m_axes[0].m_topVec);
+  row.m_contactNormal1.setZero();
+  row.m_contactNormal2.setZero();
+  row.m_relpos1CrossNormal = axis;
+  row.m_relpos2CrossNormal = -axis;
+}
+
+btScalar JointDrive::applied_torque(btScalar dt) {
+  return getAppliedImpulse(0) / dt;
+}
+
+BulletWorld::BulletWorld() {
+  btDefaultCollisionConstructionInfo info;
+  info.m_defaultMaxPersistentManifoldPoolSize = 32;
+  info.m_defaultMaxCollisionAlgorithmPoolSize = 32;
+  config_ = std::make_unique<btDefaultCollisionConfiguration>(info);
+  dispatcher_ = std::make_unique<btCollisionDispatcher>(config_.get());
+  broadphase_ = std::make_unique<btSimpleBroadphase>(64);
+  solver_ = std::make_unique<btMultiBodyConstraintSolver>();
+  world_ = std::make_unique<btMultiBodyDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
+                                                      solver_.get(), config_.get());
+  world_->setGravity(btVector3(0, 0, -9.81f));
+}
+
+BulletWorld::~BulletWorld() {
+  for (btMultiBodyConstraint* c : constraints_) {
+    world_->removeMultiBodyConstraint(c);
+    delete c;
+  }
+  for (btMultiBodyLinkCollider* c : colliders_) {
+    world_->removeCollisionObject(c);
+    delete c;
+  }
+  for (btMultiBody* b : bodies_) {
+    world_->removeMultiBody(b);
+    delete b;
+  }
+  for (auto& s : statics_) world_->removeCollisionObject(s.get());
+}
+
+void BulletWorld::add_static(btCollisionShape* shape, const btTransform& where, btScalar friction) {
+  auto object = std::make_unique<btCollisionObject>();
+  object->setCollisionShape(shape);
+  object->setWorldTransform(where);
+  object->setFriction(friction);
+  object->setRestitution(0);
+  world_->addCollisionObject(object.get(), kGroupStatic, kGroupRobot);
+  statics_.push_back(std::move(object));
+}
+
+void BulletWorld::add_robot(btMultiBody* body, std::vector<btMultiBodyLinkCollider*> colliders) {
+  world_->addMultiBody(body);
+  for (btMultiBodyLinkCollider* c : colliders) {
+    world_->addCollisionObject(c, kGroupRobot, kGroupStatic);
+    colliders_.push_back(c);
+  }
+  bodies_.push_back(body);
+}
+
+void BulletWorld::add_constraint(btMultiBodyConstraint* c) {
+  world_->addMultiBodyConstraint(c);
+  constraints_.push_back(c);
+}
+
+void BulletWorld::clear_contacts() {
+  for (int i = 0; i < dispatcher_->getNumManifolds(); ++i)
+    dispatcher_->getManifoldByIndexInternal(i)->clearManifold();
+}
+
+MassProperties sphere_mass(btScalar r, btScalar density) {
+  btScalar m = density * btScalar(4.0 / 3.0 * M_PI) * r * r * r;
+  btScalar i = btScalar(0.4) * m * r * r;
+  return {m, btVector3(i, i, i)};
+}
+
+MassProperties capsule_mass_x(btScalar r, btScalar length, btScalar density) {
+  btScalar cylinder = density * btScalar(M_PI) * r * r * length;
+  btScalar spheres = density * btScalar(4.0 / 3.0 * M_PI) * r * r * r;
+  btScalar axial = cylinder * r * r / 2 + spheres * btScalar(0.4) * r * r;
+  btScalar across = cylinder * (r * r / 4 + length * length / 12) +
+                    spheres * (btScalar(0.4) * r * r + length * length / 4 + 3 * length * r / 8);
+  return {cylinder + spheres, btVector3(axial, across, across)};
+}
+
+MassProperties box_mass(const btVector3& h, btScalar m) {
+  btVector3 e = 2 * h;
+  return {m, btVector3(m / 12 * (e.y() * e.y() + e.z() * e.z()),
+                       m / 12 * (e.x() * e.x() + e.z() * e.z()),
+                       m / 12 * (e.x() * e.x() + e.y() * e.y()))};
+}
+
+MassProperties cylinder_mass_z(btScalar r, btScalar length, btScalar m) {
+  btScalar across = m * (3 * r * r + length * length) / 12;
+  return {m, btVector3(across, across, m * r * r / 2)};
+}
+
+btMatrix3x3 inertia_about(const MassProperties& p, const btMatrix3x3& rotation,
+                          const btVector3& com, const btVector3& about) {
+  btMatrix3x3 diag(p.inertia.x(), 0, 0, 0, p.inertia.y(), 0, 0, 0, p.inertia.z());
+  btMatrix3x3 rotated = rotation * diag * rotation.transpose();
+  btVector3 d = com - about;
+  btScalar dd = d.dot(d);
+  btMatrix3x3 shift(dd - d.x() * d.x(), -d.x() * d.y(), -d.x() * d.z(),  //
+                    -d.y() * d.x(), dd - d.y() * d.y(), -d.y() * d.z(),  //
+                    -d.z() * d.x(), -d.z() * d.y(), dd - d.z() * d.z());
+  btMatrix3x3 out;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) out[r][c] = rotated[r][c] + p.mass * shift[r][c];
+  return out;
+}
+
+}  // namespace curricullm

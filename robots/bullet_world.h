@@ -1,0 +1,115 @@
+// BulletWorld: one small btMultiBodyDynamicsWorld per env, and the pieces robots build with.
+//
+// Owns a world whose collision pools are shrunk to what one robot needs (Bullet's defaults cost
+// ~4 MB per world); collision shapes are *not* owned here: robots share one set of immutable
+// shapes across all their worlds. Bullet's multithreaded world is compiled without threads in
+// Debian, so parallelism comes from stepping many worlds at once (core's BatchEnv).
+//
+// JointDrive is the implicit actuator every robot uses: btMultiBody has no armature and ignores
+// joint damping, so explicit torques at the Ant's gear (150) on 0.04-0.07 kg legs blow up. A
+// drive is one solver row on a joint's velocity,  v' + c * impulse = v_target,  solved together
+// with contacts and limits. With a virtual rotor of inertia A (armature), damping d, torque tau:
+//   v_target = (A v + dt tau) / (A + dt d),   c = 1 / (A + dt d)
+// which is the backward-Euler step of  A dv/dt = tau - d v - (load)  with the joint rigidly
+// coupled to the rotor: exactly MuJoCo's armature + damping, integrated implicitly. PD position
+// control uses the same row with A + dt kd + dt^2 kp in place of A + dt d (see pd_drive()).
+#pragma once
+
+#include <BulletDynamics/Featherstone/btMultiBody.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraint.h>
+#include <BulletDynamics/Featherstone/btMultiBodyConstraintSolver.h>
+#include <BulletDynamics/Featherstone/btMultiBodyDynamicsWorld.h>
+#include <BulletDynamics/Featherstone/btMultiBodyJointLimitConstraint.h>
+#include <BulletDynamics/Featherstone/btMultiBodyLinkCollider.h>
+#include <btBulletDynamicsCommon.h>
+
+#include <memory>
+#include <vector>
+
+namespace curricullm {
+
+// Collision filter groups: robot parts collide only with the static scene, never each other.
+enum : int { kGroupStatic = 1, kGroupRobot = 2 };
+
+class JointDrive : public btMultiBodyConstraint {
+ public:
+  JointDrive(btMultiBody* body, int link);
+  // Sets this substep's row: target velocity, compliance (1/effective inertia), impulse bound.
+  void set(btScalar target_velocity, btScalar compliance, btScalar max_impulse) {
+    target_velocity_ = target_velocity, compliance_ = compliance, m_maxAppliedImpulse = max_impulse;
+  }
+  // Torque the drive applied during the last solve (impulse / dt).
+  btScalar applied_torque(btScalar dt);
+
+  void finalizeMultiDof() override;
+  int getIslandIdA() const override;
+  int getIslandIdB() const override;
+  void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
+                            const btContactSolverInfo& info) override;
+  void debugDraw(btIDebugDraw*) override {}
+
+ private:
+  btScalar target_velocity_ = 0, compliance_ = 0;
+};
+
+// Motor with a virtual rotor (armature A, damping d) under torque tau: see the header comment.
+inline void armature_drive(JointDrive& drive, btScalar v, btScalar tau, btScalar armature,
+                           btScalar damping, btScalar dt) {
+  btScalar effective = armature + dt * damping;
+  drive.set((armature * v + dt * tau) / effective, 1 / effective, BT_LARGE_FLOAT);
+}
+
+// Implicit PD toward q_target (torque kp (q* - q) - kd v, bounded by effort), with armature A.
+inline void pd_drive(JointDrive& drive, btScalar q, btScalar v, btScalar q_target, btScalar kp,
+                     btScalar kd, btScalar armature, btScalar effort, btScalar dt) {
+  btScalar effective = armature + dt * kd + dt * dt * kp;
+  drive.set((armature * v + dt * kp * (q_target - q)) / effective, 1 / effective, effort * dt);
+}
+
+class BulletWorld {
+ public:
+  BulletWorld();
+  ~BulletWorld();
+  BulletWorld(const BulletWorld&) = delete;
+  BulletWorld& operator=(const BulletWorld&) = delete;
+
+  btMultiBodyDynamicsWorld& world() { return *world_; }
+  // Adds a static collision object (floor, wall) with a shared shape.
+  void add_static(btCollisionShape* shape, const btTransform& where, btScalar friction);
+  // Adds the multibody and its colliders (robot group) and keeps ownership of all of them.
+  void add_robot(btMultiBody* body, std::vector<btMultiBodyLinkCollider*> colliders);
+  void add_constraint(btMultiBodyConstraint* c);
+  // One physics step of exactly dt seconds.
+  void step(btScalar dt) { world_->stepSimulation(dt, 0, dt); }
+  // Drops cached contact manifolds (warm-start data) so a reset episode does not depend on the
+  // previous one.
+  void clear_contacts();
+
+ private:
+  std::unique_ptr<btDefaultCollisionConfiguration> config_;
+  std::unique_ptr<btCollisionDispatcher> dispatcher_;
+  std::unique_ptr<btBroadphaseInterface> broadphase_;
+  std::unique_ptr<btMultiBodyConstraintSolver> solver_;
+  std::unique_ptr<btMultiBodyDynamicsWorld> world_;
+  std::vector<std::unique_ptr<btCollisionObject>> statics_;
+  std::vector<btMultiBody*> bodies_;
+  std::vector<btMultiBodyLinkCollider*> colliders_;
+  std::vector<btMultiBodyConstraint*> constraints_;
+};
+
+// Mass properties of primitive solids, in their own frame (principal axes).
+struct MassProperties {
+  btScalar mass = 0;
+  btVector3 inertia{0, 0, 0};  // principal moments about the COM
+};
+MassProperties sphere_mass(btScalar radius, btScalar density);
+// Capsule along local x: segment length `length` between the two hemisphere centres.
+MassProperties capsule_mass_x(btScalar radius, btScalar length, btScalar density);
+MassProperties box_mass(const btVector3& half_extents, btScalar mass);
+MassProperties cylinder_mass_z(btScalar radius, btScalar length, btScalar mass);
+// Inertia tensor (about `about`) of a solid with principal inertia `p` at position `com`,
+// oriented by `rotation` (body axes -> frame axes).
+btMatrix3x3 inertia_about(const MassProperties& p, const btMatrix3x3& rotation,
+                          const btVector3& com, const btVector3& about);
+
+}  // namespace curricullm

@@ -1,0 +1,31 @@
+// The env registry: every env the project knows, by name.
+//
+// Specs are cheap and static (no physics is built to read one); make_env builds N instances.
+// Unknown names give an error listing the known ones.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/env.h"
+
+namespace curricullm {
+
+struct EnvOptions {
+  std::string robot_urdf;  // humanoid-velocity: load the robot from this URDF instead
+};
+
+struct EnvEntry {
+  const EnvSpec& (*spec)();
+  std::unique_ptr<EnvInstances> (*make)(int num_envs, const EnvOptions& options);
+};
+
+const std::vector<EnvEntry>& env_registry();
+// Throws std::invalid_argument("unknown env 'x' (known: ant, ...)").
+const EnvSpec& find_env_spec(const std::string& name);
+std::unique_ptr<EnvInstances> make_env(const std::string& name, int num_envs,
+                                       const EnvOptions& options = {});
+std::vector<std::string> env_names();
+
+}  // namespace curricullm

@@ -1,0 +1,209 @@
+// BatchEnv on a tiny deterministic fake env (no physics): bookkeeping, auto-reset, groups,
+// error messages, determinism across thread counts and block sizes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "core/batch_env.h"
+
+namespace curricullm {
+namespace {
+
+// 1-d walker: position += 5 * action + noise; terminates ("fell") when |x| > 3; success when
+// |x - goal| < 0.5. The goal is drawn from the group's range at reset.
+const EnvSpec& walker_spec() {
+  static EnvSpec s = [] {
+    EnvSpec e;
+    e.name = "walker";
+    e.schema = Schema({{"x", 1, "m", {1.0f}, "position"}, {"goal", 1, "m", {0.5f}, "goal"}});
+    e.obs_dim = 2;
+    e.action_dim = 1;
+    e.max_episode_steps = 7;
+    e.goal_space = {{"goal", -1, 1, -2, 2, "m", "goal position"}};
+    e.termination_causes = {"fell"};
+    return e;
+  }();
+  return s;
+}
+
+class Walker : public EnvInstances {
+ public:
+  explicit Walker(int n) : x_(n), goal_(n), resets_(n, 0) {}
+  const EnvSpec& spec() const override { return walker_spec(); }
+  int num_envs() const override { return static_cast<int>(x_.size()); }
+  void reset(int i, Rng& rng, const GoalRanges& g) override {
+    x_[i] = rng.uniform(-0.1f, 0.1f);
+    goal_[i] = rng.uniform(g.lo[0], g.hi[0]);
+    ++resets_[i];
+  }
+  void step(int i, const float* a, Rng& rng, const GoalRanges&) override {
+    x_[i] += 5 * a[0] + 0.1f * rng.normal();
+  }
+  void write_state(int i, StateRow& row) override {
+    row.set(0, x_[i]);
+    row.set(1, goal_[i]);
+  }
+  void write_obs(int i, float* obs) override { obs[0] = x_[i], obs[1] = goal_[i]; }
+  EnvStatus status(int i) override {
+    EnvStatus s;
+    s.cause = std::fabs(x_[i]) > 3 ? kFirstEnvCause : kCauseRunning;
+    s.success = std::fabs(x_[i] - goal_[i]) < 0.5f;
+    s.reward_bonus = 0.01f;
+    return s;
+  }
+  std::vector<float> x_, goal_;
+  std::vector<int> resets_;
+};
+
+// Reward kernel: -|x - goal| in raw units (goal column holds goal * 0.5).
+void distance_kernel(const float* const* c, int64_t b, int64_t e, float* r) {
+  for (int64_t i = b; i < e; ++i) r[i] = -std::fabs(c[0][i] - 2.0f * c[1][i]);
+}
+void constant_kernel(const float* const*, int64_t b, int64_t e, float* r) {
+  for (int64_t i = b; i < e; ++i) r[i] = 1.0f;
+}
+
+TEST(BatchEnv, WritesNormalisedStateAndObs) {
+  ThreadPool pool(1);
+  BatchEnv batch(std::make_unique<Walker>(4), pool, BatchConfig{3, 2});
+  batch.reset();
+  auto& w = static_cast<Walker&>(batch.instances());
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(batch.state().at(0, i), w.x_[i]);
+    EXPECT_EQ(batch.state().at(1, i), 0.5f * w.goal_[i]);
+    EXPECT_EQ(batch.obs()[2 * i], w.x_[i]);
+    EXPECT_GE(w.goal_[i], -1.0f);
+    EXPECT_LE(w.goal_[i], 1.0f);
+  }
+}
+
+TEST(BatchEnv, AutoResetTouchesExactlyFinishedEnvs) {
+  ThreadPool pool(2);
+  BatchEnv batch(std::make_unique<Walker>(6), pool, BatchConfig{5, 4});
+  batch.set_reward(&distance_kernel);
+  batch.reset();
+  auto& w = static_cast<Walker&>(batch.instances());
+  // Envs 1 and 4 are pushed off the edge; the rest stand still.
+  std::vector<float> actions = {0, 10, 0, 0, -10, 0};
+  std::vector<int> before = w.resets_;
+  batch.step(actions);
+  for (int i = 0; i < 6; ++i) {
+    bool expect_done = i == 1 || i == 4;
+    EXPECT_EQ(batch.terminated()[i], expect_done) << i;
+    EXPECT_EQ(batch.truncated()[i], 0) << i;
+    EXPECT_EQ(w.resets_[i], before[i] + (expect_done ? 1 : 0)) << i;
+  }
+  // Actions are clamped to [-1, 1] (a push of 10 moves by 5, not 50).
+  EXPECT_LT(std::fabs(batch.final_obs()[2 * 1]), 5.5f);
+  EXPECT_EQ(batch.last_episode(1).length, 1);
+  EXPECT_EQ(batch.last_episode(1).cause, kFirstEnvCause);
+  EXPECT_EQ(batch.spec().cause_name(batch.last_episode(1).cause), "fell");
+  // The obs of a finished env is the new episode's first obs; final_obs keeps the old one.
+  EXPECT_EQ(batch.obs()[2 * 1], w.x_[1]);
+  EXPECT_GT(std::fabs(batch.final_obs()[2 * 1]), 3.0f);
+  EXPECT_EQ(batch.episode_length()[1], 0);
+  EXPECT_EQ(batch.episode_length()[0], 1);
+  EXPECT_EQ(batch.episodes_finished(), 2);
+}
+
+TEST(BatchEnv, TruncatesAtMaxEpisodeSteps) {
+  ThreadPool pool(1);
+  BatchEnv batch(std::make_unique<Walker>(3), pool, BatchConfig{1, 8});
+  batch.set_reward(&constant_kernel);
+  batch.reset();
+  std::vector<float> zero(3, 0.0f);
+  for (int s = 0; s < 6; ++s) {
+    batch.step(zero);
+    for (int i = 0; i < 3; ++i) ASSERT_FALSE(batch.done(i));
+  }
+  batch.step(zero);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_TRUE(batch.truncated()[i]);
+    EXPECT_FALSE(batch.terminated()[i]);
+    EXPECT_EQ(batch.last_episode(i).length, 7);
+    EXPECT_EQ(batch.last_episode(i).cause, kCauseTimeout);
+    EXPECT_FLOAT_EQ(batch.last_episode(i).episode_return, 7 * 1.01f);
+  }
+}
+
+TEST(BatchEnv, GroupsHaveTheirOwnKernelAndGoalRanges) {
+  ThreadPool pool(2);
+  BatchEnv batch(std::make_unique<Walker>(10), pool, BatchConfig{2, 3});
+  GoalRanges far{{1.5f}, {2.0f}};
+  batch.set_groups({{4, &constant_kernel, {}}, {6, &distance_kernel, far}});
+  batch.reset();
+  auto& w = static_cast<Walker&>(batch.instances());
+  for (int i = 4; i < 10; ++i) EXPECT_GE(w.goal_[i], 1.5f);
+  batch.step(std::vector<float>(10, 0.0f));
+  for (int i = 0; i < 4; ++i) EXPECT_FLOAT_EQ(batch.reward()[i], 1.01f);
+  for (int i = 4; i < 10; ++i)
+    EXPECT_FLOAT_EQ(batch.reward()[i], -std::fabs(w.x_[i] - w.goal_[i]) + 0.01f);
+  EXPECT_EQ(batch.group_of(3), 0);
+  EXPECT_EQ(batch.group_of(4), 1);
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::invalid_argument& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(BatchEnv, BadInputGetsClearErrors) {
+  ThreadPool pool(1);
+  BatchEnv batch(std::make_unique<Walker>(3), pool, BatchConfig{});
+  batch.reset();
+  EXPECT_EQ(error_of([&] { batch.step(std::vector<float>(2, 0.0f)); }),
+            "BatchEnv::step: expected 3 x 1 = 3 actions, got 2");
+  float nan = std::numeric_limits<float>::quiet_NaN();
+  float inf = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(error_of([&] {
+              batch.step(std::vector<float>{0, nan, 0});
+            }),
+            "BatchEnv::step: action 0 of env 1 is NaN");
+  EXPECT_EQ(error_of([&] {
+              batch.step(std::vector<float>{0, 0, -inf});
+            }),
+            "BatchEnv::step: action 0 of env 2 is infinite");
+  EXPECT_EQ(batch.episode_length()[0], 0);  // nothing was stepped
+  EXPECT_EQ(error_of([&] { BatchEnv b(std::make_unique<Walker>(0), pool, BatchConfig{}); }),
+            "BatchEnv: num_envs must be >= 1 (got 0)");
+  EXPECT_EQ(error_of([&] {
+              batch.set_groups({{2, nullptr, {}}});
+            }),
+            "BatchEnv::set_groups: group sizes sum to 2, batch has 3 envs");
+  EXPECT_EQ(error_of([&] {
+              batch.set_groups({{3, nullptr, GoalRanges{{0, 1}, {1, 2}}}});
+            }),
+            "BatchEnv::set_groups: group 0 has 2 goal ranges, env 'walker' has 1");
+}
+
+std::vector<float> rollout(int threads, int block) {
+  ThreadPool pool(threads);
+  BatchEnv batch(std::make_unique<Walker>(37), pool, BatchConfig{11, block});
+  batch.set_reward(&distance_kernel);
+  batch.reset();
+  Rng actions_rng(5, 0);
+  std::vector<float> out, a(37);
+  for (int s = 0; s < 40; ++s) {
+    for (float& x : a) x = actions_rng.uniform(-1, 1);
+    batch.step(a);
+    out.insert(out.end(), batch.obs(), batch.obs() + 74);
+    out.insert(out.end(), batch.reward(), batch.reward() + 37);
+  }
+  return out;
+}
+
+TEST(BatchEnv, BitwiseIdenticalForAnyThreadCountAndBlockSize) {
+  std::vector<float> base = rollout(1, 8);
+  EXPECT_EQ(base, rollout(2, 8));
+  EXPECT_EQ(base, rollout(2, 1));
+  EXPECT_EQ(base, rollout(2, 64));
+}
+
+}  // namespace
+}  // namespace curricullm

@@ -1,0 +1,78 @@
+#include <gtest/gtest.h>
+
+#include <cstdint>
+
+#include "core/columns.h"
+#include "core/schema.h"
+
+namespace curricullm {
+namespace {
+
+Schema test_schema() {
+  return Schema({{"command", 3, "m/s", {1.5f, 1.5f, 0.3f}, "cmd"},
+                 {"is_alive", 1, "", {1.0f}, "alive"},
+                 {"joint_vel", 12, "rad/s", {0.1f}, "qd"}});
+}
+
+TEST(Schema, ColumnsFollowDeclarationOrder) {
+  Schema s = test_schema();
+  EXPECT_EQ(s.num_variables(), 3);
+  EXPECT_EQ(s.num_columns(), 16);
+  EXPECT_EQ(s.column_of("command"), 0);
+  EXPECT_EQ(s.column_of("is_alive"), 3);
+  EXPECT_EQ(s.column_of("joint_vel"), 4);
+  EXPECT_EQ(s.column_name(2), "command[2]");
+  EXPECT_EQ(s.column_name(3), "is_alive");
+  EXPECT_EQ(s.column_name(15), "joint_vel[11]");
+  EXPECT_EQ(s.find("nope"), -1);
+  EXPECT_FLOAT_EQ(s.variables()[0].scale(2), 0.3f);
+  EXPECT_FLOAT_EQ(s.variables()[2].scale(7), 0.1f);
+}
+
+TEST(Schema, RejectsBadDeclarations) {
+  auto message = [](std::vector<Variable> v) {
+    try {
+      Schema s(std::move(v));
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message({{"2fast", 1, "", {1}, ""}}),
+            "schema: variable name '2fast' is not a C identifier");
+  EXPECT_EQ(message({{"a", 0, "", {1}, ""}}), "schema: variable 'a' has width 0 (must be 1..64)");
+  EXPECT_EQ(message({{"a", 1, "", {0}, ""}}),
+            "schema: variable 'a' has scale 0.000000 (must be finite and > 0)");
+  EXPECT_EQ(message({{"a", 3, "", {1, 2}, ""}}),
+            "schema: variable 'a' has 2 scales for width 3 (must be 1 or the width)");
+  EXPECT_EQ(message({{"a", 1, "", {1}, ""}, {"a", 2, "", {1}, ""}}),
+            "schema: variable 'a' is declared twice");
+  EXPECT_THROW(test_schema().column_of("missing"), std::out_of_range);
+}
+
+TEST(Schema, FingerprintChangesWithScaleAndWidth) {
+  Schema a = test_schema();
+  Schema b({{"command", 3, "m/s", {1.5f, 1.5f, 0.31f}, "cmd"},
+            {"is_alive", 1, "", {1.0f}, "alive"},
+            {"joint_vel", 12, "rad/s", {0.1f}, "qd"}});
+  EXPECT_EQ(a.fingerprint(), test_schema().fingerprint());
+  EXPECT_NE(a.fingerprint(), b.fingerprint());
+}
+
+TEST(ColumnStore, ColumnsAre64ByteAlignedAndZeroed) {
+  for (int rows : {1, 15, 16, 17, 1000}) {
+    ColumnStore c(16, rows);
+    EXPECT_EQ(c.stride() % 16, 0u);
+    EXPECT_GE(c.stride(), static_cast<size_t>(rows));
+    for (int k = 0; k < 16; ++k) {
+      EXPECT_EQ(reinterpret_cast<uintptr_t>(c.column(k)) % 64, 0u) << "column " << k;
+      EXPECT_EQ(c.column_pointers()[k], c.column(k));
+      for (int r = 0; r < rows; ++r) EXPECT_EQ(c.at(k, r), 0.0f);
+    }
+    c.at(3, rows - 1) = 2.5f;
+    EXPECT_EQ(c.column(3)[rows - 1], 2.5f);
+  }
+}
+
+}  // namespace
+}  // namespace curricullm

@@ -1,0 +1,148 @@
+// The `ant` env on Bullet: sanity of the physics and of the env contract.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "core/batch_env.h"
+#include "kernels/reward_kernel.h"
+#include "robots/ant_env.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+namespace {
+
+TEST(AntBody, MassMatchesMujoco) {
+  // ant_facts.md section 3.4: 0.910880 kg from density 5.
+  EXPECT_NEAR(AntBody::total_mass(), 0.910880f, 1e-4f);
+}
+
+TEST(Ant, ZeroActionSettlesInsideHealthyRange) {
+  ThreadPool pool(1);
+  BatchEnv batch(make_env("ant", 4), pool, BatchConfig{3, 4});
+  batch.reset();
+  std::vector<float> zero(4 * 8, 0.0f);
+  for (int s = 0; s < 100; ++s) {  // 5 s
+    batch.step(zero);
+    for (int i = 0; i < 4; ++i) ASSERT_FALSE(batch.terminated()[i]) << "step " << s << " env " << i;
+  }
+  int height = ant_spec().schema.column_of("base_height");
+  int lin_vel = ant_spec().schema.column_of("base_lin_vel");
+  for (int i = 0; i < 4; ++i) {
+    float z = batch.state().at(height, i);
+    EXPECT_GT(z, kAntHealthyZMin);
+    EXPECT_LT(z, 0.75f);
+    for (int k = 0; k < 3; ++k) EXPECT_LT(std::fabs(batch.state().at(lin_vel + k, i)), 0.05f);
+  }
+}
+
+TEST(Ant, PositiveHipTorqueTurnsTheHipPositive) {
+  AntEnv env(1);
+  Rng rng(1, 0);
+  env.reset(0, rng, ant_spec().target_ranges());
+  float before = env.body(0).read().joint_pos[0];  // hip_1
+  float action[8] = {};
+  action[2] = 0.5f;  // action 2 drives hip_1 (Gymnasium's action order)
+  env.step(0, action, rng, ant_spec().target_ranges());  // 0.05 s, before the +30 deg limit
+  AntState after = env.body(0).read();
+  EXPECT_GT(after.joint_pos[0] - before, 0.05f);
+  EXPECT_GT(after.joint_vel[0], 0.0f);
+  EXPECT_FLOAT_EQ(after.torque[0], 75.0f);
+  // The other hips were not driven and moved far less.
+  EXPECT_LT(std::fabs(after.joint_pos[2]), std::fabs(after.joint_pos[0]));
+}
+
+TEST(Ant, FlippedAntTerminatesAsUnhealthy) {
+  ThreadPool pool(1);
+  BatchEnv batch(make_env("ant", 2), pool, BatchConfig{1, 2});
+  batch.reset();
+  auto& env = static_cast<AntEnv&>(batch.instances());
+  // Env 1 upside down, 0.4 m up (a healthy height: only the orientation test catches it).
+  env.body(1).set_pose(btQuaternion(btVector3(1, 0, 0), float(M_PI)), 0.4f);
+  batch.step(std::vector<float>(16, 0.0f));
+  EXPECT_FALSE(batch.terminated()[0]);
+  EXPECT_TRUE(batch.terminated()[1]);
+  EXPECT_EQ(ant_spec().cause_name(batch.last_episode(1).cause), "unhealthy");
+  EXPECT_EQ(batch.last_episode(1).length, 1);
+}
+
+TEST(Ant, CommandsStayInsideGoalRanges) {
+  ThreadPool pool(2);
+  BatchEnv batch(make_env("ant", 64), pool, BatchConfig{2, 16});
+  GoalRanges narrow{{-0.5f, 0.0f, -0.25f}, {0.5f, 0.0f, 0.25f}};
+  batch.set_groups({{32, nullptr, {}}, {32, nullptr, narrow}});
+  batch.reset();
+  int cmd = ant_spec().schema.column_of("command");
+  for (int i = 0; i < 64; ++i) {
+    const GoalRanges& r = i < 32 ? ant_spec().target_ranges() : narrow;
+    for (int k = 0; k < 3; ++k) {
+      float c = batch.state().at(cmd + k, i);
+      EXPECT_GE(c, r.lo[k]);
+      EXPECT_LE(c, r.hi[k]);
+    }
+  }
+}
+
+std::vector<float> ant_rollout(int threads, int block) {
+  ThreadPool pool(threads);
+  BatchEnv batch(make_env("ant", 64), pool, BatchConfig{17, block});
+  batch.set_reward(builtin_reward_kernel("ant_human").fn());
+  batch.reset();
+  Rng rng(3, 0);
+  std::vector<float> actions(64 * 8), out;
+  for (int s = 0; s < 200; ++s) {
+    for (float& a : actions) a = rng.uniform(-1, 1);
+    batch.step(actions);
+    out.insert(out.end(), batch.obs(), batch.obs() + 64 * batch.obs_dim());
+    out.insert(out.end(), batch.reward(), batch.reward() + 64);
+    for (int i = 0; i < 64; ++i) out.push_back(batch.terminated()[i] + 2 * batch.truncated()[i]);
+  }
+  return out;
+}
+
+TEST(Ant, DeterministicAcrossThreadsAndBlockSizes) {
+  std::vector<float> base = ant_rollout(1, 8);
+  std::vector<float> two = ant_rollout(2, 8);
+  std::vector<float> big = ant_rollout(2, 64);
+  ASSERT_EQ(base.size(), two.size());
+  EXPECT_TRUE(base == two);
+  EXPECT_TRUE(base == big);
+}
+
+TEST(Registry, UnknownEnvAndBadCount) {
+  try {
+    make_env("humanoid-flying", 4);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("unknown env 'humanoid-flying' (known: ant", 0), 0u)
+        << e.what();
+  }
+  try {
+    make_env("ant", 0);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), "env 'ant': num_envs must be >= 1 (got 0)");
+  }
+}
+
+TEST(Ant, HumanRewardPrefersTracking) {
+  // Two envs with identical state except velocity: the one matching its command scores higher.
+  const Schema& schema = ant_spec().schema;
+  ColumnStore cols(schema.num_columns(), 2);
+  int cmd = schema.column_of("command"), vel = schema.column_of("base_lin_vel");
+  int alive = schema.column_of("is_alive"), grav = schema.column_of("projected_gravity");
+  for (int i = 0; i < 2; ++i) {
+    cols.at(cmd, i) = 0.8f;
+    cols.at(alive, i) = 1.0f;
+    cols.at(grav + 2, i) = -1.0f;
+  }
+  cols.at(vel, 0) = 0.8f;
+  cols.at(vel, 1) = 0.0f;
+  float reward[2];
+  builtin_reward_kernel("ant_human")(cols, 0, 2, reward);
+  EXPECT_FLOAT_EQ(reward[0], 1.0f + 0.5f + 0.25f);
+  EXPECT_LT(reward[1], reward[0] - 0.9f);
+}
+
+}  // namespace
+}  // namespace curricullm
