@@ -3,6 +3,7 @@
 #include <stdexcept>
 
 #include "robots/ant_env.h"
+#include "robots/humanoid_spec.h"
 
 namespace curricullm {
 
@@ -10,6 +11,11 @@ namespace {
 
 std::unique_ptr<EnvInstances> make_ant(int n, const EnvOptions&) {
   return std::make_unique<AntEnv>(n);
+}
+
+// The robot itself is the subject of the envs issue; its schema already serves reward kernels.
+std::unique_ptr<EnvInstances> make_humanoid(int, const EnvOptions&) {
+  throw std::invalid_argument("env 'humanoid-velocity': the robot is not built yet (schema only)");
 }
 
 const EnvEntry* find_entry(const std::string& name) {
@@ -23,6 +29,7 @@ const EnvEntry* find_entry(const std::string& name) {
 const std::vector<EnvEntry>& env_registry() {
   static const std::vector<EnvEntry> entries = {
       {&ant_spec, &make_ant},
+      {&humanoid_velocity_spec, &make_humanoid},
   };
   return entries;
 }

@@ -1,0 +1,66 @@
+#include "robots/humanoid_spec.h"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace curricullm {
+
+namespace {
+
+EnvSpec make_spec() {
+  EnvSpec s;
+  s.name = "humanoid-velocity";
+  s.robot_description =
+      "The Berkeley Humanoid: a 16 kg bipedal robot with two 6-joint legs (hip rotation, hip "
+      "abduction/adduction, hip flexion/extension, knee, ankle flexion/extension, ankle "
+      "abduction/adduction) and no arms. The policy sets joint position targets at 50 Hz "
+      "(PD-controlled joints); it walks on flat ground.";
+  s.target_task =
+      "Follow a random velocity command: track the commanded forward velocity lin_vel_x and "
+      "sideways velocity lin_vel_y (each in [-2, 2] m/s, base frame) and the commanded heading "
+      "(in [-pi, pi] rad, turned into a yaw-rate command) without falling.";
+  s.initial_state =
+      "Each episode starts standing in the default pose (joints scaled by U(0.5, 1.5)) with a "
+      "small random base velocity, and a command drawn from the command ranges.";
+  s.schema = Schema({
+      {"command", 3, "m/s, m/s, rad/s", {1.5f, 1.5f, 0.3f},
+       "commanded (lin_vel_x, lin_vel_y, yaw rate) in the base frame"},
+      {"base_lin_vel", 3, "m/s", {1.5f}, "base linear velocity in the base frame"},
+      {"base_ang_vel", 3, "rad/s", {0.3f}, "base angular velocity in the base frame"},
+      {"nonflat_base_orientation", 1, "", {1.0f},
+       "5 * (g_x^2 + g_y^2) of the projected gravity; 0 when the base is level"},
+      {"base_height_diff", 1, "m", {1.0f}, "base height minus the default standing height"},
+      {"torques", 12, "N m", {3e-3f}, "applied joint torques"},
+      {"hip_pos_deviation", 6, "rad", {0.3f},
+       "hip joint angles (HR, HAA, HFE of both legs) minus their default angles"},
+      {"knee_pos_deviation", 2, "rad", {0.1f}, "knee angles minus their default angles"},
+      {"joint_vel", 12, "rad/s", {0.1f}, "joint velocities"},
+      {"joint_acc", 12, "rad/s^2", {0.01f}, "joint accelerations"},
+      {"is_alive", 1, "", {1.0f}, "1 while the episode has not terminated, else 0"},
+  });
+  if (s.schema.num_variables() != kNumHumanoidVariables)
+    throw std::logic_error("humanoid-velocity: schema and HumanoidVariable enum disagree");
+  s.obs_dim = 45;
+  s.action_dim = 12;
+  s.max_episode_steps = 1000;  // 20 s
+  s.control_dt = 0.02f;        // dt 0.005 x decimation 4
+  s.physics_substeps = 4;
+  const float pi = static_cast<float>(M_PI);
+  s.goal_space = {
+      {"lin_vel_x", -2, 2, -2, 2, "m/s", "commanded forward velocity (base frame)"},
+      {"lin_vel_y", -2, 2, -2, 2, "m/s", "commanded sideways velocity (base frame, left +)"},
+      {"heading", -pi, pi, -pi, pi, "rad", "commanded heading; yaw rate = 0.5 * heading error"},
+  };
+  s.termination_causes = {"torso_contact", "velocity_tracking", "heading_tracking"};
+  s.human_reward = "humanoid_human";
+  return s;
+}
+
+}  // namespace
+
+const EnvSpec& humanoid_velocity_spec() {
+  static const EnvSpec spec = make_spec();
+  return spec;
+}
+
+}  // namespace curricullm

@@ -1,0 +1,28 @@
+// The `humanoid-velocity` env's static description (Berkeley Humanoid velocity tracking): schema
+// with the paper's names and normalisations (../shared/METHOD.md), goal space, target task.
+// Kept apart from the robot so reward kernels can be checked against it without physics.
+#pragma once
+
+#include "core/env.h"
+
+namespace curricullm {
+
+const EnvSpec& humanoid_velocity_spec();
+
+// Schema variable indices, in declaration order.
+enum HumanoidVariable {
+  kHumanoidCommand,
+  kHumanoidBaseLinVel,
+  kHumanoidBaseAngVel,
+  kHumanoidNonflatBaseOrientation,
+  kHumanoidBaseHeightDiff,
+  kHumanoidTorques,
+  kHumanoidHipPosDeviation,
+  kHumanoidKneePosDeviation,
+  kHumanoidJointVel,
+  kHumanoidJointAcc,
+  kHumanoidIsAlive,
+  kNumHumanoidVariables
+};
+
+}  // namespace curricullm
