@@ -42,6 +42,7 @@ BatchEnv::BatchEnv(std::unique_ptr<EnvInstances> envs, ThreadPool& pool, BatchCo
   episode_return_.assign(num_envs_, 0.0f);
   episode_length_.assign(num_envs_, 0);
   last_episode_.assign(num_envs_, EpisodeRecord{});
+  last_metrics_.assign(static_cast<size_t>(num_envs_) * s.metric_names.size(), 0.0f);
   int blocks = (num_envs_ + config_.block_size - 1) / config_.block_size;
   block_finished_.assign(blocks, 0);
   block_nonfinite_.assign(blocks, 0);
@@ -202,6 +203,9 @@ void BatchEnv::step_block(int begin, int end, const float* actions, StageSeconds
       last_episode_[i] = EpisodeRecord{episode_return_[i], episode_length_[i],
                                        term ? st.cause : static_cast<uint8_t>(kCauseTimeout),
                                        st.success, static_cast<bool>(ever_success_[i])};
+      if (!s.metric_names.empty())
+        envs_->episode_metrics(
+            i, last_metrics_.data() + static_cast<size_t>(i) * s.metric_names.size());
       ++finished;
       reset_env(i);
     }

@@ -23,6 +23,7 @@
 //                 episode_return(N)      running undiscounted return of the current episode
 //                 episode_length(N)      steps taken in the current episode
 //                 last_episode  (N)      record of each env's most recently finished episode
+//                 last_metrics  (N x M)  its env metrics (M = spec().metric_names.size())
 #pragma once
 
 #include <cstdint>
@@ -101,6 +102,10 @@ class BatchEnv {
   const float* episode_return() const { return episode_return_.data(); }
   const int* episode_length() const { return episode_length_.data(); }
   const EpisodeRecord& last_episode(int env) const { return last_episode_[env]; }
+  // The env metrics (spec().metric_names) of env `env`'s most recently finished episode.
+  const float* last_metrics(int env) const {
+    return last_metrics_.data() + static_cast<size_t>(env) * spec().metric_names.size();
+  }
   // Episodes finished so far, and non-finite rewards replaced by 0, over the batch's lifetime.
   int64_t episodes_finished() const { return episodes_finished_; }
   int64_t nonfinite_rewards() const { return nonfinite_rewards_; }
@@ -132,6 +137,7 @@ class BatchEnv {
   std::vector<float> episode_return_;
   std::vector<int> episode_length_;
   std::vector<EpisodeRecord> last_episode_;
+  std::vector<float> last_metrics_;
   std::vector<int64_t> block_finished_, block_nonfinite_;
   std::vector<StageSeconds> block_seconds_;
   StageSeconds stage_seconds_;

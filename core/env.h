@@ -61,6 +61,9 @@ struct EnvSpec {
   std::vector<std::string> termination_causes;
   std::string human_reward;  // name of the built-in human-designed reward kernel
   GoalConditioning goal;     // goal-conditioned envs only
+  // Per-episode evaluation metrics the env reports when an episode ends (e.g. the paper's
+  // "tracking_error" in m/s), in the order EnvInstances::episode_metrics writes them.
+  std::vector<std::string> metric_names;
 
   GoalRanges target_ranges() const;
   GoalRanges outer_ranges() const;
@@ -110,6 +113,10 @@ class EnvInstances {
   virtual void write_obs(int env, float* obs) = 0;
   // Termination and success tests on the current state.
   virtual EnvStatus status(int env) = 0;
+  // Called once when env `env`'s episode ends (before its reset): writes
+  // spec().metric_names.size() values summarising the episode. Envs accumulate what they need
+  // during step() and clear it in reset().
+  virtual void episode_metrics(int env, float* out) {}
 };
 
 }  // namespace curricullm

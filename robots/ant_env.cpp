@@ -89,6 +89,7 @@ EnvSpec make_ant_spec() {
   };
   s.termination_causes = {"unhealthy"};
   s.human_reward = "ant_human";
+  s.metric_names = {"tracking_error", "yaw_rate_error"};
   if (s.schema.num_variables() != kNumAntVariables)
     throw std::logic_error("ant: schema and AntVariable enum disagree");
   return s;
@@ -138,12 +139,25 @@ void AntEnv::reset(int env, Rng& rng, const GoalRanges& goals) {
   e.body.reset(rng, 0, 0, 0.1f);
   for (int k = 0; k < 3; ++k) e.command[k] = rng.uniform(goals.lo[k], goals.hi[k]);
   e.state = e.body.read();
+  e.lin_error_sum = e.yaw_error_sum = 0;
+  e.steps = 0;
 }
 
 void AntEnv::step(int env, const float* action, Rng&, const GoalRanges&) {
   Instance& e = *envs_[env];
   e.body.step(action);
   e.state = e.body.read();
+  float ex = e.command[0] - e.state.lin_vel_body.x(), ey = e.command[1] - e.state.lin_vel_body.y();
+  e.lin_error_sum += std::sqrt(ex * ex + ey * ey);
+  e.yaw_error_sum += std::fabs(e.command[2] - e.state.ang_vel_body.z());
+  e.steps += 1;
+}
+
+void AntEnv::episode_metrics(int env, float* out) {
+  const Instance& e = *envs_[env];
+  double n = e.steps > 0 ? e.steps : 1;
+  out[0] = static_cast<float>(e.lin_error_sum / n);
+  out[1] = static_cast<float>(e.yaw_error_sum / n);
 }
 
 void AntEnv::write_state(int env, StateRow& row) {

@@ -9,6 +9,8 @@
 //
 // Policy observation (29): torso z (1), projected gravity (3), joint angles (8), torso linear
 // velocity (3) and angular velocity (3) in the torso frame, joint velocities (8), command (3).
+// Metrics per episode: tracking_error = mean |command_xy - base_lin_vel_xy| (m/s),
+// yaw_rate_error = mean |command_yaw - base_ang_vel_z| (rad/s).
 // This is Gymnasium's 27-d Ant state made heading-invariant (projected gravity replaces the
 // quaternion; body-frame velocities), plus the command. Joint order: see ant_body.h.
 #pragma once
@@ -34,6 +36,7 @@ class AntEnv : public EnvInstances {
   void write_state(int env, StateRow& row) override;
   void write_obs(int env, float* obs) override;
   EnvStatus status(int env) override;
+  void episode_metrics(int env, float* out) override;
 
   // For tests and scripted checks.
   AntBody& body(int env) { return envs_[env]->body; }
@@ -45,6 +48,8 @@ class AntEnv : public EnvInstances {
     AntBody body{world};
     AntState state;
     float command[3] = {0, 0, 0};
+    double lin_error_sum = 0, yaw_error_sum = 0;  // over the episode's steps
+    int steps = 0;
     Instance();
   };
   std::vector<std::unique_ptr<Instance>> envs_;

@@ -64,6 +64,10 @@ TEST(Ant, FlippedAntTerminatesAsUnhealthy) {
   EXPECT_TRUE(batch.terminated()[1]);
   EXPECT_EQ(ant_spec().cause_name(batch.last_episode(1).cause), "unhealthy");
   EXPECT_EQ(batch.last_episode(1).length, 1);
+  // Its metrics summarise the one step: |command_xy - velocity_xy| is a finite speed.
+  ASSERT_EQ(ant_spec().metric_names.size(), 2u);
+  EXPECT_TRUE(std::isfinite(batch.last_metrics(1)[0]));
+  EXPECT_GE(batch.last_metrics(1)[0], 0.0f);
 }
 
 TEST(Ant, CommandsStayInsideGoalRanges) {
