@@ -23,6 +23,10 @@ constexpr int kAntJoints = 8;
 constexpr float kAntGear = 150.0f;
 constexpr float kAntPhysicsDt = 0.01f;
 constexpr int kAntFrameSkip = 5;
+// Baumgarte factor for the Ant's worlds: 0.2 (Bullet's default) feeds energy into the ankle
+// limits at dt 0.01 and the resting ant never stops jittering; 0.05 settles to MuJoCo's rest
+// pose (ankles on their 30 deg limits, torso ~0.35 m).
+constexpr float kAntErp = 0.05f;
 constexpr float kAntHealthyZMin = 0.2f, kAntHealthyZMax = 1.0f;
 // action index -> joint index (qpos order)
 constexpr std::array<int, kAntJoints> kActionToJoint = {6, 7, 0, 1, 2, 3, 4, 5};

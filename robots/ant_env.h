@@ -44,7 +44,7 @@ class AntEnv : public EnvInstances {
 
  private:
   struct Instance {
-    BulletWorld world;
+    BulletWorld world{kAntErp};
     AntBody body{world};
     AntState state;
     float command[3] = {0, 0, 0};

@@ -57,7 +57,7 @@ btScalar JointDrive::applied_torque(btScalar dt) {
   return getAppliedImpulse(0) / dt;
 }
 
-BulletWorld::BulletWorld() {
+BulletWorld::BulletWorld(btScalar erp) {
   btDefaultCollisionConstructionInfo info;
   info.m_defaultMaxPersistentManifoldPoolSize = 32;
   info.m_defaultMaxCollisionAlgorithmPoolSize = 32;
@@ -68,6 +68,11 @@ BulletWorld::BulletWorld() {
   world_ = std::make_unique<btMultiBodyDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
                                                       solver_.get(), config_.get());
   world_->setGravity(btVector3(0, 0, -9.81f));
+  // Split impulse corrects position errors through rigid-body push velocities only; btMultiBody
+  // rows never get them, so joint limits and deep contacts would never recover. Baumgarte (erp)
+  // in the velocity rows works for every constraint type.
+  world_->getSolverInfo().m_splitImpulse = false;
+  world_->getSolverInfo().m_erp = erp;
 }
 
 BulletWorld::~BulletWorld() {

@@ -68,7 +68,9 @@ inline void pd_drive(JointDrive& drive, btScalar q, btScalar v, btScalar q_targe
 
 class BulletWorld {
  public:
-  BulletWorld();
+  // `erp`: Baumgarte factor of joint limits and contacts (split impulse is off: Bullet applies
+  // its push velocities to rigid bodies only, so btMultiBody limits would never recover).
+  explicit BulletWorld(btScalar erp = 0.2f);
   ~BulletWorld();
   BulletWorld(const BulletWorld&) = delete;
   BulletWorld& operator=(const BulletWorld&) = delete;

@@ -18,21 +18,30 @@ TEST(AntBody, MassMatchesMujoco) {
 }
 
 TEST(Ant, ZeroActionSettlesInsideHealthyRange) {
+  // MuJoCo's Ant comes to rest at z = 0.3725 m with every ankle on its 30 deg limit
+  // (ant_facts.md section 4); ours must settle to that pose too, and stop moving.
   ThreadPool pool(1);
   BatchEnv batch(make_env("ant", 4), pool, BatchConfig{3, 4});
   batch.reset();
   std::vector<float> zero(4 * 8, 0.0f);
-  for (int s = 0; s < 100; ++s) {  // 5 s
+  for (int s = 0; s < 200; ++s) {  // 10 s
     batch.step(zero);
     for (int i = 0; i < 4; ++i) ASSERT_FALSE(batch.terminated()[i]) << "step " << s << " env " << i;
   }
-  int height = ant_spec().schema.column_of("base_height");
-  int lin_vel = ant_spec().schema.column_of("base_lin_vel");
+  const Schema& schema = ant_spec().schema;
+  int height = schema.column_of("base_height"), lin_vel = schema.column_of("base_lin_vel");
+  int joint_pos = schema.column_of("joint_pos"), joint_vel = schema.column_of("joint_vel");
+  float vel_scale = schema.variables()[schema.find("joint_vel")].scale(0);
   for (int i = 0; i < 4; ++i) {
     float z = batch.state().at(height, i);
-    EXPECT_GT(z, kAntHealthyZMin);
-    EXPECT_LT(z, 0.75f);
-    for (int k = 0; k < 3; ++k) EXPECT_LT(std::fabs(batch.state().at(lin_vel + k, i)), 0.05f);
+    EXPECT_GT(z, 0.30f) << i;
+    EXPECT_LT(z, 0.45f) << i;
+    for (int k = 0; k < 3; ++k) EXPECT_LT(std::fabs(batch.state().at(lin_vel + k, i)), 0.02f);
+    for (int j = 1; j < 8; j += 2)  // ankles near their 30 deg limit
+      EXPECT_NEAR(std::fabs(batch.state().at(joint_pos + j, i)), 30 * M_PI / 180, 0.1) << j;
+    float speed = 0;
+    for (int j = 0; j < 8; ++j) speed += std::fabs(batch.state().at(joint_vel + j, i) / vel_scale);
+    EXPECT_LT(speed, 0.1f) << "joint speeds still sum to " << speed << " rad/s in env " << i;
   }
 }
 
