@@ -1,0 +1,401 @@
+#include "curriculum/builtin_designer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "core/rng.h"
+#include "curriculum/prompts.h"
+#include "curriculum/text_util.h"
+
+namespace curricullm {
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------
+// Recognising variables
+// ---------------------------------------------------------------------------------------------
+
+const Variable* find_var(const Schema& schema, const char* name, int min_width = 1) {
+  int i = schema.find(name);
+  if (i < 0 || schema.variables()[i].width < min_width) return nullptr;
+  return &schema.variables()[i];
+}
+
+// A goal dimension the designer can track: command[i] against a measured component.
+struct TrackedGoal {
+  int dim = 0;             // index in goal_space (= command component)
+  std::string name;        // goal name, e.g. lin_vel_x
+  std::string measured;    // "s.base_lin_vel[0]"
+  std::string variable;    // "base_lin_vel"
+  int component = 0;
+};
+
+int axis_index(char c) { return c == 'x' ? 0 : (c == 'y' ? 1 : (c == 'z' ? 2 : -1)); }
+
+std::vector<TrackedGoal> tracked_goals(const EnvSpec& spec) {
+  std::vector<TrackedGoal> out;
+  const Variable* command = find_var(spec.schema, "command");
+  if (!command || command->width < static_cast<int>(spec.goal_space.size())) return out;
+  for (size_t g = 0; g < spec.goal_space.size(); ++g) {
+    const std::string& n = spec.goal_space[g].name;
+    std::string var;
+    int comp = -1;
+    if (n.size() == 9 && n.rfind("lin_vel_", 0) == 0) {
+      var = "base_lin_vel", comp = axis_index(n[8]);
+    } else if (n.size() == 9 && n.rfind("ang_vel_", 0) == 0) {
+      var = "base_ang_vel", comp = axis_index(n[8]);
+    } else if (n == "yaw_rate" || n == "heading") {
+      var = "base_ang_vel", comp = 2;  // the command holds a yaw rate (heading -> yaw rate)
+    }
+    if (comp < 0 || !find_var(spec.schema, var.c_str(), comp + 1)) continue;
+    out.push_back({static_cast<int>(g), n, "s." + var + "[" + std::to_string(comp) + "]", var, comp});
+  }
+  return out;
+}
+
+bool tracks(const std::vector<TrackedGoal>& goals, const std::string& var, int comp) {
+  for (const TrackedGoal& t : goals)
+    if (t.variable == var && t.component == comp) return true;
+  return false;
+}
+
+// Phrases for descriptions, from the variables present.
+std::vector<std::string> stability_phrases(const EnvSpec& spec) {
+  const Schema& s = spec.schema;
+  std::vector<std::string> out;
+  if (find_var(s, "is_alive")) out.push_back("keep is_alive at 1");
+  if (find_var(s, "projected_gravity", 3))
+    out.push_back("keep the body level (projected_gravity[0] and projected_gravity[1] near 0)");
+  else if (find_var(s, "nonflat_base_orientation"))
+    out.push_back("keep nonflat_base_orientation near 0");
+  if (find_var(s, "base_height_diff")) out.push_back("keep base_height_diff near 0");
+  if (find_var(s, "torques", 2)) out.push_back("use small torques");
+  if (out.empty()) out.push_back("stay healthy");
+  return out;
+}
+
+std::string ranges_phrase(const EnvSpec& spec, const GoalRanges& r) {
+  std::vector<std::string> parts;
+  for (size_t g = 0; g < spec.goal_space.size(); ++g)
+    parts.push_back(spec.goal_space[g].name + " in [" + format_number(r.lo[g]) + ", " +
+                    format_number(r.hi[g]) + "]");
+  return join(parts, ", ");
+}
+
+std::string tracking_phrase(const EnvSpec& spec) {
+  std::vector<TrackedGoal> goals = tracked_goals(spec);
+  std::vector<std::string> parts;
+  for (const TrackedGoal& t : goals)
+    parts.push_back(t.measured.substr(2) + " follow command[" + std::to_string(t.dim) + "] (" +
+                    t.name + ")");
+  if (!parts.empty()) return "make " + join(parts, ", ");
+  if (spec.goal.dim > 0 && spec.goal.achieved_variable >= 0 && spec.goal.desired_variable >= 0)
+    return "bring " + spec.schema.variables()[spec.goal.achieved_variable].name + " close to " +
+           spec.schema.variables()[spec.goal.desired_variable].name;
+  return "follow the command";
+}
+
+float round_to(double v, double step) { return static_cast<float>(std::round(v / step) * step); }
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Curriculum
+// ---------------------------------------------------------------------------------------------
+
+std::vector<BuiltinStage> builtin_curriculum_plan(const EnvSpec& spec, int max_tasks) {
+  max_tasks = std::max(1, max_tasks);
+  int count = spec.goal_space.empty() ? 2 : 4;
+  count = std::min(count, max_tasks);
+  GoalRanges target = spec.target_ranges();
+  std::string stability = join(stability_phrases(spec), ", ");
+  std::vector<BuiltinStage> plan;
+  for (int i = 0; i < count; ++i) {
+    BuiltinStage st;
+    bool last = i == count - 1;
+    st.fraction = count == 1 ? 1.0 : static_cast<double>(i) / (count - 1);
+    st.stability = i == 0 && !last;
+    st.goals = target;
+    for (size_t g = 0; g < spec.goal_space.size(); ++g) {
+      const GoalDimension& d = spec.goal_space[g];
+      double rest = std::clamp(0.0f, d.target_lo, d.target_hi);
+      st.goals.lo[g] = last ? d.target_lo : round_to(rest + st.fraction * (d.target_lo - rest), 0.01);
+      st.goals.hi[g] = last ? d.target_hi : round_to(rest + st.fraction * (d.target_hi - rest), 0.01);
+    }
+    std::string ranges = spec.goal_space.empty() ? "" : " Command ranges: " + ranges_phrase(spec, st.goals) + ".";
+    if (last) {
+      st.task = {"Original task", spec.target_task + ranges,
+                 "The curriculum ends with the original task on the full target ranges, starting "
+                 "from a policy that already balances and tracks the narrower ranges.",
+                 true};
+    } else if (st.stability) {
+      std::string d = "Stay stable while the command is held at rest: " + stability + ".";
+      st.task = {"Stable standing", d + ranges,
+                 "Stability first: a policy that stays healthy and level is the base every later "
+                 "task builds on, and it is the easiest behaviour to learn from scratch.",
+                 false};
+    } else {
+      int percent = static_cast<int>(std::lround(100 * st.fraction));
+      st.task = {"Tracking at " + std::to_string(percent) + "% of the target ranges",
+                 "While staying stable (" + stability + "), " + tracking_phrase(spec) + "." +
+                     ranges,
+                 "Widening the command ranges step by step keeps each task learnable from the "
+                 "previous policy while the stability terms prevent forgetting.",
+                 false};
+    }
+    plan.push_back(std::move(st));
+  }
+  return plan;
+}
+
+std::string builtin_curriculum_reply(const EnvSpec& spec, int max_tasks) {
+  std::string out;
+  std::vector<BuiltinStage> plan = builtin_curriculum_plan(spec, max_tasks);
+  for (size_t i = 0; i < plan.size(); ++i) {
+    if (i) out += "\n";
+    out += "Task " + std::to_string(i + 1) + "\nName: " + plan[i].task.name +
+           "\nDescription: " + plan[i].task.description + "\nReason: " + plan[i].task.reason +
+           "\n";
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Task code
+// ---------------------------------------------------------------------------------------------
+
+const std::vector<RewardVariation>& builtin_reward_variations() {
+  static const std::vector<RewardVariation> v = {
+      {"balanced", 1.0, 1.0, 1.0, 1.0},
+      {"tracking-heavy", 1.5, 0.5, 1.0, 0.5},
+      {"stability-heavy", 0.75, 1.5, 2.0, 1.0},
+      {"smooth", 1.0, 1.0, 1.0, 3.0},
+  };
+  return v;
+}
+
+namespace {
+
+enum class TermKind { kTracking, kStability, kAlive, kEffort };
+
+struct Term {
+  std::string name;   // value variable; its weight is w_<name>
+  std::string value;  // C++ expression computing it
+  double weight;      // base weight (sign included)
+  TermKind kind;
+};
+
+std::string float_literal(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  std::string s = buf;
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s + "f";
+}
+
+std::string inverse_width(const Variable& v) { return float_literal(1.0 / v.width); }
+
+std::vector<Term> reward_terms(const EnvSpec& spec, bool minimal, bool* uses_track) {
+  const Schema& s = spec.schema;
+  std::vector<Term> terms;
+  std::vector<TrackedGoal> goals = tracked_goals(spec);
+  for (const TrackedGoal& t : goals)
+    terms.push_back({"track_" + t.name,
+                     "track(s.command[" + std::to_string(t.dim) + "], " + t.measured + ", sigma)",
+                     0.5, TermKind::kTracking});
+  *uses_track = !goals.empty();
+  const GoalConditioning& gc = spec.goal;
+  if (goals.empty() && gc.dim > 0 && gc.achieved_variable >= 0 && gc.desired_variable >= 0) {
+    double sigma = gc.success_distance > 0 ? 2.0 * gc.success_distance : 0.5;
+    terms.push_back({"reach",
+                     "expf(-distance(s." + s.variables()[gc.achieved_variable].name + ", s." +
+                         s.variables()[gc.desired_variable].name + ") * " +
+                         float_literal(1.0 / sigma) + ")",
+                     1.0, TermKind::kTracking});
+  }
+  if (find_var(s, "is_alive")) terms.push_back({"alive", "s.is_alive", 0.25, TermKind::kAlive});
+  if (minimal) return terms;
+  if (find_var(s, "projected_gravity", 3))
+    terms.push_back({"tilt", "square(s.projected_gravity[0]) + square(s.projected_gravity[1])",
+                     -1.0, TermKind::kStability});
+  else if (find_var(s, "nonflat_base_orientation"))
+    terms.push_back({"tilt", "s.nonflat_base_orientation", -1.0, TermKind::kStability});
+  if (find_var(s, "base_height_diff"))
+    terms.push_back({"height", "square(s.base_height_diff)", -1.0, TermKind::kStability});
+  if (find_var(s, "base_lin_vel", 3) && !tracks(goals, "base_lin_vel", 2))
+    terms.push_back({"bounce", "square(s.base_lin_vel[2])", -1.0, TermKind::kStability});
+  if (find_var(s, "base_ang_vel", 2) && !tracks(goals, "base_ang_vel", 0) &&
+      !tracks(goals, "base_ang_vel", 1))
+    terms.push_back({"roll_pitch_rate", "square(s.base_ang_vel[0]) + square(s.base_ang_vel[1])",
+                     -0.05, TermKind::kStability});
+  for (const char* name : {"torques", "joint_vel", "joint_acc"})
+    if (const Variable* v = find_var(s, name))
+      terms.push_back({std::string(name) + "_cost",
+                       (v->width > 1 ? "sum_sq(s." + v->name + ") * " + inverse_width(*v)
+                                     : "square(s." + v->name + ")"),
+                       std::string(name) == "torques" ? -0.05 : -0.01, TermKind::kEffort});
+  return terms;
+}
+
+double multiplier(TermKind kind, const RewardVariation& v, bool stability_stage) {
+  double stage = 1;
+  if (stability_stage)
+    stage = kind == TermKind::kTracking ? 0.5
+                                        : (kind == TermKind::kStability
+                                               ? 1.5
+                                               : (kind == TermKind::kAlive ? 2.0 : 1.0));
+  switch (kind) {
+    case TermKind::kTracking:
+      return stage * v.tracking;
+    case TermKind::kStability:
+      return stage * v.stability;
+    case TermKind::kAlive:
+      return stage * v.alive;
+    case TermKind::kEffort:
+      return stage * v.effort;
+  }
+  return stage;
+}
+
+}  // namespace
+
+std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& options,
+                                    int subtask, int sample, bool minimal) {
+  std::vector<BuiltinStage> plan = builtin_curriculum_plan(spec, options.max_tasks);
+  subtask = std::clamp(subtask, 1, static_cast<int>(plan.size()));
+  sample = std::max(1, sample);
+  const BuiltinStage& stage = plan[subtask - 1];
+  const auto& variations = builtin_reward_variations();
+  const RewardVariation& variation = variations[(sample - 1) % variations.size()];
+  bool uses_track = false;
+  std::vector<Term> terms = reward_terms(spec, minimal, &uses_track);
+  Rng rng(options.seed, 64ull * static_cast<uint64_t>(subtask) + static_cast<uint64_t>(sample));
+
+  std::string code = "// builtin designer (no LLM): task " + std::to_string(subtask) + " \"" +
+                     stage.task.name + "\", sample " + std::to_string(sample) + " (" +
+                     (minimal ? std::string("minimal") : variation.name) + ")\n";
+  if (uses_track)
+    code +=
+        "float track(float target, float actual, float sigma) {\n"
+        "  return expf(-square(target - actual) / sigma);\n"
+        "}\n\n";
+  code += "float reward_curriculum(const State& s) {\n";
+  for (const Term& t : terms) {
+    double jitter = 1.0 + 0.1 * (2.0 * rng.uniform_double() - 1.0);
+    double w = std::round(t.weight * multiplier(t.kind, variation, stage.stability) * jitter *
+                          1000.0) /
+               1000.0;
+    code += "  const float w_" + t.name + " = " + float_literal(w) + ";\n";
+  }
+  if (uses_track) code += "  const float sigma = 0.25f;\n";
+  for (const Term& t : terms) code += "  float " + t.name + " = " + t.value + ";\n";
+  code += "  float reward = 0.0f;\n";
+  for (const Term& t : terms) code += "  reward += w_" + t.name + " * " + t.name + ";\n";
+  code += "  return reward;\n}\n";
+
+  std::string reply = "Reward for \"" + stage.task.name + "\" (" +
+                      (minimal ? std::string("minimal") : variation.name) + " weighting):\n\n";
+  reply += "```cpp\n" + code + "```\n";
+  if (!spec.goal_space.empty()) reply += "\n```goal\n" + format_goal_block(spec, stage.goals) + "```\n";
+  return reply;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Evaluation
+// ---------------------------------------------------------------------------------------------
+
+std::string builtin_evaluation_reply(const StatisticsReport& stats, int subtask) {
+  const double w_length = subtask == 1 ? 2.0 : 1.0;
+  const double max_len = std::max(1, stats.max_episode_steps);
+  const double min_len = stats.max_episode_steps / 10;
+  struct Scored {
+    int agent;
+    double score, length, success, error;
+    bool healthy;
+  };
+  std::vector<Scored> scored;
+  bool any_healthy = false;
+  for (const CandidateStatistics& a : stats.agents) {
+    if (a.failed) continue;
+    Scored s{a.agent, 0, a.episode_length.mean / max_len, a.has_success ? a.success_rate : 0.0, 0,
+             a.episode_length.mean >= min_len};
+    for (const auto& [name, m] : a.metrics)
+      if (name.find("error") != std::string::npos) s.error += m.mean;
+    s.score = w_length * s.length + s.success - s.error;
+    any_healthy = any_healthy || s.healthy;
+    scored.push_back(s);
+  }
+  if (scored.empty()) return "Decision: Agent 1\nReason: every agent failed.\n";
+  const Scored* best = nullptr;
+  for (const Scored& s : scored) {
+    if (any_healthy && !s.healthy) continue;
+    if (!best || s.score > best->score) best = &s;
+  }
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "Agent %d has the highest score %.3f (%.0f x episode length %.3f of the maximum + "
+                "success %.3f - errors %.3f)",
+                best->agent, best->score, w_length, best->length, best->success, best->error);
+  std::string reason = buf;
+  std::vector<std::string> others;
+  for (const CandidateStatistics& a : stats.agents) {
+    if (a.agent == best->agent) continue;
+    if (a.failed) {
+      others.push_back("Agent " + std::to_string(a.agent) + " failed");
+      continue;
+    }
+    for (const Scored& s : scored)
+      if (s.agent == a.agent) {
+        std::snprintf(buf, sizeof buf, "Agent %d %.3f%s", s.agent, s.score,
+                      (any_healthy && !s.healthy) ? " (episodes too short)" : "");
+        others.push_back(buf);
+      }
+  }
+  if (!others.empty()) reason += "; " + join(others, ", ");
+  reason += ". Builtin scoring rule: w x L + S - E, w = 2 on the first task, else 1.";
+  return "Decision: Agent " + std::to_string(best->agent) + "\nReason: " + reason + "\n";
+}
+
+// ---------------------------------------------------------------------------------------------
+// The client
+// ---------------------------------------------------------------------------------------------
+
+BuiltinDesigner::BuiltinDesigner(const EnvSpec& spec, BuiltinOptions options)
+    : spec_(spec), options_(options) {}
+
+ChatResponse BuiltinDesigner::complete(const ChatRequest& request) {
+  const RequestTag& tag = request.tag;
+  const int n = std::max(1, request.n);
+  ChatResponse r;
+  if (tag.step == "curriculum") {
+    r.choices.assign(n, builtin_curriculum_reply(spec_, options_.max_tasks));
+  } else if (tag.step == "taskcode") {
+    for (int i = 0; i < n; ++i) {
+      int sample = tag.sample > 0 ? tag.sample + i : i + 1;
+      r.choices.push_back(
+          builtin_task_code_reply(spec_, options_, tag.subtask, sample, tag.attempt > 0));
+    }
+  } else if (tag.step == "evaluation") {
+    // The statistics are in the evaluation prompt's user message (re-asks append more messages).
+    ParseResult<StatisticsReport> stats =
+        ParseResult<StatisticsReport>::failure("the request has no user message");
+    for (const ChatMessage& m : request.messages) {
+      if (m.role != "user") continue;
+      stats = parse_statistics(m.content);
+      if (stats.ok()) break;
+    }
+    if (!stats.ok())
+      throw LlmError(LlmErrorKind::kUnsupported,
+                     "builtin designer: " + describe_request(request) + ": " + stats.error);
+    r.choices.assign(n, builtin_evaluation_reply(*stats.value, tag.subtask));
+  } else {
+    throw LlmError(LlmErrorKind::kUnsupported,
+                   "builtin designer: unknown step '" + tag.step +
+                       "' (expected curriculum, taskcode or evaluation) in " +
+                       describe_request(request));
+  }
+  return r;
+}
+
+}  // namespace curricullm

@@ -1,0 +1,90 @@
+// The builtin designer: an offline, deterministic stand-in for the LLM ("builtin designer (no
+// LLM)" in logs and reports). It answers the same three requests with TEXT in the formats an LLM
+// uses, and that text goes through the same parsers and the same JIT as an LLM's.
+//
+// Curriculum (range annealing, stability first, <= max_tasks): with a goal space, up to 4 tasks
+// (fewer when max_tasks is smaller): task 1 holds every goal dimension at its "rest" value
+// c = clamp(0, target_lo, target_hi) and asks for stability; task i of T (0-based) widens each
+// range to c + f (target - c) with f = i / (T - 1); the last task is the original task with the
+// target ranges. Without a goal space: 2 tasks (stability, original task).
+//
+// Task codes: one C++ reward per (subtask, sample) built from the schema variables it
+// recognises when present (command + base_lin_vel/base_ang_vel tracking per goal dimension named
+// lin_vel_<axis> / ang_vel_<axis> / yaw_rate / heading; a goal-conditioned env's achieved/desired
+// distance; is_alive; projected_gravity or nonflat_base_orientation tilt; base_height_diff;
+// base_lin_vel[2] bounce and base_ang_vel[0..1] roll/pitch when not tracked; torques, joint_vel,
+// joint_acc effort). Unknown schemas fall back to whatever subset is present (at worst a
+// constant). Term weights (base values in builtin_designer.cpp) are multiplied by the stage
+// (stability task: tracking x0.5, stability x1.5, alive x2) and by the sample's variation:
+//   sample 1 "balanced"         tracking x1    stability x1    alive x1  effort x1
+//   sample 2 "tracking-heavy"   tracking x1.5  stability x0.5  alive x1  effort x0.5
+//   sample 3 "stability-heavy"  tracking x0.75 stability x1.5  alive x2  effort x1
+//   sample 4 "smooth"           tracking x1    stability x1    alive x1  effort x3
+//   sample k > 4 repeats variation ((k - 1) mod 4) + 1
+// and then by a seeded jitter of +-10 % per weight (Philox stream (seed, 64 * subtask + sample)),
+// rounded to 3 decimals: same seed => same text. A re-ask (attempt > 0) gets the minimal reward
+// (tracking + alive only) of the same sample.
+//
+// Evaluation (documented scoring rule over the statistics text of statistics.h, read back from
+// the prompt): for each agent not FAILED, L = mean episode length / max episode length,
+// S = success rate (0 when the env has no success test), E = sum of the means of the env metrics
+// whose name contains "error"; score = w L + S - E with w = 2 on the first subtask (stability)
+// and 1 after. Agents with mean episode length < max/10 (min_healthy_episode_length) are not
+// eligible unless no agent is. Highest score wins; ties go to the lower agent number.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/env.h"
+#include "curriculum/llm_client.h"
+#include "curriculum/parsers.h"
+#include "curriculum/statistics.h"
+
+namespace curricullm {
+
+struct BuiltinOptions {
+  uint64_t seed = 0;
+  int max_tasks = 5;
+};
+
+// One planned subtask: its text and goal ranges.
+struct BuiltinStage {
+  Subtask task;
+  GoalRanges goals;
+  double fraction = 1;     // share of the target ranges' half-widths
+  bool stability = false;  // the stability-first task
+};
+
+struct RewardVariation {
+  std::string name;
+  double tracking, stability, alive, effort;
+};
+
+std::vector<BuiltinStage> builtin_curriculum_plan(const EnvSpec& spec, int max_tasks);
+const std::vector<RewardVariation>& builtin_reward_variations();
+
+// The texts the designer answers with (exposed for tests and `curricullm prompt`).
+std::string builtin_curriculum_reply(const EnvSpec& spec, int max_tasks);
+// `subtask` and `sample` are 1-based; `minimal` is the re-ask variant.
+std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& options,
+                                    int subtask, int sample, bool minimal);
+// Scores the statistics (see the header comment) and answers "Decision: Agent k\nReason: ...".
+std::string builtin_evaluation_reply(const StatisticsReport& stats, int subtask);
+
+class BuiltinDesigner : public LlmClient {
+ public:
+  BuiltinDesigner(const EnvSpec& spec, BuiltinOptions options);
+  // Dispatches on request.tag.step; the evaluation step reads the statistics text from the last
+  // user message. Throws LlmError(kUnsupported) for an unknown step or missing statistics.
+  ChatResponse complete(const ChatRequest& request) override;
+  std::string backend() const override { return "builtin"; }
+  std::string label() const override { return "builtin designer (no LLM)"; }
+
+ private:
+  const EnvSpec& spec_;
+  BuiltinOptions options_;
+};
+
+}  // namespace curricullm

@@ -1,0 +1,507 @@
+#include "curriculum/run_dir.h"
+
+#include <unistd.h>
+
+#include <ctime>
+#include <filesystem>
+#include <regex>
+#include <stdexcept>
+
+#include "core/io.h"
+#include "curriculum/json_util.h"
+
+namespace curricullm {
+
+namespace fs = std::filesystem;
+using Pretty = rapidjson::PrettyWriter<rapidjson::StringBuffer>;
+
+namespace {
+
+std::string finish(rapidjson::StringBuffer& b) { return std::string(b.GetString(), b.GetSize()) + "\n"; }
+
+void key_int(Pretty& w, const char* k, int64_t v) {
+  w.Key(k);
+  w.Int64(v);
+}
+void key_double(Pretty& w, const char* k, double v) {
+  w.Key(k);
+  w.Double(v);
+}
+void key_bool(Pretty& w, const char* k, bool v) {
+  w.Key(k);
+  w.Bool(v);
+}
+
+void write_mean_std(Pretty& w, const MeanStd& m) {
+  w.StartArray();
+  w.Double(m.mean);
+  w.Double(m.std);
+  w.EndArray();
+}
+
+MeanStd read_mean_std(const rapidjson::Value& v, const std::string& where) {
+  if (!v.IsArray() || v.Size() != 2 || !v[0].IsNumber() || !v[1].IsNumber())
+    throw std::runtime_error(where + ": expected [mean, std]");
+  return {v[0].GetDouble(), v[1].GetDouble()};
+}
+
+const char* kStateNames[] = {"pending", "designed", "compiled", "trained", "evaluated", "failed"};
+
+CandidateState parse_state(const std::string& s, const std::string& where) {
+  for (int i = 0; i < 6; ++i)
+    if (s == kStateNames[i]) return static_cast<CandidateState>(i);
+  throw std::runtime_error(where + ": unknown candidate state '" + s + "'");
+}
+
+rapidjson::Document load(const std::string& path) {
+  rapidjson::Document d;
+  json_parse(d, read_file(path), path);
+  if (!d.IsObject()) throw std::runtime_error(path + ": not a JSON object");
+  return d;
+}
+
+}  // namespace
+
+const char* candidate_state_name(CandidateState s) { return kStateNames[static_cast<int>(s)]; }
+
+// ---------------------------------------------------------------------------------------------
+// config.json / progress.json
+// ---------------------------------------------------------------------------------------------
+
+std::string run_config_json(const RunConfig& c) {
+  rapidjson::StringBuffer b;
+  Pretty w(b);
+  w.StartObject();
+  json_key_string(w, "env", c.env);
+  json_key_string(w, "method", c.method);
+  json_key_string(w, "llm", c.llm);
+  json_key_string(w, "model", c.model);
+  key_double(w, "temperature", c.temperature);
+  json_key_string(w, "algo", c.algo);
+  key_int(w, "samples", c.samples);
+  key_int(w, "max_tasks", c.max_tasks);
+  key_int(w, "max_parse_tries", c.max_parse_tries);
+  key_int(w, "max_repair_rounds", c.max_repair_rounds);
+  key_int(w, "num_envs", c.num_envs);
+  key_int(w, "steps_per_subtask", c.steps_per_subtask);
+  key_int(w, "final_steps", c.final_steps);
+  key_int(w, "eval_episodes", c.eval_episodes);
+  key_int(w, "threads", c.threads);
+  w.Key("seed");
+  w.Uint64(c.seed);
+  json_key_string(w, "created", c.created);
+  w.EndObject();
+  return finish(b);
+}
+
+RunConfig parse_run_config(const std::string& json, const std::string& where) {
+  rapidjson::Document d;
+  json_parse(d, json, where);
+  if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
+  RunConfig c;
+  c.env = json_get_string(d, "env", where, "");
+  if (c.env.empty()) throw std::runtime_error(where + ": missing \"env\"");
+  c.method = json_get_string(d, "method", where, c.method);
+  c.llm = json_get_string(d, "llm", where, c.llm);
+  c.model = json_get_string(d, "model", where, c.model);
+  c.temperature = json_get_double(d, "temperature", where, c.temperature);
+  c.algo = json_get_string(d, "algo", where, c.algo);
+  c.samples = static_cast<int>(json_get_int(d, "samples", where, c.samples));
+  c.max_tasks = static_cast<int>(json_get_int(d, "max_tasks", where, c.max_tasks));
+  c.max_parse_tries = static_cast<int>(json_get_int(d, "max_parse_tries", where, c.max_parse_tries));
+  c.max_repair_rounds =
+      static_cast<int>(json_get_int(d, "max_repair_rounds", where, c.max_repair_rounds));
+  c.num_envs = static_cast<int>(json_get_int(d, "num_envs", where, c.num_envs));
+  c.steps_per_subtask = json_get_int(d, "steps_per_subtask", where, c.steps_per_subtask);
+  c.final_steps = json_get_int(d, "final_steps", where, c.final_steps);
+  c.eval_episodes = static_cast<int>(json_get_int(d, "eval_episodes", where, c.eval_episodes));
+  c.threads = static_cast<int>(json_get_int(d, "threads", where, c.threads));
+  if (auto it = d.FindMember("seed"); it != d.MemberEnd()) {
+    if (!it->value.IsUint64()) throw std::runtime_error(where + ": \"seed\" is not an unsigned integer");
+    c.seed = it->value.GetUint64();
+  }
+  c.created = json_get_string(d, "created", where, "");
+  return c;
+}
+
+std::string default_run_name(const RunConfig& c, int64_t unix_seconds) {
+  std::time_t t = static_cast<std::time_t>(unix_seconds);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char stamp[32];
+  std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
+  return c.env + "__" + c.method + "__" + std::to_string(c.seed) + "__" + stamp;
+}
+
+int RunProgress::next_subtask() const {
+  for (size_t i = 0; i < subtasks.size(); ++i)
+    if (subtasks[i].chosen == 0) return static_cast<int>(i) + 1;
+  return static_cast<int>(subtasks.size()) + 1;
+}
+
+std::string run_progress_json(const RunProgress& p) {
+  rapidjson::StringBuffer b;
+  Pretty w(b);
+  w.StartObject();
+  key_int(w, "version", 1);
+  key_bool(w, "curriculum_done", p.curriculum_done);
+  w.Key("subtasks");
+  w.StartArray();
+  for (size_t n = 0; n < p.subtasks.size(); ++n) {
+    w.StartObject();
+    key_int(w, "subtask", static_cast<int64_t>(n) + 1);
+    key_int(w, "chosen", p.subtasks[n].chosen);
+    w.Key("candidates");
+    w.StartArray();
+    for (const CandidateProgress& c : p.subtasks[n].candidates) {
+      w.StartObject();
+      json_key_string(w, "state", candidate_state_name(c.state));
+      if (!c.reason.empty()) json_key_string(w, "reason", c.reason);
+      w.EndObject();
+    }
+    w.EndArray();
+    w.EndObject();
+  }
+  w.EndArray();
+  key_bool(w, "final_done", p.final_done);
+  w.EndObject();
+  return finish(b);
+}
+
+RunProgress parse_run_progress(const std::string& json, const std::string& where) {
+  rapidjson::Document d;
+  json_parse(d, json, where);
+  if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
+  if (json_get_int(d, "version", where, 0) != 1)
+    throw std::runtime_error(where + ": unsupported progress version");
+  RunProgress p;
+  p.curriculum_done = json_get_bool(d, "curriculum_done", where, false);
+  p.final_done = json_get_bool(d, "final_done", where, false);
+  const rapidjson::Value& subtasks = json_require(d, "subtasks", where);
+  if (!subtasks.IsArray()) throw std::runtime_error(where + ": \"subtasks\" is not an array");
+  for (const rapidjson::Value& s : subtasks.GetArray()) {
+    SubtaskProgress sp;
+    sp.chosen = static_cast<int>(json_get_int(s, "chosen", where, 0));
+    const rapidjson::Value& cands = json_require(s, "candidates", where);
+    if (!cands.IsArray()) throw std::runtime_error(where + ": \"candidates\" is not an array");
+    for (const rapidjson::Value& c : cands.GetArray())
+      sp.candidates.push_back({parse_state(json_get_string(c, "state", where, "pending"), where),
+                               json_get_string(c, "reason", where, "")});
+    p.subtasks.push_back(std::move(sp));
+  }
+  return p;
+}
+
+// ---------------------------------------------------------------------------------------------
+// RunDir
+// ---------------------------------------------------------------------------------------------
+
+RunDir::RunDir(std::string root, RunConfig config, RunProgress progress)
+    : root_(std::move(root)), config_(std::move(config)), progress_(std::move(progress)) {}
+
+RunDir::RunDir(RunDir&& o) noexcept
+    : root_(std::move(o.root_)), config_(std::move(o.config_)), progress_(std::move(o.progress_)) {}
+
+RunDir RunDir::create(const std::string& root, const RunConfig& config) {
+  std::error_code ec;
+  if (fs::exists(root, ec) && !(fs::is_directory(root, ec) && fs::is_empty(root, ec)))
+    throw std::runtime_error("run directory " + root +
+                             " already exists and is not empty (use --resume " + root +
+                             " to continue it)");
+  make_directories(root);
+  RunDir dir(root, config, RunProgress{});
+  write_file_atomic(root + "/config.json", run_config_json(config));
+  std::lock_guard<std::mutex> lock(dir.mutex_);
+  dir.save_progress_locked();
+  return dir;
+}
+
+RunDir RunDir::open(const std::string& root) {
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) throw std::runtime_error("cannot resume " + root + ": not a directory");
+  std::string config_path = root + "/config.json", progress_path = root + "/progress.json";
+  RunConfig config = parse_run_config(read_file(config_path), config_path);
+  RunProgress progress = parse_run_progress(read_file(progress_path), progress_path);
+  // Temp files of a writer killed between write and rename: never complete, safe to remove.
+  static const std::regex stale(R"(.*\.tmp\.\d+$)");
+  for (auto it = fs::recursive_directory_iterator(root, ec); !ec && it != fs::end(it);
+       it.increment(ec))
+    if (it->is_regular_file(ec) && std::regex_match(it->path().filename().string(), stale))
+      fs::remove(it->path(), ec);
+  return RunDir(root, std::move(config), std::move(progress));
+}
+
+RunProgress RunDir::progress() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return progress_;
+}
+
+std::string RunDir::subtask_dir(int n) const { return root_ + "/subtask_" + std::to_string(n); }
+
+std::string RunDir::candidate_dir(int n, int k) const {
+  return subtask_dir(n) + "/candidate_" + std::to_string(k);
+}
+
+std::string RunDir::candidate_file(int n, int k, const std::string& name) const {
+  return candidate_dir(n, k) + "/" + name;
+}
+
+void RunDir::save_progress_locked() {
+  write_file_atomic(root_ + "/progress.json", run_progress_json(progress_));
+}
+
+CandidateProgress& RunDir::candidate_locked(int n, int k) {
+  if (n < 1 || n > static_cast<int>(progress_.subtasks.size()))
+    throw std::out_of_range(root_ + ": no subtask " + std::to_string(n));
+  auto& cands = progress_.subtasks[n - 1].candidates;
+  if (k < 1 || k > static_cast<int>(cands.size()))
+    throw std::out_of_range(root_ + ": subtask " + std::to_string(n) + " has no candidate " +
+                            std::to_string(k));
+  return cands[k - 1];
+}
+
+void RunDir::write_curriculum(const std::vector<Subtask>& subtasks) {
+  rapidjson::StringBuffer b;
+  Pretty w(b);
+  w.StartObject();
+  w.Key("subtasks");
+  w.StartArray();
+  for (size_t i = 0; i < subtasks.size(); ++i) {
+    w.StartObject();
+    key_int(w, "subtask", static_cast<int64_t>(i) + 1);
+    json_key_string(w, "name", subtasks[i].name);
+    json_key_string(w, "description", subtasks[i].description);
+    json_key_string(w, "reason", subtasks[i].reason);
+    key_bool(w, "is_target", subtasks[i].is_target);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+  write_file_atomic(root_ + "/curriculum.json", finish(b));
+  std::lock_guard<std::mutex> lock(mutex_);
+  progress_.curriculum_done = true;
+  progress_.subtasks.assign(subtasks.size(), SubtaskProgress{});
+  for (SubtaskProgress& s : progress_.subtasks)
+    s.candidates.assign(std::max(1, config_.samples), CandidateProgress{});
+  save_progress_locked();
+}
+
+std::vector<Subtask> RunDir::read_curriculum() const {
+  std::string path = root_ + "/curriculum.json";
+  rapidjson::Document d = load(path);
+  const rapidjson::Value& list = json_require(d, "subtasks", path);
+  if (!list.IsArray()) throw std::runtime_error(path + ": \"subtasks\" is not an array");
+  std::vector<Subtask> out;
+  for (const rapidjson::Value& s : list.GetArray())
+    out.push_back({json_get_string(s, "name", path, ""), json_get_string(s, "description", path, ""),
+                   json_get_string(s, "reason", path, ""), json_get_bool(s, "is_target", path, false)});
+  return out;
+}
+
+void RunDir::write_candidate_design(int n, const CandidateDesign& design, const EnvSpec& spec,
+                                    bool compiled) {
+  const int k = design.sample;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    candidate_locked(n, k);  // validates n, k before anything is written
+  }
+  if (design.ok || !design.code.reward_source.empty()) {
+    write_file_atomic(candidate_file(n, k, "reward.cpp"), design.code.reward_source);
+    rapidjson::StringBuffer b;
+    Pretty w(b);
+    w.StartObject();
+    w.Key("goals");
+    w.StartArray();
+    GoalRanges goals = design.code.goals.lo.empty() ? spec.target_ranges() : design.code.goals;
+    for (size_t g = 0; g < spec.goal_space.size(); ++g) {
+      w.StartObject();
+      json_key_string(w, "name", spec.goal_space[g].name);
+      key_double(w, "lo", goals.lo[g]);
+      key_double(w, "hi", goals.hi[g]);
+      key_bool(w, "given", g < design.code.goal_given.size() && design.code.goal_given[g]);
+      w.EndObject();
+    }
+    w.EndArray();
+    w.EndObject();
+    write_file_atomic(candidate_file(n, k, "goal.json"), finish(b));
+  }
+  std::string log = design.diagnostics;
+  if (!design.ok) log += (log.empty() ? "" : "\n") + std::string("FAILED: ") + design.failure + "\n";
+  if (!log.empty() || design.ok) write_compile_log(n, k, log);
+  std::lock_guard<std::mutex> lock(mutex_);
+  CandidateProgress& c = candidate_locked(n, k);
+  c.state = design.ok ? (compiled ? CandidateState::kCompiled : CandidateState::kDesigned)
+                      : CandidateState::kFailed;
+  c.reason = design.ok ? "" : design.failure;
+  save_progress_locked();
+}
+
+TaskCode RunDir::read_candidate_task_code(int n, int k, const EnvSpec& spec) const {
+  TaskCode code;
+  code.reward_source = read_file(candidate_file(n, k, "reward.cpp"));
+  std::string path = candidate_file(n, k, "goal.json");
+  rapidjson::Document d = load(path);
+  const rapidjson::Value& goals = json_require(d, "goals", path);
+  if (!goals.IsArray()) throw std::runtime_error(path + ": \"goals\" is not an array");
+  std::string body;
+  code.goal_given.assign(spec.goal_space.size(), false);
+  std::vector<bool> given;
+  for (const rapidjson::Value& g : goals.GetArray()) {
+    body += json_get_string(g, "name", path, "") + ": [" +
+            format_number(static_cast<float>(json_get_double(g, "lo", path, 0))) + ", " +
+            format_number(static_cast<float>(json_get_double(g, "hi", path, 0))) + "]\n";
+    given.push_back(json_get_bool(g, "given", path, true));
+  }
+  ParseResult<TaskCode> parsed = parse_goal_lines(body, spec);
+  if (!parsed.ok()) throw std::runtime_error(path + ": " + parsed.error);
+  code.goals = parsed.value->goals;
+  for (size_t g = 0; g < given.size() && g < code.goal_given.size(); ++g) code.goal_given[g] = given[g];
+  return code;
+}
+
+void RunDir::write_compile_log(int n, int k, const std::string& text) {
+  write_file_atomic(candidate_file(n, k, "compile.log"), text);
+}
+
+void RunDir::write_candidate_stats(int n, int k, const CandidateStatistics& s) {
+  rapidjson::StringBuffer b;
+  Pretty w(b);
+  w.StartObject();
+  key_int(w, "agent", s.agent);
+  key_bool(w, "failed", s.failed);
+  if (s.failed) json_key_string(w, "failure", s.failure);
+  key_int(w, "episodes", s.episodes);
+  w.Key("episode_length");
+  write_mean_std(w, s.episode_length);
+  w.Key("terminations");
+  w.StartObject();
+  for (const auto& [cause, f] : s.terminations) key_double(w, cause.c_str(), f);
+  w.EndObject();
+  key_bool(w, "has_success", s.has_success);
+  key_double(w, "success_rate", s.success_rate);
+  w.Key("metrics");
+  w.StartObject();
+  for (const auto& [name, m] : s.metrics) {
+    w.Key(name.c_str());
+    write_mean_std(w, m);
+  }
+  w.EndObject();
+  w.Key("variables");
+  w.StartObject();
+  for (const VariableStatistics& v : s.variables) {
+    w.Key(v.name.c_str());
+    w.StartArray();
+    for (const MeanStd& m : v.components) write_mean_std(w, m);
+    w.EndArray();
+  }
+  w.EndObject();
+  w.EndObject();
+  write_file_atomic(candidate_file(n, k, "stats.json"), finish(b));
+  std::lock_guard<std::mutex> lock(mutex_);
+  CandidateProgress& c = candidate_locked(n, k);
+  if (s.failed) {
+    c.state = CandidateState::kFailed;
+    c.reason = s.failure;
+  } else {
+    c.state = CandidateState::kEvaluated;
+  }
+  save_progress_locked();
+}
+
+CandidateStatistics RunDir::read_candidate_stats(int n, int k) const {
+  std::string path = candidate_file(n, k, "stats.json");
+  rapidjson::Document d = load(path);
+  CandidateStatistics s;
+  s.agent = static_cast<int>(json_get_int(d, "agent", path, k));
+  s.failed = json_get_bool(d, "failed", path, false);
+  s.failure = json_get_string(d, "failure", path, "");
+  s.episodes = static_cast<int>(json_get_int(d, "episodes", path, 0));
+  s.episode_length = read_mean_std(json_require(d, "episode_length", path), path);
+  if (auto it = d.FindMember("terminations"); it != d.MemberEnd() && it->value.IsObject())
+    for (const auto& m : it->value.GetObject()) {
+      if (!m.value.IsNumber()) throw std::runtime_error(path + ": termination fraction is not a number");
+      s.terminations.emplace_back(m.name.GetString(), m.value.GetDouble());
+    }
+  s.has_success = json_get_bool(d, "has_success", path, false);
+  s.success_rate = json_get_double(d, "success_rate", path, 0);
+  if (auto it = d.FindMember("metrics"); it != d.MemberEnd() && it->value.IsObject())
+    for (const auto& m : it->value.GetObject())
+      s.metrics.emplace_back(m.name.GetString(), read_mean_std(m.value, path));
+  if (auto it = d.FindMember("variables"); it != d.MemberEnd() && it->value.IsObject())
+    for (const auto& m : it->value.GetObject()) {
+      VariableStatistics v;
+      v.name = m.name.GetString();
+      if (!m.value.IsArray()) throw std::runtime_error(path + ": variable " + v.name + " is not an array");
+      for (const rapidjson::Value& c : m.value.GetArray()) v.components.push_back(read_mean_std(c, path));
+      s.variables.push_back(std::move(v));
+    }
+  return s;
+}
+
+void RunDir::set_candidate_state(int n, int k, CandidateState state, const std::string& reason) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  CandidateProgress& c = candidate_locked(n, k);
+  c.state = state;
+  c.reason = reason;
+  save_progress_locked();
+}
+
+void RunDir::write_decision(int n, const Decision& decision) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    candidate_locked(n, decision.agent);
+  }
+  rapidjson::StringBuffer b;
+  Pretty w(b);
+  w.StartObject();
+  key_int(w, "subtask", n);
+  key_int(w, "agent", decision.agent);
+  json_key_string(w, "reason", decision.reason);
+  w.EndObject();
+  write_file_atomic(subtask_dir(n) + "/decision.json", finish(b));
+  std::lock_guard<std::mutex> lock(mutex_);
+  progress_.subtasks[n - 1].chosen = decision.agent;
+  save_progress_locked();
+}
+
+Decision RunDir::read_decision(int n) const {
+  std::string path = subtask_dir(n) + "/decision.json";
+  rapidjson::Document d = load(path);
+  Decision out;
+  out.agent = static_cast<int>(json_get_int(d, "agent", path, 0));
+  out.reason = json_get_string(d, "reason", path, "");
+  if (out.agent < 1) throw std::runtime_error(path + ": missing or invalid \"agent\"");
+  return out;
+}
+
+std::vector<ChosenTask> RunDir::history(int n, const EnvSpec& spec) const {
+  std::vector<Subtask> curriculum = read_curriculum();
+  std::vector<ChosenTask> out;
+  for (int i = 1; i < n && i <= static_cast<int>(curriculum.size()); ++i) {
+    Decision d = read_decision(i);
+    TaskCode code = read_candidate_task_code(i, d.agent, spec);
+    out.push_back({curriculum[i - 1], code.reward_source, format_goal_block(spec, code.goals)});
+  }
+  return out;
+}
+
+void RunDir::write_metrics(const std::string& json) {
+  write_file_atomic(metrics_path(), json);
+  std::lock_guard<std::mutex> lock(mutex_);
+  progress_.final_done = true;
+  save_progress_locked();
+}
+
+void RunDir::update_latest(const std::string& checkpoint) {
+  std::error_code ec;
+  fs::path target = fs::path(checkpoint).lexically_relative(fs::path(root_));
+  if (target.empty()) target = checkpoint;
+  std::string link = root_ + "/latest", tmp = link + ".tmp." + std::to_string(::getpid());
+  fs::remove(tmp, ec);
+  fs::create_symlink(target, tmp, ec);
+  if (ec) throw std::runtime_error("cannot create symlink " + tmp + ": " + ec.message());
+  fs::rename(tmp, link, ec);
+  if (ec) throw std::runtime_error("cannot rename onto " + link + ": " + ec.message());
+}
+
+}  // namespace curricullm

@@ -1,0 +1,152 @@
+// The run directory (layout of DESIGN.md) and its progress file, which is what `--resume DIR`
+// reads to continue after an interruption at any point (kill -9 included).
+//
+//   DIR/config.json            RunConfig (resolved configuration)
+//   DIR/progress.json          RunProgress: what is complete (written last, see below)
+//   DIR/transcript.jsonl       every LLM exchange (RecordingClient appends; durable per line)
+//   DIR/curriculum.json        the parsed subtasks
+//   DIR/subtask_<n>/candidate_<k>/reward.cpp   goal.json   compile.log   (design)
+//                                 train.csv    policy.ckpt                (phase 2: learner)
+//                                 stats.json                              (evaluation rollouts)
+//   DIR/subtask_<n>/decision.json  the chosen candidate and the evaluator's reason
+//   DIR/metrics.json           final metrics (phase 2)
+//   DIR/latest -> subtask_<n>/candidate_<k>/policy.ckpt   the newest completed checkpoint
+// n and k are 1-based (Task n, Agent k).
+//
+// Every file is written atomically (core/io.h: temp file + fsync + rename). Ordering rule: a
+// step's files are written first and progress.json is updated after them, so whatever
+// progress.json says is complete is complete on disk; a step in flight when the run died is not
+// marked and is redone. Stale temp files ("*.tmp.<pid>") of a killed writer are removed by open().
+// RunDir is thread-safe: candidates of one subtask may report from different threads.
+#pragma once
+
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/env.h"
+#include "curriculum/parsers.h"
+#include "curriculum/prompts.h"
+#include "curriculum/repair.h"
+#include "curriculum/statistics.h"
+
+namespace curricullm {
+
+struct RunConfig {
+  std::string env;
+  std::string method = "curricullm";  // curricullm | zeroshot | human | sac | her
+  std::string llm = "builtin";        // builtin | openai | replay:PATH
+  std::string model = "gpt-4-turbo";
+  double temperature = 1.0;
+  std::string algo = "ppo";
+  int samples = 3;  // K task codes per subtask
+  int max_tasks = 5;
+  int max_parse_tries = 5;
+  int max_repair_rounds = 3;
+  int num_envs = 0;  // per candidate group
+  int64_t steps_per_subtask = 0;
+  int64_t final_steps = 0;
+  int eval_episodes = 0;
+  int threads = 0;
+  uint64_t seed = 0;
+  std::string created;  // UTC time the run was created, ISO 8601
+};
+
+std::string run_config_json(const RunConfig& config);
+RunConfig parse_run_config(const std::string& json, const std::string& where);
+// "<env>__<method>__<seed>__<YYYYmmdd-HHMMSS>" (UTC) for `runs/`.
+std::string default_run_name(const RunConfig& config, int64_t unix_seconds);
+
+enum class CandidateState {
+  kPending,    // nothing on disk yet
+  kDesigned,   // reward.cpp + goal.json written (parsed, not yet checked)
+  kCompiled,   // passed the JIT compile + probe (compile.log written)
+  kTrained,    // train.csv + policy.ckpt written
+  kEvaluated,  // stats.json written
+  kFailed,     // never compiled or trained; `reason` says why; never selectable
+};
+const char* candidate_state_name(CandidateState s);
+
+struct CandidateProgress {
+  CandidateState state = CandidateState::kPending;
+  std::string reason;  // for kFailed
+};
+
+struct SubtaskProgress {
+  std::vector<CandidateProgress> candidates;  // K entries
+  int chosen = 0;                             // decision's agent (1-based); 0 = not decided
+};
+
+struct RunProgress {
+  bool curriculum_done = false;
+  std::vector<SubtaskProgress> subtasks;  // one per curriculum subtask
+  bool final_done = false;                // the loop finished (metrics.json written)
+  // 1-based index of the first subtask without a decision; subtasks.size() + 1 when all have.
+  int next_subtask() const;
+};
+
+std::string run_progress_json(const RunProgress& p);
+RunProgress parse_run_progress(const std::string& json, const std::string& where);
+
+class RunDir {
+ public:
+  // Creates `root` (which must not exist or must be empty), writes config.json and an empty
+  // progress.json. Throws std::runtime_error naming the directory otherwise.
+  static RunDir create(const std::string& root, const RunConfig& config);
+  // Opens an existing run for --resume. Throws std::runtime_error naming the missing or invalid
+  // file.
+  static RunDir open(const std::string& root);
+
+  RunDir(RunDir&& other) noexcept;
+
+  const std::string& root() const { return root_; }
+  const RunConfig& config() const { return config_; }
+  RunProgress progress() const;
+
+  std::string transcript_path() const { return root_ + "/transcript.jsonl"; }
+  std::string metrics_path() const { return root_ + "/metrics.json"; }
+  std::string subtask_dir(int n) const;
+  std::string candidate_dir(int n, int k) const;
+  // e.g. candidate_file(2, 1, "train.csv"), candidate_file(2, 1, "policy.ckpt")
+  std::string candidate_file(int n, int k, const std::string& name) const;
+
+  // curriculum.json; sets up K pending candidates per subtask in progress.json.
+  void write_curriculum(const std::vector<Subtask>& subtasks);
+  std::vector<Subtask> read_curriculum() const;
+
+  // reward.cpp + goal.json (+ compile.log with the diagnostics / failure), then the state:
+  // kDesigned (or kCompiled when `compiled`) for an ok design, kFailed with design.failure else.
+  void write_candidate_design(int n, const CandidateDesign& design, const EnvSpec& spec,
+                              bool compiled);
+  // reward.cpp + goal.json read back against `spec` (throws naming the file when invalid).
+  TaskCode read_candidate_task_code(int n, int k, const EnvSpec& spec) const;
+  void write_compile_log(int n, int k, const std::string& text);
+  void write_candidate_stats(int n, int k, const CandidateStatistics& stats);  // -> kEvaluated
+  CandidateStatistics read_candidate_stats(int n, int k) const;
+  void set_candidate_state(int n, int k, CandidateState state, const std::string& reason = "");
+
+  // decision.json, then progress chosen = decision.agent.
+  void write_decision(int n, const Decision& decision);
+  Decision read_decision(int n) const;
+
+  // The chosen tasks of subtasks 1 .. n-1 as prompts need them (history), from the files.
+  std::vector<ChosenTask> history(int n, const EnvSpec& spec) const;
+
+  // metrics.json, then progress final_done.
+  void write_metrics(const std::string& json);
+  // Points DIR/latest at `checkpoint` (a path inside the run, made relative), atomically.
+  void update_latest(const std::string& checkpoint);
+
+ private:
+  RunDir(std::string root, RunConfig config, RunProgress progress);
+  void save_progress_locked();
+  CandidateProgress& candidate_locked(int n, int k);
+
+  std::string root_;
+  RunConfig config_;
+  RunProgress progress_;
+  mutable std::mutex mutex_;
+};
+
+}  // namespace curricullm
