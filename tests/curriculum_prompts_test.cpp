@@ -1,0 +1,174 @@
+// The three prompts: every schema variable exactly as named, the goal space with its bounds, the
+// State struct and the reward API, the history; the templates are fully filled.
+#include <gtest/gtest.h>
+
+#include "curriculum/prompts.h"
+#include "curriculum/text_util.h"
+#include "kernels/codegen.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+namespace {
+
+StatisticsReport two_agents(const EnvSpec& spec) {
+  std::vector<CandidateStatistics> agents;
+  for (int k = 1; k <= 2; ++k) {
+    CandidateStatistics c;
+    c.agent = k;
+    c.episodes = 4;
+    c.episode_length = {500.0 * k, 10};
+    c.terminations = {{"timeout", 0.5}};
+    for (const Variable& v : spec.schema.variables())
+      c.variables.push_back({v.name, std::vector<MeanStd>(v.width, MeanStd{0.25, 0.5})});
+    agents.push_back(c);
+  }
+  agents.push_back(failed_candidate(3, "did not compile"));
+  return make_report(spec, 4, agents);
+}
+
+std::vector<ChosenTask> history() {
+  return {{{"Stand", "Keep upright.", "Stability first.", false},
+           "float reward_curriculum(const State& s) {\n  return 1.0f;\n}\n",
+           "lin_vel_x: [0, 0]\n"},
+          {{"Walk", "Walk slowly.", "Then move.", false},
+           "float reward_curriculum(const State& s) {\n  return 2.0f;\n}",
+           "lin_vel_x: [-0.5, 0.5]"}};
+}
+
+void expect_contains(const std::string& text, const std::string& what, const std::string& where) {
+  EXPECT_NE(text.find(what), std::string::npos) << "'" << what << "' missing in " << where;
+}
+
+TEST(Prompts, EveryPromptNamesEverySchemaVariableOfEveryEnv) {
+  for (const std::string& name : env_names()) {
+    const EnvSpec& spec = find_env_spec(name);
+    Subtask current{"Walk fast", "Track the full range.", "Last.", true};
+    std::vector<std::pair<std::string, Prompt>> prompts = {
+        {"curriculum", curriculum_prompt(spec)},
+        {"taskcode", taskcode_prompt(spec, current, 3, history())},
+        {"evaluation", evaluation_prompt(spec, current, 3, history(), two_agents(spec))}};
+    for (const auto& [step, p] : prompts) {
+      std::string all = p.system + p.user;
+      std::string where = name + " " + step;
+      EXPECT_EQ(all.find("{{"), std::string::npos) << where;
+      for (const Variable& v : spec.schema.variables()) {
+        expect_contains(p.user, v.name, where);
+        if (step != "taskcode") expect_contains(p.user, v.description, where);
+      }
+      for (const GoalDimension& g : spec.goal_space) expect_contains(all, g.name, where);
+      expect_contains(p.user, spec.robot_description, where);
+      expect_contains(p.user, spec.target_task, where);
+    }
+  }
+}
+
+TEST(Prompts, CurriculumPromptHasTheStructureOfTheMethod) {
+  const EnvSpec& spec = find_env_spec("ant");
+  Prompt p = curriculum_prompt(spec, 4);
+  expect_contains(p.system, "never more than 4", "system");
+  expect_contains(p.system, "Task 1\nName: <short name>\nDescription:", "format");
+  expect_contains(p.system, "Name: Original task", "format");
+  expect_contains(p.system, "stability first", "tips");
+  expect_contains(p.user, spec.initial_state, "user");
+  expect_contains(p.user, goal_space_text(spec), "user");
+  expect_contains(p.user,
+                  "- lin_vel_x: commanded forward velocity (torso frame); target range [-1, 1] m/s; "
+                  "allowed bounds [-1, 1] m/s",
+                  "goal space");
+  expect_contains(p.user,
+                  "- joint_vel (8 values) [rad/s]: joint angular velocities, same order as "
+                  "joint_pos; normalised: raw value x 0.1",
+                  "variables");
+  expect_contains(p.user, "- is_alive (scalar): ", "variables");
+}
+
+TEST(Prompts, TaskCodePromptHasStateApiHistoryAndCurrentTask) {
+  const EnvSpec& spec = find_env_spec("ant");
+  Subtask current{"Walk fast", "Track the full range.", "Last.", true};
+  Prompt p = taskcode_prompt(spec, current, 3, history());
+  expect_contains(p.user, "```cpp\n" + state_struct_source(spec.schema) + "```", "state");
+  for (const std::string& f : reward_api_functions()) expect_contains(p.user, f + "(", "api");
+  EXPECT_EQ(reward_api_functions().size(), 22u);
+  expect_contains(p.user, "float clampf(float x, float lo, float hi)", "api");
+  expect_contains(p.user, "float distance(const float (&a)[N], const float (&b)[N])", "api");
+  EXPECT_EQ(p.user.find("tanh_impl"), std::string::npos);  // implementation detail hidden
+  expect_contains(p.user, "e.g. sum_sq(s.joint_pos) or norm(s.command)", "api example");
+  // The chain of task code: every previous task with its chosen code and goal block.
+  expect_contains(p.user,
+                  "Previous task 1 (already learned):\nName: Stand\nDescription: Keep upright.\n"
+                  "Reason: Stability first.\nChosen reward code:\n```cpp\nfloat "
+                  "reward_curriculum(const State& s) {\n  return 1.0f;\n}\n```\nChosen "
+                  "command/goal ranges:\n```goal\nlin_vel_x: [0, 0]\n```",
+                  "history 1");
+  expect_contains(p.user, "  return 2.0f;\n}\n```", "history 2 (newline added)");
+  expect_contains(p.user, "lin_vel_x: [-0.5, 0.5]\n```", "history 2 goal");
+  expect_contains(p.user,
+                  "Current task (task 3 of the curriculum):\nName: Walk fast\nDescription: Track "
+                  "the full range.\nReason: Last.",
+                  "current");
+  expect_contains(p.system,
+                  "```goal\nlin_vel_x: [-1, 1]\nlin_vel_y: [-1, 1]\nang_vel_z: [-1, 1]\n```",
+                  "goal example");
+  expect_contains(p.system, "for (int i = 0; i < 8; ++i)", "sandbox rules");
+  // Empty history: no "Previous task" section.
+  Prompt first = taskcode_prompt(spec, current, 1, {});
+  EXPECT_EQ(first.user.find("Previous task"), std::string::npos);
+}
+
+TEST(Prompts, EvaluationPromptListsPreviousTasksAndTheStatistics) {
+  const EnvSpec& spec = find_env_spec("ant");
+  Subtask current{"Walk fast", "Track the full range.", "Last.", true};
+  StatisticsReport stats = two_agents(spec);
+  Prompt p = evaluation_prompt(spec, current, 3, history(), stats);
+  expect_contains(p.user, format_statistics(stats), "statistics");
+  expect_contains(p.user, "Previous task 1:\nName: Stand\nDescription: Keep upright.", "previous");
+  expect_contains(p.user, "Previous task 2:\nName: Walk", "previous");
+  EXPECT_EQ(p.user.find("return 1.0f"), std::string::npos);  // no code in the evaluation prompt
+  expect_contains(p.system, "3 agents were trained", "agents");
+  expect_contains(p.system, "below\n    100 steps (5 s)", "healthy rule");
+  expect_contains(p.system, "Decision: Agent <number>\nReason:", "format");
+  expect_contains(p.user, "(k from 1 to\n3)", "range");
+  expect_contains(p.user, "Agent 3: FAILED (did not compile). Do not choose this agent.", "failed");
+}
+
+TEST(Prompts, RequestsAndRepairMessages) {
+  Prompt p{"sys", "usr"};
+  ChatRequest r = make_request(p, "gpt-4-turbo", 0.7, 3, {"taskcode", 2, 0, 0});
+  ASSERT_EQ(r.messages.size(), 2u);
+  EXPECT_EQ(r.messages[0].role, "system");
+  EXPECT_EQ(r.messages[1].content, "usr");
+  EXPECT_EQ(r.n, 3);
+  EXPECT_EQ(r.tag.subtask, 2);
+  EXPECT_EQ(parse_repair_message("no ```goal block found"),
+            "Your reply could not be used: no ```goal block found\nReply again with the complete "
+            "answer in the required format.\n");
+  EXPECT_EQ(code_repair_message("reward.cpp:3:5: error: use of undeclared identifier 'x'\n"),
+            "The reward code of your reply was rejected:\nreward.cpp:3:5: error: use of "
+            "undeclared identifier 'x'\nFix the code and reply again with the complete ```cpp "
+            "block and the ```goal block.\n");
+}
+
+TEST(Prompts, TemplatesAreAllPresentAndFillTemplateIsStrict) {
+  std::vector<std::string> names = prompt_template_names();
+  for (const char* n : {"curriculum_system", "curriculum_user", "taskcode_system", "taskcode_user",
+                        "taskcode_history", "evaluation_system", "evaluation_user",
+                        "evaluation_previous", "parse_repair", "code_repair"})
+    EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
+  EXPECT_THROW(prompt_template("nope"), std::out_of_range);
+  EXPECT_EQ(fill_template("t", "a {{x}} b {{x}}", {{"x", "1"}}), "a 1 b 1");
+  try {
+    fill_template("t", "a {{x}} {{y}}", {{"x", "1"}});
+    FAIL();
+  } catch (const std::logic_error& e) {
+    EXPECT_STREQ(e.what(), "prompt template t: no value for {{y}}");
+  }
+  try {
+    fill_template("t", "a {{x}}", {{"x", "1"}, {"z", "2"}});
+    FAIL();
+  } catch (const std::logic_error& e) {
+    EXPECT_STREQ(e.what(), "prompt template t: {{z}} is never used");
+  }
+}
+
+}  // namespace
+}  // namespace curricullm
