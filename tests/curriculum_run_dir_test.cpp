@@ -1,0 +1,200 @@
+// The run directory: layout, atomic files, the progress file resume reads, the history rebuilt
+// from disk, and what an interrupted run leaves behind.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "core/io.h"
+#include "curriculum/builtin_designer.h"
+#include "curriculum/run_dir.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string fresh(const std::string& name) {
+  std::string d = ::testing::TempDir() + "curricullm_rundir_" + name;
+  fs::remove_all(d);
+  return d;
+}
+
+RunConfig config() {
+  RunConfig c;
+  c.env = "ant";
+  c.llm = "replay:data/transcripts/ant.jsonl";
+  c.samples = 3;
+  c.num_envs = 256;
+  c.steps_per_subtask = 100000;
+  c.seed = 18446744073709551615ull;
+  c.created = "2025-01-02T03:04:05Z";
+  return c;
+}
+
+CandidateDesign design(const EnvSpec& spec, int subtask, int sample) {
+  CandidateDesign d;
+  d.sample = sample;
+  auto code = parse_task_code(builtin_task_code_reply(spec, {0, 5}, subtask, sample, false), spec);
+  d.code = *code.value;
+  d.ok = true;
+  return d;
+}
+
+TEST(RunConfig, JsonRoundTripAndDefaultName) {
+  RunConfig c = config();
+  RunConfig back = parse_run_config(run_config_json(c), "config.json");
+  EXPECT_EQ(run_config_json(back), run_config_json(c));
+  EXPECT_EQ(back.seed, c.seed);
+  EXPECT_EQ(back.llm, c.llm);
+  EXPECT_EQ(default_run_name(c, 1700000000), "ant__curricullm__18446744073709551615__20231114-221320");
+  try {
+    parse_run_config("{\"method\": \"human\"}", "x/config.json");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "x/config.json: missing \"env\"");
+  }
+}
+
+TEST(RunDir, LayoutAndProgressOfACompleteSubtask) {
+  const EnvSpec& spec = find_env_spec("ant");
+  std::string root = fresh("layout");
+  RunDir dir = RunDir::create(root, config());
+  EXPECT_TRUE(file_exists(root + "/config.json"));
+  EXPECT_TRUE(file_exists(root + "/progress.json"));
+  EXPECT_EQ(dir.transcript_path(), root + "/transcript.jsonl");
+  EXPECT_EQ(dir.candidate_file(2, 3, "policy.ckpt"), root + "/subtask_2/candidate_3/policy.ckpt");
+  EXPECT_FALSE(dir.progress().curriculum_done);
+  EXPECT_EQ(dir.progress().next_subtask(), 1);
+
+  auto curriculum = parse_curriculum(builtin_curriculum_reply(spec, 5));
+  dir.write_curriculum(*curriculum.value);
+  RunProgress p = dir.progress();
+  EXPECT_TRUE(p.curriculum_done);
+  ASSERT_EQ(p.subtasks.size(), 4u);
+  ASSERT_EQ(p.subtasks[0].candidates.size(), 3u);
+  EXPECT_EQ(dir.read_curriculum()[3].name, "Original task");
+  EXPECT_TRUE(dir.read_curriculum()[3].is_target);
+
+  dir.write_candidate_design(1, design(spec, 1, 1), spec, true);
+  dir.write_candidate_design(1, design(spec, 1, 2), spec, false);
+  CandidateDesign failed;
+  failed.sample = 3;
+  failed.failure = "the reward was still rejected after 3 repair round(s): reward.cpp:1:1: error: x";
+  failed.diagnostics = "reward.cpp:1:1: error: x\n";
+  dir.write_candidate_design(1, failed, spec, false);
+  EXPECT_EQ(read_file(dir.candidate_file(1, 3, "compile.log")),
+            "reward.cpp:1:1: error: x\n\nFAILED: " + failed.failure + "\n");
+  EXPECT_FALSE(file_exists(dir.candidate_file(1, 3, "reward.cpp")));
+  EXPECT_EQ(read_file(dir.candidate_file(1, 1, "reward.cpp")), design(spec, 1, 1).code.reward_source);
+  TaskCode code = dir.read_candidate_task_code(1, 2, spec);
+  EXPECT_EQ(code.goals.hi, (std::vector<float>{0, 0, 0}));
+  EXPECT_EQ(code.goal_given, (std::vector<bool>{true, true, true}));
+  p = dir.progress();
+  EXPECT_EQ(p.subtasks[0].candidates[0].state, CandidateState::kCompiled);
+  EXPECT_EQ(p.subtasks[0].candidates[1].state, CandidateState::kDesigned);
+  EXPECT_EQ(p.subtasks[0].candidates[2].state, CandidateState::kFailed);
+  EXPECT_EQ(p.subtasks[0].candidates[2].reason, failed.failure);
+
+  dir.set_candidate_state(1, 2, CandidateState::kTrained);
+  CandidateStatistics stats;
+  stats.agent = 2;
+  stats.episodes = 4;
+  stats.episode_length = {812.5, 10.25};
+  stats.terminations = {{"timeout", 0.75}, {"unhealthy", 0.25}};
+  stats.metrics = {{"tracking_error", {0.3, 0.1}}};
+  stats.variables = {{"command", {{0.1, 0.2}, {0.3, 0.4}, {0.5, 0.6}}}, {"is_alive", {{1, 0}}}};
+  dir.write_candidate_stats(1, 2, stats);
+  CandidateStatistics read = dir.read_candidate_stats(1, 2);
+  EXPECT_EQ(format_statistics(make_report(spec, 4, {read})), format_statistics(make_report(spec, 4, {stats})));
+  EXPECT_EQ(dir.progress().subtasks[0].candidates[1].state, CandidateState::kEvaluated);
+
+  dir.write_decision(1, {2, "Agent 2 is steadiest."});
+  EXPECT_EQ(dir.read_decision(1).reason, "Agent 2 is steadiest.");
+  EXPECT_EQ(dir.progress().subtasks[0].chosen, 2);
+  EXPECT_EQ(dir.progress().next_subtask(), 2);
+  std::vector<ChosenTask> h = dir.history(2, spec);
+  ASSERT_EQ(h.size(), 1u);
+  EXPECT_EQ(h[0].task.name, "Stable standing");
+  EXPECT_EQ(h[0].reward_source, design(spec, 1, 2).code.reward_source);
+  EXPECT_EQ(h[0].goal_block, "lin_vel_x: [0, 0]\nlin_vel_y: [0, 0]\nang_vel_z: [0, 0]\n");
+  EXPECT_THROW(dir.write_decision(1, {4, "no such agent"}), std::out_of_range);
+
+  write_file_atomic(dir.candidate_file(1, 2, "policy.ckpt"), "weights");
+  dir.update_latest(dir.candidate_file(1, 2, "policy.ckpt"));
+  EXPECT_EQ(fs::read_symlink(root + "/latest").string(), "subtask_1/candidate_2/policy.ckpt");
+  EXPECT_EQ(read_file(root + "/latest"), "weights");
+  dir.update_latest(dir.candidate_file(1, 2, "policy.ckpt"));  // replacing is atomic too
+
+  dir.write_metrics("{\"tracking_error\": 0.3}\n");
+  EXPECT_TRUE(dir.progress().final_done);
+}
+
+TEST(RunDir, ResumeSeesExactlyWhatCompleted) {
+  const EnvSpec& spec = find_env_spec("ant");
+  std::string root = fresh("resume");
+  {
+    RunDir dir = RunDir::create(root, config());
+    dir.write_curriculum(*parse_curriculum(builtin_curriculum_reply(spec, 5)).value);
+    dir.write_candidate_design(1, design(spec, 1, 1), spec, true);
+    dir.set_candidate_state(1, 1, CandidateState::kTrained);
+    dir.write_candidate_design(1, design(spec, 1, 2), spec, true);
+    // Candidate 2 was training when the run was killed: its policy file is half-written as a
+    // temp file of a dead writer, and progress says "compiled".
+    write_file_atomic(dir.candidate_file(1, 2, "train.csv"), "step,return\n");
+    write_file_atomic(dir.candidate_file(1, 2, "policy.ckpt.tmp.99999"), "partial");
+  }
+  RunDir again = RunDir::open(root);
+  EXPECT_EQ(again.config().num_envs, 256);
+  RunProgress p = again.progress();
+  EXPECT_EQ(p.subtasks[0].candidates[0].state, CandidateState::kTrained);
+  EXPECT_EQ(p.subtasks[0].candidates[1].state, CandidateState::kCompiled);  // redo training
+  EXPECT_EQ(p.subtasks[0].candidates[2].state, CandidateState::kPending);   // redo all
+  EXPECT_EQ(p.next_subtask(), 1);
+  EXPECT_FALSE(file_exists(again.candidate_file(1, 2, "policy.ckpt.tmp.99999")));
+  EXPECT_TRUE(file_exists(again.candidate_file(1, 2, "train.csv")));  // not a temp file
+  // The files progress vouches for are readable.
+  EXPECT_EQ(again.read_candidate_task_code(1, 1, spec).reward_source,
+            design(spec, 1, 1).code.reward_source);
+  // Progress round trip is exact.
+  EXPECT_EQ(run_progress_json(parse_run_progress(run_progress_json(p), "p")), run_progress_json(p));
+}
+
+TEST(RunDir, ClearErrors) {
+  std::string root = fresh("errors");
+  RunDir::create(root, config());
+  try {
+    RunDir::create(root, config());
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), "run directory " + root +
+                                         " already exists and is not empty (use --resume " + root +
+                                         " to continue it)");
+  }
+  std::string missing = fresh("missing");
+  try {
+    RunDir::open(missing);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), "cannot resume " + missing + ": not a directory");
+  }
+  fs::create_directories(missing);
+  write_file_atomic(missing + "/config.json", run_config_json(config()));
+  try {
+    RunDir::open(missing);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("cannot read " + missing + "/progress.json", 0), 0u)
+        << e.what();
+  }
+  write_file_atomic(missing + "/progress.json", "{\"version\": 1, \"subtasks\": [{\"candidates\": [{\"state\": \"cooking\"}]}]}");
+  try {
+    RunDir::open(missing);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), missing + "/progress.json: unknown candidate state 'cooking'");
+  }
+}
+
+}  // namespace
+}  // namespace curricullm
