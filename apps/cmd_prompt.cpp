@@ -36,7 +36,8 @@ StatisticsReport example_statistics(const EnvSpec& spec, int agents) {
     c.agent = k;
     c.episodes = 0;
     c.episode_length = {static_cast<double>(spec.max_episode_steps), 0};
-    for (int cause = kCauseTimeout; cause < kFirstEnvCause + static_cast<int>(spec.termination_causes.size()); ++cause)
+    for (int cause = kCauseTimeout;
+         cause < kFirstEnvCause + static_cast<int>(spec.termination_causes.size()); ++cause)
       c.terminations.emplace_back(spec.cause_name(cause), cause == kCauseTimeout ? 1.0 : 0.0);
     for (const std::string& m : spec.metric_names) c.metrics.emplace_back(m, MeanStd{});
     for (const Variable& v : spec.schema.variables())
@@ -55,9 +56,10 @@ void print_prompt(const PromptOptions& o) {
     BuiltinOptions bo{o.seed, o.max_tasks};
     std::vector<BuiltinStage> plan = builtin_curriculum_plan(spec, o.max_tasks);
     if (o.subtask < 1 || o.subtask > static_cast<int>(plan.size()))
-      throw UsageError("--subtask " + std::to_string(o.subtask) + " is out of range: the example "
-                       "curriculum of " + spec.name + " has " + std::to_string(plan.size()) +
-                       " tasks");
+      throw UsageError("--subtask " + std::to_string(o.subtask) +
+                       " is out of range: the example "
+                       "curriculum of " +
+                       spec.name + " has " + std::to_string(plan.size()) + " tasks");
     std::vector<ChosenTask> history;
     for (int n = 1; n < o.subtask; ++n) {
       ParseResult<TaskCode> code =
@@ -70,12 +72,13 @@ void print_prompt(const PromptOptions& o) {
     if (o.step == "taskcode")
       prompt = taskcode_prompt(spec, current, o.subtask, history);
     else
-      prompt = evaluation_prompt(spec, current, o.subtask, history,
-                                 example_statistics(spec, o.samples));
+      prompt =
+          evaluation_prompt(spec, current, o.subtask, history, example_statistics(spec, o.samples));
     std::fprintf(stderr,
                  "note: example current task = the builtin designer's task %d of %zu%s; a run "
                  "fills these from its curriculum%s\n",
-                 o.subtask, plan.size(), o.step == "evaluation" ? ", example statistics (zeros)" : "",
+                 o.subtask, plan.size(),
+                 o.step == "evaluation" ? ", example statistics (zeros)" : "",
                  o.step == "evaluation" ? " and rollouts" : "");
   }
   std::printf("### system\n%s\n### user\n%s", prompt.system.c_str(), prompt.user.c_str());

@@ -24,14 +24,16 @@ const Variable* find_var(const Schema& schema, const char* name, int min_width =
 
 // A goal dimension the designer can track: command[i] against a measured component.
 struct TrackedGoal {
-  int dim = 0;             // index in goal_space (= command component)
-  std::string name;        // goal name, e.g. lin_vel_x
-  std::string measured;    // "s.base_lin_vel[0]"
-  std::string variable;    // "base_lin_vel"
+  int dim = 0;           // index in goal_space (= command component)
+  std::string name;      // goal name, e.g. lin_vel_x
+  std::string measured;  // "s.base_lin_vel[0]"
+  std::string variable;  // "base_lin_vel"
   int component = 0;
 };
 
-int axis_index(char c) { return c == 'x' ? 0 : (c == 'y' ? 1 : (c == 'z' ? 2 : -1)); }
+int axis_index(char c) {
+  return c == 'x' ? 0 : (c == 'y' ? 1 : (c == 'z' ? 2 : -1));
+}
 
 std::vector<TrackedGoal> tracked_goals(const EnvSpec& spec) {
   std::vector<TrackedGoal> out;
@@ -49,7 +51,8 @@ std::vector<TrackedGoal> tracked_goals(const EnvSpec& spec) {
       var = "base_ang_vel", comp = 2;  // the command holds a yaw rate (heading -> yaw rate)
     }
     if (comp < 0 || !find_var(spec.schema, var.c_str(), comp + 1)) continue;
-    out.push_back({static_cast<int>(g), n, "s." + var + "[" + std::to_string(comp) + "]", var, comp});
+    out.push_back(
+        {static_cast<int>(g), n, "s." + var + "[" + std::to_string(comp) + "]", var, comp});
   }
   return out;
 }
@@ -96,7 +99,9 @@ std::string tracking_phrase(const EnvSpec& spec) {
   return "follow the command";
 }
 
-float round_to(double v, double step) { return static_cast<float>(std::round(v / step) * step); }
+float round_to(double v, double step) {
+  return static_cast<float>(std::round(v / step) * step);
+}
 
 }  // namespace
 
@@ -120,10 +125,13 @@ std::vector<BuiltinStage> builtin_curriculum_plan(const EnvSpec& spec, int max_t
     for (size_t g = 0; g < spec.goal_space.size(); ++g) {
       const GoalDimension& d = spec.goal_space[g];
       double rest = std::clamp(0.0f, d.target_lo, d.target_hi);
-      st.goals.lo[g] = last ? d.target_lo : round_to(rest + st.fraction * (d.target_lo - rest), 0.01);
-      st.goals.hi[g] = last ? d.target_hi : round_to(rest + st.fraction * (d.target_hi - rest), 0.01);
+      st.goals.lo[g] =
+          last ? d.target_lo : round_to(rest + st.fraction * (d.target_lo - rest), 0.01);
+      st.goals.hi[g] =
+          last ? d.target_hi : round_to(rest + st.fraction * (d.target_hi - rest), 0.01);
     }
-    std::string ranges = spec.goal_space.empty() ? "" : " Command ranges: " + ranges_phrase(spec, st.goals) + ".";
+    std::string ranges =
+        spec.goal_space.empty() ? "" : " Command ranges: " + ranges_phrase(spec, st.goals) + ".";
     if (last) {
       st.task = {"Original task", spec.target_task + ranges,
                  "The curriculum ends with the original task on the full target ranges, starting "
@@ -137,12 +145,12 @@ std::vector<BuiltinStage> builtin_curriculum_plan(const EnvSpec& spec, int max_t
                  false};
     } else {
       int percent = static_cast<int>(std::lround(100 * st.fraction));
-      st.task = {"Tracking at " + std::to_string(percent) + "% of the target ranges",
-                 "While staying stable (" + stability + "), " + tracking_phrase(spec) + "." +
-                     ranges,
-                 "Widening the command ranges step by step keeps each task learnable from the "
-                 "previous policy while the stability terms prevent forgetting.",
-                 false};
+      st.task = {
+          "Tracking at " + std::to_string(percent) + "% of the target ranges",
+          "While staying stable (" + stability + "), " + tracking_phrase(spec) + "." + ranges,
+          "Widening the command ranges step by step keeps each task learnable from the "
+          "previous policy while the stability terms prevent forgetting.",
+          false};
     }
     plan.push_back(std::move(st));
   }
@@ -155,8 +163,7 @@ std::string builtin_curriculum_reply(const EnvSpec& spec, int max_tasks) {
   for (size_t i = 0; i < plan.size(); ++i) {
     if (i) out += "\n";
     out += "Task " + std::to_string(i + 1) + "\nName: " + plan[i].task.name +
-           "\nDescription: " + plan[i].task.description + "\nReason: " + plan[i].task.reason +
-           "\n";
+           "\nDescription: " + plan[i].task.description + "\nReason: " + plan[i].task.reason + "\n";
   }
   return out;
 }
@@ -194,7 +201,9 @@ std::string float_literal(double v) {
   return s + "f";
 }
 
-std::string inverse_width(const Variable& v) { return float_literal(1.0 / v.width); }
+std::string inverse_width(const Variable& v) {
+  return float_literal(1.0 / v.width);
+}
 
 std::vector<Term> reward_terms(const EnvSpec& spec, bool minimal, bool* uses_track) {
   const Schema& s = spec.schema;
@@ -241,10 +250,9 @@ std::vector<Term> reward_terms(const EnvSpec& spec, bool minimal, bool* uses_tra
 double multiplier(TermKind kind, const RewardVariation& v, bool stability_stage) {
   double stage = 1;
   if (stability_stage)
-    stage = kind == TermKind::kTracking ? 0.5
-                                        : (kind == TermKind::kStability
-                                               ? 1.5
-                                               : (kind == TermKind::kAlive ? 2.0 : 1.0));
+    stage = kind == TermKind::kTracking
+                ? 0.5
+                : (kind == TermKind::kStability ? 1.5 : (kind == TermKind::kAlive ? 2.0 : 1.0));
   switch (kind) {
     case TermKind::kTracking:
       return stage * v.tracking;
@@ -260,8 +268,8 @@ double multiplier(TermKind kind, const RewardVariation& v, bool stability_stage)
 
 }  // namespace
 
-std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& options,
-                                    int subtask, int sample, bool minimal) {
+std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& options, int subtask,
+                                    int sample, bool minimal) {
   std::vector<BuiltinStage> plan = builtin_curriculum_plan(spec, options.max_tasks);
   subtask = std::clamp(subtask, 1, static_cast<int>(plan.size()));
   sample = std::max(1, sample);
@@ -283,9 +291,9 @@ std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& o
   code += "float reward_curriculum(const State& s) {\n";
   for (const Term& t : terms) {
     double jitter = 1.0 + 0.1 * (2.0 * rng.uniform_double() - 1.0);
-    double w = std::round(t.weight * multiplier(t.kind, variation, stage.stability) * jitter *
-                          1000.0) /
-               1000.0;
+    double w =
+        std::round(t.weight * multiplier(t.kind, variation, stage.stability) * jitter * 1000.0) /
+        1000.0;
     code += "  const float w_" + t.name + " = " + float_literal(w) + ";\n";
   }
   if (uses_track) code += "  const float sigma = 0.25f;\n";
@@ -297,7 +305,8 @@ std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& o
   std::string reply = "Reward for \"" + stage.task.name + "\" (" +
                       (minimal ? std::string("minimal") : variation.name) + " weighting):\n\n";
   reply += "```cpp\n" + code + "```\n";
-  if (!spec.goal_space.empty()) reply += "\n```goal\n" + format_goal_block(spec, stage.goals) + "```\n";
+  if (!spec.goal_space.empty())
+    reply += "\n```goal\n" + format_goal_block(spec, stage.goals) + "```\n";
   return reply;
 }
 
@@ -318,7 +327,11 @@ std::string builtin_evaluation_reply(const StatisticsReport& stats, int subtask)
   bool any_healthy = false;
   for (const CandidateStatistics& a : stats.agents) {
     if (a.failed) continue;
-    Scored s{a.agent, 0, a.episode_length.mean / max_len, a.has_success ? a.success_rate : 0.0, 0,
+    Scored s{a.agent,
+             0,
+             a.episode_length.mean / max_len,
+             a.has_success ? a.success_rate : 0.0,
+             0,
              a.episode_length.mean >= min_len};
     for (const auto& [name, m] : a.metrics)
       if (name.find("error") != std::string::npos) s.error += m.mean;

@@ -68,8 +68,8 @@ const std::vector<RewardVariation>& builtin_reward_variations();
 // The texts the designer answers with (exposed for tests and `curricullm prompt`).
 std::string builtin_curriculum_reply(const EnvSpec& spec, int max_tasks);
 // `subtask` and `sample` are 1-based; `minimal` is the re-ask variant.
-std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& options,
-                                    int subtask, int sample, bool minimal);
+std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& options, int subtask,
+                                    int sample, bool minimal);
 // Scores the statistics (see the header comment) and answers "Decision: Agent k\nReason: ...".
 std::string builtin_evaluation_reply(const StatisticsReport& stats, int subtask);
 

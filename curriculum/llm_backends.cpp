@@ -10,7 +10,8 @@ namespace curricullm {
 
 std::unique_ptr<LlmClient> make_llm_client(const std::string& name, const EnvSpec& spec,
                                            const LlmBackendOptions& options) {
-  if (name == "builtin") return std::make_unique<BuiltinDesigner>(spec, BuiltinOptions{options.seed, options.max_tasks});
+  if (name == "builtin")
+    return std::make_unique<BuiltinDesigner>(spec, BuiltinOptions{options.seed, options.max_tasks});
   if (name == "openai") {
     OpenAiOptions o = openai_options_from_environment(options.model);
     o.jitter_seed = options.seed;

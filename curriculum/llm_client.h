@@ -67,16 +67,17 @@ struct ChatResponse {
   std::vector<std::string> choices;  // exactly request.n texts on success
   Usage usage;                       // summed over every HTTP call made for this request
   int http_calls = 0;                // calls made (retries and top-ups included); 0 offline
+  bool replayed = false;             // served from a recorded transcript (ReplayClient)
 };
 
 enum class LlmErrorKind {
-  kConfiguration,    // missing API key, bad URL, unknown backend
-  kRejected,         // the server refused the request (400, 401, 403, 404, other 4xx)
-  kQuota,            // insufficient_quota: retrying cannot help
-  kUnavailable,      // connection errors / 408 / 409 / 429 / 5xx, retries exhausted
-  kBadResponse,      // malformed or empty response, retries exhausted
-  kReplayMiss,       // replay: no recorded response for the request
-  kUnsupported,      // the backend cannot answer this request (e.g. unknown step)
+  kConfiguration,  // missing API key, bad URL, unknown backend
+  kRejected,       // the server refused the request (400, 401, 403, 404, other 4xx)
+  kQuota,          // insufficient_quota: retrying cannot help
+  kUnavailable,    // connection errors / 408 / 409 / 429 / 5xx, retries exhausted
+  kBadResponse,    // malformed or empty response, retries exhausted
+  kReplayMiss,     // replay: no recorded response for the request
+  kUnsupported,    // the backend cannot answer this request (e.g. unknown step)
 };
 
 class LlmError : public std::runtime_error {

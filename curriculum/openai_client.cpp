@@ -104,7 +104,9 @@ bool retryable_curl_error(CURLcode c) {
   }
 }
 
-bool retryable_status(long s) { return s == 408 || s == 409 || s == 429 || (s >= 500 && s < 600); }
+bool retryable_status(long s) {
+  return s == 408 || s == 409 || s == 429 || (s >= 500 && s < 600);
+}
 
 std::string request_body(const ChatRequest& request, const std::string& model, int n) {
   rapidjson::StringBuffer buffer;
@@ -152,7 +154,8 @@ ServerError server_error(const std::string& body) {
         if (auto m = o.FindMember("message"); m != o.MemberEnd() && m->value.IsString())
           e.message = m->value.GetString();
         for (const char* key : {"code", "type"})
-          if (auto c = o.FindMember(key); c != o.MemberEnd() && c->value.IsString() && e.code.empty())
+          if (auto c = o.FindMember(key);
+              c != o.MemberEnd() && c->value.IsString() && e.code.empty())
             e.code = c->value.GetString();
       }
     }
@@ -240,12 +243,15 @@ OpenAiOptions openai_options_from_environment(const std::string& model) {
 
 OpenAiClient::OpenAiClient(OpenAiOptions options)
     : options_(std::move(options)), jitter_rng_(options_.jitter_seed, 0x6f70656e6169ull) {
-  while (!options_.base_url.empty() && options_.base_url.back() == '/') options_.base_url.pop_back();
+  while (!options_.base_url.empty() && options_.base_url.back() == '/')
+    options_.base_url.pop_back();
   if (!options_.sleep)
     options_.sleep = [](int ms) { std::this_thread::sleep_for(std::chrono::milliseconds(ms)); };
 }
 
-std::string OpenAiClient::endpoint() const { return options_.base_url + "/chat/completions"; }
+std::string OpenAiClient::endpoint() const {
+  return options_.base_url + "/chat/completions";
+}
 
 std::string OpenAiClient::label() const {
   return "openai-compatible " + options_.model + " at " + options_.base_url;
@@ -264,8 +270,7 @@ int OpenAiClient::backoff_ms(int attempt) {
 }
 
 void OpenAiClient::call_with_retries(const ChatRequest& request, int n,
-                                     std::vector<std::string>& choices, Usage& usage,
-                                     int& calls) {
+                                     std::vector<std::string>& choices, Usage& usage, int& calls) {
   const std::string url = endpoint();
   const std::string model = request.model.empty() ? options_.model : request.model;
   const std::string body = request_body(request, model, n);
@@ -299,10 +304,9 @@ void OpenAiClient::call_with_retries(const ChatRequest& request, int n,
                        "openai: " + what + " (insufficient_quota: retrying cannot help)",
                        static_cast<int>(r.status));
       if (!retryable_status(r.status)) {
-        std::string hint = r.status == 401 ? " (check OPENAI_API_KEY)"
-                           : r.status == 404
-                               ? " (check OPENAI_BASE_URL and --model)"
-                               : "";
+        std::string hint = r.status == 401   ? " (check OPENAI_API_KEY)"
+                           : r.status == 404 ? " (check OPENAI_BASE_URL and --model)"
+                                             : "";
         throw LlmError(LlmErrorKind::kRejected, "openai: " + what + hint,
                        static_cast<int>(r.status));
       }
@@ -329,10 +333,10 @@ ChatResponse OpenAiClient::complete(const ChatRequest& request) {
   ChatResponse out;
   for (int round = 0; static_cast<int>(out.choices.size()) < n; ++round) {
     if (round >= n)
-      throw LlmError(LlmErrorKind::kBadResponse,
-                     "openai: " + describe_tag(request.tag) + ": got " +
-                         std::to_string(out.choices.size()) + " of " + std::to_string(n) +
-                         " choices after " + std::to_string(round) + " calls");
+      throw LlmError(LlmErrorKind::kBadResponse, "openai: " + describe_tag(request.tag) + ": got " +
+                                                     std::to_string(out.choices.size()) + " of " +
+                                                     std::to_string(n) + " choices after " +
+                                                     std::to_string(round) + " calls");
     size_t before = out.choices.size();
     int missing = n - static_cast<int>(before);
     call_with_retries(request, missing, out.choices, out.usage, out.http_calls);

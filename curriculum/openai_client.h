@@ -28,7 +28,7 @@
 namespace curricullm {
 
 struct RetryPolicy {
-  int max_attempts = 6;          // HTTP calls per request (first try included)
+  int max_attempts = 6;  // HTTP calls per request (first try included)
   int base_delay_ms = 1000;
   int max_delay_ms = 60000;
   double jitter = 0.25;
@@ -37,13 +37,13 @@ struct RetryPolicy {
 
 struct OpenAiOptions {
   std::string base_url = "https://api.openai.com/v1";
-  std::string api_key;                  // empty: no Authorization header (local servers)
-  std::string model = "gpt-4-turbo";    // used when a request has no model
+  std::string api_key;                // empty: no Authorization header (local servers)
+  std::string model = "gpt-4-turbo";  // used when a request has no model
   long connect_timeout_ms = 10000;
-  long total_timeout_ms = 300000;       // per HTTP call
+  long total_timeout_ms = 300000;  // per HTTP call
   RetryPolicy retry;
   uint64_t jitter_seed = 0;
-  std::function<void(int ms)> sleep;    // default: std::this_thread::sleep_for
+  std::function<void(int ms)> sleep;            // default: std::this_thread::sleep_for
   std::function<void(const std::string&)> log;  // retries and top-ups are reported here
 };
 

@@ -178,12 +178,14 @@ std::vector<FencedBlock> fenced_blocks(const std::string& text) {
 }
 
 bool is_code_info(const std::string& info) {
-  static const std::set<std::string> langs = {"",    "cpp", "c++",   "cc",     "cxx",
-                                              "c",   "hpp", "c++20", "cpp20"};
+  static const std::set<std::string> langs = {"",  "cpp", "c++",   "cc",   "cxx",
+                                              "c", "hpp", "c++20", "cpp20"};
   return langs.count(info) > 0;
 }
 
-bool is_goal_info(const std::string& info) { return info == "goal" || info == "goals"; }
+bool is_goal_info(const std::string& info) {
+  return info == "goal" || info == "goals";
+}
 
 // Number with optional pi: "0.5", "-1e-1", "pi", "-pi/2", "0.5*pi", "2pi/3", "π/4".
 std::optional<double> parse_goal_number(std::string s) {
@@ -342,8 +344,9 @@ ParseResult<TaskCode> parse_task_code(const std::string& reply, const EnvSpec& s
                                   "`float reward_curriculum(const State& s)` in a ```cpp block)"
                                 : "no ```cpp code block containing reward_curriculum found");
   } else if (!code->closed) {
-    errors.push_back("the ```cpp code block is not closed with ``` (the reply may have been cut "
-                     "off)");
+    errors.push_back(
+        "the ```cpp code block is not closed with ``` (the reply may have been cut "
+        "off)");
   }
   ParseResult<TaskCode> goals = ParseResult<TaskCode>::success({});
   if (!goal) {

@@ -47,8 +47,8 @@ struct Subtask {
 
 // A task code: the reward function and the goal/command ranges (the paper's (r_n, rho_n)).
 struct TaskCode {
-  std::string reward_source;  // the code block's text, from the first line after the fence
-  GoalRanges goals;           // one [lo, hi] per EnvSpec::goal_space dimension
+  std::string reward_source;     // the code block's text, from the first line after the fence
+  GoalRanges goals;              // one [lo, hi] per EnvSpec::goal_space dimension
   std::vector<bool> goal_given;  // which dimensions the reply set (others keep the target range)
 };
 

@@ -61,7 +61,9 @@ std::vector<ApiFunction> parse_api_functions() {
   return out;
 }
 
-std::string current_index_text(int index) { return "task " + std::to_string(index); }
+std::string current_index_text(int index) {
+  return "task " + std::to_string(index);
+}
 
 // The list texts end with a newline; templates put their own line breaks around placeholders.
 std::string chomp(std::string s) {
@@ -128,7 +130,9 @@ std::string goal_space_text(const EnvSpec& spec) {
   return out;
 }
 
-int min_healthy_episode_length(const EnvSpec& spec) { return spec.max_episode_steps / 10; }
+int min_healthy_episode_length(const EnvSpec& spec) {
+  return spec.max_episode_steps / 10;
+}
 
 Prompt curriculum_prompt(const EnvSpec& spec, int max_tasks) {
   Prompt p;
@@ -212,8 +216,8 @@ Prompt evaluation_prompt(const EnvSpec& spec, const Subtask& current, int curren
   return p;
 }
 
-ChatRequest make_request(const Prompt& prompt, const std::string& model, double temperature,
-                         int n, const RequestTag& tag) {
+ChatRequest make_request(const Prompt& prompt, const std::string& model, double temperature, int n,
+                         const RequestTag& tag) {
   ChatRequest r;
   r.model = model;
   r.messages = {{"system", prompt.system}, {"user", prompt.user}};

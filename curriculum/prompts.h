@@ -45,16 +45,16 @@ Prompt evaluation_prompt(const EnvSpec& spec, const Subtask& current, int curren
                          const std::vector<ChosenTask>& history, const StatisticsReport& stats);
 
 // system + user messages; the tag is set as given.
-ChatRequest make_request(const Prompt& prompt, const std::string& model, double temperature,
-                         int n, const RequestTag& tag);
+ChatRequest make_request(const Prompt& prompt, const std::string& model, double temperature, int n,
+                         const RequestTag& tag);
 
 // The re-ask texts appended as a user message after the rejected reply.
 std::string parse_repair_message(const std::string& parse_error);
 std::string code_repair_message(const std::string& diagnostics);
 
 // Pieces (also used by the builtin designer and the tests).
-std::string variables_text(const Schema& schema);     // one "- name ..." line per variable
-std::string goal_space_text(const EnvSpec& spec);     // one "- name ..." line per dimension
+std::string variables_text(const Schema& schema);   // one "- name ..." line per variable
+std::string goal_space_text(const EnvSpec& spec);   // one "- name ..." line per dimension
 std::string reward_api_text(const Schema& schema);  // "Functions you may call: ..."
 // Names of the functions reward_api.h offers to reward code, in header order.
 std::vector<std::string> reward_api_functions();

@@ -34,9 +34,8 @@ CandidateDesign design_one(LlmClient& client, const ChatRequest& request,
   };
   CandidateDesign d;
   d.sample = sample;
-  Repaired<TaskCode> parsed =
-      repair_reply<TaskCode>(client, request, first_reply, parse, limits.max_parse_tries, sample,
-                             request.tag.attempt);
+  Repaired<TaskCode> parsed = repair_reply<TaskCode>(
+      client, request, first_reply, parse, limits.max_parse_tries, sample, request.tag.attempt);
   for (;;) {
     d.attempts.insert(d.attempts.end(), parsed.attempts.begin(), parsed.attempts.end());
     if (!parsed.value) {
@@ -58,9 +57,9 @@ CandidateDesign design_one(LlmClient& client, const ChatRequest& request,
       return d;
     }
     ++d.repair_rounds;
-    ChatRequest next = reask_request(parsed.last_request, d.attempts.back().reply,
-                                     code_repair_message(diagnostics), sample,
-                                     last_attempt(d.attempts) + 1);
+    ChatRequest next =
+        reask_request(parsed.last_request, d.attempts.back().reply,
+                      code_repair_message(diagnostics), sample, last_attempt(d.attempts) + 1);
     std::string reply = client.complete(next).choices.at(0);
     parsed = repair_reply<TaskCode>(client, next, reply, parse, limits.max_parse_tries, sample,
                                     next.tag.attempt);

@@ -23,7 +23,7 @@
 namespace curricullm {
 
 struct Attempt {
-  RequestTag tag;     // the request that produced `reply`
+  RequestTag tag;  // the request that produced `reply`
   std::string reply;
   std::string error;  // parse error or diagnostics; empty when the reply was accepted
 };
@@ -49,8 +49,8 @@ ChatRequest reask_request(const ChatRequest& asked, const std::string& reply,
 // parses or `max_tries` replies (the first included) have been tried. LlmError propagates.
 template <class T>
 Repaired<T> repair_reply(LlmClient& client, const ChatRequest& request,
-                         const std::string& first_reply, const ReplyParser<T>& parse,
-                         int max_tries, int sample, int first_attempt = 0);
+                         const std::string& first_reply, const ReplyParser<T>& parse, int max_tries,
+                         int sample, int first_attempt = 0);
 
 // One request (n must be 1), parsed with repair.
 template <class T>
@@ -78,8 +78,8 @@ std::vector<Repaired<T>> ask_samples_with_repair(LlmClient& client, const ChatRe
 
 template <class T>
 Repaired<T> repair_reply(LlmClient& client, const ChatRequest& request,
-                         const std::string& first_reply, const ReplyParser<T>& parse,
-                         int max_tries, int sample, int first_attempt) {
+                         const std::string& first_reply, const ReplyParser<T>& parse, int max_tries,
+                         int sample, int first_attempt) {
   Repaired<T> out;
   ChatRequest asked = request;
   std::string reply = first_reply;
@@ -121,12 +121,12 @@ struct RepairLimits {
 };
 
 struct CandidateDesign {
-  int sample = 0;           // 1-based
-  bool ok = false;          // parsed and passed the check
-  TaskCode code;            // the accepted task code (when ok) or the last parsed one
-  std::string failure;      // why it failed, one paragraph (when !ok)
-  std::string diagnostics;  // the last check's diagnostics (compile.log material)
-  int repair_rounds = 0;    // compile/probe repair rounds used
+  int sample = 0;                 // 1-based
+  bool ok = false;                // parsed and passed the check
+  TaskCode code;                  // the accepted task code (when ok) or the last parsed one
+  std::string failure;            // why it failed, one paragraph (when !ok)
+  std::string diagnostics;        // the last check's diagnostics (compile.log material)
+  int repair_rounds = 0;          // compile/probe repair rounds used
   std::vector<Attempt> attempts;  // every reply of this candidate, in order
 };
 

@@ -54,8 +54,7 @@ ChatResponse ReplayClient::complete(const ChatRequest& request) {
   }
   if (!hit) {
     if (fallback_) return fallback_->complete(request);
-    throw LlmError(LlmErrorKind::kReplayMiss, "replay: " + source_ +
-                                                  " has no response for " +
+    throw LlmError(LlmErrorKind::kReplayMiss, "replay: " + source_ + " has no response for " +
                                                   describe_request(request) + " (request hash " +
                                                   hash + ")");
   }
@@ -63,10 +62,11 @@ ChatResponse ReplayClient::complete(const ChatRequest& request) {
   if (static_cast<int>(hit->responses.size()) < n)
     throw LlmError(LlmErrorKind::kReplayMiss,
                    "replay: " + source_ + " answers " + describe_tag(request.tag) + " with " +
-                       std::to_string(hit->responses.size()) + " response(s) but the request asks for " +
-                       std::to_string(n));
+                       std::to_string(hit->responses.size()) +
+                       " response(s) but the request asks for " + std::to_string(n));
   ChatResponse r;
   r.choices.assign(hit->responses.begin(), hit->responses.begin() + n);
+  r.replayed = true;
   // usage stays 0: replaying spends no tokens (the recorded usage is in the source transcript)
   return r;
 }

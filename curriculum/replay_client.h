@@ -57,7 +57,7 @@ class ReplayClient : public LlmClient {
   ReplayOptions options_;
   LlmClient* fallback_;
   std::map<std::string, Queue> by_hash_;
-  std::map<TagKey, Queue> by_tag_;       // records without a hash
+  std::map<TagKey, Queue> by_tag_;         // records without a hash
   std::map<TagKey, Queue> hashed_by_tag_;  // records with a hash (match_tags_always)
   mutable std::mutex mutex_;
   int64_t served_ = 0;

@@ -17,7 +17,9 @@ using Pretty = rapidjson::PrettyWriter<rapidjson::StringBuffer>;
 
 namespace {
 
-std::string finish(rapidjson::StringBuffer& b) { return std::string(b.GetString(), b.GetSize()) + "\n"; }
+std::string finish(rapidjson::StringBuffer& b) {
+  return std::string(b.GetString(), b.GetSize()) + "\n";
+}
 
 void key_int(Pretty& w, const char* k, int64_t v) {
   w.Key(k);
@@ -62,7 +64,9 @@ rapidjson::Document load(const std::string& path) {
 
 }  // namespace
 
-const char* candidate_state_name(CandidateState s) { return kStateNames[static_cast<int>(s)]; }
+const char* candidate_state_name(CandidateState s) {
+  return kStateNames[static_cast<int>(s)];
+}
 
 // ---------------------------------------------------------------------------------------------
 // config.json / progress.json
@@ -108,7 +112,8 @@ RunConfig parse_run_config(const std::string& json, const std::string& where) {
   c.algo = json_get_string(d, "algo", where, c.algo);
   c.samples = static_cast<int>(json_get_int(d, "samples", where, c.samples));
   c.max_tasks = static_cast<int>(json_get_int(d, "max_tasks", where, c.max_tasks));
-  c.max_parse_tries = static_cast<int>(json_get_int(d, "max_parse_tries", where, c.max_parse_tries));
+  c.max_parse_tries =
+      static_cast<int>(json_get_int(d, "max_parse_tries", where, c.max_parse_tries));
   c.max_repair_rounds =
       static_cast<int>(json_get_int(d, "max_repair_rounds", where, c.max_repair_rounds));
   c.num_envs = static_cast<int>(json_get_int(d, "num_envs", where, c.num_envs));
@@ -117,7 +122,8 @@ RunConfig parse_run_config(const std::string& json, const std::string& where) {
   c.eval_episodes = static_cast<int>(json_get_int(d, "eval_episodes", where, c.eval_episodes));
   c.threads = static_cast<int>(json_get_int(d, "threads", where, c.threads));
   if (auto it = d.FindMember("seed"); it != d.MemberEnd()) {
-    if (!it->value.IsUint64()) throw std::runtime_error(where + ": \"seed\" is not an unsigned integer");
+    if (!it->value.IsUint64())
+      throw std::runtime_error(where + ": \"seed\" is not an unsigned integer");
     c.seed = it->value.GetUint64();
   }
   c.created = json_get_string(d, "created", where, "");
@@ -218,7 +224,8 @@ RunDir RunDir::create(const std::string& root, const RunConfig& config) {
 
 RunDir RunDir::open(const std::string& root) {
   std::error_code ec;
-  if (!fs::is_directory(root, ec)) throw std::runtime_error("cannot resume " + root + ": not a directory");
+  if (!fs::is_directory(root, ec))
+    throw std::runtime_error("cannot resume " + root + ": not a directory");
   std::string config_path = root + "/config.json", progress_path = root + "/progress.json";
   RunConfig config = parse_run_config(read_file(config_path), config_path);
   RunProgress progress = parse_run_progress(read_file(progress_path), progress_path);
@@ -236,7 +243,9 @@ RunProgress RunDir::progress() const {
   return progress_;
 }
 
-std::string RunDir::subtask_dir(int n) const { return root_ + "/subtask_" + std::to_string(n); }
+std::string RunDir::subtask_dir(int n) const {
+  return root_ + "/subtask_" + std::to_string(n);
+}
 
 std::string RunDir::candidate_dir(int n, int k) const {
   return subtask_dir(n) + "/candidate_" + std::to_string(k);
@@ -293,8 +302,9 @@ std::vector<Subtask> RunDir::read_curriculum() const {
   if (!list.IsArray()) throw std::runtime_error(path + ": \"subtasks\" is not an array");
   std::vector<Subtask> out;
   for (const rapidjson::Value& s : list.GetArray())
-    out.push_back({json_get_string(s, "name", path, ""), json_get_string(s, "description", path, ""),
-                   json_get_string(s, "reason", path, ""), json_get_bool(s, "is_target", path, false)});
+    out.push_back(
+        {json_get_string(s, "name", path, ""), json_get_string(s, "description", path, ""),
+         json_get_string(s, "reason", path, ""), json_get_bool(s, "is_target", path, false)});
   return out;
 }
 
@@ -326,7 +336,8 @@ void RunDir::write_candidate_design(int n, const CandidateDesign& design, const 
     write_file_atomic(candidate_file(n, k, "goal.json"), finish(b));
   }
   std::string log = design.diagnostics;
-  if (!design.ok) log += (log.empty() ? "" : "\n") + std::string("FAILED: ") + design.failure + "\n";
+  if (!design.ok)
+    log += (log.empty() ? "" : "\n") + std::string("FAILED: ") + design.failure + "\n";
   if (!log.empty() || design.ok) write_compile_log(n, k, log);
   std::lock_guard<std::mutex> lock(mutex_);
   CandidateProgress& c = candidate_locked(n, k);
@@ -355,7 +366,8 @@ TaskCode RunDir::read_candidate_task_code(int n, int k, const EnvSpec& spec) con
   ParseResult<TaskCode> parsed = parse_goal_lines(body, spec);
   if (!parsed.ok()) throw std::runtime_error(path + ": " + parsed.error);
   code.goals = parsed.value->goals;
-  for (size_t g = 0; g < given.size() && g < code.goal_given.size(); ++g) code.goal_given[g] = given[g];
+  for (size_t g = 0; g < given.size() && g < code.goal_given.size(); ++g)
+    code.goal_given[g] = given[g];
   return code;
 }
 
@@ -419,7 +431,8 @@ CandidateStatistics RunDir::read_candidate_stats(int n, int k) const {
   s.episode_length = read_mean_std(json_require(d, "episode_length", path), path);
   if (auto it = d.FindMember("terminations"); it != d.MemberEnd() && it->value.IsObject())
     for (const auto& m : it->value.GetObject()) {
-      if (!m.value.IsNumber()) throw std::runtime_error(path + ": termination fraction is not a number");
+      if (!m.value.IsNumber())
+        throw std::runtime_error(path + ": termination fraction is not a number");
       s.terminations.emplace_back(m.name.GetString(), m.value.GetDouble());
     }
   s.has_success = json_get_bool(d, "has_success", path, false);
@@ -431,8 +444,10 @@ CandidateStatistics RunDir::read_candidate_stats(int n, int k) const {
     for (const auto& m : it->value.GetObject()) {
       VariableStatistics v;
       v.name = m.name.GetString();
-      if (!m.value.IsArray()) throw std::runtime_error(path + ": variable " + v.name + " is not an array");
-      for (const rapidjson::Value& c : m.value.GetArray()) v.components.push_back(read_mean_std(c, path));
+      if (!m.value.IsArray())
+        throw std::runtime_error(path + ": variable " + v.name + " is not an array");
+      for (const rapidjson::Value& c : m.value.GetArray())
+        v.components.push_back(read_mean_std(c, path));
       s.variables.push_back(std::move(v));
     }
   return s;

@@ -20,7 +20,9 @@ std::string num(double v) {
   return s == "-0" ? "0" : s;
 }
 
-std::string mean_std(const MeanStd& m) { return num(m.mean) + kPlusMinus + num(m.std); }
+std::string mean_std(const MeanStd& m) {
+  return num(m.mean) + kPlusMinus + num(m.std);
+}
 
 std::string percent(double fraction) {
   char buf[32];
@@ -39,8 +41,8 @@ std::string one_line(const std::string& s) {
 std::string format_statistics(const StatisticsReport& report) {
   std::string out = "Rollout statistics (" + std::to_string(report.episodes_per_agent) +
                     " episodes per agent; max episode length " +
-                    std::to_string(report.max_episode_steps) + " steps = " +
-                    num(report.max_episode_steps * report.control_dt) + " s):\n";
+                    std::to_string(report.max_episode_steps) +
+                    " steps = " + num(report.max_episode_steps * report.control_dt) + " s):\n";
   for (const CandidateStatistics& a : report.agents) {
     out += "Agent " + std::to_string(a.agent) + ":";
     if (a.failed) {
@@ -140,17 +142,7 @@ ParseResult<StatisticsReport> parse_statistics(const std::string& text) {
           !parse_mean_std(value.substr(0, value.size() - 6), a.episode_length))
         return bad(line);
     } else if (key == "termination") {
-      for (const std::string& part : [&] {
-             std::vector<std::string> parts;
-             size_t s = 0;
-             while (s <= value.size()) {
-               size_t e = value.find(", ", s);
-               parts.push_back(value.substr(s, e == std::string::npos ? e : e - s));
-               if (e == std::string::npos) break;
-               s = e + 2;
-             }
-             return parts;
-           }()) {
+      for (const std::string& part : split(value, ", ")) {
         size_t sp = part.rfind(' ');
         double f = 0;
         if (sp == std::string::npos || !parse_percent(part.substr(sp + 1), f)) return bad(line);
@@ -171,15 +163,10 @@ ParseResult<StatisticsReport> parse_statistics(const std::string& text) {
         if (inner.back() != ']') return bad(line);
         inner = inner.substr(1, inner.size() - 2);
       }
-      size_t s = 0;
-      while (true) {
-        size_t e = inner.find(", ", s);
+      for (const std::string& part : split(inner, ", ")) {
         MeanStd ms;
-        if (!parse_mean_std(inner.substr(s, e == std::string::npos ? e : e - s), ms))
-          return bad(line);
+        if (!parse_mean_std(part, ms)) return bad(line);
         v.components.push_back(ms);
-        if (e == std::string::npos) break;
-        s = e + 2;
       }
       a.variables.push_back(std::move(v));
     }

@@ -38,16 +38,16 @@ struct VariableStatistics {
 };
 
 struct CandidateStatistics {
-  int agent = 0;         // 1-based candidate number
-  bool failed = false;   // never compiled or never trained: never selectable
-  std::string failure;   // why (one line), when failed
-  int episodes = 0;      // completed evaluation episodes
+  int agent = 0;           // 1-based candidate number
+  bool failed = false;     // never compiled or never trained: never selectable
+  std::string failure;     // why (one line), when failed
+  int episodes = 0;        // completed evaluation episodes
   MeanStd episode_length;  // steps
   std::vector<std::pair<std::string, double>> terminations;  // cause -> fraction of episodes
   bool has_success = false;
-  double success_rate = 0;  // fraction of episodes, when has_success
+  double success_rate = 0;                               // fraction of episodes, when has_success
   std::vector<std::pair<std::string, MeanStd>> metrics;  // EnvSpec::metric_names order
-  std::vector<VariableStatistics> variables;              // schema order
+  std::vector<VariableStatistics> variables;             // schema order
 };
 
 struct StatisticsReport {

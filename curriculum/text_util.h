@@ -13,6 +13,8 @@ std::string to_lower(std::string s);
 // Splits on '\n' (a trailing '\r' is removed from each line); a final newline adds no line.
 std::vector<std::string> split_lines(const std::string& text);
 std::string join(const std::vector<std::string>& parts, const std::string& separator);
+// Splits on every occurrence of `separator` (non-empty); "" gives one empty part.
+std::vector<std::string> split(const std::string& text, const std::string& separator);
 // Removes markdown decoration from one line: leading '>' quotes, '#' headers, bullets
 // ("- ", "* ", "+ ", "• "), list numbers ("1. ", "2) ") before a word, **bold** / __bold__
 // markers and single '*'/'_' emphasis around a "Label:"; then trims.

@@ -172,8 +172,8 @@ ChatResponse RecordingClient::complete(const ChatRequest& request) {
   } catch (const LlmError& e) {
     std::string error = e.what();
     rec.error = error.empty() ? "unknown error" : error;
-    rec.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                 .count();
+    rec.ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     {
       std::lock_guard<std::mutex> lock(mutex_);
       rec.seq = next_seq_++;
@@ -189,6 +189,10 @@ ChatResponse RecordingClient::complete(const ChatRequest& request) {
   rec.usage = response.usage;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (response.replayed && !record_replayed_) {
+      ++exchanges_;
+      return response;
+    }
     rec.seq = next_seq_++;
     append_line_durable(path_, transcript_line(rec));
     total_ += response.usage;
@@ -213,6 +217,11 @@ Usage RecordingClient::total_usage() const {
 int64_t RecordingClient::exchanges() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return exchanges_;
+}
+
+void RecordingClient::set_record_replayed(bool record) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  record_replayed_ = record;
 }
 
 void RecordingClient::set_next_seq(int64_t seq) {

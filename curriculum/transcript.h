@@ -30,8 +30,8 @@ struct TranscriptRecord {
   int64_t seq = 0;
   std::string backend;
   RequestTag tag;
-  std::string request_hash;        // empty: match by tag
-  bool has_request = false;        // `request` holds the recorded request
+  std::string request_hash;  // empty: match by tag
+  bool has_request = false;  // `request` holds the recorded request
   ChatRequest request;
   std::vector<std::string> responses;
   Usage usage;
@@ -61,6 +61,10 @@ class RecordingClient : public LlmClient {
   int64_t exchanges() const;
   // Continue numbering after an existing transcript (resume).
   void set_next_seq(int64_t seq);
+  // Resume: the run's own transcript is replayed (ReplayClient with the live backend as
+  // fallback) and only new exchanges must be appended; with false, responses flagged
+  // `replayed` are passed through without a new line (they are counted in exchanges()).
+  void set_record_replayed(bool record);
 
  private:
   LlmClient& inner_;
@@ -70,6 +74,7 @@ class RecordingClient : public LlmClient {
   Usage total_;
   int64_t next_seq_ = 1;
   int64_t exchanges_ = 0;
+  bool record_replayed_ = true;
 };
 
 }  // namespace curricullm

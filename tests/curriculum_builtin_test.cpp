@@ -90,7 +90,8 @@ TEST(BuiltinDesigner, TaskCodesParseWithThePlannedRangesForEveryEnv) {
           EXPECT_EQ(code.value->goals.lo, plan[n - 1].goals.lo);
           EXPECT_EQ(code.value->goals.hi, plan[n - 1].goals.hi);
           EXPECT_EQ(testing::sandbox_violations(code.value->reward_source), "")
-              << spec.name << "\n" << code.value->reward_source;
+              << spec.name << "\n"
+              << code.value->reward_source;
           sources.push_back(code.value->reward_source);
         }
     EXPECT_EQ(testing::compile_snippets(spec.schema, sources), "") << spec.name;
@@ -105,10 +106,11 @@ TEST(BuiltinDesigner, RewardsUseTheRecognisedVariables) {
                            "square(s.projected_gravity[0]) + square(s.projected_gravity[1])",
                            "sum_sq(s.torques) * 0.125f", "square(s.base_lin_vel[2])"})
     EXPECT_NE(ant.find(term), std::string::npos) << term << "\n" << ant;
-  std::string humanoid = builtin_task_code_reply(find_env_spec("humanoid-velocity"), o, 2, 1, false);
-  for (const char* term : {"track(s.command[2], s.base_ang_vel[2], sigma)",
-                           "float tilt = s.nonflat_base_orientation;",
-                           "square(s.base_height_diff)", "sum_sq(s.joint_acc) * 0.0833333f"})
+  std::string humanoid =
+      builtin_task_code_reply(find_env_spec("humanoid-velocity"), o, 2, 1, false);
+  for (const char* term :
+       {"track(s.command[2], s.base_ang_vel[2], sigma)", "float tilt = s.nonflat_base_orientation;",
+        "square(s.base_height_diff)", "sum_sq(s.joint_acc) * 0.0833333f"})
     EXPECT_NE(humanoid.find(term), std::string::npos) << term << "\n" << humanoid;
   std::string reach = builtin_task_code_reply(reach_env(), o, 1, 1, false);
   EXPECT_NE(reach.find("expf(-distance(s.achieved_goal, s.desired_goal) * 1.11111f)"),
@@ -125,8 +127,10 @@ TEST(BuiltinDesigner, RewardsUseTheRecognisedVariables) {
 TEST(BuiltinDesigner, DeterministicGivenASeedAndVariationsDiffer) {
   const EnvSpec& spec = find_env_spec("ant");
   BuiltinOptions a{3, 5}, b{4, 5};
-  EXPECT_EQ(builtin_task_code_reply(spec, a, 2, 1, false), builtin_task_code_reply(spec, a, 2, 1, false));
-  EXPECT_NE(builtin_task_code_reply(spec, a, 2, 1, false), builtin_task_code_reply(spec, b, 2, 1, false));
+  EXPECT_EQ(builtin_task_code_reply(spec, a, 2, 1, false),
+            builtin_task_code_reply(spec, a, 2, 1, false));
+  EXPECT_NE(builtin_task_code_reply(spec, a, 2, 1, false),
+            builtin_task_code_reply(spec, b, 2, 1, false));
   std::set<std::string> distinct;
   for (int k = 1; k <= 4; ++k) distinct.insert(builtin_task_code_reply(spec, a, 2, k, false));
   EXPECT_EQ(distinct.size(), 4u);
@@ -159,7 +163,8 @@ TEST(BuiltinDesigner, EvaluatorScoresWithTheDocumentedRule) {
   auto decide = [&](std::vector<CandidateStatistics> agents, int subtask) {
     StatisticsReport r = make_report(spec, 8, agents);
     // Round trip through the text, as the designer reads it from the prompt.
-    std::string reply = builtin_evaluation_reply(*parse_statistics(format_statistics(r)).value, subtask);
+    std::string reply =
+        builtin_evaluation_reply(*parse_statistics(format_statistics(r)).value, subtask);
     std::vector<bool> ok;
     for (const auto& a : agents) ok.push_back(!a.failed);
     auto d = parse_decision(reply, ok);
@@ -176,7 +181,9 @@ TEST(BuiltinDesigner, EvaluatorScoresWithTheDocumentedRule) {
   // ... unless no agent is healthy.
   EXPECT_EQ(decide({agent(1, 60, 0.5), agent(2, 50, 0.0)}, 3), 2);
   // Failed candidates are never chosen; ties go to the lower number.
-  EXPECT_EQ(decide({failed_candidate(1, "did not compile"), agent(2, 500, 0.1), agent(3, 500, 0.1)}, 2), 2);
+  EXPECT_EQ(
+      decide({failed_candidate(1, "did not compile"), agent(2, 500, 0.1), agent(3, 500, 0.1)}, 2),
+      2);
   StatisticsReport r = make_report(spec, 8, {agent(1, 1000, 0.4), agent(2, 900, 0.2)});
   EXPECT_EQ(builtin_evaluation_reply(r, 2),
             "Decision: Agent 2\nReason: Agent 2 has the highest score 0.600 (1 x episode length "
@@ -235,17 +242,31 @@ namespace {
 TEST(RewardCheck, RejectsWhatTheSandboxRejects) {
   using testing::sandbox_violations;
   EXPECT_EQ(sandbox_violations("float reward_curriculum(const State& s) { return s.x; }"), "");
-  EXPECT_NE(sandbox_violations("float reward_curriculum(const State& s) { while (1) {} return 0; }"), "");
-  EXPECT_NE(sandbox_violations("float g = 1.0f;\nfloat reward_curriculum(const State& s) { return g; }"), "");
-  EXPECT_NE(sandbox_violations("float reward_curriculum(const State& s) { const float* p = &s.x; return *p; }"), "");
-  EXPECT_NE(sandbox_violations("float reward_curriculum(const State& s) { return std::exp(s.x); }"), "");
+  EXPECT_NE(
+      sandbox_violations("float reward_curriculum(const State& s) { while (1) {} return 0; }"), "");
+  EXPECT_NE(
+      sandbox_violations("float g = 1.0f;\nfloat reward_curriculum(const State& s) { return g; }"),
+      "");
+  EXPECT_NE(sandbox_violations(
+                "float reward_curriculum(const State& s) { const float* p = &s.x; return *p; }"),
+            "");
+  EXPECT_NE(sandbox_violations("float reward_curriculum(const State& s) { return std::exp(s.x); }"),
+            "");
   EXPECT_NE(sandbox_violations("float reward_curriculum(const State& s) { return exp(s.x); }"), "");
-  EXPECT_NE(sandbox_violations("float reward_curriculum(const State& s) { float r = 0; for (int i = 0; i < 100; ++i) r += 1; return r; }"), "");
-  EXPECT_EQ(sandbox_violations("float reward_curriculum(const State& s) { float r = 0; for (int i = 0; i < 8; ++i) r += 1; return r; }"), "");
-  EXPECT_NE(sandbox_violations("float helper(const State& s) { return 1; }"), "");  // no reward_curriculum
+  EXPECT_NE(sandbox_violations("float reward_curriculum(const State& s) { float r = 0; for (int i "
+                               "= 0; i < 100; ++i) r += 1; return r; }"),
+            "");
+  EXPECT_EQ(sandbox_violations("float reward_curriculum(const State& s) { float r = 0; for (int i "
+                               "= 0; i < 8; ++i) r += 1; return r; }"),
+            "");
+  EXPECT_NE(sandbox_violations("float helper(const State& s) { return 1; }"),
+            "");  // no reward_curriculum
   Schema schema({{"x", 1, "", {1.0f}, "x"}});
-  EXPECT_EQ(testing::compile_snippets(schema, {"float reward_curriculum(const State& s) { return s.x; }"}), "");
-  std::string bad = testing::compile_snippets(schema, {"float reward_curriculum(const State& s) { return s.nope; }"});
+  EXPECT_EQ(testing::compile_snippets(schema,
+                                      {"float reward_curriculum(const State& s) { return s.x; }"}),
+            "");
+  std::string bad = testing::compile_snippets(
+      schema, {"float reward_curriculum(const State& s) { return s.nope; }"});
   EXPECT_NE(bad.find("nope"), std::string::npos) << bad;
 }
 

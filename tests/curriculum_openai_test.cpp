@@ -263,9 +263,11 @@ TEST(OpenAiClient, ClientErrorsFailImmediately) {
     const char* message;
     const char* hint;
   };
-  for (Case c : {Case{400, "Invalid 'messages'", ""}, Case{401, "Incorrect API key provided", " (check OPENAI_API_KEY)"},
-                 Case{403, "Country not supported", ""},
-                 Case{404, "The model 'gpt-9' does not exist", " (check OPENAI_BASE_URL and --model)"}}) {
+  for (Case c :
+       {Case{400, "Invalid 'messages'", ""},
+        Case{401, "Incorrect API key provided", " (check OPENAI_API_KEY)"},
+        Case{403, "Country not supported", ""},
+        Case{404, "The model 'gpt-9' does not exist", " (check OPENAI_BASE_URL and --model)"}}) {
     Fixture f;
     f.server.script(error_reply(c.status, c.message, "invalid_request_error"));
     OpenAiClient client(f.options());
@@ -276,8 +278,8 @@ TEST(OpenAiClient, ClientErrorsFailImmediately) {
       EXPECT_EQ(e.kind(), LlmErrorKind::kRejected);
       EXPECT_EQ(e.http_status(), c.status);
       EXPECT_EQ(std::string(e.what()), "openai: HTTP " + std::to_string(c.status) + " from " +
-                                           f.server.base_url() + "/chat/completions: " +
-                                           c.message + c.hint);
+                                           f.server.base_url() + "/chat/completions: " + c.message +
+                                           c.hint);
     }
     EXPECT_EQ(f.server.request_count(), 1) << c.status;
     EXPECT_TRUE(f.sleeps.empty());
@@ -294,7 +296,7 @@ TEST(OpenAiClient, InsufficientQuotaIsNotRetried) {
   } catch (const LlmError& e) {
     EXPECT_EQ(e.kind(), LlmErrorKind::kQuota);
     EXPECT_NE(std::string(e.what()).find("You exceeded your current quota (insufficient_quota: "
-                                          "retrying cannot help)"),
+                                         "retrying cannot help)"),
               std::string::npos)
         << e.what();
   }

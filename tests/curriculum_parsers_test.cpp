@@ -10,7 +10,9 @@
 namespace curricullm {
 namespace {
 
-const EnvSpec& ant() { return find_env_spec("ant"); }
+const EnvSpec& ant() {
+  return find_env_spec("ant");
+}
 
 // ---------------------------------------------------------------------------------------------
 // Curriculum
@@ -117,9 +119,10 @@ TEST(ParseCurriculum, Errors) {
             "the curriculum has 6 tasks; at most 5 are allowed (the last one is the original "
             "task)");
   EXPECT_TRUE(parse_curriculum(six, {6}).ok());
-  EXPECT_EQ(parse_curriculum("Task 1\nName: A\nDescription: a\n\nTask 2\nDescription: b\nReason: r\n")
-                .error,
-            "Task 1 (A) has no Reason:; Task 2 has no Name:");
+  EXPECT_EQ(
+      parse_curriculum("Task 1\nName: A\nDescription: a\n\nTask 2\nDescription: b\nReason: r\n")
+          .error,
+      "Task 1 (A) has no Reason:; Task 2 has no Name:");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -132,8 +135,8 @@ const char* kReward =
     "}\n";
 
 std::string reply_with(const std::string& fence, const std::string& goal_body) {
-  return "Here is the reward.\n\n" + fence + "\n" + kReward + "```\n\nAnd the ranges:\n\n```goal\n" +
-         goal_body + "```\n";
+  return "Here is the reward.\n\n" + fence + "\n" + kReward +
+         "```\n\nAnd the ranges:\n\n```goal\n" + goal_body + "```\n";
 }
 
 TEST(ParseTaskCode, CodeFenceVariants) {
@@ -162,13 +165,12 @@ TEST(ParseTaskCode, GoalRangesAndOmittedNamesKeepTheTarget) {
 }
 
 TEST(ParseTaskCode, GoalLineVariants) {
-  auto r = parse_task_code(
-      reply_with("```cpp",
-                 "# slow walking\n"
-                 "- lin_vel_x: [ -0.25 , 0.25 ]   # forward\n"
-                 "\"lin_vel_y\" = (-0.1, 0.1),\n"
-                 "ang_vel_z: [0, 0]  // no turning\n"),
-      ant());
+  auto r = parse_task_code(reply_with("```cpp",
+                                      "# slow walking\n"
+                                      "- lin_vel_x: [ -0.25 , 0.25 ]   # forward\n"
+                                      "\"lin_vel_y\" = (-0.1, 0.1),\n"
+                                      "ang_vel_z: [0, 0]  // no turning\n"),
+                           ant());
   ASSERT_TRUE(r.ok()) << r.error;
   EXPECT_FLOAT_EQ(r.value->goals.lo[0], -0.25f);
   EXPECT_FLOAT_EQ(r.value->goals.hi[1], 0.1f);
@@ -178,8 +180,8 @@ TEST(ParseTaskCode, GoalLineVariants) {
 
 TEST(ParseTaskCode, PiExpressionsAgainstTheHumanoidHeading) {
   const EnvSpec& h = find_env_spec("humanoid-velocity");
-  auto r = parse_task_code(reply_with("```cpp", "heading: [-pi/4, π/4]\nlin_vel_x: [-0.5*pi, 1]\n"),
-                           h);
+  auto r =
+      parse_task_code(reply_with("```cpp", "heading: [-pi/4, π/4]\nlin_vel_x: [-0.5*pi, 1]\n"), h);
   ASSERT_TRUE(r.ok()) << r.error;
   EXPECT_NEAR(r.value->goals.lo[2], -M_PI / 4, 1e-6);
   EXPECT_NEAR(r.value->goals.hi[2], M_PI / 4, 1e-6);
@@ -191,8 +193,10 @@ TEST(ParseTaskCode, PiExpressionsAgainstTheHumanoidHeading) {
 }
 
 TEST(ParseTaskCode, TheLastRewardBlockWins) {
-  std::string reply = "Template:\n```cpp\nfloat reward_curriculum(const State& s) { return 0; }\n```\n"
-                      "Final:\n```cpp\n" + std::string(kReward) + "```\n```goal\n```\n";
+  std::string reply =
+      "Template:\n```cpp\nfloat reward_curriculum(const State& s) { return 0; }\n```\n"
+      "Final:\n```cpp\n" +
+      std::string(kReward) + "```\n```goal\n```\n";
   auto r = parse_task_code(reply, ant());
   ASSERT_TRUE(r.ok()) << r.error;
   EXPECT_EQ(r.value->reward_source, kReward);
@@ -209,9 +213,9 @@ TEST(ParseTaskCode, ExactErrorTexts) {
             "unknown goal name 'speed' (allowed: lin_vel_x, lin_vel_y, ang_vel_z)");
   EXPECT_EQ(parse_task_code(reply_with("```cpp", "lin_vel_x: [0.5, -0.5]\n"), ant()).error,
             "goal 'lin_vel_x': lo 0.5 is greater than hi -0.5");
-  EXPECT_EQ(parse_task_code(reply_with("```cpp", "lin_vel_x: [0, 1]\nlin_vel_x: [0, 1]\n"), ant())
-                .error,
-            "goal 'lin_vel_x' is given twice");
+  EXPECT_EQ(
+      parse_task_code(reply_with("```cpp", "lin_vel_x: [0, 1]\nlin_vel_x: [0, 1]\n"), ant()).error,
+      "goal 'lin_vel_x' is given twice");
   EXPECT_EQ(parse_task_code(reply_with("```cpp", "lin_vel_x [-1 1]\n"), ant()).error,
             "goal line 'lin_vel_x [-1 1]' is not 'name: [lo, hi]'");
   EXPECT_EQ(parse_task_code(reply_with("```cpp", "lin_vel_x: [fast, 1]\n"), ant()).error,
@@ -219,18 +223,18 @@ TEST(ParseTaskCode, ExactErrorTexts) {
   EXPECT_EQ(parse_task_code("The reward is r = -|v - c|.", ant()).error,
             "no ```cpp code block containing reward_curriculum found; no ```goal block found "
             "(expected one line 'name: [lo, hi]' per goal: lin_vel_x, lin_vel_y, ang_vel_z)");
-  EXPECT_EQ(parse_task_code("```cpp\nfloat r(const State& s) { return 0; }\n```\n```goal\n```\n",
-                            ant())
-                .error,
-            "the code block does not define reward_curriculum (expected `float "
-            "reward_curriculum(const State& s)` in a ```cpp block)");
+  EXPECT_EQ(
+      parse_task_code("```cpp\nfloat r(const State& s) { return 0; }\n```\n```goal\n```\n", ant())
+          .error,
+      "the code block does not define reward_curriculum (expected `float "
+      "reward_curriculum(const State& s)` in a ```cpp block)");
   EXPECT_EQ(parse_task_code("```goal\n```\n```cpp\n" + std::string(kReward), ant()).error,
             "the ```cpp code block is not closed with ``` (the reply may have been cut off)");
   // Several goal problems are reported together.
-  EXPECT_EQ(parse_task_code(reply_with("```cpp", "speed: [0, 1]\nlin_vel_y: [-3, 0]\n"), ant())
-                .error,
-            "unknown goal name 'speed' (allowed: lin_vel_x, lin_vel_y, ang_vel_z); goal "
-            "'lin_vel_y': range [-3, 0] exceeds the outer bounds [-1, 1]");
+  EXPECT_EQ(
+      parse_task_code(reply_with("```cpp", "speed: [0, 1]\nlin_vel_y: [-3, 0]\n"), ant()).error,
+      "unknown goal name 'speed' (allowed: lin_vel_x, lin_vel_y, ang_vel_z); goal "
+      "'lin_vel_y': range [-3, 0] exceeds the outer bounds [-1, 1]");
 }
 
 TEST(ParseTaskCode, EnvWithoutGoalSpaceNeedsNoGoalBlock) {
@@ -262,10 +266,11 @@ TEST(FormatGoalBlock, RoundTripsThroughTheParser) {
 
 TEST(ParseDecision, Formats) {
   std::vector<bool> three(3, true);
-  for (const char* reply :
-       {"Decision: Agent 2\nReason: It tracks best.", "**Decision:** Agent 2\n**Reason:** It tracks best.",
-        "## Decision: Agent #2\n\nReason:\nIt tracks best.", "decision - agent 2\nreason - It tracks best.",
-        "After comparing...\n\nDecision: Agent 2. \nReason: It tracks best."}) {
+  for (const char* reply : {"Decision: Agent 2\nReason: It tracks best.",
+                            "**Decision:** Agent 2\n**Reason:** It tracks best.",
+                            "## Decision: Agent #2\n\nReason:\nIt tracks best.",
+                            "decision - agent 2\nreason - It tracks best.",
+                            "After comparing...\n\nDecision: Agent 2. \nReason: It tracks best."}) {
     auto r = parse_decision(reply, three);
     ASSERT_TRUE(r.ok()) << r.error << "\n" << reply;
     EXPECT_EQ(r.value->agent, 2) << reply;

@@ -29,7 +29,8 @@ TEST(PromptCli, PrintsEachStepForEachEnv) {
       CommandResult r = run(std::string("prompt --env ") + env + " --step " + step, false);
       EXPECT_EQ(r.code, 0) << env << " " << step << "\n" << r.out;
       EXPECT_EQ(r.out.rfind("### system\n", 0), 0u) << r.out.substr(0, 100);
-      EXPECT_NE(r.out.find("\n### user\nEnvironment: " + std::string(env) + "\n"), std::string::npos);
+      EXPECT_NE(r.out.find("\n### user\nEnvironment: " + std::string(env) + "\n"),
+                std::string::npos);
       EXPECT_NE(r.out.find("base_lin_vel"), std::string::npos);
       EXPECT_EQ(r.out.find("{{"), std::string::npos);
     }
@@ -58,7 +59,11 @@ TEST(PromptCli, JsonLastLineCarriesTheMessages) {
   ASSERT_EQ(r.code, 0);
   size_t end = r.out.find_last_not_of('\n');
   std::string last = r.out.substr(r.out.rfind('\n', end) + 1);
-  EXPECT_EQ(last.rfind("{\"env\": \"ant\", \"step\": \"curriculum\", \"subtask\": 1, \"system\": \"You are a curriculum designer", 0), 0u) << last.substr(0, 200);
+  EXPECT_EQ(last.rfind("{\"env\": \"ant\", \"step\": \"curriculum\", \"subtask\": 1, \"system\": "
+                       "\"You are a curriculum designer",
+                       0),
+            0u)
+      << last.substr(0, 200);
 }
 
 TEST(PromptCli, UsageErrorsExitTwo) {

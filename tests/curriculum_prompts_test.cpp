@@ -71,10 +71,11 @@ TEST(Prompts, CurriculumPromptHasTheStructureOfTheMethod) {
   expect_contains(p.system, "stability first", "tips");
   expect_contains(p.user, spec.initial_state, "user");
   expect_contains(p.user, goal_space_text(spec), "user");
-  expect_contains(p.user,
-                  "- lin_vel_x: commanded forward velocity (torso frame); target range [-1, 1] m/s; "
-                  "allowed bounds [-1, 1] m/s",
-                  "goal space");
+  expect_contains(
+      p.user,
+      "- lin_vel_x: commanded forward velocity (torso frame); target range [-1, 1] m/s; "
+      "allowed bounds [-1, 1] m/s",
+      "goal space");
   expect_contains(p.user,
                   "- joint_vel (8 values) [rad/s]: joint angular velocities, same order as "
                   "joint_pos; normalised: raw value x 0.1",

@@ -45,7 +45,8 @@ ChatRequest base_request(int n) {
 TEST(AskWithRepair, ReasksWithTheErrorUntilTheReplyParses) {
   const EnvSpec& spec = find_env_spec("ant");
   ScriptedClient c;
-  c.replies = {{"no code here"}, {"```cpp\nfloat reward_curriculum(const State& s) { return 0; }\n```"},
+  c.replies = {{"no code here"},
+               {"```cpp\nfloat reward_curriculum(const State& s) { return 0; }\n```"},
                {good_code("return s.is_alive;")}};
   ReplyParser<TaskCode> parse = [&](const std::string& t) { return parse_task_code(t, spec); };
   ChatRequest r = base_request(1);
@@ -155,7 +156,8 @@ TEST(DesignCandidates, CompileDiagnosticsGoBackForRepairAndFailuresAreRecorded) 
   EXPECT_EQ(d[2].attempts.size(), 5u);  // bad1, bad2, "I fixed it.", bad3, bad4
 
   EXPECT_FALSE(d[3].ok);
-  EXPECT_EQ(d[3].failure.rfind("the reply did not parse after 3 tries: no ```cpp code block", 0), 0u)
+  EXPECT_EQ(d[3].failure.rfind("the reply did not parse after 3 tries: no ```cpp code block", 0),
+            0u)
       << d[3].failure;
   EXPECT_EQ(d[3].attempts.size(), 3u);
 

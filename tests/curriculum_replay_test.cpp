@@ -124,7 +124,8 @@ TEST(RecordingClient, RecordsEveryExchangeIncludingFailures) {
   const EnvSpec& spec = find_env_spec("ant");
   BuiltinDesigner designer(spec, {0, 5});
   std::vector<std::string> log;
-  RecordingClient rec(designer, dir + "/transcript.jsonl", [&](const std::string& l) { log.push_back(l); });
+  RecordingClient rec(designer, dir + "/transcript.jsonl",
+                      [&](const std::string& l) { log.push_back(l); });
   ChatRequest cur = make_request(curriculum_prompt(spec), "m", 1.0, 1, {"curriculum", 0, 0, 0});
   ChatResponse r = rec.complete(cur);
   FailingClient failing;
@@ -176,7 +177,8 @@ StatisticsReport example_stats(const EnvSpec& spec, int k_count, int subtask) {
     c.episodes = 8;
     c.episode_length = {900.0 - 37 * ((k + subtask) % 3), 20};
     c.terminations = {{"timeout", 0.75}, {"unhealthy", 0.25}};
-    for (const std::string& m : spec.metric_names) c.metrics.push_back({m, {0.1 * ((k * 7 + subtask) % 5), 0.05}});
+    for (const std::string& m : spec.metric_names)
+      c.metrics.push_back({m, {0.1 * ((k * 7 + subtask) % 5), 0.05}});
     for (const Variable& v : spec.schema.variables())
       c.variables.push_back({v.name, std::vector<MeanStd>(v.width, MeanStd{0.01 * k, 0.1})});
     agents.push_back(c);
@@ -205,17 +207,20 @@ Sequence run_sequence(LlmClient& client, const EnvSpec& spec, int k_count,
     StatisticsReport stats = example_stats(spec, k_count, n);
     std::vector<bool> selectable;
     for (const CandidateDesign& d : s.designs.back()) selectable.push_back(d.ok);
-    ReplyParser<Decision> parse_dec = [&](const std::string& t) { return parse_decision(t, selectable); };
-    auto dec = ask_with_repair<Decision>(
-        client,
-        make_request(evaluation_prompt(spec, task, n, history, stats), "gpt-4-turbo", 1.0, 1,
-                     {"evaluation", n, 0, 0}),
-        parse_dec, 5);
+    ReplyParser<Decision> parse_dec = [&](const std::string& t) {
+      return parse_decision(t, selectable);
+    };
+    auto dec =
+        ask_with_repair<Decision>(client,
+                                  make_request(evaluation_prompt(spec, task, n, history, stats),
+                                               "gpt-4-turbo", 1.0, 1, {"evaluation", n, 0, 0}),
+                                  parse_dec, 5);
     EXPECT_TRUE(dec.value.has_value()) << dec.error;
     if (!dec.value) return s;
     s.decisions.push_back(*dec.value);
     const CandidateDesign& chosen = s.designs.back()[dec.value->agent - 1];
-    history.push_back({task, chosen.code.reward_source, format_goal_block(spec, chosen.code.goals)});
+    history.push_back(
+        {task, chosen.code.reward_source, format_goal_block(spec, chosen.code.goals)});
   }
   return s;
 }
@@ -244,6 +249,37 @@ TEST(Replay, ReplayingARecordedRunReproducesItExactly) {
   }
 }
 
+TEST(Replay, ResumeReplaysTheOwnTranscriptAndAppendsOnlyNewExchanges) {
+  std::string dir = temp_dir("resume");
+  const EnvSpec& spec = find_env_spec("ant");
+  BuiltinDesigner designer(spec, {5, 5});
+  {
+    RecordingClient full(designer, dir + "/uninterrupted.jsonl");
+    run_sequence(full, spec, 2);
+  }
+  std::vector<TranscriptRecord> all = read_transcript(dir + "/uninterrupted.jsonl");
+  ASSERT_GT(all.size(), 5u);
+  // The interrupted run got through the first 4 exchanges (kill -9 after a durable append).
+  std::string text = read_file(dir + "/uninterrupted.jsonl");
+  size_t cut = 0;
+  for (int i = 0; i < 4; ++i) cut = text.find('\n', cut) + 1;
+  write_file_atomic(dir + "/run.jsonl", text.substr(0, cut));
+  std::vector<TranscriptRecord> done = read_transcript(dir + "/run.jsonl");
+  ReplayClient own(done, dir + "/run.jsonl", {}, &designer);
+  RecordingClient resumed(own, dir + "/run.jsonl");
+  resumed.set_record_replayed(false);
+  resumed.set_next_seq(static_cast<int64_t>(done.size()) + 1);
+  run_sequence(resumed, spec, 2);
+  EXPECT_EQ(own.served(), 4);
+  std::vector<TranscriptRecord> after = read_transcript(dir + "/run.jsonl");
+  ASSERT_EQ(after.size(), all.size());
+  for (size_t i = 0; i < all.size(); ++i) {
+    EXPECT_EQ(after[i].seq, static_cast<int64_t>(i) + 1);
+    EXPECT_EQ(after[i].request_hash, all[i].request_hash) << i;
+    EXPECT_EQ(after[i].responses, all[i].responses) << i;
+  }
+}
+
 TEST(Replay, AMissIsAClearErrorNamingTheRequest) {
   std::string dir = temp_dir("miss");
   const EnvSpec& spec = find_env_spec("ant");
@@ -261,8 +297,10 @@ TEST(Replay, AMissIsAClearErrorNamingTheRequest) {
   } catch (const LlmError& e) {
     EXPECT_EQ(e.kind(), LlmErrorKind::kReplayMiss);
     EXPECT_EQ(std::string(e.what()),
-              "replay: " + dir + "/t.jsonl has no response for taskcode subtask 2 attempt 0: "
-              "\"Write a curriculum for a hexapod.\" (request hash " + request_hash(changed) + ")");
+              "replay: " + dir +
+                  "/t.jsonl has no response for taskcode subtask 2 attempt 0: "
+                  "\"Write a curriculum for a hexapod.\" (request hash " +
+                  request_hash(changed) + ")");
   }
   // With match_tags_always a changed prompt is still answered by the record of the same tag.
   changed.tag = asked.tag;

@@ -47,7 +47,8 @@ TEST(RunConfig, JsonRoundTripAndDefaultName) {
   EXPECT_EQ(run_config_json(back), run_config_json(c));
   EXPECT_EQ(back.seed, c.seed);
   EXPECT_EQ(back.llm, c.llm);
-  EXPECT_EQ(default_run_name(c, 1700000000), "ant__curricullm__18446744073709551615__20231114-221320");
+  EXPECT_EQ(default_run_name(c, 1700000000),
+            "ant__curricullm__18446744073709551615__20231114-221320");
   try {
     parse_run_config("{\"method\": \"human\"}", "x/config.json");
     FAIL();
@@ -80,13 +81,15 @@ TEST(RunDir, LayoutAndProgressOfACompleteSubtask) {
   dir.write_candidate_design(1, design(spec, 1, 2), spec, false);
   CandidateDesign failed;
   failed.sample = 3;
-  failed.failure = "the reward was still rejected after 3 repair round(s): reward.cpp:1:1: error: x";
+  failed.failure =
+      "the reward was still rejected after 3 repair round(s): reward.cpp:1:1: error: x";
   failed.diagnostics = "reward.cpp:1:1: error: x\n";
   dir.write_candidate_design(1, failed, spec, false);
   EXPECT_EQ(read_file(dir.candidate_file(1, 3, "compile.log")),
             "reward.cpp:1:1: error: x\n\nFAILED: " + failed.failure + "\n");
   EXPECT_FALSE(file_exists(dir.candidate_file(1, 3, "reward.cpp")));
-  EXPECT_EQ(read_file(dir.candidate_file(1, 1, "reward.cpp")), design(spec, 1, 1).code.reward_source);
+  EXPECT_EQ(read_file(dir.candidate_file(1, 1, "reward.cpp")),
+            design(spec, 1, 1).code.reward_source);
   TaskCode code = dir.read_candidate_task_code(1, 2, spec);
   EXPECT_EQ(code.goals.hi, (std::vector<float>{0, 0, 0}));
   EXPECT_EQ(code.goal_given, (std::vector<bool>{true, true, true}));
@@ -106,7 +109,8 @@ TEST(RunDir, LayoutAndProgressOfACompleteSubtask) {
   stats.variables = {{"command", {{0.1, 0.2}, {0.3, 0.4}, {0.5, 0.6}}}, {"is_alive", {{1, 0}}}};
   dir.write_candidate_stats(1, 2, stats);
   CandidateStatistics read = dir.read_candidate_stats(1, 2);
-  EXPECT_EQ(format_statistics(make_report(spec, 4, {read})), format_statistics(make_report(spec, 4, {stats})));
+  EXPECT_EQ(format_statistics(make_report(spec, 4, {read})),
+            format_statistics(make_report(spec, 4, {stats})));
   EXPECT_EQ(dir.progress().subtasks[0].candidates[1].state, CandidateState::kEvaluated);
 
   dir.write_decision(1, {2, "Agent 2 is steadiest."});
@@ -187,7 +191,9 @@ TEST(RunDir, ClearErrors) {
     EXPECT_EQ(std::string(e.what()).rfind("cannot read " + missing + "/progress.json", 0), 0u)
         << e.what();
   }
-  write_file_atomic(missing + "/progress.json", "{\"version\": 1, \"subtasks\": [{\"candidates\": [{\"state\": \"cooking\"}]}]}");
+  write_file_atomic(
+      missing + "/progress.json",
+      "{\"version\": 1, \"subtasks\": [{\"candidates\": [{\"state\": \"cooking\"}]}]}");
   try {
     RunDir::open(missing);
     FAIL();

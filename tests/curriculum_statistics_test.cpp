@@ -30,7 +30,8 @@ TEST(Statistics, FormatIsExact) {
   a.success_rate = 0.125;
   a.metrics = {{"tracking_error", {0.41234, 0.1}}};
   a.variables = {{"vel", {{0.0123456, 0.5774}, {-0.003, 0.58}}}, {"is_alive", {{0.998, 0.04}}}};
-  StatisticsReport r = make_report(tiny_spec(), 4, {a, failed_candidate(2, "did not compile:\nreward.cpp:1:1: error: x")});
+  StatisticsReport r = make_report(
+      tiny_spec(), 4, {a, failed_candidate(2, "did not compile:\nreward.cpp:1:1: error: x")});
   EXPECT_EQ(format_statistics(r),
             "Rollout statistics (4 episodes per agent; max episode length 100 steps = 5 s):\n"
             "Agent 1:\n"

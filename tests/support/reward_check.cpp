@@ -37,13 +37,15 @@ std::string strip_comments(const std::string& src) {
 std::string sandbox_violations(const std::string& source) {
   std::string code = strip_comments(source);
   std::vector<std::string> problems;
-  static const std::regex banned(R"(\b(while|do|goto|asm|__asm__|static|extern|new|delete|std|template|typedef|using|union|class|auto|double|long|char|unsigned|volatile|register|thread_local)\b)");
+  static const std::regex banned(
+      R"(\b(while|do|goto|asm|__asm__|static|extern|new|delete|std|template|typedef|using|union|class|auto|double|long|char|unsigned|volatile|register|thread_local)\b)");
   for (std::sregex_iterator it(code.begin(), code.end(), banned), end; it != end; ++it)
     problems.push_back("banned keyword '" + (*it)[1].str() + "'");
   if (code.find('#') != std::string::npos) problems.push_back("preprocessor directive");
   if (code.find("->") != std::string::npos) problems.push_back("pointer access '->'");
   // '&' only in "const State&" and "&&"; '*' never directly after a type name.
-  std::string no_state_ref = std::regex_replace(code, std::regex(R"(const\s+State\s*&)"), "STATE_REF");
+  std::string no_state_ref =
+      std::regex_replace(code, std::regex(R"(const\s+State\s*&)"), "STATE_REF");
   std::string no_and = std::regex_replace(no_state_ref, std::regex("&&"), " ");
   if (no_and.find('&') != std::string::npos) problems.push_back("reference or address-of '&'");
   static const std::regex pointer_decl(R"(\b(float|int|bool|State)\s*\*)");
@@ -58,7 +60,8 @@ std::string sandbox_violations(const std::string& source) {
     const std::smatch& m = *it;
     if (m[1] == m[3] && m[1] == m[5] && std::stoi(m[4].str()) <= 64) ++good;
   }
-  if (fors != good) problems.push_back("a for loop is not 'for (int i = <lit>; i < <lit <= 64>; ++i)'");
+  if (fors != good)
+    problems.push_back("a for loop is not 'for (int i = <lit>; i < <lit <= 64>; ++i)'");
   // Top level: only function definitions (depth 0 text must end in a ')' before each '{').
   std::set<std::string> defined;
   static const std::regex fn_def(R"(^\s*float\s+([A-Za-z_]\w*)\s*\()");
@@ -115,7 +118,8 @@ std::string compile_snippets(const Schema& schema, const std::vector<std::string
   }
   std::string cmd = std::string(CURRICULLM_CXX_COMPILER) +
                     " -std=c++20 -fsyntax-only -Wall -Werror=return-type -Werror=uninitialized "
-                    "-Werror=unused-variable -x c++ " + dir + "/snippets.cpp 2>&1";
+                    "-Werror=unused-variable -x c++ " +
+                    dir + "/snippets.cpp 2>&1";
   FILE* p = ::popen(cmd.c_str(), "r");
   std::string out;
   std::array<char, 4096> buf;

@@ -30,9 +30,9 @@ struct HttpReply {
   int status = 200;
   std::vector<std::pair<std::string, std::string>> headers;
   std::string body;
-  int delay_ms = 0;                 // wait before answering
-  bool hang = false;                // never answer
-  bool close_without_reply = false; // close the connection after reading the request
+  int delay_ms = 0;                  // wait before answering
+  bool hang = false;                 // never answer
+  bool close_without_reply = false;  // close the connection after reading the request
 };
 
 // {"id": ..., "choices": [{"index": i, "message": {"role": "assistant", "content": c_i}}, ...],
