@@ -1,5 +1,6 @@
 #include "curriculum/parsers.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
@@ -379,19 +380,30 @@ ParseResult<Decision> parse_decision(const std::string& reply,
   for (int k = 1; k <= count; ++k)
     if (selectable[k - 1]) choosable.push_back(k);
   if (choosable.empty()) return Result::failure("no agent can be chosen: every candidate failed");
+  // "Decision: Agent 2" (also "Decision - agent #2", "Decision: 2"); failing that, a line that
+  // starts with "Decision" and names an agent later ("Decision: I choose Agent 2").
   static const std::regex decision_re(R"(decision\s*(?::|-|=)?\s*(?:agent\s*#?\s*)?(\d+))",
                                       std::regex::icase);
+  static const std::regex loose_decision_re(R"(^decision\b.*?\bagent\s*#?\s*(\d+))",
+                                            std::regex::icase);
   static const std::regex reason_re(R"(^reason\s*(?::|-)\s*(.*)$)", std::regex::icase);
+  static const std::regex inline_reason_re(R"(\breason\s*(?::|-)\s*(.*)$)", std::regex::icase);
   std::vector<int> named;
   std::string reason;
   bool in_reason = false;
   for (const std::string& raw : split_lines(reply)) {
     std::string line = strip_markdown(raw);
     std::smatch m;
-    if (std::regex_search(line, m, decision_re)) {
+    if (std::regex_search(line, m, decision_re) || std::regex_search(line, m, loose_decision_re)) {
       int k = std::atoi(m[1].str().c_str());
       if (std::find(named.begin(), named.end(), k) == named.end()) named.push_back(k);
       in_reason = false;
+      std::string rest = m.suffix().str();
+      std::smatch r;
+      if (std::regex_search(rest, r, inline_reason_re)) {  // "Decision: Agent 2. Reason: ..."
+        in_reason = true;
+        append_text(reason, trim(r[1].str()));
+      }
       continue;
     }
     if (std::regex_match(line, m, reason_re)) {

@@ -26,9 +26,11 @@ int last_attempt(const std::vector<Attempt>& attempts) {
   return attempts.empty() ? 0 : attempts.back().tag.attempt;
 }
 
-CandidateDesign design_one(LlmClient& client, const ChatRequest& request,
-                           const std::string& first_reply, int sample, const EnvSpec& spec,
-                           const TaskCodeCheck& check, const RepairLimits& limits) {
+}  // namespace
+
+CandidateDesign design_candidate(LlmClient& client, const ChatRequest& request,
+                                 const std::string& first_reply, int sample, const EnvSpec& spec,
+                                 const TaskCodeCheck& check, const RepairLimits& limits) {
   ReplyParser<TaskCode> parse = [&spec](const std::string& reply) {
     return parse_task_code(reply, spec);
   };
@@ -66,16 +68,14 @@ CandidateDesign design_one(LlmClient& client, const ChatRequest& request,
   }
 }
 
-}  // namespace
-
 std::vector<CandidateDesign> design_candidates(LlmClient& client, const ChatRequest& request,
                                                const EnvSpec& spec, const TaskCodeCheck& check,
                                                const RepairLimits& limits) {
   ChatResponse first = client.complete(request);
   std::vector<CandidateDesign> out;
   for (size_t k = 0; k < first.choices.size(); ++k)
-    out.push_back(design_one(client, request, first.choices[k], static_cast<int>(k) + 1, spec,
-                             check, limits));
+    out.push_back(design_candidate(client, request, first.choices[k], static_cast<int>(k) + 1, spec,
+                                   check, limits));
   return out;
 }
 

@@ -130,6 +130,12 @@ struct CandidateDesign {
   std::vector<Attempt> attempts;  // every reply of this candidate, in order
 };
 
+// One candidate: `first_reply` is choice `sample` of `request`; parse with repair, check, repair.
+// The clients are thread-safe, so phase 2 may run the K candidates of a subtask concurrently.
+CandidateDesign design_candidate(LlmClient& client, const ChatRequest& request,
+                                 const std::string& first_reply, int sample, const EnvSpec& spec,
+                                 const TaskCodeCheck& check, const RepairLimits& limits = {});
+
 // Asks `request` (n = K samples, tag.step "taskcode") and turns every choice into a
 // CandidateDesign: parse with repair, then `check`, then up to max_repair_rounds code repairs
 // (each re-parsed with repair). `check` may be empty (no check). Candidates are processed in

@@ -276,6 +276,13 @@ TEST(ParseDecision, Formats) {
     EXPECT_EQ(r.value->agent, 2) << reply;
     EXPECT_EQ(r.value->reason, "It tracks best.") << reply;
   }
+  auto inline_reason = parse_decision("Decision: Agent 3. Reason: steadiest gait", three);
+  ASSERT_TRUE(inline_reason.ok());
+  EXPECT_EQ(inline_reason.value->agent, 3);
+  EXPECT_EQ(inline_reason.value->reason, "steadiest gait");
+  auto loose = parse_decision("Decision: I choose **Agent 1** because it never falls.", three);
+  ASSERT_TRUE(loose.ok()) << loose.error;
+  EXPECT_EQ(loose.value->agent, 1);
   auto no_reason = parse_decision("Decision: Agent 3", three);
   ASSERT_TRUE(no_reason.ok());
   EXPECT_EQ(no_reason.value->reason, "(no reason given)");
