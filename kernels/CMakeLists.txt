@@ -1,6 +1,12 @@
 # Built-in rewards: NAME:ENV:SNIPPET (the snippet is written against reward_api.h).
 set(CURRICULLM_BUILTIN_REWARDS
   ant_human:ant:${CMAKE_CURRENT_SOURCE_DIR}/builtin/ant_human.cpp
+  fetch_push_dense:fetch-push:${CMAKE_CURRENT_SOURCE_DIR}/builtin/fetch_push_dense.cpp
+  fetch_push_sparse:fetch-push:${CMAKE_CURRENT_SOURCE_DIR}/builtin/fetch_push_sparse.cpp
+  fetch_slide_dense:fetch-slide:${CMAKE_CURRENT_SOURCE_DIR}/builtin/fetch_slide_dense.cpp
+  fetch_slide_sparse:fetch-slide:${CMAKE_CURRENT_SOURCE_DIR}/builtin/fetch_slide_sparse.cpp
+  antmaze_umaze_dense:antmaze-umaze:${CMAKE_CURRENT_SOURCE_DIR}/builtin/antmaze_umaze_dense.cpp
+  antmaze_umaze_sparse:antmaze-umaze:${CMAKE_CURRENT_SOURCE_DIR}/builtin/antmaze_umaze_sparse.cpp
 )
 
 # Text generation from schemas (no robots dependency): used by the JIT and by the generator.

@@ -1,2 +1,3 @@
-add_library(curricullm_robots STATIC bullet_world.cpp ant_body.cpp ant_env.cpp humanoid_spec.cpp registry.cpp)
+add_library(curricullm_robots STATIC bullet_world.cpp ant_body.cpp ant_env.cpp humanoid_spec.cpp registry.cpp
+  fetch_world.cpp fetch_env.cpp antmaze_env.cpp)
 target_link_libraries(curricullm_robots PUBLIC curricullm_core PkgConfig::BULLET)

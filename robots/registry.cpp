@@ -3,6 +3,8 @@
 #include <stdexcept>
 
 #include "robots/ant_env.h"
+#include "robots/antmaze_env.h"
+#include "robots/fetch_env.h"
 #include "robots/humanoid_spec.h"
 
 namespace curricullm {
@@ -11,6 +13,18 @@ namespace {
 
 std::unique_ptr<EnvInstances> make_ant(int n, const EnvOptions&) {
   return std::make_unique<AntEnv>(n);
+}
+
+std::unique_ptr<EnvInstances> make_fetch_push(int n, const EnvOptions&) {
+  return std::make_unique<FetchEnv>(fetch_push_task(), n);
+}
+
+std::unique_ptr<EnvInstances> make_fetch_slide(int n, const EnvOptions&) {
+  return std::make_unique<FetchEnv>(fetch_slide_task(), n);
+}
+
+std::unique_ptr<EnvInstances> make_antmaze(int n, const EnvOptions&) {
+  return std::make_unique<AntMazeEnv>(n);
 }
 
 // The robot itself is the subject of the envs issue; its schema already serves reward kernels.
@@ -30,6 +44,9 @@ const std::vector<EnvEntry>& env_registry() {
   static const std::vector<EnvEntry> entries = {
       {&ant_spec, &make_ant},
       {&humanoid_velocity_spec, &make_humanoid},
+      {&fetch_push_spec, &make_fetch_push},
+      {&fetch_slide_spec, &make_fetch_slide},
+      {&antmaze_umaze_spec, &make_antmaze},
   };
   return entries;
 }

@@ -1,0 +1,5 @@
+// FetchPushDense-v2's reward (the SAC baseline's "human" reward): minus the distance between the
+// block (achieved goal) and the goal (desired goal), in metres.
+float reward_curriculum(const State& s) {
+  return -distance(s.block_position, s.goal_position);
+}
