@@ -30,7 +30,8 @@ constexpr btScalar kFingerBottomBelowGrip = 0.0136f;  // grip rests at table top
 const btVector3 kFingerHalfExtents(0.0135f, 0.023f, 0.0385f);
 const btScalar kGripToFingerCentre = kFingerHalfExtents.z() - kFingerBottomBelowGrip;
 constexpr btScalar kGripperMaxAccel = 250;  // m/s^2 (2 kN on 8 kg): reaches 1.25 m/s in 5 ms
-constexpr btScalar kReachXY = 0.35f, kReachBelow = 0.05f, kReachAbove = 0.45f;
+constexpr btScalar kReachXY = 0.35f, kReachAbove = 0.45f;
+constexpr int kGripperGroup = 64;                  // collides with the object only (see the header)
 constexpr btScalar kMinObjectGripDistance = 0.1f;  // Gymnasium's rejection radius (xy)
 
 struct SceneShapes {
@@ -243,10 +244,12 @@ FetchEnv::FetchEnv(const FetchTask& task, int num_envs)
         task.table_friction);
     e->object =
         e->world.add_body(sh.object(task), object.mass, object.inertia, task.object_friction);
-    e->gripper = e->world.add_body(&sh.finger, finger.mass, finger.inertia, kGripperFriction);
+    e->gripper = e->world.add_body(&sh.finger, finger.mass, finger.inertia, kGripperFriction,
+                                   kGripperGroup, btBroadphaseProxy::DefaultFilter);
     e->gripper->setFlags(e->gripper->getFlags() | BT_DISABLE_WORLD_GRAVITY);
     e->gripper->setGravity(btVector3(0, 0, 0));
     e->gripper->setAngularFactor(0);  // always pointing down, like the mocap weld holds it
+    e->gripper->setFlags(e->gripper->getFlags() & ~BT_ENABLE_GYROSCOPIC_FORCE_IMPLICIT_BODY);
     envs_.push_back(std::move(e));
   }
 }
@@ -295,7 +298,7 @@ void FetchEnv::step(int env, const float* action, Rng&, const GoalRanges&) {
   btVector3 target = start + kFetchActionScale * btVector3(action[0], action[1], action[2]);
   target.setX(std::clamp(target.x(), g.x() - kReachXY, g.x() + kReachXY));
   target.setY(std::clamp(target.y(), g.y() - kReachXY, g.y() + kReachXY));
-  target.setZ(std::clamp(target.z(), g.z() - kReachBelow, g.z() + kReachAbove));
+  target.setZ(std::clamp(target.z(), g.z(), g.z() + kReachAbove));
   // The constant velocity that carries the grip to the target in this step, tracked with a
   // bounded acceleration (the contact solver may slow the gripper; it never overrides contacts).
   const btVector3 velocity = (target - start) / kControlDt;

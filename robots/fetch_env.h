@@ -2,7 +2,8 @@
 // (facts: ../shared/reference/fetch_facts.md) as a simplified rigid-body scene on Bullet.
 //
 // Scene (one RigidWorld per env): a static table box, the object (Push: a 5 cm cube; Slide: a
-// puck, cylinder r 0.025 m, 4 cm tall; both 2 kg), a floor, and the gripper. Friction: Push
+// puck, cylinder r 0.025 m, 4 cm tall; both 2 kg), a floor (for objects pushed off the table),
+// and the gripper. Friction: Push
 // object/table 1; Slide puck/table 0.1 (Bullet multiplies the two bodies' coefficients, MuJoCo
 // takes the larger one; the per-body values are chosen so every pair gets MuJoCo's value).
 //
@@ -10,15 +11,19 @@
 // Fetch arm: one dynamic box (the two closed fingers and the gap between them, 2.7 x 4.6 x 7.7 cm,
 // 8 kg = the two 4 kg fingers of the model, no gravity, rotation locked so it always points
 // down). Each env step re-seats the target on the gripper (as Gymnasium re-seats the mocap) and
-// moves it by 0.05 * action[0:3] m, clamped to a reach box around the initial grip position
-// (x, y +-0.35 m, z -0.05..+0.45 m: a stand-in for the arm's reach). The gripper's velocity is
-// servoed, with its acceleration bounded by 250 m/s^2 (2 kN on 8 kg), to the constant velocity
-// that carries it to that target in the step's 0.04 s; contacts with the table and the object
-// are resolved by the solver, never overridden. Unobstructed and already moving, the grip moves
-// exactly 0.05 * action per step at 1.25 * action m/s (from rest it falls short by at most 3 mm,
-// the acceleration lag); blocked, it falls short and the next step starts from where it is, as
-// Gymnasium re-seats the mocap on the gripper. action[3] (the fingers) is ignored: blocked as in
-// v2, and the finger entries of the observation are 0.
+// moves it by 0.05 * action[0:3] m, clamped to a reach box around the initial grip position g
+// (x, y within +-0.35 m, a stand-in for the arm's reach; z from g_z, where the fingertips touch
+// the table top, to g_z + 0.45 m). The gripper's velocity is servoed, with its acceleration
+// bounded by 250 m/s^2 (2 kN on 8 kg), to the constant velocity that carries it to that target in
+// the step's 0.04 s; contacts with the object are resolved by the solver, never overridden.
+// Unobstructed and already moving, the grip moves exactly 0.05 * action per step at
+// 1.25 * action m/s (from rest it falls short by about 3 mm, the acceleration lag); blocked, it
+// falls short and the next step starts from where it is, as Gymnasium re-seats the mocap on the
+// gripper. Because the reach box's floor is the table top, the gripper collides with the object
+// only: it never presses into the table (braking from full speed it may dip up to 3 mm below
+// for a substep, about MuJoCo's soft-contact penetration of the fingertips), and skipping the
+// gripper-table contact saves a third of the contacts. action[3] (the fingers) is ignored:
+// blocked as in v2, and the finger entries of the observation are 0.
 //
 // Timing: physics dt 0.002 s x 20 substeps = 0.04 s per step (25 Hz); 50-step episodes; never
 // terminates (continuing task); success iff |block - goal| < 0.05 m (3-D).

@@ -14,6 +14,7 @@ RigidWorld::RigidWorld() {
   world_ = std::make_unique<btDiscreteDynamicsWorld>(dispatcher_.get(), broadphase_.get(),
                                                      solver_.get(), config_.get());
   world_->setGravity(btVector3(0, 0, -9.81f));
+  world_->setForceUpdateAllAabbs(false);  // statics never move
   // Penetration is always resolved by split impulses (position only): Bullet's default turns
   // shallow penetration into velocity, which launched a struck puck ~0.17 m/s faster than the
   // gripper that hit it.
@@ -38,26 +39,23 @@ void RigidWorld::add_static(btCollisionShape* shape, const btTransform& where, b
 }
 
 btRigidBody* RigidWorld::add_body(btCollisionShape* shape, btScalar mass, const btVector3& inertia,
-                                  btScalar friction) {
-  auto motion = std::make_unique<btDefaultMotionState>();
-  btRigidBody::btRigidBodyConstructionInfo info(mass, motion.get(), shape, inertia);
+                                  btScalar friction, int group, int collides_with) {
+  btRigidBody::btRigidBodyConstructionInfo info(mass, nullptr, shape, inertia);
   info.m_friction = friction;
   info.m_restitution = 0;
   info.m_linearDamping = 0;
   info.m_angularDamping = 0;
   auto body = std::make_unique<btRigidBody>(info);
   body->setActivationState(DISABLE_DEACTIVATION);
-  world_->addRigidBody(body.get());
+  world_->addRigidBody(body.get(), group, collides_with);
   btRigidBody* raw = body.get();
   bodies_.push_back(std::move(body));
-  motion_states_.push_back(std::move(motion));
   return raw;
 }
 
 void RigidWorld::place(btRigidBody* body, const btTransform& where) {
   body->setWorldTransform(where);
   body->setInterpolationWorldTransform(where);
-  body->getMotionState()->setWorldTransform(where);
   body->setLinearVelocity(btVector3(0, 0, 0));
   body->setAngularVelocity(btVector3(0, 0, 0));
   body->setInterpolationLinearVelocity(btVector3(0, 0, 0));

@@ -7,8 +7,9 @@
 // (the puck's cylinder on the table) build a full contact manifold in one substep (multipoint
 // perturbation), so a resting object does not rock while its manifold fills up.
 //
-// Owns the world, the static collision objects and the rigid bodies added to it (and their
-// motion states); collision *shapes* are not owned: envs share one immutable set of shapes
+// Cost trims: no motion states (nothing renders), static AABBs are computed once, not every
+// substep. Owns the world, the static collision objects and the rigid bodies added to it;
+// collision *shapes* are not owned: envs share one immutable set of shapes
 // across all their worlds (function-local statics).
 #pragma once
 
@@ -30,9 +31,11 @@ class RigidWorld {
   // Adds a static collision object (table, floor) with a shared shape.
   void add_static(btCollisionShape* shape, const btTransform& where, btScalar friction);
   // Adds a dynamic body (mass > 0) with a shared shape; the world keeps ownership. Bodies never
-  // sleep (a sleeping object would not depend on the history in an obvious way).
+  // sleep (a sleeping object would not depend on the history in an obvious way). It collides
+  // with the objects whose group is in `collides_with` (default: everything).
   btRigidBody* add_body(btCollisionShape* shape, btScalar mass, const btVector3& inertia,
-                        btScalar friction);
+                        btScalar friction, int group = btBroadphaseProxy::DefaultFilter,
+                        int collides_with = btBroadphaseProxy::AllFilter);
   // One physics step of exactly dt seconds.
   void step(btScalar dt) { world_->stepSimulation(dt, 0, dt); }
   // Places `body` at `where` at rest and drops every cached contact (warm-start data), so a new
@@ -48,7 +51,6 @@ class RigidWorld {
   std::unique_ptr<btDiscreteDynamicsWorld> world_;
   std::vector<std::unique_ptr<btCollisionObject>> statics_;
   std::vector<std::unique_ptr<btRigidBody>> bodies_;
-  std::vector<std::unique_ptr<btDefaultMotionState>> motion_states_;
 };
 
 }  // namespace curricullm

@@ -315,7 +315,7 @@ TEST(Fetch, TableStopsTheGripperAndReachIsBounded) {
   const btVector3 g = fetch_push_task().initial_grip;
   float down[4] = {0, 0, -1, 0};
   for (int s = 0; s < 10; ++s) env.step(0, down, rng, goals);
-  EXPECT_GT(env.state(0).grip.z(), g.z() - 0.003f);  // fingers rest on the table top
+  EXPECT_NEAR(env.state(0).grip.z(), g.z(), 1e-5f);  // fingers stay on the table top
   float away[4] = {-1, -1, 1, 0};
   for (int s = 0; s < 30; ++s) env.step(0, away, rng, goals);
   btVector3 p = env.state(0).grip;
