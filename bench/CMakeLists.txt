@@ -1,5 +1,5 @@
 # Measurement routines behind `curricullm bench ...` (and the Google Benchmark suites below).
-add_library(curricullm_bench STATIC env_bench.cpp mujoco_ant.cpp)
+add_library(curricullm_bench STATIC env_bench.cpp mujoco_ant.cpp mujoco_fetch.cpp)
 target_link_libraries(curricullm_bench PUBLIC curricullm_kernels curricullm_robots curricullm_core)
 if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
   target_link_libraries(curricullm_bench PRIVATE ${MUJOCO_LIBRARY})

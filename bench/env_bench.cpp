@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "bench/mujoco_ant.h"
+#include "bench/mujoco_fetch.h"
 #include "core/batch_env.h"
 #include "core/json_line.h"
 #include "kernels/reward_kernel.h"
@@ -114,14 +115,13 @@ EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
   r.scaling = r.env_steps_per_s / r.env_steps_per_s_1thread;
 
   if (c.vs_mujoco) {
-    if (c.env != "ant" && c.env != "antmaze-umaze")
-      throw std::invalid_argument("--vs mujoco is available for --env ant only (got '" + c.env +
-                                  "')");
-    MujocoBenchResult rk4 =
-        run_mujoco_ant(c.num_envs, c.steps, r.threads, c.block_size, "RK4", c.seed);
+    if (c.env != "ant" && c.env != "antmaze-umaze" && c.env != "fetch-push")
+      throw std::invalid_argument(
+          "--vs mujoco is available for --env ant and fetch-push only (got '" + c.env + "')");
+    auto peer = c.env == "fetch-push" ? &run_mujoco_fetch_push : &run_mujoco_ant;
+    MujocoBenchResult rk4 = peer(c.num_envs, c.steps, r.threads, c.block_size, "RK4", c.seed);
     if (!rk4.available) throw std::runtime_error(rk4.error);
-    MujocoBenchResult euler =
-        run_mujoco_ant(c.num_envs, c.steps, r.threads, c.block_size, "Euler", c.seed);
+    MujocoBenchResult euler = peer(c.num_envs, c.steps, r.threads, c.block_size, "Euler", c.seed);
     r.has_mujoco = true;
     r.mujoco_rk4_steps_per_s = rk4.physics_steps_per_s;
     r.mujoco_euler_steps_per_s = euler.physics_steps_per_s;

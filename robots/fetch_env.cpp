@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -117,14 +118,16 @@ EnvSpec make_fetch_spec(const FetchTask& t) {
         "the target lies outside the gripper's reach, so the puck must slide there. The "
         "episode is a success when the puck's centre is within 0.05 m of goal_position.";
   }
-  s.initial_state =
-      "Each episode starts with the gripper resting on the table at about (" +
-      std::to_string(t.initial_grip.x()).substr(0, 5) + ", " +
-      std::to_string(t.initial_grip.y()).substr(0, 5) + ", " +
-      std::to_string(t.initial_grip.z()).substr(0, 5) + ") m, the object 0.1-" +
-      std::to_string(t.obj_range * std::sqrt(2.0f)).substr(0, 4) +
-      " m away from it in the horizontal plane, and a goal on the table drawn around the "
-      "gripper's start.";
+  char start[512];
+  std::snprintf(start, sizeof start,
+                "Each episode starts with the gripper resting on the table at (%.2f, %.2f, %.2f) "
+                "m, the %s at rest 0.10-%.2f m away from it in the horizontal plane, and a goal "
+                "on the table drawn in a square of half-width target_range around the "
+                "gripper's start%s.",
+                t.initial_grip.x(), t.initial_grip.y(), t.initial_grip.z(),
+                t.slide ? "puck" : "block", t.obj_range * std::sqrt(2.0f),
+                t.slide ? " shifted 0.4 m along x" : "");
+  s.initial_state = start;
   const char* object_word = t.slide ? "puck" : "block";
   std::vector<Variable> vars = {
       {"end_effector_position", 3, "m", {1.0f}, "xyz position of the end effector (gripper)"},
