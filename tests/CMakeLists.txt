@@ -12,6 +12,8 @@ curricullm_test(core_schema_test curricullm_core)
 curricullm_test(core_rng_test curricullm_core)
 curricullm_test(core_batch_env_test curricullm_core)
 curricullm_test(robots_ant_test curricullm_kernels curricullm_robots)
+curricullm_test(robots_fetch_test curricullm_kernels curricullm_robots)
+curricullm_test(robots_antmaze_test curricullm_kernels curricullm_robots)
 curricullm_test(apps_cli_test curricullm_core)
 add_dependencies(apps_cli_test curricullm)
 
