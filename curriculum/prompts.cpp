@@ -205,6 +205,7 @@ Prompt evaluation_prompt(const EnvSpec& spec, const Subtask& current, int curren
                          {{"env_name", spec.name},
                           {"robot_description", spec.robot_description},
                           {"target_task", spec.target_task},
+                          {"goal_space", chomp(goal_space_text(spec))},
                           {"variables", chomp(variables_text(spec.schema))},
                           {"previous_tasks", previous},
                           {"current_index", current_index_text(current_index)},
