@@ -24,6 +24,8 @@ void add_bench_env(CLI::App& bench) {
   cmd->add_option("--seed", config->seed, "Seed of the random actions");
   cmd->add_option("--vs", *vs, "Peer to compare against (mujoco)")
       ->check(CLI::IsMember({"mujoco"}));
+  cmd->add_option("--robot-urdf", config->robot_urdf,
+                  "humanoid-velocity: load the robot from this URDF instead of the built-in model");
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json, vs] {
     find_env_spec(config->env);  // unknown env: usage error before any work

@@ -45,7 +45,7 @@ struct ActionRing {
 };
 
 std::unique_ptr<BatchEnv> make_batch(const EnvBenchConfig& c, ThreadPool& pool) {
-  auto batch = std::make_unique<BatchEnv>(make_env(c.env, c.num_envs), pool,
+  auto batch = std::make_unique<BatchEnv>(make_env(c.env, c.num_envs, {c.robot_urdf}), pool,
                                           BatchConfig{c.seed, c.block_size});
   const EnvSpec& spec = batch->spec();
   if (!spec.human_reward.empty()) batch->set_reward(builtin_reward_kernel(spec.human_reward).fn());
@@ -63,7 +63,7 @@ double batch_env_steps_per_s(BatchEnv& batch, const ActionRing& actions, int ste
 // The raw baseline: the env's own step (physics only) on each world in a plain loop: no
 // blocks, no features, no reward kernel, no bookkeeping, no auto-reset.
 double raw_env_steps_per_s(const EnvBenchConfig& c, const ActionRing& actions) {
-  std::unique_ptr<EnvInstances> envs = make_env(c.env, c.num_envs);
+  std::unique_ptr<EnvInstances> envs = make_env(c.env, c.num_envs, {c.robot_urdf});
   const EnvSpec& spec = envs->spec();
   GoalRanges goals = spec.target_ranges();
   std::vector<Rng> rngs;

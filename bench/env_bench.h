@@ -18,6 +18,7 @@ struct EnvBenchConfig {
   int block_size = 64;
   bool vs_mujoco = false;
   uint64_t seed = 1;
+  std::string robot_urdf;  // humanoid-velocity: robot from this URDF (EnvOptions::robot_urdf)
 };
 
 struct EnvBenchResult {

@@ -1,2 +1,3 @@
-add_library(curricullm_robots STATIC bullet_world.cpp ant_body.cpp ant_env.cpp humanoid_spec.cpp registry.cpp)
-target_link_libraries(curricullm_robots PUBLIC curricullm_core PkgConfig::BULLET)
+add_library(curricullm_robots STATIC bullet_world.cpp ant_body.cpp ant_env.cpp humanoid_spec.cpp registry.cpp
+  robot_model.cpp urdf.cpp humanoid_model.cpp humanoid_env.cpp)
+target_link_libraries(curricullm_robots PUBLIC curricullm_core PkgConfig::BULLET PRIVATE tinyxml2::tinyxml2)

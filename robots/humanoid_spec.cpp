@@ -20,8 +20,9 @@ EnvSpec make_spec() {
       "sideways velocity lin_vel_y (each in [-2, 2] m/s, base frame) and the commanded heading "
       "(in [-pi, pi] rad, turned into a yaw-rate command) without falling.";
   s.initial_state =
-      "Each episode starts standing in the default pose (joints scaled by U(0.5, 1.5)) with a "
-      "small random base velocity, and a command drawn from the command ranges.";
+      "Each episode starts standing in the default pose (joint angles scaled by U(0.5, 1.5)) "
+      "with a random heading and a small random base velocity (up to 0.5 m/s and 0.5 rad/s), "
+      "and a command drawn from the command ranges.";
   s.schema = Schema({
       {"command",
        3,
@@ -60,8 +61,11 @@ EnvSpec make_spec() {
       {"lin_vel_y", -2, 2, -2, 2, "m/s", "commanded sideways velocity (base frame, left +)"},
       {"heading", -pi, pi, -pi, pi, "rad", "commanded heading; yaw rate = 0.5 * heading error"},
   };
-  s.termination_causes = {"torso_contact", "velocity_tracking", "heading_tracking"};
+  // Order = HumanoidEnv's cause codes (robots/humanoid_env.cpp).
+  s.termination_causes = {"torso_contact", "velocity_tracking", "heading_tracking",
+                          "nonfinite_state"};
   s.human_reward = "humanoid_human";
+  s.metric_names = {"tracking_error", "failure"};
   return s;
 }
 

@@ -3,7 +3,9 @@
 #include <stdexcept>
 
 #include "robots/ant_env.h"
+#include "robots/humanoid_env.h"
 #include "robots/humanoid_spec.h"
+#include "robots/urdf.h"
 
 namespace curricullm {
 
@@ -13,9 +15,10 @@ std::unique_ptr<EnvInstances> make_ant(int n, const EnvOptions&) {
   return std::make_unique<AntEnv>(n);
 }
 
-// The robot itself is the subject of the envs issue; its schema already serves reward kernels.
-std::unique_ptr<EnvInstances> make_humanoid(int, const EnvOptions&) {
-  throw std::invalid_argument("env 'humanoid-velocity': the robot is not built yet (schema only)");
+std::unique_ptr<EnvInstances> make_humanoid(int n, const EnvOptions& options) {
+  if (options.robot_urdf.empty()) return std::make_unique<HumanoidEnv>(n);
+  return std::make_unique<HumanoidEnv>(n,
+                                       std::make_shared<RobotModel>(load_urdf(options.robot_urdf)));
 }
 
 const EnvEntry* find_entry(const std::string& name) {
@@ -29,7 +32,7 @@ const EnvEntry* find_entry(const std::string& name) {
 const std::vector<EnvEntry>& env_registry() {
   static const std::vector<EnvEntry> entries = {
       {&ant_spec, &make_ant},
-      {&humanoid_velocity_spec, &make_humanoid},
+      {&humanoid_velocity_spec, &make_humanoid, true},
   };
   return entries;
 }
@@ -53,6 +56,9 @@ const EnvSpec& find_env_spec(const std::string& name) {
 std::unique_ptr<EnvInstances> make_env(const std::string& name, int num_envs,
                                        const EnvOptions& options) {
   find_env_spec(name);  // throws for unknown names
+  if (!options.robot_urdf.empty() && !find_entry(name)->takes_robot_urdf)
+    throw std::invalid_argument("env '" + name +
+                                "' has a built-in robot only (--robot-urdf is not supported)");
   if (num_envs <= 0)
     throw std::invalid_argument("env '" + name + "': num_envs must be >= 1 (got " +
                                 std::to_string(num_envs) + ")");

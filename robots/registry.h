@@ -19,6 +19,7 @@ struct EnvOptions {
 struct EnvEntry {
   const EnvSpec& (*spec)();
   std::unique_ptr<EnvInstances> (*make)(int num_envs, const EnvOptions& options);
+  bool takes_robot_urdf = false;  // EnvOptions::robot_urdf is honoured (else make_env rejects it)
 };
 
 const std::vector<EnvEntry>& env_registry();
