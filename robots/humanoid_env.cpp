@@ -31,6 +31,7 @@ constexpr float kSoftLimitFactor = 0.95f;
 constexpr float kYawRateLimit = 0.5f;        // rad/s, the command's wz range
 constexpr float kHeadingGain = 0.5f;         // heading_control_stiffness
 constexpr float kActivationVelocity = 0.1f;  // rad/s, of the static friction's tanh
+constexpr float kSplitFraction = 0.8f;  // of the effort: beyond, motor and rotor rows are separate
 
 // Safety-term weights (facts 7.8).
 constexpr float kWeightActionRate = -0.01f;
@@ -140,8 +141,8 @@ HumanoidEnv::HumanoidEnv(int num_envs, std::shared_ptr<const RobotModel> model,
           new btMultiBodyJointLimitConstraint(e->body, joint_link_[k], joint.lower, joint.upper));
     }
     for (int k = 0; k < kHumanoidJoints; ++k) {
-      e->motors[k] = new JointDrive(e->body, joint_link_[k]);
-      e->rotors[k] = new JointDrive(e->body, joint_link_[k]);
+      e->motors[k] = new SwitchableDrive(e->body, joint_link_[k]);
+      e->rotors[k] = new SwitchableDrive(e->body, joint_link_[k]);
       e->world.add_constraint(e->motors[k]);
       e->world.add_constraint(e->rotors[k]);
     }
@@ -255,16 +256,17 @@ void HumanoidEnv::step(int env, const float* action, Rng& rng, const GoalRanges&
   float force[16], step_max[16];
   std::fill(step_max, step_max + links, 0.0f);
   std::array<float, kHumanoidJoints> qd_before{};
-  std::array<btScalar, kHumanoidJoints> friction0{}, friction1{};
+  std::array<btScalar, kHumanoidJoints> friction0{}, friction1{}, velocity_before{};
+  std::array<bool, kHumanoidJoints> split{};
   e.touchdown[0] = e.touchdown[1] = false;
   for (int sub = 0; sub < kHumanoidDecimation; ++sub) {
     for (int k = 0; k < kHumanoidJoints; ++k) {
       const HumanoidActuator& a = config_.actuators[k];
       btScalar q = b.getJointPos(joint_link_[k]), v = b.getJointVel(joint_link_[k]);
-      // Motor row: tau_m(v') = kp (q* - q - dt v') - kd v', bounded by +-effort.
-      btScalar gain = a.kp * kDt + a.kd;
-      e.motors[k]->set(a.kp * (target[k] - q) / gain, 1 / (kDt * gain), a.effort * kDt);
-      // Rotor + friction row: A (v - v') / dt - (f0 + f1 v'), with the friction
+      velocity_before[k] = v;
+      // Motor: tau_m(v') = kp (q* - q - dt v') - kd v' = tau0 - gain v', bounded by +-effort.
+      btScalar gain = a.kp * kDt + a.kd, tau0 = a.kp * (target[k] - q);
+      // Rotor + friction: A (v - v') / dt - (f0 + f1 v'), with the friction
       // fs tanh(v'/va) + fd v' linearised at v (an explicit tanh, slope fs / va = 10 N m s/rad
       // on the 0.1 kg ankle, would diverge).
       btScalar th = std::tanh(v / kActivationVelocity);
@@ -272,10 +274,19 @@ void HumanoidEnv::step(int env, const float* action, Rng& rng, const GoalRanges&
       btScalar f0 = a.friction_static * th - (f1 - a.friction_dynamic) * v;
       friction0[k] = f0, friction1[k] = f1;
       btScalar inertia = a.armature + kDt * f1;
-      if (inertia > 0)
-        e.rotors[k]->set((a.armature * v - kDt * f0) / inertia, 1 / inertia, BT_LARGE_FLOAT);
-      else
-        e.rotors[k]->set(0, 1, 0);  // no rotor, no friction: the row does nothing
+      // Far from the effort bound (judged at v' = v) the two rows add up to one linear row; it
+      // is the same solution with half the rows. Near the bound both rows are solved.
+      split[k] = std::fabs(tau0 - gain * v) > kSplitFraction * a.effort || inertia <= 0;
+      if (split[k]) {
+        e.motors[k]->set(tau0 / gain, 1 / (kDt * gain), a.effort * kDt);
+        e.rotors[k]->set_enabled(inertia > 0);
+        if (inertia > 0)
+          e.rotors[k]->set((a.armature * v - kDt * f0) / inertia, 1 / inertia, BT_LARGE_FLOAT);
+      } else {
+        btScalar total = inertia + kDt * gain;
+        e.motors[k]->set((a.armature * v + kDt * (tau0 - f0)) / total, 1 / total, BT_LARGE_FLOAT);
+        e.rotors[k]->set_enabled(false);
+      }
     }
     if (sub == kHumanoidDecimation - 1)
       for (int k = 0; k < kHumanoidJoints; ++k) qd_before[k] = b.getJointVel(joint_link_[k]);
@@ -306,8 +317,13 @@ void HumanoidEnv::step(int env, const float* action, Rng& rng, const GoalRanges&
   HumanoidState& s = e.state;
   for (int k = 0; k < kHumanoidJoints; ++k) {
     s.qdd[k] = (s.qd[k] - qd_before[k]) / kDt;
-    // What the actuator outputs (Isaac Lab's applied effort): the clipped PD minus friction.
-    s.torque[k] = e.motors[k]->applied_torque(kDt) - (friction0[k] + friction1[k] * s.qd[k]);
+    // What the actuator outputs (Isaac Lab's applied effort): the clipped PD minus friction;
+    // the one-row form's impulse also holds the rotor's share A (v - v').
+    const HumanoidActuator& a = config_.actuators[k];
+    s.torque[k] =
+        split[k]
+            ? e.motors[k]->applied_torque(kDt) - (friction0[k] + friction1[k] * s.qd[k])
+            : e.motors[k]->applied_torque(kDt) + a.armature * (s.qd[k] - velocity_before[k]) / kDt;
   }
   s.torso_contact = step_max[0] > kContactForce;
   s.undesired_contacts = 0;

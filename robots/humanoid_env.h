@@ -21,9 +21,22 @@
 //   rotor row     impulse = A (v - v') - dt (f0 + f1 v')                       (unbounded row)
 // where v' is the velocity after the step and f0 + f1 v' the friction linearised at v. Their sum
 // is the impulse the link receives: exactly the clipped PD, minus friction, minus what spins
-// the rotor. `torques` reports the actuator's output (clipped PD minus friction), as Isaac Lab's
-// applied effort. Not modelled: the DC motor's speed-dependent torque band (it only bites above
-// ~95% of the velocity limit). Hard joint limits are the model's limits (Bullet limit rows).
+// the rotor. While the PD torque (judged at v' = v) is below 80% of the effort, the two rows
+// are merged into the one linear row they then add up to (half the solver rows; a step that
+// crosses into saturation within one 5 ms substep is bounded from the next substep on). `torques`
+// reports the actuator's output (clipped PD minus friction), as Isaac Lab's applied effort. Not
+// modelled: the DC motor's speed-dependent torque band (it only bites above ~95% of the velocity
+// limit). Hard joint limits are the model's limits (Bullet limit rows).
+//
+// Contacts: the model's box/cylinder primitives against a plane, friction 1 x 1 (Bullet
+// multiplies, as Isaac Lab's "multiply" combine), restitution 0, Bullet's PGS with 10 iterations
+// and two friction directions; no self-collision (Isaac Lab's articulation enables it; the legs
+// rarely meet).
+//
+// Passive stability: the official gains cannot hold the robot up without a policy (the ankles'
+// kp of 1 N m/rad against the ~70 N m/rad its weight asks for; the knees sag ~0.3 rad): with
+// zero action it topples within about a second even from rest, in any simulator. Standing is
+// the policy's job; HumanoidConfig can set a holding PD for experiments (see the tests).
 //
 // Reset (facts 7.7): joints q_default x U(0.5, 1.5), clipped to the soft limits (95% of the
 // range), velocity 0; base yaw U(-pi, pi), xy U(-0.5, 0.5) m, height such that the lowest
@@ -133,6 +146,20 @@ struct HumanoidState {          // raw state after a step (or reset)
   bool finite = true;
 };
 
+// A JointDrive that can be switched off, in which case it adds no solver row at all.
+class SwitchableDrive : public JointDrive {
+ public:
+  using JointDrive::JointDrive;
+  void set_enabled(bool enabled) { enabled_ = enabled; }
+  void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
+                            const btContactSolverInfo& info) override {
+    if (enabled_) JointDrive::createConstraintRows(rows, data, info);
+  }
+
+ private:
+  bool enabled_ = true;
+};
+
 // The safety terms of the last step before their weights (see the header comment); the bonus is
 // their weighted sum.
 struct HumanoidSafetyTerms {
@@ -174,7 +201,7 @@ class HumanoidEnv : public EnvInstances {
   struct Instance {
     BulletWorld world;
     btMultiBody* body = nullptr;
-    std::array<JointDrive*, kHumanoidJoints> motors{}, rotors{};  // two rows per joint
+    std::array<SwitchableDrive*, kHumanoidJoints> motors{}, rotors{};  // two rows per joint
     HumanoidState state;
     float command[3] = {0, 0, 0};  // lin_vel_x, lin_vel_y (m/s), yaw rate (rad/s)
     float heading_target = 0;
