@@ -325,39 +325,27 @@ TEST(Humanoid, SafetyTermsAndBonus) {
 }
 
 TEST(Humanoid, EpisodeMetricsSummariseTheEpisode) {
-  ThreadPool pool(1);
-  auto batch = humanoid_batch(4, pool, 8, 4);
-  batch->reset();
-  const Schema& schema = humanoid_velocity_spec().schema;
-  int cmd = schema.column_of("command"), vel = schema.column_of("base_lin_vel");
-  std::vector<double> sum(4, 0);
-  std::vector<int> checked(4, 0);
-  std::vector<float> zero(4 * kJoints, 0.0f);
-  for (int s = 0; s < 150; ++s) {
-    // The error of this step, from the state the step will write (read after it).
-    batch->step(zero);
-    for (int i = 0; i < 4; ++i) {
-      if (batch->done(i)) {
-        // The final step's error is in the metrics but its state was replaced by the reset:
-        // compare the mean over the earlier steps with the metric, with the final step's
-        // contribution bounded by a loose speed.
-        int n = batch->last_episode(i).length;
-        float metric = batch->last_metrics(i)[0];
-        double earlier = sum[i];
-        EXPECT_GE(metric * n, earlier - 1e-3) << "env " << i;
-        EXPECT_LE(metric * n, earlier + 10.0) << "env " << i;
-        EXPECT_EQ(batch->last_metrics(i)[1], n < 100 ? 1.0f : 0.0f);
-        sum[i] = 0;
-        checked[i] += 1;
-        continue;
-      }
-      const ColumnStore& c = batch->state();
-      double ex = (c.at(cmd, i) - c.at(vel, i)) / 1.5,
-             ey = (c.at(cmd + 1, i) - c.at(vel + 1, i)) / 1.5;
-      sum[i] += std::sqrt(ex * ex + ey * ey);
+  HumanoidEnv env(1);
+  Rng rng(8, 0);
+  GoalRanges goals = humanoid_velocity_spec().target_ranges();
+  float zero[kJoints] = {};
+  for (int length : {50, 100}) {
+    env.reset(0, rng, goals);
+    double sum = 0;
+    for (int s = 0; s < length; ++s) {
+      env.step(0, zero, rng, goals);
+      float ex = env.command(0)[0] - env.state(0).lin_vel_body.x();
+      float ey = env.command(0)[1] - env.state(0).lin_vel_body.y();
+      sum += std::sqrt(ex * ex + ey * ey);
     }
+    float metrics[2];
+    env.episode_metrics(0, metrics);
+    EXPECT_NEAR(metrics[0], sum / length, 1e-6) << "tracking error, length " << length;
+    EXPECT_GT(metrics[0], 0.0f);
+    EXPECT_EQ(metrics[1], length < 100 ? 1.0f : 0.0f) << "failure, length " << length;
   }
-  for (int i = 0; i < 4; ++i) EXPECT_GE(checked[i], 1) << "env " << i << " never finished";
+  EXPECT_EQ(humanoid_velocity_spec().metric_names,
+            (std::vector<std::string>{"tracking_error", "failure"}));
 }
 
 TEST(Humanoid, HumanRewardIsTheOfficialBaseTerms) {
