@@ -7,6 +7,7 @@ set(CURRICULLM_BUILTIN_REWARDS
   fetch_slide_sparse:fetch-slide:${CMAKE_CURRENT_SOURCE_DIR}/builtin/fetch_slide_sparse.cpp
   antmaze_umaze_dense:antmaze-umaze:${CMAKE_CURRENT_SOURCE_DIR}/builtin/antmaze_umaze_dense.cpp
   antmaze_umaze_sparse:antmaze-umaze:${CMAKE_CURRENT_SOURCE_DIR}/builtin/antmaze_umaze_sparse.cpp
+  humanoid_human:humanoid-velocity:${CMAKE_CURRENT_SOURCE_DIR}/builtin/humanoid_human.cpp
 )
 
 # Text generation from schemas (no robots dependency): used by the JIT and by the generator.

@@ -14,6 +14,8 @@ curricullm_test(core_batch_env_test curricullm_core)
 curricullm_test(robots_ant_test curricullm_kernels curricullm_robots)
 curricullm_test(robots_fetch_test curricullm_kernels curricullm_robots)
 curricullm_test(robots_antmaze_test curricullm_kernels curricullm_robots)
+curricullm_test(robots_urdf_test curricullm_robots)
+curricullm_test(robots_humanoid_test curricullm_kernels curricullm_robots)
 curricullm_test(apps_cli_test curricullm_core)
 add_dependencies(apps_cli_test curricullm)
 
