@@ -37,6 +37,7 @@ struct GoalConditioning {
   int achieved_variable = -1;        // schema variable index holding the achieved goal (scale 1)
   int desired_variable = -1;         // schema variable index holding the desired goal (scale 1)
   int obs_desired_offset = -1;       // where the desired goal sits in the policy observation
+  int obs_achieved_offset = -1;      // where the achieved goal sits in the policy observation
   float success_distance = 0;        // success iff |achieved - desired| < success_distance
   float sparse_success_reward = 0;   // sparse reward on success ...
   float sparse_failure_reward = -1;  // ... and otherwise (Fetch: 0 / -1, AntMaze: 1 / 0)

@@ -1,6 +1,9 @@
 # Built-in rewards: NAME:ENV:SNIPPET (the snippet is written against reward_api.h).
 set(CURRICULLM_BUILTIN_REWARDS
   ant_human:ant:${CMAKE_CURRENT_SOURCE_DIR}/builtin/ant_human.cpp
+  pendulum_gym:pendulum:${CMAKE_CURRENT_SOURCE_DIR}/builtin/pendulum_gym.cpp
+  point_reach_sparse:point-reach:${CMAKE_CURRENT_SOURCE_DIR}/builtin/point_reach_sparse.cpp
+  point_reach_dense:point-reach:${CMAKE_CURRENT_SOURCE_DIR}/builtin/point_reach_dense.cpp
 )
 
 # Text generation from schemas (no robots dependency): used by the JIT and by the generator.

@@ -4,6 +4,8 @@
 
 #include "robots/ant_env.h"
 #include "robots/humanoid_spec.h"
+#include "robots/pendulum.h"
+#include "robots/point_reach.h"
 
 namespace curricullm {
 
@@ -11,6 +13,14 @@ namespace {
 
 std::unique_ptr<EnvInstances> make_ant(int n, const EnvOptions&) {
   return std::make_unique<AntEnv>(n);
+}
+
+std::unique_ptr<EnvInstances> make_pendulum(int n, const EnvOptions&) {
+  return std::make_unique<PendulumEnv>(n);
+}
+
+std::unique_ptr<EnvInstances> make_point_reach(int n, const EnvOptions&) {
+  return std::make_unique<PointReachEnv>(n);
 }
 
 // The robot itself is the subject of the envs issue; its schema already serves reward kernels.
@@ -30,6 +40,8 @@ const std::vector<EnvEntry>& env_registry() {
   static const std::vector<EnvEntry> entries = {
       {&ant_spec, &make_ant},
       {&humanoid_velocity_spec, &make_humanoid},
+      {&pendulum_spec, &make_pendulum},
+      {&point_reach_spec, &make_point_reach},
   };
   return entries;
 }

@@ -1,0 +1,92 @@
+// Checkpoint files: a versioned, checksummed container of named binary fields.
+//
+// File layout (little-endian):
+//   magic "CLLMCKPT" (8) | version u32 | reserved u32 | payload size u64 | FNV-1a 64 of payload
+//   payload: fields, each  name length u32 | name | byte count u64 | bytes
+// Learners store weights, optimiser moments, normalisers, RNG states and counters as fields
+// (see PpoLearner::save / SacLearner::save); a reader asks for fields by name and size.
+// Every failure throws CheckpointError whose message starts with the file name:
+//   "policy.ckpt: not a CurricuLLM checkpoint", "policy.ckpt: version 7 not supported",
+//   "policy.ckpt: truncated (...)", "policy.ckpt: checksum mismatch",
+//   "policy.ckpt: missing field 'actor.params'", "policy.ckpt: field 'x' has N bytes, expected M".
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace curricullm {
+
+constexpr uint32_t kCheckpointVersion = 1;
+
+struct CheckpointError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+class CheckpointWriter {
+ public:
+  void put_bytes(const std::string& name, const void* data, size_t bytes);
+  template <class T>
+  void put(const std::string& name, std::span<const T> values) {
+    put_bytes(name, values.data(), values.size_bytes());
+  }
+  template <class T>
+  void put_value(const std::string& name, const T& value) {
+    put_bytes(name, &value, sizeof(T));
+  }
+  void put_string(const std::string& name, const std::string& s) {
+    put_bytes(name, s.data(), s.size());
+  }
+  // The whole file's bytes; save() writes them atomically (core/io.h).
+  std::string bytes() const;
+  void save(const std::string& path) const;
+
+ private:
+  std::string payload_;
+};
+
+class CheckpointReader {
+ public:
+  // Reads and verifies `path`; throws CheckpointError naming it.
+  explicit CheckpointReader(const std::string& path);
+  // Parses an in-memory file (`path` is used in messages only).
+  CheckpointReader(const std::string& path, std::string bytes);
+
+  const std::string& path() const { return path_; }
+  bool has(const std::string& name) const { return fields_.count(name) != 0; }
+  std::string_view bytes(const std::string& name) const;
+  std::string get_string(const std::string& name) const { return std::string(bytes(name)); }
+  // Copies field `name` into `out`; its size must match exactly.
+  template <class T>
+  void get(const std::string& name, std::span<T> out) const {
+    std::string_view b = bytes(name);
+    if (b.size() != out.size_bytes()) size_error(name, b.size(), out.size_bytes());
+    std::memcpy(out.data(), b.data(), b.size());
+  }
+  template <class T>
+  T get_value(const std::string& name) const {
+    T v{};
+    get(name, std::span<T>(&v, 1));
+    return v;
+  }
+  // Number of T elements in field `name`.
+  template <class T>
+  size_t count(const std::string& name) const {
+    return bytes(name).size() / sizeof(T);
+  }
+  [[noreturn]] void fail(const std::string& what) const;
+
+ private:
+  void parse();
+  [[noreturn]] void size_error(const std::string& name, size_t got, size_t expected) const;
+  std::string path_;
+  std::string data_;
+  std::map<std::string, std::string_view> fields_;
+};
+
+}  // namespace curricullm

@@ -1,0 +1,183 @@
+#include "learners/group_trainer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <stdexcept>
+
+namespace curricullm {
+
+namespace {
+
+using steady = std::chrono::steady_clock;
+
+double since(steady::time_point t) {
+  return std::chrono::duration<double>(steady::now() - t).count();
+}
+
+}  // namespace
+
+std::vector<std::unique_ptr<Learner>> make_group_learners(BatchEnv& batch, const LearnerSpec& spec,
+                                                          uint64_t seed) {
+  if (spec.algo != "ppo" && spec.algo != "sac")
+    throw std::invalid_argument("unknown algorithm '" + spec.algo + "' (known: ppo, sac)");
+  std::vector<std::unique_ptr<Learner>> out;
+  for (int g = 0; g < batch.num_groups(); ++g) {
+    int begin = batch.group_begin(g), end = begin + batch.group(g).num_envs;
+    if (spec.algo == "ppo")
+      out.push_back(
+          std::make_unique<PpoLearner>(batch.spec(), begin, end, spec.ppo, seed, g, batch.pool()));
+    else
+      out.push_back(std::make_unique<SacLearner>(batch.spec(), begin, end, spec.sac, seed, g));
+  }
+  return out;
+}
+
+GroupTrainer::GroupTrainer(BatchEnv& batch, std::vector<std::unique_ptr<Learner>> learners,
+                           int report_every)
+    : batch_(batch), learners_(std::move(learners)), report_every_(report_every) {
+  if (static_cast<int>(learners_.size()) != batch_.num_groups())
+    throw std::invalid_argument("GroupTrainer: " + std::to_string(learners_.size()) +
+                                " learners for " + std::to_string(batch_.num_groups()) +
+                                " env groups");
+  for (int g = 0; g < num_groups(); ++g) {
+    int begin = batch_.group_begin(g), end = begin + batch_.group(g).num_envs;
+    if (!learners_[g] || learners_[g]->begin() != begin || learners_[g]->end() != end)
+      throw std::invalid_argument("GroupTrainer: learner " + std::to_string(g) +
+                                  " does not cover env group " + std::to_string(g) + " [" +
+                                  std::to_string(begin) + ", " + std::to_string(end) + ")");
+  }
+  if (report_every_ <= 0) {
+    if (auto* ppo = dynamic_cast<PpoLearner*>(learners_[0].get()))
+      report_every_ = ppo->config().steps_per_env;
+    else
+      report_every_ = std::max(1, (1000 + learners_[0]->num_envs() - 1) / learners_[0]->num_envs());
+  }
+  actions_.assign(static_cast<size_t>(batch_.num_envs()) * batch_.action_dim(), 0.0f);
+  const size_t m = batch_.spec().metric_names.size();
+  acc_.resize(num_groups());
+  metrics_.resize(num_groups());
+  for (int g = 0; g < num_groups(); ++g) {
+    acc_[g].metrics.assign(m, 0.0);
+    metrics_[g].group = g;
+    metrics_[g].metric_names = batch_.spec().metric_names;
+    metrics_[g].mean_metrics.assign(m, 0.0);
+    metrics_[g].loss_names = &learners_[g]->loss_names();
+    metrics_[g].losses.assign(learners_[g]->loss_names().size(), 0.0);
+  }
+  due_.assign(num_groups(), 0);
+}
+
+void GroupTrainer::run_phase(int phase) {
+  struct Task {
+    GroupTrainer* self;
+    int phase;
+  };
+  Task task{this, phase};
+  const Task* t = &task;
+  batch_.pool().parallel_for(num_groups(), 1, [t](int64_t b, int64_t e) {
+    GroupTrainer& self = *t->self;
+    for (int64_t g = b; g < e; ++g) {
+      Learner& l = *self.learners_[g];
+      if (t->phase == 0) {
+        l.act(self.batch_, self.actions_.data());
+      } else if (t->phase == 1) {
+        l.observe(self.batch_);
+        Accumulator& a = self.acc_[g];
+        const size_t m = a.metrics.size();
+        for (int env = l.begin(); env < l.end(); ++env) {
+          if (!self.batch_.done(env)) continue;
+          const EpisodeRecord& rec = self.batch_.last_episode(env);
+          a.episodes += 1;
+          a.ret += rec.episode_return;
+          a.len += rec.length;
+          a.success += rec.success ? 1 : 0;
+          const float* mv = self.batch_.last_metrics(env);
+          for (size_t k = 0; k < m; ++k) a.metrics[k] += mv[k];
+        }
+      } else if (l.update_due()) {
+        l.update();
+      }
+    }
+  });
+}
+
+void GroupTrainer::report(const MetricsCallback& callback, double wall, bool& keep_going) {
+  ++reports_;
+  const double steps_per_s =
+      wall > 0 ? static_cast<double>(interval_steps_) * batch_.num_envs() / wall : 0.0;
+  for (int g = 0; g < num_groups(); ++g) {
+    GroupMetrics& m = metrics_[g];
+    Accumulator& a = acc_[g];
+    m.iteration = reports_;
+    m.env_steps = learners_[g]->env_steps();
+    m.episodes = a.episodes;
+    double e = a.episodes > 0 ? a.episodes : 1;
+    m.mean_return = a.ret / e;
+    m.mean_length = a.len / e;
+    m.success_rate = a.success / e;
+    for (size_t k = 0; k < a.metrics.size(); ++k) m.mean_metrics[k] = a.metrics[k] / e;
+    const std::vector<double>& l = learners_[g]->losses();
+    std::copy(l.begin(), l.end(), m.losses.begin());
+    m.steps_per_s = steps_per_s;
+    m.time = interval_time_;
+    if (callback && !callback(m)) keep_going = false;
+    a.episodes = 0;
+    a.ret = a.len = a.success = 0;
+    std::fill(a.metrics.begin(), a.metrics.end(), 0.0);
+  }
+  interval_time_ = TimeSplit{};
+  interval_steps_ = 0;
+}
+
+void GroupTrainer::train(int64_t steps_per_group, const MetricsCallback& callback) {
+  if (!started_) {
+    batch_.reset();
+    for (auto& l : learners_) l->on_reset();
+    started_ = true;
+  }
+  int min_group = batch_.num_envs();
+  for (int g = 0; g < num_groups(); ++g) min_group = std::min(min_group, batch_.group(g).num_envs);
+  const int64_t steps = (steps_per_group + min_group - 1) / min_group;
+  bool keep_going = true;
+  steady::time_point interval_start = steady::now();
+  for (int64_t s = 0; s < steps && keep_going; ++s) {
+    steady::time_point t0 = steady::now();
+    run_phase(0);
+    double infer = since(t0);
+    StageSeconds before = batch_.stage_seconds();
+    steady::time_point t1 = steady::now();
+    batch_.step(actions_);
+    double env_wall = since(t1);
+    const StageSeconds& after = batch_.stage_seconds();
+    double phys = after.physics - before.physics, rew = after.reward - before.reward;
+    double all = phys + rew + (after.features - before.features) +
+                 (after.bookkeeping - before.bookkeeping);
+    TimeSplit step_time;
+    if (all > 0) {
+      step_time.physics = env_wall * phys / all;
+      step_time.reward = env_wall * rew / all;
+    }
+    step_time.env_other = env_wall - step_time.physics - step_time.reward;
+    steady::time_point t2 = steady::now();
+    run_phase(1);
+    step_time.inference = infer + since(t2);
+    steady::time_point t3 = steady::now();
+    run_phase(2);
+    step_time.update = since(t3);
+    for (TimeSplit* t : {&interval_time_, &total_time_}) {
+      t->physics += step_time.physics;
+      t->reward += step_time.reward;
+      t->env_other += step_time.env_other;
+      t->inference += step_time.inference;
+      t->update += step_time.update;
+    }
+    ++batch_steps_;
+    ++interval_steps_;
+    if (batch_steps_ % report_every_ == 0) {
+      report(callback, since(interval_start), keep_going);
+      interval_start = steady::now();
+    }
+  }
+}
+
+}  // namespace curricullm

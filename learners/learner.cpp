@@ -1,0 +1,197 @@
+#include "learners/learner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace curricullm {
+
+void write_floats(CheckpointWriter& w, const std::string& name, const FloatBuffer& v) {
+  w.put(name, std::span<const float>(v.data(), v.size()));
+}
+
+void read_floats(const CheckpointReader& r, const std::string& name, FloatBuffer& out) {
+  r.get(name, std::span<float>(out.data(), out.size()));
+}
+
+void write_normalizer(CheckpointWriter& w, const std::string& p, const ObsNormalizer& n) {
+  w.put_value<uint8_t>(p + ".enabled", n.enabled ? 1 : 0);
+  w.put_value<int32_t>(p + ".dim", n.dim);
+  w.put_value<float>(p + ".clip", n.clip);
+  w.put_value<double>(p + ".count", n.count);
+  w.put(p + ".mean", std::span<const double>(n.mean));
+  w.put(p + ".m2", std::span<const double>(n.m2));
+}
+
+void read_normalizer(const CheckpointReader& r, const std::string& p, ObsNormalizer& n) {
+  int dim = r.get_value<int32_t>(p + ".dim");
+  if (dim != n.dim)
+    r.fail("normaliser '" + p + "' has " + std::to_string(dim) + " features, expected " +
+           std::to_string(n.dim));
+  n.enabled = r.get_value<uint8_t>(p + ".enabled") != 0;
+  n.clip = r.get_value<float>(p + ".clip");
+  n.count = r.get_value<double>(p + ".count");
+  r.get(p + ".mean", std::span<double>(n.mean));
+  r.get(p + ".m2", std::span<double>(n.m2));
+  n.refresh();
+}
+
+void write_learner_header(CheckpointWriter& w, const std::string& algo, const EnvSpec& spec) {
+  w.put_string("learner.algo", algo);
+  w.put_string("learner.env", spec.name);
+  w.put_value<int32_t>("learner.obs_dim", spec.obs_dim);
+  w.put_value<int32_t>("learner.action_dim", spec.action_dim);
+}
+
+void check_learner_header(const CheckpointReader& r, const std::string& algo,
+                          const EnvSpec& spec) {
+  if (!r.has("learner.algo")) r.fail("not a learner checkpoint (no 'learner.algo' field)");
+  std::string got = r.get_string("learner.algo");
+  if (got != algo) r.fail("holds a " + got + " learner, expected " + algo);
+  int obs = r.get_value<int32_t>("learner.obs_dim"), act = r.get_value<int32_t>("learner.action_dim");
+  if (obs != spec.obs_dim || act != spec.action_dim)
+    r.fail("trained on '" + r.get_string("learner.env") + "' (obs " + std::to_string(obs) +
+           ", actions " + std::to_string(act) + "), not on '" + spec.name + "' (obs " +
+           std::to_string(spec.obs_dim) + ", actions " + std::to_string(spec.action_dim) + ")");
+}
+
+void Policy::save(CheckpointWriter& w) const {
+  w.put_string("policy.algo", algo);
+  w.put_string("policy.env", env);
+  w.put_value<int32_t>("policy.obs_dim", obs_dim);
+  w.put_value<int32_t>("policy.action_dim", action_dim);
+  std::vector<int32_t> sizes(actor.sizes().begin(), actor.sizes().end());
+  w.put("policy.sizes", std::span<const int32_t>(sizes));
+  w.put_string("policy.activation", activation_name(actor.activation()));
+  write_floats(w, "policy.params", params);
+  write_normalizer(w, "policy.norm", normalizer);
+}
+
+Policy Policy::load(const CheckpointReader& r) {
+  Policy p;
+  p.algo = r.get_string("policy.algo");
+  if (p.algo != "ppo" && p.algo != "sac") r.fail("unknown policy kind '" + p.algo + "'");
+  p.env = r.get_string("policy.env");
+  p.obs_dim = r.get_value<int32_t>("policy.obs_dim");
+  p.action_dim = r.get_value<int32_t>("policy.action_dim");
+  std::vector<int32_t> sizes(r.count<int32_t>("policy.sizes"));
+  r.get("policy.sizes", std::span<int32_t>(sizes));
+  try {
+    p.actor = Mlp(std::vector<int>(sizes.begin(), sizes.end()),
+                  parse_activation(r.get_string("policy.activation")));
+  } catch (const std::invalid_argument& e) {
+    r.fail(std::string("bad policy network: ") + e.what());
+  }
+  int want_out = p.algo == "sac" ? 2 * p.action_dim : p.action_dim;
+  if (p.actor.in_dim() != p.obs_dim || p.actor.out_dim() != want_out)
+    r.fail("policy network " + p.actor.describe() + " does not fit obs " +
+           std::to_string(p.obs_dim) + " / actions " + std::to_string(p.action_dim));
+  p.params.assign(p.actor.num_params(), 0.0f);
+  read_floats(r, "policy.params", p.params);
+  p.normalizer.init(p.obs_dim, false);
+  read_normalizer(r, "policy.norm", p.normalizer);
+  return p;
+}
+
+Policy load_policy(const std::string& path) {
+  return Policy::load(CheckpointReader(path));
+}
+
+PolicyRunner::PolicyRunner(const Policy& policy, int max_batch) : policy_(policy) {
+  max_batch = std::max(1, max_batch);
+  ws_.resize(policy.actor, max_batch);
+  input_.assign(static_cast<size_t>(policy.obs_dim) * max_batch, 0.0f);
+}
+
+void PolicyRunner::act(const float* obs, int n, int stride, float* actions) {
+  const int o_dim = policy_.obs_dim, a_dim = policy_.action_dim;
+  const int out_dim = policy_.actor.out_dim();
+  const bool squash = policy_.algo == "sac";
+  for (int start = 0; start < n; start += ws_.max_batch) {
+    int c = std::min(ws_.max_batch, n - start);
+    policy_.normalizer.normalize(obs + static_cast<size_t>(start) * stride, c, stride,
+                                 input_.data());
+    const float* out = mlp_forward(policy_.actor, policy_.params.data(), input_.data(), c, ws_);
+    for (int j = 0; j < c; ++j)
+      for (int k = 0; k < a_dim; ++k) {
+        float m = out[static_cast<size_t>(j) * out_dim + k];
+        actions[static_cast<size_t>(start + j) * a_dim + k] = squash ? std::tanh(m) : m;
+      }
+  }
+  (void)o_dim;
+}
+
+std::vector<EvalResult> evaluate_policies(BatchEnv& batch, std::span<const Policy* const> policies,
+                                          const EvalOptions& options,
+                                          const std::function<void(const BatchEnv&)>& on_step) {
+  const int groups = batch.num_groups();
+  if (static_cast<int>(policies.size()) != groups)
+    throw std::invalid_argument("evaluate_policies: " + std::to_string(policies.size()) +
+                                " policies for " + std::to_string(groups) + " env groups");
+  const EnvSpec& spec = batch.spec();
+  for (const Policy* p : policies)
+    if (!p || p->obs_dim != spec.obs_dim || p->action_dim != spec.action_dim)
+      throw std::invalid_argument("evaluate_policies: a policy does not fit env '" + spec.name +
+                                  "'");
+  const int n = batch.num_envs(), a_dim = spec.action_dim, o_dim = spec.obs_dim;
+  const size_t m = spec.metric_names.size();
+  std::vector<std::unique_ptr<PolicyRunner>> runners;
+  for (int g = 0; g < groups; ++g)
+    runners.push_back(std::make_unique<PolicyRunner>(*policies[g], batch.group(g).num_envs));
+  std::vector<EvalResult> results(groups);
+  std::vector<int> recorded(n, 0);
+  std::vector<float> actions(static_cast<size_t>(n) * a_dim, 0.0f);
+  auto record = [&](int env, const EpisodeRecord& ep, const float* metrics) {
+    EvalResult& r = results[batch.group_of(env)];
+    r.episodes.push_back(ep);
+    r.metrics.insert(r.metrics.end(), metrics, metrics + m);
+    ++recorded[env];
+  };
+  batch.reset();
+  for (int step = 0;; ++step) {
+    bool all = std::all_of(recorded.begin(), recorded.end(),
+                           [&](int c) { return c >= options.episodes_per_env; });
+    if (all || (options.max_steps > 0 && step >= options.max_steps)) break;
+    for (int g = 0; g < groups; ++g) {
+      int b = batch.group_begin(g);
+      runners[g]->act(batch.obs() + static_cast<size_t>(b) * o_dim, batch.group(g).num_envs,
+                      o_dim, actions.data() + static_cast<size_t>(b) * a_dim);
+    }
+    batch.step(actions);
+    if (on_step) on_step(batch);
+    for (int i = 0; i < n; ++i)
+      if (batch.done(i) && recorded[i] < options.episodes_per_env)
+        record(i, batch.last_episode(i), batch.last_metrics(i));
+  }
+  if (options.max_steps > 0) {
+    std::vector<float> partial(m);
+    for (int i = 0; i < n; ++i)
+      if (recorded[i] < options.episodes_per_env && batch.episode_length()[i] > 0) {
+        EpisodeRecord ep{batch.episode_return()[i], batch.episode_length()[i], kCauseRunning,
+                         static_cast<bool>(batch.success()[i]), false};
+        if (m) batch.instances().episode_metrics(i, partial.data());
+        record(i, ep, partial.data());
+      }
+  }
+  for (EvalResult& r : results) {
+    r.mean_metrics.assign(m, 0.0);
+    size_t e = r.episodes.size();
+    if (e == 0) continue;
+    for (size_t k = 0; k < e; ++k) {
+      r.mean_return += r.episodes[k].episode_return;
+      r.mean_length += r.episodes[k].length;
+      r.success_rate += r.episodes[k].success ? 1 : 0;
+      for (size_t j = 0; j < m; ++j) r.mean_metrics[j] += r.metrics[k * m + j];
+    }
+    r.mean_return /= e, r.mean_length /= e, r.success_rate /= e;
+    for (double& v : r.mean_metrics) v /= e;
+  }
+  return results;
+}
+
+EvalResult evaluate_policy(BatchEnv& batch, const Policy& policy, const EvalOptions& options) {
+  std::vector<const Policy*> ps(batch.num_groups(), &policy);
+  return evaluate_policies(batch, ps, options)[0];
+}
+
+}  // namespace curricullm

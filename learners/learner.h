@@ -1,0 +1,136 @@
+// Learner: the interface every RL algorithm here implements (PpoLearner, SacLearner), and the
+// deterministic Policy used for evaluation and fine-tuning.
+//
+// A learner owns one contiguous range [begin, end) of a BatchEnv's envs (one env group of the
+// CurricuLLM loop): it reads those rows of obs / reward / terminated / truncated / final_obs and
+// writes those rows of the shared (N x A) action buffer. A driver (GroupTrainer) runs, per batch
+// step: act() of every learner (in parallel), one BatchEnv::step, observe() of every learner,
+// then update() of every learner whose update_due() (in parallel). Learners never step the batch.
+//
+// Determinism: a learner draws only from its own Rng (seed, kLearnerStreamBase + group index),
+// and every reduction runs in a fixed order over a fixed decomposition (never the thread count),
+// so results are bitwise identical for any number of threads.
+// Allocation: act(), observe() and update() allocate nothing after construction.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "core/batch_env.h"
+#include "learners/checkpoint.h"
+#include "learners/mlp.h"
+
+namespace curricullm {
+
+// Rng stream ids of learners start here (env streams are 0 .. num_envs - 1).
+constexpr uint64_t kLearnerStreamBase = 1ull << 40;
+
+// A deterministic policy: normaliser + actor network + how its output becomes an action.
+//   "ppo": action = output (the Gaussian mean), rows 0..A-1
+//   "sac": action = tanh(output rows 0..A-1) (the squashed Gaussian's mean)
+struct Policy {
+  std::string algo;
+  std::string env;  // EnvSpec::name it was trained on
+  int obs_dim = 0, action_dim = 0;
+  Mlp actor;
+  FloatBuffer params;  // actor.num_params()
+  ObsNormalizer normalizer;
+
+  void save(CheckpointWriter& w) const;  // fields "policy.*"
+  // Reads the "policy.*" fields of a learner checkpoint.
+  static Policy load(const CheckpointReader& r);
+};
+// Reads the policy (and its normaliser) from a learner checkpoint file.
+Policy load_policy(const std::string& path);
+
+// Runs a Policy on batches of observations; owns the scratch (one forward per call).
+class PolicyRunner {
+ public:
+  PolicyRunner(const Policy& policy, int max_batch);
+  // obs: n rows of obs_dim floats, `stride` floats apart; writes n rows of action_dim floats.
+  void act(const float* obs, int n, int stride, float* actions);
+
+ private:
+  const Policy& policy_;
+  MlpWorkspace ws_;
+  FloatBuffer input_;
+};
+
+// Deterministic evaluation rollouts (mean actions).
+struct EvalOptions {
+  int episodes_per_env = 1;  // completed episodes to record per env
+  int max_steps = 0;         // > 0: stop after this many batch steps, recording unfinished
+                             // episodes (>= 1 step) with their partial return and metrics
+};
+struct EvalResult {
+  std::vector<EpisodeRecord> episodes;
+  std::vector<float> metrics;  // (episodes x M), M = EnvSpec::metric_names.size()
+  double mean_return = 0, mean_length = 0, success_rate = 0;
+  std::vector<double> mean_metrics;  // (M)
+};
+// Resets the batch, then runs group g's envs with policies[g] (one per group of the batch) until
+// every env has recorded its episodes (or max_steps). `on_step`, if given, sees the batch after
+// every step (e.g. to gather trajectory statistics).
+std::vector<EvalResult> evaluate_policies(
+    BatchEnv& batch, std::span<const Policy* const> policies, const EvalOptions& options,
+    const std::function<void(const BatchEnv&)>& on_step = nullptr);
+EvalResult evaluate_policy(BatchEnv& batch, const Policy& policy, const EvalOptions& options);
+
+class Learner {
+ public:
+  virtual ~Learner() = default;
+  virtual std::string algo() const = 0;
+  int begin() const { return begin_; }
+  int end() const { return end_; }
+  int num_envs() const { return end_ - begin_; }
+
+  // Writes this learner's rows [begin, end) of the (N x A) action buffer from the batch's obs.
+  virtual void act(const BatchEnv& batch, float* actions) = 0;
+  // Records the step's results for its rows (call once after every BatchEnv::step).
+  virtual void observe(const BatchEnv& batch) = 0;
+  virtual bool update_due() const = 0;
+  virtual void update() = 0;
+  // Called after the driver resets the batch (episode boundaries everywhere).
+  virtual void on_reset() {}
+
+  // Loss values of the last update, named (fixed names per algorithm).
+  virtual const std::vector<std::string>& loss_names() const = 0;
+  virtual const std::vector<double>& losses() const = 0;
+  // FLOPs executed by the last update() (GEMMs, elementwise work, optimiser).
+  virtual double last_update_flops() const = 0;
+  // Samples (transitions x passes) processed by the last update().
+  virtual double last_update_samples() const = 0;
+
+  virtual Policy policy() const = 0;
+  // Full state (networks, optimisers, normaliser, RNG, counters, replay): exact resume.
+  virtual void save(const std::string& path) const = 0;
+  virtual void load(const std::string& path) = 0;
+  // Fine-tuning: networks and normaliser from another checkpoint of the same algorithm and
+  // shapes; optimisers, counters and RNG stay fresh.
+  virtual void init_from(const std::string& path) = 0;
+
+  int64_t env_steps() const { return env_steps_; }  // transitions seen (all its envs)
+  int64_t updates() const { return updates_; }
+
+ protected:
+  Learner(int begin, int end) : begin_(begin), end_(end) {}
+  int begin_, end_;
+  int64_t env_steps_ = 0, updates_ = 0;
+};
+
+// Checks the fields every learner checkpoint starts with; throws CheckpointError naming the
+// file ("policy.ckpt: holds a sac learner, expected ppo", "... trained on 'ant', not ...").
+void check_learner_header(const CheckpointReader& r, const std::string& algo,
+                          const EnvSpec& spec);
+void write_learner_header(CheckpointWriter& w, const std::string& algo, const EnvSpec& spec);
+// Reads a float field into a buffer of the expected size (size mismatch names the field).
+void read_floats(const CheckpointReader& r, const std::string& name, FloatBuffer& out);
+void write_floats(CheckpointWriter& w, const std::string& name, const FloatBuffer& v);
+void write_normalizer(CheckpointWriter& w, const std::string& prefix, const ObsNormalizer& n);
+void read_normalizer(const CheckpointReader& r, const std::string& prefix, ObsNormalizer& n);
+
+}  // namespace curricullm

@@ -1,0 +1,488 @@
+#include "learners/ppo.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace curricullm {
+
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093453;
+
+std::vector<int> with_ends(int in, const std::vector<int>& hidden, int out) {
+  std::vector<int> s{in};
+  s.insert(s.end(), hidden.begin(), hidden.end());
+  s.push_back(out);
+  return s;
+}
+
+void copy_column(const float* src, int rows, int col, float* dst, int dst_col) {
+  std::copy(src + static_cast<size_t>(col) * rows, src + static_cast<size_t>(col + 1) * rows,
+            dst + static_cast<size_t>(dst_col) * rows);
+}
+
+}  // namespace
+
+struct PpoLearner::Slice {
+  MlpWorkspace actor_ws, critic_ws;
+  FloatBuffer obs, actions, old_mu, old_logp, old_value, returns, adv;
+  FloatBuffer d_mu, d_value;
+  FloatBuffer grads;
+  PpoLossSums sums;
+};
+
+void ppo_loss_terms(const PpoConfig& cfg, const PpoLossInput& in, float weight, float* d_mu,
+                    float* d_value, float* d_log_std, PpoLossSums& sums) {
+  const int a_dim = in.action_dim;
+  float sigma[64], inv_var[64];
+  if (a_dim > 64) throw std::invalid_argument("ppo_loss_terms: at most 64 action dimensions");
+  double log_std_sum = 0;
+  for (int k = 0; k < a_dim; ++k) {
+    sigma[k] = std::exp(in.log_std[k]);
+    inv_var[k] = 1.0f / (sigma[k] * sigma[k]);
+    log_std_sum += in.log_std[k];
+  }
+  const float eps = cfg.clip;
+  for (int j = 0; j < in.count; ++j) {
+    const float* a = in.actions + static_cast<size_t>(j) * a_dim;
+    const float* mu = in.mu + static_cast<size_t>(j) * a_dim;
+    const float* old_mu = in.old_mu + static_cast<size_t>(j) * a_dim;
+    double quad = 0, kl = 0;
+    for (int k = 0; k < a_dim; ++k) {
+      float d = a[k] - mu[k];
+      quad += static_cast<double>(d) * d * inv_var[k];
+      float so = in.old_sigma[k], dm = old_mu[k] - mu[k];
+      kl += std::log(sigma[k] / so + 1e-5f) + (so * so + dm * dm) / (2.0f * sigma[k] * sigma[k]) -
+            0.5f;
+    }
+    float logp = static_cast<float>(-0.5 * quad - log_std_sum - 0.5 * a_dim * kLog2Pi);
+    float ratio = std::exp(logp - in.old_logp[j]);
+    float adv = in.advantages[j];
+    float s1 = -adv * ratio, s2 = -adv * std::clamp(ratio, 1.0f - eps, 1.0f + eps);
+    sums.surrogate += std::max(s1, s2);
+    sums.kl += kl;
+    sums.clipped += std::fabs(ratio - 1.0f) > eps ? 1 : 0;
+    float g_logp = s1 >= s2 ? -adv * ratio * weight : 0.0f;
+    for (int k = 0; k < a_dim; ++k) {
+      float d = a[k] - mu[k];
+      d_mu[static_cast<size_t>(j) * a_dim + k] = g_logp * d * inv_var[k];
+      d_log_std[k] += g_logp * (d * d * inv_var[k] - 1.0f);
+    }
+    float v = in.value[j], r = in.returns[j];
+    float l1 = (v - r) * (v - r), dv = 2.0f * (v - r);
+    if (cfg.clipped_value_loss) {
+      float vc = in.old_value[j] + std::clamp(v - in.old_value[j], -eps, eps);
+      float l2 = (vc - r) * (vc - r);
+      if (l2 > l1) l1 = l2, dv = 0.0f;
+    }
+    sums.value += l1;
+    d_value[j] = weight * cfg.value_coef * dv;
+  }
+}
+
+double gaussian_entropy(const float* log_std, int a_dim) {
+  double e = 0;
+  for (int k = 0; k < a_dim; ++k) e += log_std[k] + 0.5 + 0.5 * kLog2Pi;
+  return e;
+}
+
+void compute_gae(int steps, int n, float gamma, float lambda, const float* rewards,
+                 const float* dones, const float* values, const float* last_values,
+                 float* advantages, float* returns) {
+  for (int i = 0; i < n; ++i) {
+    float adv = 0.0f;
+    for (int t = steps - 1; t >= 0; --t) {
+      size_t s = static_cast<size_t>(t) * n + i;
+      float next_value = t == steps - 1 ? last_values[i] : values[s + n];
+      float not_done = 1.0f - dones[s];
+      float delta = rewards[s] + gamma * not_done * next_value - values[s];
+      adv = delta + gamma * lambda * not_done * adv;
+      advantages[s] = adv;
+      returns[s] = adv + values[s];
+    }
+  }
+}
+
+PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig& config,
+                       uint64_t seed, int group, ThreadPool& pool)
+    : Learner(begin, end),
+      spec_(spec),
+      config_(config),
+      pool_(pool),
+      obs_dim_(spec.obs_dim),
+      action_dim_(spec.action_dim),
+      lr_(config.learning_rate),
+      rng_(seed, kLearnerStreamBase + static_cast<uint64_t>(group)) {
+  if (end <= begin) throw std::invalid_argument("PpoLearner: empty env range");
+  if (config_.steps_per_env < 1 || config_.epochs < 1 || config_.minibatches < 1 ||
+      config_.chunk < 1 || config_.slices < 1)
+    throw std::invalid_argument(
+        "PpoLearner: steps_per_env, epochs, minibatches, chunk and slices must be >= 1");
+  const int n = num_envs(), t = config_.steps_per_env;
+  const size_t s = static_cast<size_t>(n) * t;
+  if (s < static_cast<size_t>(config_.minibatches))
+    throw std::invalid_argument("PpoLearner: rollout of " + std::to_string(s) +
+                                " samples is smaller than " +
+                                std::to_string(config_.minibatches) + " minibatches");
+  actor_ = Mlp(with_ends(obs_dim_, config_.actor_hidden, action_dim_), config_.activation);
+  critic_ = Mlp(with_ends(obs_dim_, config_.critic_hidden, 1), config_.activation);
+  critic_offset_ = actor_.num_params();
+  log_std_offset_ = critic_offset_ + critic_.num_params();
+  num_params_ = log_std_offset_ + action_dim_;
+  params_.assign(num_params_, 0.0f);
+  actor_.init(params_.data(), rng_);
+  critic_.init(params_.data() + critic_offset_, rng_);
+  std::fill(params_.begin() + log_std_offset_, params_.end(), std::log(config_.init_noise_std));
+  grads_.assign(num_params_, 0.0f);
+  adam_.resize(num_params_);
+  normalizer_.init(obs_dim_, config_.normalize_obs);
+
+  obs_.assign(s * obs_dim_, 0.0f);
+  actions_.assign(s * action_dim_, 0.0f);
+  mu_ = actions_;
+  logp_.assign(s, 0.0f);
+  values_ = rewards_ = dones_ = advantages_ = returns_ = logp_;
+  sigma_.assign(action_dim_, 1.0f);
+  last_values_.assign(n, 0.0f);
+  noise_.assign(static_cast<size_t>(n) * action_dim_, 0.0f);
+  final_obs_.assign(static_cast<size_t>(n) * obs_dim_, 0.0f);
+  timeout_envs_.reserve(n);
+  permutation_.resize(s);
+  for (int k = 0; k < config_.slices; ++k) {
+    auto sl = std::make_unique<Slice>();
+    const int c = config_.chunk;
+    sl->actor_ws.resize(actor_, c);
+    sl->critic_ws.resize(critic_, c);
+    sl->obs.assign(static_cast<size_t>(c) * obs_dim_, 0.0f);
+    sl->actions.assign(static_cast<size_t>(c) * action_dim_, 0.0f);
+    sl->old_mu = sl->actions;
+    sl->d_mu = sl->actions;
+    sl->old_logp.assign(c, 0.0f);
+    sl->old_value = sl->returns = sl->adv = sl->d_value = sl->old_logp;
+    sl->grads.assign(num_params_, 0.0f);
+    slices_.push_back(std::move(sl));
+  }
+  losses_.assign(loss_names().size(), 0.0);
+}
+
+PpoLearner::~PpoLearner() = default;
+
+const std::vector<std::string>& PpoLearner::loss_names() const {
+  static const std::vector<std::string> names = {"surrogate_loss", "value_loss", "entropy", "kl",
+                                                 "learning_rate",  "clip_fraction", "grad_norm"};
+  return names;
+}
+
+void PpoLearner::act(const BatchEnv& batch, float* actions) {
+  const int n = num_envs(), t = step_in_rollout_;
+  if (t >= config_.steps_per_env)
+    throw std::logic_error("PpoLearner::act: rollout is full; call update() first");
+  if (t == 0)
+    for (int k = 0; k < action_dim_; ++k) sigma_[k] = std::exp(params_[log_std_offset_ + k]);
+  const float* obs = batch.obs() + static_cast<size_t>(begin_) * obs_dim_;
+  normalizer_.update(obs, n, obs_dim_);
+  normalizer_.normalize(obs, n, obs_dim_, obs_.data() + static_cast<size_t>(t) * n * obs_dim_);
+  forward_rollout_step(t);
+  const size_t base = static_cast<size_t>(t) * n;
+  const float* log_std = params_.data() + log_std_offset_;
+  double log_std_sum = 0;
+  for (int k = 0; k < action_dim_; ++k) log_std_sum += log_std[k];
+  float* out = actions + static_cast<size_t>(begin_) * action_dim_;
+  for (int i = 0; i < n; ++i) {
+    double quad = 0;
+    for (int k = 0; k < action_dim_; ++k) {
+      size_t idx = (base + i) * action_dim_ + k;
+      float e = rng_.normal();
+      float a = mu_[idx] + sigma_[k] * e;
+      // log-prob from the stored action, as the update recomputes it
+      float d = (a - mu_[idx]) / sigma_[k];
+      quad += static_cast<double>(d) * d;
+      actions_[idx] = a;
+      out[static_cast<size_t>(i) * action_dim_ + k] = a;
+    }
+    logp_[base + i] = static_cast<float>(-0.5 * quad - log_std_sum - 0.5 * action_dim_ * kLog2Pi);
+  }
+}
+
+void PpoLearner::forward_rollout_step(int t) {
+  const int n = num_envs();
+  infer_mode_ = true;
+  infer_t_ = t;
+  int chunks = (n + config_.chunk - 1) / config_.chunk;
+  mb_slices_ = std::min(config_.slices, chunks);
+  pool_.parallel_for(mb_slices_, 1, [this](int64_t b, int64_t e) {
+    for (int64_t s = b; s < e; ++s) run_slice(static_cast<int>(s));
+  });
+}
+
+void PpoLearner::run_slice(int s) {
+  Slice& sl = *slices_[s];
+  const int chunk = config_.chunk;
+  const float* params = params_.data();
+  if (infer_mode_) {  // chunks s, s + S, ... of the rollout step's n envs
+    const int n = num_envs();
+    const size_t base = static_cast<size_t>(infer_t_) * n;
+    for (int c0 = s * chunk; c0 < n; c0 += mb_slices_ * chunk) {
+      int c = std::min(chunk, n - c0);
+      const float* x = obs_.data() + (base + c0) * obs_dim_;
+      const float* mu = mlp_forward(actor_, params, x, c, sl.actor_ws);
+      std::copy(mu, mu + static_cast<size_t>(c) * action_dim_,
+                mu_.data() + (base + c0) * action_dim_);
+      const float* v = mlp_forward(critic_, params + critic_offset_, x, c, sl.critic_ws);
+      std::copy(v, v + c, values_.data() + base + c0);
+    }
+    return;
+  }
+  std::fill(sl.grads.begin(), sl.grads.end(), 0.0f);
+  sl.sums = PpoLossSums{};
+  const int m = mb_size_;
+  const int lo = static_cast<int>(static_cast<int64_t>(s) * m / mb_slices_);
+  const int hi = static_cast<int>(static_cast<int64_t>(s + 1) * m / mb_slices_);
+  const float weight = 1.0f / static_cast<float>(m);
+  for (int c0 = lo; c0 < hi; c0 += chunk) {
+    const int c = std::min(chunk, hi - c0);
+    for (int j = 0; j < c; ++j) {
+      uint32_t idx = mb_indices_[c0 + j];
+      copy_column(obs_.data(), obs_dim_, idx, sl.obs.data(), j);
+      copy_column(actions_.data(), action_dim_, idx, sl.actions.data(), j);
+      copy_column(mu_.data(), action_dim_, idx, sl.old_mu.data(), j);
+      sl.old_logp[j] = logp_[idx];
+      sl.old_value[j] = values_[idx];
+      sl.returns[j] = returns_[idx];
+      sl.adv[j] = advantages_[idx];
+    }
+    const float* mu = mlp_forward(actor_, params, sl.obs.data(), c, sl.actor_ws);
+    const float* v = mlp_forward(critic_, params + critic_offset_, sl.obs.data(), c, sl.critic_ws);
+    PpoLossInput in;
+    in.action_dim = action_dim_;
+    in.count = c;
+    in.mu = mu;
+    in.log_std = params + log_std_offset_;
+    in.value = v;
+    in.actions = sl.actions.data();
+    in.old_mu = sl.old_mu.data();
+    in.old_sigma = sigma_.data();
+    in.old_logp = sl.old_logp.data();
+    in.old_value = sl.old_value.data();
+    in.returns = sl.returns.data();
+    in.advantages = sl.adv.data();
+    ppo_loss_terms(config_, in, weight, sl.d_mu.data(), sl.d_value.data(),
+                   sl.grads.data() + log_std_offset_, sl.sums);
+    mlp_backward(actor_, params, sl.obs.data(), sl.d_mu.data(), c, sl.actor_ws, sl.grads.data(),
+                 nullptr);
+    mlp_backward(critic_, params + critic_offset_, sl.obs.data(), sl.d_value.data(), c,
+                 sl.critic_ws, sl.grads.data() + critic_offset_, nullptr);
+  }
+}
+
+void PpoLearner::bootstrap_timeouts(const BatchEnv& batch) {
+  const int n = num_envs();
+  const size_t base = static_cast<size_t>(step_in_rollout_) * n;
+  timeout_envs_.clear();
+  for (int i = 0; i < n; ++i)
+    if (batch.truncated()[begin_ + i] && !batch.terminated()[begin_ + i]) timeout_envs_.push_back(i);
+  if (timeout_envs_.empty()) return;
+  Slice& sl = *slices_[0];
+  const int chunk = config_.chunk;
+  for (size_t c0 = 0; c0 < timeout_envs_.size(); c0 += chunk) {
+    int c = static_cast<int>(std::min<size_t>(chunk, timeout_envs_.size() - c0));
+    for (int j = 0; j < c; ++j) {
+      int env = begin_ + timeout_envs_[c0 + j];
+      normalizer_.normalize(batch.final_obs() + static_cast<size_t>(env) * obs_dim_, 1, obs_dim_,
+                            sl.obs.data() + static_cast<size_t>(j) * obs_dim_);
+    }
+    const float* v =
+        mlp_forward(critic_, params_.data() + critic_offset_, sl.obs.data(), c, sl.critic_ws);
+    for (int j = 0; j < c; ++j) rewards_[base + timeout_envs_[c0 + j]] += config_.gamma * v[j];
+  }
+}
+
+void PpoLearner::observe(const BatchEnv& batch) {
+  const int n = num_envs(), t = step_in_rollout_;
+  const size_t base = static_cast<size_t>(t) * n;
+  for (int i = 0; i < n; ++i) {
+    rewards_[base + i] = batch.reward()[begin_ + i];
+    dones_[base + i] = batch.done(begin_ + i) ? 1.0f : 0.0f;
+  }
+  if (config_.bootstrap_timeouts) bootstrap_timeouts(batch);
+  env_steps_ += n;
+  step_in_rollout_ = t + 1;
+  if (step_in_rollout_ < config_.steps_per_env) return;
+  // V of the obs after the last step (stats not updated: they count it at the next act()).
+  Slice& sl = *slices_[0];
+  const float* obs = batch.obs() + static_cast<size_t>(begin_) * obs_dim_;
+  for (int c0 = 0; c0 < n; c0 += config_.chunk) {
+    int c = std::min(config_.chunk, n - c0);
+    normalizer_.normalize(obs + static_cast<size_t>(c0) * obs_dim_, c, obs_dim_, sl.obs.data());
+    const float* v =
+        mlp_forward(critic_, params_.data() + critic_offset_, sl.obs.data(), c, sl.critic_ws);
+    std::copy(v, v + c, last_values_.data() + c0);
+  }
+}
+
+void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
+  mb_indices_ = indices;
+  mb_size_ = m;
+  infer_mode_ = false;
+  int chunks = (m + config_.chunk - 1) / config_.chunk;
+  mb_slices_ = std::min(config_.slices, chunks);
+  pool_.parallel_for(mb_slices_, 1, [this](int64_t b, int64_t e) {
+    for (int64_t s = b; s < e; ++s) run_slice(static_cast<int>(s));
+  });
+  std::copy(slices_[0]->grads.begin(), slices_[0]->grads.end(), grads_.begin());
+  PpoLossSums sums = slices_[0]->sums;
+  for (int s = 1; s < mb_slices_; ++s) {
+    const float* g = slices_[s]->grads.data();
+    for (size_t k = 0; k < num_params_; ++k) grads_[k] += g[k];
+    sums.add(slices_[s]->sums);
+  }
+  double kl_mean = sums.kl / m;
+  if (config_.adaptive_lr && config_.desired_kl > 0) {
+    if (kl_mean > config_.desired_kl * 2.0)
+      lr_ = std::max(1e-5f, lr_ / 1.5f);
+    else if (kl_mean < config_.desired_kl / 2.0 && kl_mean > 0.0)
+      lr_ = std::min(1e-2f, lr_ * 1.5f);
+  }
+  for (int k = 0; k < action_dim_; ++k) grads_[log_std_offset_ + k] -= config_.entropy_coef;
+  double norm = config_.max_grad_norm > 0
+                    ? clip_grad_norm(grads_.data(), num_params_, config_.max_grad_norm)
+                    : grad_norm(grads_.data(), num_params_);
+  adam_step(params_.data(), grads_.data(), num_params_, lr_, AdamConfig{}, adam_);
+  losses_[0] += sums.surrogate / m;
+  losses_[1] += sums.value / m;
+  losses_[3] += kl_mean;
+  losses_[5] += sums.clipped / m;
+  losses_[6] += norm;
+  last_flops_ += static_cast<double>(mb_slices_ - 1 + 3) * num_params_ +
+                 kAdamFlopsPerParam * num_params_;
+}
+
+void PpoLearner::update() {
+  if (!update_due()) throw std::logic_error("PpoLearner::update: the rollout is not complete");
+  const int n = num_envs(), t = config_.steps_per_env;
+  const size_t s = static_cast<size_t>(n) * t;
+  compute_gae(t, n, config_.gamma, config_.lambda, rewards_.data(), dones_.data(),
+              values_.data(), last_values_.data(), advantages_.data(), returns_.data());
+  double mean = 0, sq = 0;
+  for (size_t k = 0; k < s; ++k) mean += advantages_[k];
+  mean /= s;
+  for (size_t k = 0; k < s; ++k) sq += (advantages_[k] - mean) * (advantages_[k] - mean);
+  double std = s > 1 ? std::sqrt(sq / (s - 1)) : 0.0;
+  float fm = static_cast<float>(mean), inv = static_cast<float>(1.0 / (std + 1e-8));
+  for (size_t k = 0; k < s; ++k) advantages_[k] = (advantages_[k] - fm) * inv;
+  // One permutation per update, reused by every epoch (rsl_rl's mini_batch_generator).
+  for (size_t k = 0; k < s; ++k) permutation_[k] = static_cast<uint32_t>(k);
+  for (size_t k = s - 1; k > 0; --k)
+    std::swap(permutation_[k], permutation_[rng_.below(static_cast<uint32_t>(k + 1))]);
+  const int m = static_cast<int>(s / config_.minibatches);
+  std::fill(losses_.begin(), losses_.end(), 0.0);
+  last_flops_ = 0;
+  for (int e = 0; e < config_.epochs; ++e)
+    for (int b = 0; b < config_.minibatches; ++b)
+      update_minibatch(permutation_.data() + static_cast<size_t>(b) * m, m);
+  const double passes = static_cast<double>(config_.epochs) * config_.minibatches;
+  for (double& l : losses_) l /= passes;
+  losses_[2] = gaussian_entropy(params_.data() + log_std_offset_, action_dim_);
+  losses_[4] = lr_;
+  last_samples_ = passes * m;
+  const double per_sample = actor_.forward_flops_per_sample() +
+                            actor_.backward_flops_per_sample(false) +
+                            critic_.forward_flops_per_sample() +
+                            critic_.backward_flops_per_sample(false) + 30.0 * action_dim_ + 20;
+  last_flops_ += per_sample * last_samples_;
+  step_in_rollout_ = 0;
+  ++updates_;
+}
+
+void PpoLearner::fill_synthetic_rollout(uint64_t seed) {
+  Rng r(seed, 99);
+  for (float& x : obs_) x = r.normal();
+  for (size_t k = 0; k < actions_.size(); ++k) {
+    mu_[k] = 0.3f * r.normal();
+    actions_[k] = mu_[k] + r.normal();
+  }
+  for (size_t k = 0; k < logp_.size(); ++k) {
+    logp_[k] = -0.5f * action_dim_ * 2.0f + 0.1f * r.normal();
+    values_[k] = r.normal();
+    rewards_[k] = r.normal();
+    dones_[k] = r.uniform() < 0.02f ? 1.0f : 0.0f;
+  }
+  for (float& v : last_values_) v = r.normal();
+  for (int k = 0; k < action_dim_; ++k) sigma_[k] = 1.0f;
+  step_in_rollout_ = config_.steps_per_env;
+}
+
+Policy PpoLearner::policy() const {
+  Policy p;
+  p.algo = "ppo";
+  p.env = spec_.name;
+  p.obs_dim = obs_dim_;
+  p.action_dim = action_dim_;
+  p.actor = actor_;
+  p.params.assign(params_.begin(), params_.begin() + actor_.num_params());
+  p.normalizer = normalizer_;
+  return p;
+}
+
+void PpoLearner::write_state(CheckpointWriter& w) const {
+  write_learner_header(w, "ppo", spec_);
+  policy().save(w);
+  w.put_string("ppo.actor", actor_.describe());
+  w.put_string("ppo.critic", critic_.describe());
+  write_floats(w, "ppo.params", params_);
+  write_normalizer(w, "ppo.norm", normalizer_);
+}
+
+void PpoLearner::save(const std::string& path) const {
+  if (step_in_rollout_ != 0)
+    throw std::logic_error("PpoLearner::save: checkpoints are taken between iterations (" +
+                           std::to_string(step_in_rollout_) + " rollout steps pending)");
+  CheckpointWriter w;
+  write_state(w);
+  write_floats(w, "ppo.adam.m", adam_.m);
+  write_floats(w, "ppo.adam.v", adam_.v);
+  w.put_value<int64_t>("ppo.adam.step", adam_.step);
+  w.put_value<float>("ppo.lr", lr_);
+  w.put_value<RngState>("ppo.rng", rng_.state());
+  w.put_value<int64_t>("ppo.env_steps", env_steps_);
+  w.put_value<int64_t>("ppo.updates", updates_);
+  w.save(path);
+}
+
+namespace {
+
+void check_shapes(const CheckpointReader& r, const Mlp& actor, const Mlp& critic) {
+  std::string a = r.get_string("ppo.actor"), c = r.get_string("ppo.critic");
+  if (a != actor.describe()) r.fail("actor " + a + " does not match " + actor.describe());
+  if (c != critic.describe()) r.fail("critic " + c + " does not match " + critic.describe());
+}
+
+}  // namespace
+
+void PpoLearner::load(const std::string& path) {
+  CheckpointReader r(path);
+  check_learner_header(r, "ppo", spec_);
+  check_shapes(r, actor_, critic_);
+  read_floats(r, "ppo.params", params_);
+  read_normalizer(r, "ppo.norm", normalizer_);
+  read_floats(r, "ppo.adam.m", adam_.m);
+  read_floats(r, "ppo.adam.v", adam_.v);
+  adam_.step = r.get_value<int64_t>("ppo.adam.step");
+  lr_ = r.get_value<float>("ppo.lr");
+  rng_ = Rng(r.get_value<RngState>("ppo.rng"));
+  env_steps_ = r.get_value<int64_t>("ppo.env_steps");
+  updates_ = r.get_value<int64_t>("ppo.updates");
+  step_in_rollout_ = 0;
+}
+
+void PpoLearner::init_from(const std::string& path) {
+  CheckpointReader r(path);
+  check_learner_header(r, "ppo", spec_);
+  check_shapes(r, actor_, critic_);
+  read_floats(r, "ppo.params", params_);
+  read_normalizer(r, "ppo.norm", normalizer_);
+  normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
+}
+
+}  // namespace curricullm

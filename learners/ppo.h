@@ -1,0 +1,166 @@
+// PPO (rsl_rl's recipe, as used by legged_gym / Isaac Lab and the CurricuLLM humanoid runs).
+//
+// Defaults are the humanoid recipe of METHOD.md: actor and critic [128, 128, 128] ELU, Gaussian
+// policy with a state-independent log-std (initial std 1.0), 24 steps per env per rollout,
+// clip 0.2, clipped value loss, value coef 1.0, entropy coef 0.005, 5 epochs x 4 minibatches,
+// Adam lr 1e-3 with rsl_rl's adaptive-KL schedule (desired KL 0.01: lr / 1.5 above 2x, x 1.5
+// below 0.5x, within [1e-5, 1e-2]), gamma 0.99, lambda 0.95, global grad-norm clip 1.0, one Adam
+// over actor + critic + log-std, advantages normalised over the rollout.
+// Choices where rsl_rl differs or is silent (written down here): observations go through a
+// running normaliser (on by default; stats frozen during an update); on a timeout the reward
+// gets gamma * V(final obs) (rsl_rl uses V of the step's own obs); actions are stored unclamped
+// (the batch clamps to [-1, 1]), so log-probs are those of the sampled Gaussian.
+//
+// Rollout storage (S = T x n samples, sample s = t * n + i for env begin + i at step t; all
+// column-major, one column per sample, written in place at act/observe time):
+//   obs       (O x S)  normalised observation the action was taken on
+//   actions   (A x S)  sampled action (unclamped)
+//   mu        (A x S)  policy mean
+//   logp      (S)      log-prob of the action under the rollout policy
+//   values    (S)      critic value
+//   rewards   (S)      reward (+ gamma V(final obs) on timeouts)
+//   dones     (S)      1 if the episode ended at this step (terminated or truncated)
+//   advantages, returns (S)  GAE(gamma, lambda) and advantages + values
+//   sigma     (A)      the rollout policy's std (state-independent)
+//
+// Update parallelism: each minibatch is split into a fixed number of slices (PpoConfig::slices,
+// never the thread count); each slice runs forward + backward on chunks of `chunk` samples into
+// its own gradient block; blocks are summed in slice order, then clipped, then one Adam step.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/batch_env.h"
+#include "learners/learner.h"
+
+namespace curricullm {
+
+struct PpoConfig {
+  std::vector<int> actor_hidden = {128, 128, 128};
+  std::vector<int> critic_hidden = {128, 128, 128};
+  Activation activation = Activation::kElu;
+  float init_noise_std = 1.0f;
+  int steps_per_env = 24;
+  int epochs = 5;
+  int minibatches = 4;
+  float clip = 0.2f;
+  bool clipped_value_loss = true;
+  float value_coef = 1.0f;
+  float entropy_coef = 0.005f;
+  float learning_rate = 1e-3f;
+  bool adaptive_lr = true;
+  float desired_kl = 0.01f;
+  float gamma = 0.99f;
+  float lambda = 0.95f;
+  float max_grad_norm = 1.0f;
+  bool normalize_obs = true;
+  bool bootstrap_timeouts = true;
+  int chunk = 512;  // samples per forward/backward call
+  int slices = 8;   // parallel slices per minibatch (fixed: determinism)
+};
+
+// Loss terms on c samples (columns), the pieces the update differentiates (exposed for tests).
+struct PpoLossInput {
+  int action_dim = 0, count = 0;
+  const float* mu = nullptr;          // (A x c) new policy mean
+  const float* log_std = nullptr;     // (A)     new log-std
+  const float* value = nullptr;       // (c)     new value
+  const float* actions = nullptr;     // (A x c)
+  const float* old_mu = nullptr;      // (A x c)
+  const float* old_sigma = nullptr;   // (A)
+  const float* old_logp = nullptr;    // (c)
+  const float* old_value = nullptr;   // (c)
+  const float* returns = nullptr;     // (c)
+  const float* advantages = nullptr;  // (c)
+};
+struct PpoLossSums {  // sums over samples (divide by the minibatch size)
+  double surrogate = 0, value = 0, kl = 0, clipped = 0;
+  void add(const PpoLossSums& o) {
+    surrogate += o.surrogate, value += o.value, kl += o.kl, clipped += o.clipped;
+  }
+};
+// Per sample: surrogate max(-A r, -A clip(r, 1 +- eps)), value loss max((V - R)^2,
+// (V_old + clip(V - V_old, +-eps) - R)^2) (or (V - R)^2), rsl_rl's KL(old || new). Writes the
+// gradients of (surrogate + value_coef * value) * weight w.r.t. mu (A x c) and value (c), and adds
+// those w.r.t. log_std into d_log_std (A).
+void ppo_loss_terms(const PpoConfig& config, const PpoLossInput& in, float weight, float* d_mu,
+                    float* d_value, float* d_log_std, PpoLossSums& sums);
+// Entropy of the diagonal Gaussian: sum_j (log_std_j + 0.5 + 0.5 log(2 pi)).
+double gaussian_entropy(const float* log_std, int action_dim);
+// GAE over a rollout stored as above; `last_values` (n) are V of the obs after the last step.
+void compute_gae(int steps, int n, float gamma, float lambda, const float* rewards,
+                 const float* dones, const float* values, const float* last_values,
+                 float* advantages, float* returns);
+
+class PpoLearner : public Learner {
+ public:
+  // Learner over envs [begin, end) of batches of `spec`; `group` picks its Rng stream.
+  PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig& config, uint64_t seed,
+             int group, ThreadPool& pool);
+  ~PpoLearner() override;
+
+  std::string algo() const override { return "ppo"; }
+  void act(const BatchEnv& batch, float* actions) override;
+  void observe(const BatchEnv& batch) override;
+  bool update_due() const override { return step_in_rollout_ == config_.steps_per_env; }
+  void update() override;
+  void on_reset() override {}
+  const std::vector<std::string>& loss_names() const override;
+  const std::vector<double>& losses() const override { return losses_; }
+  double last_update_flops() const override { return last_flops_; }
+  double last_update_samples() const override { return last_samples_; }
+  Policy policy() const override;
+  void save(const std::string& path) const override;
+  void load(const std::string& path) override;
+  void init_from(const std::string& path) override;
+
+  const PpoConfig& config() const { return config_; }
+  float learning_rate() const { return lr_; }
+  const FloatBuffer& params() const { return params_; }
+  FloatBuffer& params() { return params_; }
+  const Mlp& actor() const { return actor_; }
+  const Mlp& critic() const { return critic_; }
+  size_t log_std_offset() const { return log_std_offset_; }
+  const ObsNormalizer& normalizer() const { return normalizer_; }
+  // Fills the rollout storage with synthetic data (benchmarks): random obs, rewards, dones.
+  void fill_synthetic_rollout(uint64_t seed);
+
+ private:
+  struct Slice;
+  void forward_rollout_step(int t);
+  void update_minibatch(const uint32_t* indices, int m);
+  void run_slice(int s);
+  void bootstrap_timeouts(const BatchEnv& batch);
+  void write_state(CheckpointWriter& w) const;
+
+  const EnvSpec& spec_;
+  PpoConfig config_;
+  ThreadPool& pool_;
+  int obs_dim_, action_dim_;
+  Mlp actor_, critic_;
+  size_t critic_offset_, log_std_offset_, num_params_;
+  FloatBuffer params_, grads_;
+  AdamState adam_;
+  float lr_;
+  ObsNormalizer normalizer_;
+  Rng rng_;
+  // rollout storage (see the header comment)
+  int step_in_rollout_ = 0;
+  FloatBuffer obs_, actions_, mu_, logp_, values_, rewards_, dones_, advantages_, returns_;
+  FloatBuffer sigma_, last_values_, noise_;
+  FloatBuffer final_obs_;  // (O x n) normalised final obs of timed-out envs
+  std::vector<int> timeout_envs_;
+  std::vector<uint32_t> permutation_;
+  std::vector<std::unique_ptr<Slice>> slices_;
+  // what the slices of the current parallel call work on
+  const uint32_t* mb_indices_ = nullptr;
+  int mb_size_ = 0, mb_slices_ = 0;
+  int infer_t_ = 0;
+  bool infer_mode_ = false;
+  std::vector<double> losses_;
+  double last_flops_ = 0, last_samples_ = 0;
+};
+
+}  // namespace curricullm

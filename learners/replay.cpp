@@ -1,0 +1,163 @@
+#include "learners/replay.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace curricullm {
+
+void SampledBatch::resize(int o, int a, int b) {
+  obs.assign(static_cast<size_t>(o) * b, 0.0f);
+  next_obs = obs;
+  actions.assign(static_cast<size_t>(a) * b, 0.0f);
+  rewards.assign(b, 0.0f);
+  terminated = rewards;
+}
+
+void ReplayBuffer::init(int o, int a, int n, int64_t capacity) {
+  obs_dim_ = o, action_dim_ = a, num_envs_ = n;
+  slots_ = std::max<int64_t>(1, capacity / n);
+  pos_ = 0, full_ = false, finished_episodes_ = 0;
+  const size_t rows = static_cast<size_t>(slots_) * n;
+  obs_.assign(rows * o, 0.0f);
+  next_obs_ = obs_;
+  actions_.assign(rows * a, 0.0f);
+  rewards_.assign(rows, 0.0f);
+  terminated_ = rewards_;
+  ep_start_.assign(rows, 0);
+  ep_length_.assign(rows, 0);
+  current_start_.assign(n, 0);
+}
+
+void ReplayBuffer::prepare_slot() {
+  for (int i = 0; i < num_envs_; ++i) {
+    int64_t row = pos_ * num_envs_ + i;
+    int32_t len = ep_length_[row];
+    if (len == 0) continue;
+    int64_t start = ep_start_[row];
+    for (int32_t k = 0; k < len; ++k) ep_length_[((start + k) % slots_) * num_envs_ + i] = 0;
+  }
+}
+
+void ReplayBuffer::commit(const float* rewards, const uint8_t* terminated, const uint8_t* done) {
+  for (int i = 0; i < num_envs_; ++i) {
+    int64_t row = pos_ * num_envs_ + i;
+    rewards_[row] = rewards[i];
+    terminated_[row] = terminated[i] ? 1.0f : 0.0f;
+    ep_start_[row] = current_start_[i];
+    ep_length_[row] = 0;
+    if (done[i]) {
+      int64_t start = current_start_[i];
+      int32_t len = static_cast<int32_t>((pos_ - start + slots_) % slots_ + 1);
+      for (int32_t k = 0; k < len; ++k) ep_length_[((start + k) % slots_) * num_envs_ + i] = len;
+      current_start_[i] = static_cast<int32_t>((pos_ + 1) % slots_);
+      ++finished_episodes_;
+    }
+  }
+  pos_ += 1;
+  if (pos_ == slots_) pos_ = 0, full_ = true;
+}
+
+void ReplayBuffer::copy_transition(int64_t row, int j, SampledBatch& out) const {
+  const size_t o = obs_dim_, a = action_dim_;
+  std::copy_n(obs_.data() + row * o, o, out.obs.data() + j * o);
+  std::copy_n(next_obs_.data() + row * o, o, out.next_obs.data() + j * o);
+  std::copy_n(actions_.data() + row * a, a, out.actions.data() + j * a);
+  out.rewards[j] = rewards_[row];
+  out.terminated[j] = terminated_[row];
+}
+
+void ReplayBuffer::sample(int batch, Rng& rng, SampledBatch& out) const {
+  const int64_t filled = filled_slots();
+  if (filled == 0) throw std::logic_error("ReplayBuffer::sample: the buffer is empty");
+  for (int j = 0; j < batch; ++j) {
+    int64_t slot = static_cast<int64_t>(rng.uniform_double() * filled);
+    int env = static_cast<int>(rng.below(static_cast<uint32_t>(num_envs_)));
+    copy_transition(slot * num_envs_ + env, j, out);
+  }
+}
+
+int64_t ReplayBuffer::pick_valid_row(Rng& rng) const {
+  const int64_t filled = filled_slots();
+  for (int attempt = 0; attempt < 100000; ++attempt) {
+    int64_t slot = static_cast<int64_t>(rng.uniform_double() * filled);
+    int env = static_cast<int>(rng.below(static_cast<uint32_t>(num_envs_)));
+    int64_t row = slot * num_envs_ + env;
+    if (ep_length_[row] > 0) return row;
+  }
+  throw std::logic_error("ReplayBuffer::sample_her: no transition of a finished episode found");
+}
+
+void ReplayBuffer::sample_her(int batch, int k, const GoalConditioning& goal, Rng& rng,
+                              SampledBatch& out) const {
+  if (finished_episodes_ == 0 || filled_slots() == 0)
+    throw std::logic_error("ReplayBuffer::sample_her: no finished episode yet");
+  if (goal.dim <= 0 || goal.obs_achieved_offset < 0 || goal.obs_desired_offset < 0)
+    throw std::invalid_argument("ReplayBuffer::sample_her: the env is not goal-conditioned");
+  const double her_ratio = 1.0 - 1.0 / (k + 1);
+  const int virtual_count = static_cast<int>(her_ratio * batch);
+  const int real_count = batch - virtual_count;
+  const size_t o = obs_dim_;
+  for (int j = 0; j < batch; ++j) {
+    int64_t row = pick_valid_row(rng);
+    copy_transition(row, j, out);
+    if (j < real_count) continue;
+    const int env = static_cast<int>(row % num_envs_);
+    const int64_t slot = row / num_envs_;
+    const int64_t start = ep_start_[row];
+    const int32_t len = ep_length_[row];
+    const int64_t t = (slot - start + slots_) % slots_;
+    const int64_t future = t + rng.below(static_cast<uint32_t>(len - t));
+    const int64_t goal_row = ((start + future) % slots_) * num_envs_ + env;
+    const float* new_goal = next_obs_.data() + goal_row * o + goal.obs_achieved_offset;
+    float* obs = out.obs.data() + j * o;
+    float* next = out.next_obs.data() + j * o;
+    double d2 = 0;
+    for (int c = 0; c < goal.dim; ++c) {
+      obs[goal.obs_desired_offset + c] = new_goal[c];
+      next[goal.obs_desired_offset + c] = new_goal[c];
+      double d = next[goal.obs_achieved_offset + c] - new_goal[c];
+      d2 += d * d;
+    }
+    out.rewards[j] = std::sqrt(d2) < goal.success_distance ? goal.sparse_success_reward
+                                                            : goal.sparse_failure_reward;
+  }
+}
+
+void ReplayBuffer::save(CheckpointWriter& w, const std::string& p) const {
+  const size_t rows = static_cast<size_t>(filled_slots()) * num_envs_;
+  w.put_value<int64_t>(p + ".slots", slots_);
+  w.put_value<int64_t>(p + ".pos", pos_);
+  w.put_value<uint8_t>(p + ".full", full_ ? 1 : 0);
+  w.put_value<int64_t>(p + ".finished", finished_episodes_);
+  w.put(p + ".obs", std::span<const float>(obs_.data(), rows * obs_dim_));
+  w.put(p + ".next_obs", std::span<const float>(next_obs_.data(), rows * obs_dim_));
+  w.put(p + ".actions", std::span<const float>(actions_.data(), rows * action_dim_));
+  w.put(p + ".rewards", std::span<const float>(rewards_.data(), rows));
+  w.put(p + ".terminated", std::span<const float>(terminated_.data(), rows));
+  w.put(p + ".ep_start", std::span<const int32_t>(ep_start_.data(), rows));
+  w.put(p + ".ep_length", std::span<const int32_t>(ep_length_.data(), rows));
+  w.put(p + ".current_start", std::span<const int32_t>(current_start_));
+}
+
+void ReplayBuffer::load(const CheckpointReader& r, const std::string& p) {
+  int64_t slots = r.get_value<int64_t>(p + ".slots");
+  if (slots != slots_)
+    r.fail("replay buffer has " + std::to_string(slots) + " slots per env, this learner " +
+           std::to_string(slots_));
+  pos_ = r.get_value<int64_t>(p + ".pos");
+  full_ = r.get_value<uint8_t>(p + ".full") != 0;
+  finished_episodes_ = r.get_value<int64_t>(p + ".finished");
+  if (pos_ < 0 || pos_ >= slots_) r.fail("replay position out of range");
+  const size_t rows = static_cast<size_t>(filled_slots()) * num_envs_;
+  r.get(p + ".obs", std::span<float>(obs_.data(), rows * obs_dim_));
+  r.get(p + ".next_obs", std::span<float>(next_obs_.data(), rows * obs_dim_));
+  r.get(p + ".actions", std::span<float>(actions_.data(), rows * action_dim_));
+  r.get(p + ".rewards", std::span<float>(rewards_.data(), rows));
+  r.get(p + ".terminated", std::span<float>(terminated_.data(), rows));
+  r.get(p + ".ep_start", std::span<int32_t>(ep_start_.data(), rows));
+  r.get(p + ".ep_length", std::span<int32_t>(ep_length_.data(), rows));
+  r.get(p + ".current_start", std::span<int32_t>(current_start_));
+}
+
+}  // namespace curricullm

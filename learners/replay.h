@@ -1,0 +1,88 @@
+// ReplayBuffer: preallocated struct-of-arrays transitions for n envs, and HER "future" sampling.
+//
+// Rows are slot-major: row = slot * n + env, slots = capacity / n, so each env's episodes are
+// contiguous (mod the ring) and HER can find an episode's future steps.
+//   obs        (rows x O)  raw observation the action was taken on (written at act time)
+//   actions    (rows x A)  action taken (in [-1, 1])
+//   next_obs   (rows x O)  raw observation after the step (the final obs where the episode ended)
+//   rewards    (rows)      reward of the step
+//   terminated (rows)      1 if the episode ended by an env cause (no bootstrap); timeouts are 0
+//   ep_start   (rows)      slot of the first step of the row's episode
+//   ep_length  (rows)      that episode's length once it has ended; 0 while it runs or after
+//                          any of its rows has been overwritten (such rows are never relabelled)
+// Writing a slot that holds part of an old episode first invalidates that whole episode.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "core/env.h"
+#include "core/rng.h"
+#include "learners/checkpoint.h"
+#include "learners/mlp.h"
+
+namespace curricullm {
+
+struct SampledBatch {  // B transitions, one column each
+  FloatBuffer obs, next_obs;  // (O x B)
+  FloatBuffer actions;        // (A x B)
+  FloatBuffer rewards, terminated;  // (B)
+  void resize(int obs_dim, int action_dim, int batch);
+};
+
+class ReplayBuffer {
+ public:
+  void init(int obs_dim, int action_dim, int num_envs, int64_t capacity);
+  int obs_dim() const { return obs_dim_; }
+  int action_dim() const { return action_dim_; }
+  int num_envs() const { return num_envs_; }
+  int64_t slots() const { return slots_; }
+  int64_t filled_slots() const { return full_ ? slots_ : pos_; }
+  int64_t size() const { return filled_slots() * num_envs_; }
+  int64_t finished_episodes() const { return finished_episodes_; }
+
+  // Act time: invalidates old episodes in the current slot; returns its obs/action rows.
+  void prepare_slot();
+  float* obs_rows() { return obs_.data() + static_cast<size_t>(pos_) * num_envs_ * obs_dim_; }
+  float* action_rows() {
+    return actions_.data() + static_cast<size_t>(pos_) * num_envs_ * action_dim_;
+  }
+  // Observe time: next obs of env i (n rows), rewards, terminated and done flags; advances.
+  float* next_obs_rows() {
+    return next_obs_.data() + static_cast<size_t>(pos_) * num_envs_ * obs_dim_;
+  }
+  void commit(const float* rewards, const uint8_t* terminated, const uint8_t* done);
+
+  // Uniform over stored transitions.
+  void sample(int batch, Rng& rng, SampledBatch& out) const;
+  // HER "future" (Andrychowicz et al.; SB3's HerReplayBuffer): transitions of finished episodes
+  // only; the last int(k/(k+1) * batch) get the desired goal replaced, in obs and next_obs, by
+  // the achieved goal of next_obs at a uniformly drawn step t' in [t, episode end), and the
+  // reward recomputed by the env's sparse test on next_obs's achieved goal. Needs one finished
+  // episode (throws std::logic_error otherwise).
+  void sample_her(int batch, int k, const GoalConditioning& goal, Rng& rng,
+                  SampledBatch& out) const;
+
+  void save(CheckpointWriter& w, const std::string& prefix) const;
+  void load(const CheckpointReader& r, const std::string& prefix);
+
+  // Direct access for tests.
+  int64_t pos() const { return pos_; }
+  const float* next_obs_row(int64_t row) const {
+    return next_obs_.data() + static_cast<size_t>(row) * obs_dim_;
+  }
+  int32_t episode_length(int64_t row) const { return ep_length_[row]; }
+  int32_t episode_start(int64_t row) const { return ep_start_[row]; }
+
+ private:
+  int64_t pick_valid_row(Rng& rng) const;
+  void copy_transition(int64_t row, int j, SampledBatch& out) const;
+
+  int obs_dim_ = 0, action_dim_ = 0, num_envs_ = 0;
+  int64_t slots_ = 0, pos_ = 0, finished_episodes_ = 0;
+  bool full_ = false;
+  FloatBuffer obs_, next_obs_, actions_, rewards_, terminated_;
+  std::vector<int32_t> ep_start_, ep_length_, current_start_;
+};
+
+}  // namespace curricullm

@@ -1,0 +1,430 @@
+#include "learners/sac.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace curricullm {
+
+namespace {
+
+constexpr float kLogStdMin = -20.0f, kLogStdMax = 2.0f, kSquashEps = 1e-6f;
+constexpr float kHalfLog2Pi = 0.91893853320467274f;
+
+std::vector<int> with_ends(int in, const std::vector<int>& hidden, int out) {
+  std::vector<int> s{in};
+  s.insert(s.end(), hidden.begin(), hidden.end());
+  s.push_back(out);
+  return s;
+}
+
+// Columns [obs_j ; action_j] of the critic input ((O + A) x B).
+void concat_columns(int o, int a, int b, const float* obs, const float* act, float* out) {
+  for (int j = 0; j < b; ++j) {
+    float* col = out + static_cast<size_t>(j) * (o + a);
+    std::copy_n(obs + static_cast<size_t>(j) * o, o, col);
+    std::copy_n(act + static_cast<size_t>(j) * a, a, col + o);
+  }
+}
+
+}  // namespace
+
+// The pendulum preset, chosen for wall-clock time to solve Pendulum-v1 on one core (measured
+// with `curricullm bench learner --algo sac`): small networks and batch (RLtools' setting),
+// a higher learning rate than SB3's, otherwise SB3's defaults.
+SacConfig SacConfig::pendulum() {
+  SacConfig c;
+  c.actor_hidden = {64, 64};
+  c.critic_hidden = {64, 64};
+  c.learning_rate = 1e-3f;
+  c.batch_size = 100;
+  c.learning_starts = 100;
+  c.buffer_size = 100000;
+  return c;
+}
+
+SacConfig SacConfig::preset(const std::string& name) {
+  if (name == "sb3") return sb3();
+  if (name == "pendulum") return pendulum();
+  throw std::invalid_argument("unknown SAC preset '" + name + "' (known: sb3, pendulum)");
+}
+
+void squashed_gaussian(int a_dim, int batch, const float* out, const float* eps, float* u,
+                       float* a, float* log_prob) {
+  for (int j = 0; j < batch; ++j) {
+    const float* col = out + static_cast<size_t>(j) * 2 * a_dim;
+    float lp = 0.0f;
+    for (int k = 0; k < a_dim; ++k) {
+      size_t idx = static_cast<size_t>(j) * a_dim + k;
+      float log_std = std::clamp(col[a_dim + k], kLogStdMin, kLogStdMax);
+      float e = eps[idx];
+      float uu = col[k] + std::exp(log_std) * e;
+      float aa = std::tanh(uu);
+      u[idx] = uu;
+      a[idx] = aa;
+      lp += -0.5f * e * e - log_std - kHalfLog2Pi - std::log(1.0f - aa * aa + kSquashEps);
+    }
+    log_prob[j] = lp;
+  }
+}
+
+void squashed_gaussian_backward(int a_dim, int batch, const float* out, const float* eps,
+                                const float* a, const float* d_action, float d_log_prob,
+                                float* d_out) {
+  for (int j = 0; j < batch; ++j) {
+    const float* col = out + static_cast<size_t>(j) * 2 * a_dim;
+    float* d = d_out + static_cast<size_t>(j) * 2 * a_dim;
+    for (int k = 0; k < a_dim; ++k) {
+      size_t idx = static_cast<size_t>(j) * a_dim + k;
+      float raw = col[a_dim + k];
+      bool clamped = raw < kLogStdMin || raw > kLogStdMax;
+      float s = std::exp(std::clamp(raw, kLogStdMin, kLogStdMax));
+      float aa = a[idx], one = 1.0f - aa * aa;
+      float h = 2.0f * aa * one / (one + kSquashEps);  // d(-log(1 - a^2 + eps))/du
+      float ga = d_action[idx], se = s * eps[idx];
+      d[k] = d_log_prob * h + ga * one;
+      d[a_dim + k] = clamped ? 0.0f : d_log_prob * (-1.0f + h * se) + ga * one * se;
+    }
+  }
+}
+
+void sac_target(int batch, const float* rewards, const float* terminated, const float* q1,
+                const float* q2, const float* next_log_prob, float alpha, float gamma, float* y) {
+  for (int j = 0; j < batch; ++j) {
+    float next_q = std::min(q1[j], q2[j]) - alpha * next_log_prob[j];
+    y[j] = rewards[j] + (1.0f - terminated[j]) * gamma * next_q;
+  }
+}
+
+SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig& config,
+                       uint64_t seed, int group)
+    : Learner(begin, end),
+      spec_(spec),
+      config_(config),
+      obs_dim_(spec.obs_dim),
+      action_dim_(spec.action_dim),
+      rng_(seed, kLearnerStreamBase + static_cast<uint64_t>(group)) {
+  if (end <= begin) throw std::invalid_argument("SacLearner: empty env range");
+  if (config_.batch_size < 1 || config_.buffer_size < 1 || config_.utd_ratio < 0 ||
+      config_.target_update_interval < 1)
+    throw std::invalid_argument(
+        "SacLearner: batch_size, buffer_size, target_update_interval must be >= 1, utd >= 0");
+  if (config_.her && spec.goal.dim <= 0)
+    throw std::invalid_argument("SacLearner: HER needs a goal-conditioned env; '" + spec.name +
+                                "' has no EnvSpec::goal");
+  target_entropy_ = config_.auto_target_entropy ? -static_cast<float>(action_dim_)
+                                                : config_.target_entropy;
+  const int o = obs_dim_, a = action_dim_, b = config_.batch_size, n = num_envs();
+  actor_ = Mlp(with_ends(o, config_.actor_hidden, 2 * a), config_.activation);
+  critic_ = Mlp(with_ends(o + a, config_.critic_hidden, 1), config_.activation);
+  q_params_ = critic_.num_params();
+  actor_params_.assign(actor_.num_params(), 0.0f);
+  critic_params_.assign(2 * q_params_, 0.0f);
+  actor_.init(actor_params_.data(), rng_);
+  critic_.init(critic_params_.data(), rng_);
+  critic_.init(critic_params_.data() + q_params_, rng_);
+  target_params_ = critic_params_;
+  actor_grads_.assign(actor_params_.size(), 0.0f);
+  critic_grads_.assign(critic_params_.size(), 0.0f);
+  actor_adam_.resize(actor_params_.size());
+  critic_adam_.resize(critic_params_.size());
+  alpha_adam_.resize(1);
+  log_alpha_ = std::log(config_.init_ent_coef);
+  normalizer_.init(o, config_.normalize_obs);
+  replay_.init(o, a, n, std::max<int64_t>(config_.buffer_size, n));
+
+  batch_.resize(o, a, b);
+  actor_ws_.resize(actor_, b);
+  actor_next_ws_.resize(actor_, b);
+  q_ws_[0].resize(critic_, b);
+  q_ws_[1].resize(critic_, b);
+  const int act_batch = std::min(n, 256);
+  act_ws_.resize(actor_, act_batch);
+  const size_t qin = static_cast<size_t>(o + a) * b, ab = static_cast<size_t>(a) * b;
+  q_in_.assign(qin, 0.0f);
+  q_in_next_ = q_in_pi_ = dx_[0] = dx_[1] = q_in_;
+  eps_.assign(ab, 0.0f);
+  eps_next_ = u_ = a_pi_ = u_next_ = a_next_ = d_action_ = eps_;
+  d_out_.assign(2 * ab, 0.0f);
+  logp_.assign(b, 0.0f);
+  logp_next_ = y_ = dq_ = q1_ = q2_ = logp_;
+  act_in_.assign(static_cast<size_t>(n) * o, 0.0f);
+  act_eps_.assign(static_cast<size_t>(n) * a, 0.0f);
+  act_u_ = act_a_ = act_eps_;
+  act_logp_.assign(n, 0.0f);
+  done_.assign(n, 0);
+  losses_.assign(loss_names().size(), 0.0);
+  loss_sums_ = losses_;
+}
+
+SacLearner::~SacLearner() = default;
+
+const std::vector<std::string>& SacLearner::loss_names() const {
+  static const std::vector<std::string> names = {"critic_loss", "actor_loss", "ent_coef",
+                                                 "ent_coef_loss"};
+  return names;
+}
+
+float SacLearner::ent_coef() const {
+  return std::exp(log_alpha_);
+}
+
+void SacLearner::act(const BatchEnv& batch, float* actions) {
+  const int n = num_envs(), o = obs_dim_, a = action_dim_;
+  const float* obs = batch.obs() + static_cast<size_t>(begin_) * o;
+  normalizer_.update(obs, n, o);
+  replay_.prepare_slot();
+  std::copy_n(obs, static_cast<size_t>(n) * o, replay_.obs_rows());
+  float* out = actions + static_cast<size_t>(begin_) * a;
+  if (env_steps_ < config_.learning_starts) {
+    for (size_t k = 0; k < static_cast<size_t>(n) * a; ++k) act_a_[k] = rng_.uniform(-1.0f, 1.0f);
+  } else {
+    normalizer_.normalize(obs, n, o, act_in_.data());
+    for (size_t k = 0; k < static_cast<size_t>(n) * a; ++k) act_eps_[k] = rng_.normal();
+    for (int c0 = 0; c0 < n; c0 += act_ws_.max_batch) {
+      int c = std::min(act_ws_.max_batch, n - c0);
+      const float* y = mlp_forward(actor_, actor_params_.data(),
+                                   act_in_.data() + static_cast<size_t>(c0) * o, c, act_ws_);
+      size_t off = static_cast<size_t>(c0) * a;
+      squashed_gaussian(a, c, y, act_eps_.data() + off, act_u_.data() + off,
+                        act_a_.data() + off, act_logp_.data() + c0);
+    }
+  }
+  std::copy_n(act_a_.data(), static_cast<size_t>(n) * a, out);
+  std::copy_n(act_a_.data(), static_cast<size_t>(n) * a, replay_.action_rows());
+}
+
+void SacLearner::observe(const BatchEnv& batch) {
+  const int n = num_envs(), o = obs_dim_;
+  float* next = replay_.next_obs_rows();
+  uint8_t* d = done_.data();
+  for (int i = 0; i < n; ++i) {
+    int env = begin_ + i;
+    d[i] = batch.done(env) ? 1 : 0;
+    const float* src = (d[i] ? batch.final_obs() : batch.obs()) + static_cast<size_t>(env) * o;
+    std::copy_n(src, o, next + static_cast<size_t>(i) * o);
+  }
+  replay_.commit(batch.reward() + begin_, batch.terminated() + begin_, d);
+  env_steps_ += n;
+  bool ready = env_steps_ > config_.learning_starts &&
+               (!config_.her || replay_.finished_episodes() > 0);
+  if (ready) update_credit_ += static_cast<double>(config_.utd_ratio) * n;
+}
+
+bool SacLearner::update_due() const {
+  return update_credit_ >= 1.0;
+}
+
+void SacLearner::update() {
+  int64_t steps = static_cast<int64_t>(update_credit_);
+  update_credit_ -= static_cast<double>(steps);
+  std::fill(loss_sums_.begin(), loss_sums_.end(), 0.0);
+  for (int64_t s = 0; s < steps; ++s) gradient_step();
+  for (size_t k = 0; k < losses_.size(); ++k)
+    losses_[k] = steps > 0 ? loss_sums_[k] / static_cast<double>(steps) : 0.0;
+  last_flops_ = gradient_step_flops() * static_cast<double>(steps);
+  last_samples_ = static_cast<double>(config_.batch_size) * static_cast<double>(steps);
+  if (steps > 0) ++updates_;
+}
+
+double SacLearner::gradient_step_flops() const {
+  const double b = config_.batch_size, a = action_dim_;
+  double per_sample = 2 * actor_.forward_flops_per_sample() +
+                      actor_.backward_flops_per_sample(false) +
+                      6 * critic_.forward_flops_per_sample() +
+                      2 * critic_.backward_flops_per_sample(false) +
+                      2 * critic_.backward_flops_per_sample(true, false) + 40 * a + 10;
+  double params = actor_params_.size() + critic_params_.size();
+  return per_sample * b + kAdamFlopsPerParam * params + 3.0 * critic_params_.size();
+}
+
+void SacLearner::sample_batch() {
+  const int b = config_.batch_size;
+  if (config_.her)
+    replay_.sample_her(b, config_.her_k, spec_.goal, rng_, batch_);
+  else
+    replay_.sample(b, rng_, batch_);
+  if (normalizer_.enabled) {
+    normalizer_.normalize(batch_.obs.data(), b, obs_dim_, batch_.obs.data());
+    normalizer_.normalize(batch_.next_obs.data(), b, obs_dim_, batch_.next_obs.data());
+  }
+}
+
+void SacLearner::gradient_step() {
+  const int b = config_.batch_size, o = obs_dim_, a = action_dim_;
+  const float lr = config_.learning_rate, inv_b = 1.0f / static_cast<float>(b);
+  sample_batch();
+  for (float& e : eps_) e = rng_.normal();
+  for (float& e : eps_next_) e = rng_.normal();
+
+  // Actor sample on obs (kept for the actor step) and the entropy coefficient.
+  const float* out = mlp_forward(actor_, actor_params_.data(), batch_.obs.data(), b, actor_ws_);
+  squashed_gaussian(a, b, out, eps_.data(), u_.data(), a_pi_.data(), logp_.data());
+  const float alpha = std::exp(log_alpha_);
+  double ent_loss = 0;
+  if (config_.auto_entropy) {
+    double mean = 0;
+    for (int j = 0; j < b; ++j) mean += logp_[j] + target_entropy_;
+    mean /= b;
+    ent_loss = -log_alpha_ * mean;
+    float g = static_cast<float>(-mean);
+    adam_step(&log_alpha_, &g, 1, lr, AdamConfig{}, alpha_adam_);
+  }
+
+  // Soft TD target from the target critics.
+  const float* out_next =
+      mlp_forward(actor_, actor_params_.data(), batch_.next_obs.data(), b, actor_next_ws_);
+  squashed_gaussian(a, b, out_next, eps_next_.data(), u_next_.data(), a_next_.data(),
+                    logp_next_.data());
+  concat_columns(o, a, b, batch_.next_obs.data(), a_next_.data(), q_in_next_.data());
+  const float* t1 = mlp_forward(critic_, target_params_.data(), q_in_next_.data(), b, q_ws_[0]);
+  std::copy_n(t1, b, q1_.data());
+  const float* t2 =
+      mlp_forward(critic_, target_params_.data() + q_params_, q_in_next_.data(), b, q_ws_[1]);
+  std::copy_n(t2, b, q2_.data());
+  sac_target(b, batch_.rewards.data(), batch_.terminated.data(), q1_.data(), q2_.data(),
+             logp_next_.data(), alpha, config_.gamma, y_.data());
+
+  // Critic step: 0.5 * sum over both critics of the mean squared TD error.
+  concat_columns(o, a, b, batch_.obs.data(), batch_.actions.data(), q_in_.data());
+  std::fill(critic_grads_.begin(), critic_grads_.end(), 0.0f);
+  double critic_loss = 0;
+  for (int q = 0; q < 2; ++q) {
+    const float* p = critic_params_.data() + q * q_params_;
+    const float* qv = mlp_forward(critic_, p, q_in_.data(), b, q_ws_[q]);
+    for (int j = 0; j < b; ++j) {
+      float d = qv[j] - y_[j];
+      critic_loss += 0.5 * d * d / b;
+      dq_[j] = d * inv_b;
+    }
+    mlp_backward(critic_, p, q_in_.data(), dq_.data(), b, q_ws_[q],
+                 critic_grads_.data() + q * q_params_, nullptr);
+  }
+  adam_step(critic_params_.data(), critic_grads_.data(), critic_params_.size(), lr, AdamConfig{},
+            critic_adam_);
+
+  // Actor step through the updated critics: mean(alpha log_prob - min(Q1, Q2)).
+  concat_columns(o, a, b, batch_.obs.data(), a_pi_.data(), q_in_pi_.data());
+  const float* p1 = mlp_forward(critic_, critic_params_.data(), q_in_pi_.data(), b, q_ws_[0]);
+  std::copy_n(p1, b, q1_.data());
+  const float* p2 =
+      mlp_forward(critic_, critic_params_.data() + q_params_, q_in_pi_.data(), b, q_ws_[1]);
+  std::copy_n(p2, b, q2_.data());
+  double actor_loss = 0;
+  for (int j = 0; j < b; ++j) {
+    bool first = q1_[j] <= q2_[j];
+    actor_loss += (alpha * logp_[j] - (first ? q1_[j] : q2_[j])) / b;
+    dq_[j] = first ? -inv_b : 0.0f;
+    y_[j] = first ? 0.0f : -inv_b;  // y_ is free now: the second critic's output gradient
+  }
+  mlp_backward(critic_, critic_params_.data(), q_in_pi_.data(), dq_.data(), b, q_ws_[0], nullptr,
+               dx_[0].data());
+  mlp_backward(critic_, critic_params_.data() + q_params_, q_in_pi_.data(), y_.data(), b,
+               q_ws_[1], nullptr, dx_[1].data());
+  for (int j = 0; j < b; ++j)
+    for (int k = 0; k < a; ++k) {
+      size_t x = static_cast<size_t>(j) * (o + a) + o + k;
+      d_action_[static_cast<size_t>(j) * a + k] = dx_[0][x] + dx_[1][x];
+    }
+  squashed_gaussian_backward(a, b, out, eps_.data(), a_pi_.data(), d_action_.data(),
+                             alpha * inv_b, d_out_.data());
+  std::fill(actor_grads_.begin(), actor_grads_.end(), 0.0f);
+  mlp_backward(actor_, actor_params_.data(), batch_.obs.data(), d_out_.data(), b, actor_ws_,
+               actor_grads_.data(), nullptr);
+  adam_step(actor_params_.data(), actor_grads_.data(), actor_params_.size(), lr, AdamConfig{},
+            actor_adam_);
+
+  if (gradient_steps_ % config_.target_update_interval == 0) {
+    const float tau = config_.tau, keep = 1.0f - config_.tau;
+    for (size_t k = 0; k < target_params_.size(); ++k)
+      target_params_[k] = target_params_[k] * keep + tau * critic_params_[k];
+  }
+  ++gradient_steps_;
+  loss_sums_[0] += critic_loss;
+  loss_sums_[1] += actor_loss;
+  loss_sums_[2] += alpha;
+  loss_sums_[3] += ent_loss;
+}
+
+Policy SacLearner::policy() const {
+  Policy p;
+  p.algo = "sac";
+  p.env = spec_.name;
+  p.obs_dim = obs_dim_;
+  p.action_dim = action_dim_;
+  p.actor = actor_;
+  p.params = actor_params_;
+  p.normalizer = normalizer_;
+  return p;
+}
+
+void SacLearner::write_networks(CheckpointWriter& w) const {
+  write_learner_header(w, "sac", spec_);
+  policy().save(w);
+  w.put_string("sac.actor", actor_.describe());
+  w.put_string("sac.critic", critic_.describe());
+  write_floats(w, "sac.actor.params", actor_params_);
+  write_floats(w, "sac.critic.params", critic_params_);
+  write_floats(w, "sac.target.params", target_params_);
+  w.put_value<float>("sac.log_alpha", log_alpha_);
+  write_normalizer(w, "sac.norm", normalizer_);
+}
+
+void SacLearner::read_networks(const CheckpointReader& r) {
+  check_learner_header(r, "sac", spec_);
+  std::string a = r.get_string("sac.actor"), c = r.get_string("sac.critic");
+  if (a != actor_.describe()) r.fail("actor " + a + " does not match " + actor_.describe());
+  if (c != critic_.describe()) r.fail("critic " + c + " does not match " + critic_.describe());
+  read_floats(r, "sac.actor.params", actor_params_);
+  read_floats(r, "sac.critic.params", critic_params_);
+  read_floats(r, "sac.target.params", target_params_);
+  log_alpha_ = r.get_value<float>("sac.log_alpha");
+  read_normalizer(r, "sac.norm", normalizer_);
+}
+
+void SacLearner::save(const std::string& path) const {
+  CheckpointWriter w;
+  write_networks(w);
+  auto adam = [&](const std::string& p, const AdamState& s) {
+    write_floats(w, p + ".m", s.m);
+    write_floats(w, p + ".v", s.v);
+    w.put_value<int64_t>(p + ".step", s.step);
+  };
+  adam("sac.adam.actor", actor_adam_);
+  adam("sac.adam.critic", critic_adam_);
+  adam("sac.adam.alpha", alpha_adam_);
+  w.put_value<RngState>("sac.rng", rng_.state());
+  w.put_value<int64_t>("sac.env_steps", env_steps_);
+  w.put_value<int64_t>("sac.updates", updates_);
+  w.put_value<int64_t>("sac.gradient_steps", gradient_steps_);
+  w.put_value<double>("sac.update_credit", update_credit_);
+  replay_.save(w, "sac.replay");
+  w.save(path);
+}
+
+void SacLearner::load(const std::string& path) {
+  CheckpointReader r(path);
+  read_networks(r);
+  auto adam = [&](const std::string& p, AdamState& s) {
+    read_floats(r, p + ".m", s.m);
+    read_floats(r, p + ".v", s.v);
+    s.step = r.get_value<int64_t>(p + ".step");
+  };
+  adam("sac.adam.actor", actor_adam_);
+  adam("sac.adam.critic", critic_adam_);
+  adam("sac.adam.alpha", alpha_adam_);
+  rng_ = Rng(r.get_value<RngState>("sac.rng"));
+  env_steps_ = r.get_value<int64_t>("sac.env_steps");
+  updates_ = r.get_value<int64_t>("sac.updates");
+  gradient_steps_ = r.get_value<int64_t>("sac.gradient_steps");
+  update_credit_ = r.get_value<double>("sac.update_credit");
+  replay_.load(r, "sac.replay");
+}
+
+void SacLearner::init_from(const std::string& path) {
+  CheckpointReader r(path);
+  read_networks(r);
+  normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
+}
+
+}  // namespace curricullm

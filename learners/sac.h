@@ -1,0 +1,136 @@
+// SAC (Haarnoja et al. 2018) with Stable-Baselines3's defaults, optionally with HER.
+//
+// SB3 defaults (SacConfig::sb3()): actor and twin critics [256, 256] ReLU; actor outputs mean and
+// log-std (clamped to [-20, 2]) of a tanh-squashed Gaussian; Q(s, a) on concat(obs, action);
+// Adam lr 3e-4 for actor, critics and the entropy coefficient; batch 256; buffer 1e6;
+// learning_starts 100 (uniform random actions before); tau 0.005 Polyak averaging of target
+// critics every gradient step; gamma 0.99; automatic entropy (init coefficient 1.0, target
+// entropy -action_dim); log-prob correction log(1 - tanh(u)^2 + 1e-6); no grad clipping.
+// One gradient step follows SB3's order: actor sample on obs -> entropy-coefficient step ->
+// target from target critics and a fresh next-action sample -> critic step -> actor step through
+// the updated critics -> Polyak.
+// UTD: `utd_ratio` gradient steps per env transition (fractions accumulate), so SB3 with n envs
+// and train_freq 1 / gradient_steps 1 is utd_ratio = 1/n.
+// HER (`her`): the replay samples "future" goals with k = her_k (needs EnvSpec::goal).
+// Observation normalisation is off by default (as SB3); when on, the replay stores raw obs and
+// batches are normalised at sample time with the current statistics.
+//
+// The `pendulum` preset (SacConfig::pendulum(), used by `bench learner --algo sac` and the
+// pendulum test) is this project's choice for fast Pendulum-v1 solving: see sac.cpp.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/batch_env.h"
+#include "learners/learner.h"
+#include "learners/replay.h"
+
+namespace curricullm {
+
+struct SacConfig {
+  std::vector<int> actor_hidden = {256, 256};
+  std::vector<int> critic_hidden = {256, 256};
+  Activation activation = Activation::kRelu;
+  float learning_rate = 3e-4f;  // actor, critics and entropy coefficient
+  int batch_size = 256;
+  int64_t buffer_size = 1000000;
+  int64_t learning_starts = 100;
+  float tau = 0.005f;
+  float gamma = 0.99f;
+  float utd_ratio = 1.0f;
+  int target_update_interval = 1;
+  float init_ent_coef = 1.0f;
+  bool auto_entropy = true;
+  float target_entropy = 0.0f;  // used when !auto_target_entropy
+  bool auto_target_entropy = true;  // -action_dim
+  bool normalize_obs = false;
+  bool her = false;
+  int her_k = 4;
+
+  static SacConfig sb3() { return SacConfig{}; }
+  static SacConfig pendulum();
+  // "sb3" or "pendulum"; throws std::invalid_argument otherwise.
+  static SacConfig preset(const std::string& name);
+};
+
+// Squashed Gaussian pieces on B samples (exposed for tests). `out` is the actor output
+// (2A x B): rows [0, A) mean, [A, 2A) raw log-std; eps (A x B) standard normal noise. Writes
+// u = mean + std * eps (pre-tanh), a = tanh(u) and log_prob (B) with the tanh correction.
+void squashed_gaussian(int action_dim, int batch, const float* out, const float* eps, float* u,
+                       float* a, float* log_prob);
+// Gradient of sum_j (alpha * log_prob_j * w_log_prob) + dL/da_j . a_j w.r.t. the actor output,
+// given dL/da (A x B, already weighted): writes d_out (2A x B).
+void squashed_gaussian_backward(int action_dim, int batch, const float* out, const float* eps,
+                                const float* a, const float* d_action, float d_log_prob,
+                                float* d_out);
+// Soft TD target y = r + (1 - terminated) gamma (min(q1, q2) - alpha log_prob_next).
+void sac_target(int batch, const float* rewards, const float* terminated, const float* q1,
+                const float* q2, const float* next_log_prob, float alpha, float gamma, float* y);
+
+class SacLearner : public Learner {
+ public:
+  SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig& config, uint64_t seed,
+             int group);
+  ~SacLearner() override;
+
+  std::string algo() const override { return "sac"; }
+  void act(const BatchEnv& batch, float* actions) override;
+  void observe(const BatchEnv& batch) override;
+  bool update_due() const override;
+  void update() override;
+  const std::vector<std::string>& loss_names() const override;
+  const std::vector<double>& losses() const override { return losses_; }
+  double last_update_flops() const override { return last_flops_; }
+  double last_update_samples() const override { return last_samples_; }
+  Policy policy() const override;
+  void save(const std::string& path) const override;
+  void load(const std::string& path) override;
+  void init_from(const std::string& path) override;
+
+  // One gradient step on a batch sampled from the replay buffer.
+  void gradient_step();
+  double gradient_step_flops() const;
+  const SacConfig& config() const { return config_; }
+  float ent_coef() const;
+  const ReplayBuffer& replay() const { return replay_; }
+  ReplayBuffer& replay() { return replay_; }
+  const FloatBuffer& actor_params() const { return actor_params_; }
+  const FloatBuffer& critic_params() const { return critic_params_; }
+  const FloatBuffer& target_params() const { return target_params_; }
+  int64_t gradient_steps() const { return gradient_steps_; }
+
+ private:
+  void sample_batch();
+  void write_networks(CheckpointWriter& w) const;
+  void read_networks(const CheckpointReader& r);
+
+  const EnvSpec& spec_;
+  SacConfig config_;
+  int obs_dim_, action_dim_;
+  float target_entropy_;
+  Mlp actor_, critic_;  // critic_ is one Q net; the block holds Q1 then Q2
+  size_t q_params_;
+  FloatBuffer actor_params_, critic_params_, target_params_;
+  FloatBuffer actor_grads_, critic_grads_;
+  AdamState actor_adam_, critic_adam_, alpha_adam_;
+  float log_alpha_;
+  ObsNormalizer normalizer_;
+  Rng rng_;
+  ReplayBuffer replay_;
+  double update_credit_ = 0;
+  int64_t gradient_steps_ = 0;
+  // scratch (B = batch_size, n = num_envs)
+  SampledBatch batch_;
+  MlpWorkspace actor_ws_, actor_next_ws_, q_ws_[2], act_ws_;
+  FloatBuffer q_in_, q_in_next_, q_in_pi_;  // ((O + A) x B)
+  FloatBuffer eps_, eps_next_, u_, a_pi_, u_next_, a_next_, logp_, logp_next_;
+  FloatBuffer y_, dq_, d_action_, d_out_, dx_[2], q1_, q2_;
+  FloatBuffer act_in_, act_eps_, act_u_, act_a_, act_logp_;
+  std::vector<uint8_t> done_;
+  std::vector<double> losses_;
+  std::vector<double> loss_sums_;
+  double last_flops_ = 0, last_samples_ = 0;
+};
+
+}  // namespace curricullm

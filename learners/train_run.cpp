@@ -1,0 +1,173 @@
+#include "learners/train_run.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/io.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+std::string trim(const std::string& s) {
+  size_t a = s.find_first_not_of(" \t\r"), b = s.find_last_not_of(" \t\r");
+  return a == std::string::npos ? "" : s.substr(a, b - a + 1);
+}
+
+std::string fmt(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+void point_latest(const std::string& dir, const std::string& file) {
+  namespace fs = std::filesystem;
+  fs::path tmp = fs::path(dir) / "latest.tmp";
+  std::error_code ec;
+  fs::remove(tmp, ec);
+  fs::create_symlink(file, tmp, ec);
+  if (ec) throw std::runtime_error("cannot create symlink " + tmp.string() + ": " + ec.message());
+  fs::rename(tmp, fs::path(dir) / "latest", ec);
+  if (ec) throw std::runtime_error("cannot update " + dir + "/latest: " + ec.message());
+}
+
+std::string csv_header(const EnvSpec& spec, const Learner& learner) {
+  std::string h = "step,mean_return,episode_length,success_rate,episodes";
+  for (const std::string& m : spec.metric_names) h += "," + m;
+  for (const std::string& l : learner.loss_names()) h += "," + l;
+  h += ",steps_per_s,time_physics_s,time_reward_s,time_env_other_s,time_inference_s,"
+       "time_update_s";
+  return h;
+}
+
+std::string csv_row(const GroupMetrics& m) {
+  std::string r = std::to_string(m.env_steps) + "," + fmt(m.mean_return) + "," +
+                  fmt(m.mean_length) + "," + fmt(m.success_rate) + "," +
+                  std::to_string(m.episodes);
+  for (double v : m.mean_metrics) r += "," + fmt(v);
+  for (double v : m.losses) r += "," + fmt(v);
+  r += "," + fmt(m.steps_per_s) + "," + fmt(m.time.physics) + "," + fmt(m.time.reward) + "," +
+       fmt(m.time.env_other) + "," + fmt(m.time.inference) + "," + fmt(m.time.update);
+  return r;
+}
+
+void print_progress(const GroupMetrics& m, int64_t total) {
+  double t = m.time.total();
+  auto pct = [&](double x) { return t > 0 ? 100.0 * x / t : 0.0; };
+  std::fprintf(stderr,
+               "\r[train] %lld/%lld steps  return %.1f  len %.0f  success %.2f  %.0f steps/s  "
+               "physics %.0f%% reward %.0f%% env %.0f%% inference %.0f%% update %.0f%%   ",
+               static_cast<long long>(m.env_steps), static_cast<long long>(total), m.mean_return,
+               m.mean_length, m.success_rate, m.steps_per_s, pct(m.time.physics),
+               pct(m.time.reward), pct(m.time.env_other), pct(m.time.inference),
+               pct(m.time.update));
+  std::fflush(stderr);
+}
+
+}  // namespace
+
+GoalRanges parse_goal_ranges(const std::string& text, const EnvSpec& spec,
+                             const std::string& source) {
+  GoalRanges r = spec.target_ranges();
+  std::istringstream in(text);
+  std::string line;
+  int number = 0;
+  auto fail = [&](const std::string& what) {
+    throw std::invalid_argument(source + ":" + std::to_string(number) + ": " + what);
+  };
+  while (std::getline(in, line)) {
+    ++number;
+    std::string s = trim(line.substr(0, line.find('#')));
+    if (s.empty() || s.rfind("```", 0) == 0) continue;
+    size_t colon = s.find(':');
+    if (colon == std::string::npos) fail("expected 'name: [lo, hi]', got '" + s + "'");
+    std::string name = trim(s.substr(0, colon)), range = trim(s.substr(colon + 1));
+    int dim = -1;
+    std::string known;
+    for (size_t d = 0; d < spec.goal_space.size(); ++d) {
+      if (spec.goal_space[d].name == name) dim = static_cast<int>(d);
+      known += (d ? ", " : "") + spec.goal_space[d].name;
+    }
+    if (dim < 0)
+      fail("unknown goal dimension '" + name + "' (known: " + (known.empty() ? "none" : known) +
+           ")");
+    float lo = 0, hi = 0;
+    char tail = 0;
+    if (std::sscanf(range.c_str(), "[ %f , %f ] %c", &lo, &hi, &tail) != 2 || !std::isfinite(lo) ||
+        !std::isfinite(hi))
+      fail("expected '[lo, hi]' for " + name + ", got '" + range + "'");
+    if (lo > hi) fail(name + " range [" + fmt(lo) + ", " + fmt(hi) + "] has lo > hi");
+    const GoalDimension& g = spec.goal_space[dim];
+    if (lo < g.outer_lo || hi > g.outer_hi)
+      fail(name + " range [" + fmt(lo) + ", " + fmt(hi) + "] leaves the allowed [" +
+           fmt(g.outer_lo) + ", " + fmt(g.outer_hi) + "]");
+    r.lo[dim] = lo, r.hi[dim] = hi;
+  }
+  return r;
+}
+
+TrainSummary run_training(const TrainOptions& o) {
+  const EnvSpec& spec = find_env_spec(o.env);
+  if (!o.reward) throw std::invalid_argument("train: no reward kernel given");
+  if (o.steps <= 0)
+    throw std::invalid_argument("--steps must be >= 1 (got " + std::to_string(o.steps) + ")");
+  if (o.out_dir.empty()) throw std::invalid_argument("--out: an output directory is required");
+  const bool ppo = o.learner.algo == "ppo";
+  const int n = o.num_envs > 0 ? o.num_envs : (ppo ? 64 : 1);
+  ThreadPool pool(o.threads);
+  BatchEnv batch(make_env(o.env, n), pool, BatchConfig{o.seed, 64});
+  batch.set_groups({EnvGroup{n, o.reward.fn(), o.goals}});
+  GroupTrainer trainer(batch, make_group_learners(batch, o.learner, o.seed));
+  Learner& learner = trainer.learner(0);
+  if (!o.init_checkpoint.empty()) learner.init_from(o.init_checkpoint);
+
+  make_directories(o.out_dir);
+  const std::string csv = o.out_dir + "/train.csv";
+  write_file_atomic(csv, csv_header(spec, learner) + "\n");
+  int64_t per_group = o.steps;
+  if (ppo) {
+    int64_t iteration = static_cast<int64_t>(n) * o.learner.ppo.steps_per_env;
+    per_group = (o.steps + iteration - 1) / iteration * iteration;
+  }
+  int64_t reports_total = std::max<int64_t>(
+      1, per_group / (static_cast<int64_t>(trainer.report_every()) * n));
+  int every = o.checkpoint_every > 0 ? o.checkpoint_every
+                                     : static_cast<int>(std::max<int64_t>(1, reports_total / 10));
+  TrainSummary summary;
+  std::string previous;
+  auto start = std::chrono::steady_clock::now();
+  trainer.train(per_group, [&](const GroupMetrics& m) {
+    append_line_durable(csv, csv_row(m));
+    summary.last = m;
+    summary.reports = m.iteration;
+    if (o.progress) print_progress(m, per_group);
+    if (m.iteration % every == 0 && m.env_steps < per_group) {
+      std::string name = "ckpt_" + std::to_string(m.env_steps) + ".ckpt";
+      learner.save(o.out_dir + "/" + name);
+      point_latest(o.out_dir, name);
+      if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
+      previous = name;
+    }
+    return true;
+  });
+  if (o.progress) std::fprintf(stderr, "\n");
+  summary.checkpoint = o.out_dir + "/policy.ckpt";
+  learner.save(summary.checkpoint);
+  point_latest(o.out_dir, "policy.ckpt");
+  if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
+  summary.env_steps = learner.env_steps();
+  summary.wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.time = trainer.total_time();
+  return summary;
+}
+
+}  // namespace curricullm

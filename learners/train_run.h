@@ -1,0 +1,57 @@
+// One training run of one task code (the `curricullm train` verb, no LLM): a BatchEnv with one
+// env group, its reward kernel and goal ranges, one learner, driven by GroupTrainer (K = 1).
+//
+// Writes into out_dir:
+//   train.csv    one row per report: step, mean_return, episode_length, success_rate, episodes,
+//                the env's metrics, the learner's losses, steps_per_s and the wall-time split
+//                time_physics_s, time_reward_s, time_env_other_s, time_inference_s,
+//                time_update_s (seconds spent in that stage since the previous row)
+//   ckpt_<step>.ckpt  periodic full learner checkpoints (the newest one is kept)
+//   policy.ckpt  the final full learner checkpoint (written atomically, core/io.h)
+//   latest       symlink to the newest checkpoint (policy.ckpt at the end)
+// PPO runs are rounded up to whole iterations (N envs x steps_per_env steps each).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/env.h"
+#include "kernels/reward_kernel.h"
+#include "learners/group_trainer.h"
+
+namespace curricullm {
+
+struct TrainOptions {
+  std::string env;
+  RewardKernel reward;  // the task's reward (built-in or JIT); required
+  GoalRanges goals;     // empty: the env's target ranges
+  LearnerSpec learner;  // algorithm and its configuration (HER: learner.sac.her)
+  std::string init_checkpoint;  // fine-tune from this learner checkpoint ("" = fresh)
+  int64_t steps = 0;            // env steps over all envs
+  int num_envs = 0;             // 0: 64 for PPO, 1 for SAC
+  uint64_t seed = 0;
+  int threads = 0;  // 0: all cores
+  std::string out_dir;
+  int checkpoint_every = 0;  // reports between periodic checkpoints (0: about 10 per run)
+  bool progress = false;     // rewrite a progress line on stderr
+};
+
+struct TrainSummary {
+  int64_t env_steps = 0;
+  double wall_s = 0;
+  int64_t reports = 0;
+  GroupMetrics last;  // the last report
+  TimeSplit time;     // whole run
+  std::string checkpoint;
+};
+
+TrainSummary run_training(const TrainOptions& options);
+
+// Parses goal ranges, one `name: [lo, hi]` per line ('#' comments; a ```goal fence is allowed),
+// against the env's goal space; dimensions not named keep their target range. Errors name
+// `source` and the line: "goal.txt:2: unknown goal dimension 'speed' (known: lin_vel_x, ...)",
+// "goal.txt:3: lin_vel_x range [-3, 1] leaves the allowed [-1, 1]".
+GoalRanges parse_goal_ranges(const std::string& text, const EnvSpec& spec,
+                             const std::string& source);
+
+}  // namespace curricullm
