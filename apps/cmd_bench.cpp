@@ -4,6 +4,7 @@
 
 #include "apps/commands.h"
 #include "bench/env_bench.h"
+#include "bench/learner_bench.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -34,12 +35,46 @@ void add_bench_env(CLI::App& bench) {
   });
 }
 
+void add_bench_learner(CLI::App& bench) {
+  CLI::App* cmd =
+      bench.add_subcommand("learner", "Learner update throughput vs sgemm (SAC: pendulum solve)");
+  auto config = std::make_shared<LearnerBenchConfig>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("--algo", config->algo, "ppo or sac")
+      ->required()
+      ->check(CLI::IsMember({"ppo", "sac"}));
+  cmd->add_option("--preset", config->preset, "SAC preset: pendulum (default) or sb3")
+      ->check(CLI::IsMember({"pendulum", "sb3"}));
+  cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--num-envs", config->num_envs, "PPO: envs in the rollout")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--steps-per-env", config->steps_per_env, "PPO: rollout length")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--repeats", config->repeats, "PPO: timed updates")->check(CLI::PositiveNumber);
+  cmd->add_option("--gradient-steps", config->sac_gradient_steps, "SAC: timed gradient steps")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-solve-steps", config->max_solve_steps, "SAC: pendulum step budget")
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("!--no-solve", config->solve, "SAC: skip the pendulum solve");
+  cmd->add_option("--solve-seeds", config->solve_seeds, "SAC: pendulum solves (median)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", config->seed, "Seed");
+  cmd->add_flag("--json", *json, "One JSON object on the last line");
+  cmd->callback([config, json] {
+    LearnerBenchResult r = run_learner_bench(*config);
+    std::printf("%s", r.text().c_str());
+    if (*json) std::printf("%s\n", r.json().c_str());
+  });
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
   CLI::App* bench = app.add_subcommand("bench", "Throughput benchmarks (with baselines)");
   bench->require_subcommand(1);
   add_bench_env(*bench);
+  add_bench_learner(*bench);
 }
 
 }  // namespace curricullm

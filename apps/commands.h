@@ -20,5 +20,6 @@ int& command_exit_code();
 
 void add_envs_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
+void add_train_command(CLI::App& app);
 
 }  // namespace curricullm

@@ -1,6 +1,6 @@
 # Measurement routines behind `curricullm bench ...` (and the Google Benchmark suites below).
-add_library(curricullm_bench STATIC env_bench.cpp mujoco_ant.cpp)
-target_link_libraries(curricullm_bench PUBLIC curricullm_kernels curricullm_robots curricullm_core)
+add_library(curricullm_bench STATIC env_bench.cpp mujoco_ant.cpp learner_bench.cpp)
+target_link_libraries(curricullm_bench PUBLIC curricullm_learners curricullm_kernels curricullm_robots curricullm_core)
 if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
   target_link_libraries(curricullm_bench PRIVATE ${MUJOCO_LIBRARY})
   target_include_directories(curricullm_bench PRIVATE ${MUJOCO_INCLUDE_DIR})

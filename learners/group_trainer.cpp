@@ -84,6 +84,8 @@ void GroupTrainer::run_phase(int phase) {
         l.observe(self.batch_);
         Accumulator& a = self.acc_[g];
         const size_t m = a.metrics.size();
+        for (int env = l.begin(); env < l.end(); ++env) a.step_reward += self.batch_.reward()[env];
+        a.steps += l.num_envs();
         for (int env = l.begin(); env < l.end(); ++env) {
           if (!self.batch_.done(env)) continue;
           const EpisodeRecord& rec = self.batch_.last_episode(env);
@@ -115,6 +117,7 @@ void GroupTrainer::report(const MetricsCallback& callback, double wall, bool& ke
     m.mean_return = a.ret / e;
     m.mean_length = a.len / e;
     m.success_rate = a.success / e;
+    m.mean_step_reward = a.steps > 0 ? a.step_reward / static_cast<double>(a.steps) : 0.0;
     for (size_t k = 0; k < a.metrics.size(); ++k) m.mean_metrics[k] = a.metrics[k] / e;
     const std::vector<double>& l = learners_[g]->losses();
     std::copy(l.begin(), l.end(), m.losses.begin());
@@ -122,7 +125,8 @@ void GroupTrainer::report(const MetricsCallback& callback, double wall, bool& ke
     m.time = interval_time_;
     if (callback && !callback(m)) keep_going = false;
     a.episodes = 0;
-    a.ret = a.len = a.success = 0;
+    a.ret = a.len = a.success = a.step_reward = 0;
+    a.steps = 0;
     std::fill(a.metrics.begin(), a.metrics.end(), 0.0);
   }
   interval_time_ = TimeSplit{};

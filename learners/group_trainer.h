@@ -41,6 +41,7 @@ struct GroupMetrics {
   int64_t env_steps = 0;  // this group's env steps so far
   int episodes = 0;       // episodes finished since the last report
   double mean_return = 0, mean_length = 0, success_rate = 0;  // over those (0 when none)
+  double mean_step_reward = 0;  // mean reward per env step since the last report (all steps)
   std::vector<std::string> metric_names;                      // EnvSpec::metric_names
   std::vector<double> mean_metrics;
   const std::vector<std::string>* loss_names = nullptr;
@@ -95,6 +96,8 @@ class GroupTrainer {
   struct Accumulator {
     int episodes = 0;
     double ret = 0, len = 0, success = 0;
+    double step_reward = 0;
+    int64_t steps = 0;
     std::vector<double> metrics;
   };
   std::vector<Accumulator> acc_;

@@ -30,16 +30,19 @@ void concat_columns(int o, int a, int b, const float* obs, const float* act, flo
 }  // namespace
 
 // The pendulum preset, chosen for wall-clock time to solve Pendulum-v1 on one core (measured
-// with `curricullm bench learner --algo sac`): small networks and batch (RLtools' setting),
-// a higher learning rate than SB3's, otherwise SB3's defaults.
+// with `curricullm bench learner --algo sac`, seeds 1-6): actor and critics [32, 32] ReLU,
+// batch 64, lr 2e-3, UTD 1, 100 warm-up steps (uniform random actions), buffer 1e5, otherwise
+// SB3's defaults. [64, 64] / batch 100 / lr 1e-3 (RLtools' sizes) also solves at ~4000 steps
+// but costs about twice the time per gradient step.
 SacConfig SacConfig::pendulum() {
   SacConfig c;
-  c.actor_hidden = {64, 64};
-  c.critic_hidden = {64, 64};
-  c.learning_rate = 1e-3f;
-  c.batch_size = 100;
+  c.actor_hidden = {32, 32};
+  c.critic_hidden = {32, 32};
+  c.learning_rate = 2e-3f;
+  c.batch_size = 64;
   c.learning_starts = 100;
   c.buffer_size = 100000;
+  c.utd_ratio = 1.0f;
   return c;
 }
 

@@ -1,0 +1,117 @@
+// `curricullm train`: one task code, no LLM. Flags in, learners/train_run.h does the work.
+#include <unistd.h>
+
+#include <cstdio>
+#include <memory>
+
+#include "apps/commands.h"
+#include "core/io.h"
+#include "core/json_line.h"
+#include "kernels/reward_kernel.h"
+#include "learners/train_run.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+struct TrainFlags {
+  std::string env, goal_file, algo = "ppo", init, out, preset = "sb3";
+  bool human = false, her = false, json = false;
+  int64_t steps = 0;
+  int num_envs = 0, threads = 0;
+  uint64_t seed = 0;
+};
+
+void run_train(const TrainFlags& f) {
+  const EnvSpec& spec = find_env_spec(f.env);  // unknown env: usage error
+  if (!f.human)
+    throw UsageError(
+        "train: choose the reward with --human (the env's built-in reward); --reward FILE.cpp "
+        "needs the reward JIT");
+  if (spec.human_reward.empty())
+    throw UsageError("train: env '" + f.env + "' has no built-in reward for --human");
+  TrainOptions o;
+  o.env = f.env;
+  o.reward = builtin_reward_kernel(spec.human_reward);
+  if (!f.goal_file.empty()) {
+    std::string text;
+    try {
+      text = read_file(f.goal_file);
+    } catch (const std::exception& e) {
+      throw UsageError(e.what());
+    }
+    o.goals = parse_goal_ranges(text, spec, f.goal_file);
+  }
+  o.learner.algo = f.algo;
+  if (f.algo == "sac") o.learner.sac = SacConfig::preset(f.preset);
+  if (f.her) {
+    if (f.algo != "sac") throw UsageError("train: --her needs --algo sac");
+    if (spec.goal.dim <= 0)
+      throw UsageError("train: --her needs a goal-conditioned env; '" + f.env + "' is not");
+    o.learner.sac.her = true;
+  }
+  if (!f.init.empty() && !file_exists(f.init))
+    throw UsageError("cannot read " + f.init + ": No such file or directory");
+  o.init_checkpoint = f.init;
+  o.steps = f.steps;
+  o.num_envs = f.num_envs;
+  o.seed = f.seed;
+  o.threads = f.threads;
+  o.out_dir = f.out;
+  o.progress = isatty(fileno(stderr));
+  TrainSummary s = run_training(o);
+  const GroupMetrics& m = s.last;
+  std::printf("trained %s on %s: %lld env steps in %.2f s (%.0f steps/s); last report: return "
+              "%.2f, length %.1f, success %.2f\n",
+              f.algo.c_str(), f.env.c_str(), static_cast<long long>(s.env_steps), s.wall_s,
+              s.wall_s > 0 ? s.env_steps / s.wall_s : 0.0, m.mean_return, m.mean_length,
+              m.success_rate);
+  double t = s.time.total();
+  auto pct = [&](double x) { return t > 0 ? 100.0 * x / t : 0.0; };
+  std::printf("time: physics %.1f%%, reward kernel %.1f%%, other env stages %.1f%%, policy "
+              "inference %.1f%%, update %.1f%%\n",
+              pct(s.time.physics), pct(s.time.reward), pct(s.time.env_other),
+              pct(s.time.inference), pct(s.time.update));
+  std::printf("wrote %s/train.csv and %s\n", f.out.c_str(), s.checkpoint.c_str());
+  if (f.json) {
+    JsonLine j;
+    j.add("env", f.env).add("algo", f.algo).add("her", f.her);
+    j.add("env_steps", s.env_steps).add("wall_s", s.wall_s);
+    j.add("steps_per_s", s.wall_s > 0 ? s.env_steps / s.wall_s : 0.0);
+    j.add("mean_return", m.mean_return).add("episode_length", m.mean_length);
+    j.add("success_rate", m.success_rate);
+    j.add("time_physics_s", s.time.physics).add("time_reward_s", s.time.reward);
+    j.add("time_env_other_s", s.time.env_other).add("time_inference_s", s.time.inference);
+    j.add("time_update_s", s.time.update);
+    j.add("checkpoint", s.checkpoint);
+    std::printf("%s\n", j.str().c_str());
+  }
+}
+
+}  // namespace
+
+void add_train_command(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand("train", "Train one policy on one task code (no LLM)");
+  auto f = std::make_shared<TrainFlags>();
+  cmd->add_option("--env", f->env, "Env name")->required();
+  cmd->add_flag("--human", f->human, "Use the env's built-in (human-designed) reward");
+  cmd->add_option("--goal", f->goal_file, "Goal/command ranges file (name: [lo, hi] lines)");
+  cmd->add_option("--algo", f->algo, "ppo or sac")->check(CLI::IsMember({"ppo", "sac"}));
+  cmd->add_option("--preset", f->preset, "SAC preset: sb3 (default) or pendulum")
+      ->check(CLI::IsMember({"sb3", "pendulum"}));
+  cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");
+  cmd->add_option("--init", f->init, "Fine-tune from this learner checkpoint");
+  cmd->add_option("--steps", f->steps, "Env steps (all envs)")->required()->check(
+      CLI::PositiveNumber);
+  cmd->add_option("--num-envs", f->num_envs, "Envs (default: 64 for PPO, 1 for SAC)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", f->seed, "Seed");
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--out", f->out, "Output directory")->required();
+  cmd->add_flag("--json", f->json, "One JSON object on the last line");
+  cmd->callback([f] { run_train(*f); });
+}
+
+}  // namespace curricullm

@@ -1,0 +1,302 @@
+#include "bench/learner_bench.h"
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <chrono>
+#include <ctime>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+#include <stdexcept>
+
+#include "core/json_line.h"
+#include "kernels/reward_kernel.h"
+#include "learners/group_trainer.h"
+#include "learners/ppo.h"
+#include "robots/humanoid_spec.h"
+#include "robots/pendulum.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+
+double process_cpu_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+double seconds_since(clock_type::time_point t) {
+  return std::chrono::duration<double>(clock_type::now() - t).count();
+}
+
+// One sgemm of the update: C (m x n) = op(A) op(B) with k the inner size.
+struct Gemm {
+  int m, n, k;
+  bool trans_a, trans_b;
+};
+
+// The products of `count` forward passes, `param_bwd` backward passes with parameter gradients
+// and `input_bwd` backward passes with input gradients only, at width `batch`.
+void add_gemms(std::vector<Gemm>& out, const Mlp& mlp, int batch, int forward, int param_bwd,
+               int input_bwd) {
+  for (int l = 0; l < mlp.num_layers(); ++l) {
+    int i = mlp.layer_in(l), o = mlp.layer_out(l);
+    for (int c = 0; c < forward; ++c) out.push_back({o, batch, i, false, false});
+    for (int c = 0; c < param_bwd; ++c) {
+      out.push_back({o, i, batch, false, true});                  // dW = dZ X^T
+      if (l > 0) out.push_back({i, batch, o, true, false});       // dX = W^T dZ
+    }
+    for (int c = 0; c < input_bwd; ++c) out.push_back({i, batch, o, true, false});
+  }
+}
+
+double gemm_flops(const std::vector<Gemm>& gemms) {
+  double f = 0;
+  for (const Gemm& g : gemms) f += 2.0 * g.m * g.n * g.k;
+  return f;
+}
+
+struct GemmOperands {
+  std::vector<Eigen::MatrixXf> a, b, c;
+};
+
+GemmOperands make_operands(const std::vector<Gemm>& gemms, int width_divisor) {
+  GemmOperands ops;
+  for (const Gemm& g : gemms) {
+    // The batch dimension (n for forward/dX, k for dW) is split across slices.
+    int n = g.trans_b ? g.n : std::max(1, g.n / width_divisor);
+    int k = g.trans_b ? std::max(1, g.k / width_divisor) : g.k;
+    ops.a.push_back(g.trans_a ? Eigen::MatrixXf::Random(k, g.m) : Eigen::MatrixXf::Random(g.m, k));
+    ops.b.push_back(g.trans_b ? Eigen::MatrixXf::Random(n, k) : Eigen::MatrixXf::Random(k, n));
+    ops.c.push_back(Eigen::MatrixXf::Zero(g.m, n));
+  }
+  return ops;
+}
+
+void run_gemms(const std::vector<Gemm>& gemms, GemmOperands& ops) {
+  for (size_t q = 0; q < gemms.size(); ++q) {
+    const Gemm& g = gemms[q];
+    if (g.trans_a)
+      ops.c[q].noalias() = ops.a[q].transpose() * ops.b[q];
+    else if (g.trans_b)
+      ops.c[q].noalias() += ops.a[q] * ops.b[q].transpose();
+    else
+      ops.c[q].noalias() = ops.a[q] * ops.b[q];
+  }
+}
+
+// sgemm GFLOP/s of the list on `threads` threads: each thread runs the whole list on 1/threads
+// of the batch width, all at once; best of `repeats` rounds.
+double gemm_gflops(const std::vector<Gemm>& gemms, int threads, double min_seconds) {
+  ThreadPool pool(threads);
+  std::vector<GemmOperands> ops;
+  for (int t = 0; t < threads; ++t) ops.push_back(make_operands(gemms, threads));
+  double flops = 0;
+  for (size_t q = 0; q < gemms.size(); ++q)
+    flops += 2.0 * ops[0].c[q].rows() * ops[0].c[q].cols() *
+             (gemms[q].trans_a ? ops[0].a[q].rows() : ops[0].a[q].cols());
+  flops *= threads;
+  auto round = [&] {
+    pool.parallel_for(threads, 1, [&](int64_t b, int64_t e) {
+      for (int64_t t = b; t < e; ++t) run_gemms(gemms, ops[t]);
+    });
+  };
+  round();  // warm-up
+  double best = 1e30, total = 0;
+  int rounds = 0;
+  while (total < min_seconds || rounds < 3) {
+    auto t0 = clock_type::now();
+    round();
+    double s = seconds_since(t0);
+    best = std::min(best, s);
+    total += s;
+    ++rounds;
+  }
+  return flops / best / 1e9;
+}
+
+LearnerBenchResult bench_ppo(const LearnerBenchConfig& c) {
+  ThreadPool pool(c.threads);
+  PpoConfig cfg;
+  cfg.steps_per_env = c.steps_per_env;
+  const EnvSpec& spec = humanoid_velocity_spec();
+  PpoLearner ppo(spec, 0, c.num_envs, cfg, c.seed, 0, pool);
+  ppo.fill_synthetic_rollout(c.seed);
+  ppo.update();  // warm-up
+  double best = 1e30;
+  for (int r = 0; r < std::max(1, c.repeats); ++r) {
+    ppo.fill_synthetic_rollout(c.seed + r + 1);
+    auto t0 = clock_type::now();
+    ppo.update();
+    best = std::min(best, seconds_since(t0));
+  }
+  LearnerBenchResult res;
+  res.algo = "ppo";
+  res.threads = pool.threads();
+  res.update_threads = pool.threads();
+  int m = c.num_envs * c.steps_per_env / cfg.minibatches;
+  res.batch = m;
+  res.samples_per_s = ppo.last_update_samples() / best;
+  res.gflops = ppo.last_update_flops() / best / 1e9;
+  std::vector<Gemm> gemms;
+  add_gemms(gemms, ppo.actor(), m, 1, 1, 0);
+  add_gemms(gemms, ppo.critic(), m, 1, 1, 0);
+  res.gemm_1thread_gflops = gemm_gflops(gemms, 1, 0.5);
+  res.gemm_all_threads_gflops = gemm_gflops(gemms, pool.threads(), 0.5);
+  res.gemm_peak_gflops = res.gemm_all_threads_gflops;
+  res.ratio_vs_gemm = res.gflops / res.gemm_peak_gflops;
+  return res;
+}
+
+LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
+  SacConfig cfg = SacConfig::preset(c.preset);
+  const EnvSpec& spec = pendulum_spec();
+  SacLearner sac(spec, 0, 1, cfg, c.seed, 0);
+  // Fill the replay with random pendulum transitions.
+  ThreadPool one(1);
+  BatchEnv batch(make_env("pendulum", 1), one, BatchConfig{c.seed, 64});
+  batch.set_reward(builtin_reward_kernel(spec.human_reward).fn());
+  batch.reset();
+  std::vector<float> actions(1);
+  for (int s = 0; s < std::max<int64_t>(2000, cfg.batch_size); ++s) {
+    sac.act(batch, actions.data());
+    batch.step(actions);
+    sac.observe(batch);
+  }
+  for (int s = 0; s < 50; ++s) sac.gradient_step();  // warm-up
+  auto t0 = clock_type::now();
+  for (int s = 0; s < c.sac_gradient_steps; ++s) sac.gradient_step();
+  double secs = seconds_since(t0);
+  LearnerBenchResult res;
+  res.algo = "sac";
+  res.preset = c.preset;
+  ThreadPool all(c.threads);
+  res.threads = all.threads();
+  res.update_threads = 1;
+  res.batch = cfg.batch_size;
+  res.samples_per_s = static_cast<double>(cfg.batch_size) * c.sac_gradient_steps / secs;
+  res.gflops = sac.gradient_step_flops() * c.sac_gradient_steps / secs / 1e9;
+  // The GEMMs of one gradient step (see SacLearner::gradient_step).
+  Mlp actor(sac.policy().actor);
+  std::vector<int> critic_sizes = {spec.obs_dim + spec.action_dim};
+  critic_sizes.insert(critic_sizes.end(), cfg.critic_hidden.begin(), cfg.critic_hidden.end());
+  critic_sizes.push_back(1);
+  Mlp critic(critic_sizes, cfg.activation);
+  std::vector<Gemm> gemms;
+  add_gemms(gemms, actor, cfg.batch_size, 2, 1, 0);
+  add_gemms(gemms, critic, cfg.batch_size, 6, 2, 2);
+  res.gemm_1thread_gflops = gemm_gflops(gemms, 1, 0.5);
+  res.gemm_all_threads_gflops = gemm_gflops(gemms, all.threads(), 0.5);
+  res.gemm_peak_gflops = res.gemm_1thread_gflops;
+  res.ratio_vs_gemm = res.gflops / res.gemm_peak_gflops;
+  if (c.solve) {
+    // Median over seeds; an unsolved seed counts as slower than every solved one.
+    std::vector<PendulumSolve> runs;
+    for (int k = 0; k < std::max(1, c.solve_seeds); ++k)
+      runs.push_back(solve_pendulum(cfg, c.seed + k, c.max_solve_steps));
+    std::sort(runs.begin(), runs.end(), [](const PendulumSolve& a, const PendulumSolve& b) {
+      if (a.solved != b.solved) return a.solved;
+      return a.seconds < b.seconds;
+    });
+    const PendulumSolve& median = runs[runs.size() / 2];
+    res.has_solve = true;
+    res.pendulum_solve_seeds = static_cast<int>(runs.size());
+    for (const PendulumSolve& r : runs) res.pendulum_solved_seeds += r.solved ? 1 : 0;
+    res.pendulum_solve_s = median.solved ? median.seconds : -1;
+    res.pendulum_solve_steps = median.solved ? median.steps : -1;
+    res.pendulum_solve_cpu_s = median.solved ? median.cpu_seconds : -1;
+    res.pendulum_final_return = median.evals.empty() ? 0 : median.evals.back().mean_return;
+  }
+  return res;
+}
+
+}  // namespace
+
+PendulumSolve solve_pendulum(const SacConfig& config, uint64_t seed, int64_t max_steps,
+                             int eval_every, double threshold) {
+  const EnvSpec& spec = pendulum_spec();
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  ThreadPool one(1);
+  BatchEnv train_env(make_env("pendulum", 1), one, BatchConfig{seed, 64});
+  train_env.set_reward(reward.fn());
+  BatchEnv eval_env(make_env("pendulum", 10), one, BatchConfig{seed + 1000003, 64});
+  eval_env.set_reward(reward.fn());
+  GroupTrainer trainer(train_env, make_group_learners(train_env, {"sac", {}, config}, seed),
+                       eval_every);
+  PendulumSolve out;
+  auto start = clock_type::now();
+  double cpu_start = process_cpu_seconds();
+  trainer.train(max_steps, [&](const GroupMetrics& m) {
+    EvalResult r = evaluate_policy(eval_env, trainer.learner(0).policy(), EvalOptions{1, 0});
+    out.evals.push_back({m.env_steps, seconds_since(start), r.mean_return});
+    if (r.mean_return >= threshold) {
+      out.solved = true;
+      out.steps = m.env_steps;
+      out.seconds = out.evals.back().seconds;
+      out.cpu_seconds = process_cpu_seconds() - cpu_start;
+      return false;
+    }
+    return true;
+  });
+  return out;
+}
+
+LearnerBenchResult run_learner_bench(const LearnerBenchConfig& c) {
+  if (c.algo == "ppo") {
+    if (c.num_envs < 1 || c.steps_per_env < 1)
+      throw std::invalid_argument("--num-envs and --steps-per-env must be >= 1");
+    return bench_ppo(c);
+  }
+  if (c.algo == "sac") {
+    SacConfig::preset(c.preset);  // validates the name
+    return bench_sac(c);
+  }
+  throw std::invalid_argument("unknown algorithm '" + c.algo + "' (known: ppo, sac)");
+}
+
+std::string LearnerBenchResult::json() const {
+  JsonLine j;
+  j.add("algo", algo);
+  if (!preset.empty()) j.add("preset", preset);
+  j.add("threads", threads).add("update_threads", update_threads).add("batch", batch);
+  j.add("samples_per_s", samples_per_s).add("gflops", gflops);
+  j.add("gemm_peak_gflops", gemm_peak_gflops).add("ratio_vs_gemm", ratio_vs_gemm);
+  j.add("gemm_1thread_gflops", gemm_1thread_gflops);
+  j.add("gemm_all_threads_gflops", gemm_all_threads_gflops);
+  if (has_solve) {
+    j.add("pendulum_solve_s", pendulum_solve_s);
+    j.add("pendulum_solve_steps", pendulum_solve_steps);
+    j.add("pendulum_solve_cpu_s", pendulum_solve_cpu_s);
+    j.add("pendulum_final_return", pendulum_final_return);
+    j.add("pendulum_solve_seeds", pendulum_solve_seeds);
+    j.add("pendulum_solved_seeds", pendulum_solved_seeds);
+  }
+  return j.str();
+}
+
+std::string LearnerBenchResult::text() const {
+  std::ostringstream s;
+  s << algo << (preset.empty() ? "" : " (" + preset + ")") << " update: " << samples_per_s
+    << " samples/s, " << gflops << " GFLOP/s on " << update_threads << " thread(s), batch "
+    << batch << "\n"
+    << "  sgemm, same shapes: " << gemm_1thread_gflops << " GFLOP/s (1 thread), "
+    << gemm_all_threads_gflops << " GFLOP/s (" << threads << " threads); ratio "
+    << ratio_vs_gemm << "\n";
+  if (has_solve) {
+    if (pendulum_solve_steps >= 0)
+      s << "  pendulum solved (mean return >= -200 over 10 episodes; median of "
+        << pendulum_solve_seeds << " seeds, " << pendulum_solved_seeds << " solved) after "
+        << pendulum_solve_steps << " env steps, " << pendulum_solve_s << " s wall ("
+        << pendulum_solve_cpu_s << " s CPU)\n";
+    else
+      s << "  pendulum not solved (last mean return " << pendulum_final_return << ")\n";
+  }
+  return s.str();
+}
+
+}  // namespace curricullm

@@ -1,0 +1,74 @@
+// Learner measurements behind `curricullm bench learner` and the Google Benchmark suite.
+//
+// PPO: one full update (epochs x minibatches over a synthetic rollout of N envs x T steps, the
+// humanoid shapes obs 45 / actions 12 / [128, 128, 128] by default) on the thread pool;
+// throughput in samples/s (minibatch samples x passes) and GFLOP/s (the FLOPs the update
+// executes: GEMMs, elementwise work, reductions, Adam). Baseline in the same run: the very GEMMs
+// of that update (each layer's forward, dW and dX product at the minibatch's width) as plain
+// Eigen sgemm, on 1 thread and on all threads (T independent column slices at once).
+// ratio_vs_gemm = update GFLOP/s / sgemm GFLOP/s at the update's thread count.
+// SAC: gradient steps on a filled replay (single-threaded, as SAC runs), the same baseline at the
+// batch size, and the Pendulum-v1 solve measured like RLtools: evaluate every 1000 env steps
+// (10 episodes, deterministic policy, evaluation inside the wall clock); pendulum_solve_s and
+// pendulum_solve_steps are the wall time and env step of the first evaluation with mean
+// return >= -200 (-1 if not solved within max_steps).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "learners/sac.h"
+
+namespace curricullm {
+
+struct LearnerBenchConfig {
+  std::string algo = "ppo";
+  std::string preset = "pendulum";  // SAC preset (sb3 | pendulum)
+  int threads = 0;                  // 0: all cores
+  int num_envs = 4096;              // PPO rollout envs
+  int steps_per_env = 24;           // PPO rollout length
+  int repeats = 2;                  // timed updates (PPO) after one warm-up
+  int sac_gradient_steps = 1000;    // timed SAC gradient steps
+  int64_t max_solve_steps = 30000;  // SAC pendulum budget
+  uint64_t seed = 1;
+  bool solve = true;    // SAC: also run the pendulum solve ...
+  int solve_seeds = 5;  // ... with seeds seed .. seed + solve_seeds - 1 (medians reported)
+};
+
+struct LearnerBenchResult {
+  std::string algo, preset;
+  int threads = 0, update_threads = 0, batch = 0;
+  double samples_per_s = 0, gflops = 0;
+  double gemm_1thread_gflops = 0, gemm_all_threads_gflops = 0, gemm_peak_gflops = 0;
+  double ratio_vs_gemm = 0;
+  bool has_solve = false;
+  double pendulum_solve_s = -1;
+  int64_t pendulum_solve_steps = -1;
+  double pendulum_final_return = 0;
+  int pendulum_solve_seeds = 0, pendulum_solved_seeds = 0;
+  double pendulum_solve_cpu_s = -1;  // process CPU seconds of the median run
+  std::string json() const;
+  std::string text() const;
+};
+
+LearnerBenchResult run_learner_bench(const LearnerBenchConfig& config);
+
+// One evaluation of the RLtools-style protocol.
+struct PendulumEval {
+  int64_t steps = 0;
+  double seconds = 0, mean_return = 0;
+};
+struct PendulumSolve {
+  bool solved = false;
+  int64_t steps = -1;
+  double seconds = -1;
+  double cpu_seconds = -1;  // process CPU time over the same span
+  std::vector<PendulumEval> evals;
+};
+// Trains SAC (1 env, 1 thread) on pendulum, evaluating every `eval_every` env steps on 10
+// deterministic episodes; stops at the first mean return >= threshold or after max_steps.
+PendulumSolve solve_pendulum(const SacConfig& config, uint64_t seed, int64_t max_steps,
+                             int eval_every = 1000, double threshold = -200.0);
+
+}  // namespace curricullm

@@ -1,0 +1,187 @@
+// PPO pieces against hand-computed values (losses, gradients, GAE) and the learner's
+// determinism across thread counts.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "core/batch_env.h"
+#include "kernels/reward_kernel.h"
+#include "learners/group_trainer.h"
+#include "learners/ppo.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093453;
+
+struct TwoSamples {
+  // A = 2 actions, c = 2 samples.
+  std::vector<float> mu = {0.1f, -0.2f, 0.4f, 0.0f};
+  std::vector<float> log_std = {-0.1f, 0.2f};
+  std::vector<float> value = {0.5f, -1.0f};
+  std::vector<float> actions = {0.3f, -0.5f, -0.6f, 0.2f};
+  std::vector<float> old_mu = {0.0f, -0.1f, 0.5f, 0.1f};
+  std::vector<float> old_sigma = {1.0f, 1.1f};
+  std::vector<float> old_logp = {-2.0f, -2.9f};
+  std::vector<float> old_value = {0.2f, -0.3f};
+  std::vector<float> returns = {1.0f, -0.1f};
+  std::vector<float> adv = {1.5f, -0.7f};
+  PpoLossInput input() const {
+    PpoLossInput in;
+    in.action_dim = 2, in.count = 2;
+    in.mu = mu.data(), in.log_std = log_std.data(), in.value = value.data();
+    in.actions = actions.data(), in.old_mu = old_mu.data(), in.old_sigma = old_sigma.data();
+    in.old_logp = old_logp.data(), in.old_value = old_value.data();
+    in.returns = returns.data(), in.advantages = adv.data();
+    return in;
+  }
+};
+
+double logp(const float* a, const float* mu, const float* log_std) {
+  double l = 0;
+  for (int k = 0; k < 2; ++k) {
+    double s = std::exp(log_std[k]), d = (a[k] - mu[k]) / s;
+    l += -0.5 * d * d - log_std[k] - 0.5 * kLog2Pi;
+  }
+  return l;
+}
+
+// The loss written out by hand (rsl_rl's formulas), summed over the samples.
+double hand_loss(const PpoConfig& cfg, const TwoSamples& t, double* surrogate, double* value,
+                 double* kl) {
+  double s_sum = 0, v_sum = 0, kl_sum = 0;
+  for (int j = 0; j < 2; ++j) {
+    double r = std::exp(logp(&t.actions[2 * j], &t.mu[2 * j], t.log_std.data()) - t.old_logp[j]);
+    double a = t.adv[j];
+    s_sum += std::max(-a * r, -a * std::clamp(r, 1.0 - cfg.clip, 1.0 + cfg.clip));
+    double v = t.value[j], vo = t.old_value[j], ret = t.returns[j];
+    double vc = vo + std::clamp(v - vo, -double(cfg.clip), double(cfg.clip));
+    v_sum += std::max((v - ret) * (v - ret), (vc - ret) * (vc - ret));
+    for (int k = 0; k < 2; ++k) {
+      double sn = std::exp(t.log_std[k]), so = t.old_sigma[k];
+      double dm = t.old_mu[2 * j + k] - t.mu[2 * j + k];
+      kl_sum += std::log(sn / so + 1e-5) + (so * so + dm * dm) / (2 * sn * sn) - 0.5;
+    }
+  }
+  if (surrogate) *surrogate = s_sum;
+  if (value) *value = v_sum;
+  if (kl) *kl = kl_sum;
+  return s_sum + cfg.value_coef * v_sum;
+}
+
+TEST(PpoLoss, TermsEqualHandComputedValues) {
+  PpoConfig cfg;
+  TwoSamples t;
+  std::vector<float> d_mu(4), d_value(2), d_log_std(2, 0.0f);
+  PpoLossSums sums;
+  ppo_loss_terms(cfg, t.input(), 0.5f, d_mu.data(), d_value.data(), d_log_std.data(), sums);
+  double surrogate, value, kl;
+  hand_loss(cfg, t, &surrogate, &value, &kl);
+  EXPECT_NEAR(sums.surrogate, surrogate, 1e-5);
+  EXPECT_NEAR(sums.value, value, 1e-5);
+  EXPECT_NEAR(sums.kl, kl, 1e-5);
+  // Sample 0: V moved +0.3 from V_old = 0.2, clipped to 0.4: max(0.5^2, 0.6^2) = 0.36.
+  // Sample 1: V moved -0.7 from -0.3, clipped to -0.5: max(0.9^2, 0.4^2) = 0.81.
+  EXPECT_NEAR(value, 0.36 + 0.81, 1e-6);
+}
+
+TEST(PpoLoss, GradientsMatchFiniteDifferences) {
+  PpoConfig cfg;
+  TwoSamples t;
+  std::vector<float> d_mu(4), d_value(2), d_log_std(2, 0.0f);
+  PpoLossSums sums;
+  ppo_loss_terms(cfg, t.input(), 1.0f, d_mu.data(), d_value.data(), d_log_std.data(), sums);
+  const float h = 1e-3f;
+  auto fd = [&](std::vector<float>& v, size_t k) {
+    float keep = v[k];
+    v[k] = keep + h;
+    double plus = hand_loss(cfg, t, nullptr, nullptr, nullptr);
+    v[k] = keep - h;
+    double minus = hand_loss(cfg, t, nullptr, nullptr, nullptr);
+    v[k] = keep;
+    return (plus - minus) / (2 * h);
+  };
+  for (size_t k = 0; k < 4; ++k) EXPECT_NEAR(d_mu[k], fd(t.mu, k), 2e-3) << "mu " << k;
+  for (size_t k = 0; k < 2; ++k) EXPECT_NEAR(d_value[k], fd(t.value, k), 2e-3) << "value " << k;
+  for (size_t k = 0; k < 2; ++k)
+    EXPECT_NEAR(d_log_std[k], fd(t.log_std, k), 2e-3) << "log_std " << k;
+}
+
+TEST(PpoLoss, ClippedRatioStopsTheGradient) {
+  PpoConfig cfg;
+  TwoSamples t;
+  t.old_logp = {-10.0f, -10.0f};  // ratio ~ e^8 >> 1.2
+  t.adv = {1.0f, 1.0f};           // positive advantage: the clipped term is the max
+  std::vector<float> d_mu(4), d_value(2), d_log_std(2, 0.0f);
+  PpoLossSums sums;
+  ppo_loss_terms(cfg, t.input(), 1.0f, d_mu.data(), d_value.data(), d_log_std.data(), sums);
+  for (float g : d_mu) EXPECT_EQ(g, 0.0f);
+  EXPECT_EQ(sums.clipped, 2.0);
+  EXPECT_NEAR(sums.surrogate, -2 * 1.2, 1e-6);
+}
+
+TEST(PpoGae, MatchesHandComputedRecursion) {
+  // 1 env, 3 steps; the episode ends after step 1 (index 1).
+  float rewards[] = {1.0f, 2.0f, 3.0f}, dones[] = {0, 1, 0}, values[] = {0.5f, 0.4f, 0.3f};
+  float last[] = {0.2f}, adv[3], ret[3];
+  compute_gae(3, 1, 0.9f, 0.8f, rewards, dones, values, last, adv, ret);
+  double a2 = 3 + 0.9 * 0.2 - 0.3;
+  double a1 = 2 - 0.4;  // done: no bootstrap, no carry-over
+  double a0 = (1 + 0.9 * 0.4 - 0.5) + 0.9 * 0.8 * a1;
+  EXPECT_NEAR(adv[2], a2, 1e-6);
+  EXPECT_NEAR(adv[1], a1, 1e-6);
+  EXPECT_NEAR(adv[0], a0, 1e-6);
+  EXPECT_NEAR(ret[0], a0 + 0.5, 1e-6);
+}
+
+TEST(PpoEntropy, DiagonalGaussian) {
+  float log_std[] = {0.0f, std::log(2.0f)};
+  EXPECT_NEAR(gaussian_entropy(log_std, 2), 2 * (0.5 + 0.5 * kLog2Pi) + std::log(2.0), 1e-6);
+}
+
+// One PPO iteration on pendulum with 32 envs: parameters after it, for a thread count.
+FloatBuffer params_after_iteration(int threads) {
+  ThreadPool pool(threads);
+  BatchEnv batch(make_env("pendulum", 32), pool, BatchConfig{4, 8});
+  batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+  PpoConfig cfg;
+  cfg.actor_hidden = cfg.critic_hidden = {32, 32};
+  cfg.steps_per_env = 16;
+  cfg.chunk = 64;
+  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", cfg, {}}, 7));
+  trainer.train(32 * 16 * 2);
+  return static_cast<PpoLearner&>(trainer.learner(0)).params();
+}
+
+TEST(PpoLearner, BitwiseIdenticalForAnyThreadCount) {
+  FloatBuffer one = params_after_iteration(1), two = params_after_iteration(2);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t k = 0; k < one.size(); ++k) ASSERT_EQ(one[k], two[k]) << k;
+}
+
+TEST(PpoLearner, ImprovesPendulumReturn) {
+  ThreadPool pool(2);
+  BatchEnv batch(make_env("pendulum", 64), pool, BatchConfig{5, 16});
+  batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+  PpoConfig cfg;
+  cfg.actor_hidden = cfg.critic_hidden = {64, 64};
+  cfg.steps_per_env = 50;
+  cfg.entropy_coef = 0.0f;
+  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", cfg, {}}, 3));
+  std::vector<double> step_reward;
+  trainer.train(64 * 50 * 60, [&](const GroupMetrics& m) {
+    step_reward.push_back(m.mean_step_reward);
+    EXPECT_EQ(m.losses.size(), 7u);
+    EXPECT_GT(m.losses[4], 0.0);  // learning rate
+    return true;
+  });
+  ASSERT_EQ(step_reward.size(), 60u);
+  double first = (step_reward[0] + step_reward[1] + step_reward[2]) / 3;
+  double last = (step_reward[57] + step_reward[58] + step_reward[59]) / 3;
+  EXPECT_GT(last, first + 1.0) << "first " << first << " last " << last;
+}
+
+}  // namespace
+}  // namespace curricullm
