@@ -1,0 +1,80 @@
+// SAC pieces against hand-computed values and finite differences; SAC solves pendulum.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "bench/learner_bench.h"
+#include "learners/sac.h"
+
+namespace curricullm {
+namespace {
+
+TEST(SacSquashedGaussian, LogProbMatchesHandComputed) {
+  float out[4] = {0.3f, -0.5f, 0.0f, 5.0f};  // two samples, A = 1: (mean, log_std)
+  float eps[2] = {0.7f, -0.2f}, u[2], a[2], logp[2];
+  squashed_gaussian(1, 2, out, eps, u, a, logp);
+  double u0 = 0.3 + std::exp(-0.5) * 0.7, a0 = std::tanh(u0);
+  double lp0 = -0.5 * 0.49 + 0.5 - 0.5 * std::log(2 * M_PI) - std::log(1 - a0 * a0 + 1e-6);
+  EXPECT_NEAR(u[0], u0, 1e-6);
+  EXPECT_NEAR(a[0], a0, 1e-6);
+  EXPECT_NEAR(logp[0], lp0, 1e-5);
+  // log-std 5 is clamped to SB3's maximum 2.
+  EXPECT_NEAR(u[1], std::exp(2.0) * -0.2, 1e-5);
+}
+
+TEST(SacSquashedGaussian, BackwardMatchesFiniteDifferences) {
+  const int a_dim = 2, b = 3;
+  std::vector<float> out = {0.1f, -0.3f, -0.4f, 0.2f, 0.5f, 0.0f, 0.3f, -1.0f,
+                            -0.2f, 0.4f, 0.1f, -25.0f};  // last log-std is clamped
+  std::vector<float> eps = {0.5f, -1.0f, 0.3f, 0.8f, -0.6f, 1.2f};
+  std::vector<float> c = {0.7f, -0.4f, 0.2f, 0.9f, -0.5f, 0.3f};  // dL/da
+  const float w = 0.37f;
+  auto loss = [&](const std::vector<float>& o) {
+    std::vector<float> u(a_dim * b), a(a_dim * b), lp(b);
+    squashed_gaussian(a_dim, b, o.data(), eps.data(), u.data(), a.data(), lp.data());
+    double l = 0;
+    for (int j = 0; j < b; ++j) l += w * lp[j];
+    for (int k = 0; k < a_dim * b; ++k) l += c[k] * a[k];
+    return l;
+  };
+  std::vector<float> u(a_dim * b), a(a_dim * b), lp(b), d(2 * a_dim * b);
+  squashed_gaussian(a_dim, b, out.data(), eps.data(), u.data(), a.data(), lp.data());
+  squashed_gaussian_backward(a_dim, b, out.data(), eps.data(), a.data(), c.data(), w, d.data());
+  for (size_t k = 0; k < out.size(); ++k) {
+    std::vector<float> p = out, m = out;
+    p[k] += 1e-3f, m[k] -= 1e-3f;
+    double fd = (loss(p) - loss(m)) / 2e-3;
+    EXPECT_NEAR(d[k], fd, 3e-3) << k;
+  }
+  EXPECT_EQ(d[11], 0.0f);  // clamped log-std: no gradient
+}
+
+TEST(SacTarget, SoftBellmanTarget) {
+  float r[2] = {1.0f, -2.0f}, term[2] = {0.0f, 1.0f}, q1[2] = {3.0f, 5.0f}, q2[2] = {2.5f, 6.0f};
+  float lp[2] = {-1.0f, 0.5f}, y[2];
+  sac_target(2, r, term, q1, q2, lp, 0.2f, 0.99f, y);
+  EXPECT_NEAR(y[0], 1.0 + 0.99 * (2.5 + 0.2), 1e-6);
+  EXPECT_FLOAT_EQ(y[1], -2.0f);  // terminated: no bootstrap
+}
+
+TEST(SacPresets, KnownNamesOnly) {
+  EXPECT_EQ(SacConfig::preset("sb3").batch_size, 256);
+  EXPECT_EQ(SacConfig::preset("sb3").actor_hidden, (std::vector<int>{256, 256}));
+  EXPECT_EQ(SacConfig::preset("pendulum").batch_size, 64);
+  EXPECT_THROW(SacConfig::preset("fast"), std::invalid_argument);
+}
+
+// The check: mean return >= -200 over 10 deterministic episodes within 20k env steps.
+TEST(SacLearner, SolvesPendulumWithin20kSteps) {
+  PendulumSolve s = solve_pendulum(SacConfig::pendulum(), 1, 20000);
+  ASSERT_TRUE(s.solved) << "last mean return "
+                        << (s.evals.empty() ? 0.0 : s.evals.back().mean_return);
+  EXPECT_LE(s.steps, 20000);
+  EXPECT_GE(s.evals.back().mean_return, -200.0);
+  // The first evaluation (1000 steps, mostly warm-up) is far from solved.
+  EXPECT_LT(s.evals.front().mean_return, -500.0);
+}
+
+}  // namespace
+}  // namespace curricullm
