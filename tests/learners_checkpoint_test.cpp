@@ -1,0 +1,192 @@
+// Checkpoints: save -> load -> continue is bitwise identical to an uninterrupted run (PPO and
+// SAC, replay included); corrupt, truncated, foreign and mismatched files fail naming the file.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/io.h"
+#include "kernels/reward_kernel.h"
+#include "learners/ppo.h"
+#include "learners/sac.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+namespace {
+
+std::string temp_path(const std::string& name) {
+  std::string dir = std::filesystem::temp_directory_path().string() + "/curricullm_ckpt_test";
+  make_directories(dir);
+  return dir + "/" + name;
+}
+
+struct Env {
+  ThreadPool pool{1};
+  BatchEnv batch;
+  std::vector<float> actions;
+  explicit Env(int n, uint64_t seed) : batch(make_env("pendulum", n), pool, BatchConfig{seed, 8}) {
+    batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+    batch.reset();
+    actions.assign(n, 0.0f);
+  }
+  // The driver loop without GroupTrainer, so a learner object can be swapped mid-run.
+  void drive(Learner& l, int steps) {
+    for (int s = 0; s < steps; ++s) {
+      l.act(batch, actions.data());
+      batch.step(actions);
+      l.observe(batch);
+      if (l.update_due()) l.update();
+    }
+  }
+};
+
+PpoConfig small_ppo() {
+  PpoConfig c;
+  c.actor_hidden = c.critic_hidden = {16, 16};
+  c.steps_per_env = 8;
+  return c;
+}
+
+SacConfig small_sac() {
+  SacConfig c = SacConfig::pendulum();
+  c.learning_starts = 50;
+  c.batch_size = 32;
+  return c;
+}
+
+TEST(Checkpoint, PpoSaveLoadContinueIsBitwiseIdentical) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  Env a(8, 3), b(8, 3);
+  ThreadPool pool(2);
+  PpoLearner uninterrupted(spec, 0, 8, small_ppo(), 11, 0, pool);
+  a.drive(uninterrupted, 16);
+  a.drive(uninterrupted, 16);
+  PpoLearner first(spec, 0, 8, small_ppo(), 11, 0, pool);
+  b.drive(first, 16);
+  std::string path = temp_path("ppo.ckpt");
+  first.save(path);
+  PpoLearner resumed(spec, 0, 8, small_ppo(), 999, 0, pool);  // other seed: RNG comes from file
+  resumed.load(path);
+  EXPECT_EQ(resumed.env_steps(), first.env_steps());
+  EXPECT_EQ(resumed.learning_rate(), first.learning_rate());
+  b.drive(resumed, 16);
+  ASSERT_EQ(uninterrupted.params().size(), resumed.params().size());
+  for (size_t k = 0; k < resumed.params().size(); ++k)
+    ASSERT_EQ(uninterrupted.params()[k], resumed.params()[k]) << k;
+  EXPECT_EQ(uninterrupted.updates(), 4);
+  EXPECT_EQ(resumed.updates(), 4);
+}
+
+TEST(Checkpoint, SacSaveLoadContinueIsBitwiseIdentical) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  Env a(1, 4), b(1, 4);
+  SacLearner uninterrupted(spec, 0, 1, small_sac(), 5, 0);
+  a.drive(uninterrupted, 300);
+  SacLearner first(spec, 0, 1, small_sac(), 5, 0);
+  b.drive(first, 150);
+  std::string path = temp_path("sac.ckpt");
+  first.save(path);
+  SacLearner resumed(spec, 0, 1, small_sac(), 77, 0);
+  resumed.load(path);
+  EXPECT_EQ(resumed.replay().size(), 150);
+  b.drive(resumed, 150);
+  for (auto [x, y] : {std::pair{&uninterrupted.actor_params(), &resumed.actor_params()},
+                      std::pair{&uninterrupted.critic_params(), &resumed.critic_params()},
+                      std::pair{&uninterrupted.target_params(), &resumed.target_params()}})
+    for (size_t k = 0; k < x->size(); ++k) ASSERT_EQ((*x)[k], (*y)[k]) << k;
+  EXPECT_EQ(uninterrupted.ent_coef(), resumed.ent_coef());
+  EXPECT_EQ(uninterrupted.gradient_steps(), resumed.gradient_steps());
+}
+
+TEST(Checkpoint, PolicyOnlyLoadAndFineTuneInit) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  Env e(8, 1);
+  ThreadPool pool(1);
+  PpoLearner l(spec, 0, 8, small_ppo(), 2, 0, pool);
+  e.drive(l, 16);
+  std::string path = temp_path("policy.ckpt");
+  l.save(path);
+  Policy p = load_policy(path);
+  EXPECT_EQ(p.algo, "ppo");
+  EXPECT_EQ(p.env, "pendulum");
+  Policy q = l.policy();
+  ASSERT_EQ(p.params.size(), q.params.size());
+  for (size_t k = 0; k < p.params.size(); ++k) ASSERT_EQ(p.params[k], q.params[k]);
+  EXPECT_EQ(p.normalizer.mean, q.normalizer.mean);
+  float obs[3] = {0.5f, -0.2f, 1.0f}, a1, a2;
+  PolicyRunner(p, 1).act(obs, 1, 3, &a1);
+  PolicyRunner(q, 1).act(obs, 1, 3, &a2);
+  EXPECT_EQ(a1, a2);
+  PpoLearner tuned(spec, 0, 8, small_ppo(), 3, 0, pool);
+  tuned.init_from(path);
+  for (size_t k = 0; k < l.params().size(); ++k) ASSERT_EQ(tuned.params()[k], l.params()[k]);
+  EXPECT_EQ(tuned.env_steps(), 0);
+  EXPECT_EQ(tuned.updates(), 0);
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(Checkpoint, CorruptTruncatedForeignAndMismatchedFilesFailNamingTheFile) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  ThreadPool pool(1);
+  PpoLearner l(spec, 0, 4, small_ppo(), 1, 0, pool);
+  std::string good = temp_path("good.ckpt");
+  l.save(good);
+  std::string bytes = read_file(good);
+  auto variant = [&](const std::string& name, const std::string& data) {
+    std::string p = temp_path(name);
+    write_file_atomic(p, data);
+    return p;
+  };
+  PpoLearner target(spec, 0, 4, small_ppo(), 1, 0, pool);
+  std::string flipped = bytes;
+  flipped[flipped.size() / 2] ^= 0x40;
+  std::string p1 = variant("flipped.ckpt", flipped);
+  EXPECT_EQ(error_of([&] { target.load(p1); }), p1 + ": checksum mismatch");
+  std::string p2 = variant("short.ckpt", bytes.substr(0, bytes.size() - 100));
+  EXPECT_EQ(error_of([&] { target.load(p2); }).rfind(p2 + ": truncated (", 0), 0u);
+  std::string p3 = variant("notes.txt", "hello, this is not a checkpoint\n");
+  EXPECT_EQ(error_of([&] { target.load(p3); }), p3 + ": not a CurricuLLM checkpoint");
+  std::string future = bytes;
+  future[8] = 7;
+  std::string p4 = variant("future.ckpt", future);
+  EXPECT_EQ(error_of([&] { target.load(p4); }).rfind(p4 + ": version 7 not supported", 0), 0u);
+  std::string missing = temp_path("missing.ckpt");
+  std::filesystem::remove(missing);
+  EXPECT_EQ(error_of([&] { target.load(missing); }).rfind("cannot read " + missing, 0), 0u);
+  // A SAC checkpoint is foreign to PPO; other network shapes do not fit.
+  SacLearner sac(spec, 0, 1, small_sac(), 1, 0);
+  std::string p5 = temp_path("sac_foreign.ckpt");
+  sac.save(p5);
+  EXPECT_EQ(error_of([&] { target.load(p5); }), p5 + ": holds a sac learner, expected ppo");
+  PpoConfig wide = small_ppo();
+  wide.actor_hidden = {32, 32};
+  PpoLearner other(spec, 0, 4, wide, 1, 0, pool);
+  EXPECT_EQ(error_of([&] { other.load(good); }),
+            good + ": actor [3, 16, 16, 1] elu does not match [3, 32, 32, 1] elu");
+  PpoLearner ant(find_env_spec("ant"), 0, 4, small_ppo(), 1, 0, pool);
+  EXPECT_EQ(error_of([&] { ant.init_from(good); }).rfind(good + ": trained on 'pendulum'", 0), 0u);
+  // An intact checkpoint still loads after all that.
+  EXPECT_EQ(error_of([&] { target.load(good); }), "(no error)");
+}
+
+TEST(Checkpoint, PpoRefusesToSaveMidRollout) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  Env e(4, 1);
+  ThreadPool pool(1);
+  PpoLearner l(spec, 0, 4, small_ppo(), 1, 0, pool);
+  e.drive(l, 3);
+  EXPECT_THROW(l.save(temp_path("mid.ckpt")), std::logic_error);
+}
+
+}  // namespace
+}  // namespace curricullm
