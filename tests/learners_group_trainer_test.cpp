@@ -1,0 +1,125 @@
+// GroupTrainer: K learners on K env groups of one batch, concurrently and deterministically;
+// per-group reports and checkpoints; PPO on `ant` improves the return and command tracking of
+// its training episodes within a test-sized budget.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <vector>
+
+#include "kernels/reward_kernel.h"
+#include "learners/group_trainer.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+namespace {
+
+PpoConfig small_ppo() {
+  PpoConfig c;
+  c.actor_hidden = c.critic_hidden = {32, 32};
+  c.steps_per_env = 16;
+  c.chunk = 32;
+  return c;
+}
+
+struct TwoGroupRun {
+  std::vector<FloatBuffer> params;
+  std::vector<int> reports_per_group = {0, 0};
+  std::vector<int64_t> last_steps = {0, 0};
+};
+
+TwoGroupRun run_two_groups(int threads) {
+  ThreadPool pool(threads);
+  BatchEnv batch(make_env("pendulum", 40), pool, BatchConfig{9, 8});
+  RewardKernel r = builtin_reward_kernel("pendulum_gym");
+  batch.set_groups({{16, r.fn(), {}}, {24, r.fn(), {}}});
+  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", small_ppo(), {}}, 21));
+  TwoGroupRun out;
+  trainer.train(16 * 16 * 3, [&](const GroupMetrics& m) {
+    out.reports_per_group[m.group] += 1;
+    out.last_steps[m.group] = m.env_steps;
+    EXPECT_EQ(m.loss_names->size(), m.losses.size());
+    EXPECT_GE(m.time.total(), 0.0);
+    return true;
+  });
+  for (int g = 0; g < 2; ++g)
+    out.params.push_back(static_cast<PpoLearner&>(trainer.learner(g)).params());
+  return out;
+}
+
+TEST(GroupTrainer, GroupsTrainConcurrentlyAndBitwiseDeterministically) {
+  TwoGroupRun one = run_two_groups(1), two = run_two_groups(2);
+  for (int g = 0; g < 2; ++g) {
+    EXPECT_EQ(one.reports_per_group[g], 3);
+    ASSERT_EQ(one.params[g].size(), two.params[g].size());
+    for (size_t k = 0; k < one.params[g].size(); ++k) ASSERT_EQ(one.params[g][k], two.params[g][k]);
+  }
+  EXPECT_EQ(one.last_steps[0], 16 * 16 * 3);
+  EXPECT_EQ(one.last_steps[1], 24 * 16 * 3);
+  // The groups are independent learners (own Rng streams and data).
+  EXPECT_NE(one.params[0][0], one.params[1][0]);
+}
+
+TEST(GroupTrainer, RejectsLearnersThatDoNotCoverTheGroups) {
+  ThreadPool pool(1);
+  BatchEnv batch(make_env("pendulum", 8), pool, BatchConfig{1, 8});
+  batch.set_groups({{4, nullptr, {}}, {4, nullptr, {}}});
+  std::vector<std::unique_ptr<Learner>> ls;
+  ls.push_back(std::make_unique<PpoLearner>(batch.spec(), 0, 4, small_ppo(), 1, 0, pool));
+  ls.push_back(std::make_unique<PpoLearner>(batch.spec(), 0, 4, small_ppo(), 1, 1, pool));
+  try {
+    GroupTrainer t(batch, std::move(ls));
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "GroupTrainer: learner 1 does not cover env group 1 [4, 8)");
+  }
+}
+
+TEST(GroupTrainer, PerGroupCheckpointsAndFineTuning) {
+  ThreadPool pool(1);
+  BatchEnv batch(make_env("pendulum", 8), pool, BatchConfig{1, 8});
+  RewardKernel r = builtin_reward_kernel("pendulum_gym");
+  batch.set_groups({{4, r.fn(), {}}, {4, r.fn(), {}}});
+  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", small_ppo(), {}}, 3));
+  trainer.train(4 * 16);
+  std::string path = std::filesystem::temp_directory_path().string() + "/gt_group0.ckpt";
+  trainer.save(0, path);
+  // Candidate 1 starts from candidate 0's policy (the curriculum's fine-tuning).
+  trainer.init_from(1, path);
+  auto& a = static_cast<PpoLearner&>(trainer.learner(0));
+  auto& b = static_cast<PpoLearner&>(trainer.learner(1));
+  for (size_t k = 0; k < a.params().size(); ++k) ASSERT_EQ(a.params()[k], b.params()[k]);
+  EXPECT_EQ(b.updates(), 1);  // its own counters stay
+}
+
+// PPO (the humanoid recipe's defaults) on ant with a fixed forward command of 0.5 m/s:
+// 32 envs x 24 steps x 30 iterations = 23k env steps. The training episodes' mean reward per
+// step and their tracking error improve over the initial (std 1.0) policy. Beating a policy
+// that stands still (tracking error 0.5 m/s) takes far more steps: see the README's ant run.
+TEST(GroupTrainer, PpoImprovesAntTrainingReturnAndTracking) {
+  ThreadPool pool(2);
+  BatchEnv batch(make_env("ant", 32), pool, BatchConfig{1, 16});
+  RewardKernel r = builtin_reward_kernel("ant_human");
+  batch.set_groups({{32, r.fn(), GoalRanges{{0.5f, 0.0f, 0.0f}, {0.5f, 0.0f, 0.0f}}}});
+  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", PpoConfig{}, {}}, 1));
+  std::vector<double> step_reward, tracking_sum, episodes;
+  trainer.train(32 * 24 * 30, [&](const GroupMetrics& m) {
+    step_reward.push_back(m.mean_step_reward);
+    tracking_sum.push_back(m.mean_metrics[0] * m.episodes);
+    episodes.push_back(m.episodes);
+    return true;
+  });
+  ASSERT_EQ(step_reward.size(), 30u);
+  auto window = [](const std::vector<double>& v, size_t a, size_t b) {
+    double s = 0;
+    for (size_t k = a; k < b; ++k) s += v[k];
+    return s;
+  };
+  double first_reward = window(step_reward, 0, 8) / 8, last_reward = window(step_reward, 22, 30) / 8;
+  double first_track = window(tracking_sum, 0, 10) / window(episodes, 0, 10);
+  double last_track = window(tracking_sum, 20, 30) / window(episodes, 20, 30);
+  EXPECT_GT(last_reward, first_reward + 0.3) << first_reward << " -> " << last_reward;
+  EXPECT_LT(last_track, first_track - 0.1) << first_track << " -> " << last_track;
+}
+
+}  // namespace
+}  // namespace curricullm
