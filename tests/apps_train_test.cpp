@@ -1,0 +1,145 @@
+// `curricullm train` and `curricullm bench learner`: outputs, exit codes and error messages.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace {
+
+struct CommandResult {
+  int code;
+  std::string out;
+};
+
+CommandResult run(const std::string& args) {
+  std::string cmd = std::string(CURRICULLM_BINARY_DIR) + "/apps/curricullm " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+  int status = pclose(p);
+  return {WEXITSTATUS(status), out};
+}
+
+std::string last_line(const std::string& s) {
+  size_t end = s.find_last_not_of('\n');
+  size_t start = s.rfind('\n', end);
+  return s.substr(start == std::string::npos ? 0 : start + 1,
+                  end - (start == std::string::npos ? 0 : start + 1) + 1);
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string fresh_dir(const std::string& name) {
+  std::string d = std::filesystem::temp_directory_path().string() + "/curricullm_train_" + name;
+  std::filesystem::remove_all(d);
+  return d;
+}
+
+TEST(TrainCli, SacOnPendulumWritesCsvCheckpointsAndJson) {
+  std::string out = fresh_dir("sac");
+  CommandResult r = run("train --env pendulum --human --algo sac --preset pendulum --steps 2000 "
+                        "--seed 3 --out " + out + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::string csv = slurp(out + "/train.csv");
+  EXPECT_EQ(csv.rfind("step,mean_return,episode_length,success_rate,episodes,critic_loss,"
+                      "actor_loss,ent_coef,ent_coef_loss,steps_per_s,time_physics_s,"
+                      "time_reward_s,time_env_other_s,time_inference_s,time_update_s\n",
+                      0),
+            0u)
+      << csv;
+  EXPECT_NE(csv.find("\n1000,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\n2000,"), std::string::npos) << csv;
+  EXPECT_TRUE(std::filesystem::exists(out + "/policy.ckpt"));
+  EXPECT_EQ(std::filesystem::read_symlink(out + "/latest").string(), "policy.ckpt");
+  std::string line = last_line(r.out);
+  for (const char* k : {"\"env\": \"pendulum\"", "\"algo\": \"sac\"", "\"env_steps\": 2000",
+                        "\"time_physics_s\"", "\"time_update_s\"", "\"checkpoint\""})
+    EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
+  // Fine-tuning from it.
+  std::string tuned = fresh_dir("sac_tuned");
+  CommandResult t = run("train --env pendulum --human --algo sac --preset pendulum --steps 1000 "
+                        "--init " + out + "/policy.ckpt --out " + tuned);
+  EXPECT_EQ(t.code, 0) << t.out;
+}
+
+TEST(TrainCli, PpoOnPointReachWithAGoalFile) {
+  std::string out = fresh_dir("ppo");
+  std::filesystem::create_directories(out);
+  std::ofstream(out + "/goal.txt") << "```goal\ngoal_x: [0.2, 0.4]  # near\ngoal_y: [-0.1, 0.1]\n```\n";
+  CommandResult r = run("train --env point-reach --human --algo ppo --num-envs 16 --steps 1000 "
+                        "--goal " + out + "/goal.txt --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::string csv = slurp(out + "/train.csv");
+  EXPECT_NE(csv.find("success_rate,episodes,final_distance,surrogate_loss"), std::string::npos);
+  // 16 envs x 24 steps = 384 per iteration; 1000 rounds up to 3 iterations.
+  EXPECT_NE(csv.find("\n1152,"), std::string::npos) << csv;
+  EXPECT_NE(r.out.find("policy inference"), std::string::npos) << r.out;
+}
+
+TEST(TrainCli, UsageAndInputErrors) {
+  std::string out = fresh_dir("errors");
+  CommandResult no_reward = run("train --env pendulum --steps 10 --out " + out);
+  EXPECT_EQ(no_reward.code, 2);
+  EXPECT_NE(no_reward.out.find("--human"), std::string::npos) << no_reward.out;
+  CommandResult her = run("train --env pendulum --human --algo sac --her --steps 10 --out " + out);
+  EXPECT_EQ(her.code, 2);
+  EXPECT_NE(her.out.find("--her needs a goal-conditioned env; 'pendulum' is not"),
+            std::string::npos)
+      << her.out;
+  std::filesystem::create_directories(out);
+  std::ofstream(out + "/bad_goal.txt") << "goal_x: [-3, 0.5]\n";
+  CommandResult goal = run("train --env point-reach --human --steps 10 --goal " + out +
+                           "/bad_goal.txt --out " + out);
+  EXPECT_EQ(goal.code, 2);
+  EXPECT_NE(goal.out.find(out + "/bad_goal.txt:1: goal_x range [-3, 0.5] leaves the allowed "
+                                "[-1, 1]"),
+            std::string::npos)
+      << goal.out;
+  std::ofstream(out + "/unknown_goal.txt") << "speed: [0, 1]\n";
+  CommandResult unknown = run("train --env point-reach --human --steps 10 --goal " + out +
+                              "/unknown_goal.txt --out " + out);
+  EXPECT_EQ(unknown.code, 2);
+  EXPECT_NE(unknown.out.find("unknown goal dimension 'speed' (known: goal_x, goal_y)"),
+            std::string::npos)
+      << unknown.out;
+  CommandResult missing = run("train --env pendulum --human --steps 10 --init /nonexistent.ckpt "
+                              "--out " + out);
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.out.find("/nonexistent.ckpt"), std::string::npos) << missing.out;
+  std::ofstream(out + "/junk.ckpt") << "junk";
+  CommandResult junk = run("train --env pendulum --human --steps 10 --init " + out +
+                           "/junk.ckpt --out " + out);
+  EXPECT_EQ(junk.code, 1);
+  EXPECT_NE(junk.out.find(out + "/junk.ckpt: not a CurricuLLM checkpoint"), std::string::npos)
+      << junk.out;
+}
+
+TEST(BenchLearnerCli, JsonHasTheIssueKeys) {
+  CommandResult ppo = run("bench learner --algo ppo --num-envs 64 --steps-per-env 8 --repeats 1 "
+                          "--json");
+  ASSERT_EQ(ppo.code, 0) << ppo.out;
+  std::string pl = last_line(ppo.out);
+  for (const char* k : {"\"algo\": \"ppo\"", "\"samples_per_s\"", "\"gflops\"",
+                        "\"gemm_peak_gflops\"", "\"ratio_vs_gemm\""})
+    EXPECT_NE(pl.find(k), std::string::npos) << k << " in " << pl;
+  CommandResult sac = run("bench learner --algo sac --gradient-steps 50 --solve-seeds 1 --json");
+  ASSERT_EQ(sac.code, 0) << sac.out;
+  std::string sl = last_line(sac.out);
+  for (const char* k : {"\"algo\": \"sac\"", "\"samples_per_s\"", "\"gflops\"",
+                        "\"gemm_peak_gflops\"", "\"ratio_vs_gemm\"", "\"pendulum_solve_s\"",
+                        "\"pendulum_solve_steps\""})
+    EXPECT_NE(sl.find(k), std::string::npos) << k << " in " << sl;
+  EXPECT_EQ(run("bench learner --algo a2c").code, 2);
+}
+
+}  // namespace
