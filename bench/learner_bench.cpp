@@ -6,6 +6,7 @@
 #include <chrono>
 #include <ctime>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -65,15 +66,14 @@ struct GemmOperands {
   std::vector<Eigen::MatrixXf> a, b, c;
 };
 
-GemmOperands make_operands(const std::vector<Gemm>& gemms, int width_divisor) {
+GemmOperands make_operands(const std::vector<Gemm>& gemms) {
   GemmOperands ops;
   for (const Gemm& g : gemms) {
-    // The batch dimension (n for forward/dX, k for dW) is split across slices.
-    int n = g.trans_b ? g.n : std::max(1, g.n / width_divisor);
-    int k = g.trans_b ? std::max(1, g.k / width_divisor) : g.k;
-    ops.a.push_back(g.trans_a ? Eigen::MatrixXf::Random(k, g.m) : Eigen::MatrixXf::Random(g.m, k));
-    ops.b.push_back(g.trans_b ? Eigen::MatrixXf::Random(n, k) : Eigen::MatrixXf::Random(k, n));
-    ops.c.push_back(Eigen::MatrixXf::Zero(g.m, n));
+    ops.a.push_back(g.trans_a ? Eigen::MatrixXf::Random(g.k, g.m)
+                              : Eigen::MatrixXf::Random(g.m, g.k));
+    ops.b.push_back(g.trans_b ? Eigen::MatrixXf::Random(g.n, g.k)
+                              : Eigen::MatrixXf::Random(g.k, g.n));
+    ops.c.push_back(Eigen::MatrixXf::Zero(g.m, g.n));
   }
   return ops;
 }
@@ -90,34 +90,61 @@ void run_gemms(const std::vector<Gemm>& gemms, GemmOperands& ops) {
   }
 }
 
-// sgemm GFLOP/s of the list on `threads` threads: each thread runs the whole list on 1/threads
-// of the batch width, all at once; best of `repeats` rounds.
-double gemm_gflops(const std::vector<Gemm>& gemms, int threads, double min_seconds) {
+struct Rate {
+  double wall = 0;  // GFLOP/s of wall time
+  double cpu = 0;   // GFLOP per process-CPU second (per core busy)
+};
+
+// sgemm rates of the list on `threads` threads, each running the whole list on its own operands
+// at once, repeated for blocks of at least `block_seconds` (about the length of one timed update,
+// so that both see the same share of a loaded machine); the best of 3 blocks.
+Rate gemm_rate(const std::vector<Gemm>& gemms, int threads, double block_seconds) {
   ThreadPool pool(threads);
   std::vector<GemmOperands> ops;
-  for (int t = 0; t < threads; ++t) ops.push_back(make_operands(gemms, threads));
-  double flops = 0;
-  for (size_t q = 0; q < gemms.size(); ++q)
-    flops += 2.0 * ops[0].c[q].rows() * ops[0].c[q].cols() *
-             (gemms[q].trans_a ? ops[0].a[q].rows() : ops[0].a[q].cols());
-  flops *= threads;
+  for (int t = 0; t < threads; ++t) ops.push_back(make_operands(gemms));
+  const double flops = gemm_flops(gemms) * threads;
+  GemmOperands* all = ops.data();
+  const std::vector<Gemm>* list = &gemms;
   auto round = [&] {
-    pool.parallel_for(threads, 1, [&](int64_t b, int64_t e) {
-      for (int64_t t = b; t < e; ++t) run_gemms(gemms, ops[t]);
+    pool.parallel_for(threads, 1, [all, list](int64_t b, int64_t e) {
+      for (int64_t t = b; t < e; ++t) run_gemms(*list, all[t]);
     });
   };
   round();  // warm-up
-  double best = 1e30, total = 0;
-  int rounds = 0;
-  while (total < min_seconds || rounds < 3) {
+  Rate best;
+  for (int block = 0; block < 3; ++block) {
     auto t0 = clock_type::now();
-    round();
-    double s = seconds_since(t0);
-    best = std::min(best, s);
-    total += s;
-    ++rounds;
+    double c0 = process_cpu_seconds();
+    int rounds = 0;
+    do {
+      round();
+      ++rounds;
+    } while (seconds_since(t0) < block_seconds);
+    double wall = seconds_since(t0), cpu = process_cpu_seconds() - c0;
+    best.wall = std::max(best.wall, flops * rounds / wall / 1e9);
+    best.cpu = std::max(best.cpu, flops * rounds / cpu / 1e9);
   }
-  return flops / best / 1e9;
+  return best;
+}
+
+// The sgemm peak for an update whose batch of `width` columns is processed in chunks of
+// `chunk`: the better of the full-width products and the chunk-width products the update
+// actually runs (so cache-friendly chunking is not credited to the update).
+struct GemmPeak {
+  Rate one, all;
+};
+GemmPeak gemm_peak(const std::function<void(std::vector<Gemm>&, int)>& shapes, int width,
+                   int chunk, int threads, double block_seconds) {
+  GemmPeak p;
+  for (int w : {width, std::min(width, chunk)}) {
+    std::vector<Gemm> one, per_thread;
+    shapes(one, w);
+    shapes(per_thread, std::max(1, w / (w == width ? threads : 1)));
+    Rate r1 = gemm_rate(one, 1, block_seconds), rt = gemm_rate(per_thread, threads, block_seconds);
+    p.one.wall = std::max(p.one.wall, r1.wall), p.one.cpu = std::max(p.one.cpu, r1.cpu);
+    p.all.wall = std::max(p.all.wall, rt.wall), p.all.cpu = std::max(p.all.cpu, rt.cpu);
+  }
+  return p;
 }
 
 LearnerBenchResult bench_ppo(const LearnerBenchConfig& c) {
@@ -128,12 +155,14 @@ LearnerBenchResult bench_ppo(const LearnerBenchConfig& c) {
   PpoLearner ppo(spec, 0, c.num_envs, cfg, c.seed, 0, pool);
   ppo.fill_synthetic_rollout(c.seed);
   ppo.update();  // warm-up
-  double best = 1e30;
+  double best = 1e30, best_cpu = 1e30;
   for (int r = 0; r < std::max(1, c.repeats); ++r) {
     ppo.fill_synthetic_rollout(c.seed + r + 1);
     auto t0 = clock_type::now();
+    double c0 = process_cpu_seconds();
     ppo.update();
     best = std::min(best, seconds_since(t0));
+    best_cpu = std::min(best_cpu, process_cpu_seconds() - c0);
   }
   LearnerBenchResult res;
   res.algo = "ppo";
@@ -143,13 +172,19 @@ LearnerBenchResult bench_ppo(const LearnerBenchConfig& c) {
   res.batch = m;
   res.samples_per_s = ppo.last_update_samples() / best;
   res.gflops = ppo.last_update_flops() / best / 1e9;
-  std::vector<Gemm> gemms;
-  add_gemms(gemms, ppo.actor(), m, 1, 1, 0);
-  add_gemms(gemms, ppo.critic(), m, 1, 1, 0);
-  res.gemm_1thread_gflops = gemm_gflops(gemms, 1, 0.5);
-  res.gemm_all_threads_gflops = gemm_gflops(gemms, pool.threads(), 0.5);
-  res.gemm_peak_gflops = res.gemm_all_threads_gflops;
+  res.gflops_per_cpu_s = ppo.last_update_flops() / best_cpu / 1e9;
+  GemmPeak peak = gemm_peak(
+      [&](std::vector<Gemm>& g, int w) {
+        add_gemms(g, ppo.actor(), w, 1, 1, 0);
+        add_gemms(g, ppo.critic(), w, 1, 1, 0);
+      },
+      m, cfg.chunk, pool.threads(), std::min(best, 1.0));
+  res.gemm_1thread_gflops = peak.one.wall;
+  res.gemm_all_threads_gflops = peak.all.wall;
+  res.gemm_peak_gflops = peak.all.wall;
   res.ratio_vs_gemm = res.gflops / res.gemm_peak_gflops;
+  res.gemm_gflops_per_cpu_s = peak.all.cpu;
+  res.ratio_vs_gemm_cpu = res.gflops_per_cpu_s / peak.all.cpu;
   return res;
 }
 
@@ -169,9 +204,14 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
     sac.observe(batch);
   }
   for (int s = 0; s < 50; ++s) sac.gradient_step();  // warm-up
-  auto t0 = clock_type::now();
-  for (int s = 0; s < c.sac_gradient_steps; ++s) sac.gradient_step();
-  double secs = seconds_since(t0);
+  double secs = 1e30, cpu = 1e30;
+  for (int r = 0; r < 3; ++r) {
+    auto t0 = clock_type::now();
+    double c0 = process_cpu_seconds();
+    for (int s = 0; s < c.sac_gradient_steps; ++s) sac.gradient_step();
+    secs = std::min(secs, seconds_since(t0));
+    cpu = std::min(cpu, process_cpu_seconds() - c0);
+  }
   LearnerBenchResult res;
   res.algo = "sac";
   res.preset = c.preset;
@@ -179,21 +219,30 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
   res.threads = all.threads();
   res.update_threads = 1;
   res.batch = cfg.batch_size;
+  const double flops = sac.gradient_step_flops() * c.sac_gradient_steps;
   res.samples_per_s = static_cast<double>(cfg.batch_size) * c.sac_gradient_steps / secs;
-  res.gflops = sac.gradient_step_flops() * c.sac_gradient_steps / secs / 1e9;
+  res.gflops = flops / secs / 1e9;
+  res.gflops_per_cpu_s = flops / cpu / 1e9;
   // The GEMMs of one gradient step (see SacLearner::gradient_step).
   Mlp actor(sac.policy().actor);
   std::vector<int> critic_sizes = {spec.obs_dim + spec.action_dim};
   critic_sizes.insert(critic_sizes.end(), cfg.critic_hidden.begin(), cfg.critic_hidden.end());
   critic_sizes.push_back(1);
   Mlp critic(critic_sizes, cfg.activation);
+  auto shapes = [&](std::vector<Gemm>& g, int w) {
+    add_gemms(g, actor, w, 2, 1, 0);
+    add_gemms(g, critic, w, 6, 2, 2);
+  };
   std::vector<Gemm> gemms;
-  add_gemms(gemms, actor, cfg.batch_size, 2, 1, 0);
-  add_gemms(gemms, critic, cfg.batch_size, 6, 2, 2);
-  res.gemm_1thread_gflops = gemm_gflops(gemms, 1, 0.5);
-  res.gemm_all_threads_gflops = gemm_gflops(gemms, all.threads(), 0.5);
-  res.gemm_peak_gflops = res.gemm_1thread_gflops;
+  shapes(gemms, cfg.batch_size);
+  const double block = std::min(secs, 1.0);
+  Rate one_rate = gemm_rate(gemms, 1, block), all_rate = gemm_rate(gemms, all.threads(), block);
+  res.gemm_1thread_gflops = one_rate.wall;
+  res.gemm_all_threads_gflops = all_rate.wall;  // T copies at once
+  res.gemm_peak_gflops = one_rate.wall;         // SAC's update runs on one thread
   res.ratio_vs_gemm = res.gflops / res.gemm_peak_gflops;
+  res.gemm_gflops_per_cpu_s = one_rate.cpu;
+  res.ratio_vs_gemm_cpu = res.gflops_per_cpu_s / one_rate.cpu;
   if (c.solve) {
     // Median over seeds; an unsolved seed counts as slower than every solved one.
     std::vector<PendulumSolve> runs;
@@ -268,6 +317,8 @@ std::string LearnerBenchResult::json() const {
   j.add("gemm_peak_gflops", gemm_peak_gflops).add("ratio_vs_gemm", ratio_vs_gemm);
   j.add("gemm_1thread_gflops", gemm_1thread_gflops);
   j.add("gemm_all_threads_gflops", gemm_all_threads_gflops);
+  j.add("gflops_per_cpu_s", gflops_per_cpu_s).add("gemm_gflops_per_cpu_s", gemm_gflops_per_cpu_s);
+  j.add("ratio_vs_gemm_cpu", ratio_vs_gemm_cpu);
   if (has_solve) {
     j.add("pendulum_solve_s", pendulum_solve_s);
     j.add("pendulum_solve_steps", pendulum_solve_steps);
@@ -286,7 +337,9 @@ std::string LearnerBenchResult::text() const {
     << batch << "\n"
     << "  sgemm, same shapes: " << gemm_1thread_gflops << " GFLOP/s (1 thread), "
     << gemm_all_threads_gflops << " GFLOP/s (" << threads << " threads); ratio "
-    << ratio_vs_gemm << "\n";
+    << ratio_vs_gemm << "\n"
+    << "  per busy CPU second (contention-free): update " << gflops_per_cpu_s << ", sgemm "
+    << gemm_gflops_per_cpu_s << " GFLOP/s; ratio " << ratio_vs_gemm_cpu << "\n";
   if (has_solve) {
     if (pendulum_solve_steps >= 0)
       s << "  pendulum solved (mean return >= -200 over 10 episodes; median of "

@@ -6,7 +6,10 @@
 // executes: GEMMs, elementwise work, reductions, Adam). Baseline in the same run: the very GEMMs
 // of that update (each layer's forward, dW and dX product at the minibatch's width) as plain
 // Eigen sgemm, on 1 thread and on all threads (T independent column slices at once).
-// ratio_vs_gemm = update GFLOP/s / sgemm GFLOP/s at the update's thread count.
+// ratio_vs_gemm = update GFLOP/s / sgemm GFLOP/s at the update's thread count; the sgemm peak is
+// the better of the full-width products and the chunk-width products the update really runs,
+// timed in blocks as long as one update (a loaded machine slows both alike). The *_per_cpu_s
+// numbers divide by process CPU time instead of wall time.
 // SAC: gradient steps on a filled replay (single-threaded, as SAC runs), the same baseline at the
 // batch size, and the Pendulum-v1 solve measured like RLtools: evaluate every 1000 env steps
 // (10 episodes, deterministic policy, evaluation inside the wall clock); pendulum_solve_s and
@@ -42,6 +45,8 @@ struct LearnerBenchResult {
   double samples_per_s = 0, gflops = 0;
   double gemm_1thread_gflops = 0, gemm_all_threads_gflops = 0, gemm_peak_gflops = 0;
   double ratio_vs_gemm = 0;
+  // The same per busy CPU second (process CPU time): what the ratio is without other load.
+  double gflops_per_cpu_s = 0, gemm_gflops_per_cpu_s = 0, ratio_vs_gemm_cpu = 0;
   bool has_solve = false;
   double pendulum_solve_s = -1;
   int64_t pendulum_solve_steps = -1;

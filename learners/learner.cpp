@@ -191,7 +191,23 @@ std::vector<EvalResult> evaluate_policies(BatchEnv& batch, std::span<const Polic
 
 EvalResult evaluate_policy(BatchEnv& batch, const Policy& policy, const EvalOptions& options) {
   std::vector<const Policy*> ps(batch.num_groups(), &policy);
-  return evaluate_policies(batch, ps, options)[0];
+  std::vector<EvalResult> per_group = evaluate_policies(batch, ps, options);
+  if (per_group.size() == 1) return per_group[0];
+  EvalResult all;  // every group ran the same policy: pool their episodes
+  const size_t m = batch.spec().metric_names.size();
+  all.mean_metrics.assign(m, 0.0);
+  for (const EvalResult& r : per_group) {
+    all.episodes.insert(all.episodes.end(), r.episodes.begin(), r.episodes.end());
+    all.metrics.insert(all.metrics.end(), r.metrics.begin(), r.metrics.end());
+  }
+  const size_t e = all.episodes.size();
+  for (size_t k = 0; k < e; ++k) {
+    all.mean_return += all.episodes[k].episode_return / e;
+    all.mean_length += static_cast<double>(all.episodes[k].length) / e;
+    all.success_rate += (all.episodes[k].success ? 1.0 : 0.0) / e;
+    for (size_t j = 0; j < m; ++j) all.mean_metrics[j] += all.metrics[k * m + j] / e;
+  }
+  return all;
 }
 
 }  // namespace curricullm

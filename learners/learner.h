@@ -74,10 +74,13 @@ struct EvalResult {
 };
 // Resets the batch, then runs group g's envs with policies[g] (one per group of the batch) until
 // every env has recorded its episodes (or max_steps). `on_step`, if given, sees the batch after
-// every step (e.g. to gather trajectory statistics).
+// every step (e.g. to gather trajectory statistics). Results are per group, episodes in the
+// order they finished (env index breaks ties): deterministic for any thread count. Use a batch
+// of its own (evaluation resets it), e.g. the curriculum's K candidates as K groups.
 std::vector<EvalResult> evaluate_policies(
     BatchEnv& batch, std::span<const Policy* const> policies, const EvalOptions& options,
     const std::function<void(const BatchEnv&)>& on_step = nullptr);
+// One policy on every group; the groups' episodes pooled.
 EvalResult evaluate_policy(BatchEnv& batch, const Policy& policy, const EvalOptions& options);
 
 class Learner {

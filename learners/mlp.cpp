@@ -13,34 +13,47 @@ using ConstMatMap = Eigen::Map<const Eigen::MatrixXf>;
 using ArrMap = Eigen::Map<Eigen::ArrayXf>;
 using ConstArrMap = Eigen::Map<const Eigen::ArrayXf>;
 
-// Z += b (per column), then the activation, in one pass over each column.
+// Z += b (per column), then the activation, in one pass over each column. Only packet ops
+// (Eigen 3.4's select() is scalar): ELU(z) = max(z, 0) + exp(min(z, 0)) - 1.
 void bias_activation(float* z, const float* bias, int rows, int cols, bool hidden,
                      Activation act) {
   ConstArrMap b(bias, rows);
   for (int j = 0; j < cols; ++j) {
     ArrMap c(z + static_cast<size_t>(j) * rows, rows);
-    c += b;
-    if (!hidden) continue;
+    if (!hidden) {
+      c += b;
+      continue;
+    }
     switch (act) {
-      case Activation::kElu: c = (c > 0.0f).select(c, c.exp() - 1.0f); break;
-      case Activation::kRelu: c = c.max(0.0f); break;
-      case Activation::kTanh: c = c.tanh(); break;
+      case Activation::kElu: c = (c + b).max(0.0f) + ((c + b).min(0.0f).exp() - 1.0f); break;
+      case Activation::kRelu: c = (c + b).max(0.0f); break;
+      case Activation::kTanh: c = (c + b).tanh(); break;
     }
   }
 }
 
 // d *= f'(y) (from the layer's output y), and db += sum over columns of d, in one pass.
+// Plain loops: GCC vectorises the blends at -O3.
 void activation_grad(float* d, const float* y, float* db, int rows, int cols, Activation act) {
   for (int j = 0; j < cols; ++j) {
     size_t off = static_cast<size_t>(j) * rows;
-    ArrMap dc(d + off, rows);
-    ConstArrMap yc(y + off, rows);
+    float* __restrict dc = d + off;
+    const float* __restrict yc = y + off;
     switch (act) {
-      case Activation::kElu: dc *= (yc > 0.0f).select(1.0f, yc + 1.0f); break;
-      case Activation::kRelu: dc = (yc > 0.0f).select(dc, 0.0f); break;
-      case Activation::kTanh: dc *= 1.0f - yc.square(); break;
+      case Activation::kElu:
+        for (int i = 0; i < rows; ++i) dc[i] *= yc[i] > 0.0f ? 1.0f : yc[i] + 1.0f;
+        break;
+      case Activation::kRelu:
+        for (int i = 0; i < rows; ++i) dc[i] = yc[i] > 0.0f ? dc[i] : 0.0f;
+        break;
+      case Activation::kTanh:
+        for (int i = 0; i < rows; ++i) dc[i] *= 1.0f - yc[i] * yc[i];
+        break;
     }
-    if (db) ArrMap(db, rows) += dc;
+    if (db) {
+      float* __restrict acc = db;
+      for (int i = 0; i < rows; ++i) acc[i] += dc[i];
+    }
   }
 }
 

@@ -123,3 +123,40 @@ TEST(GroupTrainer, PpoImprovesAntTrainingReturnAndTracking) {
 
 }  // namespace
 }  // namespace curricullm
+
+namespace curricullm {
+namespace {
+
+// Deterministic evaluation of K policies on K groups (the curriculum's candidate rollouts).
+TEST(Evaluate, PerGroupPoliciesAndPartialEpisodes) {
+  ThreadPool pool(2);
+  BatchEnv batch(make_env("pendulum", 6), pool, BatchConfig{1, 2});
+  RewardKernel r = builtin_reward_kernel("pendulum_gym");
+  batch.set_groups({{2, r.fn(), {}}, {4, r.fn(), {}}});
+  auto learners = make_group_learners(batch, {"ppo", small_ppo(), {}}, 5);
+  Policy a = learners[0]->policy(), b = learners[1]->policy();
+  std::vector<const Policy*> ps = {&a, &b};
+  std::vector<EvalResult> full = evaluate_policies(batch, ps, EvalOptions{2, 0});
+  ASSERT_EQ(full.size(), 2u);
+  EXPECT_EQ(full[0].episodes.size(), 4u);  // 2 envs x 2 episodes
+  EXPECT_EQ(full[1].episodes.size(), 8u);
+  for (const EpisodeRecord& e : full[1].episodes) EXPECT_EQ(e.length, 200);
+  int steps_seen = 0;
+  std::vector<EvalResult> part =
+      evaluate_policies(batch, ps, EvalOptions{1, 50}, [&](const BatchEnv&) { ++steps_seen; });
+  EXPECT_EQ(steps_seen, 50);
+  EXPECT_EQ(part[1].episodes.size(), 4u);
+  EXPECT_EQ(part[1].episodes[0].length, 50);
+  EXPECT_EQ(part[1].episodes[0].cause, kCauseRunning);
+  // Same policies, fresh batch with the same seed: identical returns.
+  BatchEnv again(make_env("pendulum", 6), pool, BatchConfig{1, 3});
+  again.set_groups({{2, r.fn(), {}}, {4, r.fn(), {}}});
+  std::vector<EvalResult> twice = evaluate_policies(again, ps, EvalOptions{2, 0});
+  for (size_t k = 0; k < 8; ++k)
+    EXPECT_EQ(twice[1].episodes[k].episode_return, full[1].episodes[k].episode_return);
+  EvalResult pooled = evaluate_policy(again, a, EvalOptions{1, 0});
+  EXPECT_EQ(pooled.episodes.size(), 6u);
+}
+
+}  // namespace
+}  // namespace curricullm
