@@ -9,3 +9,6 @@ endif()
 
 add_executable(bench_env bench_env.cpp)
 target_link_libraries(bench_env PRIVATE curricullm_bench benchmark::benchmark)
+
+add_executable(bench_learners bench_learners.cpp)
+target_link_libraries(bench_learners PRIVATE curricullm_bench benchmark::benchmark)
