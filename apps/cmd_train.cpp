@@ -62,17 +62,18 @@ void run_train(const TrainFlags& f) {
   o.progress = isatty(fileno(stderr));
   TrainSummary s = run_training(o);
   const GroupMetrics& m = s.last;
-  std::printf("trained %s on %s: %lld env steps in %.2f s (%.0f steps/s); last report: return "
-              "%.2f, length %.1f, success %.2f\n",
-              f.algo.c_str(), f.env.c_str(), static_cast<long long>(s.env_steps), s.wall_s,
-              s.wall_s > 0 ? s.env_steps / s.wall_s : 0.0, m.mean_return, m.mean_length,
-              m.success_rate);
+  std::printf(
+      "trained %s on %s: %lld env steps in %.2f s (%.0f steps/s); last report: return "
+      "%.2f, length %.1f, success %.2f\n",
+      f.algo.c_str(), f.env.c_str(), static_cast<long long>(s.env_steps), s.wall_s,
+      s.wall_s > 0 ? s.env_steps / s.wall_s : 0.0, m.mean_return, m.mean_length, m.success_rate);
   double t = s.time.total();
   auto pct = [&](double x) { return t > 0 ? 100.0 * x / t : 0.0; };
-  std::printf("time: physics %.1f%%, reward kernel %.1f%%, other env stages %.1f%%, policy "
-              "inference %.1f%%, update %.1f%%\n",
-              pct(s.time.physics), pct(s.time.reward), pct(s.time.env_other),
-              pct(s.time.inference), pct(s.time.update));
+  std::printf(
+      "time: physics %.1f%%, reward kernel %.1f%%, other env stages %.1f%%, policy "
+      "inference %.1f%%, update %.1f%%\n",
+      pct(s.time.physics), pct(s.time.reward), pct(s.time.env_other), pct(s.time.inference),
+      pct(s.time.update));
   std::printf("wrote %s/train.csv and %s\n", f.out.c_str(), s.checkpoint.c_str());
   if (f.json) {
     JsonLine j;
@@ -102,8 +103,9 @@ void add_train_command(CLI::App& app) {
       ->check(CLI::IsMember({"sb3", "pendulum"}));
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");
   cmd->add_option("--init", f->init, "Fine-tune from this learner checkpoint");
-  cmd->add_option("--steps", f->steps, "Env steps (all envs)")->required()->check(
-      CLI::PositiveNumber);
+  cmd->add_option("--steps", f->steps, "Env steps (all envs)")
+      ->required()
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--num-envs", f->num_envs, "Envs (default: 64 for PPO, 1 for SAC)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", f->seed, "Seed");

@@ -41,8 +41,8 @@ void BM_MlpForwardBackward(benchmark::State& state) {
   }
   double flops = (mlp.forward_flops_per_sample() + mlp.backward_flops_per_sample(false)) * b;
   state.SetItemsProcessed(state.iterations() * b);
-  state.counters["GFLOPs"] = benchmark::Counter(flops * 1e-9 * state.iterations(),
-                                                benchmark::Counter::kIsRate);
+  state.counters["GFLOPs"] =
+      benchmark::Counter(flops * 1e-9 * state.iterations(), benchmark::Counter::kIsRate);
 }
 
 void BM_Sgemm(benchmark::State& state) {
@@ -59,8 +59,7 @@ void BM_Sgemm(benchmark::State& state) {
     dxs.push_back(Eigen::MatrixXf::Zero(i, b));
   }
   double flops = 0;
-  for (size_t l = 0; l < ws.size(); ++l)
-    flops += 2.0 * ws[l].size() * b * (l > 0 ? 3 : 2);
+  for (size_t l = 0; l < ws.size(); ++l) flops += 2.0 * ws[l].size() * b * (l > 0 ? 3 : 2);
   for (auto _ : state) {
     for (size_t l = 0; l < ws.size(); ++l) {
       zs[l].noalias() = ws[l] * xs[l];
@@ -70,8 +69,8 @@ void BM_Sgemm(benchmark::State& state) {
     benchmark::DoNotOptimize(zs.data());
   }
   state.SetItemsProcessed(state.iterations() * b);
-  state.counters["GFLOPs"] = benchmark::Counter(flops * 1e-9 * state.iterations(),
-                                                benchmark::Counter::kIsRate);
+  state.counters["GFLOPs"] =
+      benchmark::Counter(flops * 1e-9 * state.iterations(), benchmark::Counter::kIsRate);
 }
 
 void BM_PpoUpdate(benchmark::State& state) {
@@ -102,9 +101,8 @@ void BM_SacGradientStep(benchmark::State& state) {
   for (int s = 0; s < 1000; ++s) sac.act(batch, a.data()), batch.step(a), sac.observe(batch);
   for (auto _ : state) sac.gradient_step();
   state.SetItemsProcessed(state.iterations() * c.batch_size);
-  state.counters["GFLOPs"] = benchmark::Counter(sac.gradient_step_flops() * 1e-9 *
-                                                    state.iterations(),
-                                                benchmark::Counter::kIsRate);
+  state.counters["GFLOPs"] = benchmark::Counter(
+      sac.gradient_step_flops() * 1e-9 * state.iterations(), benchmark::Counter::kIsRate);
 }
 
 BENCHMARK(BM_MlpForwardBackward)->ArgsProduct({{64, 128, 256}, {256, 512, 1024}});

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <ctime>
 #include <cstdio>
+#include <ctime>
 #include <functional>
 #include <memory>
 #include <sstream>
@@ -49,8 +49,8 @@ void add_gemms(std::vector<Gemm>& out, const Mlp& mlp, int batch, int forward, i
     int i = mlp.layer_in(l), o = mlp.layer_out(l);
     for (int c = 0; c < forward; ++c) out.push_back({o, batch, i, false, false});
     for (int c = 0; c < param_bwd; ++c) {
-      out.push_back({o, i, batch, false, true});                  // dW = dZ X^T
-      if (l > 0) out.push_back({i, batch, o, true, false});       // dX = W^T dZ
+      out.push_back({o, i, batch, false, true});             // dW = dZ X^T
+      if (l > 0) out.push_back({i, batch, o, true, false});  // dX = W^T dZ
     }
     for (int c = 0; c < input_bwd; ++c) out.push_back({i, batch, o, true, false});
   }
@@ -133,8 +133,8 @@ Rate gemm_rate(const std::vector<Gemm>& gemms, int threads, double block_seconds
 struct GemmPeak {
   Rate one, all;
 };
-GemmPeak gemm_peak(const std::function<void(std::vector<Gemm>&, int)>& shapes, int width,
-                   int chunk, int threads, double block_seconds) {
+GemmPeak gemm_peak(const std::function<void(std::vector<Gemm>&, int)>& shapes, int width, int chunk,
+                   int threads, double block_seconds) {
   GemmPeak p;
   for (int w : {width, std::min(width, chunk)}) {
     std::vector<Gemm> one, per_thread;
@@ -333,11 +333,11 @@ std::string LearnerBenchResult::json() const {
 std::string LearnerBenchResult::text() const {
   std::ostringstream s;
   s << algo << (preset.empty() ? "" : " (" + preset + ")") << " update: " << samples_per_s
-    << " samples/s, " << gflops << " GFLOP/s on " << update_threads << " thread(s), batch "
-    << batch << "\n"
+    << " samples/s, " << gflops << " GFLOP/s on " << update_threads << " thread(s), batch " << batch
+    << "\n"
     << "  sgemm, same shapes: " << gemm_1thread_gflops << " GFLOP/s (1 thread), "
-    << gemm_all_threads_gflops << " GFLOP/s (" << threads << " threads); ratio "
-    << ratio_vs_gemm << "\n"
+    << gemm_all_threads_gflops << " GFLOP/s (" << threads << " threads); ratio " << ratio_vs_gemm
+    << "\n"
     << "  per busy CPU second (contention-free): update " << gflops_per_cpu_s << ", sgemm "
     << gemm_gflops_per_cpu_s << " GFLOP/s; ratio " << ratio_vs_gemm_cpu << "\n";
   if (has_solve) {

@@ -154,8 +154,8 @@ void GroupTrainer::train(int64_t steps_per_group, const MetricsCallback& callbac
     double env_wall = since(t1);
     const StageSeconds& after = batch_.stage_seconds();
     double phys = after.physics - before.physics, rew = after.reward - before.reward;
-    double all = phys + rew + (after.features - before.features) +
-                 (after.bookkeeping - before.bookkeeping);
+    double all =
+        phys + rew + (after.features - before.features) + (after.bookkeeping - before.bookkeeping);
     TimeSplit step_time;
     if (all > 0) {
       step_time.physics = env_wall * phys / all;

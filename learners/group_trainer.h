@@ -42,7 +42,7 @@ struct GroupMetrics {
   int episodes = 0;       // episodes finished since the last report
   double mean_return = 0, mean_length = 0, success_rate = 0;  // over those (0 when none)
   double mean_step_reward = 0;  // mean reward per env step since the last report (all steps)
-  std::vector<std::string> metric_names;                      // EnvSpec::metric_names
+  std::vector<std::string> metric_names;  // EnvSpec::metric_names
   std::vector<double> mean_metrics;
   const std::vector<std::string>* loss_names = nullptr;
   std::vector<double> losses;  // the learner's last update
@@ -57,8 +57,8 @@ struct LearnerSpec {
   SacConfig sac;
 };
 // One learner per group of the batch (group g gets Rng stream kLearnerStreamBase + g).
-std::vector<std::unique_ptr<Learner>> make_group_learners(BatchEnv& batch,
-                                                          const LearnerSpec& spec, uint64_t seed);
+std::vector<std::unique_ptr<Learner>> make_group_learners(BatchEnv& batch, const LearnerSpec& spec,
+                                                          uint64_t seed);
 
 class GroupTrainer {
  public:

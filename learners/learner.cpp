@@ -43,12 +43,12 @@ void write_learner_header(CheckpointWriter& w, const std::string& algo, const En
   w.put_value<int32_t>("learner.action_dim", spec.action_dim);
 }
 
-void check_learner_header(const CheckpointReader& r, const std::string& algo,
-                          const EnvSpec& spec) {
+void check_learner_header(const CheckpointReader& r, const std::string& algo, const EnvSpec& spec) {
   if (!r.has("learner.algo")) r.fail("not a learner checkpoint (no 'learner.algo' field)");
   std::string got = r.get_string("learner.algo");
   if (got != algo) r.fail("holds a " + got + " learner, expected " + algo);
-  int obs = r.get_value<int32_t>("learner.obs_dim"), act = r.get_value<int32_t>("learner.action_dim");
+  int obs = r.get_value<int32_t>("learner.obs_dim"),
+      act = r.get_value<int32_t>("learner.action_dim");
   if (obs != spec.obs_dim || act != spec.action_dim)
     r.fail("trained on '" + r.get_string("learner.env") + "' (obs " + std::to_string(obs) +
            ", actions " + std::to_string(act) + "), not on '" + spec.name + "' (obs " +
@@ -154,8 +154,8 @@ std::vector<EvalResult> evaluate_policies(BatchEnv& batch, std::span<const Polic
     if (all || (options.max_steps > 0 && step >= options.max_steps)) break;
     for (int g = 0; g < groups; ++g) {
       int b = batch.group_begin(g);
-      runners[g]->act(batch.obs() + static_cast<size_t>(b) * o_dim, batch.group(g).num_envs,
-                      o_dim, actions.data() + static_cast<size_t>(b) * a_dim);
+      runners[g]->act(batch.obs() + static_cast<size_t>(b) * o_dim, batch.group(g).num_envs, o_dim,
+                      actions.data() + static_cast<size_t>(b) * a_dim);
     }
     batch.step(actions);
     if (on_step) on_step(batch);

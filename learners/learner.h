@@ -127,8 +127,7 @@ class Learner {
 
 // Checks the fields every learner checkpoint starts with; throws CheckpointError naming the
 // file ("policy.ckpt: holds a sac learner, expected ppo", "... trained on 'ant', not ...").
-void check_learner_header(const CheckpointReader& r, const std::string& algo,
-                          const EnvSpec& spec);
+void check_learner_header(const CheckpointReader& r, const std::string& algo, const EnvSpec& spec);
 void write_learner_header(CheckpointWriter& w, const std::string& algo, const EnvSpec& spec);
 // Reads a float field into a buffer of the expected size (size mismatch names the field).
 void read_floats(const CheckpointReader& r, const std::string& name, FloatBuffer& out);

@@ -15,8 +15,7 @@ using ConstArrMap = Eigen::Map<const Eigen::ArrayXf>;
 
 // Z += b (per column), then the activation, in one pass over each column. Only packet ops
 // (Eigen 3.4's select() is scalar): ELU(z) = max(z, 0) + exp(min(z, 0)) - 1.
-void bias_activation(float* z, const float* bias, int rows, int cols, bool hidden,
-                     Activation act) {
+void bias_activation(float* z, const float* bias, int rows, int cols, bool hidden, Activation act) {
   ConstArrMap b(bias, rows);
   for (int j = 0; j < cols; ++j) {
     ArrMap c(z + static_cast<size_t>(j) * rows, rows);
@@ -25,9 +24,15 @@ void bias_activation(float* z, const float* bias, int rows, int cols, bool hidde
       continue;
     }
     switch (act) {
-      case Activation::kElu: c = (c + b).max(0.0f) + ((c + b).min(0.0f).exp() - 1.0f); break;
-      case Activation::kRelu: c = (c + b).max(0.0f); break;
-      case Activation::kTanh: c = (c + b).tanh(); break;
+      case Activation::kElu:
+        c = (c + b).max(0.0f) + ((c + b).min(0.0f).exp() - 1.0f);
+        break;
+      case Activation::kRelu:
+        c = (c + b).max(0.0f);
+        break;
+      case Activation::kTanh:
+        c = (c + b).tanh();
+        break;
     }
   }
 }
@@ -66,9 +71,12 @@ void bias_grad(const float* d, float* db, int rows, int cols) {
 
 const char* activation_name(Activation a) {
   switch (a) {
-    case Activation::kElu: return "elu";
-    case Activation::kRelu: return "relu";
-    case Activation::kTanh: return "tanh";
+    case Activation::kElu:
+      return "elu";
+    case Activation::kRelu:
+      return "relu";
+    case Activation::kTanh:
+      return "tanh";
   }
   return "?";
 }
@@ -84,7 +92,8 @@ Mlp::Mlp(std::vector<int> sizes, Activation activation)
     : sizes_(std::move(sizes)), activation_(activation) {
   if (sizes_.size() < 2) throw std::invalid_argument("Mlp: need at least input and output sizes");
   for (int s : sizes_)
-    if (s < 1) throw std::invalid_argument("Mlp: layer sizes must be >= 1 (got " + describe() + ")");
+    if (s < 1)
+      throw std::invalid_argument("Mlp: layer sizes must be >= 1 (got " + describe() + ")");
   size_t off = 0;
   for (int l = 0; l < num_layers(); ++l) {
     weight_offsets_.push_back(off);
@@ -125,9 +134,9 @@ double Mlp::backward_flops_per_sample(bool input_grad, bool param_grads) const {
   double f = 0;
   for (int l = 0; l < num_layers(); ++l) {
     double i = layer_in(l), o = layer_out(l);
-    if (param_grads) f += 2 * i * o + o;           // dW GEMM, bias row sum
-    if (l > 0 || input_grad) f += 2 * i * o;       // dX GEMM
-    if (l + 1 < num_layers()) f += o;              // activation derivative
+    if (param_grads) f += 2 * i * o + o;      // dW GEMM, bias row sum
+    if (l > 0 || input_grad) f += 2 * i * o;  // dX GEMM
+    if (l + 1 < num_layers()) f += o;         // activation derivative
   }
   return f;
 }
@@ -161,8 +170,8 @@ const float* mlp_forward(const Mlp& mlp, const float* params, const float* x, in
   return in;
 }
 
-void mlp_backward(const Mlp& mlp, const float* params, const float* x, const float* dout,
-                  int batch, MlpWorkspace& ws, float* grads, float* dx) {
+void mlp_backward(const Mlp& mlp, const float* params, const float* x, const float* dout, int batch,
+                  MlpWorkspace& ws, float* grads, float* dx) {
   const int layers = mlp.num_layers();
   const float* dz = dout;  // gradient w.r.t. the current layer's pre-activation
   float* dy = nullptr;     // mutable gradient w.r.t. a hidden layer's output (in ws)

@@ -90,8 +90,8 @@ const float* mlp_forward(const Mlp& mlp, const float* params, const float* x, in
 // Back-propagates dout (out_dim x batch) through the activations of the last mlp_forward on the
 // same x. Adds dLoss/dparams into grads (when grads != nullptr) and writes dLoss/dx
 // (in_dim x batch) into dx (when dx != nullptr).
-void mlp_backward(const Mlp& mlp, const float* params, const float* x, const float* dout,
-                  int batch, MlpWorkspace& ws, float* grads, float* dx);
+void mlp_backward(const Mlp& mlp, const float* params, const float* x, const float* dout, int batch,
+                  MlpWorkspace& ws, float* grads, float* dx);
 
 // Adam (PyTorch's, eps inside the bias-corrected denominator) over a flat parameter block.
 struct AdamConfig {

@@ -123,8 +123,8 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
   const size_t s = static_cast<size_t>(n) * t;
   if (s < static_cast<size_t>(config_.minibatches))
     throw std::invalid_argument("PpoLearner: rollout of " + std::to_string(s) +
-                                " samples is smaller than " +
-                                std::to_string(config_.minibatches) + " minibatches");
+                                " samples is smaller than " + std::to_string(config_.minibatches) +
+                                " minibatches");
   actor_ = Mlp(with_ends(obs_dim_, config_.actor_hidden, action_dim_), config_.activation);
   critic_ = Mlp(with_ends(obs_dim_, config_.critic_hidden, 1), config_.activation);
   critic_offset_ = actor_.num_params();
@@ -169,8 +169,9 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
 PpoLearner::~PpoLearner() = default;
 
 const std::vector<std::string>& PpoLearner::loss_names() const {
-  static const std::vector<std::string> names = {"surrogate_loss", "value_loss", "entropy", "kl",
-                                                 "learning_rate",  "clip_fraction", "grad_norm"};
+  static const std::vector<std::string> names = {
+      "surrogate_loss", "value_loss",    "entropy",  "kl",
+      "learning_rate",  "clip_fraction", "grad_norm"};
   return names;
 }
 
@@ -281,7 +282,8 @@ void PpoLearner::bootstrap_timeouts(const BatchEnv& batch) {
   const size_t base = static_cast<size_t>(step_in_rollout_) * n;
   timeout_envs_.clear();
   for (int i = 0; i < n; ++i)
-    if (batch.truncated()[begin_ + i] && !batch.terminated()[begin_ + i]) timeout_envs_.push_back(i);
+    if (batch.truncated()[begin_ + i] && !batch.terminated()[begin_ + i])
+      timeout_envs_.push_back(i);
   if (timeout_envs_.empty()) return;
   Slice& sl = *slices_[0];
   const int chunk = config_.chunk;
@@ -354,16 +356,16 @@ void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
   losses_[3] += kl_mean;
   losses_[5] += sums.clipped / m;
   losses_[6] += norm;
-  last_flops_ += static_cast<double>(mb_slices_ - 1 + 3) * num_params_ +
-                 kAdamFlopsPerParam * num_params_;
+  last_flops_ +=
+      static_cast<double>(mb_slices_ - 1 + 3) * num_params_ + kAdamFlopsPerParam * num_params_;
 }
 
 void PpoLearner::update() {
   if (!update_due()) throw std::logic_error("PpoLearner::update: the rollout is not complete");
   const int n = num_envs(), t = config_.steps_per_env;
   const size_t s = static_cast<size_t>(n) * t;
-  compute_gae(t, n, config_.gamma, config_.lambda, rewards_.data(), dones_.data(),
-              values_.data(), last_values_.data(), advantages_.data(), returns_.data());
+  compute_gae(t, n, config_.gamma, config_.lambda, rewards_.data(), dones_.data(), values_.data(),
+              last_values_.data(), advantages_.data(), returns_.data());
   double mean = 0, sq = 0;
   for (size_t k = 0; k < s; ++k) mean += advantages_[k];
   mean /= s;

@@ -120,7 +120,7 @@ void ReplayBuffer::sample_her(int batch, int k, const GoalConditioning& goal, Rn
       d2 += d * d;
     }
     out.rewards[j] = std::sqrt(d2) < goal.success_distance ? goal.sparse_success_reward
-                                                            : goal.sparse_failure_reward;
+                                                           : goal.sparse_failure_reward;
   }
 }
 

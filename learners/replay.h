@@ -23,9 +23,9 @@
 
 namespace curricullm {
 
-struct SampledBatch {  // B transitions, one column each
-  FloatBuffer obs, next_obs;  // (O x B)
-  FloatBuffer actions;        // (A x B)
+struct SampledBatch {               // B transitions, one column each
+  FloatBuffer obs, next_obs;        // (O x B)
+  FloatBuffer actions;              // (A x B)
   FloatBuffer rewards, terminated;  // (B)
   void resize(int obs_dim, int action_dim, int batch);
 };

@@ -52,8 +52,8 @@ SacConfig SacConfig::preset(const std::string& name) {
   throw std::invalid_argument("unknown SAC preset '" + name + "' (known: sb3, pendulum)");
 }
 
-void squashed_gaussian(int a_dim, int batch, const float* out, const float* eps, float* u,
-                       float* a, float* log_prob) {
+void squashed_gaussian(int a_dim, int batch, const float* out, const float* eps, float* u, float* a,
+                       float* log_prob) {
   for (int j = 0; j < batch; ++j) {
     const float* col = out + static_cast<size_t>(j) * 2 * a_dim;
     float lp = 0.0f;
@@ -115,8 +115,8 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
   if (config_.her && spec.goal.dim <= 0)
     throw std::invalid_argument("SacLearner: HER needs a goal-conditioned env; '" + spec.name +
                                 "' has no EnvSpec::goal");
-  target_entropy_ = config_.auto_target_entropy ? -static_cast<float>(action_dim_)
-                                                : config_.target_entropy;
+  target_entropy_ =
+      config_.auto_target_entropy ? -static_cast<float>(action_dim_) : config_.target_entropy;
   const int o = obs_dim_, a = action_dim_, b = config_.batch_size, n = num_envs();
   actor_ = Mlp(with_ends(o, config_.actor_hidden, 2 * a), config_.activation);
   critic_ = Mlp(with_ends(o + a, config_.critic_hidden, 1), config_.activation);
@@ -189,8 +189,8 @@ void SacLearner::act(const BatchEnv& batch, float* actions) {
       const float* y = mlp_forward(actor_, actor_params_.data(),
                                    act_in_.data() + static_cast<size_t>(c0) * o, c, act_ws_);
       size_t off = static_cast<size_t>(c0) * a;
-      squashed_gaussian(a, c, y, act_eps_.data() + off, act_u_.data() + off,
-                        act_a_.data() + off, act_logp_.data() + c0);
+      squashed_gaussian(a, c, y, act_eps_.data() + off, act_u_.data() + off, act_a_.data() + off,
+                        act_logp_.data() + c0);
     }
   }
   std::copy_n(act_a_.data(), static_cast<size_t>(n) * a, out);
@@ -209,8 +209,8 @@ void SacLearner::observe(const BatchEnv& batch) {
   }
   replay_.commit(batch.reward() + begin_, batch.terminated() + begin_, d);
   env_steps_ += n;
-  bool ready = env_steps_ > config_.learning_starts &&
-               (!config_.her || replay_.finished_episodes() > 0);
+  bool ready =
+      env_steps_ > config_.learning_starts && (!config_.her || replay_.finished_episodes() > 0);
   if (ready) update_credit_ += static_cast<double>(config_.utd_ratio) * n;
 }
 
@@ -232,11 +232,10 @@ void SacLearner::update() {
 
 double SacLearner::gradient_step_flops() const {
   const double b = config_.batch_size, a = action_dim_;
-  double per_sample = 2 * actor_.forward_flops_per_sample() +
-                      actor_.backward_flops_per_sample(false) +
-                      6 * critic_.forward_flops_per_sample() +
-                      2 * critic_.backward_flops_per_sample(false) +
-                      2 * critic_.backward_flops_per_sample(true, false) + 40 * a + 10;
+  double per_sample =
+      2 * actor_.forward_flops_per_sample() + actor_.backward_flops_per_sample(false) +
+      6 * critic_.forward_flops_per_sample() + 2 * critic_.backward_flops_per_sample(false) +
+      2 * critic_.backward_flops_per_sample(true, false) + 40 * a + 10;
   double params = actor_params_.size() + critic_params_.size();
   return per_sample * b + kAdamFlopsPerParam * params + 3.0 * critic_params_.size();
 }
@@ -322,15 +321,15 @@ void SacLearner::gradient_step() {
   }
   mlp_backward(critic_, critic_params_.data(), q_in_pi_.data(), dq_.data(), b, q_ws_[0], nullptr,
                dx_[0].data());
-  mlp_backward(critic_, critic_params_.data() + q_params_, q_in_pi_.data(), y_.data(), b,
-               q_ws_[1], nullptr, dx_[1].data());
+  mlp_backward(critic_, critic_params_.data() + q_params_, q_in_pi_.data(), y_.data(), b, q_ws_[1],
+               nullptr, dx_[1].data());
   for (int j = 0; j < b; ++j)
     for (int k = 0; k < a; ++k) {
       size_t x = static_cast<size_t>(j) * (o + a) + o + k;
       d_action_[static_cast<size_t>(j) * a + k] = dx_[0][x] + dx_[1][x];
     }
-  squashed_gaussian_backward(a, b, out, eps_.data(), a_pi_.data(), d_action_.data(),
-                             alpha * inv_b, d_out_.data());
+  squashed_gaussian_backward(a, b, out, eps_.data(), a_pi_.data(), d_action_.data(), alpha * inv_b,
+                             d_out_.data());
   std::fill(actor_grads_.begin(), actor_grads_.end(), 0.0f);
   mlp_backward(actor_, actor_params_.data(), batch_.obs.data(), d_out_.data(), b, actor_ws_,
                actor_grads_.data(), nullptr);

@@ -42,7 +42,7 @@ struct SacConfig {
   int target_update_interval = 1;
   float init_ent_coef = 1.0f;
   bool auto_entropy = true;
-  float target_entropy = 0.0f;  // used when !auto_target_entropy
+  float target_entropy = 0.0f;      // used when !auto_target_entropy
   bool auto_target_entropy = true;  // -action_dim
   bool normalize_obs = false;
   bool her = false;

@@ -50,8 +50,7 @@ std::string csv_header(const EnvSpec& spec, const Learner& learner) {
 
 std::string csv_row(const GroupMetrics& m) {
   std::string r = std::to_string(m.env_steps) + "," + fmt(m.mean_return) + "," +
-                  fmt(m.mean_length) + "," + fmt(m.success_rate) + "," +
-                  std::to_string(m.episodes);
+                  fmt(m.mean_length) + "," + fmt(m.success_rate) + "," + std::to_string(m.episodes);
   for (double v : m.mean_metrics) r += "," + fmt(v);
   for (double v : m.losses) r += "," + fmt(v);
   r += "," + fmt(m.steps_per_s) + "," + fmt(m.time.physics) + "," + fmt(m.time.reward) + "," +
@@ -137,8 +136,8 @@ TrainSummary run_training(const TrainOptions& o) {
     int64_t iteration = static_cast<int64_t>(n) * o.learner.ppo.steps_per_env;
     per_group = (o.steps + iteration - 1) / iteration * iteration;
   }
-  int64_t reports_total = std::max<int64_t>(
-      1, per_group / (static_cast<int64_t>(trainer.report_every()) * n));
+  int64_t reports_total =
+      std::max<int64_t>(1, per_group / (static_cast<int64_t>(trainer.report_every()) * n));
   int every = o.checkpoint_every > 0 ? o.checkpoint_every
                                      : static_cast<int>(std::max<int64_t>(1, reports_total / 10));
   TrainSummary summary;
@@ -164,8 +163,7 @@ TrainSummary run_training(const TrainOptions& o) {
   point_latest(o.out_dir, "policy.ckpt");
   if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
   summary.env_steps = learner.env_steps();
-  summary.wall_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   summary.time = trainer.total_time();
   return summary;
 }

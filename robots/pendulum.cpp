@@ -30,10 +30,14 @@ EnvSpec make_pendulum_spec() {
       "An inverted pendulum (Gymnasium Pendulum-v1): a 1 m, 1 kg rod hinged at one end under "
       "gravity 10 m/s^2, driven by a torque of up to 2 N m at the hinge. One action in [-1, 1].";
   s.target_task = "Swing the pendulum up and keep it balanced upright with little effort.";
-  s.initial_state = "Each episode starts at a random angle in [-pi, pi] and angular velocity in "
-                    "[-1, 1] rad/s.";
+  s.initial_state =
+      "Each episode starts at a random angle in [-pi, pi] and angular velocity in "
+      "[-1, 1] rad/s.";
   s.schema = Schema({
-      {"theta", 1, "rad", {1.0f},
+      {"theta",
+       1,
+       "rad",
+       {1.0f},
        "pole angle from upright in [-pi, pi), at the start of the step (the state the torque "
        "acted on)"},
       {"theta_dot", 1, "rad/s", {1.0f}, "angular velocity at the start of the step, in [-8, 8]"},
@@ -59,8 +63,8 @@ const EnvSpec& pendulum_spec() {
 
 PendulumEnv::PendulumEnv(int num_envs) {
   if (num_envs <= 0)
-    throw std::invalid_argument("pendulum: num_envs must be >= 1 (got " +
-                                std::to_string(num_envs) + ")");
+    throw std::invalid_argument("pendulum: num_envs must be >= 1 (got " + std::to_string(num_envs) +
+                                ")");
   theta_.assign(num_envs, 0.0);
   theta_dot_ = prev_theta_ = prev_theta_dot_ = torque_ = theta_;
 }
@@ -84,8 +88,8 @@ void PendulumEnv::step(int env, const float* action, Rng&, const GoalRanges&) {
   prev_theta_dot_[env] = thdot;
   torque_[env] = u;
   double new_thdot =
-      thdot + (3 * kGravity / (2 * kLength) * std::sin(th) + 3.0 / (kMass * kLength * kLength) * u) *
-                  kDt;
+      thdot +
+      (3 * kGravity / (2 * kLength) * std::sin(th) + 3.0 / (kMass * kLength * kLength) * u) * kDt;
   new_thdot = std::clamp(new_thdot, -kMaxSpeed, kMaxSpeed);
   theta_[env] = th + new_thdot * kDt;
   theta_dot_[env] = new_thdot;

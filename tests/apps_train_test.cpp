@@ -47,8 +47,10 @@ std::string fresh_dir(const std::string& name) {
 
 TEST(TrainCli, SacOnPendulumWritesCsvCheckpointsAndJson) {
   std::string out = fresh_dir("sac");
-  CommandResult r = run("train --env pendulum --human --algo sac --preset pendulum --steps 2000 "
-                        "--seed 3 --out " + out + " --json");
+  CommandResult r =
+      run("train --env pendulum --human --algo sac --preset pendulum --steps 2000 "
+          "--seed 3 --out " +
+          out + " --json");
   ASSERT_EQ(r.code, 0) << r.out;
   std::string csv = slurp(out + "/train.csv");
   EXPECT_EQ(csv.rfind("step,mean_return,episode_length,success_rate,episodes,critic_loss,"
@@ -67,17 +69,22 @@ TEST(TrainCli, SacOnPendulumWritesCsvCheckpointsAndJson) {
     EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
   // Fine-tuning from it.
   std::string tuned = fresh_dir("sac_tuned");
-  CommandResult t = run("train --env pendulum --human --algo sac --preset pendulum --steps 1000 "
-                        "--init " + out + "/policy.ckpt --out " + tuned);
+  CommandResult t =
+      run("train --env pendulum --human --algo sac --preset pendulum --steps 1000 "
+          "--init " +
+          out + "/policy.ckpt --out " + tuned);
   EXPECT_EQ(t.code, 0) << t.out;
 }
 
 TEST(TrainCli, PpoOnPointReachWithAGoalFile) {
   std::string out = fresh_dir("ppo");
   std::filesystem::create_directories(out);
-  std::ofstream(out + "/goal.txt") << "```goal\ngoal_x: [0.2, 0.4]  # near\ngoal_y: [-0.1, 0.1]\n```\n";
-  CommandResult r = run("train --env point-reach --human --algo ppo --num-envs 16 --steps 1000 "
-                        "--goal " + out + "/goal.txt --out " + out);
+  std::ofstream(out + "/goal.txt")
+      << "```goal\ngoal_x: [0.2, 0.4]  # near\ngoal_y: [-0.1, 0.1]\n```\n";
+  CommandResult r =
+      run("train --env point-reach --human --algo ppo --num-envs 16 --steps 1000 "
+          "--goal " +
+          out + "/goal.txt --out " + out);
   ASSERT_EQ(r.code, 0) << r.out;
   std::string csv = slurp(out + "/train.csv");
   EXPECT_NE(csv.find("success_rate,episodes,final_distance,surrogate_loss"), std::string::npos);
@@ -112,21 +119,24 @@ TEST(TrainCli, UsageAndInputErrors) {
   EXPECT_NE(unknown.out.find("unknown goal dimension 'speed' (known: goal_x, goal_y)"),
             std::string::npos)
       << unknown.out;
-  CommandResult missing = run("train --env pendulum --human --steps 10 --init /nonexistent.ckpt "
-                              "--out " + out);
+  CommandResult missing =
+      run("train --env pendulum --human --steps 10 --init /nonexistent.ckpt "
+          "--out " +
+          out);
   EXPECT_EQ(missing.code, 2);
   EXPECT_NE(missing.out.find("/nonexistent.ckpt"), std::string::npos) << missing.out;
   std::ofstream(out + "/junk.ckpt") << "junk";
-  CommandResult junk = run("train --env pendulum --human --steps 10 --init " + out +
-                           "/junk.ckpt --out " + out);
+  CommandResult junk =
+      run("train --env pendulum --human --steps 10 --init " + out + "/junk.ckpt --out " + out);
   EXPECT_EQ(junk.code, 1);
   EXPECT_NE(junk.out.find(out + "/junk.ckpt: not a CurricuLLM checkpoint"), std::string::npos)
       << junk.out;
 }
 
 TEST(BenchLearnerCli, JsonHasTheIssueKeys) {
-  CommandResult ppo = run("bench learner --algo ppo --num-envs 64 --steps-per-env 8 --repeats 1 "
-                          "--json");
+  CommandResult ppo =
+      run("bench learner --algo ppo --num-envs 64 --steps-per-env 8 --repeats 1 "
+          "--json");
   ASSERT_EQ(ppo.code, 0) << ppo.out;
   std::string pl = last_line(ppo.out);
   for (const char* k : {"\"algo\": \"ppo\"", "\"samples_per_s\"", "\"gflops\"",
@@ -135,9 +145,9 @@ TEST(BenchLearnerCli, JsonHasTheIssueKeys) {
   CommandResult sac = run("bench learner --algo sac --gradient-steps 50 --solve-seeds 1 --json");
   ASSERT_EQ(sac.code, 0) << sac.out;
   std::string sl = last_line(sac.out);
-  for (const char* k : {"\"algo\": \"sac\"", "\"samples_per_s\"", "\"gflops\"",
-                        "\"gemm_peak_gflops\"", "\"ratio_vs_gemm\"", "\"pendulum_solve_s\"",
-                        "\"pendulum_solve_steps\""})
+  for (const char* k :
+       {"\"algo\": \"sac\"", "\"samples_per_s\"", "\"gflops\"", "\"gemm_peak_gflops\"",
+        "\"ratio_vs_gemm\"", "\"pendulum_solve_s\"", "\"pendulum_solve_steps\""})
     EXPECT_NE(sl.find(k), std::string::npos) << k << " in " << sl;
   EXPECT_EQ(run("bench learner --algo a2c").code, 2);
 }

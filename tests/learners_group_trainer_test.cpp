@@ -114,7 +114,8 @@ TEST(GroupTrainer, PpoImprovesAntTrainingReturnAndTracking) {
     for (size_t k = a; k < b; ++k) s += v[k];
     return s;
   };
-  double first_reward = window(step_reward, 0, 8) / 8, last_reward = window(step_reward, 22, 30) / 8;
+  double first_reward = window(step_reward, 0, 8) / 8,
+         last_reward = window(step_reward, 22, 30) / 8;
   double first_track = window(tracking_sum, 0, 10) / window(episodes, 0, 10);
   double last_track = window(tracking_sum, 20, 30) / window(episodes, 20, 30);
   EXPECT_GT(last_reward, first_reward + 0.3) << first_reward << " -> " << last_reward;

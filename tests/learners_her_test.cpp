@@ -79,7 +79,7 @@ TEST(Her, FutureRelabellingOnAHandMadeEpisode) {
 TEST(Her, OverwrittenEpisodesAreNeverRelabelled) {
   const GoalConditioning& g = point_reach_spec().goal;
   ReplayBuffer rb;
-  rb.init(6, 2, 1, 6);  // 6 slots
+  rb.init(6, 2, 1, 6);                                                               // 6 slots
   for (int t = 0; t < 4; ++t) add_step(rb, 0.1f * t, 0.1f * (t + 1), 1.0f, t == 3);  // A
   for (int t = 0; t < 3; ++t) add_step(rb, 0.1f * t, 0.1f * (t + 1), 2.0f, t == 2);  // B
   // B's last step overwrote slot 0 (A's first): A is invalid, B (slots 4, 5, 0) is whole.
@@ -103,11 +103,14 @@ TEST(Her, NeedsAFinishedEpisodeAndAGoalConditionedEnv) {
   b.resize(6, 2, 4);
   Rng rng(1, 0);
   EXPECT_THROW(rb.sample_her(4, 4, point_reach_spec().goal, rng, b), std::logic_error);
-  EXPECT_THROW(SacLearner(find_env_spec("pendulum"), 0, 1, [] {
-                 SacConfig c;
-                 c.her = true;
-                 return c;
-               }(), 1, 0),
+  EXPECT_THROW(SacLearner(
+                   find_env_spec("pendulum"), 0, 1,
+                   [] {
+                     SacConfig c;
+                     c.her = true;
+                     return c;
+                   }(),
+                   1, 0),
                std::invalid_argument);
 }
 

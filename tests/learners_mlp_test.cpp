@@ -46,15 +46,21 @@ void check_gradients(Activation act) {
   for (size_t i = 0; i < x.size(); ++i) {
     std::vector<float> plus = x, minus = x;
     plus[i] += h, minus[i] -= h;
-    double fd = (loss_of(mlp, params, plus, batch, c) - loss_of(mlp, params, minus, batch, c)) /
-                (2 * h);
+    double fd =
+        (loss_of(mlp, params, plus, batch, c) - loss_of(mlp, params, minus, batch, c)) / (2 * h);
     ASSERT_NEAR(dx[i], fd, 2e-3 * (1 + std::fabs(fd))) << activation_name(act) << " input " << i;
   }
 }
 
-TEST(Mlp, BackwardMatchesFiniteDifferencesElu) { check_gradients(Activation::kElu); }
-TEST(Mlp, BackwardMatchesFiniteDifferencesRelu) { check_gradients(Activation::kRelu); }
-TEST(Mlp, BackwardMatchesFiniteDifferencesTanh) { check_gradients(Activation::kTanh); }
+TEST(Mlp, BackwardMatchesFiniteDifferencesElu) {
+  check_gradients(Activation::kElu);
+}
+TEST(Mlp, BackwardMatchesFiniteDifferencesRelu) {
+  check_gradients(Activation::kRelu);
+}
+TEST(Mlp, BackwardMatchesFiniteDifferencesTanh) {
+  check_gradients(Activation::kTanh);
+}
 
 TEST(Mlp, ForwardMatchesHandComputedSmallNet) {
   Mlp mlp({2, 2, 1}, Activation::kElu);

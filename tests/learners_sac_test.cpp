@@ -25,8 +25,8 @@ TEST(SacSquashedGaussian, LogProbMatchesHandComputed) {
 
 TEST(SacSquashedGaussian, BackwardMatchesFiniteDifferences) {
   const int a_dim = 2, b = 3;
-  std::vector<float> out = {0.1f, -0.3f, -0.4f, 0.2f, 0.5f, 0.0f, 0.3f, -1.0f,
-                            -0.2f, 0.4f, 0.1f, -25.0f};  // last log-std is clamped
+  std::vector<float> out = {0.1f, -0.3f, -0.4f, 0.2f, 0.5f, 0.0f,
+                            0.3f, -1.0f, -0.2f, 0.4f, 0.1f, -25.0f};  // last log-std is clamped
   std::vector<float> eps = {0.5f, -1.0f, 0.3f, 0.8f, -0.6f, 1.2f};
   std::vector<float> c = {0.7f, -0.4f, 0.2f, 0.9f, -0.5f, 0.3f};  // dL/da
   const float w = 0.37f;
