@@ -15,7 +15,8 @@
 // since the last report, the learner's losses, env steps/s and the batch's wall-time split
 // (physics / reward kernel / other env stages / policy inference / update; the env step's wall
 // time is split by the batch's per-stage thread-seconds). The callback returns false to stop.
-// Allocation: after the first report nothing in train() allocates (reports reuse their buffers).
+// Allocation: the learners' act/observe/update and the trainer's phases allocate nothing after
+// warm-up (reports reuse their buffers); BatchEnv::step itself is core's (see core/batch_env.h).
 #pragma once
 
 #include <functional>
