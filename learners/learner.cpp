@@ -36,6 +36,19 @@ void read_normalizer(const CheckpointReader& r, const std::string& p, ObsNormali
   n.refresh();
 }
 
+void write_rng(CheckpointWriter& w, const std::string& name, const Rng& rng) {
+  const RngState& st = rng.state();
+  uint64_t v[4] = {st.seed, st.stream, st.counter, st.index};
+  w.put(name, std::span<const uint64_t>(v, 4));
+}
+
+Rng read_rng(const CheckpointReader& r, const std::string& name) {
+  uint64_t v[4];
+  r.get(name, std::span<uint64_t>(v, 4));
+  if (v[3] > 4) r.fail("field '" + name + "' is not an Rng state");
+  return Rng(RngState{v[0], v[1], v[2], static_cast<uint32_t>(v[3])});
+}
+
 void write_learner_header(CheckpointWriter& w, const std::string& algo, const EnvSpec& spec) {
   w.put_string("learner.algo", algo);
   w.put_string("learner.env", spec.name);

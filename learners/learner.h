@@ -133,6 +133,9 @@ void write_learner_header(CheckpointWriter& w, const std::string& algo, const En
 void read_floats(const CheckpointReader& r, const std::string& name, FloatBuffer& out);
 void write_floats(CheckpointWriter& w, const std::string& name, const FloatBuffer& v);
 void write_normalizer(CheckpointWriter& w, const std::string& prefix, const ObsNormalizer& n);
+// Rng state as four explicit integers (no struct padding in the file).
+void write_rng(CheckpointWriter& w, const std::string& name, const Rng& rng);
+Rng read_rng(const CheckpointReader& r, const std::string& name);
 void read_normalizer(const CheckpointReader& r, const std::string& prefix, ObsNormalizer& n);
 
 }  // namespace curricullm

@@ -446,7 +446,7 @@ void PpoLearner::save(const std::string& path) const {
   write_floats(w, "ppo.adam.v", adam_.v);
   w.put_value<int64_t>("ppo.adam.step", adam_.step);
   w.put_value<float>("ppo.lr", lr_);
-  w.put_value<RngState>("ppo.rng", rng_.state());
+  write_rng(w, "ppo.rng", rng_);
   w.put_value<int64_t>("ppo.env_steps", env_steps_);
   w.put_value<int64_t>("ppo.updates", updates_);
   w.save(path);
@@ -472,7 +472,7 @@ void PpoLearner::load(const std::string& path) {
   read_floats(r, "ppo.adam.v", adam_.v);
   adam_.step = r.get_value<int64_t>("ppo.adam.step");
   lr_ = r.get_value<float>("ppo.lr");
-  rng_ = Rng(r.get_value<RngState>("ppo.rng"));
+  rng_ = read_rng(r, "ppo.rng");
   env_steps_ = r.get_value<int64_t>("ppo.env_steps");
   updates_ = r.get_value<int64_t>("ppo.updates");
   step_in_rollout_ = 0;

@@ -395,7 +395,7 @@ void SacLearner::save(const std::string& path) const {
   adam("sac.adam.actor", actor_adam_);
   adam("sac.adam.critic", critic_adam_);
   adam("sac.adam.alpha", alpha_adam_);
-  w.put_value<RngState>("sac.rng", rng_.state());
+  write_rng(w, "sac.rng", rng_);
   w.put_value<int64_t>("sac.env_steps", env_steps_);
   w.put_value<int64_t>("sac.updates", updates_);
   w.put_value<int64_t>("sac.gradient_steps", gradient_steps_);
@@ -415,7 +415,7 @@ void SacLearner::load(const std::string& path) {
   adam("sac.adam.actor", actor_adam_);
   adam("sac.adam.critic", critic_adam_);
   adam("sac.adam.alpha", alpha_adam_);
-  rng_ = Rng(r.get_value<RngState>("sac.rng"));
+  rng_ = read_rng(r, "sac.rng");
   env_steps_ = r.get_value<int64_t>("sac.env_steps");
   updates_ = r.get_value<int64_t>("sac.updates");
   gradient_steps_ = r.get_value<int64_t>("sac.gradient_steps");
