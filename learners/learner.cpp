@@ -111,7 +111,7 @@ Policy load_policy(const std::string& path) {
 }
 
 PolicyRunner::PolicyRunner(const Policy& policy, int max_batch) : policy_(policy) {
-  max_batch = std::max(1, max_batch);
+  max_batch = std::clamp(max_batch, 1, 512);  // chunks: cache-sized, GEMM blocks on the stack
   ws_.resize(policy.actor, max_batch);
   input_.assign(static_cast<size_t>(policy.obs_dim) * max_batch, 0.0f);
 }
