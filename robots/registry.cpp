@@ -8,6 +8,8 @@
 #include "robots/humanoid_env.h"
 #include "robots/humanoid_spec.h"
 #include "robots/urdf.h"
+#include "robots/pendulum.h"
+#include "robots/point_reach.h"
 
 namespace curricullm {
 
@@ -15,6 +17,14 @@ namespace {
 
 std::unique_ptr<EnvInstances> make_ant(int n, const EnvOptions&) {
   return std::make_unique<AntEnv>(n);
+}
+
+std::unique_ptr<EnvInstances> make_pendulum(int n, const EnvOptions&) {
+  return std::make_unique<PendulumEnv>(n);
+}
+
+std::unique_ptr<EnvInstances> make_point_reach(int n, const EnvOptions&) {
+  return std::make_unique<PointReachEnv>(n);
 }
 
 std::unique_ptr<EnvInstances> make_fetch_push(int n, const EnvOptions&) {
@@ -50,6 +60,8 @@ const std::vector<EnvEntry>& env_registry() {
       {&fetch_push_spec, &make_fetch_push},
       {&fetch_slide_spec, &make_fetch_slide},
       {&antmaze_umaze_spec, &make_antmaze},
+      {&pendulum_spec, &make_pendulum},
+      {&point_reach_spec, &make_point_reach},
   };
   return entries;
 }
