@@ -1,6 +1,7 @@
 # Built-in rewards: NAME:ENV:SNIPPET (the snippet is written against reward_api.h).
 set(CURRICULLM_BUILTIN_REWARDS
   ant_human:ant:${CMAKE_CURRENT_SOURCE_DIR}/builtin/ant_human.cpp
+  humanoid_basic_locomotion:humanoid-velocity:${CMAKE_CURRENT_SOURCE_DIR}/builtin/humanoid_basic_locomotion.cpp
 )
 
 # Text generation from schemas (no robots dependency): used by the JIT and by the generator.
