@@ -1,2 +1,2 @@
-add_executable(curricullm main.cpp cmd_envs.cpp cmd_bench.cpp)
+add_executable(curricullm main.cpp cmd_envs.cpp cmd_bench.cpp cmd_kernel.cpp)
 target_link_libraries(curricullm PRIVATE curricullm_bench CLI11::CLI11)

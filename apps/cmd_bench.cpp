@@ -40,6 +40,7 @@ void add_bench_command(CLI::App& app) {
   CLI::App* bench = app.add_subcommand("bench", "Throughput benchmarks (with baselines)");
   bench->require_subcommand(1);
   add_bench_env(*bench);
+  add_bench_kernel_command(*bench);
 }
 
 }  // namespace curricullm

@@ -20,5 +20,8 @@ int& command_exit_code();
 
 void add_envs_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
+void add_kernel_command(CLI::App& app);
+// `bench kernel`, registered on the `bench` subcommand (apps/cmd_bench.cpp).
+void add_bench_kernel_command(CLI::App& bench);
 
 }  // namespace curricullm

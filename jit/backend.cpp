@@ -1,7 +1,9 @@
 // Back end of the reward JIT: optimisation pipeline, IR scan (sandbox layer 3), object emission.
 #include <llvm/ADT/StringMap.h>
+#include <llvm/Analysis/LoopInfo.h>
 #include <llvm/Analysis/TargetLibraryInfo.h>
 #include <llvm/Config/llvm-config.h>
+#include <llvm/IR/Dominators.h>
 #include <llvm/IR/InlineAsm.h>
 #include <llvm/IR/Instructions.h>
 #include <llvm/IR/LLVMContext.h>
@@ -16,6 +18,7 @@
 #include <llvm/Target/TargetOptions.h>
 #include <llvm/TargetParser/Host.h>
 #include <llvm/Transforms/Utils/Cloning.h>
+#include <llvm/Transforms/Utils/LoopUtils.h>
 
 #include <algorithm>
 #include <mutex>
@@ -77,7 +80,25 @@ void add_avx512_libmvec(llvm::TargetLibraryInfoImpl& tli) {
   tli.addVectorizableFunctions(table);
 }
 
+// Four vectors per iteration of the env loop. LLVM's cost model picks one because the loop holds
+// a pointer per schema column (more than there are registers), but the spilled pointers are then
+// reloaded for every vector; with four vectors per reload the Basic Locomotion kernel runs ~1.2x
+// faster at N = 4096 (+5-10% for ant_human) and breaks even with one at N = 64 (the batch's
+// default block). Set on the env loop only (the kernel function's one loop before inlining);
+// the user's own loops keep LLVM's choice.
+constexpr int kEnvLoopInterleave = 4;
+
+void set_env_loop_interleave(llvm::Module& module) {
+  llvm::Function* kernel = module.getFunction(kKernelSymbol);
+  if (!kernel || kernel->isDeclaration()) return;
+  llvm::DominatorTree dominators(*kernel);
+  llvm::LoopInfo loops(dominators);
+  for (llvm::Loop* loop : loops)
+    llvm::addStringMetadataToLoop(loop, "llvm.loop.interleave.count", kEnvLoopInterleave);
+}
+
 void optimize(llvm::Module& module, llvm::TargetMachine& tm, bool use_libmvec) {
+  set_env_loop_interleave(module);
   llvm::PipelineTuningOptions tuning;
   tuning.LoopVectorization = true;
   tuning.SLPVectorization = true;
@@ -263,7 +284,8 @@ const std::string& host_target_description() {
 const std::string& compiler_fingerprint() {
   static const std::string text = [] {
     std::string s = "llvm " LLVM_VERSION_STRING "; sandbox " + std::to_string(kSandboxVersion) +
-                    "; pipeline O3 loop+slp vectorize, libmvec";
+                    "; pipeline O3 loop+slp vectorize, env loop interleave " +
+                    std::to_string(kEnvLoopInterleave) + ", libmvec";
     s += host_target().avx512f ? "+avx512" : "";
     s += "; cc1";
     for (const std::string& a : frontend_arguments()) s += " " + a;
@@ -274,6 +296,7 @@ const std::string& compiler_fingerprint() {
 
 CompilerOutput compile_translation_unit(const CompileRequest& request) {
   initialize_llvm();
+
   CompilerOutput out;
   llvm::LLVMContext context;
   std::unique_ptr<llvm::Module> module = run_frontend(request, context, out.diagnostics);

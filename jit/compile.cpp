@@ -22,6 +22,7 @@ namespace {
 using namespace jit;
 
 std::atomic<int64_t> g_worker_launches{0};
+constexpr size_t kMaxSourceBytes = 256 * 1024;
 
 struct MemoryCache {
   std::mutex mutex;
@@ -139,6 +140,13 @@ std::string resolve_cache_dir(const CompileOptions& options) {
 CompileResult compile_reward(const Schema& schema, std::string_view source,
                              const CompileOptions& options) {
   auto start = std::chrono::steady_clock::now();
+  if (source.size() > kMaxSourceBytes) {
+    CompileResult r;
+    r.diagnostics = std::string(kSnippetName) + ": error: the snippet has " +
+                    std::to_string(source.size()) + " bytes (limit " +
+                    std::to_string(kMaxSourceBytes) + "); a reward function is much shorter\n";
+    return r;
+  }
   if (!options.use_cache || options.simulate_compiler_crash) {
     TestSwitches switches;
     switches.hooks.simulate_crash = options.simulate_compiler_crash;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "jit/compiler.h"
+#include "jit/subprocess.h"
 
 namespace curricullm::jit {
 
@@ -21,6 +22,7 @@ class OrcHost {
  public:
   OrcHost() {
     initialize_llvm();
+    std::lock_guard<std::mutex> no_fork(fork_mutex());
     // The vector math variants (_ZGVeN16v_expf, ...) live in libmvec, which a C++ program does
     // not load by itself.
     libmvec_ = dlopen("libmvec.so.1", RTLD_NOW | RTLD_GLOBAL);
@@ -39,6 +41,7 @@ class OrcHost {
 
   LinkedKernel link(std::string_view object) {
     std::lock_guard<std::mutex> lock(link_mutex_);
+    std::lock_guard<std::mutex> no_fork(fork_mutex());
     {
       std::lock_guard<std::mutex> errors_lock(errors_mutex_);
       errors_.clear();
@@ -71,6 +74,7 @@ class OrcHost {
       auto* h = static_cast<const Handle*>(p);
       {
         std::lock_guard<std::mutex> lock(h->host->link_mutex_);
+        std::lock_guard<std::mutex> no_fork(fork_mutex());
         h->host->remove(*h->jd);
       }
       delete h;

@@ -39,7 +39,11 @@ class Reporter {
     unsigned offset = sm.getFileOffset(loc);
     return offset >= range_.begin && offset < range_.end;
   }
+  // One report per message and line: a rejected construct is named once, not at every use.
   void error(clang::SourceLocation loc, const std::string& message) const {
+    const clang::SourceManager& sm = ci_.getSourceManager();
+    unsigned line = loc.isValid() ? sm.getExpansionLineNumber(loc) : 0;
+    if (!reported_.insert({message, line}).second) return;
     ci_.getDiagnostics().Report(loc, id_) << message;
   }
   clang::SourceLocation snippet_start() const {
@@ -56,6 +60,7 @@ class Reporter {
   clang::CompilerInstance& ci_;
   SnippetRange range_;
   unsigned id_ = 0;
+  mutable std::set<std::pair<std::string, unsigned>> reported_;
 };
 
 // Preprocessor layer: macros could rewrite the trusted wrapper that follows the snippet, and
@@ -123,7 +128,8 @@ struct LoopVariable {
 };
 
 struct UserFunction {
-  const clang::FunctionDecl* decl;
+  const clang::FunctionDecl* decl = nullptr;
+  int64_t local_bytes = 0;
   std::vector<std::pair<const clang::FunctionDecl*, clang::SourceLocation>> calls;
 };
 
@@ -167,21 +173,12 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
   bool TraverseFunctionDecl(clang::FunctionDecl* f) {
     if (f->isInvalidDecl()) return true;
     const clang::FunctionDecl* outer = current_function_;
-    int64_t outer_bytes = local_bytes_;
     if (f->doesThisDeclarationHaveABody()) {
       current_function_ = f->getCanonicalDecl();
       functions_[current_function_].decl = f;
-      local_bytes_ = 0;
     }
     bool result = Base::TraverseFunctionDecl(f);
-    if (f->doesThisDeclarationHaveABody() && local_bytes_ > kMaxLocalBytes) {
-      reporter_.error(f->getLocation(), "the local variables of '" + f->getNameAsString() +
-                                            "' need " + std::to_string(local_bytes_) +
-                                            " bytes of stack (limit " +
-                                            std::to_string(kMaxLocalBytes) + ")");
-    }
     current_function_ = outer;
-    local_bytes_ = outer_bytes;
     return result;
   }
 
@@ -211,7 +208,10 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
       reporter_.error(v->getLocation(), "variable-length arrays are not allowed");
       return true;
     }
-    if (!check_value_type(v->getLocation(), t)) return true;
+    if (!check_value_type(v->getLocation(), t)) {
+      rejected_variables_.insert(v);
+      return true;
+    }
     if (t->isReferenceType()) {
       if (!(llvm::isa<clang::ParmVarDecl>(v) && is_const_state_ref(t)))
         reporter_.error(v->getLocation(),
@@ -235,8 +235,9 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
                         "float w = 0.2f;')");
       return true;
     }
-    if (v->hasLocalStorage() && !t->isDependentType() && !t->isIncompleteType())
-      local_bytes_ += ctx_.getTypeSizeInChars(t).getQuantity();
+    if (v->hasLocalStorage() && current_function_ && !t->isDependentType() &&
+        !t->isIncompleteType())
+      functions_[current_function_].local_bytes += ctx_.getTypeSizeInChars(t).getQuantity();
     return true;
   }
 
@@ -298,6 +299,15 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
         mark_reported(c);
         return true;
       }
+      // A cast to a reference reinterprets memory (reinterpret_cast<double&>(f) = 1 writes
+      // past f); reinterpret_cast and const_cast have no use in reward code at all.
+      if (llvm::isa<clang::CXXReinterpretCastExpr>(c) || llvm::isa<clang::CXXConstCastExpr>(c) ||
+          c->getTypeAsWritten()->isReferenceType()) {
+        reporter_.error(c->getBeginLoc(),
+                        "reinterpret_cast, const_cast and casts to references are not allowed");
+        mark_reported(c);
+        return true;
+      }
     } else if (auto* u = llvm::dyn_cast<clang::UnaryOperator>(e)) {
       if (u->getOpcode() == clang::UO_AddrOf) {
         reporter_.error(u->getOperatorLoc(), "taking an address ('&') is not allowed");
@@ -312,7 +322,8 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
     } else if (auto* call = llvm::dyn_cast<clang::CallExpr>(e)) {
       check_call(call);
     }
-    if (is_pointerish(e->getType()) && !allowed_decays_.count(e) && !reported_.count(e)) {
+    if (is_pointerish(e->getType()) && !allowed_decays_.count(e) && !reported_.count(e) &&
+        !uses_rejected_variable(e)) {
       reporter_.error(e->getBeginLoc(), "pointers are not allowed");
       mark_reported(e);  // once per pointer expression, not again for its parts
     }
@@ -328,9 +339,16 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
       findings_.reward_function_reported = true;
     }
     report_recursion();
+    report_stack_use();
   }
 
  private:
+  // A use of a variable whose declaration was already rejected (e.g. a pointer variable).
+  bool uses_rejected_variable(const clang::Expr* e) const {
+    auto* ref = llvm::dyn_cast<clang::DeclRefExpr>(e->IgnoreParenImpCasts());
+    return ref && rejected_variables_.count(ref->getDecl());
+  }
+
   void mark_reported(const clang::Stmt* s) {
     if (!s || !reported_.insert(s).second) return;
     for (const clang::Stmt* child : s->children()) mark_reported(child);
@@ -571,6 +589,22 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
     }
   }
 
+  // Without recursion no call chain needs more stack than all locals of the snippet together;
+  // bounding that total bounds the stack a kernel can use on any thread.
+  void report_stack_use() {
+    int64_t total = 0;
+    const UserFunction* largest = nullptr;
+    for (auto& [fn, info] : functions_) {
+      total += info.local_bytes;
+      if (info.decl && (!largest || info.local_bytes > largest->local_bytes)) largest = &info;
+    }
+    if (total > kMaxLocalBytes && largest)
+      reporter_.error(largest->decl->getLocation(),
+                      "the snippet's local variables need " + std::to_string(total) +
+                          " bytes of stack (limit " + std::to_string(kMaxLocalBytes) +
+                          "), most of them in '" + largest->decl->getNameAsString() + "'");
+  }
+
   bool reaches(const clang::FunctionDecl* from, const clang::FunctionDecl* to) const {
     std::set<const clang::FunctionDecl*> visited;
     std::vector<const clang::FunctionDecl*> stack = {from};
@@ -592,9 +626,9 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
   SandboxFindings& findings_;
   std::vector<LoopVariable> loops_;
   std::set<const clang::Stmt*> allowed_decays_, reported_;
+  std::set<const clang::Decl*> rejected_variables_;
   std::map<const clang::FunctionDecl*, UserFunction> functions_;
   const clang::FunctionDecl* current_function_ = nullptr;
-  int64_t local_bytes_ = 0;
   bool has_reward_function_ = false;
 };
 

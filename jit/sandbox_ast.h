@@ -10,9 +10,11 @@
 // throw/try, lambdas, templates or user-defined types, calls only to the API header's functions,
 // functions defined in the snippet and allow-listed __builtin_*, only harmless attributes, no
 // variadic functions, VLAs, vector or complex types; array indices must provably stay in
-// bounds (constants or loop variables combined with constants by + - * / %); at most 64 KiB of
-// locals per function; `float reward_curriculum(const State& s)` must be defined. The
-// preprocessor rejects #define, #undef and #pragma inside the snippet.
+// bounds (constants or loop variables combined with constants by + - * / %); no
+// reinterpret_cast, const_cast or casts to references; at most 64 KiB of locals in all functions
+// together (with no recursion, a bound on any call chain's stack); `float reward_curriculum(const
+// State& s)` must be defined. The preprocessor rejects #define, #undef and #pragma inside the
+// snippet.
 #pragma once
 
 #include <cstddef>

@@ -112,8 +112,12 @@ ChildOutcome run_in_child(const ChildBody& body, const ChildLimits& limits) {
   auto start = std::chrono::steady_clock::now();
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) throw std::runtime_error("pipe: " + std::string(strerror(errno)));
-  std::fflush(nullptr);  // nothing buffered may be written twice
-  pid_t pid = fork();
+  pid_t pid;
+  {
+    std::lock_guard<std::mutex> lock(fork_mutex());
+    std::fflush(nullptr);  // nothing buffered may be written twice
+    pid = fork();
+  }
   if (pid < 0) {
     close(fds[0]);
     close(fds[1]);
@@ -157,6 +161,11 @@ ChildOutcome run_in_child(const ChildBody& body, const ChildLimits& limits) {
   out.wall_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   return out;
+}
+
+std::mutex& fork_mutex() {
+  static std::mutex* m = new std::mutex();
+  return *m;
 }
 
 std::string signal_name(int signal) {

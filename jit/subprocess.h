@@ -11,6 +11,7 @@
 #pragma once
 
 #include <functional>
+#include <mutex>
 #include <string>
 
 namespace curricullm::jit {
@@ -35,6 +36,11 @@ using ChildBody =
     std::function<void(std::string& reply, const std::function<void(const std::string&)>& note)>;
 
 ChildOutcome run_in_child(const ChildBody& body, const ChildLimits& limits);
+
+// Held across every fork() of run_in_child. Code that takes LLVM-internal locks in the parent
+// (the ORC linker) holds it too, so no child is forked while such a lock is taken: a child must
+// never inherit a lock that its only thread will then wait for.
+std::mutex& fork_mutex();
 
 // "SIGSEGV", "SIGFPE", ... or "signal N".
 std::string signal_name(int signal);

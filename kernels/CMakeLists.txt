@@ -28,7 +28,10 @@ add_custom_command(OUTPUT ${generated} ${generated_table}
   DEPENDS curricullm_kernelgen ${builtin_sources} reward_api.h
   COMMENT "Generating built-in reward kernels")
 # Same floating-point rules as the JIT (no FMA contraction, no errno) so twins match bitwise.
-set_source_files_properties(${generated} PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=off;-fno-math-errno")
+# -fno-semantic-interposition: under -fPIC, GCC would otherwise not inline the (interposable)
+# reward_curriculum into the loop, and the kernel would be a scalar call per env.
+set_source_files_properties(${generated} PROPERTIES COMPILE_OPTIONS
+  "-O3;-ffp-contract=off;-fno-math-errno;-fno-semantic-interposition")
 
 add_library(curricullm_kernels STATIC builtin_kernels.cpp reward_kernel.cpp ${generated} ${generated_table})
 target_link_libraries(curricullm_kernels PUBLIC curricullm_kernel_codegen curricullm_core)

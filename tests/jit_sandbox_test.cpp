@@ -196,8 +196,25 @@ std::vector<Hostile> hostile_snippets() {
        reward("  int n = (int)s.is_alive + 1;\n  float a[n];\n  return 0;"),
        "reward.cpp:3:9: error: variable-length arrays are not allowed"},
       {"huge_stack", reward("  float big[20000] = {};\n  return big[0];"),
-       "reward.cpp:1:7: error: the local variables of 'reward_curriculum' need 80000 bytes of "
-       "stack (limit 65536)"},
+       "reward.cpp:1:7: error: the snippet's local variables need 80000 bytes of stack (limit "
+       "65536), most of them in 'reward_curriculum'"},
+      {"stack_over_a_call_chain",
+       "float a(float x) { float t[9000] = {}; return t[0] + x; }\n"
+       "float b(float x) { float t[9000] = {}; return t[0] + a(x); }\n" +
+           reward("  return b(s.is_alive);"),
+       "error: the snippet's local variables need 72008 bytes of stack (limit 65536), most of them "
+       "in 'a'"},
+      {"reinterpret_cast_to_reference",
+       reward("  float f = 0;\n  reinterpret_cast<double&>(f) = 1.0;\n  return f;"),
+       "reward.cpp:3:3: error: reinterpret_cast, const_cast and casts to references are not "
+       "allowed"},
+      {"c_style_cast_to_array_reference",
+       reward("  float f = 0;\n  ((float(&)[64])f)[63] = 1.0f;\n  return f;"),
+       "reward.cpp:3:4: error: reinterpret_cast, const_cast and casts to references are not "
+       "allowed"},
+      {"const_cast", reward("  const_cast<State&>(s).is_alive = 2;\n  return s.is_alive;"),
+       "reward.cpp:2:3: error: reinterpret_cast, const_cast and casts to references are not "
+       "allowed"},
       {"function_pointer", reward("  float (*f)(float) = expf;\n  return f(1);"),
        "reward.cpp:2:11: error: pointers are not allowed"},
       {"nullptr", reward("  auto p = nullptr;\n  return 0;"), "error: pointers are not allowed"},
@@ -234,6 +251,17 @@ TEST(JitSandbox, HostileSnippetsAreRejectedWithTheirDiagnostic) {
         << "expected: " << h.expected << "\ngot:\n"
         << r.diagnostics;
   }
+}
+
+TEST(JitSandbox, OverlongSourceIsRejectedBeforeCompiling) {
+  std::string src = reward("  return 0;") + std::string(300 * 1024, ' ');
+  int64_t before = compile_worker_launches();
+  CompileResult r = compile_reward(humanoid(), src, no_cache());
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.diagnostics.find("reward.cpp: error: the snippet has 307256 bytes (limit 262144)"),
+            std::string::npos)
+      << r.diagnostics;
+  EXPECT_EQ(compile_worker_launches(), before);
 }
 
 TEST(JitSandbox, IdiomaticRewardCodeIsAccepted) {

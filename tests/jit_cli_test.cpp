@@ -1,0 +1,133 @@
+// `curricullm kernel check|bench` and `curricullm bench kernel`: exit codes, messages with the
+// user's file name and line:column, and the --json contract.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace {
+
+struct CommandResult {
+  int code;
+  std::string out;  // stdout and stderr
+};
+
+class KernelCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    char path[] = "/tmp/curricullm_jit_cli_XXXXXX";
+    ASSERT_NE(mkdtemp(path), nullptr);
+    dir_ = path;
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  std::string write(const std::string& name, const std::string& text) {
+    std::string path = dir_ + "/" + name;
+    std::ofstream(path) << text;
+    return path;
+  }
+  CommandResult run(const std::string& args) {
+    std::string cmd = "CURRICULLM_CACHE=" + dir_ + "/cache " + CURRICULLM_BINARY_DIR +
+                      "/apps/curricullm " + args + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    std::string out;
+    std::array<char, 4096> buf;
+    while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+    int status = pclose(p);
+    return {WEXITSTATUS(status), out};
+  }
+  static std::string last_line(const std::string& s) {
+    size_t end = s.find_last_not_of('\n');
+    size_t start = s.rfind('\n', end);
+    start = start == std::string::npos ? 0 : start + 1;
+    return s.substr(start, end - start + 1);
+  }
+  std::string dir_;
+};
+
+TEST_F(KernelCli, CheckPrintsOkForAGoodSnippet) {
+  std::string file = write("good.cpp",
+                           "float reward_curriculum(const State& s) {\n"
+                           "  return -fabsf(s.command[0] - s.base_lin_vel[0]) + s.is_alive;\n"
+                           "}\n");
+  CommandResult r = run("kernel check --env humanoid-velocity " + file);
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out, "ok\n");
+}
+
+TEST_F(KernelCli, CheckReportsDiagnosticsAtTheUsersFileLineAndColumn) {
+  std::string file = write("bad.cpp",
+                           "float reward_curriculum(const State& s) {\n"
+                           "  float r = 0;\n"
+                           "  while (r < 1) r += 0.1f;\n"
+                           "  return r;\n"
+                           "}\n");
+  CommandResult r = run("kernel check --env humanoid-velocity " + file);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.out, file +
+                       ":3:3: error: while loops are not allowed; use 'for (int i = <literal>; i < "
+                       "<literal <= 64>; ++i)'\n");
+}
+
+TEST_F(KernelCli, CheckUsageErrorsExitTwo) {
+  std::string file = write("good.cpp", "float reward_curriculum(const State& s) { return 1; }\n");
+  CommandResult env = run("kernel check --env nope " + file);
+  EXPECT_EQ(env.code, 2);
+  EXPECT_NE(env.out.find("unknown env 'nope' (known: ant, humanoid-velocity"), std::string::npos)
+      << env.out;
+  CommandResult missing = run("kernel check --env ant " + dir_ + "/missing.cpp");
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.out.find("cannot read " + dir_ + "/missing.cpp"), std::string::npos)
+      << missing.out;
+  CommandResult no_file = run("kernel check --env ant");
+  EXPECT_EQ(no_file.code, 2);
+}
+
+TEST_F(KernelCli, BenchJsonHasEveryKey) {
+  std::string file = write("basic.cpp",
+                           "float reward_curriculum(const State& s) {\n"
+                           "  return -0.05f * sum_abs(s.torques) + s.is_alive;\n"
+                           "}\n");
+  CommandResult r = run("kernel bench --env humanoid-velocity " + file +
+                        " --num-envs 512 --min-seconds 0.02 --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::string line = last_line(r.out);
+  for (const char* k :
+       {"{\"env\": \"humanoid-velocity\"", "\"num_envs\": 512", "\"jit_envs_per_s\"",
+        "\"aot_envs_per_s\"", "\"ratio_jit_vs_aot\"", "\"compile_ms_cold\"", "\"compile_ms_warm\"",
+        "\"max_abs_diff_jit_vs_aot\": 0,"})
+    EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
+}
+
+TEST_F(KernelCli, BenchOfABadSnippetFailsWithItsDiagnostics) {
+  std::string file =
+      write("bad.cpp", "float reward_curriculum(const State& s) { return s.nope; }\n");
+  CommandResult r = run("kernel bench --env humanoid-velocity " + file + " --num-envs 64");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("no member named 'nope' in 'State'"), std::string::npos) << r.out;
+}
+
+TEST_F(KernelCli, BenchKernelComparesJitAotAndPyTorch) {
+  CommandResult r = run("bench kernel --num-envs 256,1024 --min-seconds 0.02 --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  std::string line = last_line(r.out);
+  for (const char* k :
+       {"\"reward\": \"humanoid_basic_locomotion\"", "{\"num_envs\": 256", "{\"num_envs\": 1024",
+        "\"ratio_jit_vs_aot\"", "\"torch_envs_per_s\"", "\"ratio_jit_vs_torch\"",
+        "\"torch_soa_envs_per_s\"", "\"compile_ms_warm\"", "\"torch_threads\": 1"})
+    EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
+  EXPECT_EQ(line.find("torch_error"), std::string::npos) << line;
+  // The three implementations compute the same reward.
+  EXPECT_NE(line.find("\"max_abs_diff_jit_vs_aot\": 0,"), std::string::npos) << line;
+  size_t d = line.find("\"max_abs_diff_jit_vs_torch\": ");
+  ASSERT_NE(d, std::string::npos);
+  EXPECT_LT(std::stod(line.substr(d + 29)), 1e-5) << line;
+}
+
+}  // namespace
