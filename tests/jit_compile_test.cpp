@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/batch_env.h"
 #include "core/columns.h"
 #include "core/rng.h"
 #include "jit/compile.h"
@@ -219,6 +220,35 @@ TEST(JitCompile, KernelWritesOnlyItsBlock) {
   std::vector<float> out(100, -1.0f);
   r.kernel.fn()(cols.column_pointers(), 10, 77, out.data());
   for (int i = 0; i < 100; ++i) EXPECT_EQ(out[i], i >= 10 && i < 77 ? 7.0f : -1.0f) << i;
+}
+
+// A JIT kernel is a RewardKernelFn like the built-ins: in the fused block step of a batch it
+// gives the rewards of its AOT twin (scalar math: bitwise), over several steps and auto-resets.
+TEST(JitCompile, JitKernelPlugsIntoTheFusedBatchStep) {
+  const BuiltinKernel* ant = find_builtin_kernel("ant_human");
+  ASSERT_NE(ant, nullptr);
+  jit::TestSwitches scalar_math;
+  scalar_math.use_libmvec = false;
+  CompileResult jit = jit::compile_reward_for_test(find_env_spec("ant").schema, ant->source,
+                                                   no_cache(), scalar_math);
+  ASSERT_TRUE(jit.ok) << jit.diagnostics;
+  ThreadPool pool(2);
+  constexpr int kEnvs = 40;
+  BatchEnv with_jit(make_env("ant", kEnvs), pool, BatchConfig{7, 16});
+  BatchEnv with_aot(make_env("ant", kEnvs), pool, BatchConfig{7, 16});
+  with_jit.set_reward(jit.kernel.fn());
+  with_aot.set_reward(ant->fn);
+  with_jit.reset();
+  with_aot.reset();
+  Rng rng(3, 0);
+  std::vector<float> actions(kEnvs * with_jit.action_dim());
+  for (int step = 0; step < 20; ++step) {
+    for (float& a : actions) a = rng.uniform(-1.0f, 1.0f);
+    with_jit.step(actions);
+    with_aot.step(actions);
+    for (int i = 0; i < kEnvs; ++i)
+      ASSERT_EQ(ulp_distance(with_jit.reward()[i], with_aot.reward()[i]), 0) << step << " " << i;
+  }
 }
 
 TEST(JitDiagnostics, SyntaxErrorReportsTheUsersLineAndColumn) {
