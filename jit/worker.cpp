@@ -8,35 +8,19 @@
 #include <cstdint>
 #include <cstring>
 
+#include "jit/framing.h"
 #include "jit/subprocess.h"
 
 namespace curricullm::jit {
 
 namespace {
 
-void put(std::string& out, const std::string& s) {
-  uint64_t n = s.size();
-  out.append(reinterpret_cast<const char*>(&n), 8);
-  out += s;
-}
-
-bool get(const std::string& in, size_t& pos, std::string& s) {
-  if (pos + 8 > in.size()) return false;
-  uint64_t n = 0;
-  std::memcpy(&n, in.data() + pos, 8);
-  pos += 8;
-  if (pos + n > in.size()) return false;
-  s = in.substr(pos, n);
-  pos += n;
-  return true;
-}
-
 std::string serialize(const CompilerOutput& o) {
   std::string out(1, o.ok ? '1' : '0');
-  put(out, o.diagnostics);
-  put(out, o.object);
-  put(out, o.optimized_ir);
-  put(out, o.assembly);
+  put_string(out, o.diagnostics);
+  put_string(out, o.object);
+  put_string(out, o.optimized_ir);
+  put_string(out, o.assembly);
   return out;
 }
 
@@ -44,8 +28,8 @@ bool deserialize(const std::string& in, CompilerOutput& o) {
   if (in.empty()) return false;
   o.ok = in[0] == '1';
   size_t pos = 1;
-  return get(in, pos, o.diagnostics) && get(in, pos, o.object) && get(in, pos, o.optimized_ir) &&
-         get(in, pos, o.assembly);
+  return get_string(in, pos, o.diagnostics) && get_string(in, pos, o.object) &&
+         get_string(in, pos, o.optimized_ir) && get_string(in, pos, o.assembly);
 }
 
 const std::function<void(const std::string&)>* g_note = nullptr;  // child only
