@@ -77,6 +77,7 @@ void add_bench_command(CLI::App& app) {
   bench->require_subcommand(1);
   add_bench_env(*bench);
   add_bench_learner(*bench);
+  add_bench_kernel_command(*bench);
 }
 
 }  // namespace curricullm

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   add_bench_command(app);
   add_prompt_command(app);
   add_train_command(app);
+  add_kernel_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

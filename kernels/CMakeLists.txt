@@ -11,6 +11,7 @@ set(CURRICULLM_BUILTIN_REWARDS
   pendulum_gym:pendulum:${CMAKE_CURRENT_SOURCE_DIR}/builtin/pendulum_gym.cpp
   point_reach_sparse:point-reach:${CMAKE_CURRENT_SOURCE_DIR}/builtin/point_reach_sparse.cpp
   point_reach_dense:point-reach:${CMAKE_CURRENT_SOURCE_DIR}/builtin/point_reach_dense.cpp
+  humanoid_basic_locomotion:humanoid-velocity:${CMAKE_CURRENT_SOURCE_DIR}/builtin/humanoid_basic_locomotion.cpp
 )
 
 # Text generation from schemas (no robots dependency): used by the JIT and by the generator.
@@ -37,7 +38,10 @@ add_custom_command(OUTPUT ${generated} ${generated_table}
   DEPENDS curricullm_kernelgen ${builtin_sources} reward_api.h
   COMMENT "Generating built-in reward kernels")
 # Same floating-point rules as the JIT (no FMA contraction, no errno) so twins match bitwise.
-set_source_files_properties(${generated} PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=off;-fno-math-errno")
+# -fno-semantic-interposition: under -fPIC, GCC would otherwise not inline the (interposable)
+# reward_curriculum into the loop, and the kernel would be a scalar call per env.
+set_source_files_properties(${generated} PROPERTIES COMPILE_OPTIONS
+  "-O3;-ffp-contract=off;-fno-math-errno;-fno-semantic-interposition")
 
 add_library(curricullm_kernels STATIC builtin_kernels.cpp reward_kernel.cpp ${generated} ${generated_table})
 target_link_libraries(curricullm_kernels PUBLIC curricullm_kernel_codegen curricullm_core)
