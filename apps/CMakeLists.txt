@@ -1,2 +1,2 @@
-add_executable(curricullm main.cpp cmd_envs.cpp cmd_bench.cpp cmd_prompt.cpp cmd_train.cpp cmd_kernel.cpp)
+add_executable(curricullm main.cpp cmd_envs.cpp cmd_bench.cpp cmd_prompt.cpp cmd_train.cpp cmd_kernel.cpp reward_file.cpp)
 target_link_libraries(curricullm PRIVATE curricullm_curriculum curricullm_bench CLI11::CLI11)

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/reward_file.h"
 #include "bench/kernel_bench.h"
 #include "core/io.h"
 #include "jit/compile.h"
@@ -16,31 +17,6 @@
 namespace curricullm {
 
 namespace {
-
-std::string read_snippet(const std::string& path) {
-  try {
-    return read_file(path);
-  } catch (const std::exception& e) {
-    throw UsageError(e.what());
-  }
-}
-
-// Diagnostics name the snippet "reward.cpp" (what the LLM sees); on the command line they name
-// the user's file instead, clang style.
-std::string with_file_name(const std::string& diagnostics, const std::string& path) {
-  const std::string name = "reward.cpp:";
-  std::string out;
-  size_t start = 0;
-  while (start < diagnostics.size()) {
-    size_t end = diagnostics.find('\n', start);
-    if (end == std::string::npos) end = diagnostics.size();
-    std::string line = diagnostics.substr(start, end - start);
-    if (line.rfind(name, 0) == 0) line = path + ":" + line.substr(name.size());
-    out += line + "\n";
-    start = end + 1;
-  }
-  return out;
-}
 
 void add_check(CLI::App& kernel) {
   CLI::App* cmd = kernel.add_subcommand("check", "Compile a reward snippet in the JIT sandbox");
@@ -52,7 +28,7 @@ void add_check(CLI::App& kernel) {
   cmd->add_flag("--no-cache", *no_cache, "Compile even if the JIT cache has the result");
   cmd->callback([env, file, no_cache] {
     const Schema& schema = find_env_spec(*env).schema;
-    std::string source = read_snippet(*file);
+    std::string source = read_reward_file(*file);
     CompileOptions options;
     options.use_cache = !*no_cache;
     CompileResult r = compile_reward(schema, source, options);
@@ -81,7 +57,7 @@ void add_bench(CLI::App& kernel) {
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, file, num_envs, json] {
     find_env_spec(config->env);  // unknown env: usage error before any work
-    config->source = read_snippet(*file);
+    config->source = read_reward_file(*file);
     config->source_name = *file;
     config->num_envs = {*num_envs};
     KernelBenchResult r = run_kernel_bench(*config);

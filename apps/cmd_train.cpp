@@ -1,10 +1,13 @@
 // `curricullm train`: one task code, no LLM. Flags in, learners/train_run.h does the work.
+// --reward FILE.cpp compiles the snippet with the sandboxed JIT (diagnostics name FILE, exit 1);
+// --human uses the env's built-in reward. The snippet is copied to OUT/reward.cpp.
 #include <unistd.h>
 
 #include <cstdio>
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/reward_file.h"
 #include "core/io.h"
 #include "core/json_line.h"
 #include "kernels/reward_kernel.h"
@@ -16,7 +19,7 @@ namespace curricullm {
 namespace {
 
 struct TrainFlags {
-  std::string env, goal_file, algo = "ppo", init, out, preset = "sb3";
+  std::string env, reward_file, goal_file, algo = "ppo", init, out, preset = "sb3";
   bool human = false, her = false, json = false;
   int64_t steps = 0;
   int num_envs = 0, threads = 0;
@@ -25,15 +28,26 @@ struct TrainFlags {
 
 void run_train(const TrainFlags& f) {
   const EnvSpec& spec = find_env_spec(f.env);  // unknown env: usage error
-  if (!f.human)
-    throw UsageError(
-        "train: choose the reward with --human (the env's built-in reward); --reward FILE.cpp "
-        "needs the reward JIT");
-  if (spec.human_reward.empty())
+  if (f.human == !f.reward_file.empty())
+    throw UsageError("train: give exactly one of --reward FILE.cpp and --human");
+  if (f.human && spec.human_reward.empty())
     throw UsageError("train: env '" + f.env + "' has no built-in reward for --human");
   TrainOptions o;
   o.env = f.env;
-  o.reward = builtin_reward_kernel(spec.human_reward);
+  std::string source;
+  if (f.human) {
+    o.reward = builtin_reward_kernel(spec.human_reward);
+  } else {
+    // The snippet goes through the same sandboxed JIT (and probe) as LLM-written rewards.
+    source = read_reward_file(f.reward_file);
+    CompileResult compiled = compile_reward(spec.schema, source);
+    if (!compiled.ok) {
+      std::fprintf(stderr, "%s", with_file_name(compiled.diagnostics, f.reward_file).c_str());
+      command_exit_code() = 1;
+      return;
+    }
+    o.reward = compiled.kernel;
+  }
   if (!f.goal_file.empty()) {
     std::string text;
     try {
@@ -61,6 +75,7 @@ void run_train(const TrainFlags& f) {
   o.out_dir = f.out;
   o.progress = isatty(fileno(stderr));
   TrainSummary s = run_training(o);
+  if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
   const GroupMetrics& m = s.last;
   std::printf(
       "trained %s on %s: %lld env steps in %.2f s (%.0f steps/s); last report: return "
@@ -96,6 +111,8 @@ void add_train_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("train", "Train one policy on one task code (no LLM)");
   auto f = std::make_shared<TrainFlags>();
   cmd->add_option("--env", f->env, "Env name")->required();
+  cmd->add_option("--reward", f->reward_file,
+                  "Reward snippet (reward_curriculum), compiled by the JIT");
   cmd->add_flag("--human", f->human, "Use the env's built-in (human-designed) reward");
   cmd->add_option("--goal", f->goal_file, "Goal/command ranges file (name: [lo, hi] lines)");
   cmd->add_option("--algo", f->algo, "ppo or sac")->check(CLI::IsMember({"ppo", "sac"}));

@@ -97,7 +97,12 @@ TEST(TrainCli, UsageAndInputErrors) {
   std::string out = fresh_dir("errors");
   CommandResult no_reward = run("train --env pendulum --steps 10 --out " + out);
   EXPECT_EQ(no_reward.code, 2);
-  EXPECT_NE(no_reward.out.find("--human"), std::string::npos) << no_reward.out;
+  EXPECT_NE(no_reward.out.find("train: give exactly one of --reward FILE.cpp and --human"),
+            std::string::npos)
+      << no_reward.out;
+  CommandResult both = run("train --env pendulum --human --reward x.cpp --steps 10 --out " + out);
+  EXPECT_EQ(both.code, 2);
+  EXPECT_NE(both.out.find("give exactly one of"), std::string::npos) << both.out;
   CommandResult her = run("train --env pendulum --human --algo sac --her --steps 10 --out " + out);
   EXPECT_EQ(her.code, 2);
   EXPECT_NE(her.out.find("--her needs a goal-conditioned env; 'pendulum' is not"),
@@ -131,6 +136,46 @@ TEST(TrainCli, UsageAndInputErrors) {
   EXPECT_EQ(junk.code, 1);
   EXPECT_NE(junk.out.find(out + "/junk.ckpt: not a CurricuLLM checkpoint"), std::string::npos)
       << junk.out;
+}
+
+// The field of a flat JSON line after "key": (up to the next comma or brace).
+std::string json_field(const std::string& line, const std::string& key) {
+  size_t at = line.find("\"" + key + "\": ");
+  if (at == std::string::npos) return "<missing " + key + ">";
+  at += key.size() + 4;
+  return line.substr(at, line.find_first_of(",}", at) - at);
+}
+
+// --reward goes through the JIT; the built-in pendulum reward's source compiled there is the
+// bitwise twin of the AOT kernel (no libmvec calls), so training is identical to --human.
+TEST(TrainCli, RewardFileIsJitCompiledAndMatchesTheBuiltinTwin) {
+  std::string source = std::string(CURRICULLM_SOURCE_DIR) + "/kernels/builtin/pendulum_gym.cpp";
+  std::string out_jit = fresh_dir("jit_reward"), out_aot = fresh_dir("aot_reward");
+  std::string common = " --env pendulum --algo sac --preset pendulum --steps 1500 --seed 3 --json";
+  CommandResult jit = run("train --reward " + source + common + " --out " + out_jit);
+  CommandResult aot = run("train --human" + common + " --out " + out_aot);
+  ASSERT_EQ(jit.code, 0) << jit.out;
+  ASSERT_EQ(aot.code, 0) << aot.out;
+  for (const char* key : {"env_steps", "mean_return", "episode_length"})
+    EXPECT_EQ(json_field(last_line(jit.out), key), json_field(last_line(aot.out), key)) << key;
+  EXPECT_EQ(slurp(out_jit + "/reward.cpp"), slurp(source));
+}
+
+TEST(TrainCli, RewardFileErrorsNameTheFile) {
+  std::string out = fresh_dir("bad_reward");
+  std::filesystem::create_directories(out);
+  std::ofstream(out + "/bad.cpp") << "float reward_curriculum(const State& s) {\n"
+                                     "  return s.no_such_variable;\n}\n";
+  CommandResult bad =
+      run("train --env pendulum --reward " + out + "/bad.cpp --steps 10 --out " + out);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find(out + "/bad.cpp:2:12: error: no member named 'no_such_variable'"),
+            std::string::npos)
+      << bad.out;
+  CommandResult missing =
+      run("train --env pendulum --reward /nonexistent/r.cpp --steps 10 --out " + out);
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.out.find("cannot read /nonexistent/r.cpp"), std::string::npos) << missing.out;
 }
 
 TEST(BenchLearnerCli, JsonHasTheIssueKeys) {
