@@ -61,8 +61,10 @@ double batch_env_steps_per_s(BatchEnv& batch, const ActionRing& actions, int ste
   return static_cast<double>(batch.num_envs()) * steps / elapsed(start);
 }
 
-// The raw baseline: the env's own step (physics only) on each world in a plain loop: no
-// blocks, no features, no reward kernel, no bookkeeping, no auto-reset.
+// The raw baseline: the same worlds in a plain sequential loop with no batch layer: the env's
+// own step, and its own termination test and reset so that the physics workload stays the same
+// as the batch's (fallen robots are reset in both). No blocks, no SoA columns, no reward kernel,
+// no observations, no episode statistics.
 double raw_env_steps_per_s(const EnvBenchConfig& c, const ActionRing& actions) {
   std::unique_ptr<EnvInstances> envs = make_env(c.env, c.num_envs, {c.robot_urdf});
   const EnvSpec& spec = envs->spec();
@@ -70,9 +72,15 @@ double raw_env_steps_per_s(const EnvBenchConfig& c, const ActionRing& actions) {
   std::vector<Rng> rngs;
   for (int i = 0; i < c.num_envs; ++i) rngs.emplace_back(c.seed, static_cast<uint64_t>(i));
   for (int i = 0; i < c.num_envs; ++i) envs->reset(i, rngs[i], goals);
+  std::vector<int> lengths(c.num_envs, 0);
   auto step_all = [&](const std::vector<float>& a) {
-    for (int i = 0; i < c.num_envs; ++i)
+    for (int i = 0; i < c.num_envs; ++i) {
       envs->step(i, a.data() + static_cast<size_t>(i) * spec.action_dim, rngs[i], goals);
+      if (envs->status(i).cause != kCauseRunning || ++lengths[i] >= spec.max_episode_steps) {
+        envs->reset(i, rngs[i], goals);
+        lengths[i] = 0;
+      }
+    }
   };
   step_all(actions.at(0));
   auto start = clock_type::now();

@@ -1,7 +1,8 @@
 // Env-stepping measurements behind `curricullm bench env` and the Google Benchmark suite.
 //
 // In one run: (1) the raw baseline, the same N physics worlds stepped in a plain sequential loop
-// with no batch layer; (2) BatchEnv (with the env's human reward kernel) on 1 thread; (3) BatchEnv
+// with no batch layer (env step, plus the env's own termination test and reset so the physics
+// workload matches); (2) BatchEnv (with the env's human reward kernel) on 1 thread; (3) BatchEnv
 // on T threads; optionally (4) an equivalent MuJoCo model (RK4 and Euler) on the same pool.
 // All use the same random actions (a fixed ring of seeded action buffers).
 #pragma once
