@@ -12,6 +12,7 @@ if(MUJOCO_LIBRARY AND MUJOCO_INCLUDE_DIR)
   target_link_libraries(curricullm_bench PRIVATE ${MUJOCO_LIBRARY})
   target_include_directories(curricullm_bench PRIVATE ${MUJOCO_INCLUDE_DIR})
   target_compile_definitions(curricullm_bench PRIVATE CURRICULLM_HAVE_MUJOCO)
+  target_sources(curricullm_bench PRIVATE mujoco_runner.cpp)
 endif()
 
 add_executable(bench_env bench_env.cpp)

@@ -12,7 +12,7 @@
 #include "core/thread_pool.h"
 
 #ifdef CURRICULLM_HAVE_MUJOCO
-#include <mujoco/mujoco.h>
+#include "bench/mujoco_runner.h"
 #endif
 
 namespace curricullm {
@@ -95,51 +95,23 @@ const std::string& mujoco_ant_mjcf() {
 
 MujocoBenchResult run_mujoco_ant(int num_envs, int steps, int threads, int block_size,
                                  const std::string& integrator, uint64_t seed) {
-  MujocoBenchResult result;
 #ifndef CURRICULLM_HAVE_MUJOCO
+  MujocoBenchResult result;
   result.error = "built without MuJoCo (install libmujoco-dev and reconfigure)";
   return result;
 #else
-  std::string path = (std::filesystem::temp_directory_path() /
-                      ("curricullm_ant_" + std::to_string(::getpid()) + ".xml"))
-                         .string();
-  write_file_atomic(path, mujoco_ant_mjcf());
-  char error[1000] = "";
-  mjModel* model = mj_loadXML(path.c_str(), nullptr, error, sizeof error);
-  std::filesystem::remove(path);
-  if (!model) {
-    result.error = std::string("MuJoCo could not load the Ant MJCF: ") + error;
-    return result;
-  }
-  model->opt.integrator = integrator == "Euler" ? mjINT_EULER : mjINT_RK4;
-  std::vector<mjData*> data(num_envs);
-  for (int i = 0; i < num_envs; ++i) data[i] = mj_makeData(model);
-  std::vector<Rng> rngs;
-  for (int i = 0; i < num_envs; ++i) rngs.emplace_back(seed, static_cast<uint64_t>(i));
-  ThreadPool pool(threads);
-  // Step-major like BatchEnv: one parallel pass over all worlds per env step.
-  auto run = [&](int n_steps) {
-    for (int s = 0; s < n_steps; ++s) {
-      pool.parallel_for(num_envs, block_size, [&](int64_t begin, int64_t end) {
-        for (int64_t i = begin; i < end; ++i) {
-          mjData* d = data[i];
-          for (int a = 0; a < model->nu; ++a) d->ctrl[a] = rngs[i].uniform(-1, 1);
-          for (int k = 0; k < 5; ++k) mj_step(model, d);
-          // Gymnasium's healthy test: reset an ant that left the healthy z range.
-          if (d->qpos[2] < 0.2 || d->qpos[2] > 1.0) mj_resetData(model, d);
-        }
-      });
-    }
+  MujocoWorldLoop loop;
+  loop.label = "the Ant MJCF";
+  loop.mjcf = mujoco_ant_mjcf();
+  loop.substeps = 5;
+  loop.control = [](const mjModel* m, mjData* d, Rng& rng) {
+    for (int a = 0; a < m->nu; ++a) d->ctrl[a] = rng.uniform(-1, 1);
   };
-  run(2);  // warm-up
-  auto start = std::chrono::steady_clock::now();
-  run(steps);
-  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  for (mjData* d : data) mj_deleteData(d);
-  mj_deleteModel(model);
-  result.available = true;
-  result.physics_steps_per_s = static_cast<double>(num_envs) * steps * 5 / seconds;
-  return result;
+  loop.after = [](const mjModel* m, mjData* d, int) {
+    // Gymnasium's healthy test: reset an ant that left the healthy z range.
+    if (d->qpos[2] < 0.2 || d->qpos[2] > 1.0) mj_resetData(m, d);
+  };
+  return time_mujoco_worlds(loop, num_envs, steps, threads, block_size, integrator, seed);
 #endif
 }
 

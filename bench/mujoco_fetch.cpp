@@ -12,7 +12,7 @@
 #include "core/thread_pool.h"
 
 #ifdef CURRICULLM_HAVE_MUJOCO
-#include <mujoco/mujoco.h>
+#include "bench/mujoco_runner.h"
 #endif
 
 namespace curricullm {
@@ -57,63 +57,34 @@ const std::string& mujoco_fetch_push_mjcf() {
 
 MujocoBenchResult run_mujoco_fetch_push(int num_envs, int steps, int threads, int block_size,
                                         const std::string& integrator, uint64_t seed) {
-  MujocoBenchResult result;
 #ifndef CURRICULLM_HAVE_MUJOCO
+  MujocoBenchResult result;
   result.error = "built without MuJoCo (install libmujoco-dev and reconfigure)";
   return result;
 #else
-  std::string path = (std::filesystem::temp_directory_path() /
-                      ("curricullm_fetch_push_" + std::to_string(::getpid()) + ".xml"))
-                         .string();
-  write_file_atomic(path, mujoco_fetch_push_mjcf());
-  char error[1000] = "";
-  mjModel* model = mj_loadXML(path.c_str(), nullptr, error, sizeof error);
-  std::filesystem::remove(path);
-  if (!model) {
-    result.error = std::string("MuJoCo could not load the fetch-push MJCF: ") + error;
-    return result;
-  }
-  model->opt.integrator = integrator == "Euler" ? mjINT_EULER : mjINT_RK4;
-  const int gripper = mj_name2id(model, mjOBJ_BODY, "gripper");
-  std::vector<mjData*> data(num_envs);
-  for (int i = 0; i < num_envs; ++i) data[i] = mj_makeData(model), mj_forward(model, data[i]);
-  std::vector<Rng> rngs;
-  for (int i = 0; i < num_envs; ++i) rngs.emplace_back(seed, static_cast<uint64_t>(i));
-  std::vector<int> episode_step(num_envs, 0);
-  ThreadPool pool(threads);
-  // Step-major like BatchEnv: one parallel pass over all scenes per env step.
-  auto run = [&](int n_steps) {
-    for (int s = 0; s < n_steps; ++s) {
-      pool.parallel_for(num_envs, block_size, [&](int64_t begin, int64_t end) {
-        for (int64_t i = begin; i < end; ++i) {
-          mjData* d = data[i];
-          // Gymnasium's step: re-seat the mocap on the gripper, then move it by 0.05 * action.
-          for (int k = 0; k < 3; ++k) {
-            double grip = d->xpos[3 * gripper + k] - (k == 2 ? kGripToBoxCentre : 0.0);
-            double target = grip + 0.05 * rngs[i].uniform(-1, 1);
-            double lo = k == 2 ? kGrip[2] : kGrip[k] - kReachXY;
-            double hi = k == 2 ? kGrip[2] + kReachAbove : kGrip[k] + kReachXY;
-            d->mocap_pos[k] = std::clamp(target, lo, hi) + (k == 2 ? kGripToBoxCentre : 0.0);
-          }
-          for (int k = 0; k < kSubsteps; ++k) mj_step(model, d);
-          if (++episode_step[i] == kEpisodeSteps) {
-            episode_step[i] = 0;
-            mj_resetData(model, d);
-            mj_forward(model, d);
-          }
-        }
-      });
+  MujocoWorldLoop loop;
+  loop.label = "the fetch-push MJCF";
+  loop.mjcf = mujoco_fetch_push_mjcf();
+  loop.substeps = kSubsteps;
+  loop.init = [](const mjModel* m, mjData* d) { mj_forward(m, d); };
+  loop.control = [](const mjModel* m, mjData* d, Rng& rng) {
+    // Gymnasium's step: re-seat the mocap on the gripper, then move it by 0.05 * action.
+    const int gripper = mj_name2id(m, mjOBJ_BODY, "gripper");
+    for (int k = 0; k < 3; ++k) {
+      double grip = d->xpos[3 * gripper + k] - (k == 2 ? kGripToBoxCentre : 0.0);
+      double target = grip + 0.05 * rng.uniform(-1, 1);
+      double lo = k == 2 ? kGrip[2] : kGrip[k] - kReachXY;
+      double hi = k == 2 ? kGrip[2] + kReachAbove : kGrip[k] + kReachXY;
+      d->mocap_pos[k] = std::clamp(target, lo, hi) + (k == 2 ? kGripToBoxCentre : 0.0);
     }
   };
-  run(2);  // warm-up
-  auto start = std::chrono::steady_clock::now();
-  run(steps);
-  double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  for (mjData* d : data) mj_deleteData(d);
-  mj_deleteModel(model);
-  result.available = true;
-  result.physics_steps_per_s = static_cast<double>(num_envs) * steps * kSubsteps / seconds;
-  return result;
+  loop.after = [](const mjModel* m, mjData* d, int episode_step) {
+    if (episode_step == kEpisodeSteps) {
+      mj_resetData(m, d);
+      mj_forward(m, d);
+    }
+  };
+  return time_mujoco_worlds(loop, num_envs, steps, threads, block_size, integrator, seed);
 #endif
 }
 

@@ -171,6 +171,16 @@ void AntBody::step(const float* action) {
   }
 }
 
+bool AntState::finite() const {
+  auto ok = [](const btVector3& v) {
+    return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
+  };
+  if (!ok(position) || !ok(lin_vel_world) || !ok(ang_vel_world)) return false;
+  for (int j = 0; j < kAntJoints; ++j)
+    if (!std::isfinite(joint_pos[j]) || !std::isfinite(joint_vel[j])) return false;
+  return true;
+}
+
 AntState AntBody::read() const {
   AntState s;
   s.position = body_->getBasePos();

@@ -38,6 +38,8 @@ struct AntState {            // raw (unnormalised) state read back after a step
   btVector3 lin_vel_body, ang_vel_body;  // in the torso frame
   btVector3 projected_gravity;           // unit gravity in the torso frame
   std::array<float, kAntJoints> joint_pos, joint_vel, torque;
+  // Every position and velocity is finite (the physics has not blown up).
+  bool finite() const;
 };
 
 class AntBody {

@@ -95,21 +95,11 @@ EnvSpec make_ant_spec() {
   return s;
 }
 
-bool finite(const AntState& s) {
-  auto ok = [](const btVector3& v) {
-    return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
-  };
-  if (!ok(s.position) || !ok(s.lin_vel_world) || !ok(s.ang_vel_world)) return false;
-  for (int j = 0; j < kAntJoints; ++j)
-    if (!std::isfinite(s.joint_pos[j]) || !std::isfinite(s.joint_vel[j])) return false;
-  return true;
-}
-
 // Gymnasium's test (finite state, torso z in [0.2, 1.0]) plus: not upside down. With the torso
 // sphere's radius of 0.25 m an ant lying on its back keeps z >= 0.25, so Gymnasium's rule alone
 // never ends such an episode; for command tracking those steps are wasted.
 bool healthy(const AntState& s) {
-  return finite(s) && s.position.z() >= kAntHealthyZMin && s.position.z() <= kAntHealthyZMax &&
+  return s.finite() && s.position.z() >= kAntHealthyZMin && s.position.z() <= kAntHealthyZMax &&
          s.projected_gravity.z() < 0;
 }
 
@@ -187,7 +177,7 @@ void AntEnv::write_obs(int env, float* obs) {
   for (int i = 0; i < 3; ++i) obs[k++] = s.ang_vel_body[i];
   for (int j = 0; j < kAntJoints; ++j) obs[k++] = s.joint_vel[j];
   for (int i = 0; i < 3; ++i) obs[k++] = e.command[i];
-  if (!finite(s))  // never hand NaN to a policy; the env terminates this step anyway
+  if (!s.finite())  // never hand NaN to a policy; the env terminates this step anyway
     for (int i = 0; i < k; ++i) obs[i] = std::isfinite(obs[i]) ? obs[i] : 0.0f;
 }
 

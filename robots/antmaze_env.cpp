@@ -160,16 +160,6 @@ std::array<float, 2> noisy_centre(Rng& rng, const std::array<int, 2>& cell) {
   return c;
 }
 
-bool finite(const AntState& s) {
-  auto ok = [](const btVector3& v) {
-    return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z());
-  };
-  if (!ok(s.position) || !ok(s.lin_vel_world) || !ok(s.ang_vel_world)) return false;
-  for (int j = 0; j < kAntJoints; ++j)
-    if (!std::isfinite(s.joint_pos[j]) || !std::isfinite(s.joint_vel[j])) return false;
-  return true;
-}
-
 }  // namespace
 
 bool umaze_wall(int i, int j) {
@@ -307,7 +297,7 @@ void AntMazeEnv::write_obs(int env, float* obs) {
 EnvStatus AntMazeEnv::status(int env) {
   const Instance& e = *envs_[env];
   EnvStatus st;
-  if (!finite(e.state)) {
+  if (!e.state.finite()) {
     st.cause = kFirstEnvCause;
     return st;
   }

@@ -7,9 +7,9 @@
 #include "robots/fetch_env.h"
 #include "robots/humanoid_env.h"
 #include "robots/humanoid_spec.h"
-#include "robots/urdf.h"
 #include "robots/pendulum.h"
 #include "robots/point_reach.h"
+#include "robots/urdf.h"
 
 namespace curricullm {
 
