@@ -14,6 +14,9 @@ int main(int argc, char** argv) {
   add_prompt_command(app);
   add_train_command(app);
   add_kernel_command(app);
+  add_run_command(app);
+  add_eval_command(app);
+  add_report_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -90,6 +90,8 @@ std::string run_config_json(const RunConfig& c) {
   key_int(w, "steps_per_subtask", c.steps_per_subtask);
   key_int(w, "final_steps", c.final_steps);
   key_int(w, "eval_episodes", c.eval_episodes);
+  key_int(w, "eval_horizon", c.eval_horizon);
+  key_int(w, "final_episodes", c.final_episodes);
   key_int(w, "threads", c.threads);
   w.Key("seed");
   w.Uint64(c.seed);
@@ -120,6 +122,8 @@ RunConfig parse_run_config(const std::string& json, const std::string& where) {
   c.steps_per_subtask = json_get_int(d, "steps_per_subtask", where, c.steps_per_subtask);
   c.final_steps = json_get_int(d, "final_steps", where, c.final_steps);
   c.eval_episodes = static_cast<int>(json_get_int(d, "eval_episodes", where, c.eval_episodes));
+  c.eval_horizon = static_cast<int>(json_get_int(d, "eval_horizon", where, c.eval_horizon));
+  c.final_episodes = static_cast<int>(json_get_int(d, "final_episodes", where, c.final_episodes));
   c.threads = static_cast<int>(json_get_int(d, "threads", where, c.threads));
   if (auto it = d.FindMember("seed"); it != d.MemberEnd()) {
     if (!it->value.IsUint64())

@@ -44,10 +44,12 @@ struct RunConfig {
   int max_tasks = 5;
   int max_parse_tries = 5;
   int max_repair_rounds = 3;
-  int num_envs = 0;  // per candidate group
-  int64_t steps_per_subtask = 0;
-  int64_t final_steps = 0;
-  int eval_episodes = 0;
+  int num_envs = 0;  // envs per candidate group (K groups x num_envs envs in one batch)
+  int64_t steps_per_subtask = 0;  // env steps per candidate (all its envs), non-target subtasks
+  int64_t final_steps = 0;        // env steps per candidate of the last (target) subtask
+  int eval_episodes = 0;          // evaluation episodes per candidate (one per evaluation env)
+  int eval_horizon = 0;           // evaluation episodes are cut after this many steps
+  int final_episodes = 0;         // episodes of the final evaluation on the target task
   int threads = 0;
   uint64_t seed = 0;
   std::string created;  // UTC time the run was created, ISO 8601

@@ -1,0 +1,65 @@
+// `curricullm eval --env E --policy CKPT`: a saved policy on the target task (target ranges, the
+// env's built-in reward as the return), the same evaluation as a run's metrics.json.
+#include <cstdio>
+#include <memory>
+
+#include "apps/commands.h"
+#include "core/io.h"
+#include "core/json_line.h"
+#include "curriculum/run_eval.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+struct EvalFlags {
+  std::string env, policy;
+  int episodes = 64, horizon = 0, threads = 0;
+  uint64_t seed = 0;
+  bool json = false;
+};
+
+void run_eval(const EvalFlags& f) {
+  const EnvSpec& spec = find_env_spec(f.env);  // unknown env: usage error
+  if (!file_exists(f.policy))
+    throw UsageError("cannot read " + f.policy + ": No such file or directory");
+  Policy policy = load_policy(f.policy);
+  ThreadPool pool(f.threads);
+  FinalMetrics m = evaluate_final(spec, pool, policy, {f.episodes, f.horizon, f.seed}, f.policy);
+  std::printf("%s on %s (target task): %s\n", f.policy.c_str(), f.env.c_str(),
+              final_metrics_text(m).c_str());
+  if (!f.json) return;
+  JsonLine j;
+  j.add("env", f.env).add("policy", f.policy).add("episodes", m.episodes);
+  j.add("horizon", m.horizon);
+  j.add("mean_return", m.episode_return.mean).add("mean_return_std", m.episode_return.std);
+  j.add("episode_length", m.episode_length.mean).add("episode_length_std", m.episode_length.std);
+  if (m.has_success) j.add("success_rate", m.success_rate);
+  for (const auto& [cause, fraction] : m.terminations) j.add("termination_" + cause, fraction);
+  for (const auto& [name, v] : m.metrics) j.add(name, v.mean).add(name + "_std", v.std);
+  std::printf("%s\n", j.str().c_str());
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app) {
+  CLI::App* cmd =
+      app.add_subcommand("eval", "Evaluate a saved policy on the target task (deterministic)");
+  auto f = std::make_shared<EvalFlags>();
+  cmd->add_option("--env", f->env, "Env name")->required();
+  cmd->add_option("--policy", f->policy, "Learner checkpoint (policy.ckpt)")->required();
+  cmd->add_option("--episodes", f->episodes, "Episodes (one per env, default 64)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--horizon", f->horizon,
+                  "Cut episodes after this many steps (default: the "
+                  "env's limit)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--seed", f->seed, "Seed of the evaluation envs");
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--json", f->json, "One JSON object on the last line");
+  cmd->callback([f] { run_eval(*f); });
+}
+
+}  // namespace curricullm

@@ -1,0 +1,197 @@
+// `curricullm run`: the CurricuLLM loop (and its baselines) into a resumable run directory.
+// Flags in, curriculum/loop.h does the work. Progress: a live status line on a TTY (stderr),
+// plain log lines otherwise; the summary and the optional --json line go to stdout.
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <mutex>
+
+#include "apps/commands.h"
+#include "core/json_line.h"
+#include "curriculum/loop.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+struct RunFlags {
+  RunConfig config;
+  std::string out, resume;
+  bool json = false;
+  int threads = -1;
+};
+
+// Writes log lines and the live status line to stderr without mixing them up.
+class Console {
+ public:
+  explicit Console(bool tty) : tty_(tty) {}
+  void log(const std::string& line) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (status_shown_) std::fprintf(stderr, "\r\033[K");
+    std::fprintf(stderr, "[run] %s\n", line.c_str());
+    if (status_shown_) std::fprintf(stderr, "%s", status_.c_str());
+    std::fflush(stderr);
+  }
+  void status(const std::string& text) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    status_ = text.empty() ? "" : "[run] " + text;
+    std::fprintf(stderr, "\r\033[K%s", status_.c_str());
+    status_shown_ = !text.empty();
+    std::fflush(stderr);
+  }
+  bool tty() const { return tty_; }
+
+ private:
+  bool tty_;
+  bool status_shown_ = false;
+  std::string status_;
+  std::mutex mutex_;
+};
+
+std::string mean_std(const MeanStd& m) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.4g \xC2\xB1 %.3g", m.mean, m.std);
+  return buf;
+}
+
+void print_summary(const LoopResult& r, bool json) {
+  std::printf("run directory: %s\n", r.dir.c_str());
+  std::printf("method %s on %s, LLM: %s, seed %llu\n", r.config.method.c_str(),
+              r.config.env.c_str(), r.llm_label.c_str(),
+              static_cast<unsigned long long>(r.config.seed));
+  for (size_t n = 0; n < r.curriculum.size() && n < r.decisions.size(); ++n)
+    std::printf("  subtask %zu %s: chose candidate %d\n", n + 1, r.curriculum[n].name.c_str(),
+                r.decisions[n].agent);
+  const FinalMetrics& f = r.final;
+  std::printf("final metrics (target task, %d episodes):\n", f.episodes);
+  std::printf("  mean return     %s\n", mean_std(f.episode_return).c_str());
+  std::printf("  episode length  %s steps\n", mean_std(f.episode_length).c_str());
+  if (f.has_success) std::printf("  success rate    %.1f%%\n", 100 * f.success_rate);
+  for (const auto& [name, m] : f.metrics)
+    std::printf("  %-15s %s\n", name.c_str(), mean_std(m).c_str());
+  std::printf("wrote %s/metrics.json and %s/report.html\n", r.dir.c_str(), r.dir.c_str());
+  const LoopTiming& t = r.timing;
+  if (!r.already_complete)
+    std::printf(
+        "time: %.1f s (training %.1f s, LLM %.1f s, evaluation %.1f s, compile %.1f s); loop "
+        "overhead %.1f%% of the run without LLM calls\n",
+        t.total, t.train, t.llm, t.eval, t.compile, 100 * t.overhead_share());
+  if (!json) return;
+  JsonLine j;
+  j.add("run_dir", r.dir).add("env", r.config.env).add("method", r.config.method);
+  j.add("llm", r.llm_label).add("seed", static_cast<int64_t>(r.config.seed));
+  j.add("subtasks", static_cast<int64_t>(r.curriculum.size()));
+  std::string chosen = "[";
+  for (size_t n = 0; n < r.decisions.size(); ++n)
+    chosen += (n ? "," : "") + std::to_string(r.decisions[n].agent);
+  j.add_raw("chosen", chosen + "]");
+  j.add("episodes", f.episodes);
+  j.add("mean_return", f.episode_return.mean).add("mean_return_std", f.episode_return.std);
+  j.add("episode_length", f.episode_length.mean).add("episode_length_std", f.episode_length.std);
+  if (f.has_success) j.add("success_rate", f.success_rate);
+  for (const auto& [name, m] : f.metrics) j.add(name, m.mean).add(name + "_std", m.std);
+  j.add("resumed", r.resumed);
+  j.add("wall_s", t.total).add("train_s", t.train).add("llm_s", t.llm).add("eval_s", t.eval);
+  j.add("compile_s", t.compile).add("overhead_share", t.overhead_share());
+  std::printf("%s\n", j.str().c_str());
+}
+
+void run(const RunFlags& f, CLI::App& cmd) {
+  LoopOptions o;
+  if (!f.resume.empty()) {
+    for (const char* flag : {"--env", "--method", "--llm", "--model", "--temperature", "--algo",
+                             "--samples", "--num-envs", "--steps-per-subtask", "--final-steps",
+                             "--eval-episodes", "--eval-horizon", "--final-episodes", "--max-tasks",
+                             "--max-parse-tries", "--max-repair-rounds", "--seed", "--out"})
+      if (cmd.count(flag))
+        throw UsageError(std::string("--resume takes the configuration from ") + f.resume +
+                         "/config.json; " + flag + " cannot be given with it (only --threads)");
+    o.dir = f.resume;
+    o.resume = true;
+  } else {
+    if (f.config.env.empty()) throw UsageError("run: --env is required (or --resume DIR)");
+    o.config = resolve_run_config(f.config);  // usage errors before any work
+    const auto now = std::chrono::system_clock::now().time_since_epoch();
+    o.dir =
+        f.out.empty()
+            ? "runs/" + default_run_name(
+                            o.config, std::chrono::duration_cast<std::chrono::seconds>(now).count())
+            : f.out;
+  }
+  o.threads = f.threads;
+  if (const char* kill = std::getenv("CURRICULLM_TEST_KILL_AT")) o.kill_at = kill;
+  auto console = std::make_shared<Console>(isatty(fileno(stderr)));
+  o.log = [console](const std::string& line) { console->log(line); };
+  if (console->tty()) o.status = [console](const std::string& text) { console->status(text); };
+  console->log((o.resume ? "resuming " : "run directory ") + o.dir);
+  LoopResult r = run_loop(o);
+  print_summary(r, f.json);
+}
+
+}  // namespace
+
+void add_run_command(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "run", "The CurricuLLM loop (or a baseline) into a resumable run directory");
+  auto f = std::make_shared<RunFlags>();
+  RunConfig& c = f->config;
+  c.algo = "";
+  c.samples = 0;
+  c.llm = "builtin";
+  cmd->add_option("--env", c.env, "Env name (see `curricullm envs`)");
+  cmd->add_option("--method", c.method, "curricullm (default), zeroshot, human, sac or her")
+      ->check(CLI::IsMember({"curricullm", "zeroshot", "human", "sac", "her"}));
+  cmd->add_option("--llm", c.llm, "builtin (default, no network), openai or replay:PATH");
+  cmd->add_option("--model", c.model, "Model name sent to the OpenAI-compatible server");
+  cmd->add_option("--temperature", c.temperature, "Sampling temperature")
+      ->check(CLI::Range(0.0, 2.0));
+  cmd->add_option("--algo", c.algo, "ppo or sac (default: sac for goal envs, else ppo)")
+      ->check(CLI::IsMember({"ppo", "sac"}));
+  cmd->add_option("--samples", c.samples, "K task codes (candidates) per subtask (default 3)")
+      ->check(CLI::Range(1, 16));
+  cmd->add_option("--num-envs", c.num_envs,
+                  "Envs per candidate: K candidates train as K groups x N envs in one batch "
+                  "(default 128 PPO, 16 SAC)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
+                  "Env steps per candidate of a subtask (default 1M PPO, 500k SAC)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--final-steps", c.final_steps,
+                  "Env steps per candidate of the last (target) subtask (default 2 x "
+                  "--steps-per-subtask)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--eval-episodes", c.eval_episodes,
+                  "Evaluation episodes per candidate (default 16)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--eval-horizon", c.eval_horizon,
+                  "Evaluation episodes are cut after this many steps (default: the env's limit)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--final-episodes", c.final_episodes,
+                  "Episodes of the final evaluation on the target task (default 64)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
+      ->check(CLI::Range(1, 5));
+  cmd->add_option("--max-parse-tries", c.max_parse_tries, "Replies tried per ask (default 5)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--max-repair-rounds", c.max_repair_rounds,
+                  "Compile/probe repair rounds per candidate (default 3)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", c.seed, "Seed (designer, envs, learners, evaluation)");
+  cmd->add_option("--out", f->out,
+                  "Run directory (default runs/<env>__<method>__<seed>__<UTC time>)");
+  cmd->add_option("--resume", f->resume, "Continue the interrupted run in this directory");
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--json", f->json, "One JSON object on the last line");
+  cmd->callback([f, cmd] {
+    RunFlags flags = *f;
+    if (flags.threads >= 0) flags.config.threads = flags.threads;
+    run(flags, *cmd);
+  });
+}
+
+}  // namespace curricullm

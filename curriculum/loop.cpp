@@ -1,0 +1,837 @@
+#include "curriculum/loop.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <ctime>
+#include <map>
+#include <memory>
+#include <set>
+#include <stdexcept>
+
+#include "core/io.h"
+#include "curriculum/builtin_designer.h"
+#include "curriculum/json_util.h"
+#include "curriculum/llm_backends.h"
+#include "curriculum/prompts.h"
+#include "curriculum/repair.h"
+#include "curriculum/replay_client.h"
+#include "curriculum/report.h"
+#include "curriculum/run_events.h"
+#include "curriculum/transcript.h"
+#include "kernels/builtin_kernels.h"
+#include "kernels/reward_kernel.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+using steady = std::chrono::steady_clock;
+
+double seconds_since(steady::time_point t) {
+  return std::chrono::duration<double>(steady::now() - t).count();
+}
+
+double unix_now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+std::string iso_now() {
+  std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+std::string duration_text(double s) {
+  if (!(s >= 0) || s > 1e7) return "?";
+  long total = static_cast<long>(s + 0.5);
+  char buf[32];
+  if (total >= 3600)
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", total / 3600, total / 60 % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", total / 60, total % 60);
+  return buf;
+}
+
+bool method_uses_llm(const std::string& method) {
+  return method == "curricullm" || method == "zeroshot";
+}
+
+std::string goal_env_list() {
+  std::string out;
+  for (const EnvEntry& e : env_registry())
+    if (e.spec().goal.dim > 0) out += (out.empty() ? "" : ", ") + e.spec().name;
+  return out;
+}
+
+// A built-in kernel of `spec`'s env whose name ends with `suffix`, or nullptr.
+const BuiltinKernel* env_kernel_with_suffix(const EnvSpec& spec, const std::string& suffix) {
+  for (const BuiltinKernel& k : builtin_kernels())
+    if (k.env == spec.name && k.name.size() > suffix.size() &&
+        k.name.substr(k.name.size() - suffix.size()) == suffix)
+      return &k;
+  return nullptr;
+}
+
+// The reward of the no-LLM methods.
+std::string builtin_method_reward(const EnvSpec& spec, const std::string& method) {
+  if (method == "her") {
+    const BuiltinKernel* k = env_kernel_with_suffix(spec, "_sparse");
+    if (!k)
+      throw std::invalid_argument("--method her: env '" + spec.name + "' has no sparse reward");
+    return std::string(k->name);
+  }
+  if (method == "sac")
+    if (const BuiltinKernel* k = env_kernel_with_suffix(spec, "_dense"))
+      return std::string(k->name);
+  if (spec.human_reward.empty())
+    throw std::invalid_argument("--method " + method + ": env '" + spec.name +
+                                "' has no built-in reward");
+  return spec.human_reward;
+}
+
+// ---------------------------------------------------------------------------------------------
+// LLM stack: backend <- own transcript (resume) <- recording <- timing
+// ---------------------------------------------------------------------------------------------
+
+// Answers from the run's own transcript by request hash when it has the request (an exchange
+// completed before an interruption), else asks the backend. Only backend answers are new
+// (replayed = false), so the recording client appends exactly those.
+class OwnTranscriptClient : public LlmClient {
+ public:
+  OwnTranscriptClient(std::vector<TranscriptRecord> own, const std::string& path,
+                      LlmClient* backend)
+      : own_(std::move(own), path), backend_(backend) {}
+  ChatResponse complete(const ChatRequest& request) override {
+    if (own_.num_records() > 0) {
+      try {
+        ChatResponse r = own_.complete(request);
+        r.replayed = true;
+        return r;
+      } catch (const LlmError& e) {
+        if (e.kind() != LlmErrorKind::kReplayMiss) throw;
+      }
+    }
+    if (!backend_)
+      throw LlmError(LlmErrorKind::kUnsupported,
+                     "this method asks no LLM, yet " + describe_request(request) + " was asked");
+    ChatResponse r = backend_->complete(request);
+    r.replayed = false;
+    return r;
+  }
+  std::string backend() const override { return backend_ ? backend_->backend() : "none"; }
+  std::string label() const override {
+    return backend_ ? backend_->label() : "none (built-in reward)";
+  }
+
+ private:
+  ReplayClient own_;
+  LlmClient* backend_;
+};
+
+class TimedClient : public LlmClient {
+ public:
+  TimedClient(LlmClient& inner, double& seconds) : inner_(inner), seconds_(seconds) {}
+  ChatResponse complete(const ChatRequest& request) override {
+    steady::time_point t = steady::now();
+    try {
+      ChatResponse r = inner_.complete(request);
+      seconds_ += seconds_since(t);
+      return r;
+    } catch (...) {
+      seconds_ += seconds_since(t);
+      throw;
+    }
+  }
+  std::string backend() const override { return inner_.backend(); }
+  std::string label() const override { return inner_.label(); }
+
+ private:
+  LlmClient& inner_;
+  double& seconds_;
+};
+
+std::string one_line(const std::string& s, size_t max_chars = 160) {
+  std::string out;
+  for (char c : s) out += (c == '\n' || c == '\r') ? ' ' : c;
+  if (out.size() > max_chars) out = out.substr(0, max_chars - 3) + "...";
+  return out;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The loop
+// ---------------------------------------------------------------------------------------------
+
+class Loop {
+ public:
+  Loop(const LoopOptions& options, RunDir dir)
+      : options_(options),
+        dir_(std::move(dir)),
+        config_(dir_.config()),
+        spec_(find_env_spec(config_.env)),
+        pool_(options.threads >= 0 ? options.threads : config_.threads) {
+    if (method_uses_llm(config_.method)) {
+      LlmBackendOptions bo;
+      bo.model = config_.model;
+      bo.seed = config_.seed;
+      bo.max_tasks = config_.max_tasks;
+      bo.log = [this](const std::string& line) { log(line); };
+      backend_ = make_llm_client(config_.llm, spec_, bo);
+    }
+    std::vector<TranscriptRecord> own;
+    if (file_exists(dir_.transcript_path())) own = read_transcript(dir_.transcript_path());
+    const int64_t next_seq = static_cast<int64_t>(own.size()) + 1;
+    own_ = std::make_unique<OwnTranscriptClient>(std::move(own), dir_.transcript_path(),
+                                                 backend_.get());
+    recording_ = std::make_unique<RecordingClient>(*own_, dir_.transcript_path());
+    recording_->set_record_replayed(false);
+    recording_->set_next_seq(next_seq);
+    llm_ = std::make_unique<TimedClient>(*recording_, timing_.llm);
+    if (!file_exists(dir_.transcript_path())) write_file_atomic(dir_.transcript_path(), "");
+  }
+
+  LoopResult run(bool resumed) {
+    steady::time_point start = steady::now();
+    LoopResult result;
+    result.resumed = resumed;
+    RunProgress p = dir_.progress();
+    if (p.final_done) {
+      result.already_complete = true;
+      log("run " + dir_.root() + " is already complete");
+    } else {
+      if (resumed) log(resume_summary(p));
+      if (!p.curriculum_done) make_curriculum();
+      curriculum_ = dir_.read_curriculum();
+      const int count = static_cast<int>(curriculum_.size());
+      write_run_events(dir_);
+      for (int n = dir_.progress().next_subtask(); n <= count; ++n) run_subtask(n);
+      finish();
+    }
+    curriculum_ = dir_.read_curriculum();
+    for (int n = 1; n <= static_cast<int>(curriculum_.size()); ++n)
+      result.decisions.push_back(dir_.read_decision(n));
+    result.final = parse_final_metrics(read_file(dir_.metrics_path()), dir_.metrics_path());
+    write_run_events(dir_);  // this and the rest count as `other`
+    write_report(dir_.root());
+    timing_.total = seconds_since(start);
+    timing_.other =
+        std::max(0.0, timing_.total - timing_.llm - timing_.prompt_parse - timing_.compile -
+                          timing_.train - timing_.train_setup - timing_.eval);
+    if (!result.already_complete) write_timing(resumed);
+    result.dir = dir_.root();
+    result.config = config_;
+    result.llm_label = llm_->label();
+    result.curriculum = curriculum_;
+    result.timing = timing_;
+    return result;
+  }
+
+ private:
+  void log(const std::string& line) {
+    if (options_.log) options_.log(line);
+  }
+
+  void kill_point(const std::string& point) {
+    if (!options_.kill_at.empty() && options_.kill_at == point) {
+      log("test hook: kill -9 at " + point);
+      std::raise(SIGKILL);
+    }
+  }
+
+  int subtask_count() const { return static_cast<int>(curriculum_.size()); }
+  bool builtin_candidate() const { return !method_uses_llm(config_.method); }
+
+  std::string resume_summary(const RunProgress& p) const {
+    std::string s = "resuming " + dir_.root() + ": ";
+    if (!p.curriculum_done) return s + "the curriculum is not done yet";
+    int n = p.next_subtask();
+    s += std::to_string(n - 1) + " of " + std::to_string(p.subtasks.size()) + " subtasks decided";
+    if (n <= static_cast<int>(p.subtasks.size())) {
+      std::map<std::string, int> states;
+      for (const CandidateProgress& c : p.subtasks[n - 1].candidates)
+        ++states[candidate_state_name(c.state)];
+      std::string parts;
+      for (const auto& [name, count] : states)
+        parts += (parts.empty() ? "" : ", ") + std::to_string(count) + " " + name;
+      s += "; subtask " + std::to_string(n) + " candidates: " + parts;
+    }
+    return s;
+  }
+
+  // --- curriculum --------------------------------------------------------------------------
+
+  void make_curriculum() {
+    std::vector<Subtask> subtasks;
+    if (config_.method == "curricullm") {
+      steady::time_point t0 = steady::now();
+      const double llm0 = timing_.llm;
+      ChatRequest request = make_request(curriculum_prompt(spec_, config_.max_tasks), config_.model,
+                                         config_.temperature, 1, {"curriculum", 0, 0, 0});
+      CurriculumLimits limits{config_.max_tasks};
+      ReplyParser<std::vector<Subtask>> parse = [limits](const std::string& reply) {
+        return parse_curriculum(reply, limits);
+      };
+      Repaired<std::vector<Subtask>> r =
+          ask_with_repair<std::vector<Subtask>>(*llm_, request, parse, config_.max_parse_tries);
+      if (!r.value)
+        throw std::runtime_error("the curriculum reply did not parse after " +
+                                 std::to_string(config_.max_parse_tries) + " tries: " + r.error);
+      subtasks = *r.value;
+      timing_.prompt_parse += seconds_since(t0) - (timing_.llm - llm0);
+    } else {
+      subtasks.push_back({"Original task", spec_.target_task,
+                          "The " + config_.method + " baseline trains on the target task only.",
+                          true});
+    }
+    dir_.write_curriculum(subtasks);
+    std::string names;
+    for (size_t i = 0; i < subtasks.size(); ++i)
+      names += (i ? "; " : "") + std::to_string(i + 1) + ". " + subtasks[i].name;
+    log("curriculum (" + llm_->label() + "): " + std::to_string(subtasks.size()) +
+        " subtask(s): " + names);
+    kill_point("curriculum");
+  }
+
+  // --- one subtask ---------------------------------------------------------------------------
+
+  void run_subtask(int n) {
+    auto states = [&] { return dir_.progress().subtasks[n - 1].candidates; };
+    auto any = [&](std::initializer_list<CandidateState> which) {
+      for (const CandidateProgress& c : states())
+        if (std::find(which.begin(), which.end(), c.state) != which.end()) return true;
+      return false;
+    };
+    log("subtask " + std::to_string(n) + "/" + std::to_string(subtask_count()) + ": " +
+        curriculum_[n - 1].name);
+    if (any({CandidateState::kPending, CandidateState::kDesigned})) design(n);
+    if (any({CandidateState::kCompiled})) train(n);
+    if (any({CandidateState::kTrained})) evaluate(n);
+    decide(n);
+  }
+
+  // The kernel of candidate (n, k), compiled from its reward.cpp (a JIT cache hit after design).
+  RewardKernel kernel(int n, int k) {
+    if (builtin_candidate())
+      return builtin_reward_kernel(builtin_method_reward(spec_, config_.method));
+    std::string source = read_file(dir_.candidate_file(n, k, "reward.cpp"));
+    steady::time_point t0 = steady::now();
+    CompileResult r = compile_reward(spec_.schema, source, options_.compile);
+    timing_.compile += seconds_since(t0);
+    if (!r.ok)
+      throw std::runtime_error(dir_.candidate_file(n, k, "reward.cpp") +
+                               " compiled during design but not now: " + one_line(r.diagnostics));
+    return r.kernel;
+  }
+
+  GoalRanges goals(int n, int k) { return dir_.read_candidate_task_code(n, k, spec_).goals; }
+
+  void design(int n) {
+    if (builtin_candidate()) {
+      const std::string name = builtin_method_reward(spec_, config_.method);
+      CandidateDesign d;
+      d.sample = 1;
+      d.ok = true;
+      d.code.reward_source = std::string(find_builtin_kernel(name)->source);
+      d.code.goals = spec_.target_ranges();
+      d.code.goal_given.assign(spec_.goal_space.size(), false);
+      dir_.write_candidate_design(n, d, spec_, true);
+      dir_.write_compile_log(
+          n, 1, "built-in reward '" + name + "' (compiled ahead of time; no JIT, no LLM)\n");
+      log("  candidate 1: built-in reward " + name);
+      kill_point("design:" + std::to_string(n));
+      return;
+    }
+    steady::time_point t0 = steady::now();
+    const double llm0 = timing_.llm, compile0 = timing_.compile;
+    std::vector<ChosenTask> history = dir_.history(n, spec_);
+    ChatRequest request =
+        make_request(taskcode_prompt(spec_, curriculum_[n - 1], n, history), config_.model,
+                     config_.temperature, config_.samples, {"taskcode", n, 0, 0});
+    TaskCodeCheck check = [this](const TaskCode& code) {
+      steady::time_point c0 = steady::now();
+      CompileResult r = compile_reward(spec_.schema, code.reward_source, options_.compile);
+      timing_.compile += seconds_since(c0);
+      return r.ok ? std::string() : r.diagnostics;
+    };
+    std::vector<CandidateDesign> designs = design_candidates(
+        *llm_, request, spec_, check, {config_.max_parse_tries, config_.max_repair_rounds});
+    int ok = 0;
+    for (const CandidateDesign& d : designs) {
+      dir_.write_candidate_design(n, d, spec_, d.ok);
+      ok += d.ok ? 1 : 0;
+      log("  candidate " + std::to_string(d.sample) + ": " +
+          (d.ok ? "compiled" + (d.repair_rounds ? " after " + std::to_string(d.repair_rounds) +
+                                                      " repair round(s)"
+                                                : std::string())
+                : "FAILED: " + one_line(d.failure)));
+    }
+    timing_.prompt_parse += seconds_since(t0) - (timing_.llm - llm0) - (timing_.compile - compile0);
+    kill_point("design:" + std::to_string(n));
+  }
+
+  std::vector<int> ok_candidates(int n) const {
+    std::vector<int> out;
+    const RunProgress p = dir_.progress();
+    const auto& cands = p.subtasks[n - 1].candidates;
+    for (size_t k = 0; k < cands.size(); ++k)
+      if (cands[k].state != CandidateState::kFailed && cands[k].state != CandidateState::kPending)
+        out.push_back(static_cast<int>(k) + 1);
+    return out;
+  }
+
+  std::string init_checkpoint(int n) const {
+    if (n == 1) return "";
+    return dir_.candidate_file(n - 1, dir_.read_decision(n - 1).agent, "policy.ckpt");
+  }
+
+  int64_t subtask_steps(int n) const {
+    return train_steps_per_candidate(subtask_training_options(config_, n == subtask_count(), ""));
+  }
+
+  void training_progress(int n, int candidates, int64_t step, int64_t steps, double steps_per_s,
+                         int& last_quarter) {
+    int64_t remaining = (steps - step) * candidates;
+    for (int i = n + 1; i <= subtask_count(); ++i) remaining += subtask_steps(i) * config_.samples;
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "subtask %d/%d training %d candidate(s): %lld/%lld steps each, %.0f steps/s, "
+                  "ETA %s",
+                  n, subtask_count(), candidates, static_cast<long long>(step),
+                  static_cast<long long>(steps), steps_per_s,
+                  duration_text(steps_per_s > 0 ? remaining / steps_per_s : -1).c_str());
+    if (options_.status) {
+      options_.status(buf);
+      return;
+    }
+    int quarter = static_cast<int>(4 * step / std::max<int64_t>(1, steps));
+    if (quarter > last_quarter) {
+      last_quarter = quarter;
+      log(std::string("  ") + buf);
+    }
+  }
+
+  void train(int n) {
+    std::vector<int> agents = ok_candidates(n);
+    CandidateTrainingOptions options =
+        subtask_training_options(config_, n == subtask_count(), init_checkpoint(n));
+    std::vector<RewardKernel> kernels;  // alive while training
+    std::vector<TrainCandidate> cands;
+    for (int k : agents) {
+      kernels.push_back(kernel(n, k));
+      cands.push_back({k, kernels.back().fn(), goals(n, k),
+                       derive_seed(config_.seed, kSeedTrain, static_cast<uint64_t>(n),
+                                   static_cast<uint64_t>(k)),
+                       dir_.candidate_file(n, k, "policy.ckpt")});
+    }
+    const int64_t steps = train_steps_per_candidate(options);
+    log("  training " + std::to_string(cands.size()) + " candidate(s) x " +
+        std::to_string(options.num_envs) + " envs, " + std::to_string(steps) + " steps each (" +
+        config_.algo +
+        (n > 1 ? ", fine-tuned from subtask " + std::to_string(n - 1) + "'s choice"
+               : ", from scratch") +
+        ")");
+    LiveTraining live;
+    live.subtask = n;
+    live.agents = agents;
+    std::string header;
+    steady::time_point last_events = steady::now();
+    int last_quarter = 0;
+    TrainingCallbacks callbacks;
+    callbacks.on_report = [&](int index, const GroupMetrics& m) {
+      if (live.csv.empty()) {
+        header = train_csv_header(spec_, *m.loss_names) + "\n";
+        live.csv.assign(agents.size(), header);
+      }
+      live.csv[index] += train_csv_row(m, unix_now()) + "\n";
+      if (index + 1 == static_cast<int>(agents.size())) {
+        training_progress(n, static_cast<int>(agents.size()), m.env_steps, steps, m.steps_per_s,
+                          last_quarter);
+        if (seconds_since(last_events) > 10) {
+          write_run_events(dir_, &live);
+          last_events = steady::now();
+        }
+      }
+      if (index == 0) kill_point("train:" + std::to_string(n) + ":" + std::to_string(m.iteration));
+    };
+    callbacks.on_restart = [&] {
+      live.csv.assign(agents.size(), header);
+      log("  a candidate broke down; training the others again");
+    };
+    CandidateTraining t = train_candidates(spec_, pool_, cands, options, callbacks);
+    if (options_.status) options_.status("");
+    timing_.train += t.train_s;
+    steady::time_point t0 = steady::now();
+    for (size_t i = 0; i < t.outcomes.size(); ++i) {
+      const CandidateOutcome& o = t.outcomes[i];
+      if (!o.ok) continue;
+      std::string csv = train_csv_header(spec_, o.losses) + "\n";
+      for (size_t r = 0; r < o.rows.size(); ++r)
+        csv += train_csv_row(o.rows[r], o.row_times[r]) + "\n";
+      write_file_atomic(dir_.candidate_file(n, o.agent, "train.csv"), csv);
+      timing_.train_env_steps += o.env_steps;
+    }
+    for (const CandidateOutcome& o : t.outcomes) {
+      if (o.ok) {
+        dir_.set_candidate_state(n, o.agent, CandidateState::kTrained);
+      } else {
+        dir_.set_candidate_state(n, o.agent, CandidateState::kFailed, o.failure);
+        log("  candidate " + std::to_string(o.agent) + " FAILED: " + one_line(o.failure));
+      }
+    }
+    timing_.train_setup += t.setup_s + t.save_s + seconds_since(t0);
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "  trained in %.1f s (%.0f env steps/s over all candidates)",
+                  t.train_s,
+                  t.train_s > 0 ? steps * static_cast<double>(cands.size()) / t.train_s : 0.0);
+    log(buf);
+    write_run_events(dir_);
+  }
+
+  void evaluate(int n) {
+    steady::time_point t0 = steady::now();
+    const auto cands = dir_.progress().subtasks[n - 1].candidates;
+    std::vector<int> agents = ok_candidates(n);
+    std::vector<Policy> policies;
+    policies.reserve(agents.size());
+    std::vector<RewardKernel> kernels;
+    std::vector<EvalCandidate> eval;
+    for (int k : agents) {
+      policies.push_back(load_policy(dir_.candidate_file(n, k, "policy.ckpt")));
+      kernels.push_back(kernel(n, k));
+    }
+    for (size_t i = 0; i < agents.size(); ++i)
+      eval.push_back({agents[i], &policies[i], kernels[i].fn(), goals(n, agents[i])});
+    RolloutSettings settings{config_.eval_episodes, config_.eval_horizon,
+                             derive_seed(config_.seed, kSeedEval, static_cast<uint64_t>(n), 0)};
+    std::vector<CandidateStatistics> stats = evaluate_candidates(spec_, pool_, eval, settings);
+    timing_.eval += seconds_since(t0);
+    size_t next = 0;
+    for (int k = 1; k <= static_cast<int>(cands.size()); ++k) {
+      if (next < agents.size() && agents[next] == k) {
+        dir_.write_candidate_stats(n, k, stats[next++]);
+        if (next == 1) kill_point("eval:" + std::to_string(n));
+      } else {
+        dir_.write_candidate_stats(n, k, failed_candidate(k, cands[k - 1].reason));
+      }
+    }
+    for (const CandidateStatistics& s : stats) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "  candidate %d: episode length %.1f +- %.1f", s.agent,
+                    s.episode_length.mean, s.episode_length.std);
+      std::string line = buf;
+      for (const auto& [name, m] : s.metrics) {
+        std::snprintf(buf, sizeof buf, ", %s %.3g", name.c_str(), m.mean);
+        line += buf;
+      }
+      log(line);
+    }
+  }
+
+  void decide(int n) {
+    const int k_count = static_cast<int>(dir_.progress().subtasks[n - 1].candidates.size());
+    std::vector<CandidateStatistics> stats;
+    std::vector<bool> selectable;
+    std::vector<std::string> failures;
+    const auto progress = dir_.progress().subtasks[n - 1].candidates;
+    for (int k = 1; k <= k_count; ++k) {
+      const CandidateProgress& c = progress[k - 1];
+      CandidateStatistics s = c.state == CandidateState::kFailed ? failed_candidate(k, c.reason)
+                                                                 : dir_.read_candidate_stats(n, k);
+      selectable.push_back(!s.failed);
+      if (s.failed) failures.push_back("candidate " + std::to_string(k) + ": " + s.failure);
+      stats.push_back(std::move(s));
+    }
+    const int alive = static_cast<int>(std::count(selectable.begin(), selectable.end(), true));
+    if (alive == 0) {
+      std::string all;
+      for (const std::string& f : failures) all += "\n  " + f;
+      throw std::runtime_error("subtask " + std::to_string(n) + ": every candidate failed:" + all);
+    }
+    StatisticsReport report = make_report(spec_, config_.eval_episodes, stats);
+    report.max_episode_steps = rollout_horizon(spec_, {1, config_.eval_horizon, 0});
+    Decision decision;
+    if (alive == 1) {
+      decision.agent = static_cast<int>(std::find(selectable.begin(), selectable.end(), true) -
+                                        selectable.begin()) +
+                       1;
+      decision.reason =
+          builtin_candidate()
+              ? "The only candidate: the " + config_.method + " baseline's built-in reward."
+              : "The only candidate that compiled and trained (no evaluator asked).";
+    } else {
+      steady::time_point t0 = steady::now();
+      const double llm0 = timing_.llm;
+      ChatRequest request = make_request(
+          evaluation_prompt(spec_, curriculum_[n - 1], n, dir_.history(n, spec_), report),
+          config_.model, config_.temperature, 1, {"evaluation", n, 0, 0});
+      ReplyParser<Decision> parse = [selectable](const std::string& reply) {
+        return parse_decision(reply, selectable);
+      };
+      Repaired<Decision> r =
+          ask_with_repair<Decision>(*llm_, request, parse, config_.max_parse_tries);
+      if (r.value) {
+        decision = *r.value;
+      } else {
+        ParseResult<Decision> rule =
+            parse_decision(builtin_evaluation_reply(report, n), selectable);
+        if (!rule.ok())
+          throw std::runtime_error("subtask " + std::to_string(n) + ": " + rule.error);
+        decision = *rule.value;
+        decision.reason = "Fallback: the evaluator's reply did not parse after " +
+                          std::to_string(config_.max_parse_tries) + " tries (" + r.error +
+                          "); chosen by the builtin scoring rule. " + decision.reason;
+      }
+      timing_.prompt_parse += seconds_since(t0) - (timing_.llm - llm0);
+    }
+    dir_.write_decision(n, decision);
+    dir_.update_latest(dir_.candidate_file(n, decision.agent, "policy.ckpt"));
+    log("  decision: agent " + std::to_string(decision.agent) + ": " + one_line(decision.reason));
+    write_run_events(dir_);
+    kill_point("decision:" + std::to_string(n));
+  }
+
+  // --- the end -------------------------------------------------------------------------------
+
+  void finish() {
+    const int last = subtask_count();
+    const int chosen = dir_.read_decision(last).agent;
+    const std::string path = dir_.candidate_file(last, chosen, "policy.ckpt");
+    steady::time_point t0 = steady::now();
+    Policy policy = load_policy(path);
+    RolloutSettings settings{config_.final_episodes, config_.eval_horizon,
+                             derive_seed(config_.seed, kSeedFinal, 0, 0)};
+    FinalMetrics final = evaluate_final(spec_, pool_, policy, settings, path);
+    timing_.eval += seconds_since(t0);
+    dir_.write_metrics(metrics_json(final, path));
+    log("final (target task, " + std::to_string(final.episodes) +
+        " episodes): " + final_metrics_text(final));
+    kill_point("final");
+  }
+
+  std::string metrics_json(const FinalMetrics& final, const std::string& policy_path) {
+    rapidjson::Document d(rapidjson::kObjectType);
+    auto& a = d.GetAllocator();
+    auto str = [&](const std::string& s) { return rapidjson::Value(s.c_str(), a); };
+    d.AddMember("env", str(config_.env), a);
+    d.AddMember("method", str(config_.method), a);
+    d.AddMember("llm", str(llm_->label()), a);
+    d.AddMember("algo", str(config_.algo), a);
+    d.AddMember("seed", rapidjson::Value(static_cast<uint64_t>(config_.seed)), a);
+    d.AddMember("samples", config_.samples, a);
+    d.AddMember("num_envs", config_.num_envs, a);
+    rapidjson::Value subtasks(rapidjson::kArrayType);
+    int64_t lineage = 0, total = 0;
+    RunProgress p = dir_.progress();
+    for (int n = 1; n <= subtask_count(); ++n) {
+      rapidjson::Value s(rapidjson::kObjectType);
+      const SubtaskProgress& sp = p.subtasks[n - 1];
+      s.AddMember("subtask", n, a);
+      s.AddMember("name", str(curriculum_[n - 1].name), a);
+      s.AddMember("chosen", sp.chosen, a);
+      rapidjson::Value failed(rapidjson::kArrayType);
+      int trained = 0;
+      for (size_t k = 0; k < sp.candidates.size(); ++k) {
+        if (sp.candidates[k].state == CandidateState::kFailed)
+          failed.PushBack(static_cast<int>(k) + 1, a);
+        else
+          ++trained;
+      }
+      s.AddMember("failed", failed, a);
+      const int64_t steps = subtask_steps(n);
+      s.AddMember("env_steps_per_candidate", static_cast<int64_t>(steps), a);
+      lineage += steps;
+      total += steps * trained;
+      subtasks.PushBack(s, a);
+    }
+    d.AddMember("subtasks", subtasks, a);
+    d.AddMember("env_steps_chosen_lineage", static_cast<int64_t>(lineage), a);
+    d.AddMember("env_steps_all_candidates", static_cast<int64_t>(total), a);
+    std::vector<TranscriptRecord> records = read_transcript(dir_.transcript_path());
+    Usage usage;
+    int64_t failed_exchanges = 0;
+    for (const TranscriptRecord& r : records) {
+      usage += r.usage;
+      failed_exchanges += r.error.empty() ? 0 : 1;
+    }
+    rapidjson::Value llm(rapidjson::kObjectType);
+    llm.AddMember("exchanges", static_cast<int64_t>(records.size()), a);
+    llm.AddMember("failed_exchanges", static_cast<int64_t>(failed_exchanges), a);
+    llm.AddMember("prompt_tokens", static_cast<int64_t>(usage.prompt_tokens), a);
+    llm.AddMember("completion_tokens", static_cast<int64_t>(usage.completion_tokens), a);
+    d.AddMember("llm_usage", llm, a);
+    std::string rel = policy_path.substr(dir_.root().size() + 1);
+    d.AddMember("policy", str(rel), a);
+    rapidjson::Document f;
+    json_parse(f, final_metrics_json(final), "final metrics");
+    rapidjson::Value fv(f, a);
+    d.AddMember("final", fv, a);
+    rapidjson::StringBuffer b;
+    rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
+    d.Accept(w);
+    return std::string(b.GetString(), b.GetSize()) + "\n";
+  }
+
+  void write_timing(bool resumed) {
+    rapidjson::StringBuffer b;
+    rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
+    auto num = [&](const char* k, double v) {
+      w.Key(k);
+      w.Double(v);
+    };
+    w.StartObject();
+    w.Key("resumed");
+    w.Bool(resumed);
+    json_key_string(w, "finished", iso_now());
+    w.Key("threads");
+    w.Int(pool_.threads());
+    num("total_s", timing_.total);
+    num("llm_s", timing_.llm);
+    num("prompt_parse_s", timing_.prompt_parse);
+    num("compile_s", timing_.compile);
+    num("train_s", timing_.train);
+    num("train_setup_s", timing_.train_setup);
+    num("eval_s", timing_.eval);
+    num("other_s", timing_.other);
+    w.Key("train_env_steps");
+    w.Int64(timing_.train_env_steps);
+    num("train_steps_per_s", timing_.train > 0 ? timing_.train_env_steps / timing_.train : 0.0);
+    num("overhead_share", timing_.overhead_share());
+    w.EndObject();
+    write_file_atomic(dir_.root() + "/timing.json", std::string(b.GetString(), b.GetSize()) + "\n");
+  }
+
+  const LoopOptions& options_;
+  RunDir dir_;
+  RunConfig config_;
+  const EnvSpec& spec_;
+  ThreadPool pool_;
+  LoopTiming timing_;
+  std::unique_ptr<LlmClient> backend_;
+  std::unique_ptr<OwnTranscriptClient> own_;
+  std::unique_ptr<RecordingClient> recording_;
+  std::unique_ptr<TimedClient> llm_;
+  std::vector<Subtask> curriculum_;
+};
+
+}  // namespace
+
+double LoopTiming::overhead_share() const {
+  double work = total - llm;
+  return work > 0 ? std::max(0.0, work - train) / work : 0.0;
+}
+
+RunConfig resolve_run_config(RunConfig c) {
+  const EnvSpec& spec = find_env_spec(c.env);  // unknown env: invalid_argument
+  static const std::set<std::string> methods = {"curricullm", "zeroshot", "human", "sac", "her"};
+  if (!methods.count(c.method))
+    throw std::invalid_argument("unknown --method '" + c.method +
+                                "' (expected curricullm, zeroshot, human, sac or her)");
+  const bool sac_method = c.method == "sac" || c.method == "her";
+  if (sac_method && spec.goal.dim <= 0)
+    throw std::invalid_argument("--method " + c.method + " needs a goal-conditioned env; '" +
+                                spec.name +
+                                "' has no goal (goal-conditioned envs: " + goal_env_list() + ")");
+  if (c.method == "her") builtin_method_reward(spec, "her");  // throws without a sparse reward
+  if (c.method == "human" && spec.human_reward.empty())
+    throw std::invalid_argument("--method human: env '" + spec.name + "' has no built-in reward");
+  if (c.algo.empty()) c.algo = (sac_method || spec.goal.dim > 0) ? "sac" : "ppo";
+  if (c.algo != "ppo" && c.algo != "sac")
+    throw std::invalid_argument("unknown --algo '" + c.algo + "' (expected ppo or sac)");
+  if (sac_method && c.algo != "sac")
+    throw std::invalid_argument("--method " + c.method + " trains SAC; --algo " + c.algo +
+                                " does not apply");
+  const bool llm = method_uses_llm(c.method);
+  if (!llm) {
+    if (c.samples > 1)
+      throw std::invalid_argument("--method " + c.method +
+                                  " trains one candidate (a built-in reward); --samples must be 1");
+    c.samples = 1;
+    c.llm = "none";
+  } else {
+    if (c.samples == 0) c.samples = 3;
+    if (c.samples < 1 || c.samples > 16)
+      throw std::invalid_argument("--samples must be in [1, 16] (got " + std::to_string(c.samples) +
+                                  ")");
+    if (c.llm.empty()) c.llm = "builtin";
+    if (c.llm.rfind("replay:", 0) == 0) {
+      std::string path = c.llm.substr(7);
+      if (path.empty()) throw std::invalid_argument("--llm replay: needs a path (replay:PATH)");
+      if (!file_exists(path))
+        throw std::invalid_argument("--llm replay:" + path + ": cannot read " + path);
+    } else if (c.llm != "builtin" && c.llm != "openai") {
+      throw std::invalid_argument("unknown --llm '" + c.llm +
+                                  "' (expected builtin, openai or replay:PATH)");
+    }
+  }
+  const bool ppo = c.algo == "ppo";
+  if (c.num_envs == 0) c.num_envs = ppo ? 128 : 16;
+  if (c.steps_per_subtask == 0) c.steps_per_subtask = ppo ? 1000000 : 500000;
+  if (c.final_steps == 0) c.final_steps = 2 * c.steps_per_subtask;
+  if (c.eval_episodes == 0) c.eval_episodes = 16;
+  if (c.eval_horizon == 0) c.eval_horizon = spec.max_episode_steps;
+  if (c.final_episodes == 0) c.final_episodes = 64;
+  if (c.max_tasks == 0) c.max_tasks = 5;
+  auto positive = [](const char* flag, int64_t v) {
+    if (v < 1)
+      throw std::invalid_argument(std::string(flag) + " must be >= 1 (got " + std::to_string(v) +
+                                  ")");
+  };
+  positive("--num-envs", c.num_envs);
+  positive("--steps-per-subtask", c.steps_per_subtask);
+  positive("--final-steps", c.final_steps);
+  positive("--eval-episodes", c.eval_episodes);
+  positive("--eval-horizon", c.eval_horizon);
+  positive("--final-episodes", c.final_episodes);
+  positive("--max-parse-tries", c.max_parse_tries);
+  if (c.max_repair_rounds < 0) throw std::invalid_argument("--max-repair-rounds must be >= 0");
+  if (c.max_tasks < 1 || c.max_tasks > 5)
+    throw std::invalid_argument("--max-tasks must be in [1, 5] (got " +
+                                std::to_string(c.max_tasks) + ")");
+  if (c.eval_horizon > spec.max_episode_steps) c.eval_horizon = spec.max_episode_steps;
+  if (c.threads < 0) throw std::invalid_argument("--threads must be >= 0");
+  return c;
+}
+
+LearnerSpec run_learner_spec(const RunConfig& c) {
+  LearnerSpec l;
+  l.algo = c.algo;
+  if (c.algo == "sac") {
+    l.sac = SacConfig::sb3();
+    l.sac.utd_ratio = 1.0f / static_cast<float>(std::max(1, c.num_envs));
+    l.sac.her = c.method == "her";
+  }
+  return l;
+}
+
+CandidateTrainingOptions subtask_training_options(const RunConfig& c, bool target,
+                                                  const std::string& init_checkpoint) {
+  CandidateTrainingOptions o;
+  o.learner = run_learner_spec(c);
+  o.num_envs = c.num_envs;
+  o.steps = target ? c.final_steps : c.steps_per_subtask;
+  o.init_checkpoint = init_checkpoint;
+  return o;
+}
+
+LoopResult run_loop(const LoopOptions& options) {
+  if (options.dir.empty()) throw std::invalid_argument("run: no run directory given");
+  if (options.resume) {
+    RunDir dir = RunDir::open(options.dir);
+    Loop loop(options, std::move(dir));
+    return loop.run(true);
+  }
+  RunConfig config = resolve_run_config(options.config);
+  if (config.created.empty()) config.created = iso_now();
+  RunDir dir = RunDir::create(options.dir, config);
+  Loop loop(options, std::move(dir));
+  return loop.run(false);
+}
+
+}  // namespace curricullm

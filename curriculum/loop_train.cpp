@@ -1,0 +1,219 @@
+#include "curriculum/loop_train.h"
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <regex>
+#include <stdexcept>
+
+#include "learners/ppo.h"
+#include "learners/sac.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+using steady = std::chrono::steady_clock;
+
+double seconds_since(steady::time_point t) {
+  return std::chrono::duration<double>(steady::now() - t).count();
+}
+
+double unix_now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+uint64_t splitmix64(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+std::string fmt(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+
+std::unique_ptr<Learner> make_learner(const EnvSpec& spec, const LearnerSpec& l, int begin, int end,
+                                      uint64_t seed, ThreadPool& pool) {
+  if (l.algo == "ppo") return std::make_unique<PpoLearner>(spec, begin, end, l.ppo, seed, 0, pool);
+  if (l.algo == "sac") return std::make_unique<SacLearner>(spec, begin, end, l.sac, seed, 0);
+  throw std::invalid_argument("unknown algorithm '" + l.algo + "' (known: ppo, sac)");
+}
+
+// The env index named by BatchEnv::step's rejection of a non-finite action, or -1.
+int rejected_env(const std::string& message) {
+  static const std::regex re(R"(BatchEnv::step: action \d+ of env (\d+) is)");
+  std::smatch m;
+  if (!std::regex_search(message, m, re)) return -1;
+  return std::stoi(m[1].str());
+}
+
+}  // namespace
+
+uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) {
+  uint64_t h = splitmix64(seed);
+  h = splitmix64(h ^ a);
+  h = splitmix64(h ^ b);
+  return splitmix64(h ^ c);
+}
+
+int64_t train_steps_per_candidate(const CandidateTrainingOptions& o) {
+  if (o.learner.algo != "ppo") return o.steps;
+  const int64_t rollout = static_cast<int64_t>(o.num_envs) * o.learner.ppo.steps_per_env;
+  return (o.steps + rollout - 1) / rollout * rollout;
+}
+
+CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
+                                   const std::vector<TrainCandidate>& candidates,
+                                   const CandidateTrainingOptions& options,
+                                   const TrainingCallbacks& callbacks) {
+  if (options.num_envs < 1) throw std::invalid_argument("num_envs must be >= 1");
+  if (options.steps < 1) throw std::invalid_argument("training steps must be >= 1");
+  CandidateTraining out;
+  for (const TrainCandidate& c : candidates) {
+    CandidateOutcome o;
+    o.agent = c.agent;
+    o.ok = true;
+    out.outcomes.push_back(std::move(o));
+  }
+  const int n = options.num_envs;
+  const int64_t steps = train_steps_per_candidate(options);
+  for (;;) {
+    std::vector<int> active;  // indices into candidates
+    for (size_t i = 0; i < candidates.size(); ++i)
+      if (out.outcomes[i].ok) active.push_back(static_cast<int>(i));
+    if (active.empty()) return out;
+    steady::time_point t0 = steady::now();
+    const int g_count = static_cast<int>(active.size());
+    BatchEnv batch(make_env(spec.name, g_count * n), pool, BatchConfig{candidates[0].seed, 64});
+    std::vector<EnvGroup> groups;
+    std::vector<RngState> rngs(static_cast<size_t>(g_count) * n);
+    std::vector<std::unique_ptr<Learner>> learners;
+    for (int g = 0; g < g_count; ++g) {
+      const TrainCandidate& c = candidates[active[g]];
+      groups.push_back(EnvGroup{n, c.reward, c.goals});
+      for (int j = 0; j < n; ++j)
+        rngs[static_cast<size_t>(g) * n + j] = RngState{c.seed, static_cast<uint64_t>(j), 0, 4};
+      learners.push_back(make_learner(spec, options.learner, g * n, (g + 1) * n, c.seed, pool));
+      if (!options.init_checkpoint.empty()) learners.back()->init_from(options.init_checkpoint);
+    }
+    batch.set_groups(groups);
+    batch.set_rng_states(rngs);
+    GroupTrainer trainer(batch, std::move(learners));
+    for (int g = 0; g < g_count; ++g) {
+      CandidateOutcome& o = out.outcomes[active[g]];
+      o.rows.clear();
+      o.row_times.clear();
+      o.losses = trainer.learner(g).loss_names();
+    }
+    out.setup_s += seconds_since(t0);
+    steady::time_point t1 = steady::now();
+    try {
+      trainer.train(steps, [&](const GroupMetrics& m) {
+        CandidateOutcome& o = out.outcomes[active[m.group]];
+        o.rows.push_back(m);
+        o.row_times.push_back(unix_now());
+        if (callbacks.on_report) callbacks.on_report(active[m.group], m);
+        return true;
+      });
+    } catch (const std::invalid_argument& e) {
+      out.train_s += seconds_since(t1);
+      int env = rejected_env(e.what());
+      if (env < 0 || env >= g_count * n) throw;
+      CandidateOutcome& broken = out.outcomes[active[env / n]];
+      broken.ok = false;
+      broken.failure = std::string("training broke down: ") + e.what();
+      broken.rows.clear();
+      broken.row_times.clear();
+      ++out.attempts;
+      if (callbacks.on_restart) callbacks.on_restart();
+      continue;
+    }
+    out.train_s += seconds_since(t1);
+    out.time = trainer.total_time();
+    steady::time_point t2 = steady::now();
+    for (int g = 0; g < g_count; ++g) {
+      CandidateOutcome& o = out.outcomes[active[g]];
+      o.env_steps = trainer.learner(g).env_steps();
+      trainer.save(g, candidates[active[g]].checkpoint);
+    }
+    out.save_s += seconds_since(t2);
+    return out;
+  }
+}
+
+std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>& loss_names) {
+  std::string h = "step,mean_return,episode_length,success_rate,episodes";
+  for (const std::string& m : spec.metric_names) h += "," + m;
+  for (const std::string& l : loss_names) h += "," + l;
+  h += ",steps_per_s,time_physics_s,time_reward_s,time_env_other_s,time_inference_s,"
+       "time_update_s,wall_time";
+  return h;
+}
+
+std::string train_csv_row(const GroupMetrics& m, double wall_time) {
+  std::string r = std::to_string(m.env_steps) + "," + fmt(m.mean_return) + "," +
+                  fmt(m.mean_length) + "," + fmt(m.success_rate) + "," + std::to_string(m.episodes);
+  for (double v : m.mean_metrics) r += "," + fmt(v);
+  for (double v : m.losses) r += "," + fmt(v);
+  char wall[32];
+  std::snprintf(wall, sizeof wall, "%.3f", wall_time);
+  r += "," + fmt(m.steps_per_s) + "," + fmt(m.time.physics) + "," + fmt(m.time.reward) + "," +
+       fmt(m.time.env_other) + "," + fmt(m.time.inference) + "," + fmt(m.time.update) + "," + wall;
+  return r;
+}
+
+int CsvTable::column(const std::string& name) const {
+  for (size_t i = 0; i < header.size(); ++i)
+    if (header[i] == name) return static_cast<int>(i);
+  return -1;
+}
+
+CsvTable parse_csv(const std::string& text, const std::string& where) {
+  CsvTable t;
+  size_t pos = 0;
+  int line_number = 0;
+  while (pos < text.size()) {
+    size_t end = text.find('\n', pos);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    std::vector<std::string> cells;
+    size_t a = 0;
+    for (;;) {
+      size_t comma = line.find(',', a);
+      cells.push_back(line.substr(a, comma == std::string::npos ? std::string::npos : comma - a));
+      if (comma == std::string::npos) break;
+      a = comma + 1;
+    }
+    if (t.header.empty()) {
+      t.header = std::move(cells);
+      continue;
+    }
+    if (cells.size() != t.header.size())
+      throw std::runtime_error(where + ":" + std::to_string(line_number) + ": " +
+                               std::to_string(cells.size()) + " cells, the header has " +
+                               std::to_string(t.header.size()));
+    std::vector<double> row;
+    for (const std::string& c : cells) {
+      char* stop = nullptr;
+      double v = std::strtod(c.c_str(), &stop);
+      if (c.empty() || *stop)
+        throw std::runtime_error(where + ":" + std::to_string(line_number) + ": '" + c +
+                                 "' is not a number");
+      row.push_back(v);
+    }
+    t.rows.push_back(std::move(row));
+  }
+  return t;
+}
+
+}  // namespace curricullm

@@ -1,0 +1,102 @@
+// Training the K candidates of one subtask concurrently: one BatchEnv of K groups x N envs (each
+// group its candidate's reward kernel and goal ranges), one learner per group, GroupTrainer
+// driving them (learners/group_trainer.h). K candidates cost throughput, not K x wall time.
+//
+// Seeds: every candidate has its own seed (derive_seed(run seed, purpose, subtask, k)); env j of
+// its group draws from Rng(seed, j) and its learner from Rng(seed, kLearnerStreamBase). So a
+// candidate's training is a function of (its seed, its reward and goals, the initial policy)
+// alone: the same whether it trains with other candidates or alone, for any thread count, and
+// whichever other candidates failed.
+//
+// Fine-tuning: with `init_checkpoint` every learner starts from that learner checkpoint's
+// networks and normaliser (Learner::init_from: the previous subtask's chosen policy; optimiser,
+// counters and RNG fresh); without, from scratch.
+//
+// A candidate whose training breaks down (its policy emits NaN/Inf actions, which the batch
+// rejects naming the env) is marked failed with the reason; the others are trained again from
+// the start without it (their results do not depend on it, see above).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/batch_env.h"
+#include "core/env.h"
+#include "core/thread_pool.h"
+#include "learners/group_trainer.h"
+
+namespace curricullm {
+
+// Deterministic seed mixing (SplitMix64 over the parts): distinct parts give unrelated seeds.
+uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c);
+// Purposes (first part) of the seeds the loop derives.
+enum SeedPurpose : uint64_t { kSeedTrain = 1, kSeedEval = 2, kSeedFinal = 3 };
+
+struct TrainCandidate {
+  int agent = 0;  // 1-based candidate number k
+  RewardKernelFn reward = nullptr;
+  GoalRanges goals;  // empty: target ranges
+  uint64_t seed = 0;
+  std::string checkpoint;  // where the trained learner is saved (policy.ckpt)
+};
+
+struct CandidateTrainingOptions {
+  LearnerSpec learner;
+  int num_envs = 0;             // envs per candidate
+  int64_t steps = 0;            // env steps per candidate (rounded, see train_steps_per_candidate)
+  std::string init_checkpoint;  // "" = from scratch
+};
+
+// Steps actually taken per candidate: PPO rounds up to whole rollouts (num_envs x steps_per_env).
+int64_t train_steps_per_candidate(const CandidateTrainingOptions& options);
+
+struct CandidateOutcome {
+  int agent = 0;
+  bool ok = false;
+  std::string failure;              // when !ok
+  std::vector<GroupMetrics> rows;   // one per report (train.csv), when ok
+  std::vector<double> row_times;    // unix wall time of each row
+  std::vector<std::string> losses;  // the learner's loss names
+  int64_t env_steps = 0;
+};
+
+struct CandidateTraining {
+  std::vector<CandidateOutcome> outcomes;  // in the order given
+  double setup_s = 0;                      // building batches and learners, loading the init
+  double train_s = 0;                      // GroupTrainer::train wall time
+  double save_s = 0;                       // checkpoints
+  TimeSplit time;                          // the trainer's split of train_s
+  int attempts = 1;                        // > 1 when a candidate broke down and was removed
+};
+
+// Live reports (`index` into `candidates`). `on_restart` is called when a broken-down candidate
+// was removed and the others start again (discard what on_report saw).
+struct TrainingCallbacks {
+  std::function<void(int index, const GroupMetrics& metrics)> on_report;
+  std::function<void()> on_restart;
+};
+
+// Trains, then saves every ok candidate's learner to its `checkpoint`. Throws what the learners
+// or the batch throw for other reasons (e.g. an unreadable init checkpoint).
+CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
+                                   const std::vector<TrainCandidate>& candidates,
+                                   const CandidateTrainingOptions& options,
+                                   const TrainingCallbacks& callbacks = {});
+
+// train.csv: the columns of `curricullm train` (learners/train_run.h) plus wall_time (unix
+// seconds) last.
+std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>& loss_names);
+std::string train_csv_row(const GroupMetrics& m, double wall_time);
+
+// A numeric CSV file (train.csv): header names and rows of numbers. Throws std::runtime_error
+// naming `where` and the line for a malformed row.
+struct CsvTable {
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+  int column(const std::string& name) const;  // -1 when absent
+};
+CsvTable parse_csv(const std::string& text, const std::string& where);
+
+}  // namespace curricullm

@@ -1,0 +1,257 @@
+#include "curriculum/run_eval.h"
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <stdexcept>
+
+#include "curriculum/json_util.h"
+#include "kernels/reward_kernel.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+// Mean and population std in double, in the order values come.
+MeanStd mean_std_of(const std::vector<double>& values) {
+  if (values.empty()) return {};
+  double n = 0, mean = 0, m2 = 0;
+  for (double x : values) {
+    n += 1;
+    double d = x - mean;
+    mean += d / n;
+    m2 += d * (x - mean);
+  }
+  return {mean, std::sqrt(m2 / n)};
+}
+
+// A batch of groups.size() x episodes envs, env i of every group on Rng stream (seed, i).
+std::unique_ptr<BatchEnv> rollout_batch(const EnvSpec& spec, ThreadPool& pool,
+                                        const std::vector<EnvGroup>& groups, int episodes,
+                                        uint64_t seed) {
+  const int n = static_cast<int>(groups.size()) * episodes;
+  auto batch = std::make_unique<BatchEnv>(make_env(spec.name, n), pool, BatchConfig{seed, 64});
+  batch->set_groups(groups);
+  std::vector<RngState> rngs(n);
+  for (int i = 0; i < n; ++i) rngs[i] = RngState{seed, static_cast<uint64_t>(i % episodes), 0, 4};
+  batch->set_rng_states(rngs);
+  return batch;
+}
+
+EvalOptions eval_options(const EnvSpec& spec, const RolloutSettings& s) {
+  EvalOptions o;
+  o.episodes_per_env = 1;
+  o.max_steps = rollout_horizon(spec, s);
+  return o;
+}
+
+// Cut episodes (kCauseRunning) survived the horizon: timeouts.
+int episode_cause(const EpisodeRecord& e) {
+  return e.cause == kCauseRunning ? static_cast<int>(kCauseTimeout) : static_cast<int>(e.cause);
+}
+
+void check_policy(const EnvSpec& spec, const Policy& p, const std::string& where) {
+  const std::string name = where.empty() ? "the policy" : where;
+  if (p.env != spec.name)
+    throw std::invalid_argument(name + " was trained on '" + p.env + "', not '" + spec.name + "'");
+  if (p.obs_dim != spec.obs_dim || p.action_dim != spec.action_dim)
+    throw std::invalid_argument(name + " has obs/action sizes " + std::to_string(p.obs_dim) + "/" +
+                                std::to_string(p.action_dim) + ", env '" + spec.name + "' has " +
+                                std::to_string(spec.obs_dim) + "/" +
+                                std::to_string(spec.action_dim));
+}
+
+}  // namespace
+
+bool env_has_success(const EnvSpec& spec) {
+  return spec.goal.dim > 0;
+}
+
+int rollout_horizon(const EnvSpec& spec, const RolloutSettings& s) {
+  return s.horizon > 0 ? std::min(s.horizon, spec.max_episode_steps) : spec.max_episode_steps;
+}
+
+std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, ThreadPool& pool,
+                                                     const std::vector<EvalCandidate>& candidates,
+                                                     const RolloutSettings& settings) {
+  if (candidates.empty()) return {};
+  if (settings.episodes < 1)
+    throw std::invalid_argument("evaluation needs at least one episode per candidate");
+  const int e = settings.episodes;
+  std::vector<EnvGroup> groups;
+  std::vector<const Policy*> policies;
+  for (const EvalCandidate& c : candidates) {
+    check_policy(spec, *c.policy, "candidate " + std::to_string(c.agent) + "'s policy");
+    groups.push_back(EnvGroup{e, c.reward, c.goals});
+    policies.push_back(c.policy);
+  }
+  std::unique_ptr<BatchEnv> batch = rollout_batch(spec, pool, groups, e, settings.seed);
+  const bool has_success = env_has_success(spec);
+  std::vector<StatisticsAccumulator> acc;
+  for (size_t g = 0; g < candidates.size(); ++g) acc.emplace_back(spec, has_success);
+  const int n = batch->num_envs(), columns = spec.schema.num_columns();
+  std::vector<uint8_t> finished(n, 0);
+  std::vector<float> row(columns);
+  auto on_step = [&](const BatchEnv& b) {
+    const ColumnStore& state = b.state();
+    for (int i = 0; i < n; ++i) {
+      if (finished[i]) continue;
+      if (b.done(i)) {  // the row already holds the next episode's first state
+        finished[i] = 1;
+        continue;
+      }
+      for (int c = 0; c < columns; ++c) row[c] = state.at(c, i);
+      acc[i / e].add_state(row.data());
+    }
+  };
+  std::vector<EvalResult> results =
+      evaluate_policies(*batch, policies, eval_options(spec, settings), on_step);
+  const size_t m = spec.metric_names.size();
+  std::vector<CandidateStatistics> out;
+  for (size_t g = 0; g < candidates.size(); ++g) {
+    const EvalResult& r = results[g];
+    for (size_t k = 0; k < r.episodes.size(); ++k) {
+      const EpisodeRecord& ep = r.episodes[k];
+      acc[g].add_episode(ep.length, episode_cause(ep), ep.success,
+                         m ? r.metrics.data() + k * m : nullptr);
+    }
+    out.push_back(acc[g].finish(candidates[g].agent));
+  }
+  return out;
+}
+
+FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy& policy,
+                            const RolloutSettings& settings, const std::string& policy_path) {
+  check_policy(spec, policy, policy_path);
+  if (settings.episodes < 1)
+    throw std::invalid_argument("--episodes must be >= 1 (got " +
+                                std::to_string(settings.episodes) + ")");
+  if (spec.human_reward.empty())
+    throw std::invalid_argument("env '" + spec.name + "' has no built-in reward to evaluate with");
+  RewardKernel human = builtin_reward_kernel(spec.human_reward);
+  std::unique_ptr<BatchEnv> batch =
+      rollout_batch(spec, pool, {EnvGroup{settings.episodes, human.fn(), spec.target_ranges()}},
+                    settings.episodes, settings.seed);
+  std::vector<const Policy*> policies{&policy};
+  EvalResult r = evaluate_policies(*batch, policies, eval_options(spec, settings))[0];
+  FinalMetrics f;
+  f.env = spec.name;
+  f.episodes = static_cast<int>(r.episodes.size());
+  f.horizon = rollout_horizon(spec, settings);
+  f.has_success = env_has_success(spec);
+  std::vector<double> returns, lengths;
+  std::vector<int> causes(kFirstEnvCause + spec.termination_causes.size(), 0);
+  int successes = 0;
+  for (const EpisodeRecord& ep : r.episodes) {
+    returns.push_back(ep.episode_return);
+    lengths.push_back(ep.length);
+    ++causes[episode_cause(ep)];
+    successes += ep.success ? 1 : 0;
+  }
+  f.episode_return = mean_std_of(returns);
+  f.episode_length = mean_std_of(lengths);
+  const double e = f.episodes > 0 ? f.episodes : 1;
+  f.success_rate = successes / e;
+  for (int c = kCauseTimeout; c < static_cast<int>(causes.size()); ++c)
+    f.terminations.emplace_back(spec.cause_name(c), causes[c] / e);
+  const size_t m = spec.metric_names.size();
+  for (size_t j = 0; j < m; ++j) {
+    std::vector<double> v;
+    for (size_t k = 0; k < r.episodes.size(); ++k) v.push_back(r.metrics[k * m + j]);
+    f.metrics.emplace_back(spec.metric_names[j], mean_std_of(v));
+  }
+  return f;
+}
+
+std::string final_metrics_json(const FinalMetrics& f) {
+  rapidjson::StringBuffer b;
+  rapidjson::Writer<rapidjson::StringBuffer> w(b);
+  auto pair = [&](const MeanStd& m) {
+    w.StartArray();
+    w.Double(m.mean);
+    w.Double(m.std);
+    w.EndArray();
+  };
+  w.StartObject();
+  json_key_string(w, "env", f.env);
+  w.Key("episodes");
+  w.Int(f.episodes);
+  w.Key("horizon");
+  w.Int(f.horizon);
+  w.Key("mean_return");
+  pair(f.episode_return);
+  w.Key("episode_length");
+  pair(f.episode_length);
+  if (f.has_success) {
+    w.Key("success_rate");
+    w.Double(f.success_rate);
+  }
+  w.Key("terminations");
+  w.StartObject();
+  for (const auto& [cause, fraction] : f.terminations) {
+    w.Key(cause.c_str());
+    w.Double(fraction);
+  }
+  w.EndObject();
+  w.Key("metrics");
+  w.StartObject();
+  for (const auto& [name, m] : f.metrics) {
+    w.Key(name.c_str());
+    pair(m);
+  }
+  w.EndObject();
+  w.EndObject();
+  return std::string(b.GetString(), b.GetSize());
+}
+
+FinalMetrics parse_final_metrics(const std::string& json, const std::string& where) {
+  rapidjson::Document d;
+  json_parse(d, json, where);
+  if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
+  const rapidjson::Value* f = &d;
+  if (auto it = d.FindMember("final"); it != d.MemberEnd()) f = &it->value;
+  if (!f->IsObject()) throw std::runtime_error(where + ": \"final\" is not an object");
+  auto pair = [&](const rapidjson::Value& v, const std::string& what) {
+    if (!v.IsArray() || v.Size() != 2 || !v[0].IsNumber() || !v[1].IsNumber())
+      throw std::runtime_error(where + ": " + what + " is not [mean, std]");
+    return MeanStd{v[0].GetDouble(), v[1].GetDouble()};
+  };
+  FinalMetrics m;
+  m.env = json_get_string(*f, "env", where, "");
+  m.episodes = static_cast<int>(json_get_int(*f, "episodes", where, 0));
+  m.horizon = static_cast<int>(json_get_int(*f, "horizon", where, 0));
+  m.episode_return = pair(json_require(*f, "mean_return", where), "mean_return");
+  m.episode_length = pair(json_require(*f, "episode_length", where), "episode_length");
+  if (auto it = f->FindMember("success_rate"); it != f->MemberEnd()) {
+    m.has_success = true;
+    m.success_rate = json_get_double(*f, "success_rate", where, 0);
+  }
+  if (auto it = f->FindMember("terminations"); it != f->MemberEnd() && it->value.IsObject())
+    for (const auto& t : it->value.GetObject())
+      m.terminations.emplace_back(t.name.GetString(), t.value.IsNumber() ? t.value.GetDouble() : 0);
+  if (auto it = f->FindMember("metrics"); it != f->MemberEnd() && it->value.IsObject())
+    for (const auto& t : it->value.GetObject())
+      m.metrics.emplace_back(t.name.GetString(), pair(t.value, t.name.GetString()));
+  return m;
+}
+
+std::string final_metrics_text(const FinalMetrics& f) {
+  auto ms = [](const MeanStd& m) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.4g \xC2\xB1 %.3g", m.mean, m.std);
+    return std::string(buf);
+  };
+  std::string s =
+      "mean return " + ms(f.episode_return) + ", episode length " + ms(f.episode_length) + " steps";
+  if (f.has_success) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.1f%%", 100 * f.success_rate);
+    s += ", success " + std::string(buf);
+  }
+  for (const auto& [name, m] : f.metrics) s += ", " + name + " " + ms(m);
+  s += " (" + std::to_string(f.episodes) + " episodes)";
+  return s;
+}
+
+}  // namespace curricullm

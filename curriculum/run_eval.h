@@ -1,0 +1,86 @@
+// Evaluation rollouts of the CurricuLLM loop: the K candidates of a subtask (Step 3's
+// trajectory statistics) and the final policy on the target task (metrics.json, `curricullm
+// eval`).
+//
+// Candidates: one BatchEnv of its own with one group of `episodes` envs per candidate (the
+// candidate's reward kernel and goal ranges), each env running one episode of the candidate's
+// deterministic policy (Policy: mean actions). Env i of EVERY group draws from the same Rng
+// stream (seed, i): all candidates start from the same initial states and the same quantiles of
+// their command/goal distributions (common random numbers), so their statistics differ by the
+// policy, not by luck. Episodes are cut at `horizon` steps (default: the env's episode limit);
+// a cut episode counts as a timeout (it survived the evaluation horizon).
+// Statistics (statistics.h): the mean and population std of every schema column over the env
+// steps of the recorded episodes (the normalised values the reward code sees; the state of the
+// final step of an episode is not seen because the batch auto-resets it, the termination cause
+// records how it ended), the episode length, the termination causes, the success rate (envs
+// with a goal: the success test at the final step) and every EnvSpec::metric_names metric.
+// Deterministic for any thread count: states are added in env order after every batch step.
+//
+// Final metrics: the chosen policy on the TARGET task (target ranges, the env's built-in human
+// reward as the return), `episodes` envs x one episode, mean +- std over episodes of the return,
+// the episode length, success and every env metric (ant: tracking_error, yaw_rate_error;
+// humanoid: tracking_error, failure = fraction of episodes that ended before 2 s).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/batch_env.h"
+#include "core/env.h"
+#include "core/thread_pool.h"
+#include "curriculum/statistics.h"
+#include "learners/learner.h"
+
+namespace curricullm {
+
+struct RolloutSettings {
+  int episodes = 16;  // per candidate (one per env)
+  int horizon = 0;    // steps per episode at most; 0 = spec.max_episode_steps
+  uint64_t seed = 0;  // env i of every group draws from Rng(seed, i)
+};
+
+struct EvalCandidate {
+  int agent = 0;  // 1-based candidate number
+  const Policy* policy = nullptr;
+  RewardKernelFn reward = nullptr;
+  GoalRanges goals;  // empty: the target ranges
+};
+
+// Whether the env defines a success test (goal-conditioned envs).
+bool env_has_success(const EnvSpec& spec);
+int rollout_horizon(const EnvSpec& spec, const RolloutSettings& settings);
+
+// One statistics entry per candidate, in the given order.
+std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, ThreadPool& pool,
+                                                     const std::vector<EvalCandidate>& candidates,
+                                                     const RolloutSettings& settings);
+
+struct FinalMetrics {
+  std::string env;
+  int episodes = 0;
+  int horizon = 0;
+  MeanStd episode_return;  // the env's human reward
+  MeanStd episode_length;  // steps
+  bool has_success = false;
+  double success_rate = 0;
+  std::vector<std::pair<std::string, double>> terminations;  // cause -> fraction
+  std::vector<std::pair<std::string, MeanStd>> metrics;      // EnvSpec::metric_names order
+};
+
+// The policy on the target task; throws std::invalid_argument when it does not fit the env
+// ("policy.ckpt was trained on 'x', not 'ant'").
+FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy& policy,
+                            const RolloutSettings& settings, const std::string& policy_path = "");
+
+// {"episodes": .., "horizon": .., "mean_return": [m, s], "episode_length": [m, s],
+//  "success_rate": .. (envs with a success test), "terminations": {..}, "metrics": {name: [m, s]}}
+// as one compact line; doubles are printed so that they read back exactly.
+std::string final_metrics_json(const FinalMetrics& m);
+// Reads final_metrics_json's object, or a JSON object holding it under "final" (metrics.json).
+FinalMetrics parse_final_metrics(const std::string& json, const std::string& where);
+// "mean return 12.3 ± 4.5, episode length 812 ± 210 steps, tracking_error 0.41 ± 0.1, ..."
+std::string final_metrics_text(const FinalMetrics& m);
+
+}  // namespace curricullm
