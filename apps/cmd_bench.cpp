@@ -5,6 +5,7 @@
 #include "apps/commands.h"
 #include "bench/env_bench.h"
 #include "bench/learner_bench.h"
+#include "bench/loop_bench.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -70,6 +71,41 @@ void add_bench_learner(CLI::App& bench) {
   });
 }
 
+void add_bench_loop(CLI::App& bench) {
+  CLI::App* cmd = bench.add_subcommand(
+      "loop", "CurricuLLM loop: K candidates in parallel vs one, loop overhead of a small run");
+  auto config = std::make_shared<LoopBenchConfig>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("--env", config->env, "Env name (default ant)");
+  cmd->add_option("--samples", config->samples, "K candidates (default 3)")
+      ->check(CLI::Range(1, 16));
+  cmd->add_option("--num-envs", config->num_envs, "Envs per candidate (default 64)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--iterations", config->iterations, "(a) PPO rollouts per timing")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--repeats", config->repeats, "(a) alternating timings per case")
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("!--no-run", config->run, "Skip (b), the small run");
+  cmd->add_option("--steps-per-subtask", config->steps_per_subtask, "(b) steps per candidate")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--final-steps", config->final_steps, "(b) steps per target candidate")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--eval-episodes", config->eval_episodes, "(b) episodes per candidate")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--eval-horizon", config->eval_horizon, "(b) evaluation horizon (steps)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", config->seed, "Seed");
+  cmd->add_flag("--json", *json, "One JSON object on the last line");
+  cmd->callback([config, json] {
+    find_env_spec(config->env);  // unknown env: usage error before any work
+    LoopBenchResult r = run_loop_bench(*config);
+    std::printf("%s", r.text().c_str());
+    if (*json) std::printf("%s\n", r.json().c_str());
+  });
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
@@ -77,6 +113,7 @@ void add_bench_command(CLI::App& app) {
   bench->require_subcommand(1);
   add_bench_env(*bench);
   add_bench_learner(*bench);
+  add_bench_loop(*bench);
   add_bench_kernel_command(*bench);
 }
 

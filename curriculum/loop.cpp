@@ -9,8 +9,10 @@
 #include <ctime>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <set>
 #include <stdexcept>
+#include <thread>
 
 #include "core/io.h"
 #include "curriculum/builtin_designer.h"
@@ -136,26 +138,49 @@ class OwnTranscriptClient : public LlmClient {
   LlmClient* backend_;
 };
 
+// Wall time during which at least one of possibly concurrent activities (LLM calls or compiles
+// of the K candidates) was in flight: the union of their intervals.
+class BusyClock {
+ public:
+  void begin() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (active_++ == 0) start_ = steady::now();
+  }
+  void end() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (--active_ == 0) seconds_ += seconds_since(start_);
+  }
+  double seconds() const {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return seconds_ + (active_ > 0 ? seconds_since(start_) : 0.0);
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  int active_ = 0;
+  steady::time_point start_;
+  double seconds_ = 0;
+};
+
+struct BusyScope {
+  explicit BusyScope(BusyClock& clock) : clock(clock) { clock.begin(); }
+  ~BusyScope() { clock.end(); }
+  BusyClock& clock;
+};
+
 class TimedClient : public LlmClient {
  public:
-  TimedClient(LlmClient& inner, double& seconds) : inner_(inner), seconds_(seconds) {}
+  TimedClient(LlmClient& inner, BusyClock& clock) : inner_(inner), clock_(clock) {}
   ChatResponse complete(const ChatRequest& request) override {
-    steady::time_point t = steady::now();
-    try {
-      ChatResponse r = inner_.complete(request);
-      seconds_ += seconds_since(t);
-      return r;
-    } catch (...) {
-      seconds_ += seconds_since(t);
-      throw;
-    }
+    BusyScope busy(clock_);
+    return inner_.complete(request);
   }
   std::string backend() const override { return inner_.backend(); }
   std::string label() const override { return inner_.label(); }
 
  private:
   LlmClient& inner_;
-  double& seconds_;
+  BusyClock& clock_;
 };
 
 std::string one_line(const std::string& s, size_t max_chars = 160) {
@@ -193,7 +218,7 @@ class Loop {
     recording_ = std::make_unique<RecordingClient>(*own_, dir_.transcript_path());
     recording_->set_record_replayed(false);
     recording_->set_next_seq(next_seq);
-    llm_ = std::make_unique<TimedClient>(*recording_, timing_.llm);
+    llm_ = std::make_unique<TimedClient>(*recording_, llm_clock_);
     if (!file_exists(dir_.transcript_path())) write_file_atomic(dir_.transcript_path(), "");
   }
 
@@ -221,10 +246,14 @@ class Loop {
     write_run_events(dir_);  // this and the rest count as `other`
     write_report(dir_.root());
     timing_.total = seconds_since(start);
+    timing_.llm = llm_clock_.seconds();
+    timing_.compile = compile_clock_.seconds();
     timing_.other =
         std::max(0.0, timing_.total - timing_.llm - timing_.prompt_parse - timing_.compile -
                           timing_.train - timing_.train_setup - timing_.eval);
-    if (!result.already_complete) write_timing(resumed);
+    // A finished run's timing.json describes the process that did the work; keep it.
+    if (!result.already_complete || !file_exists(dir_.root() + "/timing.json"))
+      write_timing(resumed);
     result.dir = dir_.root();
     result.config = config_;
     result.llm_label = llm_->label();
@@ -271,7 +300,7 @@ class Loop {
     std::vector<Subtask> subtasks;
     if (config_.method == "curricullm") {
       steady::time_point t0 = steady::now();
-      const double llm0 = timing_.llm;
+      const double llm0 = llm_clock_.seconds();
       ChatRequest request = make_request(curriculum_prompt(spec_, config_.max_tasks), config_.model,
                                          config_.temperature, 1, {"curriculum", 0, 0, 0});
       CurriculumLimits limits{config_.max_tasks};
@@ -284,7 +313,7 @@ class Loop {
         throw std::runtime_error("the curriculum reply did not parse after " +
                                  std::to_string(config_.max_parse_tries) + " tries: " + r.error);
       subtasks = *r.value;
-      timing_.prompt_parse += seconds_since(t0) - (timing_.llm - llm0);
+      timing_.prompt_parse += seconds_since(t0) - (llm_clock_.seconds() - llm0);
     } else {
       subtasks.push_back({"Original task", spec_.target_task,
                           "The " + config_.method + " baseline trains on the target task only.",
@@ -321,9 +350,11 @@ class Loop {
     if (builtin_candidate())
       return builtin_reward_kernel(builtin_method_reward(spec_, config_.method));
     std::string source = read_file(dir_.candidate_file(n, k, "reward.cpp"));
-    steady::time_point t0 = steady::now();
-    CompileResult r = compile_reward(spec_.schema, source, options_.compile);
-    timing_.compile += seconds_since(t0);
+    CompileResult r;
+    {
+      BusyScope busy(compile_clock_);
+      r = compile_reward(spec_.schema, source, options_.compile);
+    }
     if (!r.ok)
       throw std::runtime_error(dir_.candidate_file(n, k, "reward.cpp") +
                                " compiled during design but not now: " + one_line(r.diagnostics));
@@ -341,27 +372,44 @@ class Loop {
       d.code.reward_source = std::string(find_builtin_kernel(name)->source);
       d.code.goals = spec_.target_ranges();
       d.code.goal_given.assign(spec_.goal_space.size(), false);
-      dir_.write_candidate_design(n, d, spec_, true);
-      dir_.write_compile_log(
-          n, 1, "built-in reward '" + name + "' (compiled ahead of time; no JIT, no LLM)\n");
+      d.diagnostics = "built-in reward '" + name + "' (compiled ahead of time; no JIT, no LLM)\n";
+      dir_.write_candidate_design(n, d, spec_, true);  // compile.log = the note above
       log("  candidate 1: built-in reward " + name);
       kill_point("design:" + std::to_string(n));
       return;
     }
     steady::time_point t0 = steady::now();
-    const double llm0 = timing_.llm, compile0 = timing_.compile;
+    const double llm0 = llm_clock_.seconds(), compile0 = compile_clock_.seconds();
     std::vector<ChosenTask> history = dir_.history(n, spec_);
     ChatRequest request =
         make_request(taskcode_prompt(spec_, curriculum_[n - 1], n, history), config_.model,
                      config_.temperature, config_.samples, {"taskcode", n, 0, 0});
     TaskCodeCheck check = [this](const TaskCode& code) {
-      steady::time_point c0 = steady::now();
+      BusyScope busy(compile_clock_);
       CompileResult r = compile_reward(spec_.schema, code.reward_source, options_.compile);
-      timing_.compile += seconds_since(c0);
       return r.ok ? std::string() : r.diagnostics;
     };
-    std::vector<CandidateDesign> designs = design_candidates(
-        *llm_, request, spec_, check, {config_.max_parse_tries, config_.max_repair_rounds});
+    // The K candidates' parse repair, compile + probe and compile repair run concurrently (the
+    // clients and the JIT are thread-safe): K repair conversations cost one's wall time.
+    ChatResponse first = llm_->complete(request);
+    const RepairLimits limits{config_.max_parse_tries, config_.max_repair_rounds};
+    std::vector<CandidateDesign> designs(first.choices.size());
+    std::vector<std::exception_ptr> errors(first.choices.size());
+    {
+      std::vector<std::thread> threads;
+      for (size_t k = 0; k < first.choices.size(); ++k)
+        threads.emplace_back([&, k] {
+          try {
+            designs[k] = design_candidate(*llm_, request, first.choices[k], static_cast<int>(k) + 1,
+                                          spec_, check, limits);
+          } catch (...) {
+            errors[k] = std::current_exception();
+          }
+        });
+      for (std::thread& t : threads) t.join();
+    }
+    for (const std::exception_ptr& e : errors)
+      if (e) std::rethrow_exception(e);
     int ok = 0;
     for (const CandidateDesign& d : designs) {
       dir_.write_candidate_design(n, d, spec_, d.ok);
@@ -372,7 +420,9 @@ class Loop {
                                                 : std::string())
                 : "FAILED: " + one_line(d.failure)));
     }
-    timing_.prompt_parse += seconds_since(t0) - (timing_.llm - llm0) - (timing_.compile - compile0);
+    // LLM calls and compiles of different candidates may overlap: clamp at 0.
+    timing_.prompt_parse += std::max(0.0, seconds_since(t0) - (llm_clock_.seconds() - llm0) -
+                                              (compile_clock_.seconds() - compile0));
     kill_point("design:" + std::to_string(n));
   }
 
@@ -567,7 +617,7 @@ class Loop {
               : "The only candidate that compiled and trained (no evaluator asked).";
     } else {
       steady::time_point t0 = steady::now();
-      const double llm0 = timing_.llm;
+      const double llm0 = llm_clock_.seconds();
       ChatRequest request = make_request(
           evaluation_prompt(spec_, curriculum_[n - 1], n, dir_.history(n, spec_), report),
           config_.model, config_.temperature, 1, {"evaluation", n, 0, 0});
@@ -588,7 +638,7 @@ class Loop {
                           std::to_string(config_.max_parse_tries) + " tries (" + r.error +
                           "); chosen by the builtin scoring rule. " + decision.reason;
       }
-      timing_.prompt_parse += seconds_since(t0) - (timing_.llm - llm0);
+      timing_.prompt_parse += seconds_since(t0) - (llm_clock_.seconds() - llm0);
     }
     dir_.write_decision(n, decision);
     dir_.update_latest(dir_.candidate_file(n, decision.agent, "policy.ckpt"));
@@ -713,6 +763,7 @@ class Loop {
   const EnvSpec& spec_;
   ThreadPool pool_;
   LoopTiming timing_;
+  BusyClock llm_clock_, compile_clock_;
   std::unique_ptr<LlmClient> backend_;
   std::unique_ptr<OwnTranscriptClient> own_;
   std::unique_ptr<RecordingClient> recording_;
@@ -802,6 +853,16 @@ RunConfig resolve_run_config(RunConfig c) {
 LearnerSpec run_learner_spec(const RunConfig& c) {
   LearnerSpec l;
   l.algo = c.algo;
+  if (c.algo == "ppo") {
+    // Work buffers sized to what one update slice really processes (a minibatch / slices): the
+    // default 512-sample chunk costs ~20 MB of zeroed workspace per learner and ~70 ms to build
+    // on this machine, for slices of 48 samples at 64 envs. Chunks never split a slice either
+    // way, so the update does the same arithmetic.
+    const int64_t minibatch =
+        static_cast<int64_t>(c.num_envs) * l.ppo.steps_per_env / std::max(1, l.ppo.minibatches);
+    const int64_t per_slice = (minibatch + l.ppo.slices - 1) / std::max(1, l.ppo.slices);
+    l.ppo.chunk = static_cast<int>(std::clamp<int64_t>(per_slice, 32, 512));
+  }
   if (c.algo == "sac") {
     l.sac = SacConfig::sb3();
     l.sac.utd_ratio = 1.0f / static_cast<float>(std::max(1, c.num_envs));

@@ -1,5 +1,6 @@
 #include "curriculum/loop_train.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -55,6 +56,13 @@ int rejected_env(const std::string& message) {
 
 }  // namespace
 
+int balanced_block_size(int num_envs, int threads) {
+  const int t = std::max(1, threads);
+  const int per_thread = (num_envs + t * 64 - 1) / (t * 64);
+  const int blocks = t * per_thread;
+  return std::max(1, (num_envs + blocks - 1) / blocks);
+}
+
 uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) {
   uint64_t h = splitmix64(seed);
   h = splitmix64(h ^ a);
@@ -90,7 +98,9 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     if (active.empty()) return out;
     steady::time_point t0 = steady::now();
     const int g_count = static_cast<int>(active.size());
-    BatchEnv batch(make_env(spec.name, g_count * n), pool, BatchConfig{candidates[0].seed, 64});
+    BatchEnv batch(
+        make_env(spec.name, g_count * n), pool,
+        BatchConfig{candidates[0].seed, balanced_block_size(g_count * n, pool.threads())});
     std::vector<EnvGroup> groups;
     std::vector<RngState> rngs(static_cast<size_t>(g_count) * n);
     std::vector<std::unique_ptr<Learner>> learners;

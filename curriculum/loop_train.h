@@ -29,6 +29,10 @@
 
 namespace curricullm {
 
+// Envs per stepping task so that the blocks split evenly over the pool's threads (at most 64
+// envs each): threads x ceil(n / (threads x 64)) blocks. Results do not depend on it (BatchEnv).
+int balanced_block_size(int num_envs, int threads);
+
 // Deterministic seed mixing (SplitMix64 over the parts): distinct parts give unrelated seeds.
 uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c);
 // Purposes (first part) of the seeds the loop derives.

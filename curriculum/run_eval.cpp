@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "curriculum/json_util.h"
+#include "curriculum/loop_train.h"
 #include "kernels/reward_kernel.h"
 #include "robots/registry.h"
 
@@ -31,7 +32,8 @@ std::unique_ptr<BatchEnv> rollout_batch(const EnvSpec& spec, ThreadPool& pool,
                                         const std::vector<EnvGroup>& groups, int episodes,
                                         uint64_t seed) {
   const int n = static_cast<int>(groups.size()) * episodes;
-  auto batch = std::make_unique<BatchEnv>(make_env(spec.name, n), pool, BatchConfig{seed, 64});
+  auto batch = std::make_unique<BatchEnv>(
+      make_env(spec.name, n), pool, BatchConfig{seed, balanced_block_size(n, pool.threads())});
   batch->set_groups(groups);
   std::vector<RngState> rngs(n);
   for (int i = 0; i < n; ++i) rngs[i] = RngState{seed, static_cast<uint64_t>(i % episodes), 0, 4};
