@@ -53,7 +53,7 @@ const rapidjson::Value& json_require(const rapidjson::Value& object, const char*
 }
 
 void json_parse(rapidjson::Document& doc, const std::string& text, const std::string& where) {
-  doc.Parse(text.c_str(), text.size());
+  doc.Parse<rapidjson::kParseFullPrecisionFlag>(text.c_str(), text.size());
   if (doc.HasParseError())
     throw std::runtime_error(where + ": not valid JSON (" +
                              rapidjson::GetParseError_En(doc.GetParseError()) + " at offset " +

@@ -109,7 +109,10 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
       groups.push_back(EnvGroup{n, c.reward, c.goals});
       for (int j = 0; j < n; ++j)
         rngs[static_cast<size_t>(g) * n + j] = RngState{c.seed, static_cast<uint64_t>(j), 0, 4};
-      learners.push_back(make_learner(spec, options.learner, g * n, (g + 1) * n, c.seed, pool));
+      learners.push_back(
+          options.make_learner
+              ? options.make_learner(active[g], g * n, (g + 1) * n, c.seed)
+              : make_learner(spec, options.learner, g * n, (g + 1) * n, c.seed, pool));
       if (!options.init_checkpoint.empty()) learners.back()->init_from(options.init_checkpoint);
     }
     batch.set_groups(groups);

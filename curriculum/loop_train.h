@@ -19,6 +19,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -51,6 +52,10 @@ struct CandidateTrainingOptions {
   int num_envs = 0;             // envs per candidate
   int64_t steps = 0;            // env steps per candidate (rounded, see train_steps_per_candidate)
   std::string init_checkpoint;  // "" = from scratch
+  // Builds the learner of candidates[index] over envs [begin, end) (default: PPO or SAC from
+  // `learner`, seeded with the candidate's seed). A seam for other learners and for tests.
+  std::function<std::unique_ptr<Learner>(int index, int begin, int end, uint64_t seed)>
+      make_learner;
 };
 
 // Steps actually taken per candidate: PPO rounds up to whole rollouts (num_envs x steps_per_env).

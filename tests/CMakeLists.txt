@@ -46,3 +46,5 @@ curricullm_test(jit_sandbox_test curricullm_jit curricullm_robots)
 curricullm_test(jit_probe_test curricullm_jit curricullm_robots)
 curricullm_test(jit_cli_test curricullm_core)
 add_dependencies(jit_cli_test curricullm)
+# The CurricuLLM loop: its pieces, whole runs in-process, and `curricullm run/eval/report`.
+curricullm_test(curriculum_loop_test curricullm_curriculum)

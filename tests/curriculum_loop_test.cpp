@@ -1,0 +1,455 @@
+// The loop's pieces: TensorBoard encoding, run configuration, seeds, train.csv, training K
+// candidates in one batch, evaluation rollouts, the report's building blocks.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "core/io.h"
+#include "curriculum/loop.h"
+#include "curriculum/loop_train.h"
+#include "curriculum/report.h"
+#include "curriculum/run_eval.h"
+#include "curriculum/tfevents.h"
+#include "kernels/reward_kernel.h"
+#include "learners/ppo.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+namespace {
+
+std::string bytes(std::initializer_list<int> v) {
+  std::string s;
+  for (int b : v) s.push_back(static_cast<char>(b));
+  return s;
+}
+
+std::string temp_dir(const std::string& name) {
+  std::string d = std::filesystem::temp_directory_path().string() + "/curricullm_loop_" + name;
+  std::filesystem::remove_all(d);
+  std::filesystem::create_directories(d);
+  return d;
+}
+
+// ---------------------------------------------------------------------------------------------
+// TensorBoard event files
+// ---------------------------------------------------------------------------------------------
+
+TEST(TfEvents, Crc32cKnownAnswers) {
+  // RFC 3720 B.4 and the classic check value.
+  EXPECT_EQ(crc32c("123456789", 9), 0xE3069283u);
+  std::string zeros(32, '\0'), ones(32, '\xff'), inc;
+  for (int i = 0; i < 32; ++i) inc.push_back(static_cast<char>(i));
+  EXPECT_EQ(crc32c(zeros.data(), zeros.size()), 0x8A9136AAu);
+  EXPECT_EQ(crc32c(ones.data(), ones.size()), 0x62A8AB43u);
+  EXPECT_EQ(crc32c(inc.data(), inc.size()), 0x46DD794Eu);
+  // Continuing a CRC equals one pass over the concatenation.
+  EXPECT_EQ(crc32c("6789", 4, crc32c("12345", 5)), 0xE3069283u);
+}
+
+TEST(TfEvents, FileVersionRecordIsByteExact) {
+  // Event{wall_time: 1.5, file_version: "brain.Event:2"} in TFRecord framing, computed by hand
+  // (a bitwise CRC-32C, not this implementation).
+  const std::string expected =
+      bytes({0x18, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0xa3, 0x7f, 0x4b, 0x22, 0x09, 0x00,
+             0x00, 0x00, 0x00, 0x00, 0x00, 0xf8, 0x3f, 0x1a, 0x0d, 0x62, 0x72, 0x61, 0x69, 0x6e,
+             0x2e, 0x45, 0x76, 0x65, 0x6e, 0x74, 0x3a, 0x32, 0x2a, 0x28, 0x64, 0x6c});
+  EXPECT_EQ(tfrecord(encode_file_version_event(1.5, "brain.Event:2")), expected);
+  EXPECT_EQ(EventFileBuilder(1.5).bytes(), expected);
+}
+
+TEST(TfEvents, ScalarRecordIsByteExact) {
+  // Event{wall_time: 2, step: 3, summary{value{tag: "loss", simple_value: 0.5}}}.
+  const std::string expected =
+      bytes({0x1a, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x12, 0x9b, 0xd8, 0x2d, 0x09, 0x00,
+             0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x40, 0x10, 0x03, 0x2a, 0x0d, 0x0a, 0x0b, 0x0a,
+             0x04, 0x6c, 0x6f, 0x73, 0x73, 0x15, 0x00, 0x00, 0x00, 0x3f, 0xba, 0xc3, 0x6b, 0x94});
+  EXPECT_EQ(tfrecord(encode_scalars_event(2.0, 3, {{"loss", 0.5f}})), expected);
+}
+
+TEST(TfEvents, ReaderParsesWhatTheWriterWrites) {
+  EventFileBuilder b(100.25);
+  b.add(101.5, 0, "a", 1.0f);
+  b.add(102.0, 123456789012, {{"subtask_1/mean_return/candidate_2", -3.25f}, {"x", 7.0f}});
+  b.add(103.0, -5, "negative_step", 0.0f);
+  EXPECT_EQ(b.records(), 4u);
+  std::vector<DecodedEvent> ev = decode_event_file(b.bytes(), "mem");
+  ASSERT_EQ(ev.size(), 4u);
+  EXPECT_EQ(ev[0].file_version, "brain.Event:2");
+  EXPECT_EQ(ev[0].wall_time, 100.25);
+  EXPECT_TRUE(ev[0].values.empty());
+  EXPECT_EQ(ev[1].step, 0);
+  ASSERT_EQ(ev[1].values.size(), 1u);
+  EXPECT_EQ(ev[1].values[0].tag, "a");
+  EXPECT_EQ(ev[1].values[0].value, 1.0f);
+  EXPECT_EQ(ev[2].wall_time, 102.0);
+  EXPECT_EQ(ev[2].step, 123456789012);
+  ASSERT_EQ(ev[2].values.size(), 2u);
+  EXPECT_EQ(ev[2].values[0].tag, "subtask_1/mean_return/candidate_2");
+  EXPECT_EQ(ev[2].values[0].value, -3.25f);
+  EXPECT_EQ(ev[2].values[1].value, 7.0f);
+  EXPECT_EQ(ev[3].step, -5);
+  // A file on disk, named like TensorBoard's.
+  std::string dir = temp_dir("tfevents");
+  std::string path = dir + "/" + event_file_name(1700000000, "host");
+  EXPECT_EQ(event_file_name(1700000000, "host"), "events.out.tfevents.1700000000.host");
+  write_file_atomic(path, b.bytes());
+  EXPECT_EQ(read_event_file(path).size(), 4u);
+}
+
+TEST(TfEvents, CorruptionIsReportedWithTheRecordOffset) {
+  EventFileBuilder b(1.0);
+  b.add(2.0, 1, "t", 1.0f);
+  std::string data = b.bytes();
+  const size_t second = tfrecord(encode_file_version_event(1.0, "brain.Event:2")).size();
+  std::string bad = data;
+  bad[second + 14] ^= 1;  // a byte of the second record's data
+  try {
+    decode_event_file(bad, "f");
+    FAIL() << "expected a CRC error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "f: record at byte " + std::to_string(second) + ": data CRC mismatch");
+  }
+  bad = data;
+  bad[3] ^= 1;  // the first record's length
+  EXPECT_THROW(decode_event_file(bad, "f"), std::runtime_error);
+  try {
+    decode_event_file(data.substr(0, data.size() - 2), "f");
+    FAIL() << "expected a truncation error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "f: record at byte " + std::to_string(second) + ": truncated data");
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Configuration, seeds, blocks, train.csv
+// ---------------------------------------------------------------------------------------------
+
+RunConfig unset(const std::string& env, const std::string& method = "curricullm") {
+  RunConfig c;
+  c.env = env;
+  c.method = method;
+  c.algo = "";
+  c.samples = 0;
+  return c;
+}
+
+TEST(RunConfigResolve, DefaultsPerEnvAndMethod) {
+  RunConfig ant = resolve_run_config(unset("ant"));
+  EXPECT_EQ(ant.algo, "ppo");
+  EXPECT_EQ(ant.samples, 3);
+  EXPECT_EQ(ant.num_envs, 128);
+  EXPECT_EQ(ant.steps_per_subtask, 1000000);
+  EXPECT_EQ(ant.final_steps, 2000000);
+  EXPECT_EQ(ant.eval_episodes, 16);
+  EXPECT_EQ(ant.eval_horizon, find_env_spec("ant").max_episode_steps);
+  EXPECT_EQ(ant.final_episodes, 64);
+  EXPECT_EQ(ant.llm, "builtin");
+  RunConfig push = resolve_run_config(unset("fetch-push"));
+  EXPECT_EQ(push.algo, "sac");
+  EXPECT_EQ(push.num_envs, 16);
+  EXPECT_EQ(push.steps_per_subtask, 500000);
+  RunConfig human = resolve_run_config(unset("ant", "human"));
+  EXPECT_EQ(human.samples, 1);
+  EXPECT_EQ(human.llm, "none");
+  RunConfig her = resolve_run_config(unset("fetch-push", "her"));
+  EXPECT_EQ(her.algo, "sac");
+  EXPECT_TRUE(run_learner_spec(her).sac.her);
+  EXPECT_FLOAT_EQ(run_learner_spec(her).sac.utd_ratio, 1.0f / 16);
+  RunConfig h = unset("ant");
+  h.eval_horizon = 5000;
+  EXPECT_EQ(resolve_run_config(h).eval_horizon, 1000);  // clamped to the episode limit
+}
+
+void expect_usage_error(const RunConfig& c, const std::string& message) {
+  try {
+    resolve_run_config(c);
+    FAIL() << "expected: " << message;
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), message);
+  }
+}
+
+TEST(RunConfigResolve, UsageErrorsNameTheFlag) {
+  expect_usage_error(
+      unset("ant", "sac"),
+      "--method sac needs a goal-conditioned env; 'ant' has no goal "
+      "(goal-conditioned envs: fetch-push, fetch-slide, antmaze-umaze, point-reach)");
+  expect_usage_error(
+      unset("humanoid-velocity", "her"),
+      "--method her needs a goal-conditioned env; 'humanoid-velocity' has no goal "
+      "(goal-conditioned envs: fetch-push, fetch-slide, antmaze-umaze, point-reach)");
+  RunConfig c = unset("ant", "human");
+  c.samples = 3;
+  expect_usage_error(c,
+                     "--method human trains one candidate (a built-in reward); --samples must "
+                     "be 1");
+  expect_usage_error(
+      unset("ant", "random"),
+      "unknown --method 'random' (expected curricullm, zeroshot, human, sac or her)");
+  c = unset("fetch-push", "her");
+  c.algo = "ppo";
+  expect_usage_error(c, "--method her trains SAC; --algo ppo does not apply");
+  c = unset("ant");
+  c.llm = "replay:/nonexistent/t.jsonl";
+  expect_usage_error(c, "--llm replay:/nonexistent/t.jsonl: cannot read /nonexistent/t.jsonl");
+  c = unset("ant");
+  c.llm = "gpt";
+  expect_usage_error(c, "unknown --llm 'gpt' (expected builtin, openai or replay:PATH)");
+  c = unset("ant");
+  c.samples = 17;
+  expect_usage_error(c, "--samples must be in [1, 16] (got 17)");
+  EXPECT_THROW(resolve_run_config(unset("no-such-env")), std::invalid_argument);
+}
+
+TEST(RunConfigResolve, PpoWorkBuffersFitTheUpdateSlices) {
+  RunConfig c = resolve_run_config(unset("ant"));
+  c.num_envs = 64;  // 64 x 24 / 4 minibatches / 8 slices = 48 samples per slice
+  EXPECT_EQ(run_learner_spec(c).ppo.chunk, 48);
+  c.num_envs = 4096;
+  EXPECT_EQ(run_learner_spec(c).ppo.chunk, 512);
+  c.num_envs = 4;
+  EXPECT_EQ(run_learner_spec(c).ppo.chunk, 32);
+}
+
+TEST(LoopSeeds, DerivedSeedsAreDeterministicAndDistinct) {
+  EXPECT_EQ(derive_seed(1, kSeedTrain, 2, 3), derive_seed(1, kSeedTrain, 2, 3));
+  std::vector<uint64_t> seen;
+  for (uint64_t seed : {0u, 1u})
+    for (uint64_t purpose : {kSeedTrain, kSeedEval})
+      for (uint64_t n = 1; n <= 3; ++n)
+        for (uint64_t k = 0; k <= 3; ++k) seen.push_back(derive_seed(seed, purpose, n, k));
+  std::sort(seen.begin(), seen.end());
+  EXPECT_EQ(std::adjacent_find(seen.begin(), seen.end()), seen.end());
+}
+
+TEST(LoopBlocks, BlocksSplitEvenlyOverThreads) {
+  EXPECT_EQ(balanced_block_size(192, 2), 48);  // 4 blocks, not 64 + 64 + 64 on 2 threads
+  EXPECT_EQ(balanced_block_size(12, 2), 6);
+  EXPECT_EQ(balanced_block_size(64, 1), 64);
+  EXPECT_EQ(balanced_block_size(1000, 2), 63);  // 16 blocks
+  EXPECT_EQ(balanced_block_size(1, 8), 1);
+}
+
+TEST(TrainCsv, HeaderRowsAndParsing) {
+  const EnvSpec& ant = find_env_spec("ant");
+  std::string h = train_csv_header(ant, {"surrogate_loss", "kl"});
+  EXPECT_EQ(h,
+            "step,mean_return,episode_length,success_rate,episodes,tracking_error,yaw_rate_error,"
+            "surrogate_loss,kl,steps_per_s,time_physics_s,time_reward_s,time_env_other_s,"
+            "time_inference_s,time_update_s,wall_time");
+  GroupMetrics m;
+  m.env_steps = 1536;
+  m.mean_return = 2.5;
+  m.mean_length = 30;
+  m.episodes = 4;
+  m.mean_metrics = {0.5, 0.25};
+  m.losses = {-0.01, 0.002};
+  m.steps_per_s = 1000;
+  std::string row = train_csv_row(m, 1700000000.5);
+  EXPECT_EQ(row, "1536,2.5,30,0,4,0.5,0.25,-0.01,0.002,1000,0,0,0,0,0,1700000000.500");
+  CsvTable t = parse_csv(h + "\n" + row + "\n", "train.csv");
+  ASSERT_EQ(t.rows.size(), 1u);
+  EXPECT_EQ(t.column("kl"), 8);
+  EXPECT_EQ(t.column("nope"), -1);
+  EXPECT_EQ(t.rows[0][0], 1536);
+  EXPECT_EQ(t.rows[0][t.column("wall_time")], 1700000000.5);
+  try {
+    parse_csv("a,b\n1,x\n", "f.csv");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), "f.csv:2: 'x' is not a number");
+  }
+  try {
+    parse_csv("a,b\n1\n", "f.csv");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()), "f.csv:2: 1 cells, the header has 2");
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Training K candidates in one batch
+// ---------------------------------------------------------------------------------------------
+
+CandidateTrainingOptions pendulum_options() {
+  RunConfig c = unset("pendulum");
+  c.num_envs = 8;
+  c.steps_per_subtask = 8 * 24 * 2;  // two PPO rollouts
+  c = resolve_run_config(c);
+  return subtask_training_options(c, false, "");
+}
+
+TEST(TrainCandidates, ACandidateTrainsTheSameWithOthersOrAlone) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  std::string dir = temp_dir("train_alone");
+  CandidateTrainingOptions o = pendulum_options();
+  ThreadPool pool(2);
+  std::vector<TrainCandidate> both = {
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/a1.ckpt"},
+      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/a2.ckpt"}};
+  int reports = 0;
+  CandidateTraining t =
+      train_candidates(spec, pool, both, o, {[&](int, const GroupMetrics&) { ++reports; }, {}});
+  ASSERT_EQ(t.outcomes.size(), 2u);
+  EXPECT_TRUE(t.outcomes[0].ok && t.outcomes[1].ok);
+  EXPECT_EQ(reports, 4);  // 2 candidates x 2 rollouts
+  EXPECT_EQ(t.outcomes[1].rows.size(), 2u);
+  EXPECT_EQ(t.outcomes[1].env_steps, 8 * 24 * 2);
+  EXPECT_EQ(t.attempts, 1);
+  // Candidate 2 alone, on one thread: the same checkpoint, byte for byte.
+  ThreadPool one(1);
+  std::vector<TrainCandidate> alone = {both[1]};
+  alone[0].checkpoint = dir + "/b2.ckpt";
+  train_candidates(spec, one, alone, o);
+  EXPECT_EQ(read_file(dir + "/a2.ckpt"), read_file(dir + "/b2.ckpt"));
+  EXPECT_NE(read_file(dir + "/a1.ckpt"), read_file(dir + "/a2.ckpt"));
+  // Fine-tuning from a checkpoint starts from its policy.
+  o.init_checkpoint = dir + "/a1.ckpt";
+  std::vector<TrainCandidate> tuned = {both[0]};
+  tuned[0].checkpoint = dir + "/c1.ckpt";
+  train_candidates(spec, pool, tuned, o);
+  EXPECT_NE(read_file(dir + "/c1.ckpt"), read_file(dir + "/a1.ckpt"));
+}
+
+// A learner whose policy turns into NaN after its first update (as a diverged one does); the
+// batch rejects its actions naming the env.
+class DivergingLearner : public Learner {
+ public:
+  DivergingLearner(std::unique_ptr<Learner> inner)
+      : Learner(inner->begin(), inner->end()), inner_(std::move(inner)) {}
+  std::string algo() const override { return inner_->algo(); }
+  void act(const BatchEnv& batch, float* actions) override {
+    inner_->act(batch, actions);
+    if (inner_->updates() > 0)
+      actions[static_cast<size_t>(begin()) * batch.action_dim()] = std::nanf("");
+  }
+  void observe(const BatchEnv& batch) override { inner_->observe(batch); }
+  bool update_due() const override { return inner_->update_due(); }
+  void update() override { inner_->update(); }
+  const std::vector<std::string>& loss_names() const override { return inner_->loss_names(); }
+  const std::vector<double>& losses() const override { return inner_->losses(); }
+  double last_update_flops() const override { return 0; }
+  double last_update_samples() const override { return 0; }
+  Policy policy() const override { return inner_->policy(); }
+  void save(const std::string& path) const override { inner_->save(path); }
+  void load(const std::string& path) override { inner_->load(path); }
+  void init_from(const std::string& path) override { inner_->init_from(path); }
+
+ private:
+  std::unique_ptr<Learner> inner_;
+};
+
+TEST(TrainCandidates, ACandidateThatBreaksDownFailsAndTheOthersAreUnaffected) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  std::string dir = temp_dir("train_broken");
+  CandidateTrainingOptions o = pendulum_options();
+  ThreadPool pool(2);
+  std::vector<TrainCandidate> cands = {
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt"},
+      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt"}};
+  CandidateTrainingOptions diverging = o;
+  diverging.make_learner = [&](int index, int begin, int end, uint64_t seed) {
+    std::unique_ptr<Learner> ppo =
+        std::make_unique<PpoLearner>(spec, begin, end, o.learner.ppo, seed, 0, pool);
+    if (index != 0) return ppo;
+    return std::unique_ptr<Learner>(std::make_unique<DivergingLearner>(std::move(ppo)));
+  };
+  int restarts = 0;
+  CandidateTraining t = train_candidates(spec, pool, cands, diverging, {{}, [&] { ++restarts; }});
+  ASSERT_EQ(t.outcomes.size(), 2u);
+  EXPECT_FALSE(t.outcomes[0].ok);
+  EXPECT_EQ(t.outcomes[0].failure, "training broke down: BatchEnv::step: action 0 of env 0 is NaN");
+  EXPECT_TRUE(t.outcomes[1].ok);
+  EXPECT_EQ(restarts, 1);
+  EXPECT_EQ(t.attempts, 2);
+  EXPECT_FALSE(file_exists(dir + "/1.ckpt"));
+  std::vector<TrainCandidate> alone = {cands[1]};
+  alone[0].checkpoint = dir + "/alone.ckpt";
+  train_candidates(spec, pool, alone, o);
+  EXPECT_EQ(read_file(dir + "/2.ckpt"), read_file(dir + "/alone.ckpt"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Evaluation rollouts
+// ---------------------------------------------------------------------------------------------
+
+TEST(EvaluateCandidates, CommonRandomNumbersHorizonAndThreadCount) {
+  const EnvSpec& spec = find_env_spec("ant");
+  std::string dir = temp_dir("eval");
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  RunConfig c = unset("ant");
+  c.num_envs = 4;
+  c.steps_per_subtask = 96;
+  c = resolve_run_config(c);
+  ThreadPool pool(2);
+  train_candidates(spec, pool, {{1, reward.fn(), {}, 11, dir + "/p.ckpt"}},
+                   subtask_training_options(c, false, ""));
+  Policy p = load_policy(dir + "/p.ckpt");
+  // The same policy, kernel and ranges as agents 1 and 2: identical statistics.
+  std::vector<EvalCandidate> two = {{1, &p, reward.fn(), {}}, {2, &p, reward.fn(), {}}};
+  RolloutSettings s{3, 40, 5};
+  std::vector<CandidateStatistics> st = evaluate_candidates(spec, pool, two, s);
+  ASSERT_EQ(st.size(), 2u);
+  EXPECT_EQ(st[0].agent, 1);
+  EXPECT_EQ(st[1].agent, 2);
+  EXPECT_EQ(st[0].episodes, 3);
+  EXPECT_LE(st[0].episode_length.mean, 40);
+  ASSERT_EQ(st[0].variables.size(), spec.schema.variables().size());
+  EXPECT_EQ(st[0].metrics.size(), spec.metric_names.size());
+  for (size_t v = 0; v < st[0].variables.size(); ++v)
+    for (size_t k = 0; k < st[0].variables[v].components.size(); ++k) {
+      EXPECT_EQ(st[0].variables[v].components[k].mean, st[1].variables[v].components[k].mean);
+      EXPECT_EQ(st[0].variables[v].components[k].std, st[1].variables[v].components[k].std);
+    }
+  EXPECT_EQ(st[0].episode_length.mean, st[1].episode_length.mean);
+  double fractions = 0;
+  for (const auto& [cause, f] : st[0].terminations) fractions += f;
+  EXPECT_DOUBLE_EQ(fractions, 1.0);  // cut episodes count as timeouts
+  // One thread: bitwise the same numbers.
+  ThreadPool one(1);
+  std::vector<CandidateStatistics> st1 = evaluate_candidates(spec, one, two, s);
+  EXPECT_EQ(st1[0].episode_length.mean, st[0].episode_length.mean);
+  EXPECT_EQ(st1[0].metrics[0].second.mean, st[0].metrics[0].second.mean);
+  EXPECT_EQ(st1[0].variables[3].components[0].mean, st[0].variables[3].components[0].mean);
+  // Final metrics: the JSON reads back exactly.
+  FinalMetrics f = evaluate_final(spec, pool, p, {4, 40, 9});
+  EXPECT_EQ(f.episodes, 4);
+  EXPECT_EQ(f.horizon, 40);
+  FinalMetrics back = parse_final_metrics(final_metrics_json(f), "m.json");
+  EXPECT_EQ(final_metrics_json(back), final_metrics_json(f));
+  EXPECT_EQ(back.episode_return.mean, f.episode_return.mean);
+  try {
+    evaluate_final(find_env_spec("pendulum"), pool, p, {4, 0, 0}, "p.ckpt");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()), "p.ckpt was trained on 'ant', not 'pendulum'");
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Report building blocks
+// ---------------------------------------------------------------------------------------------
+
+TEST(Report, SvgChartAndEscaping) {
+  EXPECT_EQ(html_escape("a<b>&\"c\""), "a&lt;b&gt;&amp;&quot;c&quot;");
+  std::string svg = svg_line_chart("mean_return", {0, 1, 2}, {1, 3, 2});
+  EXPECT_EQ(svg.rfind("<svg xmlns=\"http://www.w3.org/2000/svg\"", 0), 0u);
+  EXPECT_NE(svg.find(">mean_return</text>"), std::string::npos);
+  size_t points = svg.find("points=\"");
+  ASSERT_NE(points, std::string::npos);
+  std::string list = svg.substr(points + 8, svg.find('"', points + 8) - points - 8);
+  EXPECT_EQ(std::count(list.begin(), list.end(), ','), 3);  // three x,y pairs
+  EXPECT_NE(svg_line_chart("t", {}, {}).find("no data"), std::string::npos);
+  EXPECT_THROW(render_report(temp_dir("not_a_run")), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace curricullm
