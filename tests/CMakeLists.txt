@@ -48,3 +48,6 @@ curricullm_test(jit_cli_test curricullm_core)
 add_dependencies(jit_cli_test curricullm)
 # The CurricuLLM loop: its pieces, whole runs in-process, and `curricullm run/eval/report`.
 curricullm_test(curriculum_loop_test curricullm_curriculum)
+curricullm_test(curriculum_loop_run_test curricullm_curriculum)
+curricullm_test(apps_run_test curricullm_core)
+add_dependencies(apps_run_test curricullm)

@@ -1,0 +1,320 @@
+// `curricullm run`, `eval` and `report` as child processes: the run directory, kill -9 at several
+// points + --resume reproducing the uninterrupted metrics.json byte for byte, replaying a run's
+// transcript, the hand-written ant transcript, usage errors, evaluating a saved policy, the
+// report. Tiny budgets on ant (2 candidates x 16 envs, two PPO rollouts per subtask).
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kBinary = std::string(CURRICULLM_BINARY_DIR) + "/apps/curricullm";
+const std::string kTiny =
+    "--env ant --samples 2 --num-envs 16 --steps-per-subtask 768 --final-steps 768 "
+    "--eval-episodes 2 --eval-horizon 50 --final-episodes 4 --seed 1";
+
+struct CommandResult {
+  int code;  // exit status, or 128 + signal
+  std::string out;
+};
+
+int exit_code(int status) {
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return WEXITSTATUS(status);
+}
+
+CommandResult run(const std::string& args, const std::string& env = "") {
+  std::string cmd = env + (env.empty() ? "" : " ") + kBinary + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+  return {exit_code(pclose(p)), out};
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string last_line(const std::string& s) {
+  size_t end = s.find_last_not_of('\n');
+  size_t start = s.rfind('\n', end);
+  start = start == std::string::npos ? 0 : start + 1;
+  return s.substr(start, end - start + 1);
+}
+
+std::string fresh_dir(const std::string& name) {
+  std::string d = fs::temp_directory_path().string() + "/curricullm_apps_run_" + name;
+  fs::remove_all(d);
+  return d;
+}
+
+// Child processes share one JIT cache of their own.
+class Environment : public ::testing::Environment {
+ public:
+  void SetUp() override {
+    std::string cache = fs::temp_directory_path().string() + "/curricullm_apps_run_jit_cache";
+    setenv("CURRICULLM_CACHE", cache.c_str(), 1);
+  }
+};
+const auto* const kEnvironment = ::testing::AddGlobalTestEnvironment(new Environment);
+
+// The uninterrupted run every kill/resume and replay test compares with (one per process:
+// ctest runs each test in a process of its own, possibly two at once).
+const std::string& baseline() {
+  static const std::string dir = [] {
+    std::string d = fresh_dir("baseline_" + std::to_string(getpid()));
+    CommandResult r = run("run " + kTiny + " --out " + d + " --json");
+    EXPECT_EQ(r.code, 0) << r.out;
+    return d;
+  }();
+  return dir;
+}
+
+void expect_same_metrics_as_baseline(const std::string& dir) {
+  EXPECT_EQ(slurp(dir + "/metrics.json"), slurp(baseline() + "/metrics.json"));
+  for (int n = 1; n <= 4; ++n)
+    EXPECT_EQ(slurp(dir + "/subtask_" + std::to_string(n) + "/decision.json"),
+              slurp(baseline() + "/subtask_" + std::to_string(n) + "/decision.json"))
+        << "subtask " << n;
+}
+
+TEST(RunCli, WritesTheRunDirectoryLogsAndAJsonLine) {
+  std::string d = fresh_dir("cli");
+  CommandResult r = run("run " + kTiny + " --out " + d + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("run directory: " + d + "\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[run] subtask 1/4: Stable standing"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[run]   subtask 4/4 training 2 candidate(s): 768/768 steps each"),
+            std::string::npos)
+      << r.out;  // not a TTY: progress as log lines
+  EXPECT_NE(r.out.find("final metrics (target task, 4 episodes):"), std::string::npos);
+  std::string line = last_line(r.out);
+  for (const char* k :
+       {"\"run_dir\": \"", "\"env\": \"ant\"", "\"method\": \"curricullm\"",
+        "\"llm\": \"builtin designer (no LLM)\"", "\"subtasks\": 4", "\"chosen\": [",
+        "\"episodes\": 4", "\"mean_return\"", "\"tracking_error\"", "\"overhead_share\""})
+    EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
+  for (const char* f : {"config.json", "progress.json", "transcript.jsonl", "curriculum.json",
+                        "metrics.json", "timing.json", "report.html", "latest"})
+    EXPECT_TRUE(fs::exists(d + "/" + f)) << f;
+  for (int n = 1; n <= 4; ++n) {
+    EXPECT_TRUE(fs::exists(d + "/subtask_" + std::to_string(n) + "/decision.json"));
+    for (int k = 1; k <= 2; ++k)
+      for (const char* f :
+           {"reward.cpp", "goal.json", "compile.log", "train.csv", "stats.json", "policy.ckpt"})
+        EXPECT_TRUE(fs::exists(d + "/subtask_" + std::to_string(n) + "/candidate_" +
+                               std::to_string(k) + "/" + f))
+            << n << "/" << k << "/" << f;
+  }
+  bool events = false;
+  for (const auto& e : fs::directory_iterator(d))
+    events |= e.path().filename().string().rfind("events.out.tfevents.", 0) == 0;
+  EXPECT_TRUE(events);
+  // Same flags, same seed: the same metrics as the baseline.
+  expect_same_metrics_as_baseline(d);
+}
+
+void resume_and_compare(const std::string& d) {
+  CommandResult r = run("run --resume " + d + " --threads 1");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("[run] resuming " + d), std::string::npos) << r.out;
+  expect_same_metrics_as_baseline(d);
+}
+
+TEST(RunCli, KillNineAfterTheFirstDecisionThenResume) {
+  baseline();
+  std::string d = fresh_dir("kill_decision");
+  std::string flags = "run " + kTiny + " --out " + d;
+  std::vector<std::string> args;
+  std::istringstream in(flags);
+  for (std::string a; in >> a;) args.push_back(a);
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    std::vector<char*> argv{const_cast<char*>(kBinary.c_str())};
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    int null = ::open("/dev/null", O_WRONLY);
+    dup2(null, 1), dup2(null, 2);
+    execv(kBinary.c_str(), argv.data());
+    _exit(127);
+  }
+  const std::string decision = d + "/subtask_1/decision.json";
+  auto start = std::chrono::steady_clock::now();
+  while (!fs::exists(decision) &&
+         std::chrono::steady_clock::now() - start < std::chrono::minutes(2))
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  ASSERT_TRUE(fs::exists(decision));
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "the run ended first";
+  EXPECT_FALSE(fs::exists(d + "/metrics.json"));
+  resume_and_compare(d);
+}
+
+// The run kills itself with SIGKILL at a given point (CURRICULLM_TEST_KILL_AT), then resumes.
+void kill_at_then_resume(const std::string& point, const std::string& name) {
+  baseline();
+  std::string d = fresh_dir("kill_" + name);
+  CommandResult r = run("run " + kTiny + " --out " + d, "CURRICULLM_TEST_KILL_AT=" + point);
+  ASSERT_EQ(r.code, 128 + SIGKILL) << r.out;
+  EXPECT_NE(r.out.find("test hook: kill -9 at " + point), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(d + "/metrics.json") && point != "final");
+  resume_and_compare(d);
+}
+
+TEST(RunCli, KillNineMidTrainingOfSubtask2ThenResume) {
+  kill_at_then_resume("train:2:1", "train");
+  // The redone training unit: complete files, the same checkpoints as the uninterrupted run.
+  const std::string d = fs::temp_directory_path().string() + "/curricullm_apps_run_kill_train";
+  for (int k = 1; k <= 2; ++k) {
+    const std::string c = "/subtask_2/candidate_" + std::to_string(k);
+    EXPECT_EQ(slurp(d + c + "/policy.ckpt"), slurp(baseline() + c + "/policy.ckpt"));
+    std::string csv = slurp(d + c + "/train.csv");
+    EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3) << csv;  // header + 2 rollouts
+  }
+}
+
+TEST(RunCli, KillNineAfterTheCurriculumAndAfterADesignThenResume) {
+  kill_at_then_resume("curriculum", "curriculum");
+  kill_at_then_resume("design:3", "design");
+}
+
+TEST(RunCli, KillNineMidEvaluationAfterALateDecisionAndAtTheEndThenResume) {
+  kill_at_then_resume("eval:3", "eval");
+  kill_at_then_resume("decision:4", "decision4");
+  kill_at_then_resume("final", "final");
+}
+
+TEST(RunCli, ReplayOfARunsTranscriptReproducesTheRun) {
+  std::string d = fresh_dir("replay");
+  CommandResult r =
+      run("run " + kTiny + " --llm replay:" + baseline() + "/transcript.jsonl --out " + d);
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (int n = 1; n <= 4; ++n)
+    EXPECT_EQ(slurp(d + "/subtask_" + std::to_string(n) + "/decision.json"),
+              slurp(baseline() + "/subtask_" + std::to_string(n) + "/decision.json"));
+  std::string a = slurp(d + "/metrics.json"), b = slurp(baseline() + "/metrics.json");
+  // Everything but the LLM's label is the same.
+  const std::string label = "\"llm\": \"builtin designer (no LLM)\"";
+  ASSERT_NE(b.find(label), std::string::npos);
+  EXPECT_NE(a.find("\"llm\": \"replay of " + baseline() + "/transcript.jsonl\""),
+            std::string::npos);
+  EXPECT_EQ(a.substr(a.find("\"algo\"")), b.substr(b.find("\"algo\"")));
+}
+
+TEST(RunCli, HandWrittenAntTranscriptRunsEndToEnd) {
+  std::string d = fresh_dir("ant_jsonl");
+  CommandResult r = run(
+      "run --env ant --llm replay:" + std::string(CURRICULLM_SOURCE_DIR) +
+      "/data/transcripts/ant.jsonl --samples 3 --num-envs 16 --steps-per-subtask 384 "
+      "--final-steps 384 --eval-episodes 2 --eval-horizon 50 --final-episodes 4 --seed 1 --out " +
+      d + " --json");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(last_line(r.out).find("\"chosen\": [1,2,1,3]"), std::string::npos) << r.out;
+  std::string curriculum = slurp(d + "/curriculum.json");
+  for (const char* name : {"Stable standing", "Slow forward walking",
+                           "Slow omnidirectional walking and turning", "Original task"})
+    EXPECT_NE(curriculum.find(name), std::string::npos) << name;
+  // Subtask 2's third task code left the outer bounds; its re-ask (attempt 1) was answered.
+  std::string transcript = slurp(d + "/transcript.jsonl");
+  EXPECT_NE(transcript.find("\"step\":\"taskcode\",\"subtask\":2,\"sample\":3,\"attempt\":1"),
+            std::string::npos);
+  EXPECT_NE(slurp(d + "/progress.json").find("\"evaluated\""), std::string::npos);
+  EXPECT_EQ(slurp(d + "/progress.json").find("\"failed\""), std::string::npos);
+  EXPECT_NE(slurp(d + "/subtask_4/decision.json").find("Agent 3 has the lowest tracking_error"),
+            std::string::npos);
+}
+
+TEST(RunCli, UsageErrors) {
+  CommandResult r = run("run --env ant --method sac");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out,
+            "curricullm: --method sac needs a goal-conditioned env; 'ant' has no goal "
+            "(goal-conditioned envs: fetch-push, fetch-slide, antmaze-umaze, point-reach)\n");
+  r = run("run --env humanoid-velocity --method her");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("--method her needs a goal-conditioned env; 'humanoid-velocity' has no "
+                       "goal"),
+            std::string::npos);
+  r = run("run --resume " + baseline() + " --seed 3");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "curricullm: --resume takes the configuration from " + baseline() +
+                       "/config.json; --seed cannot be given with it (only --threads)\n");
+  r = run("run --method human");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "curricullm: run: --env is required (or --resume DIR)\n");
+  r = run("run --env nope");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("unknown env 'nope' (known: ant, "), std::string::npos) << r.out;
+  r = run("run --resume " + fresh_dir("missing"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("cannot resume " + fresh_dir("missing") + ": not a directory"),
+            std::string::npos)
+      << r.out;
+  r = run("run " + kTiny + " --out " + baseline());  // not empty: never overwritten
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("already exists and is not empty (use --resume " + baseline()),
+            std::string::npos)
+      << r.out;
+}
+
+TEST(EvalCli, EvaluatesASavedPolicyDeterministically) {
+  std::string policy = baseline() + "/latest";
+  CommandResult a = run("eval --env ant --policy " + policy + " --episodes 3 --horizon 40 --json");
+  ASSERT_EQ(a.code, 0) << a.out;
+  std::string line = last_line(a.out);
+  for (const char* k : {"\"env\": \"ant\"", "\"episodes\": 3", "\"horizon\": 40", "\"mean_return\"",
+                        "\"episode_length\"", "\"tracking_error\"", "\"yaw_rate_error_std\"",
+                        "\"termination_timeout\""})
+    EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
+  CommandResult b =
+      run("eval --env ant --policy " + policy + " --episodes 3 --horizon 40 --json --threads 1");
+  EXPECT_EQ(a.out, b.out);
+  CommandResult wrong = run("eval --env pendulum --policy " + policy);
+  EXPECT_EQ(wrong.code, 2);
+  EXPECT_EQ(wrong.out, "curricullm: " + policy + " was trained on 'ant', not 'pendulum'\n");
+  CommandResult missing = run("eval --env ant --policy /nonexistent.ckpt");
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_EQ(missing.out, "curricullm: cannot read /nonexistent.ckpt: No such file or directory\n");
+}
+
+TEST(ReportCli, WritesASelfContainedPage) {
+  std::string d = baseline();
+  fs::remove(d + "/report.html");
+  CommandResult r = run("report " + d);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out, "wrote " + d + "/report.html\n");
+  std::string html = slurp(d + "/report.html");
+  for (const char* s :
+       {"<!DOCTYPE html>", "id=\"curriculum\"", "id=\"final-metrics\"", "id=\"subtask-4\"",
+        "id=\"candidate-2-1\"", "<polyline", "<pre>", "Decision: Agent"})
+    EXPECT_NE(html.find(s), std::string::npos) << s;
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+  CommandResult bad = run("report /tmp");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.out, "curricullm: /tmp is not a run directory (no config.json)\n");
+}
+
+}  // namespace
