@@ -13,6 +13,10 @@ namespace curricullm {
 
 namespace {
 
+// Clearer messages than CLI::PositiveNumber ("Value 0 not in range 1 to 1000000000000").
+const CLI::Range kAtLeastOne(int64_t{1}, int64_t{1000000000000});
+const CLI::Range kAtLeastZero(int64_t{0}, int64_t{1000000000000});
+
 struct EvalFlags {
   std::string env, policy;
   int episodes = 64, horizon = 0, threads = 0;
@@ -50,14 +54,13 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--env", f->env, "Env name")->required();
   cmd->add_option("--policy", f->policy, "Learner checkpoint (policy.ckpt)")->required();
   cmd->add_option("--episodes", f->episodes, "Episodes (one per env, default 64)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--horizon", f->horizon,
                   "Cut episodes after this many steps (default: the "
                   "env's limit)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--seed", f->seed, "Seed of the evaluation envs");
-  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
-      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   cmd->callback([f] { run_eval(*f); });
 }

@@ -18,6 +18,10 @@ namespace curricullm {
 
 namespace {
 
+// Clearer messages than CLI::PositiveNumber ("Value 0 not in range 1 to 1000000000000").
+const CLI::Range kAtLeastOne(int64_t{1}, int64_t{1000000000000});
+const CLI::Range kAtLeastZero(int64_t{0}, int64_t{1000000000000});
+
 struct RunFlags {
   RunConfig config;
   std::string out, resume;
@@ -156,36 +160,35 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("--num-envs", c.num_envs,
                   "Envs per candidate: K candidates train as K groups x N envs in one batch "
                   "(default 128 PPO, 16 SAC)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
                   "Env steps per candidate of a subtask (default 1M PPO, 500k SAC)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--final-steps", c.final_steps,
                   "Env steps per candidate of the last (target) subtask (default 2 x "
                   "--steps-per-subtask)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--eval-episodes", c.eval_episodes,
                   "Evaluation episodes per candidate (default 16)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--eval-horizon", c.eval_horizon,
                   "Evaluation episodes are cut after this many steps (default: the env's limit)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--final-episodes", c.final_episodes,
                   "Episodes of the final evaluation on the target task (default 64)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
       ->check(CLI::Range(1, 5));
   cmd->add_option("--max-parse-tries", c.max_parse_tries, "Replies tried per ask (default 5)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--max-repair-rounds", c.max_repair_rounds,
                   "Compile/probe repair rounds per candidate (default 3)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(kAtLeastZero);
   cmd->add_option("--seed", c.seed, "Seed (designer, envs, learners, evaluation)");
   cmd->add_option("--out", f->out,
                   "Run directory (default runs/<env>__<method>__<seed>__<UTC time>)");
   cmd->add_option("--resume", f->resume, "Continue the interrupted run in this directory");
-  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
-      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   cmd->callback([f, cmd] {
     RunFlags flags = *f;
