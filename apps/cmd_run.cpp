@@ -141,6 +141,9 @@ void run(const RunFlags& f, CLI::App& cmd) {
 void add_run_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "run", "The CurricuLLM loop (or a baseline) into a resumable run directory");
+  // A flag given twice takes its last value, so wrappers (scripts/demo) can pass defaults
+  // before the user's arguments.
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   auto f = std::make_shared<RunFlags>();
   RunConfig& c = f->config;
   c.algo = "";

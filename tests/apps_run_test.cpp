@@ -280,6 +280,17 @@ TEST(RunCli, UsageErrors) {
       << r.out;
 }
 
+TEST(RunCli, AFlagGivenTwiceTakesItsLastValue) {  // scripts/demo passes defaults first
+  std::string d = fresh_dir("twice");
+  CommandResult r =
+      run("run --env ant --method human --num-envs 4 --steps-per-subtask 96 "
+          "--final-steps 96 --eval-episodes 1 --eval-horizon 10 --final-episodes 1 "
+          "--seed 1 --seed 5 --out " +
+          d);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(slurp(d + "/config.json").find("\"seed\": 5,"), std::string::npos);
+}
+
 TEST(EvalCli, EvaluatesASavedPolicyDeterministically) {
   std::string policy = baseline() + "/latest";
   CommandResult a = run("eval --env ant --policy " + policy + " --episodes 3 --horizon 40 --json");
