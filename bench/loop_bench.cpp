@@ -105,6 +105,8 @@ LoopBenchResult run_loop_bench(const LoopBenchConfig& c) {
     r.compile_s = t.compile, r.train_setup_s = t.train_setup, r.eval_s = t.eval;
     r.other_s = t.other, r.overhead_share = t.overhead_share();
     r.train_env_steps = t.train_env_steps;
+    const double work = t.total - t.llm;
+    r.loop_overhead_share = work > 0 ? (t.prompt_parse + t.compile + t.eval) / work : 0;
   } catch (...) {
     std::error_code ec;
     fs::remove_all(root, ec);
@@ -129,6 +131,7 @@ std::string LoopBenchResult::json() const {
     j.add("run_compile_s", compile_s).add("run_train_setup_s", train_setup_s);
     j.add("run_eval_s", eval_s).add("run_other_s", other_s);
     j.add("run_train_env_steps", train_env_steps).add("overhead_share", overhead_share);
+    j.add("loop_overhead_share", loop_overhead_share);
   }
   return j.str();
 }
@@ -144,7 +147,9 @@ std::string LoopBenchResult::text() const {
       << " s + LLM " << llm_s << " s + overhead (prompts/parsing " << prompt_parse_s
       << " s, compile " << compile_s << " s, batches/learners/checkpoints " << train_setup_s
       << " s, evaluation " << eval_s << " s, other " << other_s << " s); overhead share "
-      << overhead_share << " (target <= 0.05)\n";
+      << overhead_share
+      << " (target <= 0.05); prompts + parsing + compile + evaluation only: " << loop_overhead_share
+      << "\n";
   return s.str();
 }
 

@@ -11,7 +11,9 @@
 //     compiles cold, as in a run with new LLM code). overhead_share = (wall - LLM calls -
 //     training) / (wall - LLM calls): prompts, parsing, compiling, evaluation rollouts, building
 //     batches and learners, checkpoints, run-directory files, TensorBoard file and report.
-//     Target: <= 0.05. The run's budgets are the defaults scaled down at the defaults'
+//     Target: <= 0.05. loop_overhead_share counts only what the issue lists (prompts, parsing,
+//     compiling, evaluation rollouts): (prompt_parse + compile + eval) / (wall - LLM calls).
+//     The run's budgets are the defaults scaled down at the defaults'
 //     evaluation-to-training ratio (eval_episodes x eval_horizon / steps_per_subtask =
 //     16 x 1000 / 1M = 1.6 %).
 #pragma once
@@ -32,9 +34,9 @@ struct LoopBenchConfig {
   int repeats = 3;     // alternating timings per case (medians compared)
   // (b)
   bool run = true;
-  int64_t steps_per_subtask = 24576;  // per candidate (16 PPO rollouts of 64 envs x 24 steps)
-  int64_t final_steps = 49152;
-  int eval_episodes = 4;
+  int64_t steps_per_subtask = 49152;  // per candidate (32 PPO rollouts of 64 envs x 24 steps)
+  int64_t final_steps = 98304;        // scripts/demo's budgets
+  int eval_episodes = 8;
   int eval_horizon = 100;
   int final_episodes = 16;
 };
@@ -50,7 +52,7 @@ struct LoopBenchResult {
   bool has_run = false;
   int subtasks = 0;
   double run_s = 0, llm_s = 0, train_s = 0, prompt_parse_s = 0, compile_s = 0, train_setup_s = 0,
-         eval_s = 0, other_s = 0, overhead_share = 0;
+         eval_s = 0, other_s = 0, overhead_share = 0, loop_overhead_share = 0;
   int64_t train_env_steps = 0;
   std::string json() const;
   std::string text() const;
