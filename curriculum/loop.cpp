@@ -1,11 +1,14 @@
 #include "curriculum/loop.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <map>
 #include <memory>
@@ -771,6 +774,34 @@ class Loop {
   std::vector<Subtask> curriculum_;
 };
 
+// DIR/run.lock holds a POSIX record lock while a process works on the run, so a second
+// `run --resume DIR` cannot interleave its writes with a live one. Record locks belong to the
+// process (forked compile workers do not inherit them) and vanish when it dies, kill -9
+// included.
+class RunLock {
+ public:
+  explicit RunLock(const std::string& dir) : path_(dir + "/run.lock") {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error("cannot open " + path_ + ": " + std::strerror(errno));
+    struct flock lock {};
+    lock.l_type = F_WRLCK;
+    lock.l_whence = SEEK_SET;
+    if (::fcntl(fd_, F_SETLK, &lock) != 0) {
+      ::close(fd_);
+      throw std::runtime_error("run directory " + dir +
+                               " is in use by another curricullm process (" + path_ +
+                               " is locked)");
+    }
+  }
+  ~RunLock() { ::close(fd_); }
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 }  // namespace
 
 double LoopTiming::overhead_share() const {
@@ -884,6 +915,8 @@ CandidateTrainingOptions subtask_training_options(const RunConfig& c, bool targe
 LoopResult run_loop(const LoopOptions& options) {
   if (options.dir.empty()) throw std::invalid_argument("run: no run directory given");
   if (options.resume) {
+    if (!file_exists(options.dir + "/config.json")) RunDir::open(options.dir);  // names the error
+    RunLock lock(options.dir);
     RunDir dir = RunDir::open(options.dir);
     Loop loop(options, std::move(dir));
     return loop.run(true);
@@ -891,6 +924,7 @@ LoopResult run_loop(const LoopOptions& options) {
   RunConfig config = resolve_run_config(options.config);
   if (config.created.empty()) config.created = iso_now();
   RunDir dir = RunDir::create(options.dir, config);
+  RunLock lock(options.dir);
   Loop loop(options, std::move(dir));
   return loop.run(false);
 }

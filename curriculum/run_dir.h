@@ -11,6 +11,8 @@
 //   DIR/subtask_<n>/decision.json  the chosen candidate and the evaluator's reason
 //   DIR/metrics.json           final metrics (phase 2)
 //   DIR/latest -> subtask_<n>/candidate_<k>/policy.ckpt   the newest completed checkpoint
+//   DIR/run.lock               locked (POSIX record lock) by the process working on the run
+//   DIR/timing.json, DIR/events.out.tfevents.*, DIR/report.html    (curriculum/loop.h)
 // n and k are 1-based (Task n, Agent k).
 //
 // Every file is written atomically (core/io.h: temp file + fsync + rename). Ordering rule: a

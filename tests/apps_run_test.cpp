@@ -141,15 +141,12 @@ void resume_and_compare(const std::string& d) {
   expect_same_metrics_as_baseline(d);
 }
 
-TEST(RunCli, KillNineAfterTheFirstDecisionThenResume) {
-  baseline();
-  std::string d = fresh_dir("kill_decision");
-  std::string flags = "run " + kTiny + " --out " + d;
+// Starts `curricullm ARGS` as a child (output discarded) and returns its pid.
+pid_t spawn(const std::string& flags) {
   std::vector<std::string> args;
   std::istringstream in(flags);
   for (std::string a; in >> a;) args.push_back(a);
   pid_t pid = fork();
-  ASSERT_GE(pid, 0);
   if (pid == 0) {
     std::vector<char*> argv{const_cast<char*>(kBinary.c_str())};
     for (std::string& a : args) argv.push_back(a.data());
@@ -159,18 +156,45 @@ TEST(RunCli, KillNineAfterTheFirstDecisionThenResume) {
     execv(kBinary.c_str(), argv.data());
     _exit(127);
   }
-  const std::string decision = d + "/subtask_1/decision.json";
+  return pid;
+}
+
+bool wait_for_file(const std::string& path) {
   auto start = std::chrono::steady_clock::now();
-  while (!fs::exists(decision) &&
-         std::chrono::steady_clock::now() - start < std::chrono::minutes(2))
+  while (!fs::exists(path) && std::chrono::steady_clock::now() - start < std::chrono::minutes(2))
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  ASSERT_TRUE(fs::exists(decision));
+  return fs::exists(path);
+}
+
+TEST(RunCli, KillNineAfterTheFirstDecisionThenResume) {
+  baseline();
+  std::string d = fresh_dir("kill_decision");
+  pid_t pid = spawn("run " + kTiny + " --out " + d);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_file(d + "/subtask_1/decision.json"));
   kill(pid, SIGKILL);
   int status = 0;
   waitpid(pid, &status, 0);
   ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << "the run ended first";
   EXPECT_FALSE(fs::exists(d + "/metrics.json"));
   resume_and_compare(d);
+}
+
+TEST(RunCli, ASecondProcessCannotWorkOnALiveRun) {
+  std::string d = fresh_dir("locked");
+  // Long enough to be alive during the check; killed afterwards.
+  pid_t pid = spawn("run --env ant --num-envs 16 --steps-per-subtask 10000000 --out " + d);
+  ASSERT_GT(pid, 0);
+  ASSERT_TRUE(wait_for_file(d + "/transcript.jsonl"));  // created after the lock is taken
+  CommandResult r = run("run --resume " + d);
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_EQ(r.out.substr(r.out.find("curricullm:")),
+            "curricullm: error: run directory " + d + " is in use by another curricullm process (" +
+                d + "/run.lock is locked)\n");
 }
 
 // The run kills itself with SIGKILL at a given point (CURRICULLM_TEST_KILL_AT), then resumes.
