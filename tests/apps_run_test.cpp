@@ -304,6 +304,28 @@ TEST(RunCli, UsageErrors) {
       << r.out;
 }
 
+TEST(RunCli, OnATerminalProgressIsOneLiveStatusLine) {
+  std::string d = fresh_dir("tty");
+  // script(1) gives the run a pseudo-terminal.
+  std::string cmd = "script -qec '" + kBinary +
+                    " run --env ant --method human --num-envs 4 --steps-per-subtask 192 "
+                    "--final-steps 192 --eval-episodes 1 --eval-horizon 10 --final-episodes 1 "
+                    "--out " +
+                    d + "' /dev/null";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+  ASSERT_EQ(exit_code(pclose(p)), 0) << out;
+  EXPECT_NE(out.find("\r\x1b[K[run] subtask 1/1 training 1 candidate(s): 96/192 steps each, "),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("\r\x1b[K[run] subtask 1/1 training 1 candidate(s): 192/192 steps each, "),
+            std::string::npos);
+  EXPECT_NE(out.find("ETA "), std::string::npos);
+  EXPECT_EQ(out.find("[run]   subtask 1/1 training"), std::string::npos);  // no log lines
+}
+
 TEST(RunCli, AFlagGivenTwiceTakesItsLastValue) {  // scripts/demo passes defaults first
   std::string d = fresh_dir("twice");
   CommandResult r =
