@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -847,6 +848,8 @@ RunConfig resolve_run_config(RunConfig c) {
       if (path.empty()) throw std::invalid_argument("--llm replay: needs a path (replay:PATH)");
       if (!file_exists(path))
         throw std::invalid_argument("--llm replay:" + path + ": cannot read " + path);
+      // Absolute, so that --resume works from any directory.
+      c.llm = "replay:" + std::filesystem::absolute(path).lexically_normal().string();
     } else if (c.llm != "builtin" && c.llm != "openai") {
       throw std::invalid_argument("unknown --llm '" + c.llm +
                                   "' (expected builtin, openai or replay:PATH)");
