@@ -1,6 +1,8 @@
 // `curricullm run`: the CurricuLLM loop (and its baselines) into a resumable run directory.
 // Flags in, curriculum/loop.h does the work. Progress: a live status line on a TTY (stderr),
 // plain log lines otherwise; the summary and the optional --json line go to stdout.
+// Test hook: CURRICULLM_TEST_KILL_AT=<point> (LoopOptions::kill_at) makes the run kill itself
+// with SIGKILL at that point, for the kill -9 + --resume tests.
 #include <unistd.h>
 
 #include <chrono>

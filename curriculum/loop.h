@@ -53,7 +53,7 @@ namespace curricullm {
 // Defaults: algo sac for goal-conditioned envs (EnvSpec::goal), ppo otherwise (sac/her force
 // sac); samples 3 (1 for human/sac/her); num_envs 128 (ppo) / 16 (sac) per candidate;
 // steps_per_subtask 1,000,000 (ppo) / 500,000 (sac) per candidate; final_steps 2 x
-// steps_per_subtask; eval_episodes 16; eval_horizon and the env's episode limit; final_episodes
+// steps_per_subtask; eval_episodes 16; eval_horizon the env's episode limit; final_episodes
 // 64; max_tasks 5; a replay:PATH is made absolute (resume from any directory). Throws
 // std::invalid_argument (a usage error) naming the flag.
 RunConfig resolve_run_config(RunConfig config);
