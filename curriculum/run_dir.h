@@ -11,6 +11,8 @@
 //   DIR/subtask_<n>/decision.json  the chosen candidate and the evaluator's reason
 //   DIR/metrics.json           final metrics (phase 2)
 //   DIR/latest -> subtask_<n>/candidate_<k>/policy.ckpt   the newest completed checkpoint
+//   DIR/run.lock               locked (POSIX record lock) by the process working on the run
+//   DIR/timing.json, DIR/events.out.tfevents.*, DIR/report.html    (curriculum/loop.h)
 // n and k are 1-based (Task n, Agent k).
 //
 // Every file is written atomically (core/io.h: temp file + fsync + rename). Ordering rule: a
@@ -44,10 +46,12 @@ struct RunConfig {
   int max_tasks = 5;
   int max_parse_tries = 5;
   int max_repair_rounds = 3;
-  int num_envs = 0;  // per candidate group
-  int64_t steps_per_subtask = 0;
-  int64_t final_steps = 0;
-  int eval_episodes = 0;
+  int num_envs = 0;  // envs per candidate group (K groups x num_envs envs in one batch)
+  int64_t steps_per_subtask = 0;  // env steps per candidate (all its envs), non-target subtasks
+  int64_t final_steps = 0;        // env steps per candidate of the last (target) subtask
+  int eval_episodes = 0;          // evaluation episodes per candidate (one per evaluation env)
+  int eval_horizon = 0;           // evaluation episodes are cut after this many steps
+  int final_episodes = 0;         // episodes of the final evaluation on the target task
   int threads = 0;
   uint64_t seed = 0;
   std::string created;  // UTC time the run was created, ISO 8601
