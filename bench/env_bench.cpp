@@ -2,8 +2,10 @@
 
 #include <malloc.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -54,38 +56,41 @@ std::unique_ptr<BatchEnv> make_batch(const EnvBenchConfig& c, ThreadPool& pool) 
   return batch;
 }
 
-double batch_env_steps_per_s(BatchEnv& batch, const ActionRing& actions, int steps) {
-  batch.step(actions.at(0));  // warm-up
-  auto start = clock_type::now();
-  for (int s = 0; s < steps; ++s) batch.step(actions.at(s + 1));
-  return static_cast<double>(batch.num_envs()) * steps / elapsed(start);
-}
-
 // The raw baseline: the same worlds in a plain sequential loop with no batch layer: the env's
 // own step, and its own termination test and reset so that the physics workload stays the same
 // as the batch's (fallen robots are reset in both). No blocks, no SoA columns, no reward kernel,
 // no observations, no episode statistics.
-double raw_env_steps_per_s(const EnvBenchConfig& c, const ActionRing& actions) {
-  std::unique_ptr<EnvInstances> envs = make_env(c.env, c.num_envs, {c.robot_urdf});
-  const EnvSpec& spec = envs->spec();
-  GoalRanges goals = spec.target_ranges();
-  std::vector<Rng> rngs;
-  for (int i = 0; i < c.num_envs; ++i) rngs.emplace_back(c.seed, static_cast<uint64_t>(i));
-  for (int i = 0; i < c.num_envs; ++i) envs->reset(i, rngs[i], goals);
-  std::vector<int> lengths(c.num_envs, 0);
-  auto step_all = [&](const std::vector<float>& a) {
-    for (int i = 0; i < c.num_envs; ++i) {
-      envs->step(i, a.data() + static_cast<size_t>(i) * spec.action_dim, rngs[i], goals);
-      if (envs->status(i).cause != kCauseRunning || ++lengths[i] >= spec.max_episode_steps) {
-        envs->reset(i, rngs[i], goals);
-        lengths[i] = 0;
+class RawLoop {
+ public:
+  explicit RawLoop(const EnvBenchConfig& c)
+      : envs_(make_env(c.env, c.num_envs, {c.robot_urdf})),
+        goals_(envs_->spec().target_ranges()),
+        lengths_(c.num_envs, 0) {
+    for (int i = 0; i < c.num_envs; ++i) rngs_.emplace_back(c.seed, static_cast<uint64_t>(i));
+    for (int i = 0; i < c.num_envs; ++i) envs_->reset(i, rngs_[i], goals_);
+  }
+  void step(const std::vector<float>& a) {
+    const EnvSpec& spec = envs_->spec();
+    for (int i = 0; i < envs_->num_envs(); ++i) {
+      envs_->step(i, a.data() + static_cast<size_t>(i) * spec.action_dim, rngs_[i], goals_);
+      if (envs_->status(i).cause != kCauseRunning || ++lengths_[i] >= spec.max_episode_steps) {
+        envs_->reset(i, rngs_[i], goals_);
+        lengths_[i] = 0;
       }
     }
-  };
-  step_all(actions.at(0));
-  auto start = clock_type::now();
-  for (int s = 0; s < c.steps; ++s) step_all(actions.at(s + 1));
-  return static_cast<double>(c.num_envs) * c.steps / elapsed(start);
+  }
+
+ private:
+  std::unique_ptr<EnvInstances> envs_;
+  GoalRanges goals_;
+  std::vector<Rng> rngs_;
+  std::vector<int> lengths_;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 }  // namespace
@@ -102,24 +107,39 @@ EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
   r.substeps = spec.physics_substeps;
   ActionRing actions(c.num_envs, spec.action_dim, c.seed);
 
-  double raw = raw_env_steps_per_s(c, actions);
-  r.raw_physics_steps_per_s = raw * r.substeps;
-
-  ThreadPool one(1);
-  size_t before = heap_in_use();
-  {
-    std::unique_ptr<BatchEnv> batch = make_batch(c, one);
-    r.bytes_per_env = static_cast<double>(heap_in_use() - before) / c.num_envs;
-    r.env_steps_per_s_1thread = batch_env_steps_per_s(*batch, actions, c.steps);
-  }
-  ThreadPool many(c.threads);
+  // The three loops run interleaved in rounds (raw, batch on 1 thread, batch on T threads, then
+  // again) and each rate is the median over rounds, so a slow spell of a shared machine hits all
+  // three alike instead of biasing the ratios.
+  RawLoop raw(c);
+  ThreadPool one(1), many(c.threads);
   r.threads = many.threads();
-  {
-    std::unique_ptr<BatchEnv> batch = make_batch(c, many);
-    r.env_steps_per_s = batch_env_steps_per_s(*batch, actions, c.steps);
+  size_t before = heap_in_use();
+  std::unique_ptr<BatchEnv> batch_one = make_batch(c, one);
+  r.bytes_per_env = static_cast<double>(heap_in_use() - before) / c.num_envs;
+  std::unique_ptr<BatchEnv> batch_many = make_batch(c, many);
+  raw.step(actions.at(0));  // warm-up
+  batch_one->step(actions.at(0));
+  batch_many->step(actions.at(0));
+  const int rounds = std::min(5, c.steps);
+  std::vector<double> raw_rate, one_rate, many_rate;
+  int step = 1;
+  for (int round = 0; round < rounds; ++round) {
+    int n = c.steps / rounds + (round < c.steps % rounds ? 1 : 0);
+    auto timed = [&](const std::function<void(const std::vector<float>&)>& f) {
+      auto start = clock_type::now();
+      for (int s = 0; s < n; ++s) f(actions.at(step + s));
+      return static_cast<double>(c.num_envs) * n / elapsed(start);
+    };
+    raw_rate.push_back(timed([&](const std::vector<float>& a) { raw.step(a); }));
+    one_rate.push_back(timed([&](const std::vector<float>& a) { batch_one->step(a); }));
+    many_rate.push_back(timed([&](const std::vector<float>& a) { batch_many->step(a); }));
+    step += n;
   }
+  r.raw_physics_steps_per_s = median(raw_rate) * r.substeps;
+  r.env_steps_per_s_1thread = median(one_rate);
+  r.env_steps_per_s = median(many_rate);
   r.physics_steps_per_s = r.env_steps_per_s * r.substeps;
-  r.overhead = 1.0 - r.env_steps_per_s_1thread / raw;
+  r.overhead = 1.0 - r.env_steps_per_s_1thread * r.substeps / r.raw_physics_steps_per_s;
   r.scaling = r.env_steps_per_s / r.env_steps_per_s_1thread;
 
   if (c.vs_mujoco) {
