@@ -1,4 +1,5 @@
 // `curricullm envs [--json]`: every env with its schema.
+#include <algorithm>
 #include <cstdio>
 #include <string>
 
@@ -35,6 +36,38 @@ std::string schema_json(const Schema& schema) {
   return out + "]";
 }
 
+// Scales as short decimals ("1", "0.1", "1.5,1.5,0.3"); one entry when all components agree.
+std::string scales_text(const Variable& v) {
+  std::string out;
+  for (size_t k = 0; k < v.scales.size(); ++k) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", static_cast<double>(v.scales[k]));
+    out += (k ? "," : "") + std::string(buf);
+  }
+  return out;
+}
+
+// Columns sized to the env's longest name, unit and scale, so every row lines up.
+void print_env_text(const EnvSpec& s) {
+  std::printf("%s  (obs %d, actions %d, %d steps of %.3f s)\n", s.name.c_str(), s.obs_dim,
+              s.action_dim, s.max_episode_steps, s.control_dt);
+  int name_w = 4, unit_w = 4, scale_w = 5;
+  for (const Variable& v : s.schema.variables()) {
+    name_w = std::max(name_w, static_cast<int>(v.name.size()));
+    unit_w = std::max(unit_w, static_cast<int>(v.unit.size()));
+    scale_w = std::max(scale_w, static_cast<int>(scales_text(v).size()) + 1);
+  }
+  for (const Variable& v : s.schema.variables()) {
+    std::string scale = "x" + scales_text(v);
+    std::printf("  %-*s %2d  %-*s %-*s %s\n", name_w, v.name.c_str(), v.width, unit_w,
+                v.unit.c_str(), scale_w, scale.c_str(), v.description.c_str());
+  }
+  for (const GoalDimension& d : s.goal_space)
+    std::printf("  goal space: %s target [%g, %g], outer bounds [%g, %g] %s\n", d.name.c_str(),
+                static_cast<double>(d.target_lo), static_cast<double>(d.target_hi),
+                static_cast<double>(d.outer_lo), static_cast<double>(d.outer_hi), d.unit.c_str());
+}
+
 void print_envs(bool json) {
   std::string all = "[";
   bool first = true;
@@ -62,15 +95,7 @@ void print_envs(bool json) {
       first = false;
       continue;
     }
-    std::printf("%s  (obs %d, actions %d, %d steps of %.3f s)\n", s.name.c_str(), s.obs_dim,
-                s.action_dim, s.max_episode_steps, s.control_dt);
-    for (const Variable& v : s.schema.variables()) {
-      std::string scale;
-      for (size_t k = 0; k < v.scales.size(); ++k)
-        scale += (k ? "," : "") + std::to_string(v.scales[k]).substr(0, 8);
-      std::printf("  %-26s %2d  %-16s x%-20s %s\n", v.name.c_str(), v.width, v.unit.c_str(),
-                  scale.c_str(), v.description.c_str());
-    }
+    print_env_text(s);
   }
   if (json) std::printf("{\"envs\": %s]}\n", all.c_str());
 }

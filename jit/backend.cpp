@@ -84,8 +84,8 @@ void add_avx512_libmvec(llvm::TargetLibraryInfoImpl& tli) {
 // a pointer per schema column (more than there are registers), but the spilled pointers are then
 // reloaded for every vector; with four vectors per reload the Basic Locomotion kernel runs ~1.2x
 // faster at N = 4096 (+5-10% for ant_human) and breaks even with one at N = 64 (the batch's
-// default block). Set on the env loop only (the kernel function's one loop before inlining);
-// the user's own loops keep LLVM's choice.
+// default block). Set on the generated loops only (the kernel function's loops before inlining:
+// whole chunks, the padded remainder and its copies); the user's own loops keep LLVM's choice.
 constexpr int kEnvLoopInterleave = 4;
 
 void set_env_loop_interleave(llvm::Module& module) {

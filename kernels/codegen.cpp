@@ -18,25 +18,61 @@ std::string state_struct_source(const Schema& schema) {
   return out.str();
 }
 
+namespace {
+
+// Envs per chunk of the env loop: a multiple of every vector width times the JIT's interleave
+// count (16 lanes x 4 on AVX-512), so a loop over whole chunks never reaches the vectoriser's
+// scalar (or narrower-vector) remainder.
+constexpr int kChunk = 64;
+
+// The statements that fill `State s` from row `row` of the column pointers `prefix<c>`.
+void load_state(std::ostringstream& out, const Schema& schema, const std::string& prefix,
+                const std::string& row) {
+  for (int v = 0; v < schema.num_variables(); ++v) {
+    const Variable& var = schema.variables()[v];
+    int first = schema.first_column(v);
+    for (int k = 0; k < var.width; ++k) {
+      out << "    s." << var.name;
+      if (var.width > 1) out << "[" << k << "]";
+      out << " = " << prefix << first + k << "[" << row << "];\n";
+    }
+  }
+}
+
+}  // namespace
+
+// Why the remainder goes through a padded copy: vectorised math (libmvec) and scalar libm round
+// differently, so if the last envs of a block took the scalar remainder an env's reward would
+// depend on where blocks start and end, and the batch's block size depends on the thread count.
+// Every env therefore runs through the same vector code: whole chunks in place, the last partial
+// chunk on a copy padded with its final row (a real state, so no new faults), whose padding
+// rewards are dropped.
 std::string kernel_loop_source(const Schema& schema, const std::string& symbol) {
+  const int columns = schema.num_columns();
   std::ostringstream out;
   out << "extern \"C\" void " << symbol
       << "(const float* const* __restrict columns, long begin, long end,\n"
       << "    float* __restrict reward) {\n";
-  for (int c = 0; c < schema.num_columns(); ++c)
+  for (int c = 0; c < columns; ++c)
     out << "  const float* __restrict c" << c << " = columns[" << c << "];\n";
-  out << "  for (long i = begin; i < end; ++i) {\n    State s;\n";
-  for (int v = 0; v < schema.num_variables(); ++v) {
-    const Variable& var = schema.variables()[v];
-    int first = schema.first_column(v);
-    if (var.width == 1) {
-      out << "    s." << var.name << " = c" << first << "[i];\n";
-    } else {
-      for (int k = 0; k < var.width; ++k)
-        out << "    s." << var.name << "[" << k << "] = c" << first + k << "[i];\n";
-    }
-  }
-  out << "    reward[i] = reward_curriculum(s);\n  }\n}\n";
+  out << "  const long whole_end = begin + (end - begin) / " << kChunk << " * " << kChunk << ";\n";
+  out << "  for (long i = begin; i < whole_end; ++i) {\n    State s;\n";
+  load_state(out, schema, "c", "i");
+  out << "    reward[i] = reward_curriculum(s);\n  }\n";
+  out << "  if (whole_end == end) return;\n";
+  out << "  const long rest = end - whole_end;\n";
+  out << "  float padded[" << columns << "][" << kChunk << "];\n";
+  out << "  float padded_reward[" << kChunk << "];\n";
+  out << "  for (int j = 0; j < " << kChunk << "; ++j) {\n";
+  out << "    const long row = j < rest ? whole_end + j : end - 1;\n";
+  for (int c = 0; c < columns; ++c) out << "    padded[" << c << "][j] = c" << c << "[row];\n";
+  out << "  }\n";
+  for (int c = 0; c < columns; ++c)
+    out << "  const float* __restrict p" << c << " = padded[" << c << "];\n";
+  out << "  for (int j = 0; j < " << kChunk << "; ++j) {\n    State s;\n";
+  load_state(out, schema, "p", "j");
+  out << "    padded_reward[j] = reward_curriculum(s);\n  }\n";
+  out << "  for (long j = 0; j < rest; ++j) reward[whole_end + j] = padded_reward[j];\n}\n";
   return out.str();
 }
 

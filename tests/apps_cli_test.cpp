@@ -5,28 +5,15 @@
 #include <cstdio>
 #include <string>
 
+#include "tests/support/cli_runner.h"
+
 namespace {
 
-struct CommandResult {
-  int code;
-  std::string out;
-};
+using curricullm::testing::CommandResult;
+using curricullm::testing::last_line;
 
 CommandResult run(const std::string& args) {
-  std::string cmd = std::string(CURRICULLM_BINARY_DIR) + "/apps/curricullm " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  int status = pclose(p);
-  return {WEXITSTATUS(status), out};
-}
-
-std::string last_line(const std::string& s) {
-  size_t end = s.find_last_not_of('\n');
-  size_t start = s.rfind('\n', end);
-  return s.substr(start == std::string::npos ? 0 : start + 1,
-                  end - (start == std::string::npos ? 0 : start + 1) + 1);
+  return curricullm::testing::run_curricullm(args);
 }
 
 TEST(Cli, EnvsListsTheAntSchema) {
@@ -35,6 +22,15 @@ TEST(Cli, EnvsListsTheAntSchema) {
   for (const char* v : {"command", "base_lin_vel", "base_ang_vel", "projected_gravity",
                         "base_height", "joint_pos", "joint_vel", "torques", "is_alive"})
     EXPECT_NE(r.out.find(v), std::string::npos) << v;
+  EXPECT_NE(
+      r.out.find("\n  torques            8  N m             x0.00666667 applied joint torques"),
+      std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("\n  goal space: lin_vel_x target [-1, 1], outer bounds [-1, 1] m/s\n"),
+            std::string::npos);
+  EXPECT_NE(
+      r.out.find("\n  goal space: goal_dist_threshold target [15, 15], outer bounds [3, 15] m\n"),
+      std::string::npos);
   CommandResult j = run("envs --json");
   EXPECT_EQ(j.code, 0);
   std::string line = last_line(j.out);

@@ -20,6 +20,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/cli_runner.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -29,37 +31,12 @@ const std::string kTiny =
     "--env ant --samples 2 --num-envs 16 --steps-per-subtask 768 --final-steps 768 "
     "--eval-episodes 2 --eval-horizon 50 --final-episodes 4 --seed 1";
 
-struct CommandResult {
-  int code;  // exit status, or 128 + signal
-  std::string out;
-};
-
-int exit_code(int status) {
-  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
-  return WEXITSTATUS(status);
-}
+using curricullm::testing::CommandResult;
+using curricullm::testing::last_line;
+using curricullm::testing::slurp;
 
 CommandResult run(const std::string& args, const std::string& env = "") {
-  std::string cmd = env + (env.empty() ? "" : " ") + kBinary + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  return {exit_code(pclose(p)), out};
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string last_line(const std::string& s) {
-  size_t end = s.find_last_not_of('\n');
-  size_t start = s.rfind('\n', end);
-  start = start == std::string::npos ? 0 : start + 1;
-  return s.substr(start, end - start + 1);
+  return curricullm::testing::run_curricullm(args, env);
 }
 
 std::string fresh_dir(const std::string& name) {
@@ -312,11 +289,9 @@ TEST(RunCli, OnATerminalProgressIsOneLiveStatusLine) {
                     "--final-steps 192 --eval-episodes 1 --eval-horizon 10 --final-episodes 1 "
                     "--out " +
                     d + "' /dev/null";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  ASSERT_EQ(exit_code(pclose(p)), 0) << out;
+  CommandResult r = curricullm::testing::run_command(cmd);
+  const std::string& out = r.out;
+  ASSERT_EQ(r.code, 0) << out;
   EXPECT_NE(out.find("\r\x1b[K[run] subtask 1/1 training 1 candidate(s): 96/192 steps each, "),
             std::string::npos)
       << out;

@@ -8,36 +8,15 @@
 #include <sstream>
 #include <string>
 
+#include "tests/support/cli_runner.h"
+
 namespace {
 
-struct CommandResult {
-  int code;
-  std::string out;
-};
+using curricullm::testing::CommandResult;
+using curricullm::testing::last_line;
+using curricullm::testing::slurp;
 
-CommandResult run(const std::string& args) {
-  std::string cmd = std::string(CURRICULLM_BINARY_DIR) + "/apps/curricullm " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  int status = pclose(p);
-  return {WEXITSTATUS(status), out};
-}
-
-std::string last_line(const std::string& s) {
-  size_t end = s.find_last_not_of('\n');
-  size_t start = s.rfind('\n', end);
-  return s.substr(start == std::string::npos ? 0 : start + 1,
-                  end - (start == std::string::npos ? 0 : start + 1) + 1);
-}
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+CommandResult run(const std::string& args) { return curricullm::testing::run_curricullm(args); }
 
 std::string fresh_dir(const std::string& name) {
   std::string d = std::filesystem::temp_directory_path().string() + "/curricullm_train_" + name;

@@ -5,22 +5,14 @@
 #include <cstdio>
 #include <string>
 
+#include "tests/support/cli_runner.h"
+
 namespace {
 
-struct CommandResult {
-  int code;
-  std::string out;
-};
+using curricullm::testing::CommandResult;
 
 CommandResult run(const std::string& args, bool with_stderr = true) {
-  std::string cmd = std::string(CURRICULLM_BINARY_DIR) + "/apps/curricullm " + args +
-                    (with_stderr ? " 2>&1" : " 2>/dev/null");
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-  int status = pclose(p);
-  return {WEXITSTATUS(status), out};
+  return curricullm::testing::run_curricullm(args, "", with_stderr);
 }
 
 TEST(PromptCli, PrintsEachStepForEachEnv) {

@@ -11,12 +11,12 @@
 #include <fstream>
 #include <string>
 
+#include "tests/support/cli_runner.h"
+
 namespace {
 
-struct CommandResult {
-  int code;
-  std::string out;  // stdout and stderr
-};
+using curricullm::testing::CommandResult;
+using curricullm::testing::last_line;
 
 class KernelCli : public ::testing::Test {
  protected:
@@ -33,20 +33,7 @@ class KernelCli : public ::testing::Test {
     return path;
   }
   CommandResult run(const std::string& args) {
-    std::string cmd = "CURRICULLM_CACHE=" + dir_ + "/cache " + CURRICULLM_BINARY_DIR +
-                      "/apps/curricullm " + args + " 2>&1";
-    FILE* p = popen(cmd.c_str(), "r");
-    std::string out;
-    std::array<char, 4096> buf;
-    while (size_t n = fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
-    int status = pclose(p);
-    return {WEXITSTATUS(status), out};
-  }
-  static std::string last_line(const std::string& s) {
-    size_t end = s.find_last_not_of('\n');
-    size_t start = s.rfind('\n', end);
-    start = start == std::string::npos ? 0 : start + 1;
-    return s.substr(start, end - start + 1);
+    return curricullm::testing::run_curricullm(args, "CURRICULLM_CACHE=" + dir_ + "/cache");
   }
   std::string dir_;
 };

@@ -222,6 +222,27 @@ TEST(JitCompile, KernelWritesOnlyItsBlock) {
   for (int i = 0; i < 100; ++i) EXPECT_EQ(out[i], i >= 10 && i < 77 ? 7.0f : -1.0f) << i;
 }
 
+// The batch splits envs into blocks whose size depends on the thread count
+// (curriculum's balanced_block_size), so a kernel's value for an env must not depend on where its
+// block starts or ends: the vector body and the scalar remainder must agree, libmvec included.
+TEST(JitCompile, RewardsDoNotDependOnTheBlockPartition) {
+  const BuiltinKernel* ant = find_builtin_kernel("ant_human");
+  ASSERT_NE(ant, nullptr);
+  const Schema& schema = find_env_spec("ant").schema;
+  CompileResult jit = compile_reward(schema, ant->source, no_cache());
+  ASSERT_TRUE(jit.ok) << jit.diagnostics;
+  ColumnStore cols = random_states(schema, 1013, 17);
+  std::vector<float> whole = run(jit.kernel.fn(), cols);
+  for (int block : {1, 7, 37, 48, 64, 100}) {
+    std::vector<float> split(cols.num_rows(), -1.0f);
+    for (int64_t b = 0; b < cols.num_rows(); b += block)
+      jit.kernel.fn()(cols.column_pointers(), b, std::min<int64_t>(b + block, cols.num_rows()),
+                      split.data());
+    for (int64_t i = 0; i < cols.num_rows(); ++i)
+      ASSERT_EQ(ulp_distance(split[i], whole[i]), 0) << "block " << block << ", env " << i;
+  }
+}
+
 // A JIT kernel is a RewardKernelFn like the built-ins: in the fused block step of a batch it
 // gives the rewards of its AOT twin (scalar math: bitwise), over several steps and auto-resets.
 TEST(JitCompile, JitKernelPlugsIntoTheFusedBatchStep) {
