@@ -25,6 +25,7 @@
 #include <set>
 
 #include "jit/frontend.h"
+#include "kernels/codegen.h"
 
 namespace curricullm::jit {
 
@@ -84,13 +85,17 @@ void add_avx512_libmvec(llvm::TargetLibraryInfoImpl& tli) {
 // a pointer per schema column (more than there are registers), but the spilled pointers are then
 // reloaded for every vector; with four vectors per reload the Basic Locomotion kernel runs ~1.2x
 // faster at N = 4096 (+5-10% for ant_human) and breaks even with one at N = 64 (the batch's
-// default block). Set on the generated loops only (the kernel function's loops before inlining:
-// whole chunks, the padded remainder and its copies); the user's own loops keep LLVM's choice.
+// default block). Set on the generated row loop only (kernels/codegen.h; its one loop before
+// inlining); the user's own loops keep LLVM's choice.
 constexpr int kEnvLoopInterleave = 4;
 
 void set_env_loop_interleave(llvm::Module& module) {
-  llvm::Function* kernel = module.getFunction(kKernelSymbol);
-  if (!kernel || kernel->isDeclaration()) return;
+  // Internal linkage: clang mangles the C-named static function, so match the name inside.
+  const std::string rows = kernel_rows_symbol(kKernelSymbol);
+  llvm::Function* kernel = nullptr;
+  for (llvm::Function& f : module)
+    if (!f.isDeclaration() && f.getName().contains(rows)) kernel = &f;
+  if (!kernel) return;
   llvm::DominatorTree dominators(*kernel);
   llvm::LoopInfo loops(dominators);
   for (llvm::Loop* loop : loops)

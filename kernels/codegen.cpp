@@ -42,38 +42,45 @@ void load_state(std::ostringstream& out, const Schema& schema, const std::string
 }  // namespace
 
 // Why the remainder goes through a padded copy: vectorised math (libmvec) and scalar libm round
-// differently, so if the last envs of a block took the scalar remainder an env's reward would
-// depend on where blocks start and end, and the batch's block size depends on the thread count.
-// Every env therefore runs through the same vector code: whole chunks in place, the last partial
-// chunk on a copy padded with its final row (a real state, so no new faults), whose padding
-// rewards are dropped.
+// differently, so if the last envs of a block took the vectoriser's scalar remainder an env's
+// reward would depend on where blocks start and end, and the batch's block size depends on the
+// thread count. Every env therefore runs through the same vector code: whole chunks in place,
+// the last partial chunk on a copy padded with its final row (a real state, so no new faults)
+// whose padding rewards are dropped. One out-of-line row loop serves both, so the reward is
+// compiled (and vectorised) once.
 std::string kernel_loop_source(const Schema& schema, const std::string& symbol) {
   const int columns = schema.num_columns();
+  const std::string rows = kernel_rows_symbol(symbol);
   std::ostringstream out;
-  out << "extern \"C\" void " << symbol
+  out << "extern \"C\" {\nstatic __attribute__((noinline)) void " << rows
       << "(const float* const* __restrict columns, long begin, long end,\n"
       << "    float* __restrict reward) {\n";
   for (int c = 0; c < columns; ++c)
     out << "  const float* __restrict c" << c << " = columns[" << c << "];\n";
-  out << "  const long whole_end = begin + (end - begin) / " << kChunk << " * " << kChunk << ";\n";
-  out << "  for (long i = begin; i < whole_end; ++i) {\n    State s;\n";
+  out << "  for (long i = begin; i < end; ++i) {\n    State s;\n";
   load_state(out, schema, "c", "i");
-  out << "    reward[i] = reward_curriculum(s);\n  }\n";
+  out << "    reward[i] = reward_curriculum(s);\n  }\n}\n}\n";
+  out << "extern \"C\" void " << symbol
+      << "(const float* const* __restrict columns, long begin, long end,\n"
+      << "    float* __restrict reward) {\n";
+  out << "  const long whole_end = begin + (end - begin) / " << kChunk << " * " << kChunk << ";\n";
+  out << "  " << rows << "(columns, begin, whole_end, reward);\n";
   out << "  if (whole_end == end) return;\n";
   out << "  const long rest = end - whole_end;\n";
   out << "  float padded[" << columns << "][" << kChunk << "];\n";
+  out << "  const float* padded_columns[" << columns << "];\n";
   out << "  float padded_reward[" << kChunk << "];\n";
-  out << "  for (int j = 0; j < " << kChunk << "; ++j) {\n";
-  out << "    const long row = j < rest ? whole_end + j : end - 1;\n";
-  for (int c = 0; c < columns; ++c) out << "    padded[" << c << "][j] = c" << c << "[row];\n";
-  out << "  }\n";
-  for (int c = 0; c < columns; ++c)
-    out << "  const float* __restrict p" << c << " = padded[" << c << "];\n";
-  out << "  for (int j = 0; j < " << kChunk << "; ++j) {\n    State s;\n";
-  load_state(out, schema, "p", "j");
-  out << "    padded_reward[j] = reward_curriculum(s);\n  }\n";
+  out << "  for (int c = 0; c < " << columns << "; ++c) {\n";
+  out << "    for (int j = 0; j < " << kChunk << "; ++j)\n";
+  out << "      padded[c][j] = columns[c][j < rest ? whole_end + j : end - 1];\n";
+  out << "    padded_columns[c] = padded[c];\n  }\n";
+  out << "  " << rows << "(padded_columns, 0, " << kChunk << ", padded_reward);\n";
   out << "  for (long j = 0; j < rest; ++j) reward[whole_end + j] = padded_reward[j];\n}\n";
   return out.str();
+}
+
+std::string kernel_rows_symbol(const std::string& symbol) {
+  return symbol + "_rows";
 }
 
 std::string kernel_translation_unit(const Schema& schema, const std::string& api_include,

@@ -20,6 +20,9 @@ namespace curricullm {
 std::string state_struct_source(const Schema& schema);
 // The extern "C" loop over [begin, end) calling reward_curriculum(const State&).
 std::string kernel_loop_source(const Schema& schema, const std::string& symbol);
+// The internal (static, C-named) row loop that kernel_loop_source's `symbol` calls: the loop
+// the reward is inlined into and vectorised in.
+std::string kernel_rows_symbol(const std::string& symbol);
 // A complete translation unit: include of the API header, State, `#line 1 "snippet_name"`, the
 // snippet, and the loop. `api_include` is the path in the #include directive.
 std::string kernel_translation_unit(const Schema& schema, const std::string& api_include,

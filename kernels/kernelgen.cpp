@@ -41,14 +41,12 @@ int main(int argc, char** argv) {
       std::string snippet = read_file(path);
       const Schema& schema = find_env_spec(env).schema;
       std::string symbol = "curricullm_builtin_" + name;
+      // The loop goes inside the namespace, next to its State and reward_curriculum; its
+      // extern "C" symbol is the same function the table's global declaration names.
       out << "namespace builtin_" << name << " {\n"
           << state_struct_source(schema) << "#line 1 \"" << path << "\"\n"
-          << snippet << "\n}  // namespace builtin_" << name << "\n";
-      std::string loop = kernel_loop_source(schema, symbol);
-      // The loop calls the namespaced State/reward_curriculum.
-      size_t brace = loop.find("{\n");
-      loop.insert(brace + 2, "  using namespace builtin_" + name + ";\n");
-      out << loop;
+          << snippet << "\n#line 1 \"<kernel loop>\"\n"
+          << kernel_loop_source(schema, symbol) << "}  // namespace builtin_" << name << "\n";
       decls << "extern \"C\" void " << symbol << "(const float* const*, long, long, float*);\n";
       table << "    {\"" << name << "\", \"" << env << "\", " << raw_literal(snippet) << ", &"
             << symbol << "},\n";
