@@ -1,4 +1,5 @@
 #include "bench/learner_bench.h"
+#include "core/clock.h"
 
 #include <Eigen/Core>
 
@@ -23,16 +24,12 @@ namespace curricullm {
 
 namespace {
 
-using clock_type = std::chrono::steady_clock;
+using clock_type = SteadyClock;
 
 double process_cpu_seconds() {
   timespec t;
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-double seconds_since(clock_type::time_point t) {
-  return std::chrono::duration<double>(clock_type::now() - t).count();
 }
 
 // One sgemm of the update: C (m x n) = op(A) op(B) with k the inner size.

@@ -1,5 +1,7 @@
 #include "core/batch_env.h"
 
+#include "core/clock.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -7,14 +9,6 @@
 #include <string>
 
 namespace curricullm {
-
-namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
-
-}  // namespace
 
 BatchEnv::BatchEnv(std::unique_ptr<EnvInstances> envs, ThreadPool& pool, BatchConfig config)
     : envs_(std::move(envs)), pool_(pool), config_(config) {

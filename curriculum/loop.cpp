@@ -18,6 +18,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "core/clock.h"
 #include "core/io.h"
 #include "curriculum/builtin_designer.h"
 #include "curriculum/json_util.h"
@@ -36,15 +37,7 @@ namespace curricullm {
 
 namespace {
 
-using steady = std::chrono::steady_clock;
-
-double seconds_since(steady::time_point t) {
-  return std::chrono::duration<double>(steady::now() - t).count();
-}
-
-double unix_now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
+using steady = SteadyClock;
 
 std::string iso_now() {
   std::time_t t = std::time(nullptr);
@@ -503,7 +496,7 @@ class Loop {
         header = train_csv_header(spec_, *m.loss_names) + "\n";
         live.csv.assign(agents.size(), header);
       }
-      live.csv[index] += train_csv_row(m, unix_now()) + "\n";
+      live.csv[index] += train_csv_row(m, unix_time_s()) + "\n";
       if (index + 1 == static_cast<int>(agents.size())) {
         training_progress(n, static_cast<int>(agents.size()), m.env_steps, steps, m.steps_per_s,
                           last_quarter);

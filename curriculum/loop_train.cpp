@@ -8,6 +8,7 @@
 #include <regex>
 #include <stdexcept>
 
+#include "core/clock.h"
 #include "learners/ppo.h"
 #include "learners/sac.h"
 #include "robots/registry.h"
@@ -16,15 +17,7 @@ namespace curricullm {
 
 namespace {
 
-using steady = std::chrono::steady_clock;
-
-double seconds_since(steady::time_point t) {
-  return std::chrono::duration<double>(steady::now() - t).count();
-}
-
-double unix_now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
+using steady = SteadyClock;
 
 uint64_t splitmix64(uint64_t x) {
   x += 0x9E3779B97F4A7C15ull;
@@ -130,7 +123,7 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
       trainer.train(steps, [&](const GroupMetrics& m) {
         CandidateOutcome& o = out.outcomes[active[m.group]];
         o.rows.push_back(m);
-        o.row_times.push_back(unix_now());
+        o.row_times.push_back(unix_time_s());
         if (callbacks.on_report) callbacks.on_report(active[m.group], m);
         return true;
       });

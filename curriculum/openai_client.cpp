@@ -108,30 +108,13 @@ bool retryable_status(long s) {
   return s == 408 || s == 409 || s == 429 || (s >= 500 && s < 600);
 }
 
+// The body is the canonical request JSON (llm_client.h) with this call's model and n (a top-up
+// asks for fewer choices than the request).
 std::string request_body(const ChatRequest& request, const std::string& model, int n) {
-  rapidjson::StringBuffer buffer;
-  rapidjson::Writer<rapidjson::StringBuffer> w(buffer);
-  w.StartObject();
-  json_key_string(w, "model", model);
-  w.Key("messages");
-  w.StartArray();
-  for (const ChatMessage& m : request.messages) {
-    w.StartObject();
-    json_key_string(w, "role", m.role);
-    json_key_string(w, "content", m.content);
-    w.EndObject();
-  }
-  w.EndArray();
-  w.Key("temperature");
-  w.Double(request.temperature);
-  w.Key("n");
-  w.Int(n);
-  if (request.max_tokens > 0) {
-    w.Key("max_tokens");
-    w.Int(request.max_tokens);
-  }
-  w.EndObject();
-  return std::string(buffer.GetString(), buffer.GetSize());
+  ChatRequest call = request;
+  call.model = model;
+  call.n = n;
+  return canonical_request_json(call);
 }
 
 // The server's error: "message (code)" from {"error": {...}}, else the start of the body.

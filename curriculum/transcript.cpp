@@ -17,27 +17,10 @@ namespace {
 
 using Writer = rapidjson::Writer<rapidjson::StringBuffer>;
 
+// The request as its canonical JSON (llm_client.h), the text its hash is taken of.
 void write_request(Writer& w, const ChatRequest& r) {
-  w.StartObject();
-  json_key_string(w, "model", r.model);
-  w.Key("messages");
-  w.StartArray();
-  for (const ChatMessage& m : r.messages) {
-    w.StartObject();
-    json_key_string(w, "role", m.role);
-    json_key_string(w, "content", m.content);
-    w.EndObject();
-  }
-  w.EndArray();
-  w.Key("temperature");
-  w.Double(r.temperature);
-  w.Key("n");
-  w.Int(r.n);
-  if (r.max_tokens > 0) {
-    w.Key("max_tokens");
-    w.Int(r.max_tokens);
-  }
-  w.EndObject();
+  std::string json = canonical_request_json(r);
+  w.RawValue(json.c_str(), json.size(), rapidjson::kObjectType);
 }
 
 ChatRequest read_request(const rapidjson::Value& v, const std::string& where) {

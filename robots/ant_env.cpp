@@ -22,11 +22,6 @@ enum AntVariable {
   kNumAntVariables
 };
 
-btStaticPlaneShape& floor_shape() {
-  static btStaticPlaneShape plane(btVector3(0, 0, 1), 0);
-  return plane;
-}
-
 EnvSpec make_ant_spec() {
   EnvSpec s;
   s.name = "ant";
@@ -111,7 +106,7 @@ const EnvSpec& ant_spec() {
 }
 
 AntEnv::Instance::Instance() {
-  world.add_static(&floor_shape(), btTransform::getIdentity(), 1.0f);
+  world.add_static(&shared_floor_shape(), btTransform::getIdentity(), 1.0f);
 }
 
 AntEnv::AntEnv(int num_envs) {

@@ -79,11 +79,6 @@ WallShapes& wall_shapes() {
   return w;
 }
 
-btStaticPlaneShape& floor_shape() {
-  static btStaticPlaneShape plane(btVector3(0, 0, 1), 0);
-  return plane;
-}
-
 EnvSpec make_antmaze_spec() {
   EnvSpec s;
   s.name = "antmaze-umaze";
@@ -218,7 +213,7 @@ const EnvSpec& antmaze_umaze_spec() {
 }
 
 AntMazeEnv::Instance::Instance() {
-  world.add_static(&floor_shape(), btTransform::getIdentity(), 1.0f);
+  world.add_static(&shared_floor_shape(), btTransform::getIdentity(), 1.0f);
   WallShapes& shapes = wall_shapes();
   const std::vector<WallBox>& walls = umaze_wall_boxes();
   for (size_t b = 0; b < walls.size(); ++b)

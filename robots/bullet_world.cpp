@@ -162,4 +162,9 @@ btMatrix3x3 inertia_about(const MassProperties& p, const btMatrix3x3& rotation,
   return out;
 }
 
+btStaticPlaneShape& shared_floor_shape() {
+  static btStaticPlaneShape plane(btVector3(0, 0, 1), 0);
+  return plane;
+}
+
 }  // namespace curricullm

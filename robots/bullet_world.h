@@ -99,6 +99,9 @@ class BulletWorld {
   std::vector<btMultiBodyConstraint*> constraints_;
 };
 
+// The ground plane z = 0, one immutable shape shared by every world of every env.
+btStaticPlaneShape& shared_floor_shape();
+
 // Mass properties of primitive solids, in their own frame (principal axes).
 struct MassProperties {
   btScalar mass = 0;

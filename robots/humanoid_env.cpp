@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "robots/bullet_world.h"
 #include "robots/humanoid_model.h"
 #include "robots/humanoid_spec.h"
 
@@ -55,11 +56,6 @@ constexpr float kSuccessSpeedError = 0.5f;  // m/s: a step "succeeds" when it tr
 
 float wrap_angle(float a) {
   return std::remainder(a, 2 * kPi);
-}
-
-btStaticPlaneShape& floor_shape() {
-  static btStaticPlaneShape plane(btVector3(0, 0, 1), 0);
-  return plane;
 }
 
 enum : uint8_t {
@@ -132,7 +128,7 @@ HumanoidEnv::HumanoidEnv(int num_envs, std::shared_ptr<const RobotModel> model,
   envs_.reserve(num_envs);
   for (int i = 0; i < num_envs; ++i) {
     auto e = std::make_unique<Instance>();
-    e->world.add_static(&floor_shape(), btTransform::getIdentity(), kFriction);
+    e->world.add_static(&shared_floor_shape(), btTransform::getIdentity(), kFriction);
     e->world.world().getSolverInfo().m_numIterations = config_.solver_iterations;
     e->body = model_->build(e->world, kFriction);
     for (int k = 0; k < kHumanoidJoints; ++k) {
