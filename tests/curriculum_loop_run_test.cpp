@@ -206,9 +206,15 @@ TEST(LoopRun, BuiltinRunWritesEveryFileOfTheRunDirectory) {
   EXPECT_EQ(read_transcript(dir + "/transcript.jsonl").size(), 9u);
 }
 
+// 2 x 80 envs: blocks of 54 on one thread, of 40 on two (balanced_block_size), so the JIT'd
+// rewards (the builtin designer's call expf) see block boundaries that are not multiples of the
+// vector width, and differently so.
 TEST(LoopRun, SameSeedSameMetricsForAnyThreadCount) {
   RunConfig c = tiny();
   c.samples = 2;
+  c.num_envs = 80;
+  c.steps_per_subtask = 1920;  // one PPO rollout of 80 envs x 24 steps
+  c.final_steps = 1920;
   const std::string a = temp_dir("threads1"), b = temp_dir("threads2"), s = temp_dir("seed2");
   run_loop(options(a, c, 1));
   run_loop(options(b, c, 2));
