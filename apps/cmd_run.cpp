@@ -5,6 +5,7 @@
 // with SIGKILL at that point, for the kill -9 + --resume tests.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -81,11 +82,18 @@ void print_summary(const LoopResult& r, bool json) {
     std::printf("  %-15s %s\n", name.c_str(), mean_std(m).c_str());
   std::printf("wrote %s/metrics.json and %s/report.html\n", r.dir.c_str(), r.dir.c_str());
   const LoopTiming& t = r.timing;
-  if (!r.already_complete)
+  // Evaluation rollouts are split out of the overhead: their share is set by the run's
+  // evaluation budget (--eval-episodes x --eval-horizon against --steps-per-subtask), which a
+  // small run like scripts/demo keeps large on purpose; the rest is the loop's own cost.
+  if (!r.already_complete) {
+    const double work = t.total - t.llm;
+    const double eval_share = work > 0 ? t.eval / work : 0;
     std::printf(
-        "time: %.1f s (training %.1f s, LLM %.1f s, evaluation %.1f s, compile %.1f s); loop "
-        "overhead %.1f%% of the run without LLM calls\n",
-        t.total, t.train, t.llm, t.eval, t.compile, 100 * t.overhead_share());
+        "time: %.1f s (training %.1f s, LLM %.1f s, evaluation %.1f s, compile %.1f s); without "
+        "LLM calls: evaluation rollouts %.1f%%, other loop overhead %.1f%%\n",
+        t.total, t.train, t.llm, t.eval, t.compile, 100 * eval_share,
+        100 * std::max(0.0, t.overhead_share() - eval_share));
+  }
   if (!json) return;
   JsonLine j;
   j.add("run_dir", r.dir).add("env", r.config.env).add("method", r.config.method);

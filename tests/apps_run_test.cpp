@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -310,6 +311,12 @@ TEST(RunCli, AFlagGivenTwiceTakesItsLastValue) {  // scripts/demo passes default
           d);
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(slurp(d + "/config.json").find("\"seed\": 5,"), std::string::npos);
+  // The closing time line splits evaluation rollouts from the loop's own overhead.
+  EXPECT_TRUE(std::regex_search(
+      r.out, std::regex(R"(\ntime: [0-9.]+ s \(training [0-9.]+ s, LLM [0-9.]+ s, evaluation )"
+                        R"([0-9.]+ s, compile [0-9.]+ s\); without LLM calls: evaluation )"
+                        R"(rollouts [0-9.]+%, other loop overhead [0-9.]+%\n)")))
+      << r.out;
 }
 
 TEST(EvalCli, EvaluatesASavedPolicyDeterministically) {
