@@ -16,7 +16,9 @@ using curricullm::testing::CommandResult;
 using curricullm::testing::last_line;
 using curricullm::testing::slurp;
 
-CommandResult run(const std::string& args) { return curricullm::testing::run_curricullm(args); }
+CommandResult run(const std::string& args) {
+  return curricullm::testing::run_curricullm(args);
+}
 
 std::string fresh_dir(const std::string& name) {
   std::string d = std::filesystem::temp_directory_path().string() + "/curricullm_train_" + name;
