@@ -93,12 +93,16 @@ const std::string& mujoco_ant_mjcf() {
   return xml;
 }
 
-MujocoBenchResult run_mujoco_ant(int num_envs, int steps, int threads, int block_size,
-                                 const std::string& integrator, uint64_t seed) {
-#ifndef CURRICULLM_HAVE_MUJOCO
+MujocoBenchResult mujoco_unavailable() {
   MujocoBenchResult result;
   result.error = "built without MuJoCo (install libmujoco-dev and reconfigure)";
   return result;
+}
+
+MujocoBenchResult run_mujoco_ant(int num_envs, int steps, int threads, int block_size,
+                                 const std::string& integrator, uint64_t seed) {
+#ifndef CURRICULLM_HAVE_MUJOCO
+  return mujoco_unavailable();
 #else
   MujocoWorldLoop loop;
   loop.label = "the Ant MJCF";

@@ -15,6 +15,9 @@ struct MujocoBenchResult {
   double physics_steps_per_s = 0;
 };
 
+// The result every MuJoCo baseline returns in a build without MuJoCo.
+MujocoBenchResult mujoco_unavailable();
+
 // Steps `num_envs` Ant models for `steps` env steps of 5 physics steps each with seeded random
 // controls, on `threads` threads (blocks of `block_size` worlds). integrator: "RK4" or "Euler".
 MujocoBenchResult run_mujoco_ant(int num_envs, int steps, int threads, int block_size,

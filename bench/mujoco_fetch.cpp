@@ -58,9 +58,7 @@ const std::string& mujoco_fetch_push_mjcf() {
 MujocoBenchResult run_mujoco_fetch_push(int num_envs, int steps, int threads, int block_size,
                                         const std::string& integrator, uint64_t seed) {
 #ifndef CURRICULLM_HAVE_MUJOCO
-  MujocoBenchResult result;
-  result.error = "built without MuJoCo (install libmujoco-dev and reconfigure)";
-  return result;
+  return mujoco_unavailable();
 #else
   MujocoWorldLoop loop;
   loop.label = "the fetch-push MJCF";

@@ -210,7 +210,13 @@ void PpoLearner::forward_rollout_step(int t) {
   const int n = num_envs();
   infer_mode_ = true;
   infer_t_ = t;
-  int chunks = (n + config_.chunk - 1) / config_.chunk;
+  run_slices(n);
+}
+
+// Splits `samples` columns into at most config_.slices slices of whole chunks (never by thread
+// count, so sums stay in a fixed order) and runs them on the pool.
+void PpoLearner::run_slices(int samples) {
+  int chunks = (samples + config_.chunk - 1) / config_.chunk;
   mb_slices_ = std::min(config_.slices, chunks);
   pool_.parallel_for(mb_slices_, 1, [this](int64_t b, int64_t e) {
     for (int64_t s = b; s < e; ++s) run_slice(static_cast<int>(s));
@@ -327,11 +333,7 @@ void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
   mb_indices_ = indices;
   mb_size_ = m;
   infer_mode_ = false;
-  int chunks = (m + config_.chunk - 1) / config_.chunk;
-  mb_slices_ = std::min(config_.slices, chunks);
-  pool_.parallel_for(mb_slices_, 1, [this](int64_t b, int64_t e) {
-    for (int64_t s = b; s < e; ++s) run_slice(static_cast<int>(s));
-  });
+  run_slices(m);
   std::copy(slices_[0]->grads.begin(), slices_[0]->grads.end(), grads_.begin());
   PpoLossSums sums = slices_[0]->sums;
   for (int s = 1; s < mb_slices_; ++s) {

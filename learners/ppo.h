@@ -131,6 +131,7 @@ class PpoLearner : public Learner {
   struct Slice;
   void forward_rollout_step(int t);
   void update_minibatch(const uint32_t* indices, int m);
+  void run_slices(int samples);
   void run_slice(int s);
   void bootstrap_timeouts(const BatchEnv& batch);
   void write_state(CheckpointWriter& w) const;
