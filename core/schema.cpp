@@ -89,4 +89,23 @@ uint64_t Schema::fingerprint() const {
   return h;
 }
 
+Schema indexed_schema(const std::string& env, int count,
+                      const std::vector<IndexedVariable>& variables) {
+  const int n = static_cast<int>(variables.size());
+  if (n != count)
+    throw std::logic_error(env + ": " + std::to_string(n) + " schema variables for " +
+                           std::to_string(count) + " indices");
+  std::vector<Variable> ordered(variables.size());
+  std::vector<bool> seen(variables.size(), false);
+  for (const IndexedVariable& v : variables) {
+    if (v.index < 0 || v.index >= n || seen[v.index])
+      throw std::logic_error(env + ": schema variable '" + v.variable.name + "' has index " +
+                             std::to_string(v.index) + " (indices must be 0.." +
+                             std::to_string(n - 1) + ", each once)");
+    seen[v.index] = true;
+    ordered[v.index] = v.variable;
+  }
+  return Schema(std::move(ordered));
+}
+
 }  // namespace curricullm

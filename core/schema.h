@@ -60,6 +60,19 @@ class Schema {
   int num_columns_ = 0;
 };
 
+// A schema variable tagged with the index env code uses for it (an enum value).
+struct IndexedVariable {
+  int index;
+  Variable variable;
+};
+
+// The schema whose variable i is the one tagged i: an env's index enum then is the declaration
+// order by construction, instead of a second list that must agree with it. Throws
+// std::logic_error naming `env` unless the tags are exactly 0 .. count-1, each once (`count`:
+// the enum's kNum... value).
+Schema indexed_schema(const std::string& env, int count,
+                      const std::vector<IndexedVariable>& variables);
+
 // FNV-1a 64-bit hash of bytes, used for fingerprints and cache keys across the project.
 uint64_t fnv1a64(std::string_view bytes, uint64_t seed = 0xcbf29ce484222325ull);
 

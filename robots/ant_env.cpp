@@ -8,7 +8,7 @@ namespace curricullm {
 
 namespace {
 
-// Schema variable indices, in declaration order (see ant_spec()).
+// Schema variable indices: indexed_schema() puts each variable at its own.
 enum AntVariable {
   kCommand,
   kBaseLinVel,
@@ -37,41 +37,60 @@ EnvSpec make_ant_spec() {
   s.initial_state =
       "Each episode starts with the torso 0.75 m above the ground, upright, joints near zero "
       "with small random noise, and a new command drawn from the command ranges.";
-  s.schema = Schema({
-      {"command",
-       3,
-       "m/s, m/s, rad/s",
-       {1.0f},
-       "commanded (lin_vel_x, lin_vel_y, ang_vel_z) in the torso frame"},
-      {"base_lin_vel",
-       3,
-       "m/s",
-       {1.0f},
-       "torso linear velocity (x forward, y left, z up), torso frame"},
-      {"base_ang_vel",
-       3,
-       "rad/s",
-       {1.0f},
-       "torso angular velocity (roll, pitch, yaw rates), torso frame"},
-      {"projected_gravity",
-       3,
-       "",
-       {1.0f},
-       "unit gravity vector in the torso frame; (0, 0, -1) when the torso is level"},
-      {"base_height", 1, "m", {1.0f}, "torso height above the ground; healthy range 0.2-1.0 m"},
-      {"joint_pos",
-       8,
-       "rad",
-       {1.0f},
-       "joint angles: hip_1, ankle_1, hip_2, ankle_2, hip_3, ankle_3, hip_4, ankle_4"},
-      {"joint_vel", 8, "rad/s", {0.1f}, "joint angular velocities, same order as joint_pos"},
-      {"torques", 8, "N m", {1.0f / 150.0f}, "applied joint torques, same order as joint_pos"},
-      {"is_alive",
-       1,
-       "",
-       {1.0f},
-       "1 while the ant is healthy (torso height 0.2-1.0 m and not upside down), else 0"},
-  });
+  s.schema = indexed_schema(
+      "ant", kNumAntVariables,
+      {
+          {kCommand,
+           {"command",
+            3,
+            "m/s, m/s, rad/s",
+            {1.0f},
+            "commanded (lin_vel_x, lin_vel_y, ang_vel_z) in the torso frame"}},
+          {kBaseLinVel,
+           {"base_lin_vel",
+            3,
+            "m/s",
+            {1.0f},
+            "torso linear velocity (x forward, y left, z up), torso frame"}},
+          {kBaseAngVel,
+           {"base_ang_vel",
+            3,
+            "rad/s",
+            {1.0f},
+            "torso angular velocity (roll, pitch, yaw rates), torso frame"}},
+          {kProjectedGravity,
+           {"projected_gravity",
+            3,
+            "",
+            {1.0f},
+            "unit gravity vector in the torso frame; (0, 0, -1) when the torso is level"}},
+          {kBaseHeight,
+           {"base_height",
+            1,
+            "m",
+            {1.0f},
+            "torso height above the ground; healthy range 0.2-1.0 m"}},
+          {kJointPos,
+           {"joint_pos",
+            8,
+            "rad",
+            {1.0f},
+            "joint angles: hip_1, ankle_1, hip_2, ankle_2, hip_3, ankle_3, hip_4, ankle_4"}},
+          {kJointVel,
+           {"joint_vel", 8, "rad/s", {0.1f}, "joint angular velocities, same order as joint_pos"}},
+          {kTorques,
+           {"torques",
+            8,
+            "N m",
+            {1.0f / 150.0f},
+            "applied joint torques, same order as joint_pos"}},
+          {kIsAlive,
+           {"is_alive",
+            1,
+            "",
+            {1.0f},
+            "1 while the ant is healthy (torso height 0.2-1.0 m and not upside down), else 0"}},
+      });
   s.obs_dim = 29;
   s.action_dim = kAntJoints;
   s.max_episode_steps = 1000;
@@ -85,8 +104,6 @@ EnvSpec make_ant_spec() {
   s.termination_causes = {"unhealthy"};
   s.human_reward = "ant_human";
   s.metric_names = {"tracking_error", "yaw_rate_error"};
-  if (s.schema.num_variables() != kNumAntVariables)
-    throw std::logic_error("ant: schema and AntVariable enum disagree");
   return s;
 }
 

@@ -8,7 +8,7 @@ namespace curricullm {
 
 namespace {
 
-// Schema variable indices, in declaration order (see make_antmaze_spec()).
+// Schema variable indices: indexed_schema() puts each variable at its own.
 enum AntMazeVariable {
   kTorsoCoordinate,
   kTorsoOrientation,
@@ -100,28 +100,32 @@ EnvSpec make_antmaze_spec() {
       "(1, 0, 0, 0), joints at 0, at rest) at a random position in an open cell, and a goal "
       "drawn at a random position in another open cell; goal_dist_threshold limits the "
       "distance between the two.";
-  s.schema = Schema({
-      {"torso_coordinate", 2, "m", {1.0f}, "xy coordinate of the torso"},
-      {"torso_orientation",
-       4,
-       "",
-       {1.0f},
-       "orientation of the torso as a unit quaternion (w, x, y, z); (1, 0, 0, 0) upright"},
-      {"torso_velocity", 2, "m/s", {1.0f}, "xy velocities of the torso (world frame)"},
-      {"torso_angular_velocity",
-       3,
-       "rad/s",
-       {1.0f},
-       "xyz angular velocities of the torso (torso frame)"},
-      {"goal_pos", 2, "m", {1.0f}, "final xy goal position of the ant"},
-      {"goal_distance",
-       1,
-       "m",
-       {1.0f},
-       "distance between the final goal and the current torso xy position"},
-  });
-  if (s.schema.num_variables() != kNumAntMazeVariables)
-    throw std::logic_error("antmaze-umaze: schema and AntMazeVariable enum disagree");
+  s.schema = indexed_schema(
+      "antmaze-umaze", kNumAntMazeVariables,
+      {
+          {kTorsoCoordinate, {"torso_coordinate", 2, "m", {1.0f}, "xy coordinate of the torso"}},
+          {kTorsoOrientation,
+           {"torso_orientation",
+            4,
+            "",
+            {1.0f},
+            "orientation of the torso as a unit quaternion (w, x, y, z); (1, 0, 0, 0) upright"}},
+          {kTorsoVelocity,
+           {"torso_velocity", 2, "m/s", {1.0f}, "xy velocities of the torso (world frame)"}},
+          {kTorsoAngularVelocity,
+           {"torso_angular_velocity",
+            3,
+            "rad/s",
+            {1.0f},
+            "xyz angular velocities of the torso (torso frame)"}},
+          {kGoalPos, {"goal_pos", 2, "m", {1.0f}, "final xy goal position of the ant"}},
+          {kGoalDistance,
+           {"goal_distance",
+            1,
+            "m",
+            {1.0f},
+            "distance between the final goal and the current torso xy position"}},
+      });
   s.obs_dim = kAntMazeObsDim;
   s.action_dim = kAntJoints;
   s.max_episode_steps = 700;

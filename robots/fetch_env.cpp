@@ -13,7 +13,7 @@ namespace curricullm {
 
 namespace {
 
-// Schema variable indices, in declaration order (see make_fetch_spec()).
+// Schema variable indices: indexed_schema() puts each variable at its own.
 enum FetchVariable {
   kEndEffectorPosition,
   kBlockPosition,
@@ -129,30 +129,33 @@ EnvSpec make_fetch_spec(const FetchTask& t) {
                 t.slide ? " shifted 0.4 m along x" : "");
   s.initial_state = start;
   const char* object_word = t.slide ? "puck" : "block";
-  std::vector<Variable> vars = {
-      {"end_effector_position", 3, "m", {1.0f}, "xyz position of the end effector (gripper)"},
-      {"block_position",
-       3,
-       "m",
-       {1.0f},
-       std::string("xyz position of the ") + object_word + " which the robot should move"},
-      {t.slide ? "block_linear_velocity" : "block_relative_linear_velocity",
-       3,
-       "m/s",
-       {1.0f},
-       t.slide ? std::string("linear velocity of the ") + object_word
-               : std::string("linear velocity of the block minus linear velocity of the end "
-                             "effector")},
-      {"end_effector_linear_velocity", 3, "m/s", {1.0f}, "linear velocity of the end effector"},
-      {"goal_position",
-       3,
-       "m",
-       {1.0f},
-       "desired goal position of the " + std::string(object_word) + " in xyz (on the table)"},
+  std::vector<IndexedVariable> vars = {
+      {kEndEffectorPosition,
+       {"end_effector_position", 3, "m", {1.0f}, "xyz position of the end effector (gripper)"}},
+      {kBlockPosition,
+       {"block_position",
+        3,
+        "m",
+        {1.0f},
+        std::string("xyz position of the ") + object_word + " which the robot should move"}},
+      {kBlockVelocity,
+       {t.slide ? "block_linear_velocity" : "block_relative_linear_velocity",
+        3,
+        "m/s",
+        {1.0f},
+        t.slide ? std::string("linear velocity of the ") + object_word
+                : std::string("linear velocity of the block minus linear velocity of the end "
+                              "effector")}},
+      {kEndEffectorLinearVelocity,
+       {"end_effector_linear_velocity", 3, "m/s", {1.0f}, "linear velocity of the end effector"}},
+      {kGoalPosition,
+       {"goal_position",
+        3,
+        "m",
+        {1.0f},
+        "desired goal position of the " + std::string(object_word) + " in xyz (on the table)"}},
   };
-  s.schema = Schema(vars);
-  if (s.schema.num_variables() != kNumFetchVariables)
-    throw std::logic_error(std::string(t.name) + ": schema and FetchVariable enum disagree");
+  s.schema = indexed_schema(t.name, kNumFetchVariables, vars);
   s.obs_dim = kFetchObsDim;
   s.action_dim = 4;
   s.max_episode_steps = 50;

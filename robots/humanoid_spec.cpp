@@ -23,33 +23,41 @@ EnvSpec make_spec() {
       "Each episode starts standing in the default pose (joint angles scaled by U(0.5, 1.5)) "
       "with a random heading and a small random base velocity (up to 0.5 m/s and 0.5 rad/s), "
       "and a command drawn from the command ranges.";
-  s.schema = Schema({
-      {"command",
-       3,
-       "m/s, m/s, rad/s",
-       {1.5f, 1.5f, 0.3f},
-       "commanded (lin_vel_x, lin_vel_y, yaw rate) in the base frame"},
-      {"base_lin_vel", 3, "m/s", {1.5f}, "base linear velocity in the base frame"},
-      {"base_ang_vel", 3, "rad/s", {0.3f}, "base angular velocity in the base frame"},
-      {"nonflat_base_orientation",
-       1,
-       "",
-       {1.0f},
-       "5 * (g_x^2 + g_y^2) of the projected gravity; 0 when the base is level"},
-      {"base_height_diff", 1, "m", {1.0f}, "base height minus the default standing height"},
-      {"torques", 12, "N m", {3e-3f}, "applied joint torques"},
-      {"hip_pos_deviation",
-       6,
-       "rad",
-       {0.3f},
-       "hip joint angles (HR, HAA, HFE of both legs) minus their default angles"},
-      {"knee_pos_deviation", 2, "rad", {0.1f}, "knee angles minus their default angles"},
-      {"joint_vel", 12, "rad/s", {0.1f}, "joint velocities"},
-      {"joint_acc", 12, "rad/s^2", {0.01f}, "joint accelerations"},
-      {"is_alive", 1, "", {1.0f}, "1 while the episode has not terminated, else 0"},
-  });
-  if (s.schema.num_variables() != kNumHumanoidVariables)
-    throw std::logic_error("humanoid-velocity: schema and HumanoidVariable enum disagree");
+  s.schema = indexed_schema(
+      "humanoid-velocity", kNumHumanoidVariables,
+      {
+          {kHumanoidCommand,
+           {"command",
+            3,
+            "m/s, m/s, rad/s",
+            {1.5f, 1.5f, 0.3f},
+            "commanded (lin_vel_x, lin_vel_y, yaw rate) in the base frame"}},
+          {kHumanoidBaseLinVel,
+           {"base_lin_vel", 3, "m/s", {1.5f}, "base linear velocity in the base frame"}},
+          {kHumanoidBaseAngVel,
+           {"base_ang_vel", 3, "rad/s", {0.3f}, "base angular velocity in the base frame"}},
+          {kHumanoidNonflatBaseOrientation,
+           {"nonflat_base_orientation",
+            1,
+            "",
+            {1.0f},
+            "5 * (g_x^2 + g_y^2) of the projected gravity; 0 when the base is level"}},
+          {kHumanoidBaseHeightDiff,
+           {"base_height_diff", 1, "m", {1.0f}, "base height minus the default standing height"}},
+          {kHumanoidTorques, {"torques", 12, "N m", {3e-3f}, "applied joint torques"}},
+          {kHumanoidHipPosDeviation,
+           {"hip_pos_deviation",
+            6,
+            "rad",
+            {0.3f},
+            "hip joint angles (HR, HAA, HFE of both legs) minus their default angles"}},
+          {kHumanoidKneePosDeviation,
+           {"knee_pos_deviation", 2, "rad", {0.1f}, "knee angles minus their default angles"}},
+          {kHumanoidJointVel, {"joint_vel", 12, "rad/s", {0.1f}, "joint velocities"}},
+          {kHumanoidJointAcc, {"joint_acc", 12, "rad/s^2", {0.01f}, "joint accelerations"}},
+          {kHumanoidIsAlive,
+           {"is_alive", 1, "", {1.0f}, "1 while the episode has not terminated, else 0"}},
+      });
   s.obs_dim = 45;
   s.action_dim = 12;
   s.max_episode_steps = 1000;  // 20 s

@@ -9,7 +9,7 @@ namespace curricullm {
 
 const EnvSpec& humanoid_velocity_spec();
 
-// Schema variable indices, in declaration order.
+// Schema variable indices: indexed_schema() puts each variable at its own.
 enum HumanoidVariable {
   kHumanoidCommand,
   kHumanoidBaseLinVel,

@@ -13,7 +13,7 @@ constexpr double kGravity = 10.0, kMass = 1.0, kLength = 1.0, kDt = 0.05;
 constexpr double kMaxSpeed = 8.0, kMaxTorque = 2.0;
 constexpr double kPi = 3.14159265358979323846;
 
-// Schema variable indices, in declaration order (see make_pendulum_spec()).
+// Schema variable indices: indexed_schema() puts each variable at its own.
 enum PendulumVariable { kTheta, kThetaDot, kTorque, kNumPendulumVariables };
 
 // Gymnasium's angle_normalize: ((x + pi) mod 2 pi) - pi, with a floor-style modulo.
@@ -33,24 +33,30 @@ EnvSpec make_pendulum_spec() {
   s.initial_state =
       "Each episode starts at a random angle in [-pi, pi] and angular velocity in "
       "[-1, 1] rad/s.";
-  s.schema = Schema({
-      {"theta",
-       1,
-       "rad",
-       {1.0f},
-       "pole angle from upright in [-pi, pi), at the start of the step (the state the torque "
-       "acted on)"},
-      {"theta_dot", 1, "rad/s", {1.0f}, "angular velocity at the start of the step, in [-8, 8]"},
-      {"torque", 1, "N m", {1.0f}, "torque applied during the step, in [-2, 2]"},
-  });
+  s.schema = indexed_schema(
+      "pendulum", kNumPendulumVariables,
+      {
+          {kTheta,
+           {"theta",
+            1,
+            "rad",
+            {1.0f},
+            "pole angle from upright in [-pi, pi), at the start of the step (the state the torque "
+            "acted on)"}},
+          {kThetaDot,
+           {"theta_dot",
+            1,
+            "rad/s",
+            {1.0f},
+            "angular velocity at the start of the step, in [-8, 8]"}},
+          {kTorque, {"torque", 1, "N m", {1.0f}, "torque applied during the step, in [-2, 2]"}},
+      });
   s.obs_dim = 3;
   s.action_dim = 1;
   s.max_episode_steps = 200;
   s.control_dt = static_cast<float>(kDt);
   s.physics_substeps = 1;
   s.human_reward = "pendulum_gym";
-  if (s.schema.num_variables() != kNumPendulumVariables)
-    throw std::logic_error("pendulum: schema and PendulumVariable enum disagree");
   return s;
 }
 

@@ -12,7 +12,7 @@ namespace {
 constexpr float kDt = 0.1f, kVelocityDecay = 0.8f, kAccelPerStep = 0.4f, kArena = 1.0f;
 constexpr float kStartRange = 0.8f, kSuccessDistance = 0.1f;
 
-// Schema variable indices, in declaration order (see make_point_reach_spec()).
+// Schema variable indices: indexed_schema() puts each variable at its own.
 enum PointReachVariable { kPosition, kVelocity, kGoal, kNumPointReachVariables };
 
 float goal_distance(const PointReachEnv::State& s) {
@@ -30,11 +30,13 @@ EnvSpec make_point_reach_spec() {
   s.initial_state =
       "Each episode starts at rest at a random position in [-0.8, 0.8]^2 with a goal drawn "
       "from the goal ranges.";
-  s.schema = Schema({
-      {"position", 2, "m", {1.0f}, "point position (x, y) in the arena [-1, 1]^2"},
-      {"velocity", 2, "m/s", {1.0f}, "point velocity (x, y)"},
-      {"goal", 2, "m", {1.0f}, "goal position (x, y)"},
-  });
+  s.schema = indexed_schema(
+      "point-reach", kNumPointReachVariables,
+      {
+          {kPosition, {"position", 2, "m", {1.0f}, "point position (x, y) in the arena [-1, 1]^2"}},
+          {kVelocity, {"velocity", 2, "m/s", {1.0f}, "point velocity (x, y)"}},
+          {kGoal, {"goal", 2, "m", {1.0f}, "goal position (x, y)"}},
+      });
   s.obs_dim = 6;
   s.action_dim = 2;
   s.max_episode_steps = 50;
@@ -54,8 +56,6 @@ EnvSpec make_point_reach_spec() {
   s.goal.success_distance = kSuccessDistance;
   s.goal.sparse_success_reward = 0.0f;
   s.goal.sparse_failure_reward = -1.0f;
-  if (s.schema.num_variables() != kNumPointReachVariables)
-    throw std::logic_error("point-reach: schema and PointReachVariable enum disagree");
   return s;
 }
 

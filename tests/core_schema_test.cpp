@@ -50,6 +50,33 @@ TEST(Schema, RejectsBadDeclarations) {
   EXPECT_THROW(test_schema().column_of("missing"), std::out_of_range);
 }
 
+// Envs index their variables by an enum; indexed_schema places each variable at its tag, so the
+// enum and the declaration cannot disagree, and a wrong tag set is caught at construction.
+TEST(Schema, IndexedSchemaPlacesEachVariableAtItsTag) {
+  Schema s = indexed_schema(
+      "toy", 3,
+      {{2, {"c", 1, "", {1}, ""}}, {0, {"a", 2, "", {1}, ""}}, {1, {"b", 1, "", {1}, ""}}});
+  ASSERT_EQ(s.num_variables(), 3);
+  EXPECT_EQ(s.variables()[0].name, "a");
+  EXPECT_EQ(s.variables()[1].name, "b");
+  EXPECT_EQ(s.variables()[2].name, "c");
+  EXPECT_EQ(s.first_column(2), 3);
+  auto message = [](int count, std::vector<IndexedVariable> v) {
+    try {
+      indexed_schema("toy", count, v);
+    } catch (const std::logic_error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message(3, {{0, {"a", 1, "", {1}, ""}}, {1, {"b", 1, "", {1}, ""}}}),
+            "toy: 2 schema variables for 3 indices");
+  EXPECT_EQ(message(2, {{0, {"a", 1, "", {1}, ""}}, {0, {"b", 1, "", {1}, ""}}}),
+            "toy: schema variable 'b' has index 0 (indices must be 0..1, each once)");
+  EXPECT_EQ(message(2, {{0, {"a", 1, "", {1}, ""}}, {2, {"b", 1, "", {1}, ""}}}),
+            "toy: schema variable 'b' has index 2 (indices must be 0..1, each once)");
+}
+
 TEST(Schema, FingerprintChangesWithScaleAndWidth) {
   Schema a = test_schema();
   Schema b({{"command", 3, "m/s", {1.5f, 1.5f, 0.31f}, "cmd"},
