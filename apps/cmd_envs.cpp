@@ -49,7 +49,7 @@ std::string scales_text(const Variable& v) {
 
 // Columns sized to the env's longest name, unit and scale, so every row lines up.
 void print_env_text(const EnvSpec& s) {
-  std::printf("%s  (obs %d, actions %d, %d steps of %.3f s)\n", s.name.c_str(), s.obs_dim,
+  std::printf("%s  (obs %d, actions %d, %d steps of %.3f s)\n", s.name.c_str(), s.obs_dim(),
               s.action_dim, s.max_episode_steps, s.control_dt);
   int name_w = 4, unit_w = 4, scale_w = 5;
   for (const Variable& v : s.schema.variables()) {
@@ -75,7 +75,7 @@ void print_envs(bool json) {
     const EnvSpec& s = e.spec();
     if (json) {
       JsonLine j;
-      j.add("name", s.name).add("obs_dim", s.obs_dim).add("action_dim", s.action_dim);
+      j.add("name", s.name).add("obs_dim", s.obs_dim()).add("action_dim", s.action_dim);
       j.add("max_episode_steps", s.max_episode_steps)
           .add("control_dt", static_cast<double>(s.control_dt));
       j.add_raw("schema", schema_json(s.schema));

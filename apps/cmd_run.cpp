@@ -119,7 +119,8 @@ void run(const RunFlags& f, CLI::App& cmd) {
   if (!f.resume.empty()) {
     for (const char* flag : {"--env", "--method", "--llm", "--model", "--temperature", "--algo",
                              "--samples", "--num-envs", "--steps-per-subtask", "--final-steps",
-                             "--eval-episodes", "--eval-horizon", "--final-episodes", "--max-tasks",
+                             "--eval-episodes", "--eval-horizon", "--final-episodes",
+                             "--eval-every", "--curve-episodes", "--max-tasks",
                              "--max-parse-tries", "--max-repair-rounds", "--seed", "--out"})
       if (cmd.count(flag))
         throw UsageError(std::string("--resume takes the configuration from ") + f.resume +
@@ -190,6 +191,14 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("--final-episodes", c.final_episodes,
                   "Episodes of the final evaluation on the target task (default 64)")
       ->check(kAtLeastOne);
+  cmd->add_option("--eval-every", c.eval_every,
+                  "Lineage env steps between learning-curve points on the target task (default: "
+                  "20 points over the run)")
+      ->check(kAtLeastZero);
+  cmd->add_option("--curve-episodes", c.curve_episodes,
+                  "Target-task episodes per learning-curve point and candidate (default 16; 0: no "
+                  "curve)")
+      ->check(kAtLeastZero);
   cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
       ->check(CLI::Range(1, 5));
   cmd->add_option("--max-parse-tries", c.max_parse_tries, "Replies tried per ask (default 5)")

@@ -116,8 +116,8 @@ void add_train_command(CLI::App& app) {
   cmd->add_flag("--human", f->human, "Use the env's built-in (human-designed) reward");
   cmd->add_option("--goal", f->goal_file, "Goal/command ranges file (name: [lo, hi] lines)");
   cmd->add_option("--algo", f->algo, "ppo or sac")->check(CLI::IsMember({"ppo", "sac"}));
-  cmd->add_option("--preset", f->preset, "SAC preset: sb3 (default) or pendulum")
-      ->check(CLI::IsMember({"sb3", "pendulum"}));
+  cmd->add_option("--preset", f->preset, "SAC preset: sb3 (default), pendulum or robotics")
+      ->check(CLI::IsMember({"sb3", "pendulum", "robotics"}));
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");
   cmd->add_option("--init", f->init, "Fine-tune from this learner checkpoint");
   cmd->add_option("--steps", f->steps, "Env steps (all envs)")

@@ -222,7 +222,7 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
   res.gflops_per_cpu_s = flops / cpu / 1e9;
   // The GEMMs of one gradient step (see SacLearner::gradient_step).
   Mlp actor(sac.policy().actor);
-  std::vector<int> critic_sizes = {spec.obs_dim + spec.action_dim};
+  std::vector<int> critic_sizes = {spec.obs_dim() + spec.action_dim};
   critic_sizes.insert(critic_sizes.end(), cfg.critic_hidden.begin(), cfg.critic_hidden.end());
   critic_sizes.push_back(1);
   Mlp critic(critic_sizes, cfg.activation);

@@ -25,7 +25,7 @@ BatchEnv::BatchEnv(std::unique_ptr<EnvInstances> envs, ThreadPool& pool, BatchCo
   rngs_.reserve(num_envs_);
   for (int i = 0; i < num_envs_; ++i) rngs_.emplace_back(config_.seed, static_cast<uint64_t>(i));
   state_ = ColumnStore(s.schema.num_columns(), num_envs_);
-  obs_.assign(static_cast<size_t>(num_envs_) * s.obs_dim, 0.0f);
+  obs_.assign(static_cast<size_t>(num_envs_) * s.obs_dim(), 0.0f);
   final_obs_ = obs_;
   reward_.assign(num_envs_, 0.0f);
   clamped_actions_.assign(static_cast<size_t>(num_envs_) * s.action_dim, 0.0f);
@@ -143,7 +143,7 @@ void BatchEnv::step_block(int begin, int end, const float* actions, StageSeconds
                           int64_t& finished, int64_t& nonfinite) {
   using clock = std::chrono::steady_clock;
   const EnvSpec& s = spec();
-  const int a_dim = s.action_dim, o_dim = s.obs_dim;
+  const int a_dim = s.action_dim, o_dim = s.obs_dim();
   finished = 0;
   nonfinite = 0;
 

@@ -71,7 +71,7 @@ class BatchEnv {
 
   const EnvSpec& spec() const { return envs_->spec(); }
   int num_envs() const { return num_envs_; }
-  int obs_dim() const { return spec().obs_dim; }
+  int obs_dim() const { return spec().obs_dim(); }
   int action_dim() const { return spec().action_dim; }
   EnvInstances& instances() { return *envs_; }
   ThreadPool& pool() { return pool_; }

@@ -1,6 +1,33 @@
 #include "core/env.h"
 
+#include <cmath>
+#include <stdexcept>
+
 namespace curricullm {
+
+double GoalConditioning::distance(const float* achieved, const float* desired) const {
+  double d2 = 0;
+  for (int c = 0; c < dim; ++c) {
+    double d = static_cast<double>(achieved[c]) - desired[c];
+    d2 += d * d;
+  }
+  return std::sqrt(d2);
+}
+
+GoalObsOffsets goal_obs_offsets(const EnvSpec& spec) {
+  if (spec.goal.dim <= 0) throw std::logic_error("env '" + spec.name + "' is not goal-conditioned");
+  GoalObsOffsets o;
+  for (auto [name, out] : {std::pair{&spec.goal.achieved_obs_field, &o.achieved},
+                           std::pair{&spec.goal.desired_obs_field, &o.desired}}) {
+    const int f = spec.obs.find(*name);
+    if (f < 0 || spec.obs.width(f) != spec.goal.dim)
+      throw std::logic_error("env '" + spec.name + "': goal field '" + *name +
+                             "' is not an observation field of width " +
+                             std::to_string(spec.goal.dim));
+    *out = spec.obs.offset(f);
+  }
+  return o;
+}
 
 GoalRanges EnvSpec::target_ranges() const {
   GoalRanges r;

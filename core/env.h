@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/columns.h"
+#include "core/obs_layout.h"
 #include "core/rng.h"
 #include "core/schema.h"
 
@@ -32,15 +33,27 @@ struct GoalRanges {
 };
 
 // How a goal-conditioned env exposes its goals (for HER and goal metrics); dim == 0 when none.
+// The env's success test, its metrics and HER's relabelled rewards all call reached(), so the
+// three cannot disagree about the boundary.
 struct GoalConditioning {
   int dim = 0;
-  int achieved_variable = -1;        // schema variable index holding the achieved goal (scale 1)
-  int desired_variable = -1;         // schema variable index holding the desired goal (scale 1)
-  int obs_desired_offset = -1;       // where the desired goal sits in the policy observation
-  int obs_achieved_offset = -1;      // where the achieved goal sits in the policy observation
-  float success_distance = 0;        // success iff |achieved - desired| < success_distance
-  float sparse_success_reward = 0;   // sparse reward on success ...
+  int achieved_variable = -1;       // schema variable index holding the achieved goal (scale 1)
+  int desired_variable = -1;        // schema variable index holding the desired goal (scale 1)
+  std::string achieved_obs_field;   // ObsLayout field holding the achieved goal (width dim)
+  std::string desired_obs_field;    // ObsLayout field holding the desired goal (width dim)
+  float success_distance = 0;       // success iff |achieved - desired| < (or <=) this
+  bool success_inclusive = false;   // true: <= (AntMaze's test), false: < (Fetch's test)
+  float sparse_success_reward = 0;  // sparse reward on success ...
   float sparse_failure_reward = -1;  // ... and otherwise (Fetch: 0 / -1, AntMaze: 1 / 0)
+
+  bool reached(double distance) const {
+    return success_inclusive ? distance <= success_distance : distance < success_distance;
+  }
+  // Euclidean distance between two goals of `dim` values.
+  double distance(const float* achieved, const float* desired) const;
+  float sparse_reward(const float* achieved, const float* desired) const {
+    return reached(distance(achieved, desired)) ? sparse_success_reward : sparse_failure_reward;
+  }
 };
 
 // Termination cause codes recorded per episode.
@@ -52,7 +65,7 @@ struct EnvSpec {
   std::string target_task;        // the target task in words (the paper's l_T)
   std::string initial_state;      // how episodes start (prompts' initial-state note)
   Schema schema;                  // reward-visible variables (normalised in the columns)
-  int obs_dim = 0;
+  ObsLayout obs;                  // the policy observation, field by field
   int action_dim = 0;         // actions are in [-1, 1]^action_dim
   int max_episode_steps = 0;  // truncation (kCauseTimeout) after this many steps
   float control_dt = 0;       // seconds per env step
@@ -66,10 +79,19 @@ struct EnvSpec {
   // "tracking_error" in m/s), in the order EnvInstances::episode_metrics writes them.
   std::vector<std::string> metric_names;
 
+  int obs_dim() const { return obs.dim(); }
   GoalRanges target_ranges() const;
   GoalRanges outer_ranges() const;
   std::string cause_name(int cause) const;
 };
+
+// Where the goals sit in the observation (from GoalConditioning's field names).
+struct GoalObsOffsets {
+  int achieved = -1, desired = -1;
+};
+// Throws std::logic_error naming the env when it is not goal-conditioned or a goal field is
+// missing from its observation or has a width other than goal.dim.
+GoalObsOffsets goal_obs_offsets(const EnvSpec& spec);
 
 // What an env reports after a step (before the batch adds timeouts).
 struct EnvStatus {
@@ -110,7 +132,7 @@ class EnvInstances {
   virtual void step(int env, const float* action, Rng& rng, const GoalRanges& goals) = 0;
   // Writes the schema variables of env `env` (its current state) into `row`.
   virtual void write_state(int env, StateRow& row) = 0;
-  // Writes the policy observation (spec().obs_dim floats).
+  // Writes the policy observation (spec().obs_dim() floats, laid out as spec().obs).
   virtual void write_obs(int env, float* obs) = 0;
   // Termination and success tests on the current state.
   virtual EnvStatus status(int env) = 0;

@@ -63,6 +63,12 @@ bool method_uses_llm(const std::string& method) {
   return method == "curricullm" || method == "zeroshot";
 }
 
+std::string join_names(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
 std::string goal_env_list() {
   std::string out;
   for (const EnvEntry& e : env_registry())
@@ -442,6 +448,61 @@ class Loop {
     return train_steps_per_candidate(subtask_training_options(config_, n == subtask_count(), ""));
   }
 
+  // Env steps of the chosen lineage before subtask n (its predecessors' steps per candidate).
+  int64_t lineage_offset(int n) const {
+    int64_t offset = 0;
+    for (int i = 1; i < n; ++i) offset += subtask_steps(i);
+    return offset;
+  }
+
+  // Lineage steps between learning-curve points: --eval-every, or 20 points over the run.
+  int64_t curve_every() const {
+    if (config_.curve_episodes <= 0) return 0;
+    if (config_.eval_every > 0) return config_.eval_every;
+    const int64_t total = lineage_offset(subtask_count() + 1);
+    return std::max<int64_t>(1, (total + 19) / 20);
+  }
+
+  CurveSettings curve_settings(int n) const {
+    CurveSettings c;
+    c.every = curve_every();
+    c.offset = lineage_offset(n);
+    c.rollouts = {config_.curve_episodes, config_.eval_horizon,
+                  derive_seed(config_.seed, kSeedCurve, 0, 0)};
+    return c;
+  }
+
+  // DIR/curve.csv: the chosen candidates' curves of the decided subtasks, joined; the x axes are
+  // the lineage's env steps and the env steps of every candidate trained so far.
+  void write_run_curve() {
+    if (config_.curve_episodes <= 0) return;
+    const RunProgress p = dir_.progress();
+    std::string out = "lineage_step,all_candidates_step,subtask,candidate,success_rate,"
+                      "mean_return,episode_length";
+    for (const std::string& m : spec_.metric_names) out += "," + m;
+    out += "\n";
+    int64_t all_before = 0;
+    for (int n = 1; n <= static_cast<int>(p.subtasks.size()); ++n) {
+      const SubtaskProgress& sp = p.subtasks[n - 1];
+      if (sp.chosen == 0) break;
+      int trained = 0;
+      for (const CandidateProgress& c : sp.candidates)
+        trained += c.state == CandidateState::kFailed ? 0 : 1;
+      const std::string path = dir_.candidate_file(n, sp.chosen, "curve.csv");
+      CsvTable t = parse_csv(read_file(path), path);
+      for (const std::vector<double>& row : t.rows) {
+        const int64_t step = static_cast<int64_t>(row[1]);
+        out += std::to_string(static_cast<int64_t>(row[0])) + "," +
+               std::to_string(all_before + step * trained) + "," + std::to_string(n) + "," +
+               std::to_string(sp.chosen);
+        for (size_t c = 2; c < row.size(); ++c) out += "," + format_csv_number(row[c]);
+        out += "\n";
+      }
+      all_before += subtask_steps(n) * trained;
+    }
+    write_file_atomic(dir_.root() + "/curve.csv", out);
+  }
+
   void training_progress(int n, int candidates, int64_t step, int64_t steps, double steps_per_s,
                          int& last_quarter) {
     int64_t remaining = (steps - step) * candidates;
@@ -468,6 +529,7 @@ class Loop {
     std::vector<int> agents = ok_candidates(n);
     CandidateTrainingOptions options =
         subtask_training_options(config_, n == subtask_count(), init_checkpoint(n));
+    options.curve = curve_settings(n);
     std::vector<RewardKernel> kernels;  // alive while training
     std::vector<TrainCandidate> cands;
     for (int k : agents) {
@@ -513,7 +575,8 @@ class Loop {
     };
     CandidateTraining t = train_candidates(spec_, pool_, cands, options, callbacks);
     if (options_.status) options_.status("");
-    timing_.train += t.train_s;
+    timing_.train += t.train_s - t.curve_s;
+    timing_.eval += t.curve_s;
     steady::time_point t0 = steady::now();
     for (size_t i = 0; i < t.outcomes.size(); ++i) {
       const CandidateOutcome& o = t.outcomes[i];
@@ -522,6 +585,11 @@ class Loop {
       for (size_t r = 0; r < o.rows.size(); ++r)
         csv += train_csv_row(o.rows[r], o.row_times[r]) + "\n";
       write_file_atomic(dir_.candidate_file(n, o.agent, "train.csv"), csv);
+      if (options.curve.every > 0) {
+        std::string curve = curve_csv_header(spec_) + "\n";
+        for (const CurvePoint& pt : o.curve) curve += curve_csv_row(pt, options.curve.offset) + "\n";
+        write_file_atomic(dir_.candidate_file(n, o.agent, "curve.csv"), curve);
+      }
       timing_.train_env_steps += o.env_steps;
     }
     for (const CandidateOutcome& o : t.outcomes) {
@@ -639,6 +707,7 @@ class Loop {
     }
     dir_.write_decision(n, decision);
     dir_.update_latest(dir_.candidate_file(n, decision.agent, "policy.ckpt"));
+    write_run_curve();
     log("  decision: agent " + std::to_string(decision.agent) + ": " + one_line(decision.reason));
     write_run_events(dir_);
     kill_point("decision:" + std::to_string(n));
@@ -798,6 +867,17 @@ class RunLock {
 
 }  // namespace
 
+std::vector<std::string> applicable_methods(const EnvSpec& spec) {
+  std::vector<std::string> out = {"curricullm", "zeroshot"};  // the designer reads any schema
+  if (!spec.human_reward.empty()) out.push_back("human");
+  if (spec.goal.dim > 0) {
+    if (env_kernel_with_suffix(spec, "_dense") || !spec.human_reward.empty())
+      out.push_back("sac");
+    if (env_kernel_with_suffix(spec, "_sparse")) out.push_back("her");
+  }
+  return out;
+}
+
 double LoopTiming::overhead_share() const {
   double work = total - llm;
   return work > 0 ? std::max(0.0, work - train) / work : 0.0;
@@ -810,13 +890,16 @@ RunConfig resolve_run_config(RunConfig c) {
     throw std::invalid_argument("unknown --method '" + c.method +
                                 "' (expected curricullm, zeroshot, human, sac or her)");
   const bool sac_method = c.method == "sac" || c.method == "her";
-  if (sac_method && spec.goal.dim <= 0)
-    throw std::invalid_argument("--method " + c.method + " needs a goal-conditioned env; '" +
-                                spec.name +
-                                "' has no goal (goal-conditioned envs: " + goal_env_list() + ")");
-  if (c.method == "her") builtin_method_reward(spec, "her");  // throws without a sparse reward
-  if (c.method == "human" && spec.human_reward.empty())
-    throw std::invalid_argument("--method human: env '" + spec.name + "' has no built-in reward");
+  const std::vector<std::string> applicable = applicable_methods(spec);
+  if (std::find(applicable.begin(), applicable.end(), c.method) == applicable.end()) {
+    std::string why = sac_method && spec.goal.dim <= 0
+                          ? "it needs a goal-conditioned env (" + goal_env_list() + ")"
+                          : "the env has no built-in " +
+                                std::string(c.method == "her" ? "sparse " : "") + "reward";
+    throw std::invalid_argument("--method " + c.method + " does not apply to env '" + spec.name +
+                                "': " + why + "; methods for " + spec.name + ": " +
+                                join_names(applicable));
+  }
   if (c.algo.empty()) c.algo = (sac_method || spec.goal.dim > 0) ? "sac" : "ppo";
   if (c.algo != "ppo" && c.algo != "sac")
     throw std::invalid_argument("unknown --algo '" + c.algo + "' (expected ppo or sac)");
@@ -869,6 +952,12 @@ RunConfig resolve_run_config(RunConfig c) {
   positive("--final-episodes", c.final_episodes);
   positive("--max-parse-tries", c.max_parse_tries);
   if (c.max_repair_rounds < 0) throw std::invalid_argument("--max-repair-rounds must be >= 0");
+  if (c.eval_every < 0)
+    throw std::invalid_argument("--eval-every must be >= 0 (got " + std::to_string(c.eval_every) +
+                                "; 0 = 20 points over the run)");
+  if (c.curve_episodes < 0)
+    throw std::invalid_argument("--curve-episodes must be >= 0 (got " +
+                                std::to_string(c.curve_episodes) + "; 0 = no learning curve)");
   if (c.max_tasks < 1 || c.max_tasks > 5)
     throw std::invalid_argument("--max-tasks must be in [1, 5] (got " +
                                 std::to_string(c.max_tasks) + ")");
@@ -910,19 +999,29 @@ CandidateTrainingOptions subtask_training_options(const RunConfig& c, bool targe
 
 LoopResult run_loop(const LoopOptions& options) {
   if (options.dir.empty()) throw std::invalid_argument("run: no run directory given");
+  // Usage errors (std::invalid_argument) can only come from the configuration, checked here
+  // first; whatever fails after that is a failure of the work, so an invalid_argument thrown
+  // deep inside (a learner, the batch) must not pass for a bad flag.
+  auto work = [](Loop& loop, bool resumed) {
+    try {
+      return loop.run(resumed);
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(e.what());
+    }
+  };
   if (options.resume) {
     if (!file_exists(options.dir + "/config.json")) RunDir::open(options.dir);  // names the error
     RunLock lock(options.dir);
     RunDir dir = RunDir::open(options.dir);
     Loop loop(options, std::move(dir));
-    return loop.run(true);
+    return work(loop, true);
   }
   RunConfig config = resolve_run_config(options.config);
   if (config.created.empty()) config.created = iso_now();
   RunDir dir = RunDir::create(options.dir, config);
   RunLock lock(options.dir);
   Loop loop(options, std::move(dir));
-  return loop.run(false);
+  return work(loop, false);
 }
 
 }  // namespace curricullm

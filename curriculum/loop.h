@@ -53,10 +53,15 @@ namespace curricullm {
 // Defaults: algo sac for goal-conditioned envs (EnvSpec::goal), ppo otherwise (sac/her force
 // sac); samples 3 (1 for human/sac/her); num_envs 128 (ppo) / 16 (sac) per candidate;
 // steps_per_subtask 1,000,000 (ppo) / 500,000 (sac) per candidate; final_steps 2 x
-// steps_per_subtask; eval_episodes 16; eval_horizon the env's episode limit; final_episodes
-// 64; max_tasks 5; a replay:PATH is made absolute (resume from any directory). Throws
+// steps_per_subtask; eval_episodes 16; eval_horizon the env's episode limit (it also cuts the
+// learning-curve episodes); final_episodes 64; eval_every 0 = 20 curve points over the run's
+// lineage; curve_episodes 16 (0: no curve); max_tasks 5; a replay:PATH is made absolute (resume from any directory). Throws
 // std::invalid_argument (a usage error) naming the flag.
 RunConfig resolve_run_config(RunConfig config);
+// The methods that apply to `spec`'s env, in the order above: curricullm and zeroshot always;
+// human with a built-in reward; sac (dense reward) and her (a built-in <env>_sparse reward) on
+// goal-conditioned envs. resolve_run_config refuses any other, naming the env and these.
+std::vector<std::string> applicable_methods(const EnvSpec& spec);
 
 // The learner (algorithm and its configuration) of a run: PPO's rsl_rl recipe or SAC's SB3
 // defaults (SAC: utd 1 / num_envs like SB3's train_freq 1 + gradient_steps 1; HER for
@@ -109,8 +114,9 @@ struct LoopResult {
 };
 
 // Runs (or resumes) the loop to the end; writes metrics.json, timing.json, the TensorBoard file
-// and report.html. Throws std::invalid_argument for usage errors and std::runtime_error (or
-// LlmError) for failures of the work.
+// and report.html. Throws std::invalid_argument only for usage errors (the configuration, checked
+// before any work) and std::runtime_error (or LlmError) for failures of the work, whatever the
+// exception type inside.
 LoopResult run_loop(const LoopOptions& options);
 
 }  // namespace curricullm

@@ -26,12 +26,6 @@ uint64_t splitmix64(uint64_t x) {
   return x ^ (x >> 31);
 }
 
-std::string fmt(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
-
 std::unique_ptr<Learner> make_learner(const EnvSpec& spec, const LearnerSpec& l, int begin, int end,
                                       uint64_t seed, ThreadPool& pool) {
   if (l.algo == "ppo") return std::make_unique<PpoLearner>(spec, begin, end, l.ppo, seed, 0, pool);
@@ -48,6 +42,12 @@ int rejected_env(const std::string& message) {
 }
 
 }  // namespace
+
+std::string format_csv_number(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
 
 int balanced_block_size(int num_envs, int threads) {
   const int t = std::max(1, threads);
@@ -115,18 +115,46 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
       CandidateOutcome& o = out.outcomes[active[g]];
       o.rows.clear();
       o.row_times.clear();
+      o.curve.clear();
       o.losses = trainer.learner(g).loss_names();
     }
+    const CurveSettings& cs = options.curve;
+    std::unique_ptr<TargetEvaluator> evaluator;
+    if (cs.every > 0) evaluator = std::make_unique<TargetEvaluator>(spec, pool, g_count, cs.rollouts);
+    int64_t next_point = cs.every > 0 ? (cs.offset / std::max<int64_t>(1, cs.every) + 1) * cs.every
+                                      : 0;
+    auto curve_point = [&](int64_t step) {
+      steady::time_point tc = steady::now();
+      std::vector<Policy> policies;
+      for (int g = 0; g < g_count; ++g) policies.push_back(trainer.learner(g).policy());
+      std::vector<const Policy*> ptrs;
+      for (const Policy& p : policies) ptrs.push_back(&p);
+      std::vector<EvalResult> r = evaluator->evaluate(ptrs);
+      for (int g = 0; g < g_count; ++g)
+        out.outcomes[active[g]].curve.push_back(
+            {step, r[g].success_rate, r[g].mean_return, r[g].mean_length, r[g].mean_metrics});
+      out.curve_s += seconds_since(tc);
+    };
     out.setup_s += seconds_since(t0);
     steady::time_point t1 = steady::now();
     try {
+      if (evaluator && cs.offset == 0) curve_point(0);
       trainer.train(steps, [&](const GroupMetrics& m) {
         CandidateOutcome& o = out.outcomes[active[m.group]];
         o.rows.push_back(m);
         o.row_times.push_back(unix_time_s());
         if (callbacks.on_report) callbacks.on_report(active[m.group], m);
+        if (evaluator && m.group + 1 == g_count && cs.offset + m.env_steps >= next_point) {
+          curve_point(m.env_steps);
+          while (next_point <= cs.offset + m.env_steps) next_point += cs.every;
+        }
         return true;
       });
+      if (evaluator) {
+        const int64_t done = trainer.learner(0).env_steps();
+        const auto& curve = out.outcomes[active[0]].curve;
+        if (curve.empty() || curve.back().step != done) curve_point(done);
+      }
     } catch (const std::invalid_argument& e) {
       out.train_s += seconds_since(t1);
       int env = rejected_env(e.what());
@@ -163,14 +191,27 @@ std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>
 }
 
 std::string train_csv_row(const GroupMetrics& m, double wall_time) {
-  std::string r = std::to_string(m.env_steps) + "," + fmt(m.mean_return) + "," +
-                  fmt(m.mean_length) + "," + fmt(m.success_rate) + "," + std::to_string(m.episodes);
-  for (double v : m.mean_metrics) r += "," + fmt(v);
-  for (double v : m.losses) r += "," + fmt(v);
+  std::string r = std::to_string(m.env_steps) + "," + format_csv_number(m.mean_return) + "," +
+                  format_csv_number(m.mean_length) + "," + format_csv_number(m.success_rate) + "," + std::to_string(m.episodes);
+  for (double v : m.mean_metrics) r += "," + format_csv_number(v);
+  for (double v : m.losses) r += "," + format_csv_number(v);
   char wall[32];
   std::snprintf(wall, sizeof wall, "%.3f", wall_time);
-  r += "," + fmt(m.steps_per_s) + "," + fmt(m.time.physics) + "," + fmt(m.time.reward) + "," +
-       fmt(m.time.env_other) + "," + fmt(m.time.inference) + "," + fmt(m.time.update) + "," + wall;
+  r += "," + format_csv_number(m.steps_per_s) + "," + format_csv_number(m.time.physics) + "," + format_csv_number(m.time.reward) + "," +
+       format_csv_number(m.time.env_other) + "," + format_csv_number(m.time.inference) + "," + format_csv_number(m.time.update) + "," + wall;
+  return r;
+}
+
+std::string curve_csv_header(const EnvSpec& spec) {
+  std::string h = "lineage_step,step,success_rate,mean_return,episode_length";
+  for (const std::string& m : spec.metric_names) h += "," + m;
+  return h;
+}
+
+std::string curve_csv_row(const CurvePoint& p, int64_t offset) {
+  std::string r = std::to_string(offset + p.step) + "," + std::to_string(p.step) + "," +
+                  format_csv_number(p.success_rate) + "," + format_csv_number(p.mean_return) + "," + format_csv_number(p.mean_length);
+  for (double v : p.metrics) r += "," + format_csv_number(v);
   return r;
 }
 

@@ -9,8 +9,8 @@
 // whichever other candidates failed.
 //
 // Fine-tuning: with `init_checkpoint` every learner starts from that learner checkpoint's
-// networks and normaliser (Learner::init_from: the previous subtask's chosen policy; optimiser,
-// counters and RNG fresh); without, from scratch.
+// networks, normaliser and optimiser state (Learner::init_from: the previous subtask's chosen
+// policy; counters, RNG and replay fresh); without, from scratch.
 //
 // A candidate whose training breaks down (its policy emits NaN/Inf actions, which the batch
 // rejects naming the env) is marked failed with the reason; the others are trained again from
@@ -26,6 +26,7 @@
 #include "core/batch_env.h"
 #include "core/env.h"
 #include "core/thread_pool.h"
+#include "curriculum/run_eval.h"
 #include "learners/group_trainer.h"
 
 namespace curricullm {
@@ -37,7 +38,7 @@ int balanced_block_size(int num_envs, int threads);
 // Deterministic seed mixing (SplitMix64 over the parts): distinct parts give unrelated seeds.
 uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c);
 // Purposes (first part) of the seeds the loop derives.
-enum SeedPurpose : uint64_t { kSeedTrain = 1, kSeedEval = 2, kSeedFinal = 3 };
+enum SeedPurpose : uint64_t { kSeedTrain = 1, kSeedEval = 2, kSeedFinal = 3, kSeedCurve = 4 };
 
 struct TrainCandidate {
   int agent = 0;  // 1-based candidate number k
@@ -47,11 +48,28 @@ struct TrainCandidate {
   std::string checkpoint;  // where the trained learner is saved (policy.ckpt)
 };
 
+// Learning curves: the target task evaluated during training (run_eval.h's TargetEvaluator, a
+// batch of its own, so training is bit for bit the same with or without it). Points are taken at
+// the first report at or after each multiple of `every` lineage steps (offset + the candidate's
+// own steps), at the start when offset == 0 (the initial policy) and at the end of training.
+struct CurveSettings {
+  int64_t every = 0;    // lineage env steps between points; 0 = no curve
+  int64_t offset = 0;   // lineage env steps before this subtask (the chosen predecessors')
+  RolloutSettings rollouts;  // episodes per candidate, horizon, seed (the same for every point)
+};
+
+struct CurvePoint {
+  int64_t step = 0;  // the candidate's env steps in this subtask
+  double success_rate = 0, mean_return = 0, mean_length = 0;
+  std::vector<double> metrics;  // EnvSpec::metric_names
+};
+
 struct CandidateTrainingOptions {
   LearnerSpec learner;
   int num_envs = 0;             // envs per candidate
   int64_t steps = 0;            // env steps per candidate (rounded, see train_steps_per_candidate)
   std::string init_checkpoint;  // "" = from scratch
+  CurveSettings curve;
   // Builds the learner of candidates[index] over envs [begin, end) (default: PPO or SAC from
   // `learner`, seeded with the candidate's seed). A seam for other learners and for tests.
   std::function<std::unique_ptr<Learner>(int index, int begin, int end, uint64_t seed)>
@@ -69,6 +87,7 @@ struct CandidateOutcome {
   std::vector<double> row_times;    // unix wall time of each row
   std::vector<std::string> losses;  // the learner's loss names
   int64_t env_steps = 0;
+  std::vector<CurvePoint> curve;    // when options.curve.every > 0
 };
 
 struct CandidateTraining {
@@ -76,6 +95,7 @@ struct CandidateTraining {
   double setup_s = 0;                      // building batches and learners, loading the init
   double train_s = 0;                      // GroupTrainer::train wall time
   double save_s = 0;                       // checkpoints
+  double curve_s = 0;                      // learning-curve evaluations (inside train_s)
   TimeSplit time;                          // the trainer's split of train_s
   int attempts = 1;                        // > 1 when a candidate broke down and was removed
 };
@@ -98,6 +118,14 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
 // seconds) last.
 std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>& loss_names);
 std::string train_csv_row(const GroupMetrics& m, double wall_time);
+
+// Numbers in train.csv and curve.csv: %.6g (a value read back and printed again is unchanged).
+std::string format_csv_number(double v);
+
+// curve.csv of one candidate: lineage_step, step, success_rate, mean_return, episode_length and
+// the env's metrics, one row per point (lineage_step = offset + step).
+std::string curve_csv_header(const EnvSpec& spec);
+std::string curve_csv_row(const CurvePoint& p, int64_t offset);
 
 // A numeric CSV file (train.csv): header names and rows of numbers. Throws std::runtime_error
 // naming `where` and the line for a malformed row.

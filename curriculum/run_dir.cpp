@@ -92,6 +92,8 @@ std::string run_config_json(const RunConfig& c) {
   key_int(w, "eval_episodes", c.eval_episodes);
   key_int(w, "eval_horizon", c.eval_horizon);
   key_int(w, "final_episodes", c.final_episodes);
+  key_int(w, "eval_every", c.eval_every);
+  key_int(w, "curve_episodes", c.curve_episodes);
   key_int(w, "threads", c.threads);
   w.Key("seed");
   w.Uint64(c.seed);
@@ -124,6 +126,9 @@ RunConfig parse_run_config(const std::string& json, const std::string& where) {
   c.eval_episodes = static_cast<int>(json_get_int(d, "eval_episodes", where, c.eval_episodes));
   c.eval_horizon = static_cast<int>(json_get_int(d, "eval_horizon", where, c.eval_horizon));
   c.final_episodes = static_cast<int>(json_get_int(d, "final_episodes", where, c.final_episodes));
+  c.eval_every = json_get_int(d, "eval_every", where, c.eval_every);
+  // Runs made before learning curves existed have none.
+  c.curve_episodes = static_cast<int>(json_get_int(d, "curve_episodes", where, 0));
   c.threads = static_cast<int>(json_get_int(d, "threads", where, c.threads));
   if (auto it = d.FindMember("seed"); it != d.MemberEnd()) {
     if (!it->value.IsUint64())

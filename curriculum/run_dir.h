@@ -6,10 +6,12 @@
 //   DIR/transcript.jsonl       every LLM exchange (RecordingClient appends; durable per line)
 //   DIR/curriculum.json        the parsed subtasks
 //   DIR/subtask_<n>/candidate_<k>/reward.cpp   goal.json   compile.log   (design)
-//                                 train.csv    policy.ckpt                (phase 2: learner)
+//                                 train.csv    policy.ckpt   curve.csv    (training)
 //                                 stats.json                              (evaluation rollouts)
 //   DIR/subtask_<n>/decision.json  the chosen candidate and the evaluator's reason
-//   DIR/metrics.json           final metrics (phase 2)
+//   DIR/curve.csv              the run's learning curve: the chosen candidates' curve.csv joined
+//                              (rewritten after every decision)
+//   DIR/metrics.json           final metrics
 //   DIR/latest -> subtask_<n>/candidate_<k>/policy.ckpt   the newest completed checkpoint
 //   DIR/run.lock               locked (POSIX record lock) by the process working on the run
 //   DIR/timing.json, DIR/events.out.tfevents.*, DIR/report.html    (curriculum/loop.h)
@@ -52,6 +54,8 @@ struct RunConfig {
   int eval_episodes = 0;          // evaluation episodes per candidate (one per evaluation env)
   int eval_horizon = 0;           // evaluation episodes are cut after this many steps
   int final_episodes = 0;         // episodes of the final evaluation on the target task
+  int64_t eval_every = 0;         // lineage env steps between learning-curve points (0: 20 points)
+  int curve_episodes = 16;        // target-task episodes per curve point and candidate (0: none)
   int threads = 0;
   uint64_t seed = 0;
   std::string created;  // UTC time the run was created, ISO 8601

@@ -57,10 +57,10 @@ void check_policy(const EnvSpec& spec, const Policy& p, const std::string& where
   const std::string name = where.empty() ? "the policy" : where;
   if (p.env != spec.name)
     throw std::invalid_argument(name + " was trained on '" + p.env + "', not '" + spec.name + "'");
-  if (p.obs_dim != spec.obs_dim || p.action_dim != spec.action_dim)
+  if (p.obs_dim != spec.obs_dim() || p.action_dim != spec.action_dim)
     throw std::invalid_argument(name + " has obs/action sizes " + std::to_string(p.obs_dim) + "/" +
                                 std::to_string(p.action_dim) + ", env '" + spec.name + "' has " +
-                                std::to_string(spec.obs_dim) + "/" +
+                                std::to_string(spec.obs_dim()) + "/" +
                                 std::to_string(spec.action_dim));
 }
 
@@ -121,6 +121,27 @@ std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, Thread
     out.push_back(acc[g].finish(candidates[g].agent));
   }
   return out;
+}
+
+TargetEvaluator::TargetEvaluator(const EnvSpec& spec, ThreadPool& pool, int groups,
+                                 const RolloutSettings& settings)
+    : spec_(spec), settings_(settings) {
+  if (settings.episodes < 1 || groups < 1)
+    throw std::invalid_argument("a target-task evaluation needs >= 1 policy and >= 1 episode");
+  if (spec.human_reward.empty())
+    throw std::invalid_argument("env '" + spec.name + "' has no built-in reward to evaluate with");
+  RewardKernel human = builtin_reward_kernel(spec.human_reward);
+  std::vector<EnvGroup> g(groups, EnvGroup{settings.episodes, human.fn(), spec.target_ranges()});
+  batch_ = rollout_batch(spec, pool, g, settings.episodes, settings.seed);
+  rngs_ = batch_->rng_states();
+}
+
+TargetEvaluator::~TargetEvaluator() = default;
+
+std::vector<EvalResult> TargetEvaluator::evaluate(const std::vector<const Policy*>& policies) {
+  for (const Policy* p : policies) check_policy(spec_, *p, "");
+  batch_->set_rng_states(rngs_);
+  return evaluate_policies(*batch_, policies, eval_options(spec_, settings_));
 }
 
 FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy& policy,

@@ -23,6 +23,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -56,6 +57,27 @@ int rollout_horizon(const EnvSpec& spec, const RolloutSettings& settings);
 std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, ThreadPool& pool,
                                                      const std::vector<EvalCandidate>& candidates,
                                                      const RolloutSettings& settings);
+
+// Target-task evaluation of K policies at once, repeated during training (learning curves): its
+// own batch of K groups x `episodes` envs on the target ranges with the env's human reward as the
+// return, one episode per env cut at the horizon, deterministic actions. Every call restarts
+// every env from the same Rng stream state (seed, env index within its group), so successive
+// points of a curve and different candidates see the same initial states and goals (common
+// random numbers). It never touches a training batch or learner.
+class TargetEvaluator {
+ public:
+  TargetEvaluator(const EnvSpec& spec, ThreadPool& pool, int groups,
+                  const RolloutSettings& settings);
+  ~TargetEvaluator();
+  // One result per policy (policies.size() == groups).
+  std::vector<EvalResult> evaluate(const std::vector<const Policy*>& policies);
+
+ private:
+  const EnvSpec& spec_;
+  RolloutSettings settings_;
+  std::unique_ptr<BatchEnv> batch_;
+  std::vector<RngState> rngs_;
+};
 
 struct FinalMetrics {
   std::string env;

@@ -23,6 +23,18 @@ void write_normalizer(CheckpointWriter& w, const std::string& p, const ObsNormal
   w.put(p + ".m2", std::span<const double>(n.m2));
 }
 
+void write_adam(CheckpointWriter& w, const std::string& prefix, const AdamState& s) {
+  write_floats(w, prefix + ".m", s.m);
+  write_floats(w, prefix + ".v", s.v);
+  w.put_value<int64_t>(prefix + ".step", s.step);
+}
+
+void read_adam(const CheckpointReader& r, const std::string& prefix, AdamState& s) {
+  read_floats(r, prefix + ".m", s.m);
+  read_floats(r, prefix + ".v", s.v);
+  s.step = r.get_value<int64_t>(prefix + ".step");
+}
+
 void read_normalizer(const CheckpointReader& r, const std::string& p, ObsNormalizer& n) {
   int dim = r.get_value<int32_t>(p + ".dim");
   if (dim != n.dim)
@@ -52,7 +64,7 @@ Rng read_rng(const CheckpointReader& r, const std::string& name) {
 void write_learner_header(CheckpointWriter& w, const std::string& algo, const EnvSpec& spec) {
   w.put_string("learner.algo", algo);
   w.put_string("learner.env", spec.name);
-  w.put_value<int32_t>("learner.obs_dim", spec.obs_dim);
+  w.put_value<int32_t>("learner.obs_dim", spec.obs_dim());
   w.put_value<int32_t>("learner.action_dim", spec.action_dim);
 }
 
@@ -62,10 +74,10 @@ void check_learner_header(const CheckpointReader& r, const std::string& algo, co
   if (got != algo) r.fail("holds a " + got + " learner, expected " + algo);
   int obs = r.get_value<int32_t>("learner.obs_dim"),
       act = r.get_value<int32_t>("learner.action_dim");
-  if (obs != spec.obs_dim || act != spec.action_dim)
+  if (obs != spec.obs_dim() || act != spec.action_dim)
     r.fail("trained on '" + r.get_string("learner.env") + "' (obs " + std::to_string(obs) +
            ", actions " + std::to_string(act) + "), not on '" + spec.name + "' (obs " +
-           std::to_string(spec.obs_dim) + ", actions " + std::to_string(spec.action_dim) + ")");
+           std::to_string(spec.obs_dim()) + ", actions " + std::to_string(spec.action_dim) + ")");
 }
 
 void Policy::save(CheckpointWriter& w) const {
@@ -143,10 +155,10 @@ std::vector<EvalResult> evaluate_policies(BatchEnv& batch, std::span<const Polic
                                 " policies for " + std::to_string(groups) + " env groups");
   const EnvSpec& spec = batch.spec();
   for (const Policy* p : policies)
-    if (!p || p->obs_dim != spec.obs_dim || p->action_dim != spec.action_dim)
+    if (!p || p->obs_dim != spec.obs_dim() || p->action_dim != spec.action_dim)
       throw std::invalid_argument("evaluate_policies: a policy does not fit env '" + spec.name +
                                   "'");
-  const int n = batch.num_envs(), a_dim = spec.action_dim, o_dim = spec.obs_dim;
+  const int n = batch.num_envs(), a_dim = spec.action_dim, o_dim = spec.obs_dim();
   const size_t m = spec.metric_names.size();
   std::vector<std::unique_ptr<PolicyRunner>> runners;
   for (int g = 0; g < groups; ++g)

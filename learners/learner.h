@@ -112,8 +112,10 @@ class Learner {
   // Full state (networks, optimisers, normaliser, RNG, counters, replay): exact resume.
   virtual void save(const std::string& path) const = 0;
   virtual void load(const std::string& path) = 0;
-  // Fine-tuning: networks and normaliser from another checkpoint of the same algorithm and
-  // shapes; optimisers, counters and RNG stay fresh.
+  // Fine-tuning: networks, normaliser and optimiser state (Adam's moments and step; PPO's
+  // adaptive learning rate; SAC's entropy coefficient) from another checkpoint of the same
+  // algorithm and shapes, as rsl_rl's resume and SB3's load carry them; counters, RNG and
+  // SAC's replay buffer start fresh (a new task).
   virtual void init_from(const std::string& path) = 0;
 
   int64_t env_steps() const { return env_steps_; }  // transitions seen (all its envs)
@@ -137,5 +139,8 @@ void write_normalizer(CheckpointWriter& w, const std::string& prefix, const ObsN
 void write_rng(CheckpointWriter& w, const std::string& name, const Rng& rng);
 Rng read_rng(const CheckpointReader& r, const std::string& name);
 void read_normalizer(const CheckpointReader& r, const std::string& prefix, ObsNormalizer& n);
+// Adam's moments and step as fields "<prefix>.m", "<prefix>.v", "<prefix>.step".
+void write_adam(CheckpointWriter& w, const std::string& prefix, const AdamState& s);
+void read_adam(const CheckpointReader& r, const std::string& prefix, AdamState& s);
 
 }  // namespace curricullm

@@ -32,14 +32,25 @@ struct PpoLearner::Slice {
   PpoLossSums sums;
 };
 
+float gaussian_log_prob(const float* a, const float* mu, const float* inv_sigma, double log_std_sum,
+                        int action_dim) {
+  double quad = 0;
+  for (int k = 0; k < action_dim; ++k) {
+    const float d = (a[k] - mu[k]) * inv_sigma[k];
+    quad += static_cast<double>(d) * d;
+  }
+  return static_cast<float>(-0.5 * quad - log_std_sum - 0.5 * action_dim * kLog2Pi);
+}
+
 void ppo_loss_terms(const PpoConfig& cfg, const PpoLossInput& in, float weight, float* d_mu,
                     float* d_value, float* d_log_std, PpoLossSums& sums) {
   const int a_dim = in.action_dim;
-  float sigma[64], inv_var[64];
+  float sigma[64], inv_sigma[64], inv_var[64];
   if (a_dim > 64) throw std::invalid_argument("ppo_loss_terms: at most 64 action dimensions");
   double log_std_sum = 0;
   for (int k = 0; k < a_dim; ++k) {
     sigma[k] = std::exp(in.log_std[k]);
+    inv_sigma[k] = 1.0f / sigma[k];
     inv_var[k] = 1.0f / (sigma[k] * sigma[k]);
     log_std_sum += in.log_std[k];
   }
@@ -48,16 +59,17 @@ void ppo_loss_terms(const PpoConfig& cfg, const PpoLossInput& in, float weight, 
     const float* a = in.actions + static_cast<size_t>(j) * a_dim;
     const float* mu = in.mu + static_cast<size_t>(j) * a_dim;
     const float* old_mu = in.old_mu + static_cast<size_t>(j) * a_dim;
-    double quad = 0, kl = 0;
+    double kl = 0;
     for (int k = 0; k < a_dim; ++k) {
-      float d = a[k] - mu[k];
-      quad += static_cast<double>(d) * d * inv_var[k];
       float so = in.old_sigma[k], dm = old_mu[k] - mu[k];
-      kl += std::log(sigma[k] / so + 1e-5f) + (so * so + dm * dm) / (2.0f * sigma[k] * sigma[k]) -
-            0.5f;
+      // KL(old || new) of the diagonal Gaussians, rsl_rl's formula without its +1e-5 inside
+      // the log (sigma = exp(log_std) > 0), so equal policies give exactly 0
+      kl += std::log(sigma[k] / so) + (so * so + dm * dm) / (2.0f * sigma[k] * sigma[k]) - 0.5f;
     }
-    float logp = static_cast<float>(-0.5 * quad - log_std_sum - 0.5 * a_dim * kLog2Pi);
-    float ratio = std::exp(logp - in.old_logp[j]);
+    float logp = gaussian_log_prob(a, mu, inv_sigma, log_std_sum, a_dim);
+    const float log_ratio = logp - in.old_logp[j];
+    sums.max_abs_log_ratio = std::max(sums.max_abs_log_ratio, std::fabs(double(log_ratio)));
+    float ratio = std::exp(log_ratio);
     float adv = in.advantages[j];
     float s1 = -adv * ratio, s2 = -adv * std::clamp(ratio, 1.0f - eps, 1.0f + eps);
     sums.surrogate += std::max(s1, s2);
@@ -110,7 +122,7 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
       spec_(spec),
       config_(config),
       pool_(pool),
-      obs_dim_(spec.obs_dim),
+      obs_dim_(spec.obs_dim()),
       action_dim_(spec.action_dim),
       lr_(config.learning_rate),
       rng_(seed, kLearnerStreamBase + static_cast<uint64_t>(group)) {
@@ -144,6 +156,7 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
   logp_.assign(s, 0.0f);
   values_ = rewards_ = dones_ = advantages_ = returns_ = logp_;
   sigma_.assign(action_dim_, 1.0f);
+  inv_sigma_.assign(action_dim_, 1.0f);
   last_values_.assign(n, 0.0f);
   noise_.assign(static_cast<size_t>(n) * action_dim_, 0.0f);
   final_obs_.assign(static_cast<size_t>(n) * obs_dim_, 0.0f);
@@ -180,7 +193,10 @@ void PpoLearner::act(const BatchEnv& batch, float* actions) {
   if (t >= config_.steps_per_env)
     throw std::logic_error("PpoLearner::act: rollout is full; call update() first");
   if (t == 0)
-    for (int k = 0; k < action_dim_; ++k) sigma_[k] = std::exp(params_[log_std_offset_ + k]);
+    for (int k = 0; k < action_dim_; ++k) {
+      sigma_[k] = std::exp(params_[log_std_offset_ + k]);
+      inv_sigma_[k] = 1.0f / sigma_[k];  // as ppo_loss_terms computes it
+    }
   const float* obs = batch.obs() + static_cast<size_t>(begin_) * obs_dim_;
   normalizer_.update(obs, n, obs_dim_);
   normalizer_.normalize(obs, n, obs_dim_, obs_.data() + static_cast<size_t>(t) * n * obs_dim_);
@@ -191,18 +207,14 @@ void PpoLearner::act(const BatchEnv& batch, float* actions) {
   for (int k = 0; k < action_dim_; ++k) log_std_sum += log_std[k];
   float* out = actions + static_cast<size_t>(begin_) * action_dim_;
   for (int i = 0; i < n; ++i) {
-    double quad = 0;
+    const size_t row = (base + i) * action_dim_;
     for (int k = 0; k < action_dim_; ++k) {
-      size_t idx = (base + i) * action_dim_ + k;
-      float e = rng_.normal();
-      float a = mu_[idx] + sigma_[k] * e;
-      // log-prob from the stored action, as the update recomputes it
-      float d = (a - mu_[idx]) / sigma_[k];
-      quad += static_cast<double>(d) * d;
-      actions_[idx] = a;
+      float a = mu_[row + k] + sigma_[k] * rng_.normal();
+      actions_[row + k] = a;
       out[static_cast<size_t>(i) * action_dim_ + k] = a;
     }
-    logp_[base + i] = static_cast<float>(-0.5 * quad - log_std_sum - 0.5 * action_dim_ * kLog2Pi);
+    logp_[base + i] = gaussian_log_prob(actions_.data() + row, mu_.data() + row,
+                                        inv_sigma_.data(), log_std_sum, action_dim_);
   }
 }
 
@@ -342,6 +354,11 @@ void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
     sums.add(slices_[s]->sums);
   }
   double kl_mean = sums.kl / m;
+  if (first_minibatch_) {
+    first_kl_ = kl_mean;
+    first_max_log_ratio_ = sums.max_abs_log_ratio;
+    first_minibatch_ = false;
+  }
   if (config_.adaptive_lr && config_.desired_kl > 0) {
     if (kl_mean > config_.desired_kl * 2.0)
       lr_ = std::max(1e-5f, lr_ / 1.5f);
@@ -382,6 +399,7 @@ void PpoLearner::update() {
   const int m = static_cast<int>(s / config_.minibatches);
   std::fill(losses_.begin(), losses_.end(), 0.0);
   last_flops_ = 0;
+  first_minibatch_ = true;
   for (int e = 0; e < config_.epochs; ++e)
     for (int b = 0; b < config_.minibatches; ++b)
       update_minibatch(permutation_.data() + static_cast<size_t>(b) * m, m);
@@ -413,7 +431,7 @@ void PpoLearner::fill_synthetic_rollout(uint64_t seed) {
     dones_[k] = r.uniform() < 0.02f ? 1.0f : 0.0f;
   }
   for (float& v : last_values_) v = r.normal();
-  for (int k = 0; k < action_dim_; ++k) sigma_[k] = 1.0f;
+  for (int k = 0; k < action_dim_; ++k) sigma_[k] = inv_sigma_[k] = 1.0f;
   step_in_rollout_ = config_.steps_per_env;
 }
 
@@ -444,9 +462,7 @@ void PpoLearner::save(const std::string& path) const {
                            std::to_string(step_in_rollout_) + " rollout steps pending)");
   CheckpointWriter w;
   write_state(w);
-  write_floats(w, "ppo.adam.m", adam_.m);
-  write_floats(w, "ppo.adam.v", adam_.v);
-  w.put_value<int64_t>("ppo.adam.step", adam_.step);
+  write_adam(w, "ppo.adam", adam_);
   w.put_value<float>("ppo.lr", lr_);
   write_rng(w, "ppo.rng", rng_);
   w.put_value<int64_t>("ppo.env_steps", env_steps_);
@@ -470,9 +486,7 @@ void PpoLearner::load(const std::string& path) {
   check_shapes(r, actor_, critic_);
   read_floats(r, "ppo.params", params_);
   read_normalizer(r, "ppo.norm", normalizer_);
-  read_floats(r, "ppo.adam.m", adam_.m);
-  read_floats(r, "ppo.adam.v", adam_.v);
-  adam_.step = r.get_value<int64_t>("ppo.adam.step");
+  read_adam(r, "ppo.adam", adam_);
   lr_ = r.get_value<float>("ppo.lr");
   rng_ = read_rng(r, "ppo.rng");
   env_steps_ = r.get_value<int64_t>("ppo.env_steps");
@@ -487,6 +501,11 @@ void PpoLearner::init_from(const std::string& path) {
   read_floats(r, "ppo.params", params_);
   read_normalizer(r, "ppo.norm", normalizer_);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
+  // As rsl_rl's resume: the optimiser's moments and the adaptive learning rate go on, so the
+  // first steps of a fine-tune are not Adam's bias-corrected sign steps of size lr on every
+  // parameter (a large jump of a trained policy).
+  read_adam(r, "ppo.adam", adam_);
+  if (config_.adaptive_lr) lr_ = r.get_value<float>("ppo.lr");
 }
 
 }  // namespace curricullm

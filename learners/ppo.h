@@ -22,12 +22,14 @@
 //   dones     (S)      1 if the episode ended at this step (terminated or truncated)
 //   advantages, returns (S)  GAE(gamma, lambda) and advantages + values
 //   sigma     (A)      the rollout policy's std (state-independent)
+//   inv_sigma (A)      1 / sigma
 //
 // Update parallelism: each minibatch is split into a fixed number of slices (PpoConfig::slices,
 // never the thread count); each slice runs forward + backward on chunks of `chunk` samples into
 // its own gradient block; blocks are summed in slice order, then clipped, then one Adam step.
 #pragma once
 
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -77,12 +79,20 @@ struct PpoLossInput {
 };
 struct PpoLossSums {  // sums over samples (divide by the minibatch size)
   double surrogate = 0, value = 0, kl = 0, clipped = 0;
+  double max_abs_log_ratio = 0;  // max over samples of |log pi_new(a) - log pi_old(a)|
   void add(const PpoLossSums& o) {
     surrogate += o.surrogate, value += o.value, kl += o.kl, clipped += o.clipped;
+    max_abs_log_ratio = std::max(max_abs_log_ratio, o.max_abs_log_ratio);
   }
 };
+// log N(a; mu, diag(sigma^2)) from inv_sigma = 1 / sigma and sum(log sigma). The rollout (the
+// old log-prob) and the loss (the new one) both call it, so identical policies give a ratio of
+// exactly 1.
+float gaussian_log_prob(const float* a, const float* mu, const float* inv_sigma, double log_std_sum,
+                        int action_dim);
 // Per sample: surrogate max(-A r, -A clip(r, 1 +- eps)), value loss max((V - R)^2,
-// (V_old + clip(V - V_old, +-eps) - R)^2) (or (V - R)^2), rsl_rl's KL(old || new). Writes the
+// (V_old + clip(V - V_old, +-eps) - R)^2) (or (V - R)^2), KL(old || new) (rsl_rl's estimate
+// without the 1e-5 inside its log, so that equal policies give 0). Writes the
 // gradients of (surrogate + value_coef * value) * weight w.r.t. mu (A x c) and value (c), and adds
 // those w.r.t. log_std into d_log_std (A).
 void ppo_loss_terms(const PpoConfig& config, const PpoLossInput& in, float weight, float* d_mu,
@@ -118,6 +128,12 @@ class PpoLearner : public Learner {
 
   const PpoConfig& config() const { return config_; }
   float learning_rate() const { return lr_; }
+  const AdamState& adam() const { return adam_; }
+  // The first minibatch of the last update (before any step of that update): its mean KL and
+  // max |log ratio| between the network and the rollout's stored policy — both 0 exactly when
+  // the stored rollout is consistent with the network that produced it.
+  double first_minibatch_kl() const { return first_kl_; }
+  double first_minibatch_max_abs_log_ratio() const { return first_max_log_ratio_; }
   const FloatBuffer& params() const { return params_; }
   FloatBuffer& params() { return params_; }
   const Mlp& actor() const { return actor_; }
@@ -150,7 +166,7 @@ class PpoLearner : public Learner {
   // rollout storage (see the header comment)
   int step_in_rollout_ = 0;
   FloatBuffer obs_, actions_, mu_, logp_, values_, rewards_, dones_, advantages_, returns_;
-  FloatBuffer sigma_, last_values_, noise_;
+  FloatBuffer sigma_, inv_sigma_, last_values_, noise_;
   FloatBuffer final_obs_;  // (O x n) normalised final obs of timed-out envs
   std::vector<int> timeout_envs_;
   std::vector<uint32_t> permutation_;
@@ -162,6 +178,8 @@ class PpoLearner : public Learner {
   bool infer_mode_ = false;
   std::vector<double> losses_;
   double last_flops_ = 0, last_samples_ = 0;
+  double first_kl_ = 0, first_max_log_ratio_ = 0;
+  bool first_minibatch_ = false;
 };
 
 }  // namespace curricullm

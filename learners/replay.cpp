@@ -88,16 +88,23 @@ int64_t ReplayBuffer::pick_valid_row(Rng& rng) const {
   throw std::logic_error("ReplayBuffer::sample_her: no transition of a finished episode found");
 }
 
-void ReplayBuffer::sample_her(int batch, int k, const GoalConditioning& goal, Rng& rng,
+HerRelabelling her_relabelling(const EnvSpec& spec, int k) {
+  if (spec.goal.dim <= 0)
+    throw std::invalid_argument("HER needs a goal-conditioned env; '" + spec.name +
+                                "' has no EnvSpec::goal");
+  if (k < 1) throw std::invalid_argument("HER: k must be >= 1 (got " + std::to_string(k) + ")");
+  return HerRelabelling{spec.goal, goal_obs_offsets(spec), k};
+}
+
+void ReplayBuffer::sample_her(int batch, const HerRelabelling& her, Rng& rng,
                               SampledBatch& out) const {
   if (finished_episodes_ == 0 || filled_slots() == 0)
     throw std::logic_error("ReplayBuffer::sample_her: no finished episode yet");
-  if (goal.dim <= 0 || goal.obs_achieved_offset < 0 || goal.obs_desired_offset < 0)
-    throw std::invalid_argument("ReplayBuffer::sample_her: the env is not goal-conditioned");
-  const double her_ratio = 1.0 - 1.0 / (k + 1);
+  const double her_ratio = 1.0 - 1.0 / (her.k + 1);
   const int virtual_count = static_cast<int>(her_ratio * batch);
   const int real_count = batch - virtual_count;
   const size_t o = obs_dim_;
+  const int achieved = her.offsets.achieved, desired = her.offsets.desired;
   for (int j = 0; j < batch; ++j) {
     int64_t row = pick_valid_row(rng);
     copy_transition(row, j, out);
@@ -109,18 +116,14 @@ void ReplayBuffer::sample_her(int batch, int k, const GoalConditioning& goal, Rn
     const int64_t t = (slot - start + slots_) % slots_;
     const int64_t future = t + rng.below(static_cast<uint32_t>(len - t));
     const int64_t goal_row = ((start + future) % slots_) * num_envs_ + env;
-    const float* new_goal = next_obs_.data() + goal_row * o + goal.obs_achieved_offset;
+    const float* new_goal = next_obs_.data() + goal_row * o + achieved;
     float* obs = out.obs.data() + j * o;
     float* next = out.next_obs.data() + j * o;
-    double d2 = 0;
-    for (int c = 0; c < goal.dim; ++c) {
-      obs[goal.obs_desired_offset + c] = new_goal[c];
-      next[goal.obs_desired_offset + c] = new_goal[c];
-      double d = next[goal.obs_achieved_offset + c] - new_goal[c];
-      d2 += d * d;
+    for (int c = 0; c < her.goal.dim; ++c) {
+      obs[desired + c] = new_goal[c];
+      next[desired + c] = new_goal[c];
     }
-    out.rewards[j] = std::sqrt(d2) < goal.success_distance ? goal.sparse_success_reward
-                                                           : goal.sparse_failure_reward;
+    out.rewards[j] = her.goal.sparse_reward(next + achieved, new_goal);
   }
 }
 

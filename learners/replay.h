@@ -30,6 +30,16 @@ struct SampledBatch {               // B transitions, one column each
   void resize(int obs_dim, int action_dim, int batch);
 };
 
+// What HER needs of a goal-conditioned env: its success test and sparse rewards
+// (GoalConditioning::sparse_reward) and where the goals sit in the observation.
+struct HerRelabelling {
+  GoalConditioning goal;
+  GoalObsOffsets offsets;
+  int k = 4;  // relabelled goals per real one ("future", k/(k+1) of a batch relabelled)
+};
+// Throws std::invalid_argument naming the env when it is not goal-conditioned.
+HerRelabelling her_relabelling(const EnvSpec& spec, int k);
+
 class ReplayBuffer {
  public:
   void init(int obs_dim, int action_dim, int num_envs, int64_t capacity);
@@ -60,8 +70,7 @@ class ReplayBuffer {
   // the achieved goal of next_obs at a uniformly drawn step t' in [t, episode end), and the
   // reward recomputed by the env's sparse test on next_obs's achieved goal. Needs one finished
   // episode (throws std::logic_error otherwise).
-  void sample_her(int batch, int k, const GoalConditioning& goal, Rng& rng,
-                  SampledBatch& out) const;
+  void sample_her(int batch, const HerRelabelling& her, Rng& rng, SampledBatch& out) const;
 
   void save(CheckpointWriter& w, const std::string& prefix) const;
   void load(const CheckpointReader& r, const std::string& prefix);

@@ -46,10 +46,29 @@ SacConfig SacConfig::pendulum() {
   return c;
 }
 
+// Goal-reaching robotics tasks (Fetch, AntMaze) with HER: RL Baselines3 Zoo's tuned HER
+// settings for the Fetch tasks (gamma 0.95, tau 0.05, lr 1e-3, three hidden layers) at a
+// smaller width and batch so that it fits a 2-core budget, observation normalisation on (as
+// OpenAI's HER), and 1 gradient step per 4 env transitions.
+SacConfig SacConfig::robotics() {
+  SacConfig c;
+  c.actor_hidden = {256, 256, 256};
+  c.critic_hidden = {256, 256, 256};
+  c.learning_rate = 1e-3f;
+  c.batch_size = 512;
+  c.gamma = 0.95f;
+  c.tau = 0.05f;
+  c.learning_starts = 1000;
+  c.normalize_obs = true;
+  c.utd_ratio = 0.25f;
+  return c;
+}
+
 SacConfig SacConfig::preset(const std::string& name) {
   if (name == "sb3") return sb3();
   if (name == "pendulum") return pendulum();
-  throw std::invalid_argument("unknown SAC preset '" + name + "' (known: sb3, pendulum)");
+  if (name == "robotics") return robotics();
+  throw std::invalid_argument("unknown SAC preset '" + name + "' (known: sb3, pendulum, robotics)");
 }
 
 void squashed_gaussian(int a_dim, int batch, const float* out, const float* eps, float* u, float* a,
@@ -104,7 +123,7 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
     : Learner(begin, end),
       spec_(spec),
       config_(config),
-      obs_dim_(spec.obs_dim),
+      obs_dim_(spec.obs_dim()),
       action_dim_(spec.action_dim),
       rng_(seed, kLearnerStreamBase + static_cast<uint64_t>(group)) {
   if (end <= begin) throw std::invalid_argument("SacLearner: empty env range");
@@ -112,9 +131,7 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
       config_.target_update_interval < 1)
     throw std::invalid_argument(
         "SacLearner: batch_size, buffer_size, target_update_interval must be >= 1, utd >= 0");
-  if (config_.her && spec.goal.dim <= 0)
-    throw std::invalid_argument("SacLearner: HER needs a goal-conditioned env; '" + spec.name +
-                                "' has no EnvSpec::goal");
+  if (config_.her) her_ = her_relabelling(spec, config_.her_k);  // throws for non-goal envs
   target_entropy_ =
       config_.auto_target_entropy ? -static_cast<float>(action_dim_) : config_.target_entropy;
   const int o = obs_dim_, a = action_dim_, b = config_.batch_size, n = num_envs();
@@ -243,7 +260,7 @@ double SacLearner::gradient_step_flops() const {
 void SacLearner::sample_batch() {
   const int b = config_.batch_size;
   if (config_.her)
-    replay_.sample_her(b, config_.her_k, spec_.goal, rng_, batch_);
+    replay_.sample_her(b, her_, rng_, batch_);
   else
     replay_.sample(b, rng_, batch_);
   if (normalizer_.enabled) {
@@ -387,14 +404,9 @@ void SacLearner::read_networks(const CheckpointReader& r) {
 void SacLearner::save(const std::string& path) const {
   CheckpointWriter w;
   write_networks(w);
-  auto adam = [&](const std::string& p, const AdamState& s) {
-    write_floats(w, p + ".m", s.m);
-    write_floats(w, p + ".v", s.v);
-    w.put_value<int64_t>(p + ".step", s.step);
-  };
-  adam("sac.adam.actor", actor_adam_);
-  adam("sac.adam.critic", critic_adam_);
-  adam("sac.adam.alpha", alpha_adam_);
+  write_adam(w, "sac.adam.actor", actor_adam_);
+  write_adam(w, "sac.adam.critic", critic_adam_);
+  write_adam(w, "sac.adam.alpha", alpha_adam_);
   write_rng(w, "sac.rng", rng_);
   w.put_value<int64_t>("sac.env_steps", env_steps_);
   w.put_value<int64_t>("sac.updates", updates_);
@@ -407,14 +419,9 @@ void SacLearner::save(const std::string& path) const {
 void SacLearner::load(const std::string& path) {
   CheckpointReader r(path);
   read_networks(r);
-  auto adam = [&](const std::string& p, AdamState& s) {
-    read_floats(r, p + ".m", s.m);
-    read_floats(r, p + ".v", s.v);
-    s.step = r.get_value<int64_t>(p + ".step");
-  };
-  adam("sac.adam.actor", actor_adam_);
-  adam("sac.adam.critic", critic_adam_);
-  adam("sac.adam.alpha", alpha_adam_);
+  read_adam(r, "sac.adam.actor", actor_adam_);
+  read_adam(r, "sac.adam.critic", critic_adam_);
+  read_adam(r, "sac.adam.alpha", alpha_adam_);
   rng_ = read_rng(r, "sac.rng");
   env_steps_ = r.get_value<int64_t>("sac.env_steps");
   updates_ = r.get_value<int64_t>("sac.updates");
@@ -425,8 +432,12 @@ void SacLearner::load(const std::string& path) {
 
 void SacLearner::init_from(const std::string& path) {
   CheckpointReader r(path);
-  read_networks(r);
+  read_networks(r);  // actor, critics, target critics, entropy coefficient, normaliser
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
+  // As SB3's load: the three optimisers' states go on; the replay buffer does not.
+  read_adam(r, "sac.adam.actor", actor_adam_);
+  read_adam(r, "sac.adam.critic", critic_adam_);
+  read_adam(r, "sac.adam.alpha", alpha_adam_);
 }
 
 }  // namespace curricullm

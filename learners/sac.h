@@ -50,6 +50,7 @@ struct SacConfig {
 
   static SacConfig sb3() { return SacConfig{}; }
   static SacConfig pendulum();
+  static SacConfig robotics();
   // "sb3" or "pendulum"; throws std::invalid_argument otherwise.
   static SacConfig preset(const std::string& name);
 };
@@ -99,6 +100,9 @@ class SacLearner : public Learner {
   const FloatBuffer& critic_params() const { return critic_params_; }
   const FloatBuffer& target_params() const { return target_params_; }
   int64_t gradient_steps() const { return gradient_steps_; }
+  const AdamState& actor_adam() const { return actor_adam_; }
+  const AdamState& critic_adam() const { return critic_adam_; }
+  const AdamState& alpha_adam() const { return alpha_adam_; }
 
  private:
   void sample_batch();
@@ -118,6 +122,7 @@ class SacLearner : public Learner {
   ObsNormalizer normalizer_;
   Rng rng_;
   ReplayBuffer replay_;
+  HerRelabelling her_;  // when config_.her
   double update_credit_ = 0;
   int64_t gradient_steps_ = 0;
   // scratch (B = batch_size, n = num_envs)

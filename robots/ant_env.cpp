@@ -22,6 +22,18 @@ enum AntVariable {
   kNumAntVariables
 };
 
+// Observation fields (the project's velocity-tracking observation, rsl_rl style).
+enum AntObsField {
+  kObsTorsoZ,
+  kObsProjectedGravity,
+  kObsJointPos,
+  kObsLinVel,
+  kObsAngVel,
+  kObsJointVel,
+  kObsCommand,
+  kNumAntObsFields
+};
+
 EnvSpec make_ant_spec() {
   EnvSpec s;
   s.name = "ant";
@@ -91,7 +103,15 @@ EnvSpec make_ant_spec() {
             {1.0f},
             "1 while the ant is healthy (torso height 0.2-1.0 m and not upside down), else 0"}},
       });
-  s.obs_dim = 29;
+  s.obs = indexed_obs_layout(
+      "ant", kNumAntObsFields,
+      {{kObsTorsoZ, {"torso_z", 1, "torso height (m)"}},
+       {kObsProjectedGravity, {"projected_gravity", 3, "unit gravity vector in the torso frame"}},
+       {kObsJointPos, {"joint_pos", kAntJoints, "hinge angles (rad)"}},
+       {kObsLinVel, {"lin_vel", 3, "torso linear velocity, torso frame (m/s)"}},
+       {kObsAngVel, {"ang_vel", 3, "torso angular velocity, torso frame (rad/s)"}},
+       {kObsJointVel, {"joint_vel", kAntJoints, "hinge velocities (rad/s)"}},
+       {kObsCommand, {"command", 3, "commanded lin_vel_x, lin_vel_y (m/s), ang_vel_z (rad/s)"}}});
   s.action_dim = kAntJoints;
   s.max_episode_steps = 1000;
   s.control_dt = kAntPhysicsDt * kAntFrameSkip;
@@ -181,16 +201,15 @@ void AntEnv::write_state(int env, StateRow& row) {
 void AntEnv::write_obs(int env, float* obs) {
   const Instance& e = *envs_[env];
   const AntState& s = e.state;
-  int k = 0;
-  obs[k++] = s.position.z();
-  for (int i = 0; i < 3; ++i) obs[k++] = s.projected_gravity[i];
-  for (int j = 0; j < kAntJoints; ++j) obs[k++] = s.joint_pos[j];
-  for (int i = 0; i < 3; ++i) obs[k++] = s.lin_vel_body[i];
-  for (int i = 0; i < 3; ++i) obs[k++] = s.ang_vel_body[i];
-  for (int j = 0; j < kAntJoints; ++j) obs[k++] = s.joint_vel[j];
-  for (int i = 0; i < 3; ++i) obs[k++] = e.command[i];
-  if (!s.finite())  // never hand NaN to a policy; the env terminates this step anyway
-    for (int i = 0; i < k; ++i) obs[i] = std::isfinite(obs[i]) ? obs[i] : 0.0f;
+  ObsRow row(spec().obs, obs);
+  row.set(kObsTorsoZ, static_cast<float>(s.position.z()));
+  for (int i = 0; i < 3; ++i) row.set(kObsProjectedGravity, i, s.projected_gravity[i]);
+  row.set(kObsJointPos, s.joint_pos.data());
+  for (int i = 0; i < 3; ++i) row.set(kObsLinVel, i, s.lin_vel_body[i]);
+  for (int i = 0; i < 3; ++i) row.set(kObsAngVel, i, s.ang_vel_body[i]);
+  row.set(kObsJointVel, s.joint_vel.data());
+  row.set(kObsCommand, e.command);
+  if (!s.finite()) row.zero_nonfinite();  // the env terminates this step anyway
 }
 
 EnvStatus AntEnv::status(int env) {

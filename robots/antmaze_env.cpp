@@ -19,6 +19,33 @@ enum AntMazeVariable {
   kNumAntMazeVariables
 };
 
+// Observation fields: Gymnasium-Robotics' `observation` (the Ant-v4 one without x, y), then
+// achieved_goal and desired_goal, as SB3 flattens the dict observation.
+enum AntMazeObsField {
+  kObsTorsoZ,
+  kObsTorsoQuat,
+  kObsJointPos,
+  kObsTorsoLinVel,
+  kObsTorsoAngVel,
+  kObsJointVel,
+  kObsAchievedGoal,
+  kObsDesiredGoal,
+  kNumAntMazeObsFields
+};
+
+ObsLayout antmaze_obs_layout() {
+  return indexed_obs_layout(
+      "antmaze-umaze", kNumAntMazeObsFields,
+      {{kObsTorsoZ, {"torso_z", 1, "torso height (m)"}},
+       {kObsTorsoQuat, {"torso_quat", 4, "torso orientation quaternion (w, x, y, z)"}},
+       {kObsJointPos, {"joint_pos", kAntJoints, "hinge angles (rad), observation order"}},
+       {kObsTorsoLinVel, {"torso_lin_vel", 3, "torso linear velocity, world frame (m/s)"}},
+       {kObsTorsoAngVel, {"torso_ang_vel", 3, "torso angular velocity, torso frame (rad/s)"}},
+       {kObsJointVel, {"joint_vel", kAntJoints, "hinge velocities (rad/s)"}},
+       {kObsAchievedGoal, {"achieved_goal", 2, "torso xy (m)"}},
+       {kObsDesiredGoal, {"desired_goal", 2, "goal xy (m)"}}});
+}
+
 // Gymnasium-Robotics maps.U_MAZE (ant_facts.md 7.2).
 constexpr int kUMaze[kUMazeRows][kUMazeCols] = {
     {1, 1, 1, 1, 1}, {1, 0, 0, 0, 1}, {1, 1, 1, 0, 1}, {1, 0, 0, 0, 1}, {1, 1, 1, 1, 1}};
@@ -126,7 +153,7 @@ EnvSpec make_antmaze_spec() {
             {1.0f},
             "distance between the final goal and the current torso xy position"}},
       });
-  s.obs_dim = kAntMazeObsDim;
+  s.obs = antmaze_obs_layout();
   s.action_dim = kAntJoints;
   s.max_episode_steps = 700;
   s.control_dt = kAntPhysicsDt * kAntFrameSkip;
@@ -140,8 +167,10 @@ EnvSpec make_antmaze_spec() {
   s.goal.dim = 2;
   s.goal.achieved_variable = kTorsoCoordinate;
   s.goal.desired_variable = kGoalPos;
-  s.goal.obs_desired_offset = kAntMazeObsDesiredOffset;
+  s.goal.achieved_obs_field = "achieved_goal";
+  s.goal.desired_obs_field = "desired_goal";
   s.goal.success_distance = kAntMazeSuccessDistance;
+  s.goal.success_inclusive = true;  // Gymnasium-Robotics AntMaze: d <= 0.45
   s.goal.sparse_success_reward = 1;
   s.goal.sparse_failure_reward = 0;
   s.metric_names = {"final_distance", "min_distance", "success", "start_goal_distance"};
@@ -275,22 +304,19 @@ void AntMazeEnv::write_state(int env, StateRow& row) {
 void AntMazeEnv::write_obs(int env, float* obs) {
   const Instance& e = *envs_[env];
   const AntState& s = e.state;
-  int k = 0;
-  obs[k++] = s.position.z();
-  obs[k++] = s.orientation.w();
-  obs[k++] = s.orientation.x();
-  obs[k++] = s.orientation.y();
-  obs[k++] = s.orientation.z();
-  for (int j = 0; j < kAntJoints; ++j) obs[k++] = s.joint_pos[j];
-  for (int i = 0; i < 3; ++i) obs[k++] = s.lin_vel_world[i];
-  for (int i = 0; i < 3; ++i) obs[k++] = s.ang_vel_body[i];
-  for (int j = 0; j < kAntJoints; ++j) obs[k++] = s.joint_vel[j];
-  obs[k++] = s.position.x();  // achieved goal
-  obs[k++] = s.position.y();
-  obs[k++] = e.episode.goal[0];  // desired goal (offset kAntMazeObsDesiredOffset)
-  obs[k++] = e.episode.goal[1];
-  for (int i = 0; i < k; ++i)  // never hand NaN to a policy; status() ends such an episode
-    if (!std::isfinite(obs[i])) obs[i] = 0;
+  ObsRow row(spec().obs, obs);
+  const float quat[4] = {static_cast<float>(s.orientation.w()), static_cast<float>(s.orientation.x()),
+                         static_cast<float>(s.orientation.y()), static_cast<float>(s.orientation.z())};
+  const float achieved[2] = {static_cast<float>(s.position.x()), static_cast<float>(s.position.y())};
+  row.set(kObsTorsoZ, static_cast<float>(s.position.z()));
+  row.set(kObsTorsoQuat, quat);
+  for (int j = 0; j < kAntJoints; ++j) row.set(kObsJointPos, j, s.joint_pos[j]);
+  for (int i = 0; i < 3; ++i) row.set(kObsTorsoLinVel, i, s.lin_vel_world[i]);
+  for (int i = 0; i < 3; ++i) row.set(kObsTorsoAngVel, i, s.ang_vel_body[i]);
+  for (int j = 0; j < kAntJoints; ++j) row.set(kObsJointVel, j, s.joint_vel[j]);
+  row.set(kObsAchievedGoal, achieved);
+  row.set(kObsDesiredGoal, e.episode.goal.data());
+  row.zero_nonfinite();  // never hand NaN to a policy; status() ends such an episode
 }
 
 EnvStatus AntMazeEnv::status(int env) {
@@ -300,7 +326,7 @@ EnvStatus AntMazeEnv::status(int env) {
     st.cause = kFirstEnvCause;
     return st;
   }
-  st.success = distance(e) <= kAntMazeSuccessDistance;
+  st.success = spec().goal.reached(distance(e));
   return st;
 }
 
@@ -309,7 +335,7 @@ void AntMazeEnv::episode_metrics(int env, float* out) {
   float d = distance(e);
   out[0] = d;
   out[1] = e.min_distance;
-  out[2] = d <= kAntMazeSuccessDistance ? 1.0f : 0.0f;
+  out[2] = spec().goal.reached(d) ? 1.0f : 0.0f;
   out[3] = planar_distance(e.episode.goal, e.episode.start);
 }
 

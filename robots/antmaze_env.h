@@ -49,8 +49,6 @@ constexpr float kMazeHeight = 0.5f;  // wall height = kMazeHeight * kMazeScaling
 constexpr float kAntMazeSuccessDistance = 0.45f;
 constexpr float kAntMazeUnlimitedDistance = 15.0f;
 constexpr int kAntMazeMaxTrials = 1000;
-constexpr int kAntMazeObsDim = 31;
-constexpr int kAntMazeObsDesiredOffset = 29;
 
 // True for wall cells and for any (i, j) outside the map.
 bool umaze_wall(int i, int j);

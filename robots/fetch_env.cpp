@@ -23,6 +23,38 @@ enum FetchVariable {
   kNumFetchVariables
 };
 
+// Observation fields (Gymnasium's `observation` in its order, then the desired goal).
+enum FetchObsField {
+  kObsGripPos,
+  kObsObjectPos,  // = the achieved goal
+  kObsObjectRelPos,
+  kObsGripperState,
+  kObsObjectRot,
+  kObsObjectVelp,
+  kObsObjectVelr,
+  kObsGripVelp,
+  kObsGripperVel,
+  kObsDesiredGoal,
+  kNumFetchObsFields
+};
+
+ObsLayout fetch_obs_layout(const std::string& env, const char* object) {
+  const std::string o = object;
+  return indexed_obs_layout(
+      env, kNumFetchObsFields,
+      {{kObsGripPos, {"grip_pos", 3, "gripper position (m)"}},
+       {kObsObjectPos, {"object_pos", 3, o + " position (m); the achieved goal"}},
+       {kObsObjectRelPos, {"object_rel_pos", 3, o + " position minus gripper position (m)"}},
+       {kObsGripperState, {"gripper_state", 2, "finger positions (0: the fingers are blocked)"}},
+       {kObsObjectRot, {"object_rot", 3, o + " orientation as Gymnasium's Euler angles (rad)"}},
+       {kObsObjectVelp,
+        {"object_velp", 3, o + " velocity relative to the gripper x dt (m per step)"}},
+       {kObsObjectVelr, {"object_velr", 3, o + " angular velocity x dt (rad per step)"}},
+       {kObsGripVelp, {"grip_velp", 3, "gripper velocity x dt (m per step)"}},
+       {kObsGripperVel, {"gripper_vel", 2, "finger velocities (0: blocked)"}},
+       {kObsDesiredGoal, {"desired_goal", 3, "goal position (m)"}}});
+}
+
 constexpr btScalar kControlDt = kFetchPhysicsDt * kFetchSubsteps;  // 0.04 s
 constexpr btScalar kObjectMass = 2;
 constexpr btScalar kGripperMass = 8;                  // the model's two 4 kg fingers
@@ -156,7 +188,7 @@ EnvSpec make_fetch_spec(const FetchTask& t) {
         "desired goal position of the " + std::string(object_word) + " in xyz (on the table)"}},
   };
   s.schema = indexed_schema(t.name, kNumFetchVariables, vars);
-  s.obs_dim = kFetchObsDim;
+  s.obs = fetch_obs_layout(t.name, object_word);
   s.action_dim = 4;
   s.max_episode_steps = 50;
   s.control_dt = kControlDt;
@@ -170,8 +202,10 @@ EnvSpec make_fetch_spec(const FetchTask& t) {
   s.goal.dim = 3;
   s.goal.achieved_variable = kBlockPosition;
   s.goal.desired_variable = kGoalPosition;
-  s.goal.obs_desired_offset = kFetchObsDesiredOffset;
+  s.goal.achieved_obs_field = "object_pos";
+  s.goal.desired_obs_field = "desired_goal";
   s.goal.success_distance = kFetchSuccessDistance;
+  s.goal.success_inclusive = false;  // Gymnasium-Robotics Fetch: d < distance_threshold
   s.goal.sparse_success_reward = 0;
   s.goal.sparse_failure_reward = -1;
   s.metric_names = {"final_distance", "min_distance", "success", "object_moved"};
@@ -344,22 +378,22 @@ void FetchEnv::write_state(int env, StateRow& row) {
 
 void FetchEnv::write_obs(int env, float* obs) {
   FetchState s = state(env);
-  int k = 0;
-  auto put = [&](const btVector3& v) {
-    for (int c = 0; c < 3; ++c) obs[k++] = static_cast<float>(v[c]);
+  ObsRow row(spec().obs, obs);
+  auto put = [&](int field, const btVector3& v) {
+    for (int c = 0; c < 3; ++c) row.set(field, c, static_cast<float>(v[c]));
   };
-  put(s.grip);                                          // 0-2
-  put(s.object);                                        // 3-5
-  put(s.object - s.grip);                               // 6-8
-  obs[k++] = 0, obs[k++] = 0;                           // 9-10 finger positions (blocked)
-  put(fetch_euler(btMatrix3x3(s.object_orientation)));  // 11-13
-  put((s.object_vel - s.grip_vel) * kControlDt);        // 14-16
-  put(s.object_ang_vel * kControlDt);                   // 17-19
-  put(s.grip_vel * kControlDt);                         // 20-22
-  obs[k++] = 0, obs[k++] = 0;                           // 23-24 finger velocities (blocked)
-  put(s.goal);                                          // 25-27 desired goal
-  for (int i = 0; i < k; ++i)  // never hand NaN to a policy; status() ends such an episode
-    if (!std::isfinite(obs[i])) obs[i] = 0;
+  const float blocked[2] = {0, 0};  // the fingers never move (v2 blocks them)
+  put(kObsGripPos, s.grip);
+  put(kObsObjectPos, s.object);
+  put(kObsObjectRelPos, s.object - s.grip);
+  row.set(kObsGripperState, blocked);
+  put(kObsObjectRot, fetch_euler(btMatrix3x3(s.object_orientation)));
+  put(kObsObjectVelp, (s.object_vel - s.grip_vel) * kControlDt);
+  put(kObsObjectVelr, s.object_ang_vel * kControlDt);
+  put(kObsGripVelp, s.grip_vel * kControlDt);
+  row.set(kObsGripperVel, blocked);
+  put(kObsDesiredGoal, s.goal);
+  row.zero_nonfinite();  // never hand NaN to a policy; status() ends such an episode
 }
 
 EnvStatus FetchEnv::status(int env) {
@@ -370,7 +404,7 @@ EnvStatus FetchEnv::status(int env) {
     st.cause = kFirstEnvCause;
     return st;
   }
-  st.success = distance(e) < kFetchSuccessDistance;
+  st.success = spec().goal.reached(distance(e));
   return st;
 }
 
@@ -379,7 +413,7 @@ void FetchEnv::episode_metrics(int env, float* out) {
   float d = distance(e);
   out[0] = d;
   out[1] = e.min_distance;
-  out[2] = d < kFetchSuccessDistance ? 1.0f : 0.0f;
+  out[2] = spec().goal.reached(d) ? 1.0f : 0.0f;
   out[3] = static_cast<float>((e.object->getCenterOfMassPosition() - e.object_start).length());
 }
 

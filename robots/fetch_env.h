@@ -43,8 +43,9 @@
 // Schema (the names the official CurricuLLM prompts give the LLM; all in SI units, scale 1):
 // end_effector_position, block_position (= achieved goal), block_relative_linear_velocity (Push)
 // or block_linear_velocity (Slide), end_effector_linear_velocity, goal_position (= desired goal).
-// Policy observation (28): Gymnasium's 25-d `observation` in its order (velocities x dt = 0.04,
-// object rotation as Gymnasium's Euler angles) followed by the desired goal (3) at offset 25.
+// Policy observation (28, declared once as an ObsLayout): Gymnasium's 25-d `observation` in its
+// order and names (velocities x dt = 0.04, object rotation as Gymnasium's Euler angles), then the
+// desired goal (3). object_pos is the achieved goal.
 // Per-episode metrics: final_distance, min_distance (m), success (final step), object_moved (m).
 #pragma once
 
@@ -61,8 +62,6 @@ constexpr int kFetchSubsteps = 20;
 constexpr float kFetchPhysicsDt = 0.002f;
 constexpr float kFetchActionScale = 0.05f;  // m per step at |action| = 1
 constexpr float kFetchSuccessDistance = 0.05f;
-constexpr int kFetchObsDim = 28;
-constexpr int kFetchObsDesiredOffset = 25;
 
 // Per-task facts (fetch_facts.md sections 2-4).
 struct FetchTask {

@@ -417,15 +417,15 @@ void HumanoidEnv::write_state(int env, StateRow& row) {
 void HumanoidEnv::write_obs(int env, float* obs) {
   const Instance& e = *envs_[env];
   const HumanoidState& s = e.state;
-  int n = 0;
-  for (int k = 0; k < 3; ++k) obs[n++] = s.ang_vel_body[k];
-  for (int k = 0; k < 3; ++k) obs[n++] = s.projected_gravity[k];
-  for (int k = 0; k < 3; ++k) obs[n++] = e.command[k];
-  for (int k = 0; k < kHumanoidJoints; ++k) obs[n++] = s.q[k] - kHumanoidDefaultPose[k];
-  for (int k = 0; k < kHumanoidJoints; ++k) obs[n++] = s.qd[k];
-  for (int k = 0; k < kHumanoidJoints; ++k) obs[n++] = e.action[k];
-  if (!s.finite)  // never hand NaN to a policy; the env terminates this step anyway
-    for (int i = 0; i < n; ++i) obs[i] = std::isfinite(obs[i]) ? obs[i] : 0.0f;
+  ObsRow row(spec().obs, obs);
+  for (int k = 0; k < 3; ++k) row.set(kHumanoidObsBaseAngVel, k, s.ang_vel_body[k]);
+  for (int k = 0; k < 3; ++k) row.set(kHumanoidObsProjectedGravity, k, s.projected_gravity[k]);
+  for (int k = 0; k < 3; ++k) row.set(kHumanoidObsVelocityCommands, k, e.command[k]);
+  for (int k = 0; k < kHumanoidJoints; ++k)
+    row.set(kHumanoidObsJointPos, k, s.q[k] - kHumanoidDefaultPose[k]);
+  for (int k = 0; k < kHumanoidJoints; ++k) row.set(kHumanoidObsJointVel, k, s.qd[k]);
+  for (int k = 0; k < kHumanoidJoints; ++k) row.set(kHumanoidObsActions, k, e.action[k]);
+  if (!s.finite) row.zero_nonfinite();  // the env terminates this step anyway
 }
 
 EnvStatus HumanoidEnv::status(int env) {

@@ -58,7 +58,16 @@ EnvSpec make_spec() {
           {kHumanoidIsAlive,
            {"is_alive", 1, "", {1.0f}, "1 while the episode has not terminated, else 0"}},
       });
-  s.obs_dim = 45;
+  s.obs = indexed_obs_layout(
+      "humanoid-velocity", kNumHumanoidObsFields,
+      {{kHumanoidObsBaseAngVel, {"base_ang_vel", 3, "base angular velocity, base frame (rad/s)"}},
+       {kHumanoidObsProjectedGravity,
+        {"projected_gravity", 3, "unit gravity vector in the base frame"}},
+       {kHumanoidObsVelocityCommands,
+        {"velocity_commands", 3, "commanded v_x, v_y (m/s) and yaw rate (rad/s)"}},
+       {kHumanoidObsJointPos, {"joint_pos", 12, "joint angles minus the default pose (rad)"}},
+       {kHumanoidObsJointVel, {"joint_vel", 12, "joint velocities (rad/s)"}},
+       {kHumanoidObsActions, {"actions", 12, "the previous action"}}});
   s.action_dim = 12;
   s.max_episode_steps = 1000;  // 20 s
   s.control_dt = 0.02f;        // dt 0.005 x decimation 4

@@ -25,4 +25,15 @@ enum HumanoidVariable {
   kNumHumanoidVariables
 };
 
+// Observation fields (Isaac Lab's policy observation, in its order).
+enum HumanoidObsField {
+  kHumanoidObsBaseAngVel,
+  kHumanoidObsProjectedGravity,
+  kHumanoidObsVelocityCommands,
+  kHumanoidObsJointPos,
+  kHumanoidObsJointVel,
+  kHumanoidObsActions,
+  kNumHumanoidObsFields
+};
+
 }  // namespace curricullm

@@ -51,7 +51,9 @@ EnvSpec make_pendulum_spec() {
             "angular velocity at the start of the step, in [-8, 8]"}},
           {kTorque, {"torque", 1, "N m", {1.0f}, "torque applied during the step, in [-2, 2]"}},
       });
-  s.obs_dim = 3;
+  s.obs = ObsLayout({{"cos_theta", 1, "cos of the angle (0 = upright)"},
+                     {"sin_theta", 1, "sin of the angle"},
+                     {"theta_dot", 1, "angular velocity (rad/s)"}});
   s.action_dim = 1;
   s.max_episode_steps = 200;
   s.control_dt = static_cast<float>(kDt);

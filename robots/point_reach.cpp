@@ -37,7 +37,9 @@ EnvSpec make_point_reach_spec() {
           {kVelocity, {"velocity", 2, "m/s", {1.0f}, "point velocity (x, y)"}},
           {kGoal, {"goal", 2, "m", {1.0f}, "goal position (x, y)"}},
       });
-  s.obs_dim = 6;
+  s.obs = ObsLayout({{"position", 2, "point position (m)"},
+                     {"velocity", 2, "point velocity (m/s)"},
+                     {"goal", 2, "goal position (m)"}});
   s.action_dim = 2;
   s.max_episode_steps = 50;
   s.control_dt = kDt;
@@ -51,8 +53,8 @@ EnvSpec make_point_reach_spec() {
   s.goal.dim = 2;
   s.goal.achieved_variable = kPosition;
   s.goal.desired_variable = kGoal;
-  s.goal.obs_achieved_offset = 0;
-  s.goal.obs_desired_offset = 4;
+  s.goal.achieved_obs_field = "position";
+  s.goal.desired_obs_field = "goal";
   s.goal.success_distance = kSuccessDistance;
   s.goal.sparse_success_reward = 0.0f;
   s.goal.sparse_failure_reward = -1.0f;
@@ -109,7 +111,7 @@ void PointReachEnv::write_obs(int env, float* obs) {
 
 EnvStatus PointReachEnv::status(int env) {
   EnvStatus st;
-  st.success = goal_distance(state_[env]) < kSuccessDistance;
+  st.success = spec().goal.reached(goal_distance(state_[env]));
   return st;
 }
 

@@ -16,6 +16,7 @@ curricullm_test(robots_fetch_test curricullm_kernels curricullm_robots)
 curricullm_test(robots_antmaze_test curricullm_kernels curricullm_robots)
 curricullm_test(robots_urdf_test curricullm_robots)
 curricullm_test(robots_humanoid_test curricullm_kernels curricullm_robots)
+curricullm_test(robots_registry_test curricullm_robots)
 # Runs the built `curricullm` binary for the CLI tests.
 add_library(curricullm_test_cli STATIC support/cli_runner.cpp)
 target_compile_definitions(curricullm_test_cli PRIVATE CURRICULLM_BINARY_DIR="${CMAKE_BINARY_DIR}")

@@ -253,12 +253,13 @@ TEST(RunCli, UsageErrors) {
   CommandResult r = run("run --env ant --method sac");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out,
-            "curricullm: --method sac needs a goal-conditioned env; 'ant' has no goal "
-            "(goal-conditioned envs: fetch-push, fetch-slide, antmaze-umaze, point-reach)\n");
+            "curricullm: --method sac does not apply to env 'ant': it needs a goal-conditioned env "
+            "(fetch-push, fetch-slide, antmaze-umaze, point-reach); methods for ant: curricullm, "
+            "zeroshot, human\n");
   r = run("run --env humanoid-velocity --method her");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.out.find("--method her needs a goal-conditioned env; 'humanoid-velocity' has no "
-                       "goal"),
+  EXPECT_NE(r.out.find("--method her does not apply to env 'humanoid-velocity': it needs a "
+                       "goal-conditioned env"),
             std::string::npos);
   r = run("run --resume " + baseline() + " --seed 3");
   EXPECT_EQ(r.code, 2);

@@ -18,7 +18,7 @@ const EnvSpec& walker_spec() {
     EnvSpec e;
     e.name = "walker";
     e.schema = Schema({{"x", 1, "m", {1.0f}, "position"}, {"goal", 1, "m", {0.5f}, "goal"}});
-    e.obs_dim = 2;
+    e.obs = ObsLayout({{"x", 1, "position"}, {"goal", 1, "goal"}});
     e.action_dim = 1;
     e.max_episode_steps = 7;
     e.goal_space = {{"goal", -1, 1, -2, 2, "m", "goal position"}};

@@ -3,6 +3,7 @@
 #include <cstdint>
 
 #include "core/columns.h"
+#include "core/obs_layout.h"
 #include "core/schema.h"
 
 namespace curricullm {
@@ -99,6 +100,54 @@ TEST(ColumnStore, ColumnsAre64ByteAlignedAndZeroed) {
     c.at(3, rows - 1) = 2.5f;
     EXPECT_EQ(c.column(3)[rows - 1], 2.5f);
   }
+}
+
+TEST(ObsLayout, FieldsTileTheObservationInDeclarationOrder) {
+  ObsLayout l({{"grip_pos", 3, ""}, {"gripper_state", 2, ""}, {"desired_goal", 3, ""}});
+  EXPECT_EQ(l.dim(), 8);
+  EXPECT_EQ(l.num_fields(), 3);
+  EXPECT_EQ(l.offset(1), 3);
+  EXPECT_EQ(l.offset_of("desired_goal"), 5);
+  EXPECT_EQ(l.find("nope"), -1);
+  try {
+    l.offset_of("achieved_goal");
+    FAIL() << "no throw";
+  } catch (const std::out_of_range& e) {
+    EXPECT_STREQ(e.what(),
+                 "observation has no field 'achieved_goal' (fields: grip_pos, gripper_state, "
+                 "desired_goal)");
+  }
+  float obs[8];
+  ObsRow row(l, obs);
+  const float goal[3] = {1, 2, 3};
+  row.set(2, goal);
+  row.set(0, 1, 7.0f);
+  EXPECT_EQ(obs[5], 1.0f);
+  EXPECT_EQ(obs[7], 3.0f);
+  EXPECT_EQ(obs[1], 7.0f);
+}
+
+TEST(ObsLayout, RejectsBadFieldsAndMismatchedTags) {
+  auto message = [](std::vector<ObsField> f) {
+    try {
+      ObsLayout l(std::move(f));
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message({{"a", 0, ""}}), "observation: field 'a' has width 0 (must be >= 1)");
+  EXPECT_EQ(message({{"a", 1, ""}, {"a", 2, ""}}), "observation: field 'a' is declared twice");
+  EXPECT_EQ(message({{"1x", 1, ""}}), "observation: field name '1x' is not a C identifier");
+  try {
+    indexed_obs_layout("toy", 2, {{0, {"a", 1, ""}}, {0, {"b", 1, ""}}});
+    FAIL() << "no throw";
+  } catch (const std::logic_error& e) {
+    EXPECT_STREQ(e.what(),
+                 "toy: observation field 'b' has index 0 (indices must be 0..1, each once)");
+  }
+  ObsLayout l = indexed_obs_layout("toy", 2, {{1, {"b", 2, ""}}, {0, {"a", 1, ""}}});
+  EXPECT_EQ(l.offset_of("b"), 1);
 }
 
 }  // namespace

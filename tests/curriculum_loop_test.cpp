@@ -178,12 +178,17 @@ void expect_usage_error(const RunConfig& c, const std::string& message) {
 TEST(RunConfigResolve, UsageErrorsNameTheFlag) {
   expect_usage_error(
       unset("ant", "sac"),
-      "--method sac needs a goal-conditioned env; 'ant' has no goal "
-      "(goal-conditioned envs: fetch-push, fetch-slide, antmaze-umaze, point-reach)");
+      "--method sac does not apply to env 'ant': it needs a goal-conditioned env (fetch-push, "
+      "fetch-slide, antmaze-umaze, point-reach); methods for ant: curricullm, zeroshot, human");
   expect_usage_error(
       unset("humanoid-velocity", "her"),
-      "--method her needs a goal-conditioned env; 'humanoid-velocity' has no goal "
-      "(goal-conditioned envs: fetch-push, fetch-slide, antmaze-umaze, point-reach)");
+      "--method her does not apply to env 'humanoid-velocity': it needs a goal-conditioned env "
+      "(fetch-push, fetch-slide, antmaze-umaze, point-reach); methods for humanoid-velocity: "
+      "curricullm, zeroshot, human");
+  expect_usage_error(unset("pendulum", "sac"),
+                     "--method sac does not apply to env 'pendulum': it needs a goal-conditioned "
+                     "env (fetch-push, fetch-slide, antmaze-umaze, point-reach); methods for "
+                     "pendulum: curricullm, zeroshot, human");
   RunConfig c = unset("ant", "human");
   c.samples = 3;
   expect_usage_error(c,

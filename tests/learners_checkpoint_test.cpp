@@ -100,6 +100,34 @@ TEST(Checkpoint, SacSaveLoadContinueIsBitwiseIdentical) {
   EXPECT_EQ(uninterrupted.gradient_steps(), resumed.gradient_steps());
 }
 
+// SB3's load: a SAC fine-tune starts from the saved networks, entropy coefficient and the three
+// optimisers' states, with an empty replay buffer and fresh counters.
+TEST(Checkpoint, SacFineTuneCarriesOptimisersAndEntropyCoefficient) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  Env a(1, 4);
+  SacLearner trained(spec, 0, 1, small_sac(), 5, 0);
+  a.drive(trained, 200);
+  ASSERT_GT(trained.gradient_steps(), 0);
+  std::string path = temp_path("sac_fine_tune.ckpt");
+  trained.save(path);
+  SacLearner tuned(spec, 0, 1, small_sac(), 6, 0);
+  tuned.init_from(path);
+  EXPECT_EQ(tuned.ent_coef(), trained.ent_coef());
+  for (auto [x, y] : {std::pair{&trained.actor_adam(), &tuned.actor_adam()},
+                      std::pair{&trained.critic_adam(), &tuned.critic_adam()},
+                      std::pair{&trained.alpha_adam(), &tuned.alpha_adam()}}) {
+    EXPECT_EQ(x->step, y->step);
+    ASSERT_EQ(x->m.size(), y->m.size());
+    for (size_t k = 0; k < x->m.size(); ++k) {
+      ASSERT_EQ(x->m[k], y->m[k]) << k;
+      ASSERT_EQ(x->v[k], y->v[k]) << k;
+    }
+  }
+  EXPECT_EQ(tuned.replay().size(), 0);
+  EXPECT_EQ(tuned.env_steps(), 0);
+  EXPECT_EQ(tuned.gradient_steps(), 0);
+}
+
 TEST(Checkpoint, PolicyOnlyLoadAndFineTuneInit) {
   const EnvSpec& spec = find_env_spec("pendulum");
   Env e(8, 1);

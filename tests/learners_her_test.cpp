@@ -30,7 +30,8 @@ void add_step(ReplayBuffer& rb, float x0, float x1, float tag, bool done) {
 }
 
 TEST(Her, FutureRelabellingOnAHandMadeEpisode) {
-  const GoalConditioning& g = point_reach_spec().goal;
+  const HerRelabelling her = her_relabelling(point_reach_spec(), 4);
+  const GoalConditioning& g = her.goal;
   ReplayBuffer rb;
   rb.init(6, 2, 1, 100);
   // Episode: x = 0.0 -> 0.3 -> 0.6 -> 0.9 -> 1.0 (steps tagged 0..3), then one unfinished step.
@@ -43,7 +44,7 @@ TEST(Her, FutureRelabellingOnAHandMadeEpisode) {
   SampledBatch b;
   const int n = 200;
   b.resize(6, 2, n);
-  rb.sample_her(n, 4, g, rng, b);
+  rb.sample_her(n, her, rng, b);
   const int virtual_count = static_cast<int>((1.0 - 1.0 / 5) * n);  // 160
   std::set<int> relabelled_futures;
   for (int j = 0; j < n; ++j) {
@@ -77,7 +78,8 @@ TEST(Her, FutureRelabellingOnAHandMadeEpisode) {
 }
 
 TEST(Her, OverwrittenEpisodesAreNeverRelabelled) {
-  const GoalConditioning& g = point_reach_spec().goal;
+  const HerRelabelling her = her_relabelling(point_reach_spec(), 4);
+  const GoalConditioning& g = her.goal;
   ReplayBuffer rb;
   rb.init(6, 2, 1, 6);                                                               // 6 slots
   for (int t = 0; t < 4; ++t) add_step(rb, 0.1f * t, 0.1f * (t + 1), 1.0f, t == 3);  // A
@@ -91,7 +93,7 @@ TEST(Her, OverwrittenEpisodesAreNeverRelabelled) {
   Rng rng(1, 0);
   SampledBatch b;
   b.resize(6, 2, 64);
-  rb.sample_her(64, 4, g, rng, b);
+  rb.sample_her(64, her, rng, b);
   for (int j = 0; j < 64; ++j) EXPECT_EQ(b.obs[j * 6 + 2], 2.0f) << j;
 }
 
@@ -102,7 +104,7 @@ TEST(Her, NeedsAFinishedEpisodeAndAGoalConditionedEnv) {
   SampledBatch b;
   b.resize(6, 2, 4);
   Rng rng(1, 0);
-  EXPECT_THROW(rb.sample_her(4, 4, point_reach_spec().goal, rng, b), std::logic_error);
+  EXPECT_THROW(rb.sample_her(4, her_relabelling(point_reach_spec(), 4), rng, b), std::logic_error);
   EXPECT_THROW(SacLearner(
                    find_env_spec("pendulum"), 0, 1,
                    [] {

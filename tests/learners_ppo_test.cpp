@@ -62,7 +62,7 @@ double hand_loss(const PpoConfig& cfg, const TwoSamples& t, double* surrogate, d
     for (int k = 0; k < 2; ++k) {
       double sn = std::exp(t.log_std[k]), so = t.old_sigma[k];
       double dm = t.old_mu[2 * j + k] - t.mu[2 * j + k];
-      kl_sum += std::log(sn / so + 1e-5) + (so * so + dm * dm) / (2 * sn * sn) - 0.5;
+      kl_sum += std::log(sn / so) + (so * so + dm * dm) / (2 * sn * sn) - 0.5;
     }
   }
   if (surrogate) *surrogate = s_sum;
@@ -181,6 +181,65 @@ TEST(PpoLearner, ImprovesPendulumReturn) {
   double first = (step_reward[0] + step_reward[1] + step_reward[2]) / 3;
   double last = (step_reward[57] + step_reward[58] + step_reward[59]) / 3;
   EXPECT_GT(last, first + 1.0) << "first " << first << " last " << last;
+}
+
+// The first minibatch of every update compares the network with the rollout it produced
+// itself: ratio 1 and KL 0 exactly (in subtask 1 and in a fine-tune from a checkpoint, with
+// chunks that split the rollout and the minibatch differently).
+TEST(PpoLearner, FirstMinibatchOfEveryUpdateSeesRatioOneAndKlZero) {
+  const std::string ckpt = testing::TempDir() + "/ppo_first_minibatch.ckpt";
+  for (int phase = 0; phase < 2; ++phase) {
+    ThreadPool pool(2);
+    BatchEnv batch(make_env("ant", 24), pool, BatchConfig{static_cast<uint64_t>(4 + phase), 8});
+    batch.set_reward(builtin_reward_kernel("ant_human").fn());
+    PpoConfig cfg;
+    cfg.actor_hidden = cfg.critic_hidden = {64, 64};
+    cfg.steps_per_env = 8;
+    cfg.chunk = 40;  // rollout steps of 24 envs in one chunk, minibatches of 48 in two
+    GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", cfg, {}}, 9 + phase));
+    auto& ppo = static_cast<PpoLearner&>(trainer.learner(0));
+    if (phase == 1) trainer.init_from(0, ckpt);
+    int updates = 0;
+    trainer.train(24 * 8 * 4, [&](const GroupMetrics& m) {
+      ++updates;
+      EXPECT_EQ(ppo.first_minibatch_max_abs_log_ratio(), 0.0) << "phase " << phase;
+      EXPECT_EQ(ppo.first_minibatch_kl(), 0.0) << "phase " << phase;
+      EXPECT_GT(m.losses[3], 0.0);  // the later minibatches do move the policy
+      return true;
+    });
+    EXPECT_EQ(updates, 4);
+    if (phase == 0) trainer.save(0, ckpt);
+  }
+}
+
+// A fine-tune (init_from) carries what rsl_rl's resume carries: networks, normaliser, Adam's
+// moments and step, and the adaptive learning rate, bit for bit.
+TEST(PpoLearner, FineTuneContinuesWithTheSavedOptimiserState) {
+  const std::string ckpt = testing::TempDir() + "/ppo_fine_tune.ckpt";
+  ThreadPool pool(1);
+  PpoConfig cfg;
+  cfg.actor_hidden = cfg.critic_hidden = {32, 32};
+  cfg.steps_per_env = 16;
+  BatchEnv batch(make_env("pendulum", 32), pool, BatchConfig{5, 16});
+  batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", cfg, {}}, 3));
+  trainer.train(32 * 16 * 3);
+  trainer.save(0, ckpt);
+  const auto& trained = static_cast<const PpoLearner&>(trainer.learner(0));
+  ASSERT_NE(trained.learning_rate(), cfg.learning_rate);  // the schedule has moved it
+  BatchEnv other(make_env("pendulum", 32), pool, BatchConfig{6, 16});
+  PpoLearner fine(other.spec(), 0, 32, cfg, 99, 0, pool);
+  fine.init_from(ckpt);
+  EXPECT_EQ(fine.learning_rate(), trained.learning_rate());
+  EXPECT_EQ(fine.adam().step, trained.adam().step);
+  ASSERT_EQ(fine.adam().m.size(), trained.adam().m.size());
+  for (size_t k = 0; k < fine.adam().m.size(); ++k) {
+    ASSERT_EQ(fine.adam().m[k], trained.adam().m[k]) << k;
+    ASSERT_EQ(fine.adam().v[k], trained.adam().v[k]) << k;
+    ASSERT_EQ(fine.params()[k], trained.params()[k]) << k;
+  }
+  EXPECT_EQ(fine.normalizer().count, trained.normalizer().count);
+  EXPECT_EQ(fine.env_steps(), 0);  // counters start again: a new task
 }
 
 }  // namespace

@@ -18,7 +18,7 @@ namespace {
 TEST(AntMaze, SpecDeclaresGoalsSchemaAndGoalSpace) {
   const EnvSpec& s = antmaze_umaze_spec();
   EXPECT_EQ(&find_env_spec("antmaze-umaze"), &s);
-  EXPECT_EQ(s.obs_dim, 31);
+  EXPECT_EQ(s.obs_dim(), 31);
   EXPECT_EQ(s.action_dim, 8);
   EXPECT_EQ(s.max_episode_steps, 700);
   EXPECT_FLOAT_EQ(s.control_dt, 0.05f);
@@ -31,7 +31,9 @@ TEST(AntMaze, SpecDeclaresGoalsSchemaAndGoalSpace) {
   EXPECT_EQ(s.goal.dim, 2);
   EXPECT_EQ(s.schema.variables()[s.goal.achieved_variable].name, "torso_coordinate");
   EXPECT_EQ(s.schema.variables()[s.goal.desired_variable].name, "goal_pos");
-  EXPECT_EQ(s.goal.obs_desired_offset, 29);
+  EXPECT_EQ(goal_obs_offsets(s).achieved, 27);
+  EXPECT_EQ(goal_obs_offsets(s).desired, 29);
+  EXPECT_TRUE(s.goal.success_inclusive);  // Gymnasium-Robotics: d <= 0.45
   EXPECT_FLOAT_EQ(s.goal.success_distance, 0.45f);
   EXPECT_FLOAT_EQ(s.goal.sparse_success_reward, 1.0f);
   EXPECT_FLOAT_EQ(s.goal.sparse_failure_reward, 0.0f);
@@ -180,13 +182,15 @@ TEST(AntMaze, ResetPlacesTheAntUprightAtTheStart) {
     } else {
       EXPECT_FLOAT_EQ(e.threshold, kAntMazeUnlimitedDistance);
     }
-    const float* obs = batch.obs() + static_cast<size_t>(i) * 31;
-    EXPECT_FLOAT_EQ(obs[0], 0.75f);
-    EXPECT_FLOAT_EQ(obs[1], 1.0f);
-    EXPECT_FLOAT_EQ(obs[27], e.start[0]);
-    EXPECT_FLOAT_EQ(obs[28], e.start[1]);
-    EXPECT_FLOAT_EQ(obs[29], e.goal[0]);
-    EXPECT_FLOAT_EQ(obs[30], e.goal[1]);
+    const ObsLayout& layout = batch.spec().obs;
+    const float* obs = batch.obs() + static_cast<size_t>(i) * layout.dim();
+    const GoalObsOffsets at = goal_obs_offsets(batch.spec());
+    EXPECT_FLOAT_EQ(obs[layout.offset_of("torso_z")], 0.75f);
+    EXPECT_FLOAT_EQ(obs[layout.offset_of("torso_quat")], 1.0f);
+    EXPECT_FLOAT_EQ(obs[at.achieved], e.start[0]);
+    EXPECT_FLOAT_EQ(obs[at.achieved + 1], e.start[1]);
+    EXPECT_FLOAT_EQ(obs[at.desired], e.goal[0]);
+    EXPECT_FLOAT_EQ(obs[at.desired + 1], e.goal[1]);
   }
 }
 
@@ -307,11 +311,12 @@ TEST(AntMaze, SuccessAndRewardsFollowTheGoalDistance) {
               hit ? spec.goal.sparse_success_reward : spec.goal.sparse_failure_reward)
         << i;
     EXPECT_NEAR(dense_reward[i], std::exp(-d), 1e-6f);
-    const float* obs = batch.obs() + static_cast<size_t>(i) * 31;
-    EXPECT_EQ(obs[27], batch.state().at(achieved, i));
-    EXPECT_EQ(obs[28], batch.state().at(achieved + 1, i));
-    EXPECT_EQ(obs[spec.goal.obs_desired_offset], batch.state().at(desired, i));
-    EXPECT_EQ(obs[spec.goal.obs_desired_offset + 1], batch.state().at(desired + 1, i));
+    const float* obs = batch.obs() + static_cast<size_t>(i) * spec.obs_dim();
+    const GoalObsOffsets at = goal_obs_offsets(spec);
+    EXPECT_EQ(obs[at.achieved], batch.state().at(achieved, i));
+    EXPECT_EQ(obs[at.achieved + 1], batch.state().at(achieved + 1, i));
+    EXPECT_EQ(obs[at.desired], batch.state().at(desired, i));
+    EXPECT_EQ(obs[at.desired + 1], batch.state().at(desired + 1, i));
     EXPECT_NEAR(batch.state().at(spec.schema.column_of("goal_distance"), i), d, 1e-5f);
   }
   EXPECT_EQ(batch.success()[0] + batch.success()[1] + batch.success()[2] + batch.success()[3], 2);
@@ -333,9 +338,10 @@ TEST(AntMaze, EpisodeMetricsSummariseTheEpisode) {
   }
   for (int i = 0; i < n; ++i) {
     ASSERT_TRUE(batch.truncated()[i]);
-    const float* obs = batch.final_obs() + static_cast<size_t>(i) * 31;
+    const float* obs = batch.final_obs() + static_cast<size_t>(i) * batch.obs_dim();
     const float* m = batch.last_metrics(i);
-    float d = std::hypot(obs[27] - obs[29], obs[28] - obs[30]);
+    const GoalObsOffsets at = goal_obs_offsets(batch.spec());
+    float d = std::hypot(obs[at.achieved] - obs[at.desired], obs[at.achieved + 1] - obs[at.desired + 1]);
     EXPECT_NEAR(m[0], d, 1e-5f);
     EXPECT_LE(m[1], m[0]);
     EXPECT_EQ(m[2], batch.last_episode(i).success ? 1.0f : 0.0f);

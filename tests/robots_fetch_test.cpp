@@ -117,7 +117,7 @@ ScriptedResult run_scripted(const std::string& env, int episodes, uint64_t seed,
   std::vector<float> actions(static_cast<size_t>(episodes) * 4);
   for (int s = 0; s < batch.spec().max_episode_steps; ++s) {
     for (int i = 0; i < episodes; ++i)
-      policy(batch.obs() + static_cast<size_t>(i) * kFetchObsDim, actions.data() + 4 * i);
+      policy(batch.obs() + static_cast<size_t>(i) * batch.obs_dim(), actions.data() + 4 * i);
     batch.step(actions);
   }
   ScriptedResult r;
@@ -149,7 +149,7 @@ TEST(FetchSlide, ScriptedStrikeSucceedsInAtLeast30Percent) {
 TEST(Fetch, SpecsDeclareGoalsSchemaAndGoalSpace) {
   for (const EnvSpec* spec : {&fetch_push_spec(), &fetch_slide_spec()}) {
     SCOPED_TRACE(spec->name);
-    EXPECT_EQ(spec->obs_dim, 28);
+    EXPECT_EQ(spec->obs_dim(), 28);
     EXPECT_EQ(spec->action_dim, 4);
     EXPECT_EQ(spec->max_episode_steps, 50);
     EXPECT_FLOAT_EQ(spec->control_dt, 0.04f);
@@ -167,7 +167,10 @@ TEST(Fetch, SpecsDeclareGoalsSchemaAndGoalSpace) {
       EXPECT_EQ(schema.variables()[v].width, 3);
       EXPECT_FLOAT_EQ(schema.variables()[v].scale(0), 1.0f);
     }
-    EXPECT_EQ(g.obs_desired_offset, 25);
+    EXPECT_EQ(goal_obs_offsets(*spec).achieved, spec->obs.offset_of("object_pos"));
+    EXPECT_EQ(goal_obs_offsets(*spec).achieved, 3);
+    EXPECT_EQ(goal_obs_offsets(*spec).desired, 25);
+    EXPECT_FALSE(g.success_inclusive);  // Gymnasium-Robotics: d < 0.05
     EXPECT_FLOAT_EQ(g.success_distance, 0.05f);
     EXPECT_FLOAT_EQ(g.sparse_success_reward, 0.0f);
     EXPECT_FLOAT_EQ(g.sparse_failure_reward, -1.0f);
@@ -368,14 +371,16 @@ TEST(Fetch, ObservationStateAndRewardsAgree) {
       int achieved = schema.first_column(spec.goal.achieved_variable);
       int desired = schema.first_column(spec.goal.desired_variable);
       for (int i = 0; i < n; ++i) {
-        const float* obs = batch.obs() + static_cast<size_t>(i) * 28;
+        const float* obs = batch.obs() + static_cast<size_t>(i) * spec.obs_dim();
+        const GoalObsOffsets at = goal_obs_offsets(spec);
+        const int grip = spec.obs.offset_of("grip_pos"), rel = spec.obs.offset_of("object_rel_pos");
         float d2 = 0;
         for (int k = 0; k < 3; ++k) {
           float a = batch.state().at(achieved + k, i), d = batch.state().at(desired + k, i);
-          ASSERT_EQ(a, obs[3 + k]);                             // achieved goal in the obs
-          ASSERT_EQ(d, obs[spec.goal.obs_desired_offset + k]);  // desired goal in the obs
-          ASSERT_EQ(batch.state().at(k, i), obs[k]);            // end effector
-          ASSERT_FLOAT_EQ(obs[6 + k], obs[3 + k] - obs[k]);
+          ASSERT_EQ(a, obs[at.achieved + k]);            // achieved goal in the obs
+          ASSERT_EQ(d, obs[at.desired + k]);             // desired goal in the obs
+          ASSERT_EQ(batch.state().at(k, i), obs[grip + k]);  // end effector
+          ASSERT_FLOAT_EQ(obs[rel + k], obs[at.achieved + k] - obs[grip + k]);
           d2 += (a - d) * (a - d);
         }
         for (int k : {9, 10, 23, 24}) ASSERT_EQ(obs[k], 0.0f);

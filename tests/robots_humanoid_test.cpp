@@ -243,16 +243,18 @@ TEST(Humanoid, ObservationAndSchemaFollowTheState) {
   for (int i = 0; i < 2; ++i) {
     if (batch->done(i)) continue;
     const HumanoidState& s = env.state(i);
-    const float* obs = batch->obs() + i * 45;
+    const ObsLayout& layout = humanoid_velocity_spec().obs;
+    const float* obs = batch->obs() + i * layout.dim();
+    const int joint_pos = layout.offset_of("joint_pos");
     for (int k = 0; k < 3; ++k) {
-      EXPECT_EQ(obs[k], s.ang_vel_body[k]);
-      EXPECT_EQ(obs[3 + k], s.projected_gravity[k]);
-      EXPECT_EQ(obs[6 + k], env.command(i)[k]);
+      EXPECT_EQ(obs[layout.offset_of("base_ang_vel") + k], s.ang_vel_body[k]);
+      EXPECT_EQ(obs[layout.offset_of("projected_gravity") + k], s.projected_gravity[k]);
+      EXPECT_EQ(obs[layout.offset_of("velocity_commands") + k], env.command(i)[k]);
     }
     for (int j = 0; j < kJoints; ++j) {
-      EXPECT_EQ(obs[9 + j], s.q[j] - kHumanoidDefaultPose[j]);
-      EXPECT_EQ(obs[21 + j], s.qd[j]);
-      EXPECT_EQ(obs[33 + j], actions[i * kJoints + j]);
+      EXPECT_EQ(obs[joint_pos + j], s.q[j] - kHumanoidDefaultPose[j]);
+      EXPECT_EQ(obs[layout.offset_of("joint_vel") + j], s.qd[j]);
+      EXPECT_EQ(obs[layout.offset_of("actions") + j], actions[i * kJoints + j]);
     }
     const ColumnStore& cols = batch->state();
     auto column = [&](const char* name, int k) { return cols.at(schema.column_of(name) + k, i); };
@@ -264,8 +266,8 @@ TEST(Humanoid, ObservationAndSchemaFollowTheState) {
     EXPECT_FLOAT_EQ(column("nonflat_base_orientation", 0), 5 * (g.x() * g.x() + g.y() * g.y()));
     EXPECT_FLOAT_EQ(column("base_height_diff", 0), s.position.z() - 0.515f);
     EXPECT_FLOAT_EQ(column("torques", 3), 3e-3f * s.torque[3]);
-    EXPECT_FLOAT_EQ(column("hip_pos_deviation", 5), 0.3f * obs[9 + 5]);
-    EXPECT_FLOAT_EQ(column("knee_pos_deviation", 1), 0.1f * obs[9 + 7]);
+    EXPECT_FLOAT_EQ(column("hip_pos_deviation", 5), 0.3f * obs[joint_pos + 5]);
+    EXPECT_FLOAT_EQ(column("knee_pos_deviation", 1), 0.1f * obs[joint_pos + 7]);
     EXPECT_FLOAT_EQ(column("joint_vel", 11), 0.1f * s.qd[11]);
     EXPECT_FLOAT_EQ(column("joint_acc", 0), 0.01f * s.qdd[0]);
     EXPECT_EQ(column("is_alive", 0), 1.0f);

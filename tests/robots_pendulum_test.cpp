@@ -90,9 +90,9 @@ TEST(PointReach, MovesReachesGoalAndStaysInArena) {
   EXPECT_EQ(env.state(0).position[0], 1.0f);
   EXPECT_EQ(env.state(0).velocity[0], 0.0f);
   // Observation layout matches EnvSpec::goal.
-  const GoalConditioning& g = point_reach_spec().goal;
-  EXPECT_EQ(batch.obs()[g.obs_achieved_offset], 1.0f);
-  EXPECT_EQ(batch.obs()[g.obs_desired_offset], 0.0f);
+  const GoalObsOffsets at = goal_obs_offsets(point_reach_spec());
+  EXPECT_EQ(batch.obs()[at.achieved], 1.0f);
+  EXPECT_EQ(batch.obs()[at.desired], 0.0f);
 }
 
 TEST(PointReach, SparseKernelAgreesWithGoalConditioning) {
@@ -111,9 +111,10 @@ TEST(PointReach, SparseKernelAgreesWithGoalConditioning) {
   batch.step(std::vector<float>(512, 0.0f));
   int successes = 0;
   for (int i = 0; i < 256; ++i) {
-    const float* obs = batch.obs() + i * spec.obs_dim;
-    float dx = obs[g.obs_achieved_offset] - obs[g.obs_desired_offset];
-    float dy = obs[g.obs_achieved_offset + 1] - obs[g.obs_desired_offset + 1];
+    const float* obs = batch.obs() + i * spec.obs_dim();
+    const GoalObsOffsets at = goal_obs_offsets(spec);
+    float dx = obs[at.achieved] - obs[at.desired];
+    float dy = obs[at.achieved + 1] - obs[at.desired + 1];
     bool ok = std::sqrt(dx * dx + dy * dy) < g.success_distance;
     successes += ok;
     EXPECT_EQ(batch.reward()[i], ok ? g.sparse_success_reward : g.sparse_failure_reward) << i;
@@ -129,10 +130,10 @@ TEST(PointReach, GoalsComeFromTheGroupRanges) {
   batch.set_groups({{4, nullptr, {}}, {4, nullptr, GoalRanges{{0.5f, -0.1f}, {0.6f, 0.1f}}}});
   batch.reset();
   for (int i = 4; i < 8; ++i) {
-    const float* obs = batch.obs() + i * 6;
-    EXPECT_GE(obs[4], 0.5f);
-    EXPECT_LE(obs[4], 0.6f);
-    EXPECT_LE(std::fabs(obs[5]), 0.1f);
+    const float* obs = batch.obs() + i * batch.obs_dim() + goal_obs_offsets(batch.spec()).desired;
+    EXPECT_GE(obs[0], 0.5f);
+    EXPECT_LE(obs[0], 0.6f);
+    EXPECT_LE(std::fabs(obs[1]), 0.1f);
   }
   EXPECT_EQ(find_env_spec("point-reach").max_episode_steps, 50);
 }
