@@ -26,6 +26,7 @@ void add_kernel_command(CLI::App& app);
 void add_run_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_report_command(CLI::App& app);
+void add_experiment_command(CLI::App& app);
 // `bench kernel`, registered on the `bench` subcommand (apps/cmd_bench.cpp).
 void add_bench_kernel_command(CLI::App& bench);
 

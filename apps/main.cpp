@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   add_run_command(app);
   add_eval_command(app);
   add_report_command(app);
+  add_experiment_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

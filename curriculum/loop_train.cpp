@@ -110,7 +110,13 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     }
     batch.set_groups(groups);
     batch.set_rng_states(rngs);
-    GroupTrainer trainer(batch, std::move(learners));
+    // SAC reports about every 1000 env steps per group; a denser curve needs denser reports
+    // (they change train.csv's rows, never the training). PPO reports after every rollout.
+    int report_every = 0;
+    if (options.learner.algo == "sac" && options.curve.every > 0)
+      report_every = static_cast<int>(
+          std::clamp<int64_t>((options.curve.every + n - 1) / n, 1, (1000 + n - 1) / n));
+    GroupTrainer trainer(batch, std::move(learners), report_every);
     for (int g = 0; g < g_count; ++g) {
       CandidateOutcome& o = out.outcomes[active[g]];
       o.rows.clear();
@@ -120,9 +126,10 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     }
     const CurveSettings& cs = options.curve;
     std::unique_ptr<TargetEvaluator> evaluator;
-    if (cs.every > 0) evaluator = std::make_unique<TargetEvaluator>(spec, pool, g_count, cs.rollouts);
-    int64_t next_point = cs.every > 0 ? (cs.offset / std::max<int64_t>(1, cs.every) + 1) * cs.every
-                                      : 0;
+    if (cs.every > 0)
+      evaluator = std::make_unique<TargetEvaluator>(spec, pool, g_count, cs.rollouts);
+    int64_t next_point =
+        cs.every > 0 ? (cs.offset / std::max<int64_t>(1, cs.every) + 1) * cs.every : 0;
     auto curve_point = [&](int64_t step) {
       steady::time_point tc = steady::now();
       std::vector<Policy> policies;
@@ -192,13 +199,15 @@ std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>
 
 std::string train_csv_row(const GroupMetrics& m, double wall_time) {
   std::string r = std::to_string(m.env_steps) + "," + format_csv_number(m.mean_return) + "," +
-                  format_csv_number(m.mean_length) + "," + format_csv_number(m.success_rate) + "," + std::to_string(m.episodes);
+                  format_csv_number(m.mean_length) + "," + format_csv_number(m.success_rate) + "," +
+                  std::to_string(m.episodes);
   for (double v : m.mean_metrics) r += "," + format_csv_number(v);
   for (double v : m.losses) r += "," + format_csv_number(v);
   char wall[32];
   std::snprintf(wall, sizeof wall, "%.3f", wall_time);
-  r += "," + format_csv_number(m.steps_per_s) + "," + format_csv_number(m.time.physics) + "," + format_csv_number(m.time.reward) + "," +
-       format_csv_number(m.time.env_other) + "," + format_csv_number(m.time.inference) + "," + format_csv_number(m.time.update) + "," + wall;
+  r += "," + format_csv_number(m.steps_per_s) + "," + format_csv_number(m.time.physics) + "," +
+       format_csv_number(m.time.reward) + "," + format_csv_number(m.time.env_other) + "," +
+       format_csv_number(m.time.inference) + "," + format_csv_number(m.time.update) + "," + wall;
   return r;
 }
 
@@ -210,7 +219,8 @@ std::string curve_csv_header(const EnvSpec& spec) {
 
 std::string curve_csv_row(const CurvePoint& p, int64_t offset) {
   std::string r = std::to_string(offset + p.step) + "," + std::to_string(p.step) + "," +
-                  format_csv_number(p.success_rate) + "," + format_csv_number(p.mean_return) + "," + format_csv_number(p.mean_length);
+                  format_csv_number(p.success_rate) + "," + format_csv_number(p.mean_return) + "," +
+                  format_csv_number(p.mean_length);
   for (double v : p.metrics) r += "," + format_csv_number(v);
   return r;
 }

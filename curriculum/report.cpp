@@ -85,7 +85,8 @@ std::string pre(const std::string& text) {
 
 // `episode_metrics`: the env's per-episode metric columns (besides mean_return, ...).
 std::string candidate_curves(const std::string& csv_path,
-                             const std::vector<std::string>& episode_metrics) {
+                             const std::vector<std::string>& episode_metrics,
+                             const std::string& x_column = "step") {
   if (!file_exists(csv_path)) return "<p class=\"muted\">no train.csv</p>\n";
   CsvTable t;
   try {
@@ -93,16 +94,16 @@ std::string candidate_curves(const std::string& csv_path,
   } catch (const std::exception& e) {
     return "<p class=\"failed\">" + html_escape(e.what()) + "</p>\n";
   }
-  const int step = t.column("step");
-  if (step < 0 || t.rows.empty()) return "<p class=\"muted\">train.csv has no rows</p>\n";
+  const int step = t.column(x_column);
+  if (step < 0 || t.rows.empty()) return "<p class=\"muted\">no rows</p>\n";
   std::vector<double> xs;
   for (const auto& r : t.rows) xs.push_back(r[step]);
   std::string out = "<div>";
   const int episodes = t.column("episodes");
   for (size_t c = 0; c < t.header.size(); ++c) {
     const std::string& name = t.header[c];
-    if (name == "step" || name == "episodes" || name == "wall_time" || name == "steps_per_s" ||
-        name.rfind("time_", 0) == 0)
+    if (name == "step" || name == "lineage_step" || name == "episodes" || name == "wall_time" ||
+        name == "steps_per_s" || name.rfind("time_", 0) == 0)
       continue;
     std::vector<double> px, ys;
     const bool per_episode =
@@ -250,6 +251,136 @@ std::string svg_line_chart(const std::string& title, const std::vector<double>& 
   return out + "</svg>";
 }
 
+std::string svg_series_chart(const std::string& title, const std::string& x_label,
+                             const std::vector<ChartSeries>& series, int width, int height) {
+  static const char* kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
+                                   "#9467bd", "#8c564b", "#e377c2", "#17becf"};
+  const double w = width, h = height, left = 52, right = 10, top = 22, bottom = 40;
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"%d\" height=\"%d\" "
+                "viewBox=\"0 0 %d %d\">",
+                width, height, width, height);
+  std::string out = buf;
+  out += "<text x=\"4\" y=\"15\" font-size=\"12\" font-weight=\"600\">" + html_escape(title) +
+         "</text>";
+  double x0 = INFINITY, x1 = -INFINITY, y0 = INFINITY, y1 = -INFINITY;
+  for (const ChartSeries& s : series)
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
+      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
+      x0 = std::min(x0, s.x[i]), x1 = std::max(x1, s.x[i]);
+      double lo = i < s.lo.size() && std::isfinite(s.lo[i]) ? s.lo[i] : s.y[i];
+      double hi = i < s.hi.size() && std::isfinite(s.hi[i]) ? s.hi[i] : s.y[i];
+      y0 = std::min({y0, s.y[i], lo}), y1 = std::max({y1, s.y[i], hi});
+    }
+  if (!(x0 <= x1))
+    return out + "<text x=\"" + std::to_string(width / 2 - 25) + "\" y=\"" +
+           std::to_string(height / 2) + "\" font-size=\"11\" fill=\"#999\">no data</text></svg>";
+  if (x1 <= x0) x1 = x0 + 1;
+  if (y1 <= y0) y0 -= 0.5, y1 += 0.5;
+  auto sx = [&](double x) { return left + (x - x0) / (x1 - x0) * (w - left - right); };
+  auto sy = [&](double y) { return h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom); };
+  std::snprintf(buf, sizeof buf,
+                "<rect x=\"%g\" y=\"%g\" width=\"%g\" height=\"%g\" fill=\"none\" "
+                "stroke=\"#ccc\"/>",
+                left, top, w - left - right, h - top - bottom);
+  out += buf;
+  for (size_t k = 0; k < series.size(); ++k) {
+    const ChartSeries& s = series[k];
+    const char* colour = kColours[k % 8];
+    std::vector<size_t> ok;
+    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i)
+      if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) ok.push_back(i);
+    if (ok.empty()) continue;
+    if (s.lo.size() == s.y.size() && s.hi.size() == s.y.size()) {
+      std::string band;
+      for (size_t i : ok) {
+        std::snprintf(buf, sizeof buf, "%s%.1f,%.1f", band.empty() ? "" : " ", sx(s.x[i]),
+                      sy(s.hi[i]));
+        band += buf;
+      }
+      for (auto it = ok.rbegin(); it != ok.rend(); ++it) {
+        std::snprintf(buf, sizeof buf, " %.1f,%.1f", sx(s.x[*it]), sy(s.lo[*it]));
+        band += buf;
+      }
+      out += std::string("<polygon fill=\"") + colour +
+             "\" fill-opacity=\"0.18\" stroke=\"none\" " + "points=\"" + band + "\"/>";
+    }
+    std::string points;
+    for (size_t i : ok) {
+      std::snprintf(buf, sizeof buf, "%s%.1f,%.1f", points.empty() ? "" : " ", sx(s.x[i]),
+                    sy(s.y[i]));
+      points += buf;
+    }
+    out += std::string("<polyline fill=\"none\" stroke=\"") + colour +
+           "\" stroke-width=\"1.8\" points=\"" + points + "\"/>";
+    if (ok.size() == 1) {
+      std::snprintf(buf, sizeof buf, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"3\" fill=\"%s\"/>",
+                    sx(s.x[ok[0]]), sy(s.y[ok[0]]), colour);
+      out += buf;
+    }
+    // legend, top-left inside the plot
+    std::snprintf(buf, sizeof buf,
+                  "<rect x=\"%.1f\" y=\"%.1f\" width=\"10\" height=\"3\" fill=\"%s\"/>", left + 6,
+                  top + 8 + 13.0 * k, colour);
+    out += buf;
+    std::snprintf(buf, sizeof buf, "<text x=\"%.1f\" y=\"%.1f\" font-size=\"10\">", left + 20,
+                  top + 12 + 13.0 * k);
+    out += buf + html_escape(s.name) + "</text>";
+  }
+  auto label = [&](double x, double y, const std::string& text, const char* anchor) {
+    std::snprintf(buf, sizeof buf,
+                  "<text x=\"%.1f\" y=\"%.1f\" font-size=\"9\" fill=\"#555\" "
+                  "text-anchor=\"%s\">",
+                  x, y, anchor);
+    out += buf + html_escape(text) + "</text>";
+  };
+  label(left - 3, top + 8, fmt(y1), "end");
+  label(left - 3, h - bottom, fmt(y0), "end");
+  label(left, h - bottom + 12, fmt(x0), "start");
+  label(w - right, h - bottom + 12, fmt(x1), "end");
+  label((left + w - right) / 2, h - 8, x_label, "middle");
+  return out + "</svg>";
+}
+
+std::string run_curve_section(const std::string& dir) {
+  const std::string path = dir + "/curve.csv";
+  if (!file_exists(path))
+    return "<p class=\"muted\">no curve.csv yet (written after each decision; "
+           "--curve-episodes 0 turns it off)</p>\n";
+  CsvTable t;
+  try {
+    t = parse_csv(read_file(path), path);
+  } catch (const std::exception& e) {
+    return "<p class=\"failed\">" + html_escape(e.what()) + "</p>\n";
+  }
+  const int x = t.column("lineage_step");
+  if (x < 0 || t.rows.empty()) return "<p class=\"muted\">curve.csv has no points</p>\n";
+  std::string out =
+      "<p>The target task (target ranges, the env's own success test and metrics, return = its "
+      "built-in reward) evaluated during training with deterministic actions on the same env "
+      "streams at every point; x = env steps of the chosen lineage (the steps of every "
+      "candidate are in the table).</p>\n<div>";
+  for (size_t c = 0; c < t.header.size(); ++c) {
+    const std::string& h = t.header[c];
+    if (h == "lineage_step" || h == "all_candidates_step" || h == "subtask" || h == "candidate")
+      continue;
+    ChartSeries s;
+    s.name = h;
+    for (const auto& r : t.rows) s.x.push_back(r[x]), s.y.push_back(r[c]);
+    out += svg_series_chart(h, "env steps (chosen lineage)", {s}, 340, 200);
+  }
+  out += "</div>\n<details><summary>Curve points</summary><table>\n<tr>";
+  for (const std::string& h : t.header) out += "<th>" + html_escape(h) + "</th>";
+  out += "</tr>\n";
+  for (const auto& r : t.rows) {
+    out += "<tr>";
+    for (double v : r) out += "<td>" + fmt(v) + "</td>";
+    out += "</tr>\n";
+  }
+  return out + "</table></details>\n";
+}
+
 std::string render_report(const std::string& dir) {
   const std::string config_path = dir + "/config.json";
   if (!file_exists(config_path))
@@ -297,6 +428,8 @@ std::string render_report(const std::string& dir) {
   } else {
     out += "<p class=\"muted\">not finished: no metrics.json yet</p>\n";
   }
+
+  out += "<h2 id=\"curve\">Learning curve (target task)</h2>\n" + run_curve_section(dir);
 
   out += "<h2 id=\"curriculum\">Curriculum</h2>\n";
   rapidjson::Document curriculum;
@@ -357,6 +490,9 @@ std::string render_report(const std::string& dir) {
                                              : pre(log));
       out += "<h4>Training curves (train.csv)</h4>\n" +
              candidate_curves(cdir + "/train.csv", metric_names);
+      if (file_exists(cdir + "/curve.csv"))
+        out += "<h4>Target-task curve (curve.csv)</h4>\n" +
+               candidate_curves(cdir + "/curve.csv", metric_names, "lineage_step");
       out += "<h4>Evaluation statistics (stats.json)</h4>\n";
       stats_section(out, cdir + "/stats.json");
       out += "</details>\n";

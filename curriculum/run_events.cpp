@@ -39,6 +39,26 @@ void add_csv(EventFileBuilder& events, const std::string& text, const std::strin
   }
 }
 
+// A curve.csv (a candidate's or the run's) as scalars "<prefix><column><suffix>" at its
+// lineage_step; the bookkeeping columns are not scalars.
+void add_curve(EventFileBuilder& events, const std::string& path, const std::string& prefix,
+               const std::string& suffix) {
+  CsvTable t = parse_csv(read_file(path), path);
+  const int x = t.column("lineage_step");
+  if (x < 0) return;
+  for (const std::vector<double>& row : t.rows) {
+    std::vector<ScalarValue> values;
+    for (size_t c = 0; c < t.header.size(); ++c) {
+      const std::string& h = t.header[c];
+      if (h == "lineage_step" || h == "step" || h == "all_candidates_step" || h == "subtask" ||
+          h == "candidate")
+        continue;
+      values.push_back({prefix + h + suffix, static_cast<float>(row[c])});
+    }
+    events.add(mtime_of(path), static_cast<int64_t>(row[x]), values);
+  }
+}
+
 std::vector<ScalarValue> stats_scalars(const CandidateStatistics& s, const std::string& prefix,
                                        const std::string& suffix) {
   std::vector<ScalarValue> v;
@@ -104,6 +124,13 @@ size_t write_run_events(const RunDir& dir, const LiveTraining* live) {
       if ((s == CandidateState::kTrained || s == CandidateState::kEvaluated) && file_exists(csv))
         add_csv(events, read_file(csv), csv, n, k, offset);
     }
+    for (int k = 1; k <= static_cast<int>(sp.candidates.size()) && !in_flight; ++k) {
+      std::string curve = dir.candidate_file(n, k, "curve.csv");
+      CandidateState s = sp.candidates[k - 1].state;
+      if ((s == CandidateState::kTrained || s == CandidateState::kEvaluated) && file_exists(curve))
+        add_curve(events, curve, "curve/subtask_" + std::to_string(n) + "/",
+                  "/candidate_" + std::to_string(k));
+    }
     if (in_flight)
       for (size_t i = 0; i < live->agents.size(); ++i)
         add_csv(events, live->csv[i], "live training", n, live->agents[i], offset);
@@ -125,6 +152,8 @@ size_t write_run_events(const RunDir& dir, const LiveTraining* live) {
     }
     offset += steps;
   }
+  if (file_exists(dir.root() + "/curve.csv"))
+    add_curve(events, dir.root() + "/curve.csv", "curve/", "");
   if (p.final_done && file_exists(dir.metrics_path()))
     add_final(events, dir.metrics_path(), offset);
   write_file_atomic(run_events_path(dir), events.bytes());

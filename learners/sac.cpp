@@ -46,16 +46,13 @@ SacConfig SacConfig::pendulum() {
   return c;
 }
 
-// Goal-reaching robotics tasks (Fetch, AntMaze) with HER: RL Baselines3 Zoo's tuned HER
-// settings for the Fetch tasks (gamma 0.95, tau 0.05, lr 1e-3, three hidden layers) at a
-// smaller width and batch so that it fits a 2-core budget, observation normalisation on (as
-// OpenAI's HER), and 1 gradient step per 4 env transitions.
+// Goal-reaching robotics tasks (Fetch, AntMaze), with or without HER: the settings that DDPG+HER
+// and RL Baselines3 Zoo tune for the Fetch tasks (gamma 0.95 for their 50-step episodes, tau
+// 0.05, lr 1e-3, observation normalisation) on SB3's [256, 256] networks and batch, with 1
+// gradient step per 4 env transitions (SB3's default with 16 envs is 1 per 16).
 SacConfig SacConfig::robotics() {
   SacConfig c;
-  c.actor_hidden = {256, 256, 256};
-  c.critic_hidden = {256, 256, 256};
   c.learning_rate = 1e-3f;
-  c.batch_size = 512;
   c.gamma = 0.95f;
   c.tau = 0.05f;
   c.learning_starts = 1000;

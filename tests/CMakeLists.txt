@@ -29,11 +29,13 @@ target_include_directories(curricullm_test_support PUBLIC ${RAPIDJSON_INCLUDE_DI
 target_link_libraries(curricullm_test_support PUBLIC curricullm_curriculum Threads::Threads)
 target_compile_definitions(curricullm_test_support PRIVATE
   CURRICULLM_CXX_COMPILER="${CMAKE_CXX_COMPILER}")
-foreach(t parsers prompts statistics builtin openai replay repair run_dir)
+foreach(t parsers prompts statistics builtin openai replay repair run_dir matrix)
   curricullm_test(curriculum_${t}_test curricullm_test_support curricullm_curriculum
     curricullm_robots)
 endforeach()
 curricullm_test(curriculum_prompt_cli_test curricullm_test_cli)
+curricullm_test(curriculum_experiment_test curricullm_test_cli curricullm_curriculum)
+add_dependencies(curriculum_experiment_test curricullm)
 add_dependencies(curriculum_prompt_cli_test curricullm)
 curricullm_test(learners_mlp_test curricullm_learners)
 curricullm_test(robots_pendulum_test curricullm_kernels curricullm_robots)

@@ -354,7 +354,9 @@ TEST(ReportCli, WritesASelfContainedPage) {
   EXPECT_EQ(html.find("<script"), std::string::npos);
   CommandResult bad = run("report /tmp");
   EXPECT_EQ(bad.code, 2);
-  EXPECT_EQ(bad.out, "curricullm: /tmp is not a run directory (no config.json)\n");
+  EXPECT_EQ(bad.out,
+            "curricullm: /tmp is neither a run directory (no config.json) nor an experiment (no "
+            "experiment.json)\n");
 }
 
 }  // namespace

@@ -1,0 +1,138 @@
+// `curricullm experiment`: methods x seeds on one env, each run a resumable run directory, then
+// the aggregate (results.json, results.csv, results.html). Flags in, curriculum/experiment.h
+// does the work. Re-running the same command skips finished runs and resumes the others.
+#include <unistd.h>
+
+#include <climits>
+#include <cstdio>
+#include <memory>
+#include <sstream>
+
+#include "apps/commands.h"
+#include "core/json_line.h"
+#include "curriculum/experiment.h"
+#include "curriculum/loop.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+const CLI::Range kAtLeastOne(int64_t{1}, int64_t{1000000000000});
+const CLI::Range kAtLeastZero(int64_t{0}, int64_t{1000000000000});
+
+struct ExperimentFlags {
+  std::string env, methods, budget = "small", out;
+  int seeds = 5, jobs = 1, threads = 0;
+  bool plan_only = false, json = false;
+  RunConfig overrides = no_overrides();
+};
+
+std::vector<std::string> split_commas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string part;
+  while (std::getline(in, part, ','))
+    if (!part.empty()) out.push_back(part);
+  return out;
+}
+
+std::string self_executable() {
+  char buf[PATH_MAX];
+  ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) throw std::runtime_error("experiment: cannot find the curricullm executable");
+  return std::string(buf, static_cast<size_t>(n));
+}
+
+void run(const ExperimentFlags& f) {
+  ExperimentOptions o;
+  o.plan.env = f.env;
+  find_env_spec(f.env);  // unknown env: a usage error naming the known ones
+  o.plan.methods =
+      f.methods.empty() ? applicable_methods(find_env_spec(f.env)) : split_commas(f.methods);
+  for (int s = 1; s <= f.seeds; ++s) o.plan.seeds.push_back(static_cast<uint64_t>(s));
+  o.plan.budget = f.budget;
+  o.plan.overrides = f.overrides;
+  o.dir = f.out;
+  o.jobs = f.jobs;
+  o.threads = f.threads;
+  o.executable = self_executable();
+  o.log = [](const std::string& line) {
+    std::fprintf(stderr, "[experiment] %s\n", line.c_str());
+    std::fflush(stderr);
+  };
+  if (f.plan_only) {
+    std::vector<PlannedRun> runs = plan_runs(o.plan);
+    for (const PlannedRun& r : runs)
+      std::printf("%-28s lineage %lld env steps, all candidates %lld\n", r.name.c_str(),
+                  static_cast<long long>(r.lineage_steps), static_cast<long long>(r.all_steps));
+    return;
+  }
+  ExperimentResult r = run_experiment(o);
+  std::printf("experiment %s: %d runs, %d already finished, %d completed now, %zu failed\n",
+              f.out.c_str(), r.runs, r.skipped, r.completed, r.failed.size());
+  for (const std::string& fail : r.failed) std::printf("  FAILED %s\n", fail.c_str());
+  std::printf("wrote %s/results.json, results.csv and results.html\n", f.out.c_str());
+  if (f.json) {
+    JsonLine j;
+    j.add("dir", f.out).add("runs", r.runs).add("skipped", r.skipped);
+    j.add("completed", r.completed).add("failed", static_cast<int64_t>(r.failed.size()));
+    std::printf("%s\n", j.str().c_str());
+  }
+  if (!r.failed.empty()) command_exit_code() = 1;
+}
+
+}  // namespace
+
+void add_experiment_command(CLI::App& app) {
+  CLI::App* cmd = app.add_subcommand(
+      "experiment", "Methods x seeds on one env (resumable), aggregated into results.json/html");
+  cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
+  auto f = std::make_shared<ExperimentFlags>();
+  RunConfig& c = f->overrides;
+  cmd->add_option("--env", f->env, "Env name (see `curricullm envs`)")->required();
+  cmd->add_option("--methods", f->methods,
+                  "Comma-separated methods (default: every method that applies to the env)");
+  cmd->add_option("--seeds", f->seeds, "Seeds 1..N per method (default 5)")->check(kAtLeastOne);
+  cmd->add_option("--budget", f->budget, "small (this machine, default) or paper (METHOD.md)")
+      ->check(CLI::IsMember({"small", "paper"}));
+  cmd->add_option("--jobs", f->jobs, "Runs at once (default 1); results do not depend on it")
+      ->check(kAtLeastOne);
+  cmd->add_option("--threads", f->threads, "Threads per run (default: the cores / --jobs)")
+      ->check(kAtLeastZero);
+  cmd->add_option("--out", f->out, "Experiment directory (created, or continued)")->required();
+  cmd->add_flag("--plan", f->plan_only, "Print the planned runs and their env steps, run nothing");
+  cmd->add_flag("--json", f->json, "One JSON object on the last line");
+  // Every budget flag of `run`, applied to every run of the experiment.
+  cmd->add_option("--llm", c.llm, "builtin (default), openai or replay:PATH");
+  cmd->add_option("--model", c.model, "Model name for --llm openai");
+  cmd->add_option("--temperature", c.temperature, "Sampling temperature")
+      ->check(CLI::Range(0.0, 2.0));
+  cmd->add_option("--algo", c.algo, "ppo or sac (default: per env)")
+      ->check(CLI::IsMember({"ppo", "sac"}));
+  cmd->add_option("--samples", c.samples, "K candidates per subtask (LLM methods)")
+      ->check(CLI::Range(1, 16));
+  cmd->add_option("--num-envs", c.num_envs, "Envs per candidate")->check(kAtLeastOne);
+  cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
+                  "Env steps per candidate of a subtask")
+      ->check(kAtLeastOne);
+  cmd->add_option("--final-steps", c.final_steps,
+                  "Env steps of the target subtask (baselines: their only one; default: as "
+                  "many as curricullm's whole lineage)")
+      ->check(kAtLeastOne);
+  cmd->add_option("--eval-episodes", c.eval_episodes, "Evaluation episodes per candidate")
+      ->check(kAtLeastOne);
+  cmd->add_option("--eval-horizon", c.eval_horizon, "Evaluation episodes are cut after this")
+      ->check(kAtLeastOne);
+  cmd->add_option("--final-episodes", c.final_episodes, "Episodes of the final evaluation")
+      ->check(kAtLeastOne);
+  cmd->add_option("--eval-every", c.eval_every, "Lineage env steps between curve points")
+      ->check(kAtLeastZero);
+  cmd->add_option("--curve-episodes", c.curve_episodes, "Episodes per curve point (default 16)")
+      ->check(kAtLeastZero);
+  cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
+      ->check(CLI::Range(1, 5));
+  cmd->callback([f] { run(*f); });
+}
+
+}  // namespace curricullm

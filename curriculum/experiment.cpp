@@ -1,0 +1,755 @@
+#include "curriculum/experiment.h"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <stdexcept>
+
+#include "core/clock.h"
+#include "core/io.h"
+#include "core/thread_pool.h"
+#include "curriculum/builtin_designer.h"
+#include "curriculum/json_util.h"
+#include "curriculum/loop.h"
+#include "curriculum/report.h"
+#include "kernels/reward_kernel.h"
+#include "learners/group_trainer.h"
+#include "robots/registry.h"
+
+extern char** environ;
+
+namespace curricullm {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string fmt(double v, const char* format = "%.4g") {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, v);
+  return buf;
+}
+
+std::string duration_text(double s) {
+  if (!(s >= 0) || s > 1e8) return "?";
+  long total = static_cast<long>(s + 0.5);
+  char buf[32];
+  if (total >= 3600)
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", total / 3600, total / 60 % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", total / 60, total % 60);
+  return buf;
+}
+
+bool uses_llm(const std::string& method) {
+  return method == "curricullm" || method == "zeroshot";
+}
+
+// Subtasks a curricullm run of `config` will have: the builtin designer's plan is known ahead;
+// an LLM's curriculum is not (assume 4, the designer's and the paper's usual length).
+int planned_subtasks(const EnvSpec& spec, const RunConfig& c) {
+  if (c.method != "curricullm") return 1;
+  const int max_tasks = c.max_tasks > 0 ? c.max_tasks : 5;
+  if (c.llm == "builtin" || c.llm.empty())
+    return static_cast<int>(builtin_curriculum_plan(spec, max_tasks).size());
+  return std::min(4, max_tasks);
+}
+
+struct Budget {
+  int num_envs;
+  int64_t steps_per_subtask, final_steps;  // curricullm's subtasks and its target subtask
+  int64_t baseline_steps;                  // 0: the curricullm lineage's steps
+  int samples;
+};
+
+Budget budget_of(const EnvSpec& spec, const std::string& budget, bool ppo) {
+  const std::string& e = spec.name;
+  if (budget == "small") {
+    if (e == "point-reach") return {16, 5000, 15000, 0, 3};
+    if (e == "pendulum") return {64, 50000, 100000, 0, 3};
+    if (!ppo) return {16, 40000, 120000, 0, 3};  // fetch-push, fetch-slide, antmaze-umaze
+    return {128, 250000, 500000, 0, 3};          // ant, humanoid-velocity
+  }
+  if (budget == "paper") {
+    // METHOD.md: SB3 SAC with 16 envs (AntMaze 8), 0.5M steps per candidate and subtask, the
+    // last subtask 3M (Push) / 5M (Slide, AntMaze), baselines 10-13M; the humanoid's rsl_rl
+    // runs: 4096 envs x 24 steps x 4000 iterations per subtask, K = 4.
+    if (e == "fetch-push") return {16, 500000, 3000000, 10000000, 3};
+    if (e == "fetch-slide") return {16, 500000, 5000000, 13000000, 3};
+    if (e == "antmaze-umaze") return {8, 500000, 5000000, 13000000, 3};
+    if (e == "humanoid-velocity") {
+      const int64_t s = 4096ll * 24 * 4000;
+      return {4096, s, s, 0, 4};
+    }
+    throw std::invalid_argument(
+        "--budget paper: the paper has no budget for env '" + e +
+        "' (it has for fetch-push, fetch-slide, antmaze-umaze, humanoid-velocity)");
+  }
+  throw std::invalid_argument("unknown --budget '" + budget + "' (expected small or paper)");
+}
+
+template <class T>
+void override_if_set(T& field, const T& value) {
+  if (value != T{}) field = value;
+}
+
+std::string run_name(const std::string& method, uint64_t seed) {
+  return method + "__seed" + std::to_string(seed);
+}
+
+std::string plan_json(const ExperimentPlan& plan, const std::vector<PlannedRun>& runs) {
+  rapidjson::StringBuffer b;
+  rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
+  w.StartObject();
+  json_key_string(w, "env", plan.env);
+  json_key_string(w, "budget", plan.budget);
+  w.Key("methods");
+  w.StartArray();
+  for (const std::string& m : plan.methods) w.String(m.c_str());
+  w.EndArray();
+  w.Key("seeds");
+  w.StartArray();
+  for (uint64_t s : plan.seeds) w.Uint64(s);
+  w.EndArray();
+  w.Key("runs");
+  w.StartArray();
+  for (const PlannedRun& r : runs) {
+    w.StartObject();
+    json_key_string(w, "name", r.name);
+    w.Key("lineage_steps");
+    w.Int64(r.lineage_steps);
+    w.Key("all_candidates_steps");
+    w.Int64(r.all_steps);
+    w.Key("config");
+    rapidjson::Document c;
+    json_parse(c, run_config_json(r.config), "run config");
+    c.Accept(w);
+    w.EndObject();
+  }
+  w.EndArray();
+  w.EndObject();
+  return std::string(b.GetString(), b.GetSize()) + "\n";
+}
+
+// `curricullm run` flags that reproduce a resolved configuration.
+std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, int threads) {
+  std::vector<std::string> a = {
+      "run", "--env", c.env, "--method", c.method, "--seed", std::to_string(c.seed), "--out", dir};
+  auto add = [&](const char* flag, const std::string& v) {
+    a.push_back(flag);
+    a.push_back(v);
+  };
+  if (uses_llm(c.method)) {
+    add("--llm", c.llm);
+    add("--model", c.model);
+    add("--temperature", fmt(c.temperature, "%.17g"));
+    add("--samples", std::to_string(c.samples));
+  }
+  add("--algo", c.algo);
+  add("--num-envs", std::to_string(c.num_envs));
+  add("--steps-per-subtask", std::to_string(c.steps_per_subtask));
+  add("--final-steps", std::to_string(c.final_steps));
+  add("--eval-episodes", std::to_string(c.eval_episodes));
+  add("--eval-horizon", std::to_string(c.eval_horizon));
+  add("--final-episodes", std::to_string(c.final_episodes));
+  add("--eval-every", std::to_string(c.eval_every));
+  add("--curve-episodes", std::to_string(c.curve_episodes));
+  add("--max-tasks", std::to_string(c.max_tasks));
+  add("--max-parse-tries", std::to_string(c.max_parse_tries));
+  add("--max-repair-rounds", std::to_string(c.max_repair_rounds));
+  add("--threads", std::to_string(threads));
+  return a;
+}
+
+pid_t spawn(const std::string& exe, const std::vector<std::string>& args,
+            const std::string& log_path) {
+  std::vector<char*> argv;
+  std::string exe_copy = exe;
+  argv.push_back(exe_copy.data());
+  std::vector<std::string> copies = args;
+  for (std::string& s : copies) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  pid_t pid = 0;
+  int rc = posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) throw std::runtime_error("cannot start " + exe + ": " + std::strerror(rc));
+  return pid;
+}
+
+std::string exit_text(int status) {
+  if (WIFEXITED(status)) return "exit code " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) return "killed by signal " + std::to_string(WTERMSIG(status));
+  return "status " + std::to_string(status);
+}
+
+// Env steps per second of training `groups` candidates of `config`'s learner at `threads`
+// threads, from a short warm-up with the env's built-in reward.
+double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int groups,
+                             int threads) {
+  ThreadPool pool(threads);
+  const int n = config.num_envs;
+  BatchEnv batch(make_env(spec.name, groups * n), pool,
+                 BatchConfig{1, balanced_block_size(groups * n, pool.threads())});
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  std::vector<EnvGroup> g(groups, EnvGroup{n, reward.fn(), {}});
+  batch.set_groups(g);
+  GroupTrainer trainer(batch, make_group_learners(batch, run_learner_spec(config), 1));
+  const LearnerSpec l = run_learner_spec(config);
+  const int64_t warm = l.algo == "ppo" ? int64_t{n} * l.ppo.steps_per_env : 300;
+  trainer.train(warm);
+  SteadyClock::time_point t0 = SteadyClock::now();
+  int64_t steps = 0;
+  while (seconds_since(t0) < 1.5) {
+    trainer.train(warm);
+    steps += warm;
+  }
+  return groups * static_cast<double>(steps) / seconds_since(t0);
+}
+
+void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
+              const std::set<std::string>& done, int threads) {
+  if (!o.log) return;
+  const EnvSpec& spec = find_env_spec(o.plan.env);
+  int64_t lineage = 0, all = 0;
+  std::map<std::string, double> rates;  // algo/groups -> steps/s
+  double seconds = 0;
+  int todo = 0;
+  for (const PlannedRun& r : runs) {
+    lineage += r.lineage_steps, all += r.all_steps;
+    if (done.count(r.name)) continue;
+    ++todo;
+    const int groups = uses_llm(r.config.method) ? r.config.samples : 1;
+    const std::string key = r.config.algo + " x" + std::to_string(groups) + " groups of " +
+                            std::to_string(r.config.num_envs);
+    if (!o.estimate) continue;
+    if (!rates.count(key)) rates[key] = measure_training_rate(spec, r.config, groups, threads);
+    seconds += static_cast<double>(r.all_steps) / rates[key];
+  }
+  o.log("plan: " + std::to_string(runs.size()) + " runs (" + std::to_string(todo) + " to do), " +
+        fmt(all / 1e6, "%.3g") + "M env steps over all candidates (" + fmt(lineage / 1e6, "%.3g") +
+        "M on the chosen lineages)");
+  if (!o.estimate || todo == 0) return;
+  std::string measured;
+  for (const auto& [key, rate] : rates)
+    measured += (measured.empty() ? "" : "; ") + key + ": " + fmt(rate, "%.0f") + " steps/s";
+  o.log("warm-up at " + std::to_string(threads) + " thread(s) per run: " + measured);
+  o.log("estimated wall time: " + duration_text(seconds / std::max(1, o.jobs)) + " with " +
+        std::to_string(o.jobs) +
+        " job(s) (training only; evaluation rollouts and curve points add to it)");
+}
+
+}  // namespace
+
+RunConfig no_overrides() {
+  RunConfig c;
+  c.method = "";
+  c.algo = "";
+  c.samples = 0;
+  c.max_tasks = 0;
+  return c;
+}
+
+RunConfig budget_config(const std::string& env, const std::string& method,
+                        const std::string& budget, const RunConfig& overrides) {
+  const EnvSpec& spec = find_env_spec(env);
+  RunConfig c;
+  c.env = env;
+  c.method = method;
+  c.llm = overrides.llm.empty() ? "builtin" : overrides.llm;
+  c.algo = overrides.algo;
+  const bool ppo = !c.algo.empty() ? c.algo == "ppo"
+                                   : !(method == "sac" || method == "her" || spec.goal.dim > 0);
+  const Budget b = budget_of(spec, budget, ppo);
+  c.num_envs = b.num_envs;
+  c.steps_per_subtask = b.steps_per_subtask;
+  c.final_steps = b.final_steps;
+  c.samples = uses_llm(method) ? b.samples : 0;
+  override_if_set(c.model, overrides.model);
+  c.temperature = overrides.temperature;
+  override_if_set(c.samples, uses_llm(method) ? overrides.samples : 0);
+  override_if_set(c.num_envs, overrides.num_envs);
+  override_if_set(c.steps_per_subtask, overrides.steps_per_subtask);
+  override_if_set(c.max_tasks, overrides.max_tasks);
+  if (method != "curricullm" && overrides.final_steps == 0) {
+    // Baselines train the target task for as many env steps as curricullm's whole lineage.
+    const int tasks = planned_subtasks(spec, [&] {
+      RunConfig cc = c;
+      cc.method = "curricullm";
+      return cc;
+    }());
+    c.final_steps =
+        b.baseline_steps > 0 ? b.baseline_steps : (tasks - 1) * c.steps_per_subtask + b.final_steps;
+  }
+  override_if_set(c.final_steps, overrides.final_steps);
+  override_if_set(c.eval_episodes, overrides.eval_episodes);
+  override_if_set(c.eval_horizon, overrides.eval_horizon);
+  override_if_set(c.final_episodes, overrides.final_episodes);
+  override_if_set(c.eval_every, overrides.eval_every);
+  c.curve_episodes = overrides.curve_episodes;
+  c.max_parse_tries = overrides.max_parse_tries;
+  c.max_repair_rounds = overrides.max_repair_rounds;
+  return c;
+}
+
+std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan) {
+  if (plan.methods.empty()) throw std::invalid_argument("--methods: no method given");
+  if (plan.seeds.empty()) throw std::invalid_argument("--seeds must be >= 1");
+  std::set<std::string> seen;
+  for (const std::string& m : plan.methods)
+    if (!seen.insert(m).second) throw std::invalid_argument("--methods: '" + m + "' given twice");
+  const EnvSpec& spec = find_env_spec(plan.env);
+  std::vector<PlannedRun> runs;
+  for (uint64_t seed : plan.seeds)
+    for (const std::string& method : plan.methods) {
+      RunConfig c = budget_config(plan.env, method, plan.budget, plan.overrides);
+      c.seed = seed;
+      PlannedRun r;
+      r.name = run_name(method, seed);
+      r.config = resolve_run_config(c);
+      r.config.threads = 0;  // chosen per sitting; results do not depend on it
+      const int tasks = planned_subtasks(spec, r.config);
+      const int64_t sub = train_steps_per_candidate(subtask_training_options(r.config, false, ""));
+      const int64_t fin = train_steps_per_candidate(subtask_training_options(r.config, true, ""));
+      r.lineage_steps = (tasks - 1) * sub + fin;
+      r.all_steps = r.lineage_steps * (uses_llm(method) ? r.config.samples : 1);
+      runs.push_back(r);
+    }
+  return runs;
+}
+
+ExperimentResult run_experiment(const ExperimentOptions& o) {
+  if (o.dir.empty()) throw std::invalid_argument("experiment: --out DIR is required");
+  if (o.jobs < 1) throw std::invalid_argument("--jobs must be >= 1");
+  if (o.executable.empty()) throw std::invalid_argument("experiment: no curricullm executable");
+  const std::vector<PlannedRun> runs = plan_runs(o.plan);
+  const std::string plan_text = plan_json(o.plan, runs);
+  const std::string plan_path = o.dir + "/experiment.json";
+  if (file_exists(plan_path)) {
+    if (read_file(plan_path) != plan_text)
+      throw std::invalid_argument(
+          o.dir + " holds an experiment planned differently (" + plan_path +
+          "); give the same flags to continue it, or another --out for a new one");
+  } else {
+    make_directories(o.dir + "/runs");
+    write_file_atomic(plan_path, plan_text);
+  }
+  const int threads =
+      o.threads > 0 ? o.threads : std::max(1, ThreadPool::hardware_threads() / o.jobs);
+  ExperimentResult result;
+  result.runs = static_cast<int>(runs.size());
+  std::set<std::string> done;
+  std::vector<std::pair<const PlannedRun*, bool>> todo;  // run, resume
+  for (const PlannedRun& r : runs) {
+    const std::string dir = o.dir + "/runs/" + r.name;
+    if (file_exists(dir + "/progress.json")) {
+      RunProgress p = parse_run_progress(read_file(dir + "/progress.json"), dir + "/progress.json");
+      if (p.final_done) {
+        done.insert(r.name);
+        ++result.skipped;
+        continue;
+      }
+      todo.push_back({&r, true});
+    } else {
+      std::error_code ec;
+      fs::remove_all(dir, ec);  // created but never configured: nothing of value
+      todo.push_back({&r, false});
+    }
+  }
+  estimate(o, runs, done, threads);
+  std::map<pid_t, std::pair<const PlannedRun*, SteadyClock::time_point>> running;
+  size_t next = 0;
+  auto log = [&](const std::string& line) {
+    if (o.log) o.log(line);
+  };
+  while (next < todo.size() || !running.empty()) {
+    while (next < todo.size() && static_cast<int>(running.size()) < o.jobs) {
+      const auto [r, resume] = todo[next++];
+      const std::string dir = o.dir + "/runs/" + r->name;
+      std::vector<std::string> args =
+          resume ? std::vector<std::string>{"run", "--resume", dir, "--threads",
+                                            std::to_string(threads)}
+                 : run_args(r->config, dir, threads);
+      pid_t pid = spawn(o.executable, args, o.dir + "/runs/" + r->name + ".log");
+      running[pid] = {r, SteadyClock::now()};
+      log((resume ? "resuming " : "started ") + r->name + " (" + std::to_string(threads) +
+          " thread(s); log " + o.dir + "/runs/" + r->name + ".log)");
+    }
+    int status = 0;
+    pid_t pid = ::waitpid(-1, &status, 0);
+    if (pid < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(std::string("experiment: waitpid: ") + std::strerror(errno));
+    }
+    auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const PlannedRun* r = it->second.first;
+    const double wall = seconds_since(it->second.second);
+    running.erase(it);
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+      ++result.completed;
+      log("finished " + r->name + " in " + duration_text(wall));
+    } else {
+      result.failed.push_back(r->name + ": " + exit_text(status) + " (see " + o.dir + "/runs/" +
+                              r->name + ".log)");
+      log("FAILED " + result.failed.back());
+    }
+  }
+  write_experiment_results(o.dir);
+  result.results_json = o.dir + "/results.json";
+  return result;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Aggregation
+// ---------------------------------------------------------------------------------------------
+
+MeanStdN mean_std_over_runs(const std::vector<double>& values) {
+  MeanStdN m;
+  m.runs = static_cast<int>(values.size());
+  if (values.empty()) return m;
+  for (double v : values) m.mean += v;
+  m.mean /= values.size();
+  double sq = 0;
+  for (double v : values) sq += (v - m.mean) * (v - m.mean);
+  m.std = std::sqrt(sq / values.size());
+  return m;
+}
+
+std::vector<BandPoint> aggregate_curves(const std::vector<RunCurve>& runs) {
+  std::set<double> grid;
+  for (const RunCurve& r : runs) grid.insert(r.x.begin(), r.x.end());
+  std::vector<BandPoint> out;
+  for (double x : grid) {
+    std::vector<double> values;
+    for (const RunCurve& r : runs) {
+      if (r.x.empty() || x < r.x.front() || x > r.x.back()) continue;
+      size_t i = std::upper_bound(r.x.begin(), r.x.end(), x) - r.x.begin();
+      values.push_back(r.y[i - 1]);
+    }
+    if (values.empty()) continue;
+    MeanStdN m = mean_std_over_runs(values);
+    out.push_back({x, m.runs, m.mean, m.std});
+  }
+  return out;
+}
+
+namespace {
+
+struct RunData {
+  std::string name;
+  uint64_t seed = 0;
+  std::map<std::string, double> final;  // quantity -> this run's mean
+  std::map<std::string, RunCurve> curves;
+  int64_t lineage = 0, all = 0;
+  double wall = -1;
+};
+
+struct MethodData {
+  std::string method;
+  std::vector<RunData> runs;
+  std::vector<std::string> missing;
+};
+
+RunData read_run(const std::string& dir, const std::string& name, uint64_t seed) {
+  RunData r;
+  r.name = name;
+  r.seed = seed;
+  rapidjson::Document m;
+  json_parse(m, read_file(dir + "/metrics.json"), dir + "/metrics.json");
+  r.lineage = json_get_int(m, "env_steps_chosen_lineage", dir, 0);
+  r.all = json_get_int(m, "env_steps_all_candidates", dir, 0);
+  const rapidjson::Value& f = json_require(m, "final", dir + "/metrics.json");
+  auto mean_of = [&](const char* key, const std::string& q) {
+    auto it = f.FindMember(key);
+    if (it != f.MemberEnd() && it->value.IsArray() && it->value.Size() == 2)
+      r.final[q] = it->value[0].GetDouble();
+  };
+  mean_of("mean_return", "mean_return");
+  mean_of("episode_length", "episode_length");
+  if (auto it = f.FindMember("success_rate"); it != f.MemberEnd() && it->value.IsNumber())
+    r.final["success_rate"] = it->value.GetDouble();
+  if (auto it = f.FindMember("metrics"); it != f.MemberEnd() && it->value.IsObject())
+    for (const auto& q : it->value.GetObject())
+      if (q.value.IsArray() && q.value.Size() == 2)
+        r.final[q.name.GetString()] = q.value[0].GetDouble();
+  if (file_exists(dir + "/curve.csv")) {
+    CsvTable t = parse_csv(read_file(dir + "/curve.csv"), dir + "/curve.csv");
+    const int x = t.column("lineage_step");
+    for (size_t c = 0; c < t.header.size() && x >= 0; ++c) {
+      const std::string& h = t.header[c];
+      if (h == "lineage_step" || h == "subtask" || h == "candidate") continue;
+      RunCurve& curve = r.curves[h];
+      for (const auto& row : t.rows) {
+        if (!curve.x.empty() && row[x] <= curve.x.back()) continue;  // keep x ascending
+        curve.x.push_back(row[x]);
+        curve.y.push_back(row[c]);
+      }
+    }
+  }
+  if (file_exists(dir + "/timing.json")) {
+    rapidjson::Document t;
+    json_parse(t, read_file(dir + "/timing.json"), dir + "/timing.json");
+    r.wall = json_get_double(t, "total_s", dir + "/timing.json", -1);
+  }
+  return r;
+}
+
+// The quantities in a fixed order: success_rate, then the env's metrics, return, length.
+std::vector<std::string> quantity_order(const EnvSpec& spec) {
+  std::vector<std::string> q;
+  if (spec.goal.dim > 0) q.push_back("success_rate");
+  for (const std::string& m : spec.metric_names) q.push_back(m);
+  q.push_back("mean_return");
+  q.push_back("episode_length");
+  return q;
+}
+
+template <class W>
+void write_mean_std(W& w, const MeanStdN& m) {
+  w.StartObject();
+  w.Key("runs");
+  w.Int(m.runs);
+  w.Key("mean");
+  w.Double(m.mean);
+  w.Key("std");
+  w.Double(m.std);
+  w.EndObject();
+}
+
+std::string csv_cell(double v) {
+  return fmt(v, "%.9g");
+}
+
+}  // namespace
+
+void write_experiment_results(const std::string& dir) {
+  const std::string plan_path = dir + "/experiment.json";
+  rapidjson::Document plan;
+  json_parse(plan, read_file(plan_path), plan_path);
+  const std::string env = json_get_string(plan, "env", plan_path, "");
+  const std::string budget = json_get_string(plan, "budget", plan_path, "");
+  const EnvSpec& spec = find_env_spec(env);
+  std::vector<MethodData> methods;
+  for (const auto& m : json_require(plan, "methods", plan_path).GetArray())
+    methods.push_back({m.GetString(), {}, {}});
+  for (const auto& r : json_require(plan, "runs", plan_path).GetArray()) {
+    const std::string name = json_get_string(r, "name", plan_path, "");
+    const rapidjson::Value& c = json_require(r, "config", plan_path);
+    const std::string method = json_get_string(c, "method", plan_path, "");
+    const uint64_t seed = c.HasMember("seed") && c["seed"].IsUint64() ? c["seed"].GetUint64() : 0;
+    for (MethodData& md : methods) {
+      if (md.method != method) continue;
+      const std::string rdir = dir + "/runs/" + name;
+      bool finished = false;
+      if (file_exists(rdir + "/progress.json"))
+        finished = parse_run_progress(read_file(rdir + "/progress.json"), rdir + "/progress.json")
+                       .final_done;
+      if (finished)
+        md.runs.push_back(read_run(rdir, name, seed));
+      else
+        md.missing.push_back(name);
+    }
+  }
+  const std::vector<std::string> quantities = quantity_order(spec);
+
+  // results.json (deterministic: wall-clock times live under "timing" only)
+  rapidjson::StringBuffer b;
+  rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
+  w.StartObject();
+  json_key_string(w, "env", env);
+  json_key_string(w, "budget", budget);
+  w.Key("x");
+  w.String("env steps of the chosen lineage (curricullm: every subtask's chosen candidate)");
+  w.Key("methods");
+  w.StartArray();
+  std::string csv = "method,kind,quantity,x,runs,mean,std\n";
+  for (const MethodData& md : methods) {
+    w.StartObject();
+    json_key_string(w, "method", md.method);
+    w.Key("runs");
+    w.Int(static_cast<int>(md.runs.size()));
+    w.Key("unfinished");
+    w.StartArray();
+    for (const std::string& n : md.missing) w.String(n.c_str());
+    w.EndArray();
+    w.Key("final");
+    w.StartObject();
+    for (const std::string& q : quantities) {
+      std::vector<double> v;
+      for (const RunData& r : md.runs)
+        if (r.final.count(q)) v.push_back(r.final.at(q));
+      if (v.empty()) continue;
+      MeanStdN m = mean_std_over_runs(v);
+      w.Key(q.c_str());
+      write_mean_std(w, m);
+      csv += md.method + ",final," + q + ",," + std::to_string(m.runs) + "," + csv_cell(m.mean) +
+             "," + csv_cell(m.std) + "\n";
+    }
+    w.EndObject();
+    for (const char* kind : {"env_steps_lineage", "env_steps_all_candidates"}) {
+      std::vector<double> v;
+      for (const RunData& r : md.runs)
+        v.push_back(
+            static_cast<double>(std::string(kind) == "env_steps_lineage" ? r.lineage : r.all));
+      MeanStdN m = mean_std_over_runs(v);
+      w.Key(kind);
+      write_mean_std(w, m);
+      csv += md.method + "," + kind + ",,," + std::to_string(m.runs) + "," + csv_cell(m.mean) +
+             "," + csv_cell(m.std) + "\n";
+    }
+    w.Key("curves");
+    w.StartObject();
+    std::vector<std::string> curve_quantities = quantities;
+    curve_quantities.push_back("all_candidates_step");
+    for (const std::string& q : curve_quantities) {
+      std::vector<RunCurve> curves;
+      for (const RunData& r : md.runs)
+        if (r.curves.count(q)) curves.push_back(r.curves.at(q));
+      if (curves.empty()) continue;
+      w.Key(q.c_str());
+      w.StartArray();
+      for (const BandPoint& p : aggregate_curves(curves)) {
+        w.StartObject();
+        w.Key("x");
+        w.Double(p.x);
+        w.Key("runs");
+        w.Int(p.runs);
+        w.Key("mean");
+        w.Double(p.mean);
+        w.Key("std");
+        w.Double(p.std);
+        w.EndObject();
+        csv += md.method + ",curve," + q + "," + csv_cell(p.x) + "," + std::to_string(p.runs) +
+               "," + csv_cell(p.mean) + "," + csv_cell(p.std) + "\n";
+      }
+      w.EndArray();
+    }
+    w.EndObject();
+    w.Key("per_run");
+    w.StartArray();
+    for (const RunData& r : md.runs) {
+      w.StartObject();
+      json_key_string(w, "name", r.name);
+      w.Key("seed");
+      w.Uint64(r.seed);
+      w.Key("env_steps_lineage");
+      w.Int64(r.lineage);
+      w.Key("env_steps_all_candidates");
+      w.Int64(r.all);
+      w.Key("final");
+      w.StartObject();
+      for (const std::string& q : quantities)
+        if (r.final.count(q)) {
+          w.Key(q.c_str());
+          w.Double(r.final.at(q));
+        }
+      w.EndObject();
+      w.EndObject();
+    }
+    w.EndArray();
+    w.EndObject();
+  }
+  w.EndArray();
+  w.Key("timing");  // wall-clock seconds of the process that finished each run
+  w.StartObject();
+  for (const MethodData& md : methods)
+    for (const RunData& r : md.runs) {
+      w.Key(r.name.c_str());
+      w.Double(r.wall);
+      csv += md.method + ",wall_s," + r.name + ",,1," + csv_cell(r.wall) + ",0\n";
+    }
+  w.EndObject();
+  w.EndObject();
+  write_file_atomic(dir + "/results.json", std::string(b.GetString(), b.GetSize()) + "\n");
+  write_file_atomic(dir + "/results.csv", csv);
+
+  // results.html
+  std::string html =
+      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>" +
+      html_escape("CurricuLLM experiment: " + env) +
+      "</title>\n<style>body{font-family:system-ui,sans-serif;margin:2em;max-width:1100px;"
+      "color:#222}table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #ddd;"
+      "padding:.25em .6em;font-size:.9em;text-align:left}th{background:#f4f4f4}"
+      ".muted{color:#777}svg{margin:.3em .6em .3em 0;background:#fff;border:1px solid #eee}"
+      "</style></head><body>\n";
+  html += "<h1>Experiment: " + html_escape(env) + " (budget " + html_escape(budget) + ")</h1>\n";
+  html +=
+      "<p>Target-task evaluations during training (deterministic policy, target ranges, the "
+      "env's success test and metrics), mean &plusmn; std over seeds (band); x = env steps of the "
+      "chosen lineage. Each run's curve holds its last point at or before x; a point counts the "
+      "runs that reached it.</p>\n<div>";
+  for (const std::string& q : quantities) {
+    std::vector<ChartSeries> series;
+    for (const MethodData& md : methods) {
+      std::vector<RunCurve> curves;
+      for (const RunData& r : md.runs)
+        if (r.curves.count(q)) curves.push_back(r.curves.at(q));
+      ChartSeries s;
+      s.name = md.method + " (" + std::to_string(md.runs.size()) + ")";
+      for (const BandPoint& p : aggregate_curves(curves)) {
+        s.x.push_back(p.x), s.y.push_back(p.mean);
+        s.lo.push_back(p.mean - p.std), s.hi.push_back(p.mean + p.std);
+      }
+      series.push_back(s);
+    }
+    html += svg_series_chart(q, "env steps (chosen lineage)", series);
+  }
+  html +=
+      "</div>\n<h2>Final metrics (the chosen policy on the target task; mean &plusmn; std "
+      "over runs)</h2>\n<table><tr><th>method</th><th>runs</th>";
+  for (const std::string& q : quantities) html += "<th>" + html_escape(q) + "</th>";
+  html +=
+      "<th>env steps (lineage)</th><th>env steps (all candidates)</th><th>wall time per "
+      "run</th></tr>\n";
+  for (const MethodData& md : methods) {
+    html += "<tr><td>" + html_escape(md.method) + "</td><td>" + std::to_string(md.runs.size()) +
+            (md.missing.empty() ? "" : " (" + std::to_string(md.missing.size()) + " unfinished)") +
+            "</td>";
+    for (const std::string& q : quantities) {
+      std::vector<double> v;
+      for (const RunData& r : md.runs)
+        if (r.final.count(q)) v.push_back(r.final.at(q));
+      MeanStdN m = mean_std_over_runs(v);
+      html += "<td>" +
+              (v.empty() ? std::string("&ndash;") : fmt(m.mean) + " &plusmn; " + fmt(m.std)) +
+              "</td>";
+    }
+    std::vector<double> lineage, all, wall;
+    for (const RunData& r : md.runs) {
+      lineage.push_back(static_cast<double>(r.lineage));
+      all.push_back(static_cast<double>(r.all));
+      if (r.wall >= 0) wall.push_back(r.wall);
+    }
+    html += "<td>" + fmt(mean_std_over_runs(lineage).mean, "%.4g") + "</td><td>" +
+            fmt(mean_std_over_runs(all).mean, "%.4g") + "</td><td>" +
+            (wall.empty() ? std::string("&ndash;") : duration_text(mean_std_over_runs(wall).mean)) +
+            "</td></tr>\n";
+  }
+  html += "</table>\n<h2>Runs</h2>\n<ul>\n";
+  for (const MethodData& md : methods) {
+    for (const RunData& r : md.runs)
+      html += "<li><a href=\"runs/" + html_escape(r.name) + "/report.html\">" +
+              html_escape(r.name) + "</a></li>\n";
+    for (const std::string& n : md.missing)
+      html += "<li class=\"muted\">" + html_escape(n) + " (unfinished)</li>\n";
+  }
+  html += "</ul>\n</body></html>\n";
+  write_file_atomic(dir + "/results.html", html);
+}
+
+}  // namespace curricullm

@@ -1,0 +1,106 @@
+// Experiments: many runs compared — methods x seeds on one env, each run a resumable run
+// directory (loop.h), aggregated into the paper's figures and tables.
+//
+//   DIR/experiment.json         the plan: env, methods, seeds, budget, every run's configuration
+//   DIR/runs/<method>__seed<s>/  one run directory per (method, seed) (run_dir.h)
+//   DIR/runs/<method>__seed<s>.log   what that run printed
+//   DIR/results.json            per method: the learning curve as mean +- std over seeds at each
+//                               x, the final metrics as mean +- std over seeds, env steps and
+//                               wall time per run
+//   DIR/results.csv             the same numbers in long form
+//                               (method,kind,quantity,x,runs,mean,std)
+//   DIR/results.html            self-contained page: one figure per quantity with a band per
+//                               method (success rate vs env steps as the paper's Fig. 5), the
+//                               final-metrics table (as Table I), links to every run's report
+//
+// Running: each run is a child process (`curricullm run`, or `run --resume` when its directory
+// exists and is unfinished; finished runs are skipped), at most `jobs` at once, each with
+// `threads` threads (default: the cores split between the jobs). A run's results depend on its
+// seed and configuration only (never on threads), so they do not depend on `jobs` either. A run
+// that fails or is killed is reported and the others go on; re-running the same command resumes
+// it, so an experiment can span several sittings.
+//
+// Aggregation (one value per run, then across runs): a run's curve is its curve.csv (x = the
+// chosen lineage's env steps); the grid is the union of every run's x; at a grid point x a run
+// contributes its last point at or before x (a step function), and only while x is within the
+// run's own range (runs of different lengths: later points have fewer runs, counted in `runs`).
+// Mean and population std over the contributing runs. Final metrics: each run's metrics.json
+// means (Table I's convention), then mean and population std across runs.
+//
+// Budgets: `small` fits this 2-core machine (the whole fetch-push experiment of 4 methods x 5
+// seeds in about an hour); `paper` is the official code's (METHOD.md). Explicit budget flags
+// override the preset field by field. Baselines get the same lineage env steps as curricullm
+// (its subtasks' steps summed), as the paper's x axis compares them.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "curriculum/run_dir.h"
+
+namespace curricullm {
+
+// A RunConfig with every budget field "not given" (0 or ""), to fill with explicit flags.
+RunConfig no_overrides();
+// One method's runs at one budget, before resolve_run_config: fields of `overrides` left as in
+// no_overrides() are the budget's.
+RunConfig budget_config(const std::string& env, const std::string& method,
+                        const std::string& budget, const RunConfig& overrides);
+
+struct ExperimentPlan {
+  std::string env;
+  std::vector<std::string> methods;
+  std::vector<uint64_t> seeds;
+  std::string budget = "small";          // small | paper
+  RunConfig overrides = no_overrides();  // explicit budget flags
+};
+
+struct PlannedRun {
+  std::string name;                          // <method>__seed<s>
+  RunConfig config;                          // resolved
+  int64_t lineage_steps = 0, all_steps = 0;  // planned env steps
+};
+// Every run of the plan, resolved (usage errors: std::invalid_argument naming the flag).
+std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan);
+
+struct ExperimentOptions {
+  std::string dir;
+  ExperimentPlan plan;
+  int jobs = 1;
+  int threads = 0;         // per run; 0 = max(1, cores / jobs)
+  std::string executable;  // the curricullm binary that runs each `run`
+  bool estimate = true;    // measure a short warm-up and print the estimated wall time
+  std::function<void(const std::string&)> log;
+};
+
+struct ExperimentResult {
+  int runs = 0, skipped = 0, completed = 0;
+  std::vector<std::string> failed;  // "<name>: <why>"
+  std::string results_json;         // path
+};
+
+// Runs (or continues) the experiment, then aggregates whatever runs have finished. Throws
+// std::invalid_argument for usage errors (an existing DIR planned differently is one).
+ExperimentResult run_experiment(const ExperimentOptions& options);
+// Aggregates DIR's finished runs into results.json, results.csv and results.html.
+void write_experiment_results(const std::string& dir);
+
+// --- the aggregation maths (exposed for tests) ---------------------------------------------
+struct RunCurve {
+  std::vector<double> x, y;  // x ascending
+};
+struct BandPoint {
+  double x = 0;
+  int runs = 0;
+  double mean = 0, std = 0;
+};
+std::vector<BandPoint> aggregate_curves(const std::vector<RunCurve>& runs);
+struct MeanStdN {
+  int runs = 0;
+  double mean = 0, std = 0;
+};
+MeanStdN mean_std_over_runs(const std::vector<double>& values);
+
+}  // namespace curricullm

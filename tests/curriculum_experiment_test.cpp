@@ -1,0 +1,187 @@
+// Experiments: the aggregation maths on hand-made curves, the budgets, a whole 2 methods x 2
+// seeds experiment through the CLI that is killed, re-run and ends with the same results as an
+// uninterrupted one (with another --jobs), and results.html rendered by headless Chromium
+// without console errors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "core/io.h"
+#include "curriculum/experiment.h"
+#include "curriculum/json_util.h"
+#include "curriculum/loop.h"
+#include "tests/support/cli_runner.h"
+
+namespace curricullm {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::CommandResult;
+
+std::string temp_dir(const std::string& name) {
+  std::string d = fs::temp_directory_path().string() + "/curricullm_experiment_" + name;
+  fs::remove_all(d);
+  return d;
+}
+
+TEST(ExperimentAggregation, MeanAndStdOverSeedsOnTheUnionGrid) {
+  // Run a: points at 0, 10, 20; run b: at 0, 15, 20, 30 (longer); run c: at 0, 10 (shorter).
+  RunCurve a{{0, 10, 20}, {0.0, 0.5, 1.0}}, b{{0, 15, 20, 30}, {0.2, 0.4, 0.6, 0.8}},
+      c{{0, 10}, {0.1, 0.3}};
+  std::vector<BandPoint> band = aggregate_curves({a, b, c});
+  ASSERT_EQ(band.size(), 5u);  // x = 0, 10, 15, 20, 30
+  auto expect = [&](size_t i, double x, int runs, double mean, double std) {
+    SCOPED_TRACE("x = " + std::to_string(x));
+    EXPECT_EQ(band[i].x, x);
+    EXPECT_EQ(band[i].runs, runs);
+    EXPECT_NEAR(band[i].mean, mean, 1e-12);
+    EXPECT_NEAR(band[i].std, std, 1e-12);
+  };
+  expect(0, 0, 3, 0.1, std::sqrt(2.0 / 300));  // 0, 0.2, 0.1
+  // x = 10: a 0.5, b holds 0.2 (its point at 0), c 0.3; mean 1/3
+  expect(1, 10, 3, 1.0 / 3,
+         std::sqrt((std::pow(0.5 - 1.0 / 3, 2) + std::pow(0.2 - 1.0 / 3, 2) +
+                    std::pow(0.3 - 1.0 / 3, 2)) /
+                   3));
+  expect(2, 15, 2, (0.5 + 0.4) / 2, 0.05);  // c ended at 10; a holds 0.5, b has 0.4
+  expect(3, 20, 2, (1.0 + 0.6) / 2, 0.2);
+  expect(4, 30, 1, 0.8, 0.0);
+  MeanStdN m = mean_std_over_runs({1, 2, 3, 4});
+  EXPECT_EQ(m.runs, 4);
+  EXPECT_DOUBLE_EQ(m.mean, 2.5);
+  EXPECT_DOUBLE_EQ(m.std, std::sqrt(1.25));
+  EXPECT_EQ(mean_std_over_runs({}).runs, 0);
+}
+
+TEST(ExperimentBudget, SmallBudgetsGiveBaselinesTheCurriculumsLineage) {
+  RunConfig none = no_overrides();
+  RunConfig cur = budget_config("fetch-push", "curricullm", "small", none);
+  EXPECT_EQ(cur.num_envs, 16);
+  EXPECT_EQ(cur.steps_per_subtask, 40000);
+  EXPECT_EQ(cur.final_steps, 120000);
+  EXPECT_EQ(cur.samples, 3);
+  const int64_t lineage = 3 * 40000 + 120000;  // the builtin designer's 4 subtasks
+  for (const char* m : {"sac", "her", "zeroshot"})
+    EXPECT_EQ(budget_config("fetch-push", m, "small", none).final_steps, lineage) << m;
+  RunConfig over = no_overrides();
+  over.final_steps = 5000;
+  over.num_envs = 4;
+  EXPECT_EQ(budget_config("fetch-push", "her", "small", over).final_steps, 5000);
+  EXPECT_EQ(budget_config("fetch-push", "her", "small", over).num_envs, 4);
+  RunConfig paper = budget_config("fetch-slide", "curricullm", "paper", none);
+  EXPECT_EQ(paper.steps_per_subtask, 500000);
+  EXPECT_EQ(paper.final_steps, 5000000);
+  EXPECT_EQ(budget_config("fetch-slide", "sac", "paper", none).final_steps, 13000000);
+  EXPECT_EQ(budget_config("humanoid-velocity", "curricullm", "paper", none).samples, 4);
+  try {
+    budget_config("ant", "human", "paper", none);
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(),
+                 "--budget paper: the paper has no budget for env 'ant' (it has for fetch-push, "
+                 "fetch-slide, antmaze-umaze, humanoid-velocity)");
+  }
+  ExperimentPlan plan;
+  plan.env = "fetch-push";
+  plan.methods = {"sac", "sac"};
+  plan.seeds = {1};
+  EXPECT_THROW(plan_runs(plan), std::invalid_argument);
+  plan.methods = {"sac", "her"};
+  plan.seeds = {1, 2};
+  std::vector<PlannedRun> runs = plan_runs(plan);
+  ASSERT_EQ(runs.size(), 4u);
+  EXPECT_EQ(runs[0].name, "sac__seed1");
+  EXPECT_EQ(runs[3].name, "her__seed2");
+  EXPECT_EQ(runs[3].config.seed, 2u);
+  EXPECT_EQ(runs[3].config.algo, "sac");
+  EXPECT_EQ(runs[3].lineage_steps, lineage);
+}
+
+rapidjson::Document results_without_timing(const std::string& dir) {
+  rapidjson::Document d;
+  json_parse(d, read_file(dir + "/results.json"), dir);
+  d.RemoveMember("timing");
+  return d;
+}
+
+const char* kTinyExperiment =
+    "experiment --env point-reach --methods curricullm,her --seeds 2 --num-envs 4 "
+    "--steps-per-subtask 400 --final-steps 400 --max-tasks 2 --eval-episodes 2 "
+    "--final-episodes 4 --curve-episodes 2 --threads 1 ";
+
+TEST(ExperimentCli, KilledAndRerunEndsWithTheSameResultsAsUninterrupted) {
+  const std::string a = temp_dir("uninterrupted"), b = temp_dir("killed");
+  CommandResult whole =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--jobs 2 --out " + a);
+  ASSERT_EQ(whole.code, 0) << whole.out;
+  EXPECT_NE(whole.out.find("experiment " + a +
+                           ": 4 runs, 0 already finished, 4 completed now, 0 "
+                           "failed"),
+            std::string::npos)
+      << whole.out;
+  // Every run kills itself (kill -9) at its first training report; the experiment goes on,
+  // reports them and fails; the same command again resumes all four.
+  CommandResult killed = testing::run_curricullm(std::string(kTinyExperiment) + "--out " + b,
+                                                 "CURRICULLM_TEST_KILL_AT=train:1:1");
+  EXPECT_EQ(killed.code, 1) << killed.out;
+  EXPECT_NE(killed.out.find("0 completed now, 4 failed"), std::string::npos) << killed.out;
+  EXPECT_NE(killed.out.find("FAILED her__seed2: killed by signal 9"), std::string::npos)
+      << killed.out;
+  CommandResult again = testing::run_curricullm(std::string(kTinyExperiment) + "--out " + b);
+  ASSERT_EQ(again.code, 0) << again.out;
+  EXPECT_NE(again.out.find("resuming curricullm__seed1"), std::string::npos) << again.out;
+  EXPECT_TRUE(results_without_timing(a) == results_without_timing(b));
+  // A third time: everything is finished, nothing runs, the results stay.
+  CommandResult third = testing::run_curricullm(std::string(kTinyExperiment) + "--out " + b);
+  EXPECT_NE(third.out.find("4 already finished, 0 completed now"), std::string::npos) << third.out;
+  EXPECT_TRUE(results_without_timing(a) == results_without_timing(b));
+  // The same directory with other flags is refused.
+  CommandResult other =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--final-episodes 5 --out " + b);
+  EXPECT_EQ(other.code, 2);
+  EXPECT_NE(other.out.find("holds an experiment planned differently"), std::string::npos)
+      << other.out;
+  rapidjson::Document r = results_without_timing(a);
+  ASSERT_EQ(r["methods"].Size(), 2u);
+  const rapidjson::Value& her = r["methods"][1];
+  EXPECT_STREQ(her["method"].GetString(), "her");
+  EXPECT_EQ(her["runs"].GetInt(), 2);
+  EXPECT_EQ(her["final"]["success_rate"]["runs"].GetInt(), 2);
+  EXPECT_GE(her["curves"]["success_rate"].Size(), 2u);
+  EXPECT_EQ(her["curves"]["success_rate"][0]["x"].GetDouble(), 0.0);
+  const std::string csv = read_file(a + "/results.csv");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "method,kind,quantity,x,runs,mean,std");
+  EXPECT_NE(csv.find("\nher,final,success_rate,,2,"), std::string::npos);
+
+  // results.html in headless Chromium: a screenshot and no console message; the same check
+  // catches a page that logs an error.
+  auto render = [](const std::string& page, const std::string& png) {
+    fs::remove(png);
+    return testing::run_command(
+        "chromium --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+        "--disable-background-networking --disable-component-update --disable-sync "
+        "--user-data-dir=" +
+        fs::temp_directory_path().string() +
+        "/curricullm_chromium "
+        "--enable-logging=stderr --v=0 --window-size=1200,1600 --screenshot=" +
+        png + " file://" + page + " 2>&1");
+  };
+  const std::string png = a + "/results.png";
+  CommandResult shot = render(a + "/results.html", png);
+  ASSERT_TRUE(fs::exists(png)) << shot.out;
+  EXPECT_GT(fs::file_size(png), 10000u);
+  EXPECT_EQ(shot.out.find(":CONSOLE"), std::string::npos) << shot.out;
+  const std::string bad = a + "/bad.html";
+  write_file_atomic(bad, "<html><body><script>console.error('broken')</script></body></html>");
+  EXPECT_NE(render(bad, a + "/bad.png").out.find(":CONSOLE"), std::string::npos);
+  const std::string html = read_file(a + "/results.html");
+  for (const char* s : {"<svg", "success_rate", "runs/her__seed2/report.html", "curricullm (2)"})
+    EXPECT_NE(html.find(s), std::string::npos) << s;
+  EXPECT_EQ(html.find(" src="), std::string::npos);
+}
+
+}  // namespace
+}  // namespace curricullm
