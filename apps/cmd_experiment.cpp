@@ -110,6 +110,8 @@ void add_experiment_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 2.0));
   cmd->add_option("--algo", c.algo, "ppo or sac (default: per env)")
       ->check(CLI::IsMember({"ppo", "sac"}));
+  cmd->add_option("--sac-preset", c.sac_preset, "SAC runs: robotics (default) or sb3")
+      ->check(CLI::IsMember({"robotics", "sb3"}));
   cmd->add_option("--samples", c.samples, "K candidates per subtask (LLM methods)")
       ->check(CLI::Range(1, 16));
   cmd->add_option("--num-envs", c.num_envs, "Envs per candidate")->check(kAtLeastOne);

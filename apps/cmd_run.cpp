@@ -117,11 +117,27 @@ void print_summary(const LoopResult& r, bool json) {
 void run(const RunFlags& f, CLI::App& cmd) {
   LoopOptions o;
   if (!f.resume.empty()) {
-    for (const char* flag : {"--env", "--method", "--llm", "--model", "--temperature", "--algo",
-                             "--samples", "--num-envs", "--steps-per-subtask", "--final-steps",
-                             "--eval-episodes", "--eval-horizon", "--final-episodes",
-                             "--eval-every", "--curve-episodes", "--max-tasks",
-                             "--max-parse-tries", "--max-repair-rounds", "--seed", "--out"})
+    for (const char* flag : {"--env",
+                             "--method",
+                             "--llm",
+                             "--model",
+                             "--temperature",
+                             "--algo",
+                             "--sac-preset",
+                             "--samples",
+                             "--num-envs",
+                             "--steps-per-subtask",
+                             "--final-steps",
+                             "--eval-episodes",
+                             "--eval-horizon",
+                             "--final-episodes",
+                             "--eval-every",
+                             "--curve-episodes",
+                             "--max-tasks",
+                             "--max-parse-tries",
+                             "--max-repair-rounds",
+                             "--seed",
+                             "--out"})
       if (cmd.count(flag))
         throw UsageError(std::string("--resume takes the configuration from ") + f.resume +
                          "/config.json; " + flag + " cannot be given with it (only --threads)");
@@ -169,6 +185,10 @@ void add_run_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 2.0));
   cmd->add_option("--algo", c.algo, "ppo or sac (default: sac for goal envs, else ppo)")
       ->check(CLI::IsMember({"ppo", "sac"}));
+  cmd->add_option("--sac-preset", c.sac_preset,
+                  "SAC runs: robotics (default; tuned for the goal envs) or sb3 (SB3's defaults, "
+                  "as the paper)")
+      ->check(CLI::IsMember({"robotics", "sb3"}));
   cmd->add_option("--samples", c.samples, "K task codes (candidates) per subtask (default 3)")
       ->check(CLI::Range(1, 16));
   cmd->add_option("--num-envs", c.num_envs,

@@ -103,7 +103,123 @@ float round_to(double v, double step) {
   return static_cast<float>(std::round(v / step) * step);
 }
 
+std::string var_name(const EnvSpec& spec, int index) {
+  return spec.schema.variables()[index].name;
+}
+
+int goal_dimension(const EnvSpec& spec, const std::string& name) {
+  for (size_t g = 0; g < spec.goal_space.size(); ++g)
+    if (spec.goal_space[g].name == name) return static_cast<int>(g);
+  return -1;
+}
+
+// The last `max_tasks` stages (the original task stays last).
+std::vector<BuiltinStage> keep_last(std::vector<BuiltinStage> plan, int max_tasks) {
+  if (static_cast<int>(plan.size()) > max_tasks) plan.erase(plan.begin(), plan.end() - max_tasks);
+  return plan;
+}
+
+std::vector<BuiltinStage> manipulation_plan(const EnvSpec& spec, int max_tasks) {
+  const std::string ee = "end_effector_position", obj = var_name(spec, spec.goal.achieved_variable),
+                    goal = var_name(spec, spec.goal.desired_variable);
+  const GoalRanges target = spec.target_ranges();
+  std::vector<BuiltinStage> plan(3);
+  plan[0].task = {"Reach the object",
+                  "Move the gripper to the object: make the distance between " + ee + " and " +
+                      obj + " small, until the gripper touches it.",
+                  "Nothing can be moved before the gripper is at the object; reaching is the "
+                  "easiest skill to learn from scratch and the base of the next tasks.",
+                  false};
+  plan[0].kind = StageKind::kReachObject;
+  plan[1].task = {"Move the object toward the goal",
+                  "Keep the gripper at the object and move " + obj + " toward " + goal +
+                      ": make the distance between " + obj + " and " + goal +
+                      " small (a dense term), with a bonus when it is within " +
+                      format_number(spec.goal.success_distance) + " m.",
+                  "A dense distance term turns the sparse original task into steady progress "
+                  "from a policy that already reaches the object; the reaching term stays so it "
+                  "is not forgotten.",
+                  false};
+  plan[1].kind = StageKind::kMoveObject;
+  plan[2].task = {"Original task", spec.target_task,
+                  "The original task: the object at the goal, from a policy that already "
+                  "reaches the object and moves it toward goals.",
+                  true};
+  plan[2].kind = StageKind::kTarget;
+  for (BuiltinStage& s : plan) s.goals = target;
+  return keep_last(plan, max_tasks);
+}
+
+std::vector<BuiltinStage> goal_reaching_plan(const EnvSpec& spec, int max_tasks) {
+  const int g = goal_dimension(spec, "goal_dist_threshold");
+  const GoalDimension& d = spec.goal_space[g];
+  const GoalRanges target = spec.target_ranges();
+  const double lo = d.outer_lo, full = d.target_hi;
+  std::vector<BuiltinStage> plan(4);
+  const double highs[] = {lo, lo + 0.25 * (full - lo), lo + 0.5 * (full - lo), full};
+  for (int i = 0; i < 4; ++i) {
+    plan[i].goals = target;
+    plan[i].goals.lo[g] = i < 3 ? static_cast<float>(lo) : d.target_lo;
+    plan[i].goals.hi[g] = i < 3 ? round_to(highs[i], 0.5) : d.target_hi;
+    plan[i].fraction = (highs[i] - lo) / std::max(1e-9, full - lo);
+  }
+  const std::string range = "goal_dist_threshold in [";
+  auto ranges = [&](int i) {
+    return " Goal ranges: " + range + format_number(plan[i].goals.lo[g]) + ", " +
+           format_number(plan[i].goals.hi[g]) + "].";
+  };
+  plan[0].task = {"Move and explore",
+                  "Walk while staying upright (torso_orientation[1] and torso_orientation[2] near "
+                  "0), with goals close to the start: make goal_distance smaller." +
+                      ranges(0),
+                  "Locomotion comes first: an ant that walks and stays upright can then be "
+                  "steered toward goals; near goals make the first rewards easy to find.",
+                  false};
+  plan[0].kind = StageKind::kExplore;
+  for (int i = 1; i < 3; ++i) {
+    plan[i].task = {std::string(i == 1 ? "Reach nearby goals" : "Reach farther goals"),
+                    "Reach the goal: make goal_distance small and get within " +
+                        format_number(spec.goal.success_distance) + " m of goal_pos." + ranges(i),
+                    "Growing the start-goal distance step by step keeps every task learnable "
+                    "from the previous policy; the maze's turns come with the longer distances.",
+                    false};
+    plan[i].kind = StageKind::kReachGoal;
+  }
+  plan[3].task = {"Original task", spec.target_task + ranges(3),
+                  "The full maze: goals anywhere, from a policy that reaches goals at growing "
+                  "distances.",
+                  true};
+  plan[3].kind = StageKind::kTarget;
+  return keep_last(plan, max_tasks);
+}
+
 }  // namespace
+
+DesignFamily design_family(const EnvSpec& spec) {
+  const GoalConditioning& g = spec.goal;
+  if (g.dim > 0 && g.achieved_variable >= 0 && g.desired_variable >= 0 &&
+      find_var(spec.schema, "end_effector_position", g.dim))
+    return DesignFamily::kManipulation;
+  if (g.dim > 0 && goal_dimension(spec, "goal_dist_threshold") >= 0 &&
+      find_var(spec.schema, "goal_distance"))
+    return DesignFamily::kGoalReaching;
+  if (!tracked_goals(spec).empty()) return DesignFamily::kLocomotion;
+  return DesignFamily::kGeneric;
+}
+
+const char* design_family_name(DesignFamily family) {
+  switch (family) {
+    case DesignFamily::kLocomotion:
+      return "locomotion";
+    case DesignFamily::kManipulation:
+      return "manipulation";
+    case DesignFamily::kGoalReaching:
+      return "goal reaching";
+    case DesignFamily::kGeneric:
+      return "generic";
+  }
+  return "?";
+}
 
 // ---------------------------------------------------------------------------------------------
 // Curriculum
@@ -111,6 +227,14 @@ float round_to(double v, double step) {
 
 std::vector<BuiltinStage> builtin_curriculum_plan(const EnvSpec& spec, int max_tasks) {
   max_tasks = std::max(1, max_tasks);
+  switch (design_family(spec)) {
+    case DesignFamily::kManipulation:
+      return manipulation_plan(spec, max_tasks);
+    case DesignFamily::kGoalReaching:
+      return goal_reaching_plan(spec, max_tasks);
+    default:
+      break;
+  }
   int count = spec.goal_space.empty() ? 2 : 4;
   count = std::min(count, max_tasks);
   GoalRanges target = spec.target_ranges();
@@ -121,6 +245,8 @@ std::vector<BuiltinStage> builtin_curriculum_plan(const EnvSpec& spec, int max_t
     bool last = i == count - 1;
     st.fraction = count == 1 ? 1.0 : static_cast<double>(i) / (count - 1);
     st.stability = i == 0 && !last;
+    st.kind =
+        last ? StageKind::kTarget : (st.stability ? StageKind::kStability : StageKind::kTracking);
     st.goals = target;
     for (size_t g = 0; g < spec.goal_space.size(); ++g) {
       const GoalDimension& d = spec.goal_space[g];
@@ -247,6 +373,49 @@ std::vector<Term> reward_terms(const EnvSpec& spec, bool minimal, bool* uses_tra
   return terms;
 }
 
+// Fetch: reach (the earlier skill: kStability), contact and success bonuses (kAlive), the object's
+// distance to the goal (kTracking). Base weights by stage; a re-ask keeps the two distances.
+std::vector<Term> manipulation_terms(const EnvSpec& spec, StageKind kind, bool minimal) {
+  const std::string ee = "s.end_effector_position",
+                    obj = "s." + spec.schema.variables()[spec.goal.achieved_variable].name,
+                    goal = "s." + spec.schema.variables()[spec.goal.desired_variable].name;
+  const std::string success = float_literal(spec.goal.success_distance);
+  const double reach_w = kind == StageKind::kReachObject  ? 1.0
+                         : kind == StageKind::kMoveObject ? 0.5
+                                                          : 0.25;
+  std::vector<Term> terms = {
+      {"reach", "-distance(" + ee + ", " + obj + ")", reach_w, TermKind::kStability}};
+  if (kind == StageKind::kReachObject) {
+    if (!minimal)
+      terms.push_back({"contact", "distance(" + ee + ", " + obj + ") < 0.05f ? 1.0f : 0.0f", 0.5,
+                       TermKind::kAlive});
+    return terms;
+  }
+  terms.push_back({"push", "-distance(" + obj + ", " + goal + ")", 1.0, TermKind::kTracking});
+  if (!minimal)
+    terms.push_back({"success",
+                     "distance(" + obj + ", " + goal + ") < " + success + " ? 1.0f : 0.0f",
+                     kind == StageKind::kTarget ? 1.0 : 0.5, TermKind::kAlive});
+  return terms;
+}
+
+// AntMaze: exp(-goal_distance) (kTracking), a success bonus (kAlive), tilt (kStability) and,
+// while exploring, speed (kEffort).
+std::vector<Term> goal_reaching_terms(const EnvSpec& spec, StageKind kind, bool minimal) {
+  std::vector<Term> terms = {{"progress", "expf(-s.goal_distance)", 1.0, TermKind::kTracking}};
+  terms.push_back(
+      {"success",
+       "s.goal_distance <= " + float_literal(spec.goal.success_distance) + " ? 1.0f : 0.0f",
+       kind == StageKind::kExplore ? 0.5 : 1.0, TermKind::kAlive});
+  if (minimal) return terms;
+  if (find_var(spec.schema, "torso_orientation", 4))
+    terms.push_back({"tilt", "square(s.torso_orientation[1]) + square(s.torso_orientation[2])",
+                     -0.5, TermKind::kStability});
+  if (kind == StageKind::kExplore && find_var(spec.schema, "torso_velocity", 2))
+    terms.push_back({"speed", "norm(s.torso_velocity)", 0.1, TermKind::kEffort});
+  return terms;
+}
+
 double multiplier(TermKind kind, const RewardVariation& v, bool stability_stage) {
   double stage = 1;
   if (stability_stage)
@@ -277,7 +446,11 @@ std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& o
   const auto& variations = builtin_reward_variations();
   const RewardVariation& variation = variations[(sample - 1) % variations.size()];
   bool uses_track = false;
-  std::vector<Term> terms = reward_terms(spec, minimal, &uses_track);
+  const DesignFamily family = design_family(spec);
+  std::vector<Term> terms =
+      family == DesignFamily::kManipulation   ? manipulation_terms(spec, stage.kind, minimal)
+      : family == DesignFamily::kGoalReaching ? goal_reaching_terms(spec, stage.kind, minimal)
+                                              : reward_terms(spec, minimal, &uses_track);
   Rng rng(options.seed, 64ull * static_cast<uint64_t>(subtask) + static_cast<uint64_t>(sample));
 
   std::string code = "// builtin designer (no LLM): task " + std::to_string(subtask) + " \"" +
@@ -334,7 +507,7 @@ std::string builtin_evaluation_reply(const StatisticsReport& stats, int subtask)
              0,
              a.episode_length.mean >= min_len};
     for (const auto& [name, m] : a.metrics)
-      if (name.find("error") != std::string::npos) s.error += m.mean;
+      if (name.find("error") != std::string::npos || name == "final_distance") s.error += m.mean;
     s.score = w_length * s.length + s.success - s.error;
     any_healthy = any_healthy || s.healthy;
     scored.push_back(s);
@@ -366,7 +539,9 @@ std::string builtin_evaluation_reply(const StatisticsReport& stats, int subtask)
       }
   }
   if (!others.empty()) reason += "; " + join(others, ", ");
-  reason += ". Builtin scoring rule: w x L + S - E, w = 2 on the first task, else 1.";
+  reason +=
+      ". Builtin scoring rule: w x L + S - E, w = 2 on the first task, else 1 (E: the "
+      "error metrics and the final goal distance).";
   return "Decision: Agent " + std::to_string(best->agent) + "\nReason: " + reason + "\n";
 }
 

@@ -155,6 +155,7 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
     add("--samples", std::to_string(c.samples));
   }
   add("--algo", c.algo);
+  if (!c.sac_preset.empty()) add("--sac-preset", c.sac_preset);
   add("--num-envs", std::to_string(c.num_envs));
   add("--steps-per-subtask", std::to_string(c.steps_per_subtask));
   add("--final-steps", std::to_string(c.final_steps));
@@ -280,6 +281,7 @@ RunConfig budget_config(const std::string& env, const std::string& method,
   c.final_steps = b.final_steps;
   c.samples = uses_llm(method) ? b.samples : 0;
   override_if_set(c.model, overrides.model);
+  override_if_set(c.sac_preset, overrides.sac_preset);
   c.temperature = overrides.temperature;
   override_if_set(c.samples, uses_llm(method) ? overrides.samples : 0);
   override_if_set(c.num_envs, overrides.num_envs);

@@ -477,8 +477,9 @@ class Loop {
   void write_run_curve() {
     if (config_.curve_episodes <= 0) return;
     const RunProgress p = dir_.progress();
-    std::string out = "lineage_step,all_candidates_step,subtask,candidate,success_rate,"
-                      "mean_return,episode_length";
+    std::string out =
+        "lineage_step,all_candidates_step,subtask,candidate,success_rate,"
+        "mean_return,episode_length";
     for (const std::string& m : spec_.metric_names) out += "," + m;
     out += "\n";
     int64_t all_before = 0;
@@ -587,7 +588,8 @@ class Loop {
       write_file_atomic(dir_.candidate_file(n, o.agent, "train.csv"), csv);
       if (options.curve.every > 0) {
         std::string curve = curve_csv_header(spec_) + "\n";
-        for (const CurvePoint& pt : o.curve) curve += curve_csv_row(pt, options.curve.offset) + "\n";
+        for (const CurvePoint& pt : o.curve)
+          curve += curve_csv_row(pt, options.curve.offset) + "\n";
         write_file_atomic(dir_.candidate_file(n, o.agent, "curve.csv"), curve);
       }
       timing_.train_env_steps += o.env_steps;
@@ -871,8 +873,7 @@ std::vector<std::string> applicable_methods(const EnvSpec& spec) {
   std::vector<std::string> out = {"curricullm", "zeroshot"};  // the designer reads any schema
   if (!spec.human_reward.empty()) out.push_back("human");
   if (spec.goal.dim > 0) {
-    if (env_kernel_with_suffix(spec, "_dense") || !spec.human_reward.empty())
-      out.push_back("sac");
+    if (env_kernel_with_suffix(spec, "_dense") || !spec.human_reward.empty()) out.push_back("sac");
     if (env_kernel_with_suffix(spec, "_sparse")) out.push_back("her");
   }
   return out;
@@ -906,6 +907,15 @@ RunConfig resolve_run_config(RunConfig c) {
   if (sac_method && c.algo != "sac")
     throw std::invalid_argument("--method " + c.method + " trains SAC; --algo " + c.algo +
                                 " does not apply");
+  if (c.algo == "sac") {
+    if (c.sac_preset.empty()) c.sac_preset = "robotics";
+    if (c.sac_preset != "robotics" && c.sac_preset != "sb3")
+      throw std::invalid_argument("unknown --sac-preset '" + c.sac_preset +
+                                  "' (expected robotics or sb3)");
+  } else if (!c.sac_preset.empty()) {
+    throw std::invalid_argument("--sac-preset applies to SAC runs only (this run trains " + c.algo +
+                                ")");
+  }
   const bool llm = method_uses_llm(c.method);
   if (!llm) {
     if (c.samples > 1)
@@ -980,8 +990,12 @@ LearnerSpec run_learner_spec(const RunConfig& c) {
     l.ppo.chunk = static_cast<int>(std::clamp<int64_t>(per_slice, 32, 512));
   }
   if (c.algo == "sac") {
-    l.sac = SacConfig::sb3();
-    l.sac.utd_ratio = 1.0f / static_cast<float>(std::max(1, c.num_envs));
+    if (c.sac_preset == "robotics") {
+      l.sac = SacConfig::robotics();
+    } else {
+      l.sac = SacConfig::sb3();
+      l.sac.utd_ratio = 1.0f / static_cast<float>(std::max(1, c.num_envs));
+    }
     l.sac.her = c.method == "her";
   }
   return l;

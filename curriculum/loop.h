@@ -55,17 +55,18 @@ namespace curricullm {
 // steps_per_subtask 1,000,000 (ppo) / 500,000 (sac) per candidate; final_steps 2 x
 // steps_per_subtask; eval_episodes 16; eval_horizon the env's episode limit (it also cuts the
 // learning-curve episodes); final_episodes 64; eval_every 0 = 20 curve points over the run's
-// lineage; curve_episodes 16 (0: no curve); max_tasks 5; a replay:PATH is made absolute (resume from any directory). Throws
-// std::invalid_argument (a usage error) naming the flag.
+// lineage; curve_episodes 16 (0: no curve); max_tasks 5; a replay:PATH is made absolute (resume
+// from any directory). Throws std::invalid_argument (a usage error) naming the flag.
 RunConfig resolve_run_config(RunConfig config);
 // The methods that apply to `spec`'s env, in the order above: curricullm and zeroshot always;
 // human with a built-in reward; sac (dense reward) and her (a built-in <env>_sparse reward) on
 // goal-conditioned envs. resolve_run_config refuses any other, naming the env and these.
 std::vector<std::string> applicable_methods(const EnvSpec& spec);
 
-// The learner (algorithm and its configuration) of a run: PPO's rsl_rl recipe or SAC's SB3
-// defaults (SAC: utd 1 / num_envs like SB3's train_freq 1 + gradient_steps 1; HER for
-// method her).
+// The learner (algorithm and its configuration) of a run: PPO's rsl_rl recipe, or SAC with the
+// robotics preset (SacConfig::robotics: tuned for the goal envs; the default) or SB3's defaults
+// (sac_preset sb3: utd 1 / num_envs like SB3's train_freq 1 + gradient_steps 1, what the paper
+// ran); HER for method her.
 LearnerSpec run_learner_spec(const RunConfig& config);
 // Training of one subtask's candidates: num_envs, steps (final_steps for the target subtask),
 // the learner and the initial checkpoint.

@@ -82,6 +82,7 @@ std::string run_config_json(const RunConfig& c) {
   json_key_string(w, "model", c.model);
   key_double(w, "temperature", c.temperature);
   json_key_string(w, "algo", c.algo);
+  if (!c.sac_preset.empty()) json_key_string(w, "sac_preset", c.sac_preset);
   key_int(w, "samples", c.samples);
   key_int(w, "max_tasks", c.max_tasks);
   key_int(w, "max_parse_tries", c.max_parse_tries);
@@ -114,6 +115,8 @@ RunConfig parse_run_config(const std::string& json, const std::string& where) {
   c.model = json_get_string(d, "model", where, c.model);
   c.temperature = json_get_double(d, "temperature", where, c.temperature);
   c.algo = json_get_string(d, "algo", where, c.algo);
+  // SAC runs made before presets existed used SB3's defaults.
+  c.sac_preset = json_get_string(d, "sac_preset", where, c.algo == "sac" ? "sb3" : "");
   c.samples = static_cast<int>(json_get_int(d, "samples", where, c.samples));
   c.max_tasks = static_cast<int>(json_get_int(d, "max_tasks", where, c.max_tasks));
   c.max_parse_tries =

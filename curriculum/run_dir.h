@@ -44,7 +44,8 @@ struct RunConfig {
   std::string model = "gpt-4-turbo";
   double temperature = 1.0;
   std::string algo = "ppo";
-  int samples = 3;  // K task codes per subtask
+  std::string sac_preset;  // SAC runs: robotics (default) | sb3 (SB3's defaults, the paper's)
+  int samples = 3;         // K task codes per subtask
   int max_tasks = 5;
   int max_parse_tries = 5;
   int max_repair_rounds = 3;

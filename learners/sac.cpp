@@ -48,10 +48,14 @@ SacConfig SacConfig::pendulum() {
 
 // Goal-reaching robotics tasks (Fetch, AntMaze), with or without HER: the settings that DDPG+HER
 // and RL Baselines3 Zoo tune for the Fetch tasks (gamma 0.95 for their 50-step episodes, tau
-// 0.05, lr 1e-3, observation normalisation) on SB3's [256, 256] networks and batch, with 1
-// gradient step per 4 env transitions (SB3's default with 16 envs is 1 per 16).
+// 0.05, lr 1e-3, observation normalisation), [128, 128] networks, batch 256 and 1 gradient step
+// per 4 env transitions (SB3's default with 16 envs is 1 per 16). Measured on fetch-push with
+// HER, seed 1, 16 envs: training success 0.94 at 162k env steps with [128, 128] (0.94 at 127k
+// with [256, 256], at a third of the speed: 340 vs 1000 env steps/s on one core); SB3's
+// defaults reach 0.11 at 1M.
 SacConfig SacConfig::robotics() {
   SacConfig c;
+  c.actor_hidden = c.critic_hidden = {128, 128};
   c.learning_rate = 1e-3f;
   c.gamma = 0.95f;
   c.tau = 0.05f;

@@ -74,9 +74,80 @@ TEST(BuiltinDesigner, AntCurriculumAnnealsTheRangesStabilityFirst) {
   EXPECT_EQ(one[0].task.name, "Original task");
 }
 
+TEST(BuiltinDesigner, FamiliesFollowTheEnvsVariables) {
+  EXPECT_EQ(design_family(find_env_spec("ant")), DesignFamily::kLocomotion);
+  EXPECT_EQ(design_family(find_env_spec("humanoid-velocity")), DesignFamily::kLocomotion);
+  EXPECT_EQ(design_family(find_env_spec("fetch-push")), DesignFamily::kManipulation);
+  EXPECT_EQ(design_family(find_env_spec("fetch-slide")), DesignFamily::kManipulation);
+  EXPECT_EQ(design_family(find_env_spec("antmaze-umaze")), DesignFamily::kGoalReaching);
+  EXPECT_EQ(design_family(find_env_spec("point-reach")), DesignFamily::kGeneric);
+  EXPECT_EQ(design_family(reach_env()), DesignFamily::kGeneric);
+  EXPECT_EQ(design_family(unknown_env()), DesignFamily::kGeneric);
+}
+
+// Fetch: reach the object, move it toward the goal (dense), then the original task; the goal
+// distribution stays the target's; rewards use the end effector, the object and the goal.
+TEST(BuiltinDesigner, ManipulationReachesThenMovesTheObject) {
+  const EnvSpec& spec = find_env_spec("fetch-push");
+  auto plan = builtin_curriculum_plan(spec, 5);
+  ASSERT_EQ(plan.size(), 3u);
+  EXPECT_EQ(plan[0].task.name, "Reach the object");
+  EXPECT_EQ(plan[1].task.name, "Move the object toward the goal");
+  EXPECT_EQ(plan[2].task.name, "Original task");
+  EXPECT_TRUE(plan[2].task.is_target);
+  for (const BuiltinStage& s : plan) EXPECT_EQ(s.goals.hi, spec.target_ranges().hi);
+  BuiltinOptions o{0, 5};
+  std::string reach = builtin_task_code_reply(spec, o, 1, 1, false);
+  EXPECT_NE(reach.find("float reach = -distance(s.end_effector_position, s.block_position);"),
+            std::string::npos)
+      << reach;
+  EXPECT_NE(reach.find("float contact = distance(s.end_effector_position, s.block_position) < "
+                       "0.05f ? 1.0f : 0.0f;"),
+            std::string::npos)
+      << reach;
+  EXPECT_EQ(reach.find("goal_position"), std::string::npos) << reach;
+  std::string move = builtin_task_code_reply(spec, o, 2, 1, false);
+  for (const char* term : {"float push = -distance(s.block_position, s.goal_position);",
+                           "float success = distance(s.block_position, s.goal_position) < 0.05f "
+                           "? 1.0f : 0.0f;",
+                           "float reach = -distance(s.end_effector_position, s.block_position);"})
+    EXPECT_NE(move.find(term), std::string::npos) << term << "\n" << move;
+  EXPECT_EQ(builtin_curriculum_plan(spec, 2)[0].task.name, "Move the object toward the goal");
+}
+
+// AntMaze: move and explore near the start, then reach goals within a growing
+// goal_dist_threshold, then the full maze.
+TEST(BuiltinDesigner, GoalReachingGrowsTheGoalDistance) {
+  const EnvSpec& spec = find_env_spec("antmaze-umaze");
+  auto plan = builtin_curriculum_plan(spec, 5);
+  ASSERT_EQ(plan.size(), 4u);
+  EXPECT_EQ(plan[0].task.name, "Move and explore");
+  EXPECT_EQ(plan[1].task.name, "Reach nearby goals");
+  EXPECT_EQ(plan[3].task.name, "Original task");
+  const std::vector<float> lo = {3, 3, 3, 15}, hi = {3, 6, 9, 15};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_FLOAT_EQ(plan[i].goals.lo[0], lo[i]) << i;
+    EXPECT_FLOAT_EQ(plan[i].goals.hi[0], hi[i]) << i;
+  }
+  BuiltinOptions o{0, 5};
+  std::string explore = builtin_task_code_reply(spec, o, 1, 1, false);
+  for (const char* term :
+       {"float progress = expf(-s.goal_distance);", "float speed = norm(s.torso_velocity);",
+        "float success = s.goal_distance <= 0.45f ? 1.0f : 0.0f;",
+        "float tilt = square(s.torso_orientation[1]) + square(s.torso_orientation[2]);"})
+    EXPECT_NE(explore.find(term), std::string::npos) << term << "\n" << explore;
+  EXPECT_NE(explore.find("goal_dist_threshold: [3, 3]"), std::string::npos) << explore;
+  EXPECT_EQ(builtin_task_code_reply(spec, o, 2, 1, false).find("speed"), std::string::npos);
+}
+
 TEST(BuiltinDesigner, TaskCodesParseWithThePlannedRangesForEveryEnv) {
-  std::vector<EnvSpec> specs = {find_env_spec("ant"), find_env_spec("humanoid-velocity"),
-                                unknown_env(), reach_env()};
+  std::vector<EnvSpec> specs = {find_env_spec("ant"),
+                                find_env_spec("humanoid-velocity"),
+                                find_env_spec("fetch-push"),
+                                find_env_spec("fetch-slide"),
+                                find_env_spec("antmaze-umaze"),
+                                unknown_env(),
+                                reach_env()};
   for (const EnvSpec& spec : specs) {
     BuiltinOptions o{7, 5};
     auto plan = builtin_curriculum_plan(spec, 5);
@@ -185,10 +256,12 @@ TEST(BuiltinDesigner, EvaluatorScoresWithTheDocumentedRule) {
       decide({failed_candidate(1, "did not compile"), agent(2, 500, 0.1), agent(3, 500, 0.1)}, 2),
       2);
   StatisticsReport r = make_report(spec, 8, {agent(1, 1000, 0.4), agent(2, 900, 0.2)});
-  EXPECT_EQ(builtin_evaluation_reply(r, 2),
-            "Decision: Agent 2\nReason: Agent 2 has the highest score 0.600 (1 x episode length "
-            "0.900 of the maximum + success 0.000 - errors 0.300); Agent 1 0.400. Builtin scoring "
-            "rule: w x L + S - E, w = 2 on the first task, else 1.\n");
+  EXPECT_EQ(
+      builtin_evaluation_reply(r, 2),
+      "Decision: Agent 2\nReason: Agent 2 has the highest score 0.600 (1 x episode length "
+      "0.900 of the maximum + success 0.000 - errors 0.300); Agent 1 0.400. Builtin scoring "
+      "rule: w x L + S - E, w = 2 on the first task, else 1 (E: the error metrics and the final "
+      "goal distance).\n");
 }
 
 TEST(BuiltinDesigner, AnswersRequestsByTagThroughTheClientInterface) {

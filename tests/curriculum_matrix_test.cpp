@@ -39,7 +39,7 @@ RunConfig tiny(const std::string& env, const std::string& method) {
   c.num_envs = 8;
   const bool sac = spec.goal.dim > 0;
   const int64_t episode = std::min(spec.max_episode_steps, 60);
-  c.steps_per_subtask = sac ? 8 * (episode + 20) : 8 * 24;
+  c.steps_per_subtask = sac ? 8 * (episode + 90) : 8 * 24;  // past learning_starts (1000)
   c.final_steps = c.steps_per_subtask;
   if (method == "her" && spec.max_episode_steps > 100) {  // antmaze: two whole 700-step episodes
     c.num_envs = 2;
