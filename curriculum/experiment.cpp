@@ -76,7 +76,10 @@ Budget budget_of(const EnvSpec& spec, const std::string& budget, bool ppo) {
   if (budget == "small") {
     if (e == "point-reach") return {16, 5000, 15000, 0, 3};
     if (e == "pendulum") return {64, 50000, 100000, 0, 3};
-    if (!ppo) return {16, 40000, 120000, 0, 3};  // fetch-push, fetch-slide, antmaze-umaze
+    // fetch-push, fetch-slide, antmaze-umaze: 180k env steps on the lineage (the designer's 3
+    // Fetch subtasks; 4 on AntMaze: 210k), so that 4 methods x 5 seeds of fetch-push take about
+    // an hour with --jobs 2 (SAC's robotics preset at ~1000 env steps/s per core).
+    if (!ppo) return {16, 30000, 120000, 0, 3};
     return {128, 250000, 500000, 0, 3};          // ant, humanoid-velocity
   }
   if (budget == "paper") {

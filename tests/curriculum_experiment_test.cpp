@@ -60,10 +60,10 @@ TEST(ExperimentBudget, SmallBudgetsGiveBaselinesTheCurriculumsLineage) {
   RunConfig none = no_overrides();
   RunConfig cur = budget_config("fetch-push", "curricullm", "small", none);
   EXPECT_EQ(cur.num_envs, 16);
-  EXPECT_EQ(cur.steps_per_subtask, 40000);
+  EXPECT_EQ(cur.steps_per_subtask, 30000);
   EXPECT_EQ(cur.final_steps, 120000);
   EXPECT_EQ(cur.samples, 3);
-  const int64_t lineage = 3 * 40000 + 120000;  // the builtin designer's 4 subtasks
+  const int64_t lineage = 2 * 30000 + 120000;  // the builtin designer's 3 Fetch subtasks
   for (const char* m : {"sac", "her", "zeroshot"})
     EXPECT_EQ(budget_config("fetch-push", m, "small", none).final_steps, lineage) << m;
   RunConfig over = no_overrides();
