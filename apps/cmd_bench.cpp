@@ -46,8 +46,8 @@ void add_bench_learner(CLI::App& bench) {
   cmd->add_option("--algo", config->algo, "ppo or sac")
       ->required()
       ->check(CLI::IsMember({"ppo", "sac"}));
-  cmd->add_option("--preset", config->preset, "SAC preset: pendulum (default) or sb3")
-      ->check(CLI::IsMember({"pendulum", "sb3"}));
+  cmd->add_option("--preset", config->preset, "SAC preset: pendulum (default), sb3 or robotics")
+      ->check(CLI::IsMember({"pendulum", "sb3", "robotics"}));
   cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--num-envs", config->num_envs, "PPO: envs in the rollout")

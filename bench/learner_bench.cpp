@@ -188,7 +188,9 @@ LearnerBenchResult bench_ppo(const LearnerBenchConfig& c) {
 LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
   SacConfig cfg = SacConfig::preset(c.preset);
   const EnvSpec& spec = pendulum_spec();
-  SacLearner sac(spec, 0, 1, cfg, c.seed, 0);
+  ThreadPool all(c.threads);
+  // The update runs the two critics' passes as two tasks when the pool has 2+ threads.
+  SacLearner sac(spec, 0, 1, cfg, c.seed, 0, &all);
   // Fill the replay with random pendulum transitions.
   ThreadPool one(1);
   BatchEnv batch(make_env("pendulum", 1), one, BatchConfig{c.seed, 64});
@@ -212,9 +214,8 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
   LearnerBenchResult res;
   res.algo = "sac";
   res.preset = c.preset;
-  ThreadPool all(c.threads);
   res.threads = all.threads();
-  res.update_threads = 1;
+  res.update_threads = std::min(2, all.threads());
   res.batch = cfg.batch_size;
   const double flops = sac.gradient_step_flops() * c.sac_gradient_steps;
   res.samples_per_s = static_cast<double>(cfg.batch_size) * c.sac_gradient_steps / secs;
@@ -236,7 +237,8 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
   Rate one_rate = gemm_rate(gemms, 1, block), all_rate = gemm_rate(gemms, all.threads(), block);
   res.gemm_1thread_gflops = one_rate.wall;
   res.gemm_all_threads_gflops = all_rate.wall;  // T copies at once
-  res.gemm_peak_gflops = one_rate.wall;         // SAC's update runs on one thread
+  // The update's peak: one thread's sgemm, or two threads' when the critics run as two tasks.
+  res.gemm_peak_gflops = res.update_threads > 1 ? gemm_rate(gemms, 2, block).wall : one_rate.wall;
   res.ratio_vs_gemm = res.gflops / res.gemm_peak_gflops;
   res.gemm_gflops_per_cpu_s = one_rate.cpu;
   res.ratio_vs_gemm_cpu = res.gflops_per_cpu_s / one_rate.cpu;

@@ -29,7 +29,7 @@ uint64_t splitmix64(uint64_t x) {
 std::unique_ptr<Learner> make_learner(const EnvSpec& spec, const LearnerSpec& l, int begin, int end,
                                       uint64_t seed, ThreadPool& pool) {
   if (l.algo == "ppo") return std::make_unique<PpoLearner>(spec, begin, end, l.ppo, seed, 0, pool);
-  if (l.algo == "sac") return std::make_unique<SacLearner>(spec, begin, end, l.sac, seed, 0);
+  if (l.algo == "sac") return std::make_unique<SacLearner>(spec, begin, end, l.sac, seed, 0, &pool);
   throw std::invalid_argument("unknown algorithm '" + l.algo + "' (known: ppo, sac)");
 }
 

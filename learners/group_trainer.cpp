@@ -27,7 +27,8 @@ std::vector<std::unique_ptr<Learner>> make_group_learners(BatchEnv& batch, const
       out.push_back(
           std::make_unique<PpoLearner>(batch.spec(), begin, end, spec.ppo, seed, g, batch.pool()));
     else
-      out.push_back(std::make_unique<SacLearner>(batch.spec(), begin, end, spec.sac, seed, g));
+      out.push_back(
+          std::make_unique<SacLearner>(batch.spec(), begin, end, spec.sac, seed, g, &batch.pool()));
   }
   return out;
 }

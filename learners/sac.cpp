@@ -8,6 +8,20 @@ namespace curricullm {
 
 namespace {
 
+// f(0) and f(1) (the two critics), as two tasks of the pool when it has > 1 thread. A template,
+// not a std::function, so that the call allocates nothing.
+template <class F>
+void for_both_critics(ThreadPool* pool, F&& f) {
+  if (!pool || pool->threads() < 2) {
+    f(0);
+    f(1);
+    return;
+  }
+  pool->parallel_for(2, 1, [&f](int64_t b, int64_t e) {
+    for (int64_t q = b; q < e; ++q) f(static_cast<int>(q));
+  });
+}
+
 constexpr float kLogStdMin = -20.0f, kLogStdMax = 2.0f, kSquashEps = 1e-6f;
 constexpr float kHalfLog2Pi = 0.91893853320467274f;
 
@@ -120,10 +134,11 @@ void sac_target(int batch, const float* rewards, const float* terminated, const 
 }
 
 SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig& config,
-                       uint64_t seed, int group)
+                       uint64_t seed, int group, ThreadPool* pool)
     : Learner(begin, end),
       spec_(spec),
       config_(config),
+      pool_(pool),
       obs_dim_(spec.obs_dim()),
       action_dim_(spec.action_dim),
       rng_(seed, kLearnerStreamBase + static_cast<uint64_t>(group)) {
@@ -168,7 +183,7 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
   eps_next_ = u_ = a_pi_ = u_next_ = a_next_ = d_action_ = eps_;
   d_out_.assign(2 * ab, 0.0f);
   logp_.assign(b, 0.0f);
-  logp_next_ = y_ = dq_ = q1_ = q2_ = logp_;
+  logp_next_ = y_ = dq_[0] = dq_[1] = q1_ = q2_ = logp_;
   act_in_.assign(static_cast<size_t>(n) * o, 0.0f);
   act_eps_.assign(static_cast<size_t>(n) * a, 0.0f);
   act_u_ = act_a_ = act_eps_;
@@ -297,50 +312,52 @@ void SacLearner::gradient_step() {
   squashed_gaussian(a, b, out_next, eps_next_.data(), u_next_.data(), a_next_.data(),
                     logp_next_.data());
   concat_columns(o, a, b, batch_.next_obs.data(), a_next_.data(), q_in_next_.data());
-  const float* t1 = mlp_forward(critic_, target_params_.data(), q_in_next_.data(), b, q_ws_[0]);
-  std::copy_n(t1, b, q1_.data());
-  const float* t2 =
-      mlp_forward(critic_, target_params_.data() + q_params_, q_in_next_.data(), b, q_ws_[1]);
-  std::copy_n(t2, b, q2_.data());
+  FloatBuffer* q_out[2] = {&q1_, &q2_};
+  for_both_critics(pool_, [&](int q) {
+    const float* t =
+        mlp_forward(critic_, target_params_.data() + q * q_params_, q_in_next_.data(), b, q_ws_[q]);
+    std::copy_n(t, b, q_out[q]->data());
+  });
   sac_target(b, batch_.rewards.data(), batch_.terminated.data(), q1_.data(), q2_.data(),
              logp_next_.data(), alpha, config_.gamma, y_.data());
 
   // Critic step: 0.5 * sum over both critics of the mean squared TD error.
   concat_columns(o, a, b, batch_.obs.data(), batch_.actions.data(), q_in_.data());
   std::fill(critic_grads_.begin(), critic_grads_.end(), 0.0f);
-  double critic_loss = 0;
-  for (int q = 0; q < 2; ++q) {
+  double critic_losses[2] = {0, 0};
+  for_both_critics(pool_, [&](int q) {
     const float* p = critic_params_.data() + q * q_params_;
     const float* qv = mlp_forward(critic_, p, q_in_.data(), b, q_ws_[q]);
     for (int j = 0; j < b; ++j) {
       float d = qv[j] - y_[j];
-      critic_loss += 0.5 * d * d / b;
-      dq_[j] = d * inv_b;
+      critic_losses[q] += 0.5 * d * d / b;
+      dq_[q][j] = d * inv_b;
     }
-    mlp_backward(critic_, p, q_in_.data(), dq_.data(), b, q_ws_[q],
+    mlp_backward(critic_, p, q_in_.data(), dq_[q].data(), b, q_ws_[q],
                  critic_grads_.data() + q * q_params_, nullptr);
-  }
+  });
+  const double critic_loss = critic_losses[0] + critic_losses[1];
   adam_step(critic_params_.data(), critic_grads_.data(), critic_params_.size(), lr, AdamConfig{},
             critic_adam_);
 
   // Actor step through the updated critics: mean(alpha log_prob - min(Q1, Q2)).
   concat_columns(o, a, b, batch_.obs.data(), a_pi_.data(), q_in_pi_.data());
-  const float* p1 = mlp_forward(critic_, critic_params_.data(), q_in_pi_.data(), b, q_ws_[0]);
-  std::copy_n(p1, b, q1_.data());
-  const float* p2 =
-      mlp_forward(critic_, critic_params_.data() + q_params_, q_in_pi_.data(), b, q_ws_[1]);
-  std::copy_n(p2, b, q2_.data());
+  for_both_critics(pool_, [&](int q) {
+    const float* p =
+        mlp_forward(critic_, critic_params_.data() + q * q_params_, q_in_pi_.data(), b, q_ws_[q]);
+    std::copy_n(p, b, q_out[q]->data());
+  });
   double actor_loss = 0;
   for (int j = 0; j < b; ++j) {
     bool first = q1_[j] <= q2_[j];
     actor_loss += (alpha * logp_[j] - (first ? q1_[j] : q2_[j])) / b;
-    dq_[j] = first ? -inv_b : 0.0f;
-    y_[j] = first ? 0.0f : -inv_b;  // y_ is free now: the second critic's output gradient
+    dq_[0][j] = first ? -inv_b : 0.0f;  // the gradient flows through the smaller Q only
+    dq_[1][j] = first ? 0.0f : -inv_b;
   }
-  mlp_backward(critic_, critic_params_.data(), q_in_pi_.data(), dq_.data(), b, q_ws_[0], nullptr,
-               dx_[0].data());
-  mlp_backward(critic_, critic_params_.data() + q_params_, q_in_pi_.data(), y_.data(), b, q_ws_[1],
-               nullptr, dx_[1].data());
+  for_both_critics(pool_, [&](int q) {
+    mlp_backward(critic_, critic_params_.data() + q * q_params_, q_in_pi_.data(), dq_[q].data(), b,
+                 q_ws_[q], nullptr, dx_[q].data());
+  });
   for (int j = 0; j < b; ++j)
     for (int k = 0; k < a; ++k) {
       size_t x = static_cast<size_t>(j) * (o + a) + o + k;

@@ -71,8 +71,10 @@ void sac_target(int batch, const float* rewards, const float* terminated, const 
 
 class SacLearner : public Learner {
  public:
+  // `pool` (optional) runs the two critics' forward and backward passes of a gradient step as two
+  // tasks; each critic's arithmetic is the same either way, so results do not depend on it.
   SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig& config, uint64_t seed,
-             int group);
+             int group, ThreadPool* pool = nullptr);
   ~SacLearner() override;
 
   std::string algo() const override { return "sac"; }
@@ -111,6 +113,7 @@ class SacLearner : public Learner {
 
   const EnvSpec& spec_;
   SacConfig config_;
+  ThreadPool* pool_;
   int obs_dim_, action_dim_;
   float target_entropy_;
   Mlp actor_, critic_;  // critic_ is one Q net; the block holds Q1 then Q2
@@ -130,7 +133,7 @@ class SacLearner : public Learner {
   MlpWorkspace actor_ws_, actor_next_ws_, q_ws_[2], act_ws_;
   FloatBuffer q_in_, q_in_next_, q_in_pi_;  // ((O + A) x B)
   FloatBuffer eps_, eps_next_, u_, a_pi_, u_next_, a_next_, logp_, logp_next_;
-  FloatBuffer y_, dq_, d_action_, d_out_, dx_[2], q1_, q2_;
+  FloatBuffer y_, dq_[2], d_action_, d_out_, dx_[2], q1_, q2_;
   FloatBuffer act_in_, act_eps_, act_u_, act_a_, act_logp_;
   std::vector<uint8_t> done_;
   std::vector<double> losses_;

@@ -108,14 +108,16 @@ TEST(Allocations, PpoIterationAllocatesNothingAfterWarmUp) {
 }
 
 TEST(Allocations, SacGradientStepsAllocateNothingAfterWarmUp) {
-  ThreadPool pool(1);
-  BatchEnv batch(make_env("point-reach", 4), pool, BatchConfig{1, 64});
-  batch.set_reward(builtin_reward_kernel("point_reach_sparse").fn());
-  SacConfig c = SacConfig::sb3();  // [256, 256], batch 256
-  c.her = true;
-  c.learning_starts = 200;
-  SacLearner sac(batch.spec(), 0, 4, c, 1, 0);
-  EXPECT_EQ(learner_allocations(sac, batch, 120, 20), 0);
+  for (int threads : {1, 2}) {  // 2: the critics' passes as two pool tasks
+    ThreadPool pool(threads);
+    BatchEnv batch(make_env("point-reach", 4), pool, BatchConfig{1, 64});
+    batch.set_reward(builtin_reward_kernel("point_reach_sparse").fn());
+    SacConfig c = SacConfig::sb3();  // [256, 256], batch 256
+    c.her = true;
+    c.learning_starts = 200;
+    SacLearner sac(batch.spec(), 0, 4, c, 1, 0, &pool);
+    EXPECT_EQ(learner_allocations(sac, batch, 120, 20), 0) << threads << " thread(s)";
+  }
 }
 
 }  // namespace

@@ -5,7 +5,10 @@
 #include <vector>
 
 #include "bench/learner_bench.h"
+#include "kernels/reward_kernel.h"
+#include "learners/group_trainer.h"
 #include "learners/sac.h"
+#include "robots/registry.h"
 
 namespace curricullm {
 namespace {
@@ -74,6 +77,41 @@ TEST(SacLearner, SolvesPendulumWithin20kSteps) {
   EXPECT_GE(s.evals.back().mean_return, -200.0);
   // The first evaluation (1000 steps, mostly warm-up) is far from solved.
   EXPECT_LT(s.evals.front().mean_return, -500.0);
+}
+
+// The two critics' passes run as two tasks on a 2-thread pool: the learner is bit for bit the
+// same as on one thread (and with no pool at all).
+TEST(SacLearner, BitwiseIdenticalForAnyThreadCount) {
+  auto train = [](int threads) {
+    ThreadPool pool(threads);
+    BatchEnv batch(make_env("point-reach", 8), pool, BatchConfig{3, 4});
+    batch.set_reward(builtin_reward_kernel("point_reach_sparse").fn());
+    SacConfig c = SacConfig::robotics();
+    c.learning_starts = 64;
+    c.her = true;
+    GroupTrainer trainer(batch, make_group_learners(batch, {"sac", {}, c}, 5));
+    trainer.train(8 * 120);
+    const auto& sac = static_cast<const SacLearner&>(trainer.learner(0));
+    EXPECT_GT(sac.gradient_steps(), 100);
+    std::vector<float> all(sac.actor_params().begin(), sac.actor_params().end());
+    all.insert(all.end(), sac.critic_params().begin(), sac.critic_params().end());
+    all.insert(all.end(), sac.target_params().begin(), sac.target_params().end());
+    all.push_back(sac.ent_coef());
+    return all;
+  };
+  std::vector<float> one = train(1), two = train(2);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t k = 0; k < one.size(); ++k) ASSERT_EQ(one[k], two[k]) << k;
+}
+
+TEST(SacPresets, RoboticsIsTheTunedGoalEnvPreset) {
+  SacConfig r = SacConfig::preset("robotics");
+  EXPECT_EQ(r.actor_hidden, (std::vector<int>{128, 128}));
+  EXPECT_FLOAT_EQ(r.gamma, 0.95f);
+  EXPECT_FLOAT_EQ(r.tau, 0.05f);
+  EXPECT_FLOAT_EQ(r.learning_rate, 1e-3f);
+  EXPECT_FLOAT_EQ(r.utd_ratio, 0.25f);
+  EXPECT_TRUE(r.normalize_obs);
 }
 
 }  // namespace
