@@ -4,7 +4,10 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "apps/commands.h"
 #include "apps/reward_file.h"
@@ -20,11 +23,30 @@ namespace {
 
 struct TrainFlags {
   std::string env, reward_file, goal_file, algo = "ppo", init, out, preset = "sb3";
+  bool overwrite = false;
   bool human = false, her = false, json = false;
   int64_t steps = 0;
   int num_envs = 0, threads = 0;
   uint64_t seed = 0;
 };
+
+// An earlier training's results are never replaced silently, and a run directory (whose
+// `latest` points at its chosen policy) is never trained into.
+void check_train_out_dir(const std::string& out, bool overwrite) {
+  if (file_exists(out + "/config.json") || file_exists(out + "/progress.json"))
+    throw UsageError("--out " + out +
+                     " is a run directory (it has config.json); train into another directory");
+  std::vector<std::string> found;
+  for (const char* name : {"train.csv", "policy.ckpt", "latest"})
+    if (file_exists(out + "/" + name) || std::filesystem::is_symlink(out + "/" + name))
+      found.push_back(name);
+  if (!found.empty() && !overwrite) {
+    std::string names;
+    for (const std::string& n : found) names += (names.empty() ? "" : ", ") + n;
+    throw UsageError("--out " + out + " already holds an earlier training (" + names +
+                     "); give --overwrite to replace it, or another directory");
+  }
+}
 
 void run_train(const TrainFlags& f) {
   const EnvSpec& spec = find_env_spec(f.env);  // unknown env: usage error
@@ -51,7 +73,7 @@ void run_train(const TrainFlags& f) {
   if (!f.goal_file.empty()) {
     std::string text;
     try {
-      text = read_file(f.goal_file);
+      text = read_file_limited(f.goal_file, 64 * 1024);  // a goal block is a few lines
     } catch (const std::exception& e) {
       throw UsageError(e.what());
     }
@@ -73,6 +95,7 @@ void run_train(const TrainFlags& f) {
   o.seed = f.seed;
   o.threads = f.threads;
   o.out_dir = f.out;
+  check_train_out_dir(f.out, f.overwrite);
   o.progress = isatty(fileno(stderr));
   TrainSummary s = run_training(o);
   if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
@@ -129,6 +152,8 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--out", f->out, "Output directory")->required();
+  cmd->add_flag("--overwrite", f->overwrite,
+                "Replace an earlier training's train.csv / policy.ckpt in --out");
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   cmd->callback([f] { run_train(*f); });
 }

@@ -7,7 +7,7 @@ namespace curricullm {
 
 std::string read_reward_file(const std::string& path) {
   try {
-    return read_file(path);
+    return read_file_limited(path, kMaxRewardSourceBytes);
   } catch (const std::exception& e) {
     throw UsageError(e.what());
   }

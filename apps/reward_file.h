@@ -10,7 +10,8 @@
 
 namespace curricullm {
 
-// Throws UsageError("cannot read PATH: ...").
+// Only a regular file of at most kMaxRewardSourceBytes, checked before reading (core/io.h's
+// read_file_limited). Throws UsageError("cannot read PATH: ...").
 std::string read_reward_file(const std::string& path);
 // Rewrites "reward.cpp:L:C: ..." lines as "PATH:L:C: ...".
 std::string with_file_name(const std::string& diagnostics, const std::string& path);

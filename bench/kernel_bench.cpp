@@ -93,10 +93,11 @@ class AotKernel {
     write_file_atomic(dir.path() + "/reward_api.h", reward_api_header_text());
     write_file_atomic(cpp, kernel_translation_unit(schema, "reward_api.h", source, source_name,
                                                    "curricullm_aot_kernel"));
-    command_ = compiler +
-               " -O3 -march=native -ffp-contract=off -fno-math-errno -fno-semantic-interposition "
-               "-shared -fPIC -o " +
-               shell_quote(so) + " " + shell_quote(cpp);
+    command_ =
+        compiler +
+        " -O3 -march=native -ffp-contract=off -fno-math-errno -fno-semantic-interposition -fwrapv "
+        "-shared -fPIC -o " +
+        shell_quote(so) + " " + shell_quote(cpp);
     auto start = Clock::now();
     CommandOutput out = run_command(command_);
     compile_ms_ = ms_since(start);

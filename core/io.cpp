@@ -49,6 +49,37 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
+std::string read_file_limited(const std::string& path, size_t limit) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) throw io_error("cannot read", path, errno);
+  if (!S_ISREG(st.st_mode))
+    throw std::runtime_error("cannot read " + path + ": not a regular file");
+  auto too_big = [&](size_t n) {
+    return std::runtime_error("cannot read " + path + ": " + std::to_string(n) +
+                              " bytes, more than the " + std::to_string(limit) + " allowed");
+  };
+  if (static_cast<size_t>(st.st_size) > limit) throw too_big(static_cast<size_t>(st.st_size));
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw io_error("cannot read", path, errno);
+  std::string out(limit + 1, '\0');
+  size_t got = 0;
+  while (got < out.size()) {
+    ssize_t n = ::read(fd, out.data() + got, out.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      int err = errno;
+      ::close(fd);
+      throw io_error("cannot read", path, err);
+    }
+    if (n == 0) break;
+    got += static_cast<size_t>(n);
+  }
+  ::close(fd);
+  if (got > limit) throw too_big(got);
+  out.resize(got);
+  return out;
+}
+
 void make_directories(const std::string& path) {
   if (path.empty()) return;
   std::error_code ec;

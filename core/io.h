@@ -10,6 +10,11 @@ namespace curricullm {
 
 // Throws std::runtime_error("cannot read PATH: <reason>").
 std::string read_file(const std::string& path);
+// For files a user names (reward snippets, goal files): only a regular file of at most `limit`
+// bytes; checked before reading, and at most limit + 1 bytes are ever read (a FIFO, /dev/zero or
+// a file growing meanwhile cannot block or exhaust memory). Throws std::runtime_error:
+// "cannot read PATH: not a regular file", "cannot read PATH: N bytes, more than the L allowed".
+std::string read_file_limited(const std::string& path, size_t limit);
 // Writes `data` to PATH atomically; creates parent directories. Throws std::runtime_error.
 void write_file_atomic(const std::string& path, std::string_view data);
 // Appends one line (a '\n' is added) and flushes it to disk before returning.

@@ -214,7 +214,12 @@ class Loop {
       backend_ = make_llm_client(config_.llm, spec_, bo);
     }
     std::vector<TranscriptRecord> own;
-    if (file_exists(dir_.transcript_path())) own = read_transcript(dir_.transcript_path());
+    if (file_exists(dir_.transcript_path())) {
+      if (size_t dropped = drop_unterminated_last_line(dir_.transcript_path()))
+        log("transcript.jsonl: dropped a half-written last line (" + std::to_string(dropped) +
+            " bytes) left by an interrupted run; that exchange is asked again");
+      own = read_transcript(dir_.transcript_path());
+    }
     const int64_t next_seq = static_cast<int64_t>(own.size()) + 1;
     own_ = std::make_unique<OwnTranscriptClient>(std::move(own), dir_.transcript_path(),
                                                  backend_.get());
@@ -237,6 +242,7 @@ class Loop {
       if (resumed) log(resume_summary(p));
       if (!p.curriculum_done) make_curriculum();
       curriculum_ = dir_.read_curriculum();
+      check_progress_matches_curriculum();
       const int count = static_cast<int>(curriculum_.size());
       write_run_events(dir_);
       for (int n = dir_.progress().next_subtask(); n <= count; ++n) run_subtask(n);
@@ -278,6 +284,31 @@ class Loop {
   }
 
   int subtask_count() const { return static_cast<int>(curriculum_.size()); }
+
+  // progress.json against curriculum.json and config.json: a mismatch (a hand-edited file, or a
+  // crash between two writes of an older version) is a clear error naming the files.
+  void check_progress_matches_curriculum() const {
+    const RunProgress p = dir_.progress();
+    const std::string progress = dir_.root() + "/progress.json";
+    if (p.subtasks.size() != curriculum_.size())
+      throw std::runtime_error(progress + " lists " + std::to_string(p.subtasks.size()) +
+                               " subtask(s), " + dir_.root() + "/curriculum.json " +
+                               std::to_string(curriculum_.size()) +
+                               ": the run directory is inconsistent and cannot be resumed");
+    for (size_t n = 0; n < p.subtasks.size(); ++n) {
+      const SubtaskProgress& sp = p.subtasks[n];
+      if (static_cast<int>(sp.candidates.size()) != config_.samples)
+        throw std::runtime_error(progress + ": subtask " + std::to_string(n + 1) + " lists " +
+                                 std::to_string(sp.candidates.size()) + " candidate(s), " +
+                                 dir_.root() + "/config.json has samples " +
+                                 std::to_string(config_.samples) +
+                                 ": the run directory is inconsistent and cannot be resumed");
+      if (sp.chosen < 0 || sp.chosen > static_cast<int>(sp.candidates.size()))
+        throw std::runtime_error(progress + ": subtask " + std::to_string(n + 1) +
+                                 " chose candidate " + std::to_string(sp.chosen) + " of " +
+                                 std::to_string(sp.candidates.size()));
+    }
+  }
   bool builtin_candidate() const { return !method_uses_llm(config_.method); }
 
   std::string resume_summary(const RunProgress& p) const {

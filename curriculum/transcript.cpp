@@ -138,6 +138,15 @@ std::vector<TranscriptRecord> read_transcript(const std::string& path) {
   return out;
 }
 
+size_t drop_unterminated_last_line(const std::string& path) {
+  std::string text = read_file(path);
+  if (text.empty() || text.back() == '\n') return 0;
+  const size_t newline = text.rfind('\n');
+  const size_t keep = newline == std::string::npos ? 0 : newline + 1;
+  write_file_atomic(path, std::string_view(text).substr(0, keep));
+  return text.size() - keep;
+}
+
 RecordingClient::RecordingClient(LlmClient& inner, std::string path, Log log)
     : inner_(inner), path_(std::move(path)), log_(std::move(log)) {}
 

@@ -44,6 +44,9 @@ std::string transcript_line(const TranscriptRecord& record);
 TranscriptRecord parse_transcript_line(const std::string& line, const std::string& where);
 // All records of a file; blank lines are skipped. Errors name "PATH:LINE".
 std::vector<TranscriptRecord> read_transcript(const std::string& path);
+// An append interrupted by a kill leaves a last line without its '\n': drops it (the exchange
+// is asked again) and returns how many bytes were dropped (0 when the file ends cleanly).
+size_t drop_unterminated_last_line(const std::string& path);
 
 // Wraps a backend: every exchange (successful or failed) is appended durably to `path` before
 // complete() returns, and token usage is summed. Thread-safe (phase 2 may ask from several

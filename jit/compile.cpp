@@ -22,7 +22,7 @@ namespace {
 using namespace jit;
 
 std::atomic<int64_t> g_worker_launches{0};
-constexpr size_t kMaxSourceBytes = 256 * 1024;
+constexpr size_t kMaxSourceBytes = kMaxRewardSourceBytes;
 
 struct MemoryCache {
   std::mutex mutex;

@@ -37,6 +37,7 @@
 // compiling. Only deterministic outcomes are cached (not compiler crashes or time-outs).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -45,6 +46,9 @@
 #include "kernels/reward_kernel.h"
 
 namespace curricullm {
+
+// The longest reward snippet the sandbox takes (a reward function is far shorter).
+inline constexpr size_t kMaxRewardSourceBytes = 256 * 1024;
 
 struct CompileOptions {
   bool probe = true;                     // run the synthetic-input probe

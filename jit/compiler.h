@@ -16,7 +16,7 @@ namespace curricullm::jit {
 inline constexpr const char* kSnippetName = "reward.cpp";
 inline constexpr const char* kKernelSymbol = "curricullm_reward_kernel";
 // Bump whenever a sandbox rule changes: cached kernels compiled under old rules are dropped.
-inline constexpr int kSandboxVersion = 1;
+inline constexpr int kSandboxVersion = 2;  // 2: integer division, shifts, float-to-int, __TIME__
 
 // Switches for testing one sandbox layer on its own (production code never turns one off).
 struct SandboxLayers {

@@ -31,7 +31,8 @@ std::vector<std::string> make_frontend_arguments() {
       "-O3", "-disable-llvm-passes", "-vectorize-loops", "-vectorize-slp",
       // The AOT twins' floating-point rules: no FMA contraction, no errno, no fast-math.
       "-ffp-contract=off", "-fveclib=libmvec", "-fno-rtti", "-mrelocation-model", "pic",
-      "-pic-level", "2", "-mframe-pointer=none",
+      // Signed overflow wraps (defined, and the same in the AOT twins) instead of being UB.
+      "-fwrapv", "-pic-level", "2", "-mframe-pointer=none",
       // Sandbox: no include directory exists besides the in-memory /sandbox.
       "-nostdsysteminc", "-nobuiltininc", "-w", "-ferror-limit", "20", "-fno-caret-diagnostics",
       "-target-cpu", host_cpu_name()};

@@ -81,6 +81,19 @@ class SandboxPreprocessorChecks : public clang::PPCallbacks {
   void PragmaDirective(clang::SourceLocation loc, clang::PragmaIntroducerKind) override {
     if (reporter_.in_snippet(loc)) reporter_.error(loc, "#pragma is not allowed");
   }
+  // Macros whose value changes from one compile to the next: the same snippet would give
+  // different rewards a second apart, and the compile cache would keep whichever it saw first.
+  void MacroExpands(const clang::Token& name, const clang::MacroDefinition&, clang::SourceRange,
+                    const clang::MacroArgs*) override {
+    static const std::set<std::string> changing = {"__TIME__", "__DATE__", "__TIMESTAMP__",
+                                                   "__COUNTER__"};
+    const clang::IdentifierInfo* id = name.getIdentifierInfo();
+    if (id && changing.count(id->getName().str()) && reporter_.in_snippet(name.getLocation()))
+      reporter_.error(name.getLocation(),
+                      id->getName().str() +
+                          " is not allowed: its value changes between compiles, so the same "
+                          "reward code would give different rewards");
+  }
 
  private:
   const Reporter& reporter_;
@@ -317,10 +330,19 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
       if (u->isIncrementDecrementOp()) check_loop_variable_write(u->getSubExpr(), u);
     } else if (auto* b = llvm::dyn_cast<clang::BinaryOperator>(e)) {
       if (b->isAssignmentOp()) check_loop_variable_write(b->getLHS(), b);
+      check_integer_arithmetic(b);
     } else if (auto* a = llvm::dyn_cast<clang::ArraySubscriptExpr>(e)) {
       check_subscript(a);
     } else if (auto* call = llvm::dyn_cast<clang::CallExpr>(e)) {
       check_call(call);
+    }
+    if (auto* cast = llvm::dyn_cast<clang::CastExpr>(e);
+        cast && cast->getCastKind() == clang::CK_FloatingToIntegral && !reported_.count(e)) {
+      reporter_.error(e->getBeginLoc(),
+                      "converting a floating-point value to an integer is not allowed (NaN and "
+                      "out-of-range values have no defined result); keep it a float");
+      mark_reported(e);
+      return true;
     }
     if (is_pointerish(e->getType()) && !allowed_decays_.count(e) && !reported_.count(e) &&
         !uses_rejected_variable(e)) {
@@ -428,6 +450,42 @@ class SandboxVisitor : public clang::RecursiveASTVisitor<SandboxVisitor> {
                   std::to_string(kMaxLoopBound) + " (" + shape + ")");
     Interval range{*lo, *hi - 1, *lo >= *hi};
     return LoopVariable{var, range, inc};
+  }
+
+  // Integer operations that can trap or have no defined result at run time are refused: a
+  // division or remainder needs a constant divisor >= 1 (a variable one can be 0, and -1 traps on
+  // INT_MIN), a shift a constant count in [0, width). Signed overflow is defined instead: JIT
+  // and AOT twins both compile with -fwrapv.
+  void check_integer_arithmetic(const clang::BinaryOperator* b) {
+    const clang::BinaryOperatorKind op = b->getOpcode();
+    const bool divide = op == clang::BO_Div || op == clang::BO_Rem || op == clang::BO_DivAssign ||
+                        op == clang::BO_RemAssign;
+    const bool shift = op == clang::BO_Shl || op == clang::BO_Shr || op == clang::BO_ShlAssign ||
+                       op == clang::BO_ShrAssign;
+    if (!divide && !shift) return;
+    const clang::QualType lhs = b->getLHS()->getType(), rhs = b->getRHS()->getType();
+    if (!(lhs->isIntegerType() && rhs->isIntegerType())) return;  // float division is defined
+    if (b->getRHS()->isValueDependent()) return;
+    clang::Expr::EvalResult value;
+    const bool constant = b->getRHS()->EvaluateAsInt(value, ctx_);
+    if (divide && (!constant || value.Val.getInt().getSExtValue() < 1)) {
+      reporter_.error(
+          b->getOperatorLoc(),
+          std::string("integer ") +
+              (op == clang::BO_Rem || op == clang::BO_RemAssign ? "remainder" : "division") +
+              " needs a constant divisor >= 1 (a variable one can be 0 and stop the "
+              "run); divide floats instead");
+      mark_reported(b);
+    } else if (shift) {
+      const int64_t width = static_cast<int64_t>(ctx_.getTypeSize(b->getLHS()->getType()));
+      if (!constant || value.Val.getInt().getSExtValue() < 0 ||
+          value.Val.getInt().getSExtValue() >= width) {
+        reporter_.error(b->getOperatorLoc(), "a shift needs a constant count in [0, " +
+                                                 std::to_string(width) +
+                                                 ") (other counts have no defined result)");
+        mark_reported(b);
+      }
+    }
   }
 
   std::optional<int64_t> integer_literal(const clang::Expr* e) const {

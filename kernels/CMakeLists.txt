@@ -41,7 +41,7 @@ add_custom_command(OUTPUT ${generated} ${generated_table}
 # -fno-semantic-interposition: under -fPIC, GCC would otherwise not inline the (interposable)
 # reward_curriculum into the loop, and the kernel would be a scalar call per env.
 set_source_files_properties(${generated} PROPERTIES COMPILE_OPTIONS
-  "-O3;-ffp-contract=off;-fno-math-errno;-fno-semantic-interposition")
+  "-O3;-ffp-contract=off;-fno-math-errno;-fno-semantic-interposition;-fwrapv")
 
 add_library(curricullm_kernels STATIC builtin_kernels.cpp reward_kernel.cpp ${generated} ${generated_table})
 target_link_libraries(curricullm_kernels PUBLIC curricullm_kernel_codegen curricullm_core)

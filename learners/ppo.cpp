@@ -78,7 +78,13 @@ void ppo_loss_terms(const PpoConfig& cfg, const PpoLossInput& in, float weight, 
     float g_logp = s1 >= s2 ? -adv * ratio * weight : 0.0f;
     for (int k = 0; k < a_dim; ++k) {
       float d = a[k] - mu[k];
-      d_mu[static_cast<size_t>(j) * a_dim + k] = g_logp * d * inv_var[k];
+      float g_bounds = 0.0f;
+      if (cfg.bounds_loss_coef > 0.0f && (mu[k] > 1.0f || mu[k] < -1.0f)) {
+        const float excess = mu[k] > 1.0f ? mu[k] - 1.0f : mu[k] + 1.0f;
+        sums.bounds += cfg.bounds_loss_coef * excess * excess;
+        g_bounds = 2.0f * cfg.bounds_loss_coef * excess * weight;
+      }
+      d_mu[static_cast<size_t>(j) * a_dim + k] = g_logp * d * inv_var[k] + g_bounds;
       d_log_std[k] += g_logp * (d * d * inv_var[k] - 1.0f);
     }
     float v = in.value[j], r = in.returns[j];
@@ -183,8 +189,8 @@ PpoLearner::~PpoLearner() = default;
 
 const std::vector<std::string>& PpoLearner::loss_names() const {
   static const std::vector<std::string> names = {
-      "surrogate_loss", "value_loss",    "entropy",  "kl",
-      "learning_rate",  "clip_fraction", "grad_norm"};
+      "surrogate_loss", "value_loss",    "entropy",   "kl",
+      "learning_rate",  "clip_fraction", "grad_norm", "bounds_loss"};
   return names;
 }
 
@@ -213,8 +219,8 @@ void PpoLearner::act(const BatchEnv& batch, float* actions) {
       actions_[row + k] = a;
       out[static_cast<size_t>(i) * action_dim_ + k] = a;
     }
-    logp_[base + i] = gaussian_log_prob(actions_.data() + row, mu_.data() + row,
-                                        inv_sigma_.data(), log_std_sum, action_dim_);
+    logp_[base + i] = gaussian_log_prob(actions_.data() + row, mu_.data() + row, inv_sigma_.data(),
+                                        log_std_sum, action_dim_);
   }
 }
 
@@ -375,6 +381,7 @@ void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
   losses_[3] += kl_mean;
   losses_[5] += sums.clipped / m;
   losses_[6] += norm;
+  losses_[7] += sums.bounds / m;
   last_flops_ +=
       static_cast<double>(mb_slices_ - 1 + 3) * num_params_ + kAdamFlopsPerParam * num_params_;
 }

@@ -51,6 +51,11 @@ struct PpoConfig {
   bool clipped_value_loss = true;
   float value_coef = 1.0f;
   float entropy_coef = 0.005f;
+  // rl_games' bounds loss: coef * sum_k (max(0, mu_k - 1)^2 + max(0, -1 - mu_k)^2) per sample.
+  // The batch clamps actions to [-1, 1], so a mean past the bound gives the same action whatever
+  // the noise: no gradient can then shrink the noise and the policy becomes bang-bang. The term
+  // pulls means back inside the action range (0 turns it off).
+  float bounds_loss_coef = 0.01f;
   float learning_rate = 1e-3f;
   bool adaptive_lr = true;
   float desired_kl = 0.01f;
@@ -78,10 +83,11 @@ struct PpoLossInput {
   const float* advantages = nullptr;  // (c)
 };
 struct PpoLossSums {  // sums over samples (divide by the minibatch size)
-  double surrogate = 0, value = 0, kl = 0, clipped = 0;
+  double surrogate = 0, value = 0, kl = 0, clipped = 0, bounds = 0;
   double max_abs_log_ratio = 0;  // max over samples of |log pi_new(a) - log pi_old(a)|
   void add(const PpoLossSums& o) {
     surrogate += o.surrogate, value += o.value, kl += o.kl, clipped += o.clipped;
+    bounds += o.bounds;
     max_abs_log_ratio = std::max(max_abs_log_ratio, o.max_abs_log_ratio);
   }
 };
@@ -90,7 +96,8 @@ struct PpoLossSums {  // sums over samples (divide by the minibatch size)
 // exactly 1.
 float gaussian_log_prob(const float* a, const float* mu, const float* inv_sigma, double log_std_sum,
                         int action_dim);
-// Per sample: surrogate max(-A r, -A clip(r, 1 +- eps)), value loss max((V - R)^2,
+// Per sample: surrogate max(-A r, -A clip(r, 1 +- eps)), the bounds loss (PpoConfig::
+// bounds_loss_coef), value loss max((V - R)^2,
 // (V_old + clip(V - V_old, +-eps) - R)^2) (or (V - R)^2), KL(old || new) (rsl_rl's estimate
 // without the 1e-5 inside its log, so that equal policies give 0). Writes the
 // gradients of (surrogate + value_coef * value) * weight w.r.t. mu (A x c) and value (c), and adds

@@ -55,6 +55,30 @@ TEST(TrainCli, SacOnPendulumWritesCsvCheckpointsAndJson) {
           "--init " +
           out + "/policy.ckpt --out " + tuned);
   EXPECT_EQ(t.code, 0) << t.out;
+  // The earlier training is never replaced silently; --overwrite replaces it.
+  const std::string policy = slurp(out + "/policy.ckpt");
+  CommandResult again =
+      run("train --env pendulum --human --algo sac --preset pendulum --steps 1000 --out " + out);
+  EXPECT_EQ(again.code, 2);
+  EXPECT_EQ(again.out, "curricullm: --out " + out +
+                           " already holds an earlier training (train.csv, policy.ckpt, latest); "
+                           "give --overwrite to replace it, or another directory\n");
+  EXPECT_EQ(slurp(out + "/policy.ckpt"), policy);
+  CommandResult over = run(
+      "train --env pendulum --human --algo sac --preset pendulum --steps 1000 --overwrite --out " +
+      out);
+  EXPECT_EQ(over.code, 0) << over.out;
+  EXPECT_NE(slurp(out + "/policy.ckpt"), policy);
+  // A run directory is never trained into (its `latest` points at the chosen policy).
+  std::string run_dir = fresh_dir("run_dir");
+  std::filesystem::create_directories(run_dir);
+  std::ofstream(run_dir + "/config.json") << "{}";
+  CommandResult into_run =
+      run("train --env pendulum --human --algo sac --steps 10 --overwrite --out " + run_dir);
+  EXPECT_EQ(into_run.code, 2);
+  EXPECT_EQ(into_run.out, "curricullm: --out " + run_dir +
+                              " is a run directory (it has config.json); train into another "
+                              "directory\n");
 }
 
 TEST(TrainCli, PpoOnPointReachWithAGoalFile) {

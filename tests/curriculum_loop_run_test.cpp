@@ -377,5 +377,56 @@ TEST(LoopRun, HumanTrainsTheBuiltInRewardWithoutAnLlm) {
   EXPECT_EQ(m["llm_usage"]["exchanges"].GetInt64(), 0);
 }
 
+// A run directory whose files disagree is a clear error naming them, never a crash; the
+// half-written last transcript line a kill leaves is dropped on resume, not fatal.
+TEST(LoopRun, ResumeRefusesInconsistentFilesAndDropsAHalfWrittenTranscriptLine) {
+  const std::string dir = temp_dir("inconsistent");
+  run_loop(options(dir, tiny()));
+  const std::string metrics = read_file(dir + "/metrics.json");
+  RunProgress p = parse_run_progress(read_file(dir + "/progress.json"), "progress.json");
+  p.final_done = false;
+  write_file_atomic(dir + "/progress.json", run_progress_json(p));
+  append_line_durable(dir + "/transcript.jsonl", "");  // no-op: the file still ends with \n
+  {
+    std::string t = read_file(dir + "/transcript.jsonl");
+    write_file_atomic(dir + "/transcript.jsonl", t + "{\"seq\": 10, \"backe");
+  }
+  LoopOptions o = options(dir, {});
+  o.resume = true;
+  std::vector<std::string> lines;
+  o.log = [&](const std::string& l) { lines.push_back(l); };
+  run_loop(o);
+  EXPECT_NE(std::find(lines.begin(), lines.end(),
+                      "transcript.jsonl: dropped a half-written last line (18 bytes) left by an "
+                      "interrupted run; that exchange is asked again"),
+            lines.end());
+  EXPECT_EQ(read_file(dir + "/metrics.json"), metrics);
+  EXPECT_EQ(read_transcript(dir + "/transcript.jsonl").size(), 9u);
+
+  RunProgress fewer = p;
+  fewer.subtasks.resize(2);
+  write_file_atomic(dir + "/progress.json", run_progress_json(fewer));
+  try {
+    run_loop(o);
+    FAIL() << "resumed an inconsistent run";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              dir + "/progress.json lists 2 subtask(s), " + dir +
+                  "/curriculum.json 4: the run directory is inconsistent and cannot be resumed");
+  }
+  RunProgress wrong_k = p;
+  wrong_k.subtasks[1].candidates.resize(1);
+  write_file_atomic(dir + "/progress.json", run_progress_json(wrong_k));
+  try {
+    run_loop(o);
+    FAIL() << "resumed an inconsistent run";
+  } catch (const std::runtime_error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              dir + "/progress.json: subtask 2 lists 1 candidate(s), " + dir +
+                  "/config.json has samples 2: the run directory is inconsistent and cannot be "
+                  "resumed");
+  }
+}
+
 }  // namespace
 }  // namespace curricullm

@@ -74,6 +74,13 @@ TEST_F(KernelCli, CheckUsageErrorsExitTwo) {
       << missing.out;
   CommandResult no_file = run("kernel check --env ant");
   EXPECT_EQ(no_file.code, 2);
+  // Checked before reading: /dev/zero would grow memory without bound, a FIFO block forever.
+  CommandResult zero = run("kernel check --env ant /dev/zero");
+  EXPECT_EQ(zero.code, 2);
+  EXPECT_EQ(zero.out, "curricullm: cannot read /dev/zero: not a regular file\n");
+  CommandResult dir = run("kernel check --env ant " + dir_);
+  EXPECT_EQ(dir.code, 2);
+  EXPECT_EQ(dir.out, "curricullm: cannot read " + dir_ + ": not a regular file\n");
 }
 
 TEST_F(KernelCli, BenchJsonHasEveryKey) {

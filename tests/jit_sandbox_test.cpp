@@ -237,6 +237,35 @@ std::vector<Hostile> hostile_snippets() {
        "reward.cpp:1:10: fatal error: '/etc/passwd' file not found"},
       {"include_system_header", "#include <stdio.h>\n" + reward("  return 0;"),
        "reward.cpp:1:10: fatal error: 'stdio.h' file not found"},
+      // Run-time faults: a divisor that is 0 only for a narrow band of commands passes every
+      // probe, then stops the training process with SIGFPE; refused at compile time instead.
+      {"integer_division_by_a_variable",
+       reward("  int band = s.command[0] > 0.5f && s.command[0] < 0.51f ? 0 : 1;\n"
+              "  return 1.0f * (10 / band);"),
+       "reward.cpp:3:21: error: integer division needs a constant divisor >= 1"},
+      {"integer_remainder_by_a_variable",
+       reward("  int k = 3;\n  for (int i = 0; i < 2; ++i) k -= 1;\n  return 1.0f * (7 % k);"),
+       "reward.cpp:4:20: error: integer remainder needs a constant divisor >= 1"},
+      {"integer_division_by_zero", reward("  int k = 4 / 0;\n  return 1.0f * k;"),
+       "error: integer division needs a constant divisor >= 1"},
+      {"integer_division_by_minus_one", reward("  int k = 4;\n  k /= -1;\n  return 1.0f * k;"),
+       "reward.cpp:3:5: error: integer division needs a constant divisor >= 1"},
+      {"shift_by_a_variable",
+       reward("  int k = 1;\n  for (int i = 0; i < 3; ++i) k = k << i;\n  return 1.0f * k;"),
+       "error: a shift needs a constant count in [0, 32)"},
+      {"shift_by_the_width", reward("  int k = 1 << 32;\n  return 1.0f * k;"),
+       "error: a shift needs a constant count in [0, 32)"},
+      {"float_to_int_implicit", reward("  int k = s.command[0];\n  return 1.0f * k;"),
+       "reward.cpp:2:11: error: converting a floating-point value to an integer is not allowed"},
+      {"float_to_int_cast", reward("  return 1.0f * static_cast<int>(s.is_alive * 3.0f);"),
+       "error: converting a floating-point value to an integer is not allowed"},
+      {"time_macro", reward("  return sizeof(__TIME__) * 0.0f;"),
+       "reward.cpp:2:17: error: __TIME__ is not allowed: its value changes between compiles"},
+      {"date_macro", reward("  return sizeof(__DATE__) * 0.0f;"), "error: __DATE__ is not allowed"},
+      {"timestamp_macro", reward("  return sizeof(__TIMESTAMP__) * 0.0f;"),
+       "error: __TIMESTAMP__ is not allowed"},
+      {"counter_macro", reward("  return __COUNTER__ * 1.0f;"),
+       "reward.cpp:2:10: error: __COUNTER__ is not allowed"},
   };
 }
 
@@ -286,10 +315,13 @@ TEST(JitSandbox, IdiomaticRewardCodeIsAccepted) {
       "float reward_curriculum(const State& s) {\n"
       "  float history[4] = {};\n"
       "  for (int i = 1; i < 4; ++i) history[i] = history[i - 1] + 0.25f;\n"
+      "  int k = (7 / 2) % 3 + (1 << 2) - (16 >> 4);  // constant divisors and shift counts\n"
+      "  float ratio = s.is_alive / (2.0f + fabsf(s.nonflat_base_orientation));  // float\n"
       "  auto tilt = clampf(s.nonflat_base_orientation, 0.0f, 1.0f);\n"
       "  float smooth = tanhf(dot(s.joint_vel, s.joint_vel)) + norm(s.base_lin_vel) * 0.0f;\n"
       "  return -w_track * (terms::track(s, 0) + terms::track(s, 1)) - 0.01f * legs(s) - tilt\n"
-      "         - 0.0f * smooth + history[3] * w_alive * s.is_alive + powf(2.0f, 0.0f) - 1.0f;\n"
+      "         - 0.0f * smooth + history[3] * w_alive * s.is_alive + powf(2.0f, 0.0f) - 1.0f\n"
+      "         + 0.0f * k + 0.0f * ratio;\n"
       "}\n";
   CompileResult r = compile_reward(humanoid(), src, no_cache());
   ASSERT_TRUE(r.ok) << r.diagnostics;

@@ -87,6 +87,29 @@ TEST(PpoLoss, TermsEqualHandComputedValues) {
   EXPECT_NEAR(value, 0.36 + 0.81, 1e-6);
 }
 
+// With zero advantages only the bounds loss moves the means: 2 c (mu - 1) past +1, 2 c (mu + 1)
+// past -1, nothing inside.
+TEST(PpoLoss, BoundsLossPullsMeansInsideTheActionRange) {
+  PpoConfig cfg;
+  ASSERT_FLOAT_EQ(cfg.bounds_loss_coef, 0.01f);
+  TwoSamples t;
+  t.mu = {1.5f, -0.2f, -3.0f, 0.9f};
+  t.adv = {0.0f, 0.0f};
+  std::vector<float> d_mu(4), d_value(2), d_log_std(2, 0.0f);
+  PpoLossSums sums;
+  ppo_loss_terms(cfg, t.input(), 0.5f, d_mu.data(), d_value.data(), d_log_std.data(), sums);
+  EXPECT_FLOAT_EQ(d_mu[0], 2 * 0.01f * 0.5f * 0.5f);
+  EXPECT_FLOAT_EQ(d_mu[1], 0.0f);
+  EXPECT_FLOAT_EQ(d_mu[2], 2 * 0.01f * -2.0f * 0.5f);
+  EXPECT_FLOAT_EQ(d_mu[3], 0.0f);
+  EXPECT_NEAR(sums.bounds, 0.01 * (0.25 + 4.0), 1e-7);
+  cfg.bounds_loss_coef = 0;
+  PpoLossSums off;
+  ppo_loss_terms(cfg, t.input(), 0.5f, d_mu.data(), d_value.data(), d_log_std.data(), off);
+  EXPECT_EQ(d_mu[0], 0.0f);
+  EXPECT_EQ(off.bounds, 0.0);
+}
+
 TEST(PpoLoss, GradientsMatchFiniteDifferences) {
   PpoConfig cfg;
   TwoSamples t;
@@ -173,7 +196,7 @@ TEST(PpoLearner, ImprovesPendulumReturn) {
   std::vector<double> step_reward;
   trainer.train(64 * 50 * 60, [&](const GroupMetrics& m) {
     step_reward.push_back(m.mean_step_reward);
-    EXPECT_EQ(m.losses.size(), 7u);
+    EXPECT_EQ(m.losses.size(), 8u);
     EXPECT_GT(m.losses[4], 0.0);  // learning rate
     return true;
   });

@@ -1,0 +1,43 @@
+// File reads of user-named files: only regular files within a size limit, checked before
+// reading, so a FIFO cannot block and /dev/zero cannot exhaust memory.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <filesystem>
+#include <string>
+
+#include "core/io.h"
+
+namespace curricullm {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string error_of(const std::string& path, size_t limit) {
+  try {
+    read_file_limited(path, limit);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(ReadFileLimited, RegularFilesWithinTheLimitOnly) {
+  const std::string dir = fs::temp_directory_path().string() + "/curricullm_io_test";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  write_file_atomic(dir + "/ok.cpp", "float reward_curriculum(const State& s) { return 1; }\n");
+  EXPECT_EQ(read_file_limited(dir + "/ok.cpp", 1000).size(), 54u);
+  EXPECT_EQ(read_file_limited(dir + "/ok.cpp", 54).size(), 54u);  // exactly the limit
+  EXPECT_EQ(error_of(dir + "/ok.cpp", 53),
+            "cannot read " + dir + "/ok.cpp: 54 bytes, more than the 53 allowed");
+  EXPECT_EQ(error_of(dir, 10), "cannot read " + dir + ": not a regular file");
+  EXPECT_EQ(error_of("/dev/zero", 10), "cannot read /dev/zero: not a regular file");
+  ASSERT_EQ(::mkfifo((dir + "/fifo").c_str(), 0600), 0);
+  EXPECT_EQ(error_of(dir + "/fifo", 10), "cannot read " + dir + "/fifo: not a regular file");
+  EXPECT_EQ(error_of(dir + "/missing", 10),
+            "cannot read " + dir + "/missing: No such file or directory");
+}
+
+}  // namespace
+}  // namespace curricullm
