@@ -160,7 +160,16 @@ TEST(RunConfigResolve, DefaultsPerEnvAndMethod) {
   RunConfig her = resolve_run_config(unset("fetch-push", "her"));
   EXPECT_EQ(her.algo, "sac");
   EXPECT_TRUE(run_learner_spec(her).sac.her);
-  EXPECT_FLOAT_EQ(run_learner_spec(her).sac.utd_ratio, 1.0f / 16);
+  EXPECT_EQ(her.sac_preset, "robotics");  // the default: 1 gradient step per 4 transitions
+  EXPECT_FLOAT_EQ(run_learner_spec(her).sac.utd_ratio, 0.25f);
+  EXPECT_EQ(run_learner_spec(her).sac.actor_hidden, (std::vector<int>{128, 128}));
+  RunConfig sb3 = unset("fetch-push", "her");
+  sb3.sac_preset = "sb3";  // SB3's defaults: 1 gradient step per vector step of 16 envs
+  EXPECT_FLOAT_EQ(run_learner_spec(resolve_run_config(sb3)).sac.utd_ratio, 1.0f / 16);
+  EXPECT_EQ(resolve_run_config(unset("ant")).sac_preset, "");
+  RunConfig bad = unset("ant");
+  bad.sac_preset = "robotics";
+  EXPECT_THROW(resolve_run_config(bad), std::invalid_argument);
   RunConfig h = unset("ant");
   h.eval_horizon = 5000;
   EXPECT_EQ(resolve_run_config(h).eval_horizon, 1000);  // clamped to the episode limit

@@ -7,6 +7,7 @@
 
 #include "jit/compile.h"
 #include "jit/probe.h"
+#include "jit/testing.h"
 #include "robots/registry.h"
 
 namespace {
@@ -50,8 +51,19 @@ TEST(JitProbe, InfiniteRewardIsRejected) {
             "reward.cpp: error: reward is +Inf for some inputs (e.g. all variables = 0)\n");
 }
 
+// The AST checks refuse a variable integer divisor (tests/jit_sandbox_test.cpp); the probe is
+// the layer behind them: with those checks off it still catches the SIGFPE.
 TEST(JitProbe, IntegerDivisionByZeroIsCaught) {
-  CompileResult r = compile("  int n = (int)s.is_alive;\n  return (float)(7 / n);");
+  const char* body = "  int n = (int)s.is_alive;\n  return (float)(7 / n);";
+  EXPECT_NE(compile(body).diagnostics.find("integer division needs a constant divisor"),
+            std::string::npos);
+  jit::TestSwitches layers;
+  layers.layers.preprocessor_and_ast_checks = false;
+  CompileOptions o;
+  o.use_cache = false;
+  CompileResult r = jit::compile_reward_for_test(
+      humanoid(), std::string("float reward_curriculum(const State& s) {\n") + body + "\n}\n", o,
+      layers);
   EXPECT_FALSE(r.ok);
   EXPECT_EQ(r.diagnostics,
             "reward.cpp: error: integer division by zero (SIGFPE) in reward_curriculum (e.g. all "
