@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/flags.h"
 #include "bench/env_bench.h"
 #include "bench/learner_bench.h"
 #include "bench/loop_bench.h"
@@ -18,12 +19,12 @@ void add_bench_env(CLI::App& bench) {
   auto json = std::make_shared<bool>(false);
   auto vs = std::make_shared<std::string>();
   cmd->add_option("--env", config->env, "Env name")->required();
-  cmd->add_option("--num-envs", config->num_envs, "Number of envs")->check(CLI::PositiveNumber);
-  cmd->add_option("--steps", config->steps, "Env steps to time")->check(CLI::PositiveNumber);
+  cmd->add_option("--num-envs", config->num_envs, "Number of envs")->check(kEnvCount);
+  cmd->add_option("--steps", config->steps, "Env steps to time")->check(kAtLeastOne);
   cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--block-size", config->block_size, "Envs per task")->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", config->seed, "Seed of the random actions");
+      ->check(kAtLeastZero);
+  cmd->add_option("--block-size", config->block_size, "Envs per task")->check(kAtLeastOne);
+  cmd->add_option("--seed", config->seed, "Seed of the random actions")->check(seed_number());
   cmd->add_option("--vs", *vs, "Peer to compare against (mujoco)")
       ->check(CLI::IsMember({"mujoco"}));
   cmd->add_option("--robot-urdf", config->robot_urdf,
@@ -49,20 +50,19 @@ void add_bench_learner(CLI::App& bench) {
   cmd->add_option("--preset", config->preset, "SAC preset: pendulum (default), sb3 or robotics")
       ->check(CLI::IsMember({"pendulum", "sb3", "robotics"}));
   cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--num-envs", config->num_envs, "PPO: envs in the rollout")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastZero);
+  cmd->add_option("--num-envs", config->num_envs, "PPO: envs in the rollout")->check(kEnvCount);
   cmd->add_option("--steps-per-env", config->steps_per_env, "PPO: rollout length")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--repeats", config->repeats, "PPO: timed updates")->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
+  cmd->add_option("--repeats", config->repeats, "PPO: timed updates")->check(kAtLeastOne);
   cmd->add_option("--gradient-steps", config->sac_gradient_steps, "SAC: timed gradient steps")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--max-solve-steps", config->max_solve_steps, "SAC: pendulum step budget")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_flag("!--no-solve", config->solve, "SAC: skip the pendulum solve");
   cmd->add_option("--solve-seeds", config->solve_seeds, "SAC: pendulum solves (median)")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", config->seed, "Seed");
+      ->check(kAtLeastOne);
+  cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json] {
     LearnerBenchResult r = run_learner_bench(*config);
@@ -78,25 +78,25 @@ void add_bench_loop(CLI::App& bench) {
   auto json = std::make_shared<bool>(false);
   cmd->add_option("--env", config->env, "Env name (default ant)");
   cmd->add_option("--samples", config->samples, "K candidates (default 3)")
-      ->check(CLI::Range(1, 16));
+      ->check(whole_number(1, 16));
   cmd->add_option("--num-envs", config->num_envs, "Envs per candidate (default 64)")
-      ->check(CLI::PositiveNumber);
+      ->check(kEnvCount);
   cmd->add_option("--iterations", config->iterations, "(a) PPO rollouts per timing")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--repeats", config->repeats, "(a) alternating timings per case")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_flag("!--no-run", config->run, "Skip (b), the small run");
   cmd->add_option("--steps-per-subtask", config->steps_per_subtask, "(b) steps per candidate")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--final-steps", config->final_steps, "(b) steps per target candidate")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--eval-episodes", config->eval_episodes, "(b) episodes per candidate")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--eval-horizon", config->eval_horizon, "(b) evaluation horizon (steps)")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--seed", config->seed, "Seed");
+      ->check(kAtLeastZero);
+  cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json] {
     find_env_spec(config->env);  // unknown env: usage error before any work

@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/flags.h"
 #include "core/io.h"
 #include "core/json_line.h"
 #include "curriculum/run_eval.h"
@@ -14,8 +15,6 @@ namespace curricullm {
 namespace {
 
 // Clearer messages than CLI::PositiveNumber ("Value 0 not in range 1 to 1000000000000").
-const CLI::Range kAtLeastOne(int64_t{1}, int64_t{1000000000000});
-const CLI::Range kAtLeastZero(int64_t{0}, int64_t{1000000000000});
 
 struct EvalFlags {
   std::string env, policy;
@@ -59,7 +58,7 @@ void add_eval_command(CLI::App& app) {
                   "Cut episodes after this many steps (default: the "
                   "env's limit)")
       ->check(kAtLeastOne);
-  cmd->add_option("--seed", f->seed, "Seed of the evaluation envs");
+  cmd->add_option("--seed", f->seed, "Seed of the evaluation envs")->check(seed_number());
   cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   cmd->callback([f] { run_eval(*f); });

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "apps/commands.h"
+#include "apps/flags.h"
 #include "core/json_line.h"
 #include "curriculum/experiment.h"
 #include "curriculum/loop.h"
@@ -17,9 +18,6 @@
 namespace curricullm {
 
 namespace {
-
-const CLI::Range kAtLeastOne(int64_t{1}, int64_t{1000000000000});
-const CLI::Range kAtLeastZero(int64_t{0}, int64_t{1000000000000});
 
 struct ExperimentFlags {
   std::string env, methods, budget = "small", out;
@@ -106,15 +104,14 @@ void add_experiment_command(CLI::App& app) {
   // Every budget flag of `run`, applied to every run of the experiment.
   cmd->add_option("--llm", c.llm, "builtin (default), openai or replay:PATH");
   cmd->add_option("--model", c.model, "Model name for --llm openai");
-  cmd->add_option("--temperature", c.temperature, "Sampling temperature")
-      ->check(CLI::Range(0.0, 2.0));
+  cmd->add_option("--temperature", c.temperature, "Sampling temperature")->check(real_number(0, 2));
   cmd->add_option("--algo", c.algo, "ppo or sac (default: per env)")
       ->check(CLI::IsMember({"ppo", "sac"}));
   cmd->add_option("--sac-preset", c.sac_preset, "SAC runs: robotics (default) or sb3")
       ->check(CLI::IsMember({"robotics", "sb3"}));
   cmd->add_option("--samples", c.samples, "K candidates per subtask (LLM methods)")
-      ->check(CLI::Range(1, 16));
-  cmd->add_option("--num-envs", c.num_envs, "Envs per candidate")->check(kAtLeastOne);
+      ->check(whole_number(1, 16));
+  cmd->add_option("--num-envs", c.num_envs, "Envs per candidate")->check(kEnvCount);
   cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
                   "Env steps per candidate of a subtask")
       ->check(kAtLeastOne);
@@ -133,7 +130,7 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_option("--curve-episodes", c.curve_episodes, "Episodes per curve point (default 16)")
       ->check(kAtLeastZero);
   cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
-      ->check(CLI::Range(1, 5));
+      ->check(whole_number(1, 5));
   cmd->callback([f] { run(*f); });
 }
 

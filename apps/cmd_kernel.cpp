@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/flags.h"
 #include "apps/reward_file.h"
 #include "bench/kernel_bench.h"
 #include "core/io.h"
@@ -51,9 +52,9 @@ void add_bench(CLI::App& kernel) {
   cmd->add_option("--env", config->env, "Env whose schema the reward is written against")
       ->required();
   cmd->add_option("file", *file, "Reward snippet (defines reward_curriculum)")->required();
-  cmd->add_option("--num-envs", *num_envs, "Envs per kernel call")->check(CLI::PositiveNumber);
+  cmd->add_option("--num-envs", *num_envs, "Envs per kernel call")->check(kEnvCount);
   cmd->add_option("--min-seconds", config->min_seconds, "Timing budget per kernel")
-      ->check(CLI::PositiveNumber);
+      ->check(real_number(1e-6, 3600));
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, file, num_envs, json] {
     find_env_spec(config->env);  // unknown env: usage error before any work
@@ -84,9 +85,9 @@ void add_bench_kernel_command(CLI::App& bench) {
   config->num_envs = {4096, 65536};
   cmd->add_option("--num-envs", config->num_envs, "Env counts (comma-separated)")
       ->delimiter(',')
-      ->check(CLI::PositiveNumber);
+      ->check(kEnvCount);
   cmd->add_option("--min-seconds", config->min_seconds, "Timing budget per kernel and N")
-      ->check(CLI::PositiveNumber);
+      ->check(real_number(1e-6, 3600));
   cmd->add_flag("--no-torch", *no_torch, "Skip the PyTorch baseline");
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json, no_torch] {

@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/flags.h"
 #include "core/json_line.h"
 #include "curriculum/builtin_designer.h"
 #include "curriculum/prompts.h"
@@ -101,12 +102,13 @@ void add_prompt_command(CLI::App& app) {
       ->check(CLI::IsMember({"curriculum", "taskcode", "evaluation"}));
   cmd->add_option("--subtask", o->subtask,
                   "Current task = the builtin curriculum's task N; tasks 1..N-1 form the history")
-      ->check(CLI::PositiveNumber);
+      ->check(kAtLeastOne);
   cmd->add_option("--samples", o->samples, "Agents in the evaluation prompt")
-      ->check(CLI::Range(1, 16));
+      ->check(whole_number(1, 16));
   cmd->add_option("--max-tasks", o->max_tasks, "At most this many curriculum tasks")
-      ->check(CLI::Range(1, 5));
-  cmd->add_option("--seed", o->seed, "Seed of the builtin designer (example history)");
+      ->check(whole_number(1, 5));
+  cmd->add_option("--seed", o->seed, "Seed of the builtin designer (example history)")
+      ->check(seed_number());
   cmd->add_flag("--json", o->json, "One JSON object (with the messages) on the last line");
   cmd->callback([o] { print_prompt(*o); });
 }

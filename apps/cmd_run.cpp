@@ -13,6 +13,7 @@
 #include <mutex>
 
 #include "apps/commands.h"
+#include "apps/flags.h"
 #include "core/json_line.h"
 #include "curriculum/loop.h"
 #include "robots/registry.h"
@@ -22,8 +23,6 @@ namespace curricullm {
 namespace {
 
 // Clearer messages than CLI::PositiveNumber ("Value 0 not in range 1 to 1000000000000").
-const CLI::Range kAtLeastOne(int64_t{1}, int64_t{1000000000000});
-const CLI::Range kAtLeastZero(int64_t{0}, int64_t{1000000000000});
 
 struct RunFlags {
   RunConfig config;
@@ -181,8 +180,7 @@ void add_run_command(CLI::App& app) {
       ->check(CLI::IsMember({"curricullm", "zeroshot", "human", "sac", "her"}));
   cmd->add_option("--llm", c.llm, "builtin (default, no network), openai or replay:PATH");
   cmd->add_option("--model", c.model, "Model name sent to the OpenAI-compatible server");
-  cmd->add_option("--temperature", c.temperature, "Sampling temperature")
-      ->check(CLI::Range(0.0, 2.0));
+  cmd->add_option("--temperature", c.temperature, "Sampling temperature")->check(real_number(0, 2));
   cmd->add_option("--algo", c.algo, "ppo or sac (default: sac for goal envs, else ppo)")
       ->check(CLI::IsMember({"ppo", "sac"}));
   cmd->add_option("--sac-preset", c.sac_preset,
@@ -190,11 +188,11 @@ void add_run_command(CLI::App& app) {
                   "as the paper)")
       ->check(CLI::IsMember({"robotics", "sb3"}));
   cmd->add_option("--samples", c.samples, "K task codes (candidates) per subtask (default 3)")
-      ->check(CLI::Range(1, 16));
+      ->check(whole_number(1, 16));
   cmd->add_option("--num-envs", c.num_envs,
                   "Envs per candidate: K candidates train as K groups x N envs in one batch "
                   "(default 128 PPO, 16 SAC)")
-      ->check(kAtLeastOne);
+      ->check(kEnvCount);
   cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
                   "Env steps per candidate of a subtask (default 1M PPO, 500k SAC)")
       ->check(kAtLeastOne);
@@ -220,13 +218,14 @@ void add_run_command(CLI::App& app) {
                   "curve)")
       ->check(kAtLeastZero);
   cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
-      ->check(CLI::Range(1, 5));
+      ->check(whole_number(1, 5));
   cmd->add_option("--max-parse-tries", c.max_parse_tries, "Replies tried per ask (default 5)")
       ->check(kAtLeastOne);
   cmd->add_option("--max-repair-rounds", c.max_repair_rounds,
                   "Compile/probe repair rounds per candidate (default 3)")
       ->check(kAtLeastZero);
-  cmd->add_option("--seed", c.seed, "Seed (designer, envs, learners, evaluation)");
+  cmd->add_option("--seed", c.seed, "Seed (designer, envs, learners, evaluation)")
+      ->check(seed_number());
   cmd->add_option("--out", f->out,
                   "Run directory (default runs/<env>__<method>__<seed>__<UTC time>)");
   cmd->add_option("--resume", f->resume, "Continue the interrupted run in this directory");

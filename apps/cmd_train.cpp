@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "apps/commands.h"
+#include "apps/flags.h"
 #include "apps/reward_file.h"
 #include "core/io.h"
 #include "core/json_line.h"
@@ -143,14 +144,11 @@ void add_train_command(CLI::App& app) {
       ->check(CLI::IsMember({"sb3", "pendulum", "robotics"}));
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");
   cmd->add_option("--init", f->init, "Fine-tune from this learner checkpoint");
-  cmd->add_option("--steps", f->steps, "Env steps (all envs)")
-      ->required()
-      ->check(CLI::PositiveNumber);
+  cmd->add_option("--steps", f->steps, "Env steps (all envs)")->required()->check(kAtLeastOne);
   cmd->add_option("--num-envs", f->num_envs, "Envs (default: 64 for PPO, 1 for SAC)")
-      ->check(CLI::PositiveNumber);
-  cmd->add_option("--seed", f->seed, "Seed");
-  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(kEnvCount);
+  cmd->add_option("--seed", f->seed, "Seed")->check(seed_number());
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
   cmd->add_option("--out", f->out, "Output directory")->required();
   cmd->add_flag("--overwrite", f->overwrite,
                 "Replace an earlier training's train.csv / policy.ckpt in --out");

@@ -1,6 +1,7 @@
 // curricullm: the command-line driver. Thin by design: flags in, library calls, output out.
 #include <cstdio>
 #include <exception>
+#include <new>
 
 #include "apps/commands.h"
 
@@ -33,6 +34,11 @@ int main(int argc, char** argv) {
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "curricullm: %s\n", e.what());
     return 2;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr,
+                 "curricullm: error: not enough memory for what the flags ask: fewer envs "
+                 "(--num-envs) or candidates (--samples), or a smaller SAC replay\n");
+    return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "curricullm: error: %s\n", e.what());
     return 1;

@@ -62,4 +62,36 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   EXPECT_NE(bad_flag.out.find("--bogus"), std::string::npos) << bad_flag.out;
 }
 
+// Numeric flags are read strictly in every verb: a whole number or a finite real, within its
+// range, or a usage error naming the flag, the value and the range in plain numbers.
+TEST(Cli, NumericFlagsAreStrict) {
+  const std::pair<const char*, const char*> cases[] = {
+      {"train --env pendulum --human --out /tmp/curricullm_flags --steps abc",
+       "--steps: 'abc' is not a whole number"},
+      {"train --env pendulum --human --out /tmp/curricullm_flags --steps 9223372036854775808",
+       "--steps: 9223372036854775808 is out of range (1 to 1000000000000)"},
+      {"train --env pendulum --human --out /tmp/curricullm_flags --steps 1e3",
+       "--steps: '1e3' is not a whole number"},
+      {"train --env pendulum --human --out /tmp/curricullm_flags --steps 10 --seed -1",
+       "--seed: '-1' is not a whole number >= 0"},
+      {"run --env ant --seed 18446744073709551616",
+       "--seed: 18446744073709551616 is out of range (0 to 18446744073709551615)"},
+      {"run --env ant --num-envs 2000000000",
+       "--num-envs: 2000000000 is out of range (1 to 1000000)"},
+      {"run --env ant --temperature nan", "--temperature: nan is not a finite number"},
+      {"run --env ant --temperature 3", "--temperature: 3 is out of range (0 to 2)"},
+      {"run --env ant --temperature x", "--temperature: 'x' is not a number"},
+      {"eval --env ant --policy x.ckpt --episodes -3",
+       "--episodes: -3 is out of range (1 to 1000000000000)"},
+      {"experiment --env ant --out /tmp/curricullm_flags_e --seeds 0",
+       "--seeds: 0 is out of range (1 to 1000000000000)"},
+  };
+  for (const auto& [args, message] : cases) {
+    SCOPED_TRACE(args);
+    CommandResult r = run(args);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_EQ(r.out.rfind(message, 0), 0u) << r.out;
+  }
+}
+
 }  // namespace

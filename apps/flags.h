@@ -1,0 +1,28 @@
+// Strict numeric flags for every verb. CLI11 runs a Validator on the flag's text before it
+// converts it, so these check the text itself: a whole number is an optional '-' and digits
+// only (no "1e3", "abc", "1.5" or spaces) and must fit in 64 bits (CLI11 alone reads
+// 9223372036854775808 as 0 and -1 as a huge unsigned seed); a real number must be finite (CLI11
+// alone lets "nan" through any range). Every error names the value and the allowed range in
+// plain numbers, and CLI11 prefixes the flag: "--steps: 9223372036854775808 is out of range
+// (1 to 1000000000000)".
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <cstdint>
+
+namespace curricullm {
+
+inline constexpr int64_t kMaxCount = 1000000000000;  // env steps, episodes, ...
+inline constexpr int64_t kMaxEnvs = 1000000;         // envs per candidate / batch
+
+CLI::Validator whole_number(int64_t lo, int64_t hi);
+// A seed: digits only, any value that fits in 64 bits unsigned.
+CLI::Validator seed_number();
+CLI::Validator real_number(double lo, double hi);
+
+inline const CLI::Validator kAtLeastOne = whole_number(1, kMaxCount);
+inline const CLI::Validator kAtLeastZero = whole_number(0, kMaxCount);
+inline const CLI::Validator kEnvCount = whole_number(1, kMaxEnvs);
+
+}  // namespace curricullm
