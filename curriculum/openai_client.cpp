@@ -21,6 +21,8 @@ void global_curl_init() {
 }
 
 struct HttpResult {
+  size_t max_body = 0;  // 0: no limit
+  bool body_too_large = false;
   CURLcode code = CURLE_OK;
   std::string curl_error;
   long status = 0;
@@ -30,7 +32,12 @@ struct HttpResult {
 };
 
 size_t on_body(char* data, size_t size, size_t count, void* user) {
-  static_cast<std::string*>(user)->append(data, size * count);
+  auto* r = static_cast<HttpResult*>(user);
+  if (r->max_body > 0 && r->body.size() + size * count > r->max_body) {
+    r->body_too_large = true;
+    return 0;  // curl stops the transfer (CURLE_WRITE_ERROR)
+  }
+  r->body.append(data, size * count);
   return size * count;
 }
 
@@ -48,9 +55,10 @@ size_t on_header(char* data, size_t size, size_t count, void* user) {
 }
 
 HttpResult http_post(const std::string& url, const std::string& api_key, const std::string& body,
-                     long connect_ms, long total_ms) {
+                     long connect_ms, long total_ms, size_t max_body) {
   global_curl_init();
   HttpResult r;
+  r.max_body = max_body;
   CURL* curl = curl_easy_init();
   if (!curl) {
     r.code = CURLE_FAILED_INIT;
@@ -69,7 +77,7 @@ HttpResult http_post(const std::string& url, const std::string& api_key, const s
   curl_easy_setopt(curl, CURLOPT_POSTFIELDSIZE_LARGE, static_cast<curl_off_t>(body.size()));
   curl_easy_setopt(curl, CURLOPT_HTTPHEADER, headers);
   curl_easy_setopt(curl, CURLOPT_WRITEFUNCTION, on_body);
-  curl_easy_setopt(curl, CURLOPT_WRITEDATA, &r.body);
+  curl_easy_setopt(curl, CURLOPT_WRITEDATA, &r);
   curl_easy_setopt(curl, CURLOPT_HEADERFUNCTION, on_header);
   curl_easy_setopt(curl, CURLOPT_HEADERDATA, &r);
   curl_easy_setopt(curl, CURLOPT_CONNECTTIMEOUT_MS, connect_ms);
@@ -261,9 +269,14 @@ void OpenAiClient::call_with_retries(const ChatRequest& request, int n,
   std::string last_error;
   for (int attempt = 1; attempt <= max_attempts; ++attempt) {
     HttpResult r = http_post(url, options_.api_key, body, options_.connect_timeout_ms,
-                             options_.total_timeout_ms);
+                             options_.total_timeout_ms, options_.max_reply_bytes);
     ++calls;
     long wait = -1;
+    if (r.body_too_large)
+      throw LlmError(LlmErrorKind::kBadResponse,
+                     "openai: " + describe_tag(request.tag) + ": the reply from " + url +
+                         " is larger than " + std::to_string(options_.max_reply_bytes) +
+                         " bytes; refused");
     if (r.code != CURLE_OK) {
       last_error = r.curl_error;
       if (!retryable_curl_error(r.code))

@@ -41,6 +41,9 @@ struct OpenAiOptions {
   std::string model = "gpt-4-turbo";  // used when a request has no model
   long connect_timeout_ms = 10000;
   long total_timeout_ms = 300000;  // per HTTP call
+  // A longer reply body is refused (no retry: a server that sends one would send it again);
+  // a chat completion of a few task codes is tens of kilobytes.
+  size_t max_reply_bytes = 1 << 20;
   RetryPolicy retry;
   uint64_t jitter_seed = 0;
   std::function<void(int ms)> sleep;            // default: std::this_thread::sleep_for

@@ -8,7 +8,13 @@ ChatRequest reask_request(const ChatRequest& asked, const std::string& reply,
                           const std::string& feedback, int sample, int attempt) {
   ChatRequest next = asked;
   next.n = 1;
-  next.messages.push_back({"assistant", reply});
+  // Every re-ask resends the conversation: a huge rejected reply is cut, so that a few re-asks
+  // cannot grow the requests (and the transcript) without bound.
+  std::string resent = reply;
+  if (resent.size() > kMaxResentReplyBytes)
+    resent = resent.substr(0, kMaxResentReplyBytes) + "\n[... cut: the reply had " +
+             std::to_string(reply.size()) + " bytes]";
+  next.messages.push_back({"assistant", resent});
   next.messages.push_back({"user", feedback});
   next.tag.sample = sample;
   next.tag.attempt = attempt;

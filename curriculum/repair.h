@@ -42,6 +42,8 @@ using ReplyParser = std::function<ParseResult<T>(const std::string&)>;
 // The request that re-asks `asked` after `reply` was rejected with `feedback` (a full user
 // message: parse_repair_message or code_repair_message). n = 1; tag.sample = sample;
 // tag.attempt = attempt.
+// A rejected reply longer than kMaxResentReplyBytes is resent cut to that length (and says so).
+inline constexpr size_t kMaxResentReplyBytes = 16 * 1024;
 ChatRequest reask_request(const ChatRequest& asked, const std::string& reply,
                           const std::string& feedback, int sample, int attempt);
 

@@ -143,6 +143,31 @@ TEST(OpenAiClient, ZeroChoicesIsAClearFailure) {
   EXPECT_EQ(f.server.request_count(), 1);
 }
 
+// A reply body over the limit is refused at once (no retry, no unbounded memory); re-asks
+// resend a huge rejected reply cut to kMaxResentReplyBytes.
+TEST(OpenAiClient, OversizedRepliesAreRefusedAndResentRepliesCut) {
+  Fixture f;
+  f.server.script(chat_completion_reply({std::string(3000, 'x')}));
+  OpenAiOptions o = f.options();
+  o.max_reply_bytes = 2000;
+  OpenAiClient client(o);
+  try {
+    client.complete(request());
+    FAIL();
+  } catch (const LlmError& e) {
+    EXPECT_EQ(e.kind(), LlmErrorKind::kBadResponse);
+    EXPECT_EQ(std::string(e.what()), "openai: taskcode subtask 2 attempt 0: the reply from " +
+                                         f.server.base_url() +
+                                         "/chat/completions is larger than 2000 bytes; refused");
+  }
+  EXPECT_EQ(f.server.request_count(), 1);
+  ChatRequest next = reask_request(request(), std::string(50000, 'y'), "no code block", 1, 1);
+  ASSERT_EQ(next.messages.size(), 4u);
+  EXPECT_EQ(next.messages[2].content.size(),
+            kMaxResentReplyBytes + std::string("\n[... cut: the reply had 50000 bytes]").size());
+  EXPECT_EQ(reask_request(request(), "short", "again", 1, 1).messages[2].content, "short");
+}
+
 TEST(OpenAiClient, RateLimitHonoursRetryAfterWithACap) {
   Fixture f;
   f.server.script(error_reply(429, "Rate limit reached", "rate_limit_exceeded", "2"));
