@@ -3,6 +3,8 @@
 #pragma once
 
 #include <chrono>
+#include <cstdio>
+#include <string>
 
 namespace curricullm {
 
@@ -16,6 +18,18 @@ inline double seconds_since(SteadyClock::time_point start) {
 // Seconds since the Unix epoch (for timestamps in run files and logs).
 inline double unix_time_s() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+// "1h05m" or "3m07s" for progress lines and estimates; "?" for a negative or absurd value.
+inline std::string duration_text(double seconds) {
+  if (!(seconds >= 0) || seconds > 1e8) return "?";
+  long total = static_cast<long>(seconds + 0.5);
+  char buf[32];
+  if (total >= 3600)
+    std::snprintf(buf, sizeof buf, "%ldh%02ldm", total / 3600, total / 60 % 60);
+  else
+    std::snprintf(buf, sizeof buf, "%ldm%02lds", total / 60, total % 60);
+  return buf;
 }
 
 }  // namespace curricullm

@@ -6,19 +6,6 @@
 
 namespace curricullm {
 
-namespace {
-
-bool is_identifier(const std::string& s) {
-  if (s.empty()) return false;
-  auto alpha = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; };
-  if (!alpha(s[0])) return false;
-  for (char c : s)
-    if (!alpha(c) && !(c >= '0' && c <= '9')) return false;
-  return true;
-}
-
-}  // namespace
-
 uint64_t fnv1a64(std::string_view bytes, uint64_t seed) {
   uint64_t h = seed;
   for (unsigned char c : bytes) {
@@ -31,7 +18,7 @@ uint64_t fnv1a64(std::string_view bytes, uint64_t seed) {
 Schema::Schema(std::vector<Variable> variables) : variables_(std::move(variables)) {
   for (size_t i = 0; i < variables_.size(); ++i) {
     const Variable& v = variables_[i];
-    if (!is_identifier(v.name))
+    if (!is_c_identifier(v.name))
       throw std::invalid_argument("schema: variable name '" + v.name + "' is not a C identifier");
     if (v.width < 1 || v.width > 64)
       throw std::invalid_argument("schema: variable '" + v.name + "' has width " +
@@ -91,21 +78,17 @@ uint64_t Schema::fingerprint() const {
 
 Schema indexed_schema(const std::string& env, int count,
                       const std::vector<IndexedVariable>& variables) {
-  const int n = static_cast<int>(variables.size());
-  if (n != count)
-    throw std::logic_error(env + ": " + std::to_string(n) + " schema variables for " +
-                           std::to_string(count) + " indices");
-  std::vector<Variable> ordered(variables.size());
-  std::vector<bool> seen(variables.size(), false);
-  for (const IndexedVariable& v : variables) {
-    if (v.index < 0 || v.index >= n || seen[v.index])
-      throw std::logic_error(env + ": schema variable '" + v.variable.name + "' has index " +
-                             std::to_string(v.index) + " (indices must be 0.." +
-                             std::to_string(n - 1) + ", each once)");
-    seen[v.index] = true;
-    ordered[v.index] = v.variable;
-  }
-  return Schema(std::move(ordered));
+  return Schema(place_at_tags(env, "schema variable", count, variables, &IndexedVariable::variable,
+                              &Variable::name));
+}
+
+bool is_c_identifier(const std::string& s) {
+  if (s.empty()) return false;
+  auto alpha = [](char c) { return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || c == '_'; };
+  if (!alpha(s[0])) return false;
+  for (char c : s)
+    if (!alpha(c) && !(c >= '0' && c <= '9')) return false;
+  return true;
 }
 
 }  // namespace curricullm

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -72,6 +73,34 @@ struct IndexedVariable {
 // the enum's kNum... value).
 Schema indexed_schema(const std::string& env, int count,
                       const std::vector<IndexedVariable>& variables);
+
+// `what` ("schema variable", "observation field") of `tagged` placed at their tags (`.index`,
+// the item in member `item`, its name in `name`); throws std::logic_error naming `env` unless
+// the tags are exactly 0 .. count-1, each once. Shared by indexed_schema and indexed_obs_layout.
+template <class T, class Tagged>
+std::vector<T> place_at_tags(const std::string& env, const char* what, int count,
+                             const std::vector<Tagged>& tagged, T Tagged::*item,
+                             std::string T::*name) {
+  const int n = static_cast<int>(tagged.size());
+  if (n != count)
+    throw std::logic_error(env + ": " + std::to_string(n) + " " + what + "s for " +
+                           std::to_string(count) + " indices");
+  std::vector<T> ordered(tagged.size());
+  std::vector<bool> seen(tagged.size(), false);
+  for (const Tagged& t : tagged) {
+    if (t.index < 0 || t.index >= n || seen[t.index])
+      throw std::logic_error(env + ": " + what + " '" + (t.*item).*name + "' has index " +
+                             std::to_string(t.index) + " (indices must be 0.." +
+                             std::to_string(n - 1) + ", each once)");
+    seen[t.index] = true;
+    ordered[t.index] = t.*item;
+  }
+  return ordered;
+}
+
+// A C identifier (letters, digits, '_', not starting with a digit): schema and observation
+// names become C++ member names and CSV column names.
+bool is_c_identifier(const std::string& s);
 
 // FNV-1a 64-bit hash of bytes, used for fingerprints and cache keys across the project.
 uint64_t fnv1a64(std::string_view bytes, uint64_t seed = 0xcbf29ce484222325ull);

@@ -39,17 +39,6 @@ std::string fmt(double v, const char* format = "%.4g") {
   return buf;
 }
 
-std::string duration_text(double s) {
-  if (!(s >= 0) || s > 1e8) return "?";
-  long total = static_cast<long>(s + 0.5);
-  char buf[32];
-  if (total >= 3600)
-    std::snprintf(buf, sizeof buf, "%ldh%02ldm", total / 3600, total / 60 % 60);
-  else
-    std::snprintf(buf, sizeof buf, "%ldm%02lds", total / 60, total % 60);
-  return buf;
-}
-
 bool uses_llm(const std::string& method) {
   return method == "curricullm" || method == "zeroshot";
 }
@@ -80,7 +69,7 @@ Budget budget_of(const EnvSpec& spec, const std::string& budget, bool ppo) {
     // Fetch subtasks; 4 on AntMaze: 210k), so that 4 methods x 5 seeds of fetch-push take about
     // an hour with --jobs 2 (SAC's robotics preset at ~1000 env steps/s per core).
     if (!ppo) return {16, 30000, 120000, 0, 3};
-    return {128, 250000, 500000, 0, 3};          // ant, humanoid-velocity
+    return {128, 250000, 500000, 0, 3};  // ant, humanoid-velocity
   }
   if (budget == "paper") {
     // METHOD.md: SB3 SAC with 16 envs (AntMaze 8), 0.5M steps per candidate and subtask, the
@@ -424,15 +413,8 @@ ExperimentResult run_experiment(const ExperimentOptions& o) {
 // ---------------------------------------------------------------------------------------------
 
 MeanStdN mean_std_over_runs(const std::vector<double>& values) {
-  MeanStdN m;
-  m.runs = static_cast<int>(values.size());
-  if (values.empty()) return m;
-  for (double v : values) m.mean += v;
-  m.mean /= values.size();
-  double sq = 0;
-  for (double v : values) sq += (v - m.mean) * (v - m.mean);
-  m.std = std::sqrt(sq / values.size());
-  return m;
+  const MeanStd m = mean_and_std(values);
+  return {static_cast<int>(values.size()), m.mean, m.std};
 }
 
 std::vector<BandPoint> aggregate_curves(const std::vector<RunCurve>& runs) {
@@ -468,6 +450,20 @@ struct MethodData {
   std::string method;
   std::vector<RunData> runs;
   std::vector<std::string> missing;
+
+  // Quantity q of every run that has it (final metrics / curves).
+  std::vector<double> final_values(const std::string& q) const {
+    std::vector<double> v;
+    for (const RunData& r : runs)
+      if (r.final.count(q)) v.push_back(r.final.at(q));
+    return v;
+  }
+  std::vector<RunCurve> curves_of(const std::string& q) const {
+    std::vector<RunCurve> c;
+    for (const RunData& r : runs)
+      if (r.curves.count(q)) c.push_back(r.curves.at(q));
+    return c;
+  }
 };
 
 RunData read_run(const std::string& dir, const std::string& name, uint64_t seed) {
@@ -595,9 +591,7 @@ void write_experiment_results(const std::string& dir) {
     w.Key("final");
     w.StartObject();
     for (const std::string& q : quantities) {
-      std::vector<double> v;
-      for (const RunData& r : md.runs)
-        if (r.final.count(q)) v.push_back(r.final.at(q));
+      const std::vector<double> v = md.final_values(q);
       if (v.empty()) continue;
       MeanStdN m = mean_std_over_runs(v);
       w.Key(q.c_str());
@@ -622,9 +616,7 @@ void write_experiment_results(const std::string& dir) {
     std::vector<std::string> curve_quantities = quantities;
     curve_quantities.push_back("all_candidates_step");
     for (const std::string& q : curve_quantities) {
-      std::vector<RunCurve> curves;
-      for (const RunData& r : md.runs)
-        if (r.curves.count(q)) curves.push_back(r.curves.at(q));
+      const std::vector<RunCurve> curves = md.curves_of(q);
       if (curves.empty()) continue;
       w.Key(q.c_str());
       w.StartArray();
@@ -701,9 +693,7 @@ void write_experiment_results(const std::string& dir) {
   for (const std::string& q : quantities) {
     std::vector<ChartSeries> series;
     for (const MethodData& md : methods) {
-      std::vector<RunCurve> curves;
-      for (const RunData& r : md.runs)
-        if (r.curves.count(q)) curves.push_back(r.curves.at(q));
+      const std::vector<RunCurve> curves = md.curves_of(q);
       ChartSeries s;
       s.name = md.method + " (" + std::to_string(md.runs.size()) + ")";
       for (const BandPoint& p : aggregate_curves(curves)) {
@@ -726,9 +716,7 @@ void write_experiment_results(const std::string& dir) {
             (md.missing.empty() ? "" : " (" + std::to_string(md.missing.size()) + " unfinished)") +
             "</td>";
     for (const std::string& q : quantities) {
-      std::vector<double> v;
-      for (const RunData& r : md.runs)
-        if (r.final.count(q)) v.push_back(r.final.at(q));
+      const std::vector<double> v = md.final_values(q);
       MeanStdN m = mean_std_over_runs(v);
       html += "<td>" +
               (v.empty() ? std::string("&ndash;") : fmt(m.mean) + " &plusmn; " + fmt(m.std)) +

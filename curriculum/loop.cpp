@@ -48,17 +48,6 @@ std::string iso_now() {
   return buf;
 }
 
-std::string duration_text(double s) {
-  if (!(s >= 0) || s > 1e7) return "?";
-  long total = static_cast<long>(s + 0.5);
-  char buf[32];
-  if (total >= 3600)
-    std::snprintf(buf, sizeof buf, "%ldh%02ldm", total / 3600, total / 60 % 60);
-  else
-    std::snprintf(buf, sizeof buf, "%ldm%02lds", total / 60, total % 60);
-  return buf;
-}
-
 bool method_uses_llm(const std::string& method) {
   return method == "curricullm" || method == "zeroshot";
 }

@@ -203,52 +203,10 @@ std::string html_escape(const std::string& text) {
 
 std::string svg_line_chart(const std::string& title, const std::vector<double>& xs,
                            const std::vector<double>& ys) {
-  const double w = 300, h = 150, left = 48, right = 8, top = 20, bottom = 22;
-  std::string out =
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"300\" height=\"150\" "
-      "viewBox=\"0 0 300 150\"><text x=\"4\" y=\"14\" font-size=\"11\">" +
-      html_escape(title) + "</text>";
-  std::vector<double> px, py;
-  for (size_t i = 0; i < xs.size() && i < ys.size(); ++i)
-    if (std::isfinite(xs[i]) && std::isfinite(ys[i])) px.push_back(xs[i]), py.push_back(ys[i]);
-  if (px.empty())
-    return out + "<text x=\"110\" y=\"80\" font-size=\"11\" fill=\"#999\">no data</text></svg>";
-  double x0 = *std::min_element(px.begin(), px.end()), x1 = *std::max_element(px.begin(), px.end());
-  double y0 = *std::min_element(py.begin(), py.end()), y1 = *std::max_element(py.begin(), py.end());
-  if (x1 <= x0) x1 = x0 + 1;
-  if (y1 <= y0) y0 -= 0.5, y1 += 0.5;
-  auto sx = [&](double x) { return left + (x - x0) / (x1 - x0) * (w - left - right); };
-  auto sy = [&](double y) { return h - bottom - (y - y0) / (y1 - y0) * (h - top - bottom); };
-  char buf[128];
-  std::snprintf(
-      buf, sizeof buf,
-      "<rect x=\"%g\" y=\"%g\" width=\"%g\" height=\"%g\" fill=\"none\" stroke=\"#ccc\"/>", left,
-      top, w - left - right, h - top - bottom);
-  out += buf;
-  std::string points;
-  for (size_t i = 0; i < px.size(); ++i) {
-    std::snprintf(buf, sizeof buf, "%s%.1f,%.1f", i ? " " : "", sx(px[i]), sy(py[i]));
-    points += buf;
-  }
-  out +=
-      "<polyline fill=\"none\" stroke=\"#1f77b4\" stroke-width=\"1.5\" points=\"" + points + "\"/>";
-  if (px.size() == 1) {
-    std::snprintf(buf, sizeof buf, "<circle cx=\"%.1f\" cy=\"%.1f\" r=\"2.5\" fill=\"#1f77b4\"/>",
-                  sx(px[0]), sy(py[0]));
-    out += buf;
-  }
-  auto label = [&](double x, double y, const std::string& text, const char* anchor) {
-    std::snprintf(buf, sizeof buf,
-                  "<text x=\"%.1f\" y=\"%.1f\" font-size=\"9\" fill=\"#555\" "
-                  "text-anchor=\"%s\">",
-                  x, y, anchor);
-    out += buf + html_escape(text) + "</text>";
-  };
-  label(left - 3, top + 8, fmt(y1), "end");
-  label(left - 3, h - bottom, fmt(y0), "end");
-  label(left, h - 8, fmt(x0), "start");
-  label(w - right, h - 8, fmt(x1) + " steps", "end");
-  return out + "</svg>";
+  ChartSeries s;
+  s.x = xs;
+  s.y = ys;
+  return svg_series_chart(title, "steps", {s}, 300, 150);
 }
 
 std::string svg_series_chart(const std::string& title, const std::string& x_label,
@@ -319,6 +277,7 @@ std::string svg_series_chart(const std::string& title, const std::string& x_labe
                     sx(s.x[ok[0]]), sy(s.y[ok[0]]), colour);
       out += buf;
     }
+    if (s.name.empty()) continue;  // a single unnamed series needs no legend
     // legend, top-left inside the plot
     std::snprintf(buf, sizeof buf,
                   "<rect x=\"%.1f\" y=\"%.1f\" width=\"10\" height=\"3\" fill=\"%s\"/>", left + 6,

@@ -14,19 +14,6 @@ namespace curricullm {
 
 namespace {
 
-// Mean and population std in double, in the order values come.
-MeanStd mean_std_of(const std::vector<double>& values) {
-  if (values.empty()) return {};
-  double n = 0, mean = 0, m2 = 0;
-  for (double x : values) {
-    n += 1;
-    double d = x - mean;
-    mean += d / n;
-    m2 += d * (x - mean);
-  }
-  return {mean, std::sqrt(m2 / n)};
-}
-
 // A batch of groups.size() x episodes envs, env i of every group on Rng stream (seed, i).
 std::unique_ptr<BatchEnv> rollout_batch(const EnvSpec& spec, ThreadPool& pool,
                                         const std::vector<EnvGroup>& groups, int episodes,
@@ -172,8 +159,8 @@ FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy&
     ++causes[episode_cause(ep)];
     successes += ep.success ? 1 : 0;
   }
-  f.episode_return = mean_std_of(returns);
-  f.episode_length = mean_std_of(lengths);
+  f.episode_return = mean_and_std(returns);
+  f.episode_length = mean_and_std(lengths);
   const double e = f.episodes > 0 ? f.episodes : 1;
   f.success_rate = successes / e;
   for (int c = kCauseTimeout; c < static_cast<int>(causes.size()); ++c)
@@ -182,7 +169,7 @@ FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy&
   for (size_t j = 0; j < m; ++j) {
     std::vector<double> v;
     for (size_t k = 0; k < r.episodes.size(); ++k) v.push_back(r.metrics[k * m + j]);
-    f.metrics.emplace_back(spec.metric_names[j], mean_std_of(v));
+    f.metrics.emplace_back(spec.metric_names[j], mean_and_std(v));
   }
   return f;
 }

@@ -9,6 +9,18 @@
 
 namespace curricullm {
 
+MeanStd mean_and_std(const std::vector<double>& values) {
+  if (values.empty()) return {};
+  double n = 0, mean = 0, m2 = 0;
+  for (double x : values) {
+    n += 1;
+    double d = x - mean;
+    mean += d / n;
+    m2 += d * (x - mean);
+  }
+  return {mean, std::sqrt(m2 / n)};
+}
+
 namespace {
 
 const char* kPlusMinus = " \xC2\xB1 ";  // " ± "

@@ -31,6 +31,8 @@ struct MeanStd {
   double mean = 0;
   double std = 0;
 };
+// Mean and population std (Welford, in double, in the order the values come); {0, 0} for none.
+MeanStd mean_and_std(const std::vector<double>& values);
 
 struct VariableStatistics {
   std::string name;                 // schema variable name
