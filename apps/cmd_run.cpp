@@ -27,6 +27,8 @@ namespace {
 struct RunFlags {
   RunConfig config;
   std::string out, resume;
+  int llm_timeout_s = 300;
+  int llm_tries = 6;
   bool json = false;
   int threads = -1;
 };
@@ -139,7 +141,9 @@ void run(const RunFlags& f, CLI::App& cmd) {
                              "--out"})
       if (cmd.count(flag))
         throw UsageError(std::string("--resume takes the configuration from ") + f.resume +
-                         "/config.json; " + flag + " cannot be given with it (only --threads)");
+                         "/config.json; " + flag +
+                         " cannot be given with it (only --threads, --llm-timeout and "
+                         "--llm-tries)");
     o.dir = f.resume;
     o.resume = true;
   } else {
@@ -153,6 +157,8 @@ void run(const RunFlags& f, CLI::App& cmd) {
             : f.out;
   }
   o.threads = f.threads;
+  o.llm_timeout_s = f.llm_timeout_s;
+  o.llm_tries = f.llm_tries;
   if (const char* kill = std::getenv("CURRICULLM_TEST_KILL_AT")) o.kill_at = kill;
   auto console = std::make_shared<Console>(isatty(fileno(stderr)));
   o.log = [console](const std::string& line) { console->log(line); };
@@ -179,6 +185,12 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("--method", c.method, "curricullm (default), zeroshot, human, sac or her")
       ->check(CLI::IsMember({"curricullm", "zeroshot", "human", "sac", "her"}));
   cmd->add_option("--llm", c.llm, "builtin (default, no network), openai or replay:PATH");
+  cmd->add_option("--llm-timeout", f->llm_timeout_s,
+                  "--llm openai: seconds one HTTP call may take before it is retried (default 300)")
+      ->check(whole_number(1, 3600));
+  cmd->add_option("--llm-tries", f->llm_tries,
+                  "--llm openai: HTTP calls per request, the first included (default 6)")
+      ->check(whole_number(1, 20));
   cmd->add_option("--model", c.model, "Model name sent to the OpenAI-compatible server");
   cmd->add_option("--temperature", c.temperature, "Sampling temperature")->check(real_number(0, 2));
   cmd->add_option("--algo", c.algo, "ppo or sac (default: sac for goal envs, else ppo)")

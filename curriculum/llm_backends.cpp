@@ -15,6 +15,8 @@ std::unique_ptr<LlmClient> make_llm_client(const std::string& name, const EnvSpe
   if (name == "openai") {
     OpenAiOptions o = openai_options_from_environment(options.model);
     o.jitter_seed = options.seed;
+    o.total_timeout_ms = 1000L * options.timeout_s;
+    o.retry.max_attempts = options.tries;
     o.log = options.log;
     return std::make_unique<OpenAiClient>(std::move(o));
   }

@@ -16,6 +16,8 @@ struct LlmBackendOptions {
   uint64_t seed = 0;                  // builtin designer seed, openai jitter seed
   int max_tasks = 5;                  // builtin designer
   bool replay_match_tags_always = false;
+  int timeout_s = 300;  // openai: per HTTP call
+  int tries = 6;        // openai: HTTP calls per request, the first included
   std::function<void(const std::string&)> log;  // openai retries / top-ups
 };
 

@@ -199,6 +199,8 @@ class Loop {
       bo.model = config_.model;
       bo.seed = config_.seed;
       bo.max_tasks = config_.max_tasks;
+      bo.timeout_s = options_.llm_timeout_s;
+      bo.tries = options_.llm_tries;
       bo.log = [this](const std::string& line) { log(line); };
       backend_ = make_llm_client(config_.llm, spec_, bo);
     }

@@ -93,6 +93,10 @@ struct LoopOptions {
   bool resume = false;  // continue `dir` (its config.json); `config` is then ignored except:
   int threads = -1;     // >= 0: overrides config.threads (results do not depend on it)
   RunConfig config;     // a fresh run's resolved configuration (resolve_run_config)
+  // --llm openai: how to reach the server, not what the run is (not in config.json; a resume
+  // takes them from its own flags).
+  int llm_timeout_s = 300;  // per HTTP call
+  int llm_tries = 6;        // HTTP calls per request, the first included
   CompileOptions compile;
   std::function<void(const std::string&)> log;     // one line per event (stage, decision, ...)
   std::function<void(const std::string&)> status;  // live status line; null: training progress

@@ -31,6 +31,27 @@ struct HttpResult {
   std::string retry_after_ms;  // retry-after-ms header value (Azure, OpenAI)
 };
 
+// Reports a call that is still waiting every `every_ms` (curl calls the progress function at
+// least once a second while a transfer is open, so the reports are at most a second late).
+struct WaitingStatus {
+  long every_ms = 0;  // 0: no reports
+  std::function<void(long waited_ms)> report;
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  long next_ms = 0;
+};
+
+int on_progress(void* user, curl_off_t, curl_off_t, curl_off_t, curl_off_t) {
+  auto* w = static_cast<WaitingStatus*>(user);
+  long waited = static_cast<long>(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                      std::chrono::steady_clock::now() - w->start)
+                                      .count());
+  if (waited >= w->next_ms) {
+    w->report(waited);
+    w->next_ms = (waited / w->every_ms + 1) * w->every_ms;
+  }
+  return 0;
+}
+
 size_t on_body(char* data, size_t size, size_t count, void* user) {
   auto* r = static_cast<HttpResult*>(user);
   if (r->max_body > 0 && r->body.size() + size * count > r->max_body) {
@@ -55,7 +76,7 @@ size_t on_header(char* data, size_t size, size_t count, void* user) {
 }
 
 HttpResult http_post(const std::string& url, const std::string& api_key, const std::string& body,
-                     long connect_ms, long total_ms, size_t max_body) {
+                     long connect_ms, long total_ms, size_t max_body, WaitingStatus& waiting) {
   global_curl_init();
   HttpResult r;
   r.max_body = max_body;
@@ -85,6 +106,12 @@ HttpResult http_post(const std::string& url, const std::string& api_key, const s
   curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
   curl_easy_setopt(curl, CURLOPT_ERRORBUFFER, error);
   curl_easy_setopt(curl, CURLOPT_ACCEPT_ENCODING, "");
+  if (waiting.every_ms > 0 && waiting.report) {
+    waiting.next_ms = waiting.every_ms;
+    curl_easy_setopt(curl, CURLOPT_XFERINFOFUNCTION, on_progress);
+    curl_easy_setopt(curl, CURLOPT_XFERINFODATA, &waiting);
+    curl_easy_setopt(curl, CURLOPT_NOPROGRESS, 0L);
+  }
   r.code = curl_easy_perform(curl);
   if (r.code != CURLE_OK) r.curl_error = error[0] ? error : curl_easy_strerror(r.code);
   curl_easy_getinfo(curl, CURLINFO_RESPONSE_CODE, &r.status);
@@ -268,8 +295,17 @@ void OpenAiClient::call_with_retries(const ChatRequest& request, int n,
   const int max_attempts = std::max(1, options_.retry.max_attempts);
   std::string last_error;
   for (int attempt = 1; attempt <= max_attempts; ++attempt) {
+    WaitingStatus waiting;
+    waiting.every_ms = options_.waiting_status_every_ms;
+    if (options_.log)
+      waiting.report = [&](long waited_ms) {
+        options_.log("openai: waiting for " + describe_tag(request.tag) + " from " + url + ": " +
+                     std::to_string(waited_ms / 1000) + " s of at most " +
+                     std::to_string(options_.total_timeout_ms / 1000) + " s (try " +
+                     std::to_string(attempt) + " of " + std::to_string(max_attempts) + ")");
+      };
     HttpResult r = http_post(url, options_.api_key, body, options_.connect_timeout_ms,
-                             options_.total_timeout_ms, options_.max_reply_bytes);
+                             options_.total_timeout_ms, options_.max_reply_bytes, waiting);
     ++calls;
     long wait = -1;
     if (r.body_too_large)

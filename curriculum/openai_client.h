@@ -5,7 +5,8 @@
 // and "Authorization: Bearer KEY" when a key is set. Behaviour:
 // - n samples; when the server returns fewer choices than asked (llama.cpp and Ollama ignore n),
 //   the missing ones are asked for in further calls ("top-up"), at most n calls in all.
-// - Connect and total timeouts per call.
+// - Connect and total timeouts per call; a status line every waiting_status_every_ms while a
+//   call waits, and one before each retry.
 // - Retries on connection errors (refused, reset, timed out, nothing received), HTTP 408, 409,
 //   429 and 5xx, and on a 2xx body that is not valid chat-completion JSON: exponential backoff
 //   base_delay * 2^(try-1), capped at max_delay, times a jitter factor in [1 - jitter, 1 + jitter]
@@ -28,7 +29,7 @@
 namespace curricullm {
 
 struct RetryPolicy {
-  int max_attempts = 6;  // HTTP calls per request (first try included)
+  int max_attempts = 6;  // HTTP calls per request (first try included; --llm-tries)
   int base_delay_ms = 1000;
   int max_delay_ms = 60000;
   double jitter = 0.25;
@@ -40,7 +41,10 @@ struct OpenAiOptions {
   std::string api_key;                // empty: no Authorization header (local servers)
   std::string model = "gpt-4-turbo";  // used when a request has no model
   long connect_timeout_ms = 10000;
-  long total_timeout_ms = 300000;  // per HTTP call
+  long total_timeout_ms = 300000;  // per HTTP call (--llm-timeout)
+  // While a call waits, a status line is logged this often (0: never), so a server that accepts
+  // and does not answer is visible at once, not after the timeout.
+  long waiting_status_every_ms = 15000;
   // A longer reply body is refused (no retry: a server that sends one would send it again);
   // a chat completion of a few task codes is tens of kilobytes.
   size_t max_reply_bytes = 1 << 20;

@@ -1,6 +1,62 @@
 #include "curriculum/replay_client.h"
 
+#include <algorithm>
+#include <cstdio>
+
 namespace curricullm {
+
+namespace {
+
+// text[from, from + count) on one line, never cut inside a UTF-8 sequence, "..." where cut.
+std::string excerpt(const std::string& text, size_t from, size_t count) {
+  auto continuation = [&](size_t i) {
+    return i < text.size() && (static_cast<unsigned char>(text[i]) & 0xC0) == 0x80;
+  };
+  size_t begin = std::min(from, text.size());
+  while (begin > 0 && continuation(begin)) --begin;
+  size_t end = std::min(text.size(), begin + count);
+  while (end > begin && continuation(end)) --end;
+  std::string out = begin > 0 ? "..." : "";
+  for (size_t i = begin; i < end; ++i)
+    out += (text[i] == '\n' || text[i] == '\r' || text[i] == '\t') ? ' ' : text[i];
+  if (end < text.size()) out += "...";
+  return out;
+}
+
+std::string number_text(double v) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%g", v);
+  return buffer;
+}
+
+std::string first_difference(const ChatRequest& recorded, const ChatRequest& now) {
+  if (recorded.model != now.model)
+    return "the model: recorded '" + recorded.model + "', this run '" + now.model + "'";
+  if (recorded.temperature != now.temperature)
+    return "the temperature: recorded " + number_text(recorded.temperature) + ", this run " +
+           number_text(now.temperature);
+  if (recorded.n != now.n)
+    return "the number of samples: recorded " + std::to_string(recorded.n) + ", this run " +
+           std::to_string(now.n);
+  if (recorded.messages.size() != now.messages.size())
+    return "the number of messages: recorded " + std::to_string(recorded.messages.size()) +
+           ", this run " + std::to_string(now.messages.size());
+  for (size_t m = 0; m < now.messages.size(); ++m) {
+    const std::string& a = recorded.messages[m].content;
+    const std::string& b = now.messages[m].content;
+    if (recorded.messages[m].role == now.messages[m].role && a == b) continue;
+    size_t at = 0;
+    while (at < a.size() && at < b.size() && a[at] == b[at]) ++at;
+    const size_t before = 30, width = 70;
+    size_t from = at > before ? at - before : 0;
+    return "message " + std::to_string(m + 1) + " (" + now.messages[m].role + ") at character " +
+           std::to_string(at + 1) + ": recorded \"" + excerpt(a, from, width) + "\", this run \"" +
+           excerpt(b, from, width) + "\"";
+  }
+  return "max_tokens";
+}
+
+}  // namespace
 
 ReplayClient::ReplayClient(std::vector<TranscriptRecord> records, std::string source,
                            ReplayOptions options, LlmClient* fallback)
@@ -54,6 +110,12 @@ ChatResponse ReplayClient::complete(const ChatRequest& request) {
   }
   if (!hit) {
     if (fallback_) return fallback_->complete(request);
+    if (const TranscriptRecord* same_step = recorded_for_tag(request.tag))
+      throw LlmError(LlmErrorKind::kReplayMiss,
+                     "replay: " + source_ + " was recorded for another env or configuration: its " +
+                         describe_tag(request.tag) + " request differs from this run's in " +
+                         first_difference(same_step->request, request) +
+                         " (a replay needs the env, flags and prompts it was recorded with)");
     throw LlmError(LlmErrorKind::kReplayMiss, "replay: " + source_ + " has no response for " +
                                                   describe_request(request) + " (request hash " +
                                                   hash + ")");
@@ -69,6 +131,15 @@ ChatResponse ReplayClient::complete(const ChatRequest& request) {
   r.replayed = true;
   // usage stays 0: replaying spends no tokens (the recorded usage is in the source transcript)
   return r;
+}
+
+const TranscriptRecord* ReplayClient::recorded_for_tag(const RequestTag& tag) const {
+  TagKey key{tag.step, tag.subtask, tag.sample, tag.attempt};
+  auto it = hashed_by_tag_.find(key);
+  if (it == hashed_by_tag_.end()) return nullptr;
+  for (size_t i : it->second.records)
+    if (records_[i].has_request) return &records_[i];
+  return nullptr;
 }
 
 int64_t ReplayClient::served() const {

@@ -11,8 +11,10 @@
 // (the first n are served).
 //
 // A miss is LlmError(kReplayMiss) naming the request: its tag, hash and the prefix of its last
-// message. With a `fallback` client, a miss is answered by the fallback instead (resume with a
-// live backend: completed exchanges come from the run's own transcript, the rest are asked).
+// message; when the transcript holds a recorded request of the same tag (a transcript of another
+// env or configuration), the message says so and shows where the two requests first differ. With a
+// `fallback` client, a miss is answered by the fallback instead (resume with a live backend:
+// completed exchanges come from the run's own transcript, the rest are asked).
 #pragma once
 
 #include <map>
@@ -51,6 +53,8 @@ class ReplayClient : public LlmClient {
     size_t next = 0;
   };
   const TranscriptRecord* take(Queue& q);
+  // A hashed record of `tag` that carries its request (to say how this run's request differs).
+  const TranscriptRecord* recorded_for_tag(const RequestTag& tag) const;
 
   std::vector<TranscriptRecord> records_;
   std::string source_;

@@ -72,7 +72,8 @@ TEST_P(MethodMatrix, EveryApplicableMethodRunsToItsMetrics) {
   if (!spec.human_reward.empty()) expected.push_back("human");
   if (spec.goal.dim > 0) expected.insert(expected.end(), {"sac", "her"});
   ASSERT_EQ(applicable_methods(spec), expected);
-  for (const std::string& method : {"curricullm", "zeroshot", "human", "sac", "her"}) {
+  for (const char* method_name : {"curricullm", "zeroshot", "human", "sac", "her"}) {
+    const std::string method = method_name;
     SCOPED_TRACE(env + " / " + method);
     RunConfig c = tiny(env, method);
     if (std::find(expected.begin(), expected.end(), method) == expected.end()) {
@@ -151,7 +152,9 @@ TEST(LearningCurve, FilesAndTheirXAxis) {
       ASSERT_FALSE(t.rows.empty());
       for (const auto& row : t.rows) EXPECT_EQ(row[0], (n - 1) * per + row[1]);
       EXPECT_EQ(t.rows.back()[1], per);             // the end of training
-      if (n == 1) EXPECT_EQ(t.rows.front()[1], 0);  // the initial policy
+      if (n == 1) {
+        EXPECT_EQ(t.rows.front()[1], 0);  // the initial policy
+      }
       if (k == run.read_decision(n).agent)
         for (const auto& row : t.rows) joined.push_back(row[0]);
     }

@@ -250,6 +250,31 @@ TEST(OpenAiClient, AHangTimesOutAndIsRetried) {
   EXPECT_NE(f.logs[0].find("imed out"), std::string::npos) << f.logs[0];
 }
 
+TEST(OpenAiClient, AWaitingCallReportsItsStatus) {
+  Fixture f;
+  HttpReply slow = chat_completion_reply({"late"});
+  slow.delay_ms = 3500;
+  f.server.script(slow);
+  OpenAiOptions o = f.options();
+  o.waiting_status_every_ms = 1000;
+  OpenAiClient client(o);
+  EXPECT_EQ(client.complete(request()).choices[0], "late");
+  const std::string head = "openai: waiting for taskcode subtask 2 attempt 0 from " +
+                           f.server.base_url() + "/chat/completions: ";
+  const std::string tail = " s of at most 5 s (try 1 of 4)";
+  ASSERT_GE(f.logs.size(), 2u);
+  int last = 0;
+  for (const std::string& line : f.logs) {
+    ASSERT_EQ(line.substr(0, head.size()), head) << line;
+    ASSERT_GT(line.size(), head.size() + tail.size()) << line;
+    ASSERT_EQ(line.substr(line.size() - tail.size()), tail) << line;
+    int seconds = std::stoi(line.substr(head.size()));
+    EXPECT_GT(seconds, last) << line;  // one report per elapsed interval, rising
+    EXPECT_LE(seconds, 3) << line;
+    last = seconds;
+  }
+}
+
 TEST(OpenAiClient, MalformedJsonIsRetriedThenFailsClearly) {
   Fixture f;
   HttpReply garbage;

@@ -9,6 +9,7 @@
 #include "core/io.h"
 #include "curriculum/builtin_designer.h"
 #include "curriculum/llm_backends.h"
+#include "curriculum/openai_client.h"
 #include "curriculum/prompts.h"
 #include "curriculum/repair.h"
 #include "curriculum/replay_client.h"
@@ -308,6 +309,59 @@ TEST(Replay, AMissIsAClearErrorNamingTheRequest) {
   EXPECT_EQ(by_tag.complete(changed).choices.size(), 1u);
 }
 
+TEST(Replay, ATranscriptOfAnotherEnvOrConfigurationSaysWhereTheRequestsDiffer) {
+  ChatRequest recorded;
+  recorded.model = "gpt-4-turbo";
+  recorded.messages = {{"system", "S"}, {"user", "Walk the ant\nforward."}};
+  recorded.tag = {"curriculum", 0, 0, 0};
+  std::vector<TranscriptRecord> records(1);
+  records[0].tag = recorded.tag;
+  records[0].request_hash = request_hash(recorded);
+  records[0].has_request = true;
+  records[0].request = recorded;
+  records[0].responses = {"Task 1"};
+  ReplayClient replay(records, "t.jsonl");
+  auto message = [&](const ChatRequest& now) {
+    try {
+      replay.complete(now);
+    } catch (const LlmError& e) {
+      EXPECT_EQ(e.kind(), LlmErrorKind::kReplayMiss);
+      return std::string(e.what());
+    }
+    return std::string("answered");
+  };
+  const std::string head =
+      "replay: t.jsonl was recorded for another env or configuration: its curriculum attempt 0 "
+      "request differs from this run's in ";
+  const std::string tail = " (a replay needs the env, flags and prompts it was recorded with)";
+  EXPECT_EQ(message(recorded), "answered");
+  ChatRequest now = recorded;
+  now.messages[1].content = "Walk the hexapod\nforward.";
+  EXPECT_EQ(message(now), head +
+                              "message 2 (user) at character 10: recorded \"Walk the ant "
+                              "forward.\", this run \"Walk the hexapod forward.\"" +
+                              tail);
+  now.messages[1].content = std::string(100, 'x') + "ant";
+  recorded.messages[1].content = std::string(100, 'x') + "hex";
+  records[0].request = recorded;
+  records[0].request_hash = request_hash(recorded);
+  ReplayClient long_replay(records, "t.jsonl");
+  try {
+    long_replay.complete(now);
+    FAIL();
+  } catch (const LlmError& e) {
+    EXPECT_EQ(std::string(e.what()), head + "message 2 (user) at character 101: recorded \"..." +
+                                         std::string(30, 'x') + "hex\", this run \"..." +
+                                         std::string(30, 'x') + "ant\"" + tail);
+  }
+  now = records[0].request;
+  now.model = "qwen";
+  EXPECT_EQ(message(now), head + "the model: recorded 'gpt-4-turbo', this run 'qwen'" + tail);
+  now = records[0].request;
+  now.temperature = 0.5;
+  EXPECT_EQ(message(now), head + "the temperature: recorded 1, this run 0.5" + tail);
+}
+
 TEST(Replay, TagKeyedRecordsOrderRepeatAndSampleCount) {
   std::vector<TranscriptRecord> records(3);
   records[0].tag = {"evaluation", 1, 0, 0};
@@ -373,6 +427,12 @@ TEST(LlmBackends, FactoryByName) {
   o.model = "qwen";
   EXPECT_EQ(make_llm_client("openai", spec, o)->label(),
             "openai-compatible qwen at http://127.0.0.1:8000/v1");
+  o.timeout_s = 7;  // --llm-timeout
+  o.tries = 2;      // --llm-tries
+  auto client = make_llm_client("openai", spec, o);
+  const OpenAiOptions& openai = dynamic_cast<const OpenAiClient&>(*client).options();
+  EXPECT_EQ(openai.total_timeout_ms, 7000);
+  EXPECT_EQ(openai.retry.max_attempts, 2);
   ::unsetenv("OPENAI_BASE_URL");
 }
 
