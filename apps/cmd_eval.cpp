@@ -5,6 +5,7 @@
 
 #include "apps/commands.h"
 #include "apps/flags.h"
+#include "apps/input_files.h"
 #include "core/io.h"
 #include "core/json_line.h"
 #include "curriculum/run_eval.h"
@@ -25,9 +26,7 @@ struct EvalFlags {
 
 void run_eval(const EvalFlags& f) {
   const EnvSpec& spec = find_env_spec(f.env);  // unknown env: usage error
-  if (!file_exists(f.policy))
-    throw UsageError("cannot read " + f.policy + ": No such file or directory");
-  Policy policy = load_policy(f.policy);
+  Policy policy = load_input_policy("--policy", f.policy, spec);
   ThreadPool pool(f.threads);
   FinalMetrics m = evaluate_final(spec, pool, policy, {f.episodes, f.horizon, f.seed}, f.policy);
   std::printf("%s on %s (target task): %s\n", f.policy.c_str(), f.env.c_str(),

@@ -11,6 +11,7 @@
 
 #include "apps/commands.h"
 #include "apps/flags.h"
+#include "apps/input_files.h"
 #include "apps/reward_file.h"
 #include "core/io.h"
 #include "core/json_line.h"
@@ -62,7 +63,7 @@ void run_train(const TrainFlags& f) {
     o.reward = builtin_reward_kernel(spec.human_reward);
   } else {
     // The snippet goes through the same sandboxed JIT (and probe) as LLM-written rewards.
-    source = read_reward_file(f.reward_file);
+    source = read_reward_file("--reward", f.reward_file);
     CompileResult compiled = compile_reward(spec.schema, source);
     if (!compiled.ok) {
       std::fprintf(stderr, "%s", with_file_name(compiled.diagnostics, f.reward_file).c_str());
@@ -72,12 +73,8 @@ void run_train(const TrainFlags& f) {
     o.reward = compiled.kernel;
   }
   if (!f.goal_file.empty()) {
-    std::string text;
-    try {
-      text = read_file_limited(f.goal_file, 64 * 1024);  // a goal block is a few lines
-    } catch (const std::exception& e) {
-      throw UsageError(e.what());
-    }
+    // A goal block is a few lines.
+    std::string text = read_input_file("--goal", f.goal_file, 64 * 1024);
     o.goals = parse_goal_ranges(text, spec, f.goal_file);
   }
   o.learner.algo = f.algo;
@@ -88,8 +85,8 @@ void run_train(const TrainFlags& f) {
       throw UsageError("train: --her needs a goal-conditioned env; '" + f.env + "' is not");
     o.learner.sac.her = true;
   }
-  if (!f.init.empty() && !file_exists(f.init))
-    throw UsageError("cannot read " + f.init + ": No such file or directory");
+  // Checked before any work: the checkpoint must fit the env and the algorithm.
+  if (!f.init.empty()) load_input_policy("--init", f.init, spec, f.algo);
   o.init_checkpoint = f.init;
   o.steps = f.steps;
   o.num_envs = f.num_envs;

@@ -1,16 +1,11 @@
 #include "apps/reward_file.h"
 
-#include "apps/commands.h"
-#include "core/io.h"
+#include "apps/input_files.h"
 
 namespace curricullm {
 
-std::string read_reward_file(const std::string& path) {
-  try {
-    return read_file_limited(path, kMaxRewardSourceBytes);
-  } catch (const std::exception& e) {
-    throw UsageError(e.what());
-  }
+std::string read_reward_file(const std::string& flag, const std::string& path) {
+  return read_input_file(flag, path, kMaxRewardSourceBytes);
 }
 
 std::string with_file_name(const std::string& diagnostics, const std::string& path) {

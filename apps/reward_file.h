@@ -10,9 +10,9 @@
 
 namespace curricullm {
 
-// Only a regular file of at most kMaxRewardSourceBytes, checked before reading (core/io.h's
-// read_file_limited). Throws UsageError("cannot read PATH: ...").
-std::string read_reward_file(const std::string& path);
+// Only a regular file of at most kMaxRewardSourceBytes, checked before reading
+// (input_files.h). Throws UsageError("FLAG PATH: <reason>").
+std::string read_reward_file(const std::string& flag, const std::string& path);
 // Rewrites "reward.cpp:L:C: ..." lines as "PATH:L:C: ...".
 std::string with_file_name(const std::string& diagnostics, const std::string& path);
 

@@ -40,7 +40,7 @@ void write_all(int fd, std::string_view data, const std::string& path) {
 std::string read_file(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
-    throw std::runtime_error("cannot read " + path + ": is a directory");
+    throw std::runtime_error("cannot read " + path + ": is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw io_error("cannot read", path, errno ? errno : ENOENT);
   std::ostringstream ss;
@@ -49,9 +49,28 @@ std::string read_file(const std::string& path) {
   return ss.str();
 }
 
+std::string input_file_problem(const std::string& path) {
+  auto reason = [](int err) {
+    return err == ENOENT   ? std::string("no such file")
+           : err == EACCES ? std::string("permission denied")
+                           : std::string(std::strerror(err));
+  };
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return reason(errno);
+  if (S_ISDIR(st.st_mode)) return "is a directory, not a file";
+  if (!S_ISREG(st.st_mode)) return "not a regular file";
+  // O_NONBLOCK: a file swapped for a FIFO since the stat cannot block the open.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) return reason(errno);
+  ::close(fd);
+  return "";
+}
+
 std::string read_file_limited(const std::string& path, size_t limit) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) throw io_error("cannot read", path, errno);
+  if (S_ISDIR(st.st_mode))
+    throw std::runtime_error("cannot read " + path + ": is a directory, not a file");
   if (!S_ISREG(st.st_mode))
     throw std::runtime_error("cannot read " + path + ": not a regular file");
   auto too_big = [&](size_t n) {

@@ -15,6 +15,10 @@ std::string read_file(const std::string& path);
 // a file growing meanwhile cannot block or exhaust memory). Throws std::runtime_error:
 // "cannot read PATH: not a regular file", "cannot read PATH: N bytes, more than the L allowed".
 std::string read_file_limited(const std::string& path, size_t limit);
+// Why `path` cannot be read as a file a user named: "" when it is a regular file that opens for
+// reading, else "no such file", "is a directory, not a file", "not a regular file" (a device,
+// FIFO or socket: never opened), "permission denied" or the system's message.
+std::string input_file_problem(const std::string& path);
 // Writes `data` to PATH atomically; creates parent directories. Throws std::runtime_error.
 void write_file_atomic(const std::string& path, std::string_view data);
 // Appends one line (a '\n' is added) and flushes it to disk before returning.

@@ -954,8 +954,8 @@ RunConfig resolve_run_config(RunConfig c) {
     if (c.llm.rfind("replay:", 0) == 0) {
       std::string path = c.llm.substr(7);
       if (path.empty()) throw std::invalid_argument("--llm replay: needs a path (replay:PATH)");
-      if (!file_exists(path))
-        throw std::invalid_argument("--llm replay:" + path + ": cannot read " + path);
+      if (std::string problem = input_file_problem(path); !problem.empty())
+        throw std::invalid_argument("--llm replay:" + path + ": " + problem);
       // Absolute, so that --resume works from any directory.
       c.llm = "replay:" + std::filesystem::absolute(path).lexically_normal().string();
     } else if (c.llm != "builtin" && c.llm != "openai") {

@@ -40,6 +40,8 @@ int episode_cause(const EpisodeRecord& e) {
   return e.cause == kCauseRunning ? static_cast<int>(kCauseTimeout) : static_cast<int>(e.cause);
 }
 
+}  // namespace
+
 void check_policy(const EnvSpec& spec, const Policy& p, const std::string& where) {
   const std::string name = where.empty() ? "the policy" : where;
   if (p.env != spec.name)
@@ -50,8 +52,6 @@ void check_policy(const EnvSpec& spec, const Policy& p, const std::string& where
                                 std::to_string(spec.obs_dim()) + "/" +
                                 std::to_string(spec.action_dim));
 }
-
-}  // namespace
 
 bool env_has_success(const EnvSpec& spec) {
   return spec.goal.dim > 0;

@@ -51,6 +51,9 @@ struct EvalCandidate {
 
 // Whether the env defines a success test (goal-conditioned envs).
 bool env_has_success(const EnvSpec& spec);
+// Throws std::invalid_argument("WHERE was trained on 'X', not 'Y'" or "WHERE has obs/action
+// sizes ...") when `p` cannot drive `spec` (WHERE empty: "the policy").
+void check_policy(const EnvSpec& spec, const Policy& p, const std::string& where);
 int rollout_horizon(const EnvSpec& spec, const RolloutSettings& settings);
 
 // One statistics entry per candidate, in the given order.

@@ -3,7 +3,11 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "tests/support/cli_runner.h"
 
@@ -64,6 +68,55 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
 
 // Numeric flags are read strictly in every verb: a whole number or a finite real, within its
 // range, or a usage error naming the flag, the value and the range in plain numbers.
+// The same problem with a file the user named reads the same in every verb: exit 2 before any
+// work, "<flag> <path>: <reason>", nothing written.
+TEST(Cli, AnInputFileProblemReadsTheSameInEveryVerb) {
+  namespace fs = std::filesystem;
+  const std::string dir = fs::temp_directory_path().string() + "/curricullm_cli_inputs";
+  fs::remove_all(dir);
+  fs::create_directories(dir + "/a_directory");
+  { std::ofstream(dir + "/junk.ckpt") << "junk"; }
+  const std::string out = dir + "/out";
+  struct Verb {
+    std::string flag;     // as the message names it
+    std::string command;  // with {} for the path
+  };
+  const std::vector<Verb> verbs = {
+      {"--policy", "eval --env ant --policy {}"},
+      {"--reward", "train --env ant --reward {} --steps 10 --out " + out},
+      {"--init", "train --env ant --human --init {} --steps 10 --out " + out},
+      {"--goal", "train --env ant --human --goal {} --steps 10 --out " + out},
+      {"reward file", "kernel check --env ant {}"},
+      {"reward file", "kernel bench --env ant {}"},
+      {"--llm replay:", "run --env ant --llm replay:{} --out " + out},
+  };
+  for (const auto& [path, reason] : std::vector<std::pair<std::string, std::string>>{
+           {dir + "/a_directory", "is a directory, not a file"},
+           {dir + "/missing", "no such file"},
+           {"/dev/zero", "not a regular file"}}) {
+    for (const Verb& v : verbs) {
+      std::string command = v.command;
+      command.replace(command.find("{}"), 2, path);
+      SCOPED_TRACE(command);
+      CommandResult r = run(command);
+      EXPECT_EQ(r.code, 2);
+      const char* gap = v.flag.back() == ':' ? "" : " ";
+      EXPECT_EQ(r.out, "curricullm: " + v.flag + gap + path + ": " + reason + "\n");
+      EXPECT_FALSE(fs::exists(out));
+    }
+  }
+  // A corrupt checkpoint and one of another env: the same in eval and train --init.
+  const std::string junk = dir + "/junk.ckpt";
+  for (const std::string& flag : {std::string("--policy"), std::string("--init")}) {
+    CommandResult r = run(flag == "--policy" ? "eval --env ant --policy " + junk
+                                             : "train --env ant --human --init " + junk +
+                                                   " --steps 10 --out " + out);
+    EXPECT_EQ(r.code, 2);
+    EXPECT_EQ(r.out, "curricullm: " + flag + " " + junk + ": not a CurricuLLM checkpoint\n");
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
 TEST(Cli, NumericFlagsAreStrict) {
   const std::pair<const char*, const char*> cases[] = {
       {"train --env pendulum --human --out /tmp/curricullm_flags --steps abc",

@@ -336,10 +336,11 @@ TEST(EvalCli, EvaluatesASavedPolicyDeterministically) {
   EXPECT_EQ(a.out, b.out);
   CommandResult wrong = run("eval --env pendulum --policy " + policy);
   EXPECT_EQ(wrong.code, 2);
-  EXPECT_EQ(wrong.out, "curricullm: " + policy + " was trained on 'ant', not 'pendulum'\n");
+  EXPECT_EQ(wrong.out,
+            "curricullm: --policy " + policy + ": was trained on 'ant', not 'pendulum'\n");
   CommandResult missing = run("eval --env ant --policy /nonexistent.ckpt");
   EXPECT_EQ(missing.code, 2);
-  EXPECT_EQ(missing.out, "curricullm: cannot read /nonexistent.ckpt: No such file or directory\n");
+  EXPECT_EQ(missing.out, "curricullm: --policy /nonexistent.ckpt: no such file\n");
 }
 
 TEST(ReportCli, WritesASelfContainedPage) {

@@ -138,9 +138,8 @@ TEST(TrainCli, UsageAndInputErrors) {
   std::ofstream(out + "/junk.ckpt") << "junk";
   CommandResult junk =
       run("train --env pendulum --human --steps 10 --init " + out + "/junk.ckpt --out " + out);
-  EXPECT_EQ(junk.code, 1);
-  EXPECT_NE(junk.out.find(out + "/junk.ckpt: not a CurricuLLM checkpoint"), std::string::npos)
-      << junk.out;
+  EXPECT_EQ(junk.code, 2);  // an unreadable input, before any work
+  EXPECT_EQ(junk.out, "curricullm: --init " + out + "/junk.ckpt: not a CurricuLLM checkpoint\n");
 }
 
 // The field of a flat JSON line after "key": (up to the next comma or brace).
@@ -180,7 +179,7 @@ TEST(TrainCli, RewardFileErrorsNameTheFile) {
   CommandResult missing =
       run("train --env pendulum --reward /nonexistent/r.cpp --steps 10 --out " + out);
   EXPECT_EQ(missing.code, 2);
-  EXPECT_NE(missing.out.find("cannot read /nonexistent/r.cpp"), std::string::npos) << missing.out;
+  EXPECT_EQ(missing.out, "curricullm: --reward /nonexistent/r.cpp: no such file\n");
 }
 
 TEST(BenchLearnerCli, JsonHasTheIssueKeys) {

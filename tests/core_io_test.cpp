@@ -31,12 +31,26 @@ TEST(ReadFileLimited, RegularFilesWithinTheLimitOnly) {
   EXPECT_EQ(read_file_limited(dir + "/ok.cpp", 54).size(), 54u);  // exactly the limit
   EXPECT_EQ(error_of(dir + "/ok.cpp", 53),
             "cannot read " + dir + "/ok.cpp: 54 bytes, more than the 53 allowed");
-  EXPECT_EQ(error_of(dir, 10), "cannot read " + dir + ": not a regular file");
+  EXPECT_EQ(error_of(dir, 10), "cannot read " + dir + ": is a directory, not a file");
   EXPECT_EQ(error_of("/dev/zero", 10), "cannot read /dev/zero: not a regular file");
   ASSERT_EQ(::mkfifo((dir + "/fifo").c_str(), 0600), 0);
   EXPECT_EQ(error_of(dir + "/fifo", 10), "cannot read " + dir + "/fifo: not a regular file");
   EXPECT_EQ(error_of(dir + "/missing", 10),
             "cannot read " + dir + "/missing: No such file or directory");
+}
+
+TEST(InputFileProblem, NamesWhatIsWrongWithoutOpeningSpecialFiles) {
+  const std::string dir = fs::temp_directory_path().string() + "/curricullm_io_problem";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  write_file_atomic(dir + "/ok.txt", "x");
+  EXPECT_EQ(input_file_problem(dir + "/ok.txt"), "");
+  EXPECT_EQ(input_file_problem(dir), "is a directory, not a file");
+  EXPECT_EQ(input_file_problem(dir + "/missing"), "no such file");
+  EXPECT_EQ(input_file_problem("/dev/zero"), "not a regular file");
+  ASSERT_EQ(::mkfifo((dir + "/fifo").c_str(), 0600), 0);
+  EXPECT_EQ(input_file_problem(dir + "/fifo"), "not a regular file");  // and did not block
+  EXPECT_EQ(input_file_problem(dir + "/ok.txt/below"), "Not a directory");
 }
 
 }  // namespace

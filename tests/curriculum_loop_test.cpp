@@ -211,7 +211,7 @@ TEST(RunConfigResolve, UsageErrorsNameTheFlag) {
   expect_usage_error(c, "--method her trains SAC; --algo ppo does not apply");
   c = unset("ant");
   c.llm = "replay:/nonexistent/t.jsonl";
-  expect_usage_error(c, "--llm replay:/nonexistent/t.jsonl: cannot read /nonexistent/t.jsonl");
+  expect_usage_error(c, "--llm replay:/nonexistent/t.jsonl: no such file");
   c = unset("ant");
   c.llm = "gpt";
   expect_usage_error(c, "unknown --llm 'gpt' (expected builtin, openai or replay:PATH)");

@@ -70,17 +70,16 @@ TEST_F(KernelCli, CheckUsageErrorsExitTwo) {
       << env.out;
   CommandResult missing = run("kernel check --env ant " + dir_ + "/missing.cpp");
   EXPECT_EQ(missing.code, 2);
-  EXPECT_NE(missing.out.find("cannot read " + dir_ + "/missing.cpp"), std::string::npos)
-      << missing.out;
+  EXPECT_EQ(missing.out, "curricullm: reward file " + dir_ + "/missing.cpp: no such file\n");
   CommandResult no_file = run("kernel check --env ant");
   EXPECT_EQ(no_file.code, 2);
   // Checked before reading: /dev/zero would grow memory without bound, a FIFO block forever.
   CommandResult zero = run("kernel check --env ant /dev/zero");
   EXPECT_EQ(zero.code, 2);
-  EXPECT_EQ(zero.out, "curricullm: cannot read /dev/zero: not a regular file\n");
+  EXPECT_EQ(zero.out, "curricullm: reward file /dev/zero: not a regular file\n");
   CommandResult dir = run("kernel check --env ant " + dir_);
   EXPECT_EQ(dir.code, 2);
-  EXPECT_EQ(dir.out, "curricullm: cannot read " + dir_ + ": not a regular file\n");
+  EXPECT_EQ(dir.out, "curricullm: reward file " + dir_ + ": is a directory, not a file\n");
 }
 
 TEST_F(KernelCli, BenchJsonHasEveryKey) {
