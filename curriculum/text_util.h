@@ -6,9 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "core/text.h"
+
 namespace curricullm {
 
-std::string trim(const std::string& s);
 std::string to_lower(std::string s);
 // Splits on '\n' (a trailing '\r' is removed from each line); a final newline adds no line.
 std::vector<std::string> split_lines(const std::string& text);

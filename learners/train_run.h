@@ -16,6 +16,7 @@
 #include <string>
 
 #include "core/env.h"
+#include "core/goal_ranges.h"
 #include "kernels/reward_kernel.h"
 #include "learners/group_trainer.h"
 
@@ -46,12 +47,5 @@ struct TrainSummary {
 };
 
 TrainSummary run_training(const TrainOptions& options);
-
-// Parses goal ranges, one `name: [lo, hi]` per line ('#' comments; a ```goal fence is allowed),
-// against the env's goal space; dimensions not named keep their target range. Errors name
-// `source` and the line: "goal.txt:2: unknown goal dimension 'speed' (known: lin_vel_x, ...)",
-// "goal.txt:3: lin_vel_x range [-3, 1] leaves the allowed [-1, 1]".
-GoalRanges parse_goal_ranges(const std::string& text, const EnvSpec& spec,
-                             const std::string& source);
 
 }  // namespace curricullm
