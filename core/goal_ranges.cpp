@@ -9,16 +9,6 @@
 
 namespace curricullm {
 
-namespace {
-
-std::string fmt(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
-
-}  // namespace
-
 GoalRanges parse_goal_ranges(const std::string& text, const EnvSpec& spec,
                              const std::string& source) {
   GoalRanges r = spec.target_ranges();
@@ -49,11 +39,11 @@ GoalRanges parse_goal_ranges(const std::string& text, const EnvSpec& spec,
     if (std::sscanf(range.c_str(), "[ %f , %f ] %c", &lo, &hi, &tail) != 2 || !std::isfinite(lo) ||
         !std::isfinite(hi))
       fail("expected '[lo, hi]' for " + name + ", got '" + range + "'");
-    if (lo > hi) fail(name + " range [" + fmt(lo) + ", " + fmt(hi) + "] has lo > hi");
+    if (lo > hi) fail(name + " range [" + format_g6(lo) + ", " + format_g6(hi) + "] has lo > hi");
     const GoalDimension& g = spec.goal_space[dim];
     if (lo < g.outer_lo || hi > g.outer_hi)
-      fail(name + " range [" + fmt(lo) + ", " + fmt(hi) + "] leaves the allowed [" +
-           fmt(g.outer_lo) + ", " + fmt(g.outer_hi) + "]");
+      fail(name + " range [" + format_g6(lo) + ", " + format_g6(hi) + "] leaves the allowed [" +
+           format_g6(g.outer_lo) + ", " + format_g6(g.outer_hi) + "]");
     r.lo[dim] = lo, r.hi[dim] = hi;
   }
   return r;

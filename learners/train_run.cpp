@@ -11,17 +11,12 @@
 #include <stdexcept>
 
 #include "core/io.h"
+#include "core/text.h"
 #include "robots/registry.h"
 
 namespace curricullm {
 
 namespace {
-
-std::string fmt(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
 
 void point_latest(const std::string& dir, const std::string& file) {
   namespace fs = std::filesystem;
@@ -44,12 +39,14 @@ std::string csv_header(const EnvSpec& spec, const Learner& learner) {
 }
 
 std::string csv_row(const GroupMetrics& m) {
-  std::string r = std::to_string(m.env_steps) + "," + fmt(m.mean_return) + "," +
-                  fmt(m.mean_length) + "," + fmt(m.success_rate) + "," + std::to_string(m.episodes);
-  for (double v : m.mean_metrics) r += "," + fmt(v);
-  for (double v : m.losses) r += "," + fmt(v);
-  r += "," + fmt(m.steps_per_s) + "," + fmt(m.time.physics) + "," + fmt(m.time.reward) + "," +
-       fmt(m.time.env_other) + "," + fmt(m.time.inference) + "," + fmt(m.time.update);
+  std::string r = std::to_string(m.env_steps) + "," + format_g6(m.mean_return) + "," +
+                  format_g6(m.mean_length) + "," + format_g6(m.success_rate) + "," +
+                  std::to_string(m.episodes);
+  for (double v : m.mean_metrics) r += "," + format_g6(v);
+  for (double v : m.losses) r += "," + format_g6(v);
+  r += "," + format_g6(m.steps_per_s) + "," + format_g6(m.time.physics) + "," +
+       format_g6(m.time.reward) + "," + format_g6(m.time.env_other) + "," +
+       format_g6(m.time.inference) + "," + format_g6(m.time.update);
   return r;
 }
 
