@@ -520,15 +520,21 @@ std::vector<std::string> quantity_order(const EnvSpec& spec) {
   return q;
 }
 
+// "runs", "mean", "std" inside the object being written (final metrics and curve points).
+template <class W>
+void write_runs_mean_std(W& w, int runs, double mean, double std) {
+  w.Key("runs");
+  w.Int(runs);
+  w.Key("mean");
+  w.Double(mean);
+  w.Key("std");
+  w.Double(std);
+}
+
 template <class W>
 void write_mean_std(W& w, const MeanStdN& m) {
   w.StartObject();
-  w.Key("runs");
-  w.Int(m.runs);
-  w.Key("mean");
-  w.Double(m.mean);
-  w.Key("std");
-  w.Double(m.std);
+  write_runs_mean_std(w, m.runs, m.mean, m.std);
   w.EndObject();
 }
 
@@ -624,12 +630,7 @@ void write_experiment_results(const std::string& dir) {
         w.StartObject();
         w.Key("x");
         w.Double(p.x);
-        w.Key("runs");
-        w.Int(p.runs);
-        w.Key("mean");
-        w.Double(p.mean);
-        w.Key("std");
-        w.Double(p.std);
+        write_runs_mean_std(w, p.runs, p.mean, p.std);
         w.EndObject();
         csv += md.method + ",curve," + q + "," + csv_cell(p.x) + "," + std::to_string(p.runs) +
                "," + csv_cell(p.mean) + "," + csv_cell(p.std) + "\n";
