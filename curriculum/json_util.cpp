@@ -52,8 +52,81 @@ const rapidjson::Value& json_require(const rapidjson::Value& object, const char*
   return it->value;
 }
 
+namespace {
+
+bool is_digit(char c) {
+  return c >= '0' && c <= '9';
+}
+
+// End of the JSON number token at `i`, or `i` when the text there is not a valid JSON number.
+// `zero` says whether every digit of its significand is 0.
+size_t number_end(const std::string& t, size_t i, bool& zero) {
+  size_t j = i;
+  if (j < t.size() && t[j] == '-') ++j;
+  if (j >= t.size() || !is_digit(t[j])) return i;
+  zero = t[j] == '0';
+  if (t[j] == '0') {
+    ++j;
+  } else {
+    while (j < t.size() && is_digit(t[j])) ++j;
+  }
+  if (j < t.size() && t[j] == '.') {
+    if (++j >= t.size() || !is_digit(t[j])) return i;
+    for (; j < t.size() && is_digit(t[j]); ++j) zero = zero && t[j] == '0';
+  }
+  if (j < t.size() && (t[j] == 'e' || t[j] == 'E')) {
+    ++j;
+    if (j < t.size() && (t[j] == '+' || t[j] == '-')) ++j;
+    if (j >= t.size() || !is_digit(t[j])) return i;
+    while (j < t.size() && is_digit(t[j])) ++j;
+  }
+  return j;
+}
+
+// RapidJSON 1.1.0's full-precision strtod normalises a zero significand with clz(0), which is
+// undefined, and returns garbage for a zero written with a fraction or an exponent ("0e-70" ->
+// 1.7e+243, "0.000000000000000000000000000000" -> 1.5e-238; found by fuzz/fuzz_run_json). Such
+// numbers are rewritten as "0.0" or "-0.0" padded with spaces (the same length, so error offsets
+// stay right); strings and invalid numbers are left as they are.
+std::string zeros_spelled_plainly(const std::string& text) {
+  std::string out;
+  for (size_t i = 0; i < text.size();) {
+    const char c = text[i];
+    if (c == '"') {  // skip the string, escapes included
+      for (++i; i < text.size() && text[i] != '"'; ++i)
+        if (text[i] == '\\') ++i;
+      ++i;
+      continue;
+    }
+    if (c != '-' && !is_digit(c)) {
+      ++i;
+      continue;
+    }
+    bool zero = false;
+    const size_t end = number_end(text, i, zero);
+    if (end == i) {
+      ++i;
+      continue;
+    }
+    // A zero with a fraction or an exponent is at least as long as "0.0" ("-0.0"), which
+    // RapidJSON reads exactly, sign included.
+    const std::string plain = c == '-' ? "-0.0" : "0.0";
+    const size_t length = end - i;
+    if (zero && length > plain.size() - 2 && text.compare(i, length, plain) != 0) {
+      if (out.empty()) out = text;
+      out.replace(i, length, plain + std::string(length - plain.size(), ' '));
+    }
+    i = end;
+  }
+  return out;
+}
+
+}  // namespace
+
 void json_parse(rapidjson::Document& doc, const std::string& text, const std::string& where) {
-  doc.Parse<rapidjson::kParseFullPrecisionFlag>(text.c_str(), text.size());
+  const std::string rewritten = zeros_spelled_plainly(text);
+  const std::string& input = rewritten.empty() ? text : rewritten;
+  doc.Parse<rapidjson::kParseFullPrecisionFlag>(input.c_str(), input.size());
   if (doc.HasParseError())
     throw std::runtime_error(where + ": not valid JSON (" +
                              rapidjson::GetParseError_En(doc.GetParseError()) + " at offset " +

@@ -2,10 +2,12 @@
 // from disk, and what an interrupted run leaves behind.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <filesystem>
 
 #include "core/io.h"
 #include "curriculum/builtin_designer.h"
+#include "curriculum/json_util.h"
 #include "curriculum/run_dir.h"
 #include "robots/registry.h"
 
@@ -39,6 +41,36 @@ CandidateDesign design(const EnvSpec& spec, int subtask, int sample) {
   d.code = *code.value;
   d.ok = true;
   return d;
+}
+
+// RapidJSON 1.1.0 read "0e-70" as 1.7e+243 (found by fuzz/fuzz_run_json); every JSON file of a
+// run goes through json_parse.
+TEST(JsonParse, ZerosWrittenWithAFractionOrAnExponentAreZero) {
+  auto value = [](const std::string& text) {
+    rapidjson::Document d;
+    json_parse(d, text, "t.json");
+    return d;
+  };
+  for (const char* zero : {"0e-70", "0.0e-22", "0E-30", "0e+70", "0.00000000000000000000000000000",
+                           "[0e-70]", "{\"a\": 0.000e-30}"}) {
+    SCOPED_TRACE(zero);
+    rapidjson::Document d = value(zero);
+    const rapidjson::Value& v = d.IsArray() ? d[0] : d.IsObject() ? d["a"] : d;
+    EXPECT_EQ(v.GetDouble(), 0.0);
+    EXPECT_FALSE(std::signbit(v.GetDouble()));
+  }
+  EXPECT_TRUE(std::signbit(value("-0e-70").GetDouble()));
+  EXPECT_EQ(value("-0e-70").GetDouble(), 0.0);
+  EXPECT_EQ(value("1.5e-3").GetDouble(), 1.5e-3);  // other numbers as before
+  EXPECT_EQ(value("0.1").GetDouble(), 0.1);
+  EXPECT_EQ(std::string(value("\"0e-70\"").GetString()), "0e-70");  // strings untouched
+  EXPECT_EQ(std::string(value("[\"a\\\"0e-70\"]")[0].GetString()), "a\"0e-70");
+  try {  // invalid numbers stay invalid, with the offset of the original text
+    value("[00e-70]");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("t.json: not valid JSON"), std::string::npos) << e.what();
+  }
 }
 
 TEST(RunConfig, JsonRoundTripAndDefaultName) {
