@@ -109,12 +109,21 @@ std::string zeros_spelled_plainly(const std::string& text) {
       continue;
     }
     // A zero with a fraction or an exponent is at least as long as "0.0" ("-0.0"), which
-    // RapidJSON reads exactly, sign included.
-    const std::string plain = c == '-' ? "-0.0" : "0.0";
+    // RapidJSON reads exactly, sign included. When the token runs on into more number characters
+    // (invalid JSON, e.g. "0e3e-7"), a "0.0" there would start a new number; "0" keeps the
+    // document as invalid as it was.
+    const bool runs_on =
+        end < text.size() && (is_digit(text[end]) || text[end] == '.' || text[end] == 'e' ||
+                              text[end] == 'E' || text[end] == '+' || text[end] == '-');
+    const std::string plain = std::string(c == '-' ? "-" : "") + (runs_on ? "0" : "0.0");
     const size_t length = end - i;
-    if (zero && length > plain.size() - 2 && text.compare(i, length, plain) != 0) {
-      if (out.empty()) out = text;
-      out.replace(i, length, plain + std::string(length - plain.size(), ' '));
+    const size_t sign = c == '-' ? 1 : 0;
+    if (zero && length > sign + 1) {
+      const std::string padded = plain + std::string(length - plain.size(), ' ');
+      if (text.compare(i, length, padded) != 0) {
+        if (out.empty()) out = text;
+        out.replace(i, length, padded);
+      }
     }
     i = end;
   }

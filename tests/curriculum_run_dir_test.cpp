@@ -65,11 +65,15 @@ TEST(JsonParse, ZerosWrittenWithAFractionOrAnExponentAreZero) {
   EXPECT_EQ(value("0.1").GetDouble(), 0.1);
   EXPECT_EQ(std::string(value("\"0e-70\"").GetString()), "0e-70");  // strings untouched
   EXPECT_EQ(std::string(value("[\"a\\\"0e-70\"]")[0].GetString()), "a\"0e-70");
-  try {  // invalid numbers stay invalid, with the offset of the original text
-    value("[00e-70]");
-    FAIL();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("t.json: not valid JSON"), std::string::npos) << e.what();
+  for (const char* invalid : {"[00e-70]", "[0e3e-75]", "[-0e3.5]", "[0.0e]"}) {
+    SCOPED_TRACE(invalid);  // invalid numbers stay invalid
+    try {
+      value(invalid);
+      FAIL();
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("t.json: not valid JSON"), std::string::npos)
+          << e.what();
+    }
   }
 }
 
