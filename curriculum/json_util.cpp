@@ -1,6 +1,14 @@
 #include "curriculum/json_util.h"
 
+#include <rapidjson/encodedstream.h>
 #include <rapidjson/error/en.h>
+#include <rapidjson/memorystream.h>
+#include <rapidjson/reader.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdlib>
 
 namespace curricullm {
 
@@ -10,11 +18,30 @@ std::runtime_error wrong_type(const std::string& where, const char* key, const c
   return std::runtime_error(where + ": \"" + key + "\" is not " + type);
 }
 
+const char* type_name(const rapidjson::Value& v) {
+  if (v.IsNull()) return "null";
+  if (v.IsBool()) return "true or false";
+  if (v.IsArray()) return "an array";
+  if (v.IsString()) return "a string";
+  if (v.IsNumber()) return "a number";
+  return "an object";
+}
+
+// FindMember on anything but an object is undefined in RapidJSON (an assertion, compiled out):
+// a file with an array or number where an object belongs is an error naming the key.
+rapidjson::Value::ConstMemberIterator find_member(const rapidjson::Value& object, const char* key,
+                                                  const std::string& where) {
+  if (!object.IsObject())
+    throw std::runtime_error(where + ": expected an object with \"" + key + "\", got " +
+                             type_name(object));
+  return object.FindMember(key);
+}
+
 }  // namespace
 
 std::string json_get_string(const rapidjson::Value& object, const char* key,
                             const std::string& where, const std::string& fallback) {
-  auto it = object.FindMember(key);
+  auto it = find_member(object, key, where);
   if (it == object.MemberEnd() || it->value.IsNull()) return fallback;
   if (!it->value.IsString()) throw wrong_type(where, key, "a string");
   return std::string(it->value.GetString(), it->value.GetStringLength());
@@ -22,7 +49,7 @@ std::string json_get_string(const rapidjson::Value& object, const char* key,
 
 int64_t json_get_int(const rapidjson::Value& object, const char* key, const std::string& where,
                      int64_t fallback) {
-  auto it = object.FindMember(key);
+  auto it = find_member(object, key, where);
   if (it == object.MemberEnd() || it->value.IsNull()) return fallback;
   if (it->value.IsInt64()) return it->value.GetInt64();
   if (it->value.IsUint64()) return static_cast<int64_t>(it->value.GetUint64());
@@ -31,7 +58,7 @@ int64_t json_get_int(const rapidjson::Value& object, const char* key, const std:
 
 double json_get_double(const rapidjson::Value& object, const char* key, const std::string& where,
                        double fallback) {
-  auto it = object.FindMember(key);
+  auto it = find_member(object, key, where);
   if (it == object.MemberEnd() || it->value.IsNull()) return fallback;
   if (!it->value.IsNumber()) throw wrong_type(where, key, "a number");
   return it->value.GetDouble();
@@ -39,7 +66,7 @@ double json_get_double(const rapidjson::Value& object, const char* key, const st
 
 bool json_get_bool(const rapidjson::Value& object, const char* key, const std::string& where,
                    bool fallback) {
-  auto it = object.FindMember(key);
+  auto it = find_member(object, key, where);
   if (it == object.MemberEnd() || it->value.IsNull()) return fallback;
   if (!it->value.IsBool()) throw wrong_type(where, key, "true or false");
   return it->value.GetBool();
@@ -47,99 +74,98 @@ bool json_get_bool(const rapidjson::Value& object, const char* key, const std::s
 
 const rapidjson::Value& json_require(const rapidjson::Value& object, const char* key,
                                      const std::string& where) {
-  auto it = object.FindMember(key);
+  auto it = find_member(object, key, where);
   if (it == object.MemberEnd()) throw std::runtime_error(where + ": missing \"" + key + "\"");
   return it->value;
 }
 
 namespace {
 
-bool is_digit(char c) {
-  return c >= '0' && c <= '9';
-}
+// A SAX handler that builds `doc` like Document::Parse but converts numbers itself: RapidJSON
+// 1.1.0's own conversion has undefined behaviour on inputs a corrupt or hostile file can hold
+// (clz(0) for a zero written with an exponent: "0e-70" read as 1.7e+243; a significand of more
+// than 19 digits wrapped past 2^64; signed overflow of huge exponents; all found by
+// fuzz/fuzz_run_json and fuzz_transcript). The reader is run with kParseNumbersAsStringsFlag,
+// which validates the number's syntax and hands over its text; std::from_chars converts it,
+// correctly rounded, so every value our writers wrote reads back exactly.
+class ExactNumbers {
+ public:
+  explicit ExactNumbers(rapidjson::Document& doc) : doc_(doc) {}
 
-// End of the JSON number token at `i`, or `i` when the text there is not a valid JSON number.
-// `zero` says whether every digit of its significand is 0.
-size_t number_end(const std::string& t, size_t i, bool& zero) {
-  size_t j = i;
-  if (j < t.size() && t[j] == '-') ++j;
-  if (j >= t.size() || !is_digit(t[j])) return i;
-  zero = t[j] == '0';
-  if (t[j] == '0') {
-    ++j;
-  } else {
-    while (j < t.size() && is_digit(t[j])) ++j;
-  }
-  if (j < t.size() && t[j] == '.') {
-    if (++j >= t.size() || !is_digit(t[j])) return i;
-    for (; j < t.size() && is_digit(t[j]); ++j) zero = zero && t[j] == '0';
-  }
-  if (j < t.size() && (t[j] == 'e' || t[j] == 'E')) {
-    ++j;
-    if (j < t.size() && (t[j] == '+' || t[j] == '-')) ++j;
-    if (j >= t.size() || !is_digit(t[j])) return i;
-    while (j < t.size() && is_digit(t[j])) ++j;
-  }
-  return j;
-}
+  bool Null() { return doc_.Null(); }
+  bool Bool(bool b) { return doc_.Bool(b); }
+  bool Int(int i) { return doc_.Int(i); }
+  bool Uint(unsigned i) { return doc_.Uint(i); }
+  bool Int64(int64_t i) { return doc_.Int64(i); }
+  bool Uint64(uint64_t i) { return doc_.Uint64(i); }
+  bool Double(double d) { return doc_.Double(d); }
+  bool String(const char* s, rapidjson::SizeType n, bool copy) { return doc_.String(s, n, copy); }
+  bool Key(const char* s, rapidjson::SizeType n, bool copy) { return doc_.Key(s, n, copy); }
+  bool StartObject() { return doc_.StartObject(); }
+  bool EndObject(rapidjson::SizeType n) { return doc_.EndObject(n); }
+  bool StartArray() { return doc_.StartArray(); }
+  bool EndArray(rapidjson::SizeType n) { return doc_.EndArray(n); }
 
-// RapidJSON 1.1.0's full-precision strtod normalises a zero significand with clz(0), which is
-// undefined, and returns garbage for a zero written with a fraction or an exponent ("0e-70" ->
-// 1.7e+243, "0.000000000000000000000000000000" -> 1.5e-238; found by fuzz/fuzz_run_json). Such
-// numbers are rewritten as "0.0" or "-0.0" padded with spaces (the same length, so error offsets
-// stay right); strings and invalid numbers are left as they are.
-std::string zeros_spelled_plainly(const std::string& text) {
-  std::string out;
-  for (size_t i = 0; i < text.size();) {
-    const char c = text[i];
-    if (c == '"') {  // skip the string, escapes included
-      for (++i; i < text.size() && text[i] != '"'; ++i)
-        if (text[i] == '\\') ++i;
-      ++i;
-      continue;
-    }
-    if (c != '-' && !is_digit(c)) {
-      ++i;
-      continue;
-    }
-    bool zero = false;
-    const size_t end = number_end(text, i, zero);
-    if (end == i) {
-      ++i;
-      continue;
-    }
-    // A zero with a fraction or an exponent is at least as long as "0.0" ("-0.0"), which
-    // RapidJSON reads exactly, sign included. When the token runs on into more number characters
-    // (invalid JSON, e.g. "0e3e-7"), a "0.0" there would start a new number; "0" keeps the
-    // document as invalid as it was.
-    const bool runs_on =
-        end < text.size() && (is_digit(text[end]) || text[end] == '.' || text[end] == 'e' ||
-                              text[end] == 'E' || text[end] == '+' || text[end] == '-');
-    const std::string plain = std::string(c == '-' ? "-" : "") + (runs_on ? "0" : "0.0");
-    const size_t length = end - i;
-    const size_t sign = c == '-' ? 1 : 0;
-    if (zero && length > sign + 1) {
-      const std::string padded = plain + std::string(length - plain.size(), ' ');
-      if (text.compare(i, length, padded) != 0) {
-        if (out.empty()) out = text;
-        out.replace(i, length, padded);
+  // Integers that fit 64 bits stay integers (as RapidJSON keeps them); the rest are doubles.
+  bool RawNumber(const char* s, rapidjson::SizeType n, bool) {
+    const char* end = s + n;
+    if (std::find_if(s, end, [](char c) { return c == '.' || c == 'e' || c == 'E'; }) == end) {
+      if (*s == '-') {
+        int64_t v = 0;
+        auto r = std::from_chars(s, end, v);
+        if (r.ec == std::errc() && r.ptr == end) return doc_.Int64(v);
+      } else {
+        uint64_t v = 0;
+        auto r = std::from_chars(s, end, v);
+        if (r.ec == std::errc() && r.ptr == end) return doc_.Uint64(v);
       }
     }
-    i = end;
+    double v = 0;
+    auto r = std::from_chars(s, end, v);
+    if (r.ec == std::errc::result_out_of_range) {
+      // from_chars leaves `v` alone out of range; strtod says which way (±HUGE_VAL or a
+      // denormal/zero). The C locale is never changed here, so its '.' is JSON's.
+      v = std::strtod(std::string(s, n).c_str(), nullptr);
+      if (std::isinf(v)) {
+        number_too_big = true;
+        return false;
+      }
+    } else if (r.ec != std::errc() || r.ptr != end) {
+      return false;  // not reached: the reader validated the syntax
+    }
+    return doc_.Double(v);
   }
-  return out;
-}
+
+  bool number_too_big = false;
+
+ private:
+  rapidjson::Document& doc_;
+};
 
 }  // namespace
 
+std::string json_try_parse(rapidjson::Document& doc, const std::string& text) {
+  std::string error;
+  auto generate = [&](rapidjson::Document& target) {
+    ExactNumbers handler(target);
+    rapidjson::MemoryStream memory(text.data(), text.size());
+    rapidjson::EncodedInputStream<rapidjson::UTF8<>, rapidjson::MemoryStream> input(memory);
+    rapidjson::Reader reader;
+    reader.Parse<rapidjson::kParseNumbersAsStringsFlag>(input, handler);
+    if (!reader.HasParseError()) return true;
+    const char* reason = handler.number_too_big
+                             ? rapidjson::GetParseError_En(rapidjson::kParseErrorNumberTooBig)
+                             : rapidjson::GetParseError_En(reader.GetParseErrorCode());
+    error = std::string(reason) + " at offset " + std::to_string(reader.GetErrorOffset());
+    return false;
+  };
+  doc.Populate(generate);
+  return error;
+}
+
 void json_parse(rapidjson::Document& doc, const std::string& text, const std::string& where) {
-  const std::string rewritten = zeros_spelled_plainly(text);
-  const std::string& input = rewritten.empty() ? text : rewritten;
-  doc.Parse<rapidjson::kParseFullPrecisionFlag>(input.c_str(), input.size());
-  if (doc.HasParseError())
-    throw std::runtime_error(where + ": not valid JSON (" +
-                             rapidjson::GetParseError_En(doc.GetParseError()) + " at offset " +
-                             std::to_string(doc.GetErrorOffset()) + ")");
+  const std::string error = json_try_parse(doc, text);
+  if (!error.empty()) throw std::runtime_error(where + ": not valid JSON (" + error + ")");
 }
 
 }  // namespace curricullm

@@ -32,7 +32,10 @@ bool json_get_bool(const rapidjson::Value& object, const char* key, const std::s
 // Present and required: throws "<where>: missing "<key>"" when absent.
 const rapidjson::Value& json_require(const rapidjson::Value& object, const char* key,
                                      const std::string& where);
-// Parses `text` into `doc`; throws "<where>: not valid JSON (<reason> at offset N)".
+// Parses `text` into `doc` (numbers converted exactly, see json_util.cpp); throws
+// "<where>: not valid JSON (<reason> at offset N)".
 void json_parse(rapidjson::Document& doc, const std::string& text, const std::string& where);
+// The same without throwing: "" or "<reason> at offset N"; `doc` is unchanged on an error.
+std::string json_try_parse(rapidjson::Document& doc, const std::string& text);
 
 }  // namespace curricullm

@@ -161,8 +161,7 @@ struct ServerError {
 ServerError server_error(const std::string& body) {
   ServerError e;
   rapidjson::Document d;
-  d.Parse(body.c_str(), body.size());
-  if (!d.HasParseError() && d.IsObject()) {
+  if (json_try_parse(d, body).empty() && d.IsObject()) {
     auto it = d.FindMember("error");
     if (it != d.MemberEnd()) {
       if (it->value.IsString()) {
@@ -189,8 +188,8 @@ ServerError server_error(const std::string& body) {
 std::string parse_completion(const std::string& body, std::vector<std::string>& choices,
                              Usage& usage) {
   rapidjson::Document d;
-  d.Parse(body.c_str(), body.size());
-  if (d.HasParseError()) return "the response is not valid JSON: " + trim(body.substr(0, 120));
+  if (!json_try_parse(d, body).empty())
+    return "the response is not valid JSON: " + trim(body.substr(0, 120));
   if (!d.IsObject()) return "the response is not a JSON object";
   auto it = d.FindMember("choices");
   if (it == d.MemberEnd() || !it->value.IsArray()) {

@@ -12,17 +12,11 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
 find_package(tinyxml2 REQUIRED)
 
-# UBSan reports stay recoverable so that fuzz/ubsan.supp can silence one known report in a
+# UBSan reports stay recoverable so that fuzz/ubsan.supp can silence known reports in
 # system header; scripts/fuzz runs with halt_on_error=1, so every other report is a crash.
-# -fno-sanitize=builtin: RapidJSON 1.1.0's full-precision strtod (internal/diyfp.h,
-# DiyFp::Normalize) calls clz(0) when the significand it built is zero: for zeros written with a
-# fraction or an exponent, which curriculum/json_util.cpp rewrites before parsing (tested), and
-# for a significand whose first 20 digits round up to 2^64 ("0.00184467440737095516155..."),
-# which wraps to 0 and reads as a wrong number, not a crash. No file this project writes has
-# such a number (it writes %.17g). This check cannot be suppressed by file at run time, and
-# nothing of this project calls the builtins it checks.
-set(sanitize -fsanitize=fuzzer,address,undefined -fno-sanitize=builtin -fno-omit-frame-pointer -g
-    -O1)
+# curriculum/json_util.cpp converts JSON numbers itself (RapidJSON 1.1.0's strtod has undefined
+# behaviour on long significands and huge exponents), so no report of that kind is silenced.
+set(sanitize -fsanitize=fuzzer,address,undefined -fno-omit-frame-pointer -g -O1)
 
 function(fuzz_target name)
   add_executable(${name} ${name}.cpp ${ARGN})

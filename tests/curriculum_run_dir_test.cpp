@@ -77,6 +77,68 @@ TEST(JsonParse, ZerosWrittenWithAFractionOrAnExponentAreZero) {
   }
 }
 
+// RapidJSON 1.1.0's own number conversion wrapped significands past 2^64 and overflowed on huge
+// exponents (found by fuzz/fuzz_run_json, fuzz_transcript); json_parse converts numbers itself.
+TEST(JsonParse, NumbersAreConvertedExactlyWhateverTheirLength) {
+  auto value = [](const std::string& text) {
+    rapidjson::Document d;
+    json_parse(d, text, "t.json");
+    return d;
+  };
+  EXPECT_EQ(value("123456789012345678901234567890").GetDouble(), 1.2345678901234568e29);
+  EXPECT_EQ(value("0.1000000000000000000000000000000000000001").GetDouble(), 0.1);
+  EXPECT_EQ(value("1e-99999999999999999999").GetDouble(), 0.0);
+  EXPECT_EQ(value("4.9406564584124654e-324").GetDouble(), 4.9406564584124654e-324);
+  EXPECT_EQ(value("1.7976931348623157e308").GetDouble(), 1.7976931348623157e308);
+  EXPECT_EQ(value("-9223372036854775808").GetInt64(), INT64_MIN);
+  EXPECT_TRUE(value("18446744073709551615").IsUint64());
+  EXPECT_EQ(value("18446744073709551615").GetUint64(), UINT64_MAX);
+  EXPECT_FALSE(value("18446744073709551616").IsUint64());
+  EXPECT_EQ(value("18446744073709551616").GetDouble(), 18446744073709551616.0);
+  EXPECT_TRUE(value("7").IsInt());
+  EXPECT_TRUE(value("-7").IsInt());
+  EXPECT_EQ(value("{\"a\": [1, 2.5, \"3\"]}")["a"][2].GetString(), std::string("3"));
+  for (auto [too_big, offset] : {std::pair{"1e400", "0"}, {"[1, -2e99999999999999999999]", "4"}}) {
+    SCOPED_TRACE(too_big);
+    try {
+      value(too_big);
+      FAIL();
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()),
+                std::string("t.json: not valid JSON (Number too big to be stored in double. at "
+                            "offset ") +
+                    offset + ")");
+    }
+  }
+  rapidjson::Document kept;
+  kept.SetInt(5);
+  EXPECT_EQ(json_try_parse(kept, "[1,"), "Invalid value. at offset 3");
+  EXPECT_EQ(kept.GetInt(), 5);
+}
+
+// Found by fuzz/fuzz_run_json: a number where a subtask object belongs reached RapidJSON's
+// FindMember on a non-object (undefined; its assertion is compiled out).
+TEST(JsonGet, AValueThatIsNotAnObjectIsAnErrorNamingTheKey) {
+  try {
+    parse_run_progress("{\"version\": 1, \"subtasks\": [9999000000000.99999]}", "p.json");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(), "p.json: expected an object with \"chosen\", got a number");
+  }
+  rapidjson::Document d;
+  json_parse(d, "[[1], \"a\", null, true]", "t.json");
+  const char* got[] = {"an array", "a string", "null", "true or false"};
+  for (int i = 0; i < 4; ++i) {
+    try {
+      json_get_int(d[i], "k", "t.json", 0);
+      FAIL();
+    } catch (const std::runtime_error& e) {
+      EXPECT_EQ(std::string(e.what()),
+                std::string("t.json: expected an object with \"k\", got ") + got[i]);
+    }
+  }
+}
+
 TEST(RunConfig, JsonRoundTripAndDefaultName) {
   RunConfig c = config();
   RunConfig back = parse_run_config(run_config_json(c), "config.json");
