@@ -1,6 +1,7 @@
 #include "core/batch_env.h"
 
 #include "core/clock.h"
+#include "core/kernel_guard.h"
 
 #include <algorithm>
 #include <chrono>
@@ -40,6 +41,7 @@ BatchEnv::BatchEnv(std::unique_ptr<EnvInstances> envs, ThreadPool& pool, BatchCo
   int blocks = (num_envs_ + config_.block_size - 1) / config_.block_size;
   block_finished_.assign(blocks, 0);
   block_nonfinite_.assign(blocks, 0);
+  block_fault_.assign(blocks, BlockFault{});
   block_seconds_.assign(blocks, StageSeconds{});
   set_groups({EnvGroup{num_envs_, nullptr, {}}});
 }
@@ -97,6 +99,15 @@ void BatchEnv::reset_env(int env) {
   envs_->write_obs(env, obs_.data() + static_cast<size_t>(env) * obs_dim());
 }
 
+RewardKernelFault::RewardKernelFault(int group, int begin, int end, int signal)
+    : std::runtime_error("reward kernel of env group " + std::to_string(group) + " stopped with " +
+                         describe_fault_signal(signal) + " on envs [" + std::to_string(begin) +
+                         ", " + std::to_string(end) + ")"),
+      group(group),
+      begin(begin),
+      end(end),
+      signal(signal) {}
+
 void BatchEnv::reset() {
   pool_.parallel_for(num_envs_, config_.block_size, [&](int64_t begin, int64_t end) {
     for (int64_t i = begin; i < end; ++i) reset_env(static_cast<int>(i));
@@ -127,8 +138,10 @@ void BatchEnv::step(std::span<const float> actions) {
     int b = static_cast<int>(begin / block);
     block_seconds_[b] = StageSeconds{};
     step_block(static_cast<int>(begin), static_cast<int>(end), clamped_actions_.data(),
-               block_seconds_[b], block_finished_[b], block_nonfinite_[b]);
+               block_seconds_[b], block_finished_[b], block_nonfinite_[b], block_fault_[b]);
   });
+  for (const BlockFault& f : block_fault_)
+    if (f.signal != 0) throw RewardKernelFault(f.group, f.begin, f.end, f.signal);
   for (size_t b = 0; b < block_seconds_.size(); ++b) {
     stage_seconds_.physics += block_seconds_[b].physics;
     stage_seconds_.features += block_seconds_[b].features;
@@ -140,12 +153,13 @@ void BatchEnv::step(std::span<const float> actions) {
 }
 
 void BatchEnv::step_block(int begin, int end, const float* actions, StageSeconds& seconds,
-                          int64_t& finished, int64_t& nonfinite) {
+                          int64_t& finished, int64_t& nonfinite, BlockFault& fault) {
   using clock = std::chrono::steady_clock;
   const EnvSpec& s = spec();
   const int a_dim = s.action_dim, o_dim = s.obs_dim();
   finished = 0;
   nonfinite = 0;
+  fault = BlockFault{};
 
   auto t0 = clock::now();
   for (int i = begin; i < end; ++i)
@@ -168,9 +182,14 @@ void BatchEnv::step_block(int begin, int end, const float* actions, StageSeconds
   for (int i = begin; i < end;) {  // one kernel call per group segment of the block
     int g = env_group_[i];
     int seg_end = std::min(end, group_begins_[g] + groups_[g].num_envs);
-    if (groups_[g].reward)
-      groups_[g].reward(state_.column_pointers(), i, seg_end, reward_.data());
-    else
+    if (groups_[g].reward) {
+      int signal =
+          call_guarded(groups_[g].reward, state_.column_pointers(), i, seg_end, reward_.data());
+      if (signal != 0) {
+        fault = BlockFault{signal, g, i, seg_end};
+        return;
+      }
+    } else
       std::fill(reward_.begin() + i, reward_.begin() + seg_end, 0.0f);
     i = seg_end;
   }

@@ -29,6 +29,7 @@
 #include <cstdint>
 #include <memory>
 #include <span>
+#include <stdexcept>
 #include <vector>
 
 #include "core/env.h"
@@ -40,6 +41,15 @@ namespace curricullm {
 // JIT kernels and their ahead-of-time twins share this signature.
 using RewardKernelFn = void (*)(const float* const* columns, int64_t begin, int64_t end,
                                 float* reward);
+
+// Thrown by BatchEnv::step when a group's reward kernel faults (a signal caught by
+// core/kernel_guard.h): the batch's state is then unspecified and the batch is to be dropped.
+// When several blocks fault in one step, the one with the lowest envs is reported.
+class RewardKernelFault : public std::runtime_error {
+ public:
+  RewardKernelFault(int group, int begin, int end, int signal);
+  int group, begin, end, signal;  // envs [begin, end) of `group` were being rewarded
+};
 
 struct EnvGroup {
   int num_envs = 0;
@@ -116,8 +126,12 @@ class BatchEnv {
   void set_rng_states(const std::vector<RngState>& states);
 
  private:
+  struct BlockFault {
+    int signal = 0;  // 0: none
+    int group = 0, begin = 0, end = 0;
+  };
   void step_block(int begin, int end, const float* actions, StageSeconds& seconds,
-                  int64_t& finished, int64_t& nonfinite);
+                  int64_t& finished, int64_t& nonfinite, BlockFault& fault);
   void reset_env(int env);
   const GoalRanges& goals_of(int env) const;
 
@@ -139,6 +153,7 @@ class BatchEnv {
   std::vector<EpisodeRecord> last_episode_;
   std::vector<float> last_metrics_;
   std::vector<int64_t> block_finished_, block_nonfinite_;
+  std::vector<BlockFault> block_fault_;
   std::vector<StageSeconds> block_seconds_;
   StageSeconds stage_seconds_;
   int64_t episodes_finished_ = 0, nonfinite_rewards_ = 0;

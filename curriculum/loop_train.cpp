@@ -41,6 +41,18 @@ int rejected_env(const std::string& message) {
   return std::stoi(m[1].str());
 }
 
+// Marks candidate `index` failed for `reason` before its group's batch is built again.
+void drop(CandidateTraining& out, int index, const std::string& reason,
+          const TrainingCallbacks& callbacks) {
+  CandidateOutcome& broken = out.outcomes[index];
+  broken.ok = false;
+  broken.failure = reason;
+  broken.rows.clear();
+  broken.row_times.clear();
+  ++out.attempts;
+  if (callbacks.on_restart) callbacks.on_restart();
+}
+
 }  // namespace
 
 std::string format_csv_number(double v) {
@@ -162,17 +174,17 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
         const auto& curve = out.outcomes[active[0]].curve;
         if (curve.empty() || curve.back().step != done) curve_point(done);
       }
-    } catch (const std::invalid_argument& e) {
+    } catch (const RewardKernelFault& e) {
+      // A kernel that faults fails its candidate; the others start again without it.
+      if (e.group < 0 || e.group >= g_count) throw;
       out.train_s += seconds_since(t1);
+      drop(out, active[e.group], std::string("training broke down: ") + e.what(), callbacks);
+      continue;
+    } catch (const std::invalid_argument& e) {
       int env = rejected_env(e.what());
       if (env < 0 || env >= g_count * n) throw;
-      CandidateOutcome& broken = out.outcomes[active[env / n]];
-      broken.ok = false;
-      broken.failure = std::string("training broke down: ") + e.what();
-      broken.rows.clear();
-      broken.row_times.clear();
-      ++out.attempts;
-      if (callbacks.on_restart) callbacks.on_restart();
+      out.train_s += seconds_since(t1);
+      drop(out, active[env / n], std::string("training broke down: ") + e.what(), callbacks);
       continue;
     }
     out.train_s += seconds_since(t1);

@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <csignal>
 #include <limits>
 #include <vector>
 
 #include "core/batch_env.h"
+#include "core/kernel_guard.h"
 
 namespace curricullm {
 namespace {
@@ -203,6 +205,88 @@ TEST(BatchEnv, BitwiseIdenticalForAnyThreadCountAndBlockSize) {
   EXPECT_EQ(base, rollout(2, 8));
   EXPECT_EQ(base, rollout(2, 1));
   EXPECT_EQ(base, rollout(2, 64));
+}
+
+// Kernels that fault the way generated code could: an integer division by zero (x86 traps) and
+// a store through a null pointer. Not sanitised, so that the fault itself is what happens.
+volatile int g_zero = 0;
+float* volatile g_null = nullptr;
+
+__attribute__((no_sanitize("undefined", "address"))) void dividing_kernel(const float* const*,
+                                                                          int64_t b, int64_t e,
+                                                                          float* r) {
+  for (int64_t i = b; i < e; ++i) r[i] = static_cast<float>(7 / g_zero);
+}
+__attribute__((no_sanitize("undefined", "address"))) void null_store_kernel(const float* const*,
+                                                                            int64_t b, int64_t e,
+                                                                            float*) {
+  for (int64_t i = b; i < e; ++i) g_null[i] = 1.0f;
+}
+// Faults only on envs >= 10 (say, a state band the compile-time probe never drew).
+__attribute__((no_sanitize("undefined", "address"))) void banded_kernel(const float* const* c,
+                                                                        int64_t b, int64_t e,
+                                                                        float* r) {
+  for (int64_t i = b; i < e; ++i) r[i] = i >= 10 ? static_cast<float>(7 / g_zero) : c[0][i];
+}
+
+TEST(KernelGuard, AFaultComesBackAsItsSignalAndEveryThreadGoesOn) {
+  std::vector<float> reward(4, -1.0f);
+  EXPECT_EQ(call_guarded(&constant_kernel, nullptr, 0, 4, reward.data()), 0);
+  EXPECT_EQ(reward, std::vector<float>(4, 1.0f));
+  EXPECT_EQ(call_guarded(&dividing_kernel, nullptr, 0, 4, reward.data()), SIGFPE);
+  EXPECT_EQ(call_guarded(&null_store_kernel, nullptr, 0, 4, reward.data()), SIGSEGV);
+  // Many faults on several threads at once: each comes back to its own caller.
+  ThreadPool pool(2);
+  std::vector<int> signals(4000, -1);
+  pool.parallel_for(4000, 7, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      float r[1];
+      GuardedKernelFn fn = i % 3 == 0   ? &constant_kernel
+                           : i % 3 == 1 ? &dividing_kernel
+                                        : &null_store_kernel;
+      signals[i] = call_guarded(fn, nullptr, 0, 1, r);
+    }
+  });
+  for (int i = 0; i < 4000; ++i)
+    ASSERT_EQ(signals[i], i % 3 == 0 ? 0 : i % 3 == 1 ? SIGFPE : SIGSEGV) << i;
+  EXPECT_EQ(describe_fault_signal(SIGFPE),
+            "SIGFPE (arithmetic fault, e.g. integer division by zero)");
+  EXPECT_EQ(describe_fault_signal(SIGSEGV), "SIGSEGV (invalid memory access)");
+  EXPECT_EQ(describe_fault_signal(SIGUSR1), "signal " + std::to_string(SIGUSR1));
+}
+
+// Outside a guarded call a fault is what it was without the guard: the process dies of it.
+TEST(KernelGuard, AFaultOutsideAGuardedCallStillKillsTheProcess) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  std::vector<float> reward(1);
+  ASSERT_EQ(call_guarded(&dividing_kernel, nullptr, 0, 1, reward.data()), SIGFPE);
+  EXPECT_EXIT(dividing_kernel(nullptr, 0, 1, reward.data()), testing::KilledBySignal(SIGFPE), "");
+  EXPECT_EXIT(raise(SIGSEGV), testing::KilledBySignal(SIGSEGV), "");
+}
+
+TEST(BatchEnv, AGroupWhoseKernelFaultsIsNamedAndTheBatchSurvives) {
+  for (int threads : {1, 2}) {
+    ThreadPool pool(threads);
+    BatchEnv batch(std::make_unique<Walker>(16), pool, BatchConfig{1, 3});
+    batch.set_groups({EnvGroup{8, &constant_kernel, {}}, EnvGroup{8, &banded_kernel, {}}});
+    batch.reset();
+    std::vector<float> zero(16, 0.0f);
+    try {
+      batch.step(zero);
+      FAIL();
+    } catch (const RewardKernelFault& f) {
+      // Blocks of 3: envs [9, 12) is the first block to reach env 10.
+      EXPECT_STREQ(f.what(),
+                   "reward kernel of env group 1 stopped with SIGFPE (arithmetic fault, e.g. "
+                   "integer division by zero) on envs [9, 12)");
+      EXPECT_EQ(f.group, 1);
+      EXPECT_EQ(f.signal, SIGFPE);
+    }
+    batch.set_groups({EnvGroup{16, &constant_kernel, {}}});
+    batch.reset();
+    batch.step(zero);
+    EXPECT_EQ(batch.reward()[15], 1.01f);
+  }
 }
 
 }  // namespace

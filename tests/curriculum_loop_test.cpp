@@ -14,6 +14,7 @@
 #include "curriculum/report.h"
 #include "curriculum/run_eval.h"
 #include "curriculum/tfevents.h"
+#include "jit/testing.h"
 #include "kernels/reward_kernel.h"
 #include "learners/ppo.h"
 #include "robots/registry.h"
@@ -389,6 +390,63 @@ TEST(TrainCandidates, ACandidateThatBreaksDownFailsAndTheOthersAreUnaffected) {
   alone[0].checkpoint = dir + "/alone.ckpt";
   train_candidates(spec, pool, alone, o);
   EXPECT_EQ(read_file(dir + "/2.ckpt"), read_file(dir + "/alone.ckpt"));
+}
+
+// The case: a reward whose integer divisor is zero only in a narrow band of the state
+// (theta in [2.5, 2.6) rad), compiled with the sandbox's AST checks off (they refuse it, see
+// JitSandbox) so that the run-time guard is what is tested. The compile-time probe (inputs 0 and
+// [-2, 2]) never lands in the band; a swinging pendulum does. (100 / band, not 1 / band: LLVM
+// folds 1 / x into a select that cannot trap.)
+TEST(TrainCandidates, ACandidateWhoseRewardFaultsFailsAndTheOthersAreUnaffected) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  jit::TestSwitches switches;
+  switches.layers.preprocessor_and_ast_checks = false;
+  CompileOptions co;
+  co.use_cache = false;
+  CompileResult faulty =
+      jit::compile_reward_for_test(spec.schema,
+                                   "float reward_curriculum(const State& s) {\n"
+                                   "  int band = (int)(s.theta * 10.0f) - 25;\n"
+                                   "  return -s.theta * s.theta + (float)(100 / band);\n"
+                                   "}\n",
+                                   co, switches);
+  ASSERT_TRUE(faulty.ok) << faulty.diagnostics;
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  std::string dir = temp_dir("train_fault");
+  CandidateTrainingOptions o = pendulum_options();
+  o.steps = 8 * 24 * 8;
+  ThreadPool pool(2);
+  std::vector<TrainCandidate> cands = {
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt"},
+      {2, faulty.kernel.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt"}};
+  int restarts = 0;
+  CandidateTraining t = train_candidates(spec, pool, cands, o, {{}, [&] { ++restarts; }});
+  ASSERT_EQ(t.outcomes.size(), 2u);
+  EXPECT_TRUE(t.outcomes[0].ok);
+  EXPECT_FALSE(t.outcomes[1].ok);
+  EXPECT_EQ(t.outcomes[1].failure.rfind(
+                "training broke down: reward kernel of env group 1 stopped with SIGFPE "
+                "(arithmetic fault, e.g. integer division by zero) on envs [",
+                0),
+            0u)
+      << t.outcomes[1].failure;
+  EXPECT_EQ(restarts, 1);
+  EXPECT_FALSE(file_exists(dir + "/2.ckpt"));
+  // The survivor trained as if it had been alone.
+  std::vector<TrainCandidate> alone = {cands[0]};
+  alone[0].checkpoint = dir + "/alone.ckpt";
+  train_candidates(spec, pool, alone, o);
+  EXPECT_EQ(read_file(dir + "/1.ckpt"), read_file(dir + "/alone.ckpt"));
+  // Evaluation rollouts of such a kernel name the candidate's group the same way.
+  Policy policy = load_policy(dir + "/1.ckpt");
+  try {
+    evaluate_candidates(spec, pool,
+                        {{1, &policy, reward.fn(), {}}, {2, &policy, faulty.kernel.fn(), {}}},
+                        {64, 0, 3});
+    FAIL();
+  } catch (const RewardKernelFault& f) {
+    EXPECT_EQ(f.group, 1);
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

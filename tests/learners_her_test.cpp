@@ -79,7 +79,6 @@ TEST(Her, FutureRelabellingOnAHandMadeEpisode) {
 
 TEST(Her, OverwrittenEpisodesAreNeverRelabelled) {
   const HerRelabelling her = her_relabelling(point_reach_spec(), 4);
-  const GoalConditioning& g = her.goal;
   ReplayBuffer rb;
   rb.init(6, 2, 1, 6);                                                               // 6 slots
   for (int t = 0; t < 4; ++t) add_step(rb, 0.1f * t, 0.1f * (t + 1), 1.0f, t == 3);  // A
