@@ -163,7 +163,6 @@ void run(const RunFlags& f, CLI::App& cmd) {
   auto console = std::make_shared<Console>(isatty(fileno(stderr)));
   o.log = [console](const std::string& line) { console->log(line); };
   if (console->tty()) o.status = [console](const std::string& text) { console->status(text); };
-  console->log((o.resume ? "resuming " : "run directory ") + o.dir);
   LoopResult r = run_loop(o);
   print_summary(r, f.json);
 }

@@ -182,6 +182,22 @@ std::string one_line(const std::string& s, size_t max_chars = 160) {
   return out;
 }
 
+// Step 1's request: the first one a run asks.
+ChatRequest curriculum_request(const EnvSpec& spec, const RunConfig& c) {
+  return make_request(curriculum_prompt(spec, c.max_tasks), c.model, c.temperature, 1,
+                      {"curriculum", 0, 0, 0});
+}
+
+// A replay transcript recorded for another env or configuration is refused before the run
+// directory is created: its curriculum request (the first of the run) must be one it recorded.
+void check_replay_fits(const RunConfig& c) {
+  if (c.method != "curricullm" || c.llm.rfind("replay:", 0) != 0) return;
+  const std::string path = c.llm.substr(7);
+  ReplayClient replay = ReplayClient::from_file(path);
+  if (std::string why = replay.mismatch(curriculum_request(find_env_spec(c.env), c)); !why.empty())
+    throw std::invalid_argument(why);
+}
+
 // ---------------------------------------------------------------------------------------------
 // The loop
 // ---------------------------------------------------------------------------------------------
@@ -326,8 +342,7 @@ class Loop {
     if (config_.method == "curricullm") {
       steady::time_point t0 = steady::now();
       const double llm0 = llm_clock_.seconds();
-      ChatRequest request = make_request(curriculum_prompt(spec_, config_.max_tasks), config_.model,
-                                         config_.temperature, 1, {"curriculum", 0, 0, 0});
+      ChatRequest request = curriculum_request(spec_, config_);
       CurriculumLimits limits{config_.max_tasks};
       ReplyParser<std::vector<Subtask>> parse = [limits](const std::string& reply) {
         return parse_curriculum(reply, limits);
@@ -649,7 +664,21 @@ class Loop {
       eval.push_back({agents[i], &policies[i], kernels[i].fn(), goals(n, agents[i])});
     RolloutSettings settings{config_.eval_episodes, config_.eval_horizon,
                              derive_seed(config_.seed, kSeedEval, static_cast<uint64_t>(n), 0)};
-    std::vector<CandidateStatistics> stats = evaluate_candidates(spec_, pool_, eval, settings);
+    std::vector<CandidateStatistics> stats;
+    try {
+      stats = evaluate_candidates(spec_, pool_, eval, settings);
+    } catch (const RewardKernelFault& f) {
+      // The candidate's own reward faulted in its evaluation rollouts: it fails, the others are
+      // evaluated again without it (their statistics do not depend on who else is evaluated).
+      if (f.group < 0 || f.group >= static_cast<int>(agents.size())) throw;
+      const int agent = agents[f.group];
+      const std::string reason = std::string("evaluation broke down: ") + f.what();
+      dir_.set_candidate_state(n, agent, CandidateState::kFailed, reason);
+      log("  candidate " + std::to_string(agent) + " FAILED: " + one_line(reason));
+      timing_.eval += seconds_since(t0);
+      evaluate(n);
+      return;
+    }
     timing_.eval += seconds_since(t0);
     size_t next = 0;
     for (int k = 1; k <= static_cast<int>(cands.size()); ++k) {
@@ -1049,13 +1078,16 @@ LoopResult run_loop(const LoopOptions& options) {
     if (!file_exists(options.dir + "/config.json")) RunDir::open(options.dir);  // names the error
     RunLock lock(options.dir);
     RunDir dir = RunDir::open(options.dir);
+    if (options.log) options.log("resuming " + options.dir);
     Loop loop(options, std::move(dir));
     return work(loop, true);
   }
   RunConfig config = resolve_run_config(options.config);
   if (config.created.empty()) config.created = iso_now();
+  check_replay_fits(config);
   RunDir dir = RunDir::create(options.dir, config);
   RunLock lock(options.dir);
+  if (options.log) options.log("run directory " + options.dir);
   Loop loop(options, std::move(dir));
   return work(loop, false);
 }

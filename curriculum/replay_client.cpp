@@ -110,12 +110,8 @@ ChatResponse ReplayClient::complete(const ChatRequest& request) {
   }
   if (!hit) {
     if (fallback_) return fallback_->complete(request);
-    if (const TranscriptRecord* same_step = recorded_for_tag(request.tag))
-      throw LlmError(LlmErrorKind::kReplayMiss,
-                     "replay: " + source_ + " was recorded for another env or configuration: its " +
-                         describe_tag(request.tag) + " request differs from this run's in " +
-                         first_difference(same_step->request, request) +
-                         " (a replay needs the env, flags and prompts it was recorded with)");
+    if (std::string why = mismatch(request); !why.empty())
+      throw LlmError(LlmErrorKind::kReplayMiss, why);
     throw LlmError(LlmErrorKind::kReplayMiss, "replay: " + source_ + " has no response for " +
                                                   describe_request(request) + " (request hash " +
                                                   hash + ")");
@@ -131,6 +127,19 @@ ChatResponse ReplayClient::complete(const ChatRequest& request) {
   r.replayed = true;
   // usage stays 0: replaying spends no tokens (the recorded usage is in the source transcript)
   return r;
+}
+
+std::string ReplayClient::mismatch(const ChatRequest& request) const {
+  const std::string hash = request_hash(request);
+  if (by_hash_.count(hash)) return "";
+  TagKey key{request.tag.step, request.tag.subtask, request.tag.sample, request.tag.attempt};
+  if (by_tag_.count(key) || options_.match_tags_always) return "";
+  const TranscriptRecord* same_step = recorded_for_tag(request.tag);
+  if (!same_step) return "";
+  return "replay: " + source_ + " was recorded for another env or configuration: its " +
+         describe_tag(request.tag) + " request differs from this run's in " +
+         first_difference(same_step->request, request) +
+         " (a replay needs the env, flags and prompts it was recorded with)";
 }
 
 const TranscriptRecord* ReplayClient::recorded_for_tag(const RequestTag& tag) const {

@@ -44,6 +44,10 @@ class ReplayClient : public LlmClient {
   std::string label() const override;
 
   int64_t served() const;  // requests answered from the transcript
+  // "" when `request` would be answered or its tag was never recorded with a request; else why
+  // the transcript cannot answer it ("replay: P was recorded for another env or configuration:
+  // ..."). Checked at the start of a run, before its directory is created.
+  std::string mismatch(const ChatRequest& request) const;
   size_t num_records() const { return records_.size(); }
 
  private:

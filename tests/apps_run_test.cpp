@@ -226,6 +226,25 @@ TEST(RunCli, ReplayOfARunsTranscriptReproducesTheRun) {
   EXPECT_EQ(a.substr(a.find("\"algo\"")), b.substr(b.find("\"algo\"")));
 }
 
+// Refused before anything is written: the run directory is never created.
+TEST(RunCli, AReplayRecordedForAnotherConfigurationIsRefusedAtTheStart) {
+  std::string d = fresh_dir("replay_other");
+  const std::string transcript = baseline() + "/transcript.jsonl";
+  CommandResult r =
+      run("run " + kTiny + " --max-tasks 2 --llm replay:" + transcript + " --out " + d);
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_EQ(r.out.rfind("curricullm: replay: " + transcript +
+                            " was recorded for another env or configuration: its curriculum "
+                            "attempt 0 request differs from this run's in message ",
+                        0),
+            0u)
+      << r.out;
+  EXPECT_NE(r.out.find("(a replay needs the env, flags and prompts it was recorded with)\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_FALSE(fs::exists(d));
+}
+
 TEST(RunCli, HandWrittenAntTranscriptRunsEndToEnd) {
   std::string d = fresh_dir("ant_jsonl");
   CommandResult r = run(
