@@ -102,6 +102,8 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_flag("--plan", f->plan_only, "Print the planned runs and their env steps, run nothing");
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   // Every budget flag of `run`, applied to every run of the experiment.
+  cmd->add_option("--protocol", c.protocol, "full (default) or paper: see `curricullm run --help`")
+      ->check(CLI::IsMember({"full", "paper"}));
   cmd->add_option("--llm", c.llm, "builtin (default), openai or replay:PATH");
   cmd->add_option("--model", c.model, "Model name for --llm openai");
   cmd->add_option("--temperature", c.temperature, "Sampling temperature")->check(real_number(0, 2));

@@ -27,6 +27,7 @@ struct PromptOptions {
   int samples = 3;
   int max_tasks = 5;
   uint64_t seed = 0;
+  std::string protocol = "full";
   bool json = false;
 };
 
@@ -50,9 +51,13 @@ StatisticsReport example_statistics(const EnvSpec& spec, int agents) {
 
 void print_prompt(const PromptOptions& o) {
   const EnvSpec& spec = find_env_spec(o.env);
+  const Protocol protocol = parse_protocol(o.protocol);
+  if (protocol == Protocol::kPaper && paper_family(spec).empty())
+    throw UsageError("--protocol paper: env '" + spec.name +
+                     "' belongs to none of the paper's env families");
   Prompt prompt;
   if (o.step == "curriculum") {
-    prompt = curriculum_prompt(spec, o.max_tasks);
+    prompt = curriculum_prompt(spec, o.max_tasks, protocol);
   } else {
     BuiltinOptions bo{o.seed, o.max_tasks};
     std::vector<BuiltinStage> plan = builtin_curriculum_plan(spec, o.max_tasks);
@@ -70,11 +75,12 @@ void print_prompt(const PromptOptions& o) {
                          format_goal_block(spec, code.value->goals)});
     }
     const Subtask& current = plan[o.subtask - 1].task;
+    StatisticsReport stats = example_statistics(spec, o.samples);
+    stats.first_agent_number = protocol == Protocol::kPaper ? 0 : 1;
     if (o.step == "taskcode")
-      prompt = taskcode_prompt(spec, current, o.subtask, history);
+      prompt = taskcode_prompt(spec, current, o.subtask, history, protocol);
     else
-      prompt =
-          evaluation_prompt(spec, current, o.subtask, history, example_statistics(spec, o.samples));
+      prompt = evaluation_prompt(spec, current, o.subtask, history, stats, protocol);
     std::fprintf(stderr,
                  "note: example current task = the builtin designer's task %d of %zu%s; a run "
                  "fills these from its curriculum%s\n",
@@ -109,6 +115,8 @@ void add_prompt_command(CLI::App& app) {
       ->check(whole_number(1, 5));
   cmd->add_option("--seed", o->seed, "Seed of the builtin designer (example history)")
       ->check(seed_number());
+  cmd->add_option("--protocol", o->protocol, "full (default) or paper")
+      ->check(CLI::IsMember({"full", "paper"}));
   cmd->add_flag("--json", o->json, "One JSON object (with the messages) on the last line");
   cmd->callback([o] { print_prompt(*o); });
 }

@@ -120,6 +120,7 @@ void run(const RunFlags& f, CLI::App& cmd) {
   if (!f.resume.empty()) {
     for (const char* flag : {"--env",
                              "--method",
+                             "--protocol",
                              "--llm",
                              "--model",
                              "--temperature",
@@ -183,6 +184,10 @@ void add_run_command(CLI::App& app) {
   cmd->add_option("--env", c.env, "Env name (see `curricullm envs`)");
   cmd->add_option("--method", c.method, "curricullm (default), zeroshot, human, sac or her")
       ->check(CLI::IsMember({"curricullm", "zeroshot", "human", "sac", "her"}));
+  cmd->add_option("--protocol", c.protocol,
+                  "full (default: this project's prompts and statistics) or paper (the official "
+                  "code's prompt rules per env family; see README)")
+      ->check(CLI::IsMember({"full", "paper"}));
   cmd->add_option("--llm", c.llm, "builtin (default, no network), openai or replay:PATH");
   cmd->add_option("--llm-timeout", f->llm_timeout_s,
                   "--llm openai: seconds one HTTP call may take before it is retried (default 300)")

@@ -157,6 +157,7 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
   add("--eval-every", std::to_string(c.eval_every));
   add("--curve-episodes", std::to_string(c.curve_episodes));
   add("--max-tasks", std::to_string(c.max_tasks));
+  if (c.protocol != "full") add("--protocol", c.protocol);
   add("--max-parse-tries", std::to_string(c.max_parse_tries));
   add("--max-repair-rounds", std::to_string(c.max_repair_rounds));
   add("--threads", std::to_string(threads));
@@ -264,6 +265,7 @@ RunConfig budget_config(const std::string& env, const std::string& method,
   c.env = env;
   c.method = method;
   c.llm = overrides.llm.empty() ? "builtin" : overrides.llm;
+  c.protocol = overrides.protocol.empty() ? "full" : overrides.protocol;
   c.algo = overrides.algo;
   const bool ppo = !c.algo.empty() ? c.algo == "ppo"
                                    : !(method == "sac" || method == "her" || spec.goal.dim > 0);

@@ -28,6 +28,7 @@
 #include "curriculum/replay_client.h"
 #include "curriculum/report.h"
 #include "curriculum/run_events.h"
+#include "curriculum/text_util.h"
 #include "curriculum/transcript.h"
 #include "kernels/builtin_kernels.h"
 #include "kernels/reward_kernel.h"
@@ -184,8 +185,8 @@ std::string one_line(const std::string& s, size_t max_chars = 160) {
 
 // Step 1's request: the first one a run asks.
 ChatRequest curriculum_request(const EnvSpec& spec, const RunConfig& c) {
-  return make_request(curriculum_prompt(spec, c.max_tasks), c.model, c.temperature, 1,
-                      {"curriculum", 0, 0, 0});
+  return make_request(curriculum_prompt(spec, c.max_tasks, parse_protocol(c.protocol)), c.model,
+                      c.temperature, 1, {"curriculum", 0, 0, 0});
 }
 
 // A replay transcript recorded for another env or configuration is refused before the run
@@ -237,6 +238,8 @@ class Loop {
     if (!file_exists(dir_.transcript_path())) write_file_atomic(dir_.transcript_path(), "");
   }
 
+  Protocol protocol() const { return parse_protocol(config_.protocol); }
+
   LoopResult run(bool resumed) {
     steady::time_point start = steady::now();
     LoopResult result;
@@ -247,6 +250,12 @@ class Loop {
       log("run " + dir_.root() + " is already complete");
     } else {
       if (resumed) log(resume_summary(p));
+      if (protocol() == Protocol::kPaper)
+        log("protocol paper (" + paper_family(spec_) +
+            " family): the official code's prompt rules, agents numbered from 0 and their "
+            "statistics from one rollout of " +
+            std::to_string(paper_rollout_steps(spec_)) +
+            " steps each; the goal space, scales and baselines are still the full protocol's");
       if (!p.curriculum_done) make_curriculum();
       curriculum_ = dir_.read_curriculum();
       check_progress_matches_curriculum();
@@ -422,8 +431,8 @@ class Loop {
     const double llm0 = llm_clock_.seconds(), compile0 = compile_clock_.seconds();
     std::vector<ChosenTask> history = dir_.history(n, spec_);
     ChatRequest request =
-        make_request(taskcode_prompt(spec_, curriculum_[n - 1], n, history), config_.model,
-                     config_.temperature, config_.samples, {"taskcode", n, 0, 0});
+        make_request(taskcode_prompt(spec_, curriculum_[n - 1], n, history, protocol()),
+                     config_.model, config_.temperature, config_.samples, {"taskcode", n, 0, 0});
     TaskCodeCheck check = [this](const TaskCode& code) {
       BusyScope busy(compile_clock_);
       CompileResult r = compile_reward(spec_.schema, code.reward_source, options_.compile);
@@ -666,7 +675,10 @@ class Loop {
                              derive_seed(config_.seed, kSeedEval, static_cast<uint64_t>(n), 0)};
     std::vector<CandidateStatistics> stats;
     try {
-      stats = evaluate_candidates(spec_, pool_, eval, settings);
+      stats = protocol() == Protocol::kPaper
+                  ? paper_rollout_statistics(spec_, pool_, eval, paper_rollout_steps(spec_),
+                                             settings.seed)
+                  : evaluate_candidates(spec_, pool_, eval, settings);
     } catch (const RewardKernelFault& f) {
       // The candidate's own reward faulted in its evaluation rollouts: it fails, the others are
       // evaluated again without it (their statistics do not depend on who else is evaluated).
@@ -724,6 +736,17 @@ class Loop {
     }
     StatisticsReport report = make_report(spec_, config_.eval_episodes, stats);
     report.max_episode_steps = rollout_horizon(spec_, {1, config_.eval_horizon, 0});
+    if (protocol() == Protocol::kPaper) {  // the official code's Step 3 (run_eval.h)
+      const bool gym = paper_family(spec_) == "gym";
+      report.paper_rollout_steps = paper_rollout_steps(spec_);
+      report.paper_std = gym;
+      report.paper_episode_length = !gym;
+    }
+    // The evaluator sees agents numbered as the protocol says; `report` stays 1-based for the
+    // builtin fallback rule.
+    const int first_number = protocol() == Protocol::kPaper ? 0 : 1;
+    StatisticsReport numbered = report;
+    numbered.first_agent_number = first_number;
     Decision decision;
     if (alive == 1) {
       decision.agent = static_cast<int>(std::find(selectable.begin(), selectable.end(), true) -
@@ -736,11 +759,12 @@ class Loop {
     } else {
       steady::time_point t0 = steady::now();
       const double llm0 = llm_clock_.seconds();
-      ChatRequest request = make_request(
-          evaluation_prompt(spec_, curriculum_[n - 1], n, dir_.history(n, spec_), report),
-          config_.model, config_.temperature, 1, {"evaluation", n, 0, 0});
-      ReplyParser<Decision> parse = [selectable](const std::string& reply) {
-        return parse_decision(reply, selectable);
+      ChatRequest request =
+          make_request(evaluation_prompt(spec_, curriculum_[n - 1], n, dir_.history(n, spec_),
+                                         numbered, protocol()),
+                       config_.model, config_.temperature, 1, {"evaluation", n, 0, 0});
+      ReplyParser<Decision> parse = [selectable, first_number](const std::string& reply) {
+        return parse_decision(reply, selectable, first_number);
       };
       Repaired<Decision> r =
           ask_with_repair<Decision>(*llm_, request, parse, config_.max_parse_tries);
@@ -1022,6 +1046,18 @@ RunConfig resolve_run_config(RunConfig c) {
   if (c.max_tasks < 1 || c.max_tasks > 5)
     throw std::invalid_argument("--max-tasks must be in [1, 5] (got " +
                                 std::to_string(c.max_tasks) + ")");
+  if (parse_protocol(c.protocol) == Protocol::kPaper && paper_family(spec).empty()) {
+    std::vector<std::string> gym, locomotion;
+    for (const std::string& name : env_names()) {
+      const std::string family = paper_family(find_env_spec(name));
+      if (family == "gym") gym.push_back(name);
+      if (family == "locomotion") locomotion.push_back(name);
+    }
+    throw std::invalid_argument(
+        "--protocol paper applies to the paper's env families: goal-conditioned Gym envs (" +
+        join(gym, ", ") + ") and velocity-command locomotion (" + join(locomotion, ", ") +
+        "); env '" + c.env + "' is neither");
+  }
   if (c.eval_horizon > spec.max_episode_steps) c.eval_horizon = spec.max_episode_steps;
   if (c.threads < 0) throw std::invalid_argument("--threads must be >= 0");
   return c;

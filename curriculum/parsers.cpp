@@ -372,13 +372,14 @@ ParseResult<TaskCode> parse_task_code(const std::string& reply, const EnvSpec& s
 // Decision
 // ---------------------------------------------------------------------------------------------
 
-ParseResult<Decision> parse_decision(const std::string& reply,
-                                     const std::vector<bool>& selectable) {
+ParseResult<Decision> parse_decision(const std::string& reply, const std::vector<bool>& selectable,
+                                     int first_number) {
   using Result = ParseResult<Decision>;
   const int count = static_cast<int>(selectable.size());
+  const int last_number = first_number + count - 1;
   std::vector<int> choosable;
-  for (int k = 1; k <= count; ++k)
-    if (selectable[k - 1]) choosable.push_back(k);
+  for (int k = first_number; k <= last_number; ++k)
+    if (selectable[k - first_number]) choosable.push_back(k);
   if (choosable.empty()) return Result::failure("no agent can be chosen: every candidate failed");
   // "Decision: Agent 2" (also "Decision - agent #2", "Decision: 2"); failing that, a line that
   // starts with "Decision" and names an agent later ("Decision: I choose Agent 2").
@@ -413,10 +414,10 @@ ParseResult<Decision> parse_decision(const std::string& reply,
     }
     if (in_reason && !line.empty()) append_text(reason, line);
   }
-  auto range = "(1.." + std::to_string(count) + ")";
+  const std::string numbers = std::to_string(first_number) + ".." + std::to_string(last_number);
+  auto range = "(" + numbers + ")";
   if (named.empty())
-    return Result::failure("no 'Decision: Agent k' line found (k in 1.." + std::to_string(count) +
-                           ")");
+    return Result::failure("no 'Decision: Agent k' line found (k in " + numbers + ")");
   if (named.size() > 1) {
     std::vector<std::string> names;
     for (int k : named) names.push_back("Agent " + std::to_string(k));
@@ -424,16 +425,17 @@ ParseResult<Decision> parse_decision(const std::string& reply,
                            "); give exactly one 'Decision: Agent k'");
   }
   int k = named[0];
-  if (k < 1 || k > count)
+  if (k < first_number || k > last_number)
     return Result::failure("Decision: Agent " + std::to_string(k) + " is out of range " + range);
-  if (!selectable[k - 1]) {
+  if (!selectable[k - first_number]) {
     std::vector<std::string> ok;
     for (int c : choosable) ok.push_back(std::to_string(c));
     return Result::failure("Decision: Agent " + std::to_string(k) +
                            " is a failed candidate and cannot be chosen (choose one of " +
                            join(ok, ", ") + ")");
   }
-  return Result::success({k, reason.empty() ? std::string("(no reason given)") : reason});
+  return Result::success(
+      {k - first_number + 1, reason.empty() ? std::string("(no reason given)") : reason});
 }
 
 }  // namespace curricullm

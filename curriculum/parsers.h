@@ -65,7 +65,10 @@ ParseResult<std::vector<Subtask>> parse_curriculum(const std::string& reply,
                                                    const CurriculumLimits& limits = {});
 ParseResult<TaskCode> parse_task_code(const std::string& reply, const EnvSpec& spec);
 // `selectable[k-1]` is false for failed candidates (they are never chosen). Agents are 1..size.
-ParseResult<Decision> parse_decision(const std::string& reply, const std::vector<bool>& selectable);
+// Agents are numbered first_number.. in the prompt (1, or 0 under --protocol paper);
+// Decision::agent is 1-based whatever the numbering.
+ParseResult<Decision> parse_decision(const std::string& reply, const std::vector<bool>& selectable,
+                                     int first_number = 1);
 
 // Just the goal block's body (lines between the fences) against the env's goal space.
 ParseResult<TaskCode> parse_goal_lines(const std::string& body, const EnvSpec& spec);

@@ -1,10 +1,14 @@
-# Embeds curriculum/prompts/*.txt into prompt_templates.cpp (one raw string literal per file).
+# Embeds curriculum/prompts/*.txt and prompts/<family>/*.txt into prompt_templates.cpp (one raw
+# string literal per file).
 # Run at configure time; the .txt files are configure dependencies, so editing one regenerates.
-file(GLOB CLLM_PROMPT_FILES ${CMAKE_CURRENT_SOURCE_DIR}/prompts/*.txt)
+# A file in a family folder (prompts/gym/curriculum_system.txt) is named "gym/curriculum_system".
+file(GLOB CLLM_PROMPT_FILES ${CMAKE_CURRENT_SOURCE_DIR}/prompts/*.txt
+     ${CMAKE_CURRENT_SOURCE_DIR}/prompts/*/*.txt)
 list(SORT CLLM_PROMPT_FILES)
 set(entries "")
 foreach(path ${CLLM_PROMPT_FILES})
-  get_filename_component(stem ${path} NAME_WE)
+  file(RELATIVE_PATH relative ${CMAKE_CURRENT_SOURCE_DIR}/prompts ${path})
+  string(REGEX REPLACE "\\.txt$" "" stem ${relative})
   file(READ ${path} text)
   string(APPEND entries "      {\"${stem}\", R\"CLLM_PROMPT(${text})CLLM_PROMPT\"},\n")
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${path})

@@ -2,7 +2,9 @@
 
 #include <cstdio>
 #include <map>
+#include <stdexcept>
 
+#include "curriculum/builtin_designer.h"
 #include "curriculum/text_util.h"
 #include "kernels/codegen.h"
 
@@ -71,7 +73,38 @@ std::string chomp(std::string s) {
   return s;
 }
 
+// The system prompt template of `name` for the protocol: the family's own under kPaper.
+const std::string& system_template(const std::string& name, const EnvSpec& spec,
+                                   Protocol protocol) {
+  if (protocol == Protocol::kFull) return prompt_template(name);
+  const std::string family = paper_family(spec);
+  if (family.empty())
+    throw std::invalid_argument("--protocol paper: env '" + spec.name +
+                                "' belongs to none of the paper's env families");
+  return prompt_template(family + "/" + name);
+}
+
+std::string system_template_name(const std::string& name, const EnvSpec& spec, Protocol protocol) {
+  return protocol == Protocol::kFull ? name : paper_family(spec) + "/" + name;
+}
+
 }  // namespace
+
+Protocol parse_protocol(const std::string& name) {
+  if (name == "full") return Protocol::kFull;
+  if (name == "paper") return Protocol::kPaper;
+  throw std::invalid_argument("--protocol must be full or paper, not '" + name + "'");
+}
+
+const char* protocol_name(Protocol protocol) {
+  return protocol == Protocol::kPaper ? "paper" : "full";
+}
+
+std::string paper_family(const EnvSpec& spec) {
+  if (spec.goal.dim > 0) return "gym";
+  if (design_family(spec) == DesignFamily::kLocomotion) return "locomotion";
+  return "";
+}
 
 std::vector<std::string> reward_api_functions() {
   std::vector<std::string> names;
@@ -134,9 +167,10 @@ int min_healthy_episode_length(const EnvSpec& spec) {
   return spec.max_episode_steps / 10;
 }
 
-Prompt curriculum_prompt(const EnvSpec& spec, int max_tasks) {
+Prompt curriculum_prompt(const EnvSpec& spec, int max_tasks, Protocol protocol) {
   Prompt p;
-  p.system = fill_template("curriculum_system", prompt_template("curriculum_system"),
+  p.system = fill_template(system_template_name("curriculum_system", spec, protocol),
+                           system_template("curriculum_system", spec, protocol),
                            {{"max_tasks", std::to_string(max_tasks)}});
   p.user = fill_template("curriculum_user", prompt_template("curriculum_user"),
                          {{"env_name", spec.name},
@@ -150,10 +184,11 @@ Prompt curriculum_prompt(const EnvSpec& spec, int max_tasks) {
 }
 
 Prompt taskcode_prompt(const EnvSpec& spec, const Subtask& current, int current_index,
-                       const std::vector<ChosenTask>& history) {
+                       const std::vector<ChosenTask>& history, Protocol protocol) {
   std::string goal_example = format_goal_block(spec, spec.target_ranges());
   Prompt p;
-  p.system = fill_template("taskcode_system", prompt_template("taskcode_system"),
+  p.system = fill_template(system_template_name("taskcode_system", spec, protocol),
+                           system_template("taskcode_system", spec, protocol),
                            {{"goal_example", goal_example}});
   std::string chain;
   for (size_t i = 0; i < history.size(); ++i) {
@@ -186,14 +221,20 @@ Prompt taskcode_prompt(const EnvSpec& spec, const Subtask& current, int current_
 }
 
 Prompt evaluation_prompt(const EnvSpec& spec, const Subtask& current, int current_index,
-                         const std::vector<ChosenTask>& history, const StatisticsReport& stats) {
+                         const std::vector<ChosenTask>& history, const StatisticsReport& stats,
+                         Protocol protocol) {
   int min_len = min_healthy_episode_length(spec);
   int agents = static_cast<int>(stats.agents.size());
+  std::map<std::string, std::string> rules = {{"num_agents", std::to_string(agents)}};
+  if (protocol == Protocol::kFull) {
+    rules["min_episode_length"] = std::to_string(min_len);
+    rules["min_episode_seconds"] = num(min_len * spec.control_dt);
+  } else if (paper_family(spec) == "locomotion") {
+    rules["min_episode_length"] = "100";  // the official humanoid evaluation prompt's rule
+  }
   Prompt p;
-  p.system = fill_template("evaluation_system", prompt_template("evaluation_system"),
-                           {{"num_agents", std::to_string(agents)},
-                            {"min_episode_length", std::to_string(min_len)},
-                            {"min_episode_seconds", num(min_len * spec.control_dt)}});
+  p.system = fill_template(system_template_name("evaluation_system", spec, protocol),
+                           system_template("evaluation_system", spec, protocol), rules);
   std::string previous;
   for (size_t i = 0; i < history.size(); ++i)
     previous += fill_template("evaluation_previous", prompt_template("evaluation_previous"),
@@ -213,7 +254,8 @@ Prompt evaluation_prompt(const EnvSpec& spec, const Subtask& current, int curren
                           {"current_description", current.description},
                           {"current_reason", current.reason},
                           {"statistics", format_statistics(stats)},
-                          {"num_agents", std::to_string(agents)}});
+                          {"first_agent", std::to_string(stats.first_agent_number)},
+                          {"last_agent", std::to_string(stats.first_agent_number + agents - 1)}});
   return p;
 }
 

@@ -1,7 +1,8 @@
 // The three CurricuLLM prompts (curriculum, task code, evaluation) and the two re-ask messages,
 // filled from an env's EnvSpec.
 //
-// The templates are the plain-text files curriculum/prompts/*.txt, embedded into the library at
+// The templates are the plain-text files curriculum/prompts/*.txt (and, for --protocol paper,
+// the system prompts of each env family in prompts/<family>/*.txt), embedded into the library at
 // build time ({{placeholder}} syntax; every placeholder must be filled and every value used).
 // Everything env-specific comes from the EnvSpec: robot description, target task, initial state,
 // the goal space with its target and outer bounds, the schema variables (their names exactly as
@@ -36,13 +37,32 @@ struct ChosenTask {
   std::string goal_block;  // format_goal_block() of the chosen ranges
 };
 
-Prompt curriculum_prompt(const EnvSpec& spec, int max_tasks = 5);
+// Which prompts a run uses (RunConfig::protocol). kFull: this project's (one set for every env,
+// agents numbered from 1). kPaper: the official code's rules per env family (paper_family): the
+// Gym family describes tasks as maximising, minimising or setting a variable, with a signal
+// (sparse) reward for the original task and a dense one before it; the locomotion family keeps
+// "stability first, tracking later" and "do not select an agent whose episode length is shorter
+// than 100 steps"; agents are numbered from 0 and the evaluator's statistics come from one
+// rollout per agent (run_eval.h: paper_rollout_statistics). The other differences the paper
+// protocol is to cover (goal space, scales, baselines) are not yet implemented.
+enum class Protocol { kFull, kPaper };
+// "full" or "paper"; std::invalid_argument naming the flag for anything else.
+Protocol parse_protocol(const std::string& name);
+const char* protocol_name(Protocol protocol);
+// The official code's prompt family of an env: "gym" (goal-conditioned envs: Fetch, AntMaze,
+// point-reach) or "locomotion" (velocity-command envs: ant, humanoid-velocity); "" for neither.
+std::string paper_family(const EnvSpec& spec);
+
+Prompt curriculum_prompt(const EnvSpec& spec, int max_tasks = 5,
+                         Protocol protocol = Protocol::kFull);
 // `current_index` is the 1-based position of `current` in the curriculum; `history` holds the
 // subtasks before it, in order.
 Prompt taskcode_prompt(const EnvSpec& spec, const Subtask& current, int current_index,
-                       const std::vector<ChosenTask>& history);
+                       const std::vector<ChosenTask>& history, Protocol protocol = Protocol::kFull);
+// Under kPaper the statistics must number agents from 0 (stats.first_agent_number).
 Prompt evaluation_prompt(const EnvSpec& spec, const Subtask& current, int current_index,
-                         const std::vector<ChosenTask>& history, const StatisticsReport& stats);
+                         const std::vector<ChosenTask>& history, const StatisticsReport& stats,
+                         Protocol protocol = Protocol::kFull);
 
 // system + user messages; the tag is set as given.
 ChatRequest make_request(const Prompt& prompt, const std::string& model, double temperature, int n,

@@ -366,7 +366,8 @@ std::string render_report(const std::string& dir) {
   out += "<h1>CurricuLLM run: " + html_escape(config.env) + " / " + html_escape(config.method) +
          " / seed " + std::to_string(config.seed) + "</h1>\n";
   out += "<p>Run directory <code>" + html_escape(dir) + "</code>; LLM: " + html_escape(llm) +
-         "; created " + html_escape(config.created) + ".</p>\n";
+         "; protocol " + html_escape(config.protocol) + "; created " + html_escape(config.created) +
+         ".</p>\n";
 
   out += "<h2 id=\"config\">Configuration</h2>\n";
   rapidjson::Document cfg;

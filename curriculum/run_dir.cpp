@@ -78,6 +78,7 @@ std::string run_config_json(const RunConfig& c) {
   w.StartObject();
   json_key_string(w, "env", c.env);
   json_key_string(w, "method", c.method);
+  json_key_string(w, "protocol", c.protocol);
   json_key_string(w, "llm", c.llm);
   json_key_string(w, "model", c.model);
   key_double(w, "temperature", c.temperature);
@@ -111,6 +112,11 @@ RunConfig parse_run_config(const std::string& json, const std::string& where) {
   c.env = json_get_string(d, "env", where, "");
   if (c.env.empty()) throw std::runtime_error(where + ": missing \"env\"");
   c.method = json_get_string(d, "method", where, c.method);
+  // Runs made before protocols existed ran today's full protocol.
+  c.protocol = json_get_string(d, "protocol", where, "full");
+  if (c.protocol != "full" && c.protocol != "paper")
+    throw std::runtime_error(where + ": \"protocol\" is '" + c.protocol +
+                             "' (expected full or paper)");
   c.llm = json_get_string(d, "llm", where, c.llm);
   c.model = json_get_string(d, "model", where, c.model);
   c.temperature = json_get_double(d, "temperature", where, c.temperature);

@@ -40,6 +40,7 @@ namespace curricullm {
 struct RunConfig {
   std::string env;
   std::string method = "curricullm";  // curricullm | zeroshot | human | sac | her
+  std::string protocol = "full";      // full | paper (prompts.h: Protocol)
   std::string llm = "builtin";        // builtin | openai | replay:PATH
   std::string model = "gpt-4-turbo";
   double temperature = 1.0;

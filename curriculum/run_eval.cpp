@@ -110,6 +110,54 @@ std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, Thread
   return out;
 }
 
+int paper_rollout_steps(const EnvSpec& spec) {
+  return spec.goal.dim > 0 ? 7000 : 1000;  // METHOD.md: Gym 7000 steps of env 0, humanoid 1000
+}
+
+std::vector<CandidateStatistics> paper_rollout_statistics(
+    const EnvSpec& spec, ThreadPool& pool, const std::vector<EvalCandidate>& candidates, int steps,
+    uint64_t seed) {
+  if (candidates.empty()) return {};
+  if (steps < 1) throw std::invalid_argument("a paper rollout needs at least one step");
+  std::vector<EnvGroup> groups;
+  std::vector<const Policy*> policies;
+  for (const EvalCandidate& c : candidates) {
+    check_policy(spec, *c.policy, "candidate " + std::to_string(c.agent) + "'s policy");
+    groups.push_back(EnvGroup{1, c.reward, c.goals});
+    policies.push_back(c.policy);
+  }
+  std::unique_ptr<BatchEnv> batch = rollout_batch(spec, pool, groups, 1, seed);
+  std::vector<StatisticsAccumulator> acc;
+  for (size_t g = 0; g < candidates.size(); ++g) acc.emplace_back(spec, false);
+  std::vector<float> row(spec.schema.num_columns());
+  auto on_step = [&](const BatchEnv& b) {
+    for (int i = 0; i < b.num_envs(); ++i) {
+      for (size_t c = 0; c < row.size(); ++c) row[c] = b.state().at(static_cast<int>(c), i);
+      acc[i].add_state(row.data());
+    }
+  };
+  EvalOptions o;
+  o.episodes_per_env = steps;  // never the limit: `steps` is
+  o.max_steps = steps;
+  std::vector<EvalResult> results = evaluate_policies(*batch, policies, o, on_step);
+  std::vector<CandidateStatistics> out;
+  const std::vector<float> no_metrics(spec.metric_names.size(), 0.0f);  // cleared below
+  for (size_t g = 0; g < candidates.size(); ++g) {
+    int ended = 0;
+    for (const EpisodeRecord& ep : results[g].episodes)
+      if (ep.cause != kCauseRunning) {
+        acc[g].add_episode(ep.length, ep.cause, false, no_metrics.data());
+        ++ended;
+      }
+    if (ended == 0) acc[g].add_episode(steps, kCauseTimeout, false, no_metrics.data());
+    CandidateStatistics s = acc[g].finish(candidates[g].agent);
+    s.terminations.clear();
+    s.metrics.clear();
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
 TargetEvaluator::TargetEvaluator(const EnvSpec& spec, ThreadPool& pool, int groups,
                                  const RolloutSettings& settings)
     : spec_(spec), settings_(settings) {

@@ -56,6 +56,17 @@ bool env_has_success(const EnvSpec& spec);
 void check_policy(const EnvSpec& spec, const Policy& p, const std::string& where);
 int rollout_horizon(const EnvSpec& spec, const RolloutSettings& settings);
 
+// --protocol paper's Step-3 statistics, gathered as the official code gathers them: one env per
+// candidate (Rng stream (seed, 0) for every candidate), `steps` consecutive steps with
+// auto-reset, mean and std of every schema variable over all of them, and the mean length of the
+// episodes that ended within them (the rollout's length when none did). Entries carry no
+// termination causes, success rate or metrics. 7000 steps for the Gym family, 1000 for
+// locomotion (paper_rollout_steps).
+std::vector<CandidateStatistics> paper_rollout_statistics(
+    const EnvSpec& spec, ThreadPool& pool, const std::vector<EvalCandidate>& candidates, int steps,
+    uint64_t seed);
+int paper_rollout_steps(const EnvSpec& spec);
+
 // One statistics entry per candidate, in the given order.
 std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, ThreadPool& pool,
                                                      const std::vector<EvalCandidate>& candidates,

@@ -50,13 +50,41 @@ std::string one_line(const std::string& s) {
 
 }  // namespace
 
+namespace {
+
+std::string format_paper_statistics(const StatisticsReport& report) {
+  std::string out = "Rollout statistics (one rollout of " +
+                    std::to_string(report.paper_rollout_steps) + " steps per agent):\n";
+  auto value = [&](const MeanStd& m) { return report.paper_std ? mean_std(m) : num(m.mean); };
+  for (const CandidateStatistics& a : report.agents) {
+    out += "Agent " + std::to_string(a.agent - 1 + report.first_agent_number) + ":";
+    if (a.failed) {
+      out += " FAILED (" + one_line(a.failure) + "). Do not choose this agent.\n";
+      continue;
+    }
+    out += "\n";
+    if (report.paper_episode_length)
+      out += "  episode length: " + num(a.episode_length.mean) + " steps\n";
+    for (const VariableStatistics& v : a.variables) {
+      std::vector<std::string> parts;
+      for (const MeanStd& c : v.components) parts.push_back(value(c));
+      out += "  " + v.name + ": " + (parts.size() == 1 ? parts[0] : "[" + join(parts, ", ") + "]") +
+             "\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 std::string format_statistics(const StatisticsReport& report) {
+  if (report.paper_rollout_steps > 0) return format_paper_statistics(report);
   std::string out = "Rollout statistics (" + std::to_string(report.episodes_per_agent) +
                     " episodes per agent; max episode length " +
                     std::to_string(report.max_episode_steps) +
                     " steps = " + num(report.max_episode_steps * report.control_dt) + " s):\n";
   for (const CandidateStatistics& a : report.agents) {
-    out += "Agent " + std::to_string(a.agent) + ":";
+    out += "Agent " + std::to_string(a.agent - 1 + report.first_agent_number) + ":";
     if (a.failed) {
       out += " FAILED (" + one_line(a.failure) + "). Do not choose this agent.\n";
       continue;
@@ -112,18 +140,38 @@ ParseResult<StatisticsReport> parse_statistics(const std::string& text) {
   using Result = ParseResult<StatisticsReport>;
   static const std::regex header_re(
       R"(^Rollout statistics \((\d+) episodes per agent; max episode length (\d+) steps = ([^ ]+) s\):$)");
+  static const std::regex paper_header_re(
+      R"(^Rollout statistics \(one rollout of (\d+) steps per agent\):$)");
   static const std::regex agent_re(R"(^Agent (\d+):(.*)$)");
   std::vector<std::string> lines = split_lines(text);
   size_t i = 0;
   StatisticsReport report;
   std::smatch m;
-  for (; i < lines.size(); ++i)
+  bool paper = false;
+  for (; i < lines.size(); ++i) {
     if (std::regex_match(lines[i], m, header_re)) break;
+    if (std::regex_match(lines[i], m, paper_header_re)) {
+      paper = true;
+      break;
+    }
+  }
   if (i == lines.size()) return Result::failure("no 'Rollout statistics' section found");
-  report.episodes_per_agent = std::atoi(m[1].str().c_str());
-  report.max_episode_steps = std::atoi(m[2].str().c_str());
-  double seconds = std::strtod(m[3].str().c_str(), nullptr);
-  report.control_dt = report.max_episode_steps > 0 ? seconds / report.max_episode_steps : 0;
+  if (paper) {
+    report.paper_rollout_steps = std::atoi(m[1].str().c_str());
+  } else {
+    report.episodes_per_agent = std::atoi(m[1].str().c_str());
+    report.max_episode_steps = std::atoi(m[2].str().c_str());
+    double seconds = std::strtod(m[3].str().c_str(), nullptr);
+    report.control_dt = report.max_episode_steps > 0 ? seconds / report.max_episode_steps : 0;
+  }
+  // The paper format may print a plain mean where the full one prints "mean ± std".
+  auto read_value = [&](const std::string& text, MeanStd& out) {
+    if (parse_mean_std(text, out)) return true;
+    if (!paper) return false;
+    char* end = nullptr;
+    out = MeanStd{std::strtod(text.c_str(), &end), 0};
+    return !text.empty() && !*end;
+  };
   auto bad = [](const std::string& line) {
     return Result::failure("statistics line '" + line + "' is not understood");
   };
@@ -151,8 +199,9 @@ ParseResult<StatisticsReport> parse_statistics(const std::string& text) {
     std::string key = body.substr(0, colon), value = trim(body.substr(colon + 2));
     if (key == "episode length") {
       if (value.size() < 6 || value.substr(value.size() - 6) != " steps" ||
-          !parse_mean_std(value.substr(0, value.size() - 6), a.episode_length))
+          !read_value(value.substr(0, value.size() - 6), a.episode_length))
         return bad(line);
+      if (paper) report.paper_episode_length = true;
     } else if (key == "termination") {
       for (const std::string& part : split(value, ", ")) {
         size_t sp = part.rfind(' ');
@@ -177,7 +226,8 @@ ParseResult<StatisticsReport> parse_statistics(const std::string& text) {
       }
       for (const std::string& part : split(inner, ", ")) {
         MeanStd ms;
-        if (!parse_mean_std(part, ms)) return bad(line);
+        if (!read_value(part, ms)) return bad(line);
+        if (paper && part.find(trim(kPlusMinus)) == std::string::npos) report.paper_std = false;
         v.components.push_back(ms);
       }
       a.variables.push_back(std::move(v));

@@ -16,6 +16,12 @@
 //     command: [0.01 ± 0.577, -0.003 ± 0.58, 0.021 ± 0.573]
 //     is_alive: 0.998 ± 0.04                 (one line per schema variable; [..] when width > 1)
 //   Agent 2: FAILED (did not compile: reward.cpp:3:5: error: ...). Do not choose this agent.
+// --protocol paper (agents from 0; Gym family with std and no episode length, locomotion family
+// with the means only and the episode length):
+//   Rollout statistics (one rollout of 7000 steps per agent):
+//   Agent 0:
+//     episode length: 312.4 steps
+//     command: [0.01 ± 0.577, -0.003 ± 0.58, 0.021 ± 0.573]   (or [0.01, -0.003, 0.021])
 #pragma once
 
 #include <string>
@@ -56,7 +62,15 @@ struct StatisticsReport {
   int episodes_per_agent = 0;
   int max_episode_steps = 0;
   double control_dt = 0;
-  std::vector<CandidateStatistics> agents;
+  std::vector<CandidateStatistics> agents;  // agent numbers 1-based
+  int first_agent_number = 1;               // how the text numbers them: 1, or 0 (--protocol paper)
+  // --protocol paper (the official code's Step 3): > 0 = one rollout of this many steps of one
+  // env per agent, and the text holds only the schema variables (mean ± std when paper_std,
+  // else the mean) and, when paper_episode_length, the mean episode length; no termination
+  // causes, success rate or metrics.
+  int paper_rollout_steps = 0;
+  bool paper_std = true;
+  bool paper_episode_length = false;
 };
 
 std::string format_statistics(const StatisticsReport& report);

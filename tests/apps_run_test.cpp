@@ -268,6 +268,44 @@ TEST(RunCli, HandWrittenAntTranscriptRunsEndToEnd) {
             std::string::npos);
 }
 
+// --protocol paper end to end with the offline designer: recorded in config.json and the report,
+// the Gym family's prompts asked, agents numbered from 0 and the decision mapped back.
+TEST(RunCli, PaperProtocolRunsEndToEnd) {
+  std::string d = fresh_dir("paper");
+  CommandResult r =
+      run("run --env point-reach --protocol paper --samples 2 --num-envs 4 --steps-per-subtask 256 "
+          "--final-steps 256 --eval-episodes 2 --eval-horizon 20 --final-episodes 2 --max-tasks 2 "
+          "--seed 1 --out " +
+          d);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("protocol paper (gym family): the official code's prompt rules, agents "
+                       "numbered from 0 and their statistics from one rollout of 7000 steps each"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(slurp(d + "/config.json").find("\"protocol\": \"paper\""), std::string::npos);
+  EXPECT_NE(slurp(d + "/report.html").find("; protocol paper; "), std::string::npos);
+  const std::string transcript = slurp(d + "/transcript.jsonl");
+  EXPECT_NE(transcript.find("as maximising, minimising or setting one of the listed state"),
+            std::string::npos);
+  EXPECT_NE(transcript.find("2 agents, numbered from 0, were trained"), std::string::npos);
+  EXPECT_NE(transcript.find("\\nAgent 0:\\n  position: ["), std::string::npos);
+  EXPECT_EQ(transcript.find("Learn stability first"), std::string::npos);
+  EXPECT_NE(transcript.find("Rollout statistics (one rollout of 7000 steps per agent):"),
+            std::string::npos);
+  EXPECT_EQ(transcript.find("success rate: "), std::string::npos);
+  // The evaluator's "Agent k" (from 0) is stored 1-based like every decision.
+  const std::string decision = slurp(d + "/subtask_1/decision.json");
+  EXPECT_TRUE(decision.find("\"agent\": 1") != std::string::npos ||
+              decision.find("\"agent\": 2") != std::string::npos)
+      << decision;
+  r = run("run --env pendulum --protocol paper --out " + fresh_dir("paper_pendulum"));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out,
+            "curricullm: --protocol paper applies to the paper's env families: goal-conditioned "
+            "Gym envs (fetch-push, fetch-slide, antmaze-umaze, point-reach) and velocity-command "
+            "locomotion (ant, humanoid-velocity); env 'pendulum' is neither\n");
+}
+
 TEST(RunCli, UsageErrors) {
   CommandResult r = run("run --env ant --method sac");
   EXPECT_EQ(r.code, 2);

@@ -453,6 +453,45 @@ TEST(TrainCandidates, ACandidateWhoseRewardFaultsFailsAndTheOthersAreUnaffected)
 // Evaluation rollouts
 // ---------------------------------------------------------------------------------------------
 
+// --protocol paper's Step 3: one env per candidate on the same stream, `steps` steps with
+// auto-reset, variables and episode length only.
+TEST(PaperRollout, OneEnvPerCandidateOnTheSameStreamAndOnlyVariablesAndLength) {
+  const EnvSpec& spec = find_env_spec("ant");
+  std::string dir = temp_dir("paper_rollout");
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  RunConfig c = unset("ant");
+  c.num_envs = 4;
+  c.steps_per_subtask = 96;
+  c = resolve_run_config(c);
+  ThreadPool pool(2);
+  train_candidates(spec, pool, {{1, reward.fn(), {}, 11, dir + "/p.ckpt"}},
+                   subtask_training_options(c, false, ""));
+  Policy p = load_policy(dir + "/p.ckpt");
+  EXPECT_EQ(paper_rollout_steps(spec), 1000);
+  EXPECT_EQ(paper_rollout_steps(find_env_spec("fetch-push")), 7000);
+  std::vector<EvalCandidate> two = {{1, &p, reward.fn(), {}}, {2, &p, reward.fn(), {}}};
+  std::vector<CandidateStatistics> st = paper_rollout_statistics(spec, pool, two, 300, 5);
+  ASSERT_EQ(st.size(), 2u);
+  EXPECT_EQ(st[1].agent, 2);
+  EXPECT_TRUE(st[0].terminations.empty());
+  EXPECT_TRUE(st[0].metrics.empty());
+  EXPECT_FALSE(st[0].has_success);
+  EXPECT_GE(st[0].episodes, 1);
+  EXPECT_GT(st[0].episode_length.mean, 0);
+  EXPECT_LE(st[0].episode_length.mean, 300);
+  ASSERT_EQ(st[0].variables.size(), spec.schema.variables().size());
+  for (size_t v = 0; v < st[0].variables.size(); ++v)
+    for (size_t k = 0; k < st[0].variables[v].components.size(); ++k) {
+      EXPECT_EQ(st[0].variables[v].components[k].mean, st[1].variables[v].components[k].mean);
+      EXPECT_EQ(st[0].variables[v].components[k].std, st[1].variables[v].components[k].std);
+    }
+  ThreadPool one(1);
+  std::vector<CandidateStatistics> alone = paper_rollout_statistics(spec, one, {two[1]}, 300, 5);
+  EXPECT_EQ(alone[0].episode_length.mean, st[1].episode_length.mean);
+  EXPECT_EQ(alone[0].variables[3].components[0].mean, st[1].variables[3].components[0].mean);
+  EXPECT_THROW(paper_rollout_statistics(spec, pool, two, 0, 5), std::invalid_argument);
+}
+
 TEST(EvaluateCandidates, CommonRandomNumbersHorizonAndThreadCount) {
   const EnvSpec& spec = find_env_spec("ant");
   std::string dir = temp_dir("eval");

@@ -307,5 +307,20 @@ TEST(ParseDecision, ExactErrorTexts) {
             "no agent can be chosen: every candidate failed");
 }
 
+// --protocol paper numbers agents from 0, as the official code; Decision::agent stays 1-based.
+TEST(ParseDecision, AgentsNumberedFromZero) {
+  std::vector<bool> three(3, true);
+  auto zero = parse_decision("Decision: Agent 0\nReason: x", three, 0);
+  ASSERT_TRUE(zero.ok()) << zero.error;
+  EXPECT_EQ(zero.value->agent, 1);
+  EXPECT_EQ(parse_decision("Decision: Agent 2", three, 0).value->agent, 3);
+  EXPECT_EQ(parse_decision("Decision: Agent 3\nReason: x", three, 0).error,
+            "Decision: Agent 3 is out of range (0..2)");
+  EXPECT_EQ(parse_decision("nothing", three, 0).error,
+            "no 'Decision: Agent k' line found (k in 0..2)");
+  EXPECT_EQ(parse_decision("Decision: Agent 1", {true, false, true}, 0).error,
+            "Decision: Agent 1 is a failed candidate and cannot be chosen (choose one of 0, 2)");
+}
+
 }  // namespace
 }  // namespace curricullm

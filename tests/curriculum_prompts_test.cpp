@@ -2,6 +2,8 @@
 // State struct and the reward API, the history; the templates are fully filled.
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include "curriculum/prompts.h"
 #include "curriculum/text_util.h"
 #include "kernels/codegen.h"
@@ -168,6 +170,73 @@ TEST(Prompts, TemplatesAreAllPresentAndFillTemplateIsStrict) {
     FAIL();
   } catch (const std::logic_error& e) {
     EXPECT_STREQ(e.what(), "prompt template t: {{z}} is never used");
+  }
+}
+
+// --protocol paper: the official code's rules per env family, and none of the other family's.
+TEST(PaperProtocol, EachFamilyHasItsOwnRulesAndNoneOfTheOthers) {
+  std::map<std::string, std::string> family;
+  for (const std::string& name : env_names()) family[name] = paper_family(find_env_spec(name));
+  EXPECT_EQ(family, (std::map<std::string, std::string>{{"ant", "locomotion"},
+                                                        {"humanoid-velocity", "locomotion"},
+                                                        {"fetch-push", "gym"},
+                                                        {"fetch-slide", "gym"},
+                                                        {"antmaze-umaze", "gym"},
+                                                        {"point-reach", "gym"},
+                                                        {"pendulum", ""}}));
+  Subtask current{"Walk fast", "Track the full range.", "Last.", true};
+  const std::vector<std::string> gym_rules = {
+      "Describe every task as maximising, minimising or setting one of the listed state",
+      "The last task is the original task, and its reward is a signal: success or nothing.",
+      "The task just before the original task is the original task with a dense reward",
+      "The original (last) task's reward is a signalling function"};
+  const std::vector<std::string> locomotion_rules = {
+      "Learn stability first (standing, staying balanced and healthy), then command tracking",
+      "Stability (staying healthy, upright and smooth) first; velocity-command tracking later.",
+      "if an agent's episode length is shorter than 100\n    steps, do not select it."};
+  for (const char* env : {"fetch-push", "antmaze-umaze", "ant", "humanoid-velocity"}) {
+    SCOPED_TRACE(env);
+    const EnvSpec& spec = find_env_spec(env);
+    StatisticsReport stats = two_agents(spec);
+    stats.first_agent_number = 0;
+    const std::string all =
+        curriculum_prompt(spec, 5, Protocol::kPaper).system +
+        taskcode_prompt(spec, current, 3, history(), Protocol::kPaper).system +
+        evaluation_prompt(spec, current, 3, history(), stats, Protocol::kPaper).system;
+    const bool gym = family[env] == "gym";
+    for (const std::string& rule : gym_rules)
+      EXPECT_EQ(all.find(rule) != std::string::npos, gym) << rule;
+    for (const std::string& rule : locomotion_rules)
+      EXPECT_EQ(all.find(rule) != std::string::npos, !gym) << rule;
+    expect_contains(all, "3 agents, numbered from 0, were trained", "numbering");
+    // The full protocol's own rules are not there.
+    EXPECT_EQ(all.find("Learn stability first (staying healthy and balanced)"), std::string::npos);
+    EXPECT_EQ(all.find("unless every agent is below it"), std::string::npos);
+    // The user prompts are the full protocol's, filled from the same schema.
+    EXPECT_EQ(curriculum_prompt(spec, 5, Protocol::kPaper).user, curriculum_prompt(spec, 5).user);
+    const std::string user =
+        evaluation_prompt(spec, current, 3, history(), stats, Protocol::kPaper).user;
+    expect_contains(user, "(k from 0 to\n2)", "range");
+    expect_contains(user, "\nAgent 0:\n  episode length: 500", "agent 0");
+    expect_contains(user, "Agent 2: FAILED (did not compile).", "failed agent");
+  }
+  // full is unchanged by the protocol machinery.
+  const EnvSpec& ant = find_env_spec("ant");
+  EXPECT_EQ(curriculum_prompt(ant, 5, Protocol::kFull).system, curriculum_prompt(ant, 5).system);
+  EXPECT_EQ(parse_protocol("paper"), Protocol::kPaper);
+  EXPECT_STREQ(protocol_name(Protocol::kFull), "full");
+  try {
+    parse_protocol("Paper");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "--protocol must be full or paper, not 'Paper'");
+  }
+  try {
+    curriculum_prompt(find_env_spec("pendulum"), 5, Protocol::kPaper);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(),
+                 "--protocol paper: env 'pendulum' belongs to none of the paper's env families");
   }
 }
 

@@ -45,6 +45,59 @@ TEST(Statistics, FormatIsExact) {
             "agent.\n");
 }
 
+// --protocol paper: what the official code's evaluator sees (one rollout per agent, agents from
+// 0): the Gym family the variables' mean ± std only, the locomotion family the means and the
+// episode length. Read back by the builtin designer.
+TEST(Statistics, PaperFormatIsExactAndReadsBack) {
+  CandidateStatistics a;
+  a.agent = 1;
+  a.episodes = 22;
+  a.episode_length = {312.4, 80};
+  a.terminations = {{"timeout", 1.0}};  // never printed under paper
+  a.has_success = true;
+  a.success_rate = 0.5;
+  a.metrics = {{"tracking_error", {0.41234, 0.1}}};
+  a.variables = {{"vel", {{0.0123456, 0.5774}, {-0.003, 0.58}}}, {"is_alive", {{0.998, 0.04}}}};
+  StatisticsReport r = make_report(tiny_spec(), 4, {a, failed_candidate(2, "did not compile")});
+  r.first_agent_number = 0;
+  r.paper_rollout_steps = 7000;
+  const std::string gym =
+      "Rollout statistics (one rollout of 7000 steps per agent):\n"
+      "Agent 0:\n"
+      "  vel: [0.01235 ± 0.5774, -0.003 ± 0.58]\n"
+      "  is_alive: 0.998 ± 0.04\n"
+      "Agent 1: FAILED (did not compile). Do not choose this agent.\n";
+  EXPECT_EQ(format_statistics(r), gym);
+  r.paper_rollout_steps = 1000;
+  r.paper_std = false;
+  r.paper_episode_length = true;
+  const std::string locomotion =
+      "Rollout statistics (one rollout of 1000 steps per agent):\n"
+      "Agent 0:\n"
+      "  episode length: 312.4 steps\n"
+      "  vel: [0.01235, -0.003]\n"
+      "  is_alive: 0.998\n"
+      "Agent 1: FAILED (did not compile). Do not choose this agent.\n";
+  EXPECT_EQ(format_statistics(r), locomotion);
+  for (const std::string& text : {gym, locomotion}) {
+    SCOPED_TRACE(text);
+    ParseResult<StatisticsReport> back = parse_statistics("intro\n" + text + "\nWhich agent?");
+    ASSERT_TRUE(back.ok()) << back.error;
+    const bool loco = text == locomotion;
+    EXPECT_EQ(back.value->paper_rollout_steps, loco ? 1000 : 7000);
+    EXPECT_EQ(back.value->paper_std, !loco);
+    EXPECT_EQ(back.value->paper_episode_length, loco);
+    ASSERT_EQ(back.value->agents.size(), 2u);
+    EXPECT_EQ(back.value->agents[0].agent, 0);  // as the text numbers it
+    EXPECT_EQ(back.value->agents[0].episode_length.mean, loco ? 312.4 : 0.0);
+    EXPECT_EQ(back.value->agents[0].variables[0].components[1].mean, -0.003);
+    EXPECT_EQ(back.value->agents[0].variables[0].components[1].std, loco ? 0.0 : 0.58);
+    EXPECT_TRUE(back.value->agents[1].failed);
+    // Written again as it was read (the parsed agents carry the text's own numbers).
+    EXPECT_EQ(format_statistics(*back.value), text);
+  }
+}
+
 TEST(Statistics, ParseReadsBackWhatFormatWrote) {
   CandidateStatistics a;
   a.agent = 1;
