@@ -67,19 +67,36 @@ int call_guarded(GuardedKernelFn fn, const float* const* columns, int64_t begin,
   return 0;
 }
 
-std::string describe_fault_signal(int signal) {
+std::string signal_name(int signal) {
   switch (signal) {
-    case SIGFPE:
-      return "SIGFPE (arithmetic fault, e.g. integer division by zero)";
     case SIGSEGV:
-      return "SIGSEGV (invalid memory access)";
+      return "SIGSEGV";
+    case SIGFPE:
+      return "SIGFPE";
     case SIGBUS:
-      return "SIGBUS (misaligned or unmapped memory access)";
+      return "SIGBUS";
     case SIGILL:
-      return "SIGILL (illegal instruction)";
+      return "SIGILL";
+    case SIGABRT:
+      return "SIGABRT";
+    case SIGTRAP:
+      return "SIGTRAP";
+    case SIGKILL:
+      return "SIGKILL";
+    case SIGXCPU:
+      return "SIGXCPU";
     default:
       return "signal " + std::to_string(signal);
   }
+}
+
+std::string describe_fault_signal(int signal) {
+  const char* what = signal == SIGFPE    ? " (arithmetic fault, e.g. integer division by zero)"
+                     : signal == SIGSEGV ? " (invalid memory access)"
+                     : signal == SIGBUS  ? " (misaligned or unmapped memory access)"
+                     : signal == SIGILL  ? " (illegal instruction)"
+                                         : "";
+  return signal_name(signal) + what;
 }
 
 }  // namespace curricullm

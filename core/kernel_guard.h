@@ -29,5 +29,7 @@ int call_guarded(GuardedKernelFn fn, const float* const* columns, int64_t begin,
 // "SIGFPE (arithmetic fault, e.g. integer division by zero)", "SIGSEGV (invalid memory access)",
 // ... or "signal N".
 std::string describe_fault_signal(int signal);
+// "SIGSEGV", "SIGFPE", "SIGXCPU", ... or "signal N" (also for the JIT's forked workers).
+std::string signal_name(int signal);
 
 }  // namespace curricullm

@@ -14,6 +14,8 @@
 #include <mutex>
 #include <string>
 
+#include "core/kernel_guard.h"  // signal_name
+
 namespace curricullm::jit {
 
 struct ChildOutcome {
@@ -41,8 +43,5 @@ ChildOutcome run_in_child(const ChildBody& body, const ChildLimits& limits);
 // (the ORC linker) holds it too, so no child is forked while such a lock is taken: a child must
 // never inherit a lock that its only thread will then wait for.
 std::mutex& fork_mutex();
-
-// "SIGSEGV", "SIGFPE", ... or "signal N".
-std::string signal_name(int signal);
 
 }  // namespace curricullm::jit

@@ -453,20 +453,26 @@ TEST(TrainCandidates, ACandidateWhoseRewardFaultsFailsAndTheOthersAreUnaffected)
 // Evaluation rollouts
 // ---------------------------------------------------------------------------------------------
 
-// --protocol paper's Step 3: one env per candidate on the same stream, `steps` steps with
-// auto-reset, variables and episode length only.
-TEST(PaperRollout, OneEnvPerCandidateOnTheSameStreamAndOnlyVariablesAndLength) {
+// An ant policy after 96 env steps of PPO on `reward` (what the evaluation tests roll out).
+Policy tiny_ant_policy(const std::string& name, const RewardKernel& reward, ThreadPool& pool) {
   const EnvSpec& spec = find_env_spec("ant");
-  std::string dir = temp_dir("paper_rollout");
-  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  const std::string dir = temp_dir(name);
   RunConfig c = unset("ant");
   c.num_envs = 4;
   c.steps_per_subtask = 96;
   c = resolve_run_config(c);
-  ThreadPool pool(2);
   train_candidates(spec, pool, {{1, reward.fn(), {}, 11, dir + "/p.ckpt"}},
                    subtask_training_options(c, false, ""));
-  Policy p = load_policy(dir + "/p.ckpt");
+  return load_policy(dir + "/p.ckpt");
+}
+
+// --protocol paper's Step 3: one env per candidate on the same stream, `steps` steps with
+// auto-reset, variables and episode length only.
+TEST(PaperRollout, OneEnvPerCandidateOnTheSameStreamAndOnlyVariablesAndLength) {
+  const EnvSpec& spec = find_env_spec("ant");
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  ThreadPool pool(2);
+  Policy p = tiny_ant_policy("paper_rollout", reward, pool);
   EXPECT_EQ(paper_rollout_steps(spec), 1000);
   EXPECT_EQ(paper_rollout_steps(find_env_spec("fetch-push")), 7000);
   std::vector<EvalCandidate> two = {{1, &p, reward.fn(), {}}, {2, &p, reward.fn(), {}}};
@@ -494,16 +500,9 @@ TEST(PaperRollout, OneEnvPerCandidateOnTheSameStreamAndOnlyVariablesAndLength) {
 
 TEST(EvaluateCandidates, CommonRandomNumbersHorizonAndThreadCount) {
   const EnvSpec& spec = find_env_spec("ant");
-  std::string dir = temp_dir("eval");
   RewardKernel reward = builtin_reward_kernel(spec.human_reward);
-  RunConfig c = unset("ant");
-  c.num_envs = 4;
-  c.steps_per_subtask = 96;
-  c = resolve_run_config(c);
   ThreadPool pool(2);
-  train_candidates(spec, pool, {{1, reward.fn(), {}, 11, dir + "/p.ckpt"}},
-                   subtask_training_options(c, false, ""));
-  Policy p = load_policy(dir + "/p.ckpt");
+  Policy p = tiny_ant_policy("eval", reward, pool);
   // The same policy, kernel and ranges as agents 1 and 2: identical statistics.
   std::vector<EvalCandidate> two = {{1, &p, reward.fn(), {}}, {2, &p, reward.fn(), {}}};
   RolloutSettings s{3, 40, 5};
