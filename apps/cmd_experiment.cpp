@@ -92,7 +92,9 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_option("--methods", f->methods,
                   "Comma-separated methods (default: every method that applies to the env)");
   cmd->add_option("--seeds", f->seeds, "Seeds 1..N per method (default 5)")->check(kAtLeastOne);
-  cmd->add_option("--budget", f->budget, "small (this machine, default) or paper (METHOD.md)")
+  cmd->add_option("--budget", f->budget,
+                  "small (this machine, default) or paper (METHOD.md; the default with "
+                  "--protocol paper)")
       ->check(CLI::IsMember({"small", "paper"}));
   cmd->add_option("--jobs", f->jobs, "Runs at once (default 1); results do not depend on it")
       ->check(kAtLeastOne);
@@ -133,7 +135,11 @@ void add_experiment_command(CLI::App& app) {
       ->check(kAtLeastZero);
   cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
       ->check(whole_number(1, 5));
-  cmd->callback([f] { run(*f); });
+  cmd->callback([f, cmd] {
+    // --protocol paper implies the paper's budget unless one is given.
+    if (f->overrides.protocol == "paper" && cmd->count("--budget") == 0) f->budget = "paper";
+    run(*f);
+  });
 }
 
 }  // namespace curricullm

@@ -6,6 +6,7 @@
 include(prompt_templates.cmake)
 add_library(curricullm_curriculum STATIC
   builtin_designer.cpp
+  budgets.cpp
   experiment.cpp
   json_util.cpp
   llm_backends.cpp

@@ -1,5 +1,7 @@
 #include "curriculum/experiment.h"
 
+#include "curriculum/budgets.h"
+
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -51,42 +53,6 @@ int planned_subtasks(const EnvSpec& spec, const RunConfig& c) {
   if (c.llm == "builtin" || c.llm.empty())
     return static_cast<int>(builtin_curriculum_plan(spec, max_tasks).size());
   return std::min(4, max_tasks);
-}
-
-struct Budget {
-  int num_envs;
-  int64_t steps_per_subtask, final_steps;  // curricullm's subtasks and its target subtask
-  int64_t baseline_steps;                  // 0: the curricullm lineage's steps
-  int samples;
-};
-
-Budget budget_of(const EnvSpec& spec, const std::string& budget, bool ppo) {
-  const std::string& e = spec.name;
-  if (budget == "small") {
-    if (e == "point-reach") return {16, 5000, 15000, 0, 3};
-    if (e == "pendulum") return {64, 50000, 100000, 0, 3};
-    // fetch-push, fetch-slide, antmaze-umaze: 180k env steps on the lineage (the designer's 3
-    // Fetch subtasks; 4 on AntMaze: 210k), so that 4 methods x 5 seeds of fetch-push take about
-    // an hour with --jobs 2 (SAC's robotics preset at ~1000 env steps/s per core).
-    if (!ppo) return {16, 30000, 120000, 0, 3};
-    return {128, 250000, 500000, 0, 3};  // ant, humanoid-velocity
-  }
-  if (budget == "paper") {
-    // METHOD.md: SB3 SAC with 16 envs (AntMaze 8), 0.5M steps per candidate and subtask, the
-    // last subtask 3M (Push) / 5M (Slide, AntMaze), baselines 10-13M; the humanoid's rsl_rl
-    // runs: 4096 envs x 24 steps x 4000 iterations per subtask, K = 4.
-    if (e == "fetch-push") return {16, 500000, 3000000, 10000000, 3};
-    if (e == "fetch-slide") return {16, 500000, 5000000, 13000000, 3};
-    if (e == "antmaze-umaze") return {8, 500000, 5000000, 13000000, 3};
-    if (e == "humanoid-velocity") {
-      const int64_t s = 4096ll * 24 * 4000;
-      return {4096, s, s, 0, 4};
-    }
-    throw std::invalid_argument(
-        "--budget paper: the paper has no budget for env '" + e +
-        "' (it has for fetch-push, fetch-slide, antmaze-umaze, humanoid-velocity)");
-  }
-  throw std::invalid_argument("unknown --budget '" + budget + "' (expected small or paper)");
 }
 
 template <class T>

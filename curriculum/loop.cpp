@@ -20,6 +20,7 @@
 
 #include "core/clock.h"
 #include "core/io.h"
+#include "curriculum/budgets.h"
 #include "curriculum/builtin_designer.h"
 #include "curriculum/json_util.h"
 #include "curriculum/llm_backends.h"
@@ -256,6 +257,11 @@ class Loop {
             "statistics from one rollout of " +
             std::to_string(paper_rollout_steps(spec_)) +
             " steps each; the goal space, scales and baselines are still the full protocol's");
+      if (protocol() == Protocol::kPaper) {
+        if (std::string shortfall = paper_budget_shortfall(config_); !shortfall.empty())
+          log("protocol paper: this run is below the paper's budget: " + shortfall +
+              " (`curricullm experiment --protocol paper` runs the paper's budget)");
+      }
       if (!p.curriculum_done) make_curriculum();
       curriculum_ = dir_.read_curriculum();
       check_progress_matches_curriculum();

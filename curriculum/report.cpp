@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "core/io.h"
+#include "curriculum/budgets.h"
 #include "curriculum/json_util.h"
 #include "curriculum/loop_train.h"
 #include "curriculum/run_dir.h"
@@ -369,6 +370,10 @@ std::string render_report(const std::string& dir) {
          "; protocol " + html_escape(config.protocol) + "; created " + html_escape(config.created) +
          ".</p>\n";
 
+  if (config.protocol == "paper")
+    if (std::string shortfall = paper_budget_shortfall(config); !shortfall.empty())
+      out += "<p><strong>Protocol paper, below the paper's budget:</strong> " +
+             html_escape(shortfall) + ".</p>\n";
   out += "<h2 id=\"config\">Configuration</h2>\n";
   rapidjson::Document cfg;
   if (load_json(cfg, config_path)) out += object_table(cfg);

@@ -283,6 +283,10 @@ TEST(RunCli, PaperProtocolRunsEndToEnd) {
             std::string::npos)
       << r.out;
   EXPECT_NE(slurp(d + "/config.json").find("\"protocol\": \"paper\""), std::string::npos);
+  EXPECT_NE(r.out.find("protocol paper: this run is below the paper's budget: the paper has no "
+                       "budget for env 'point-reach'"),
+            std::string::npos)
+      << r.out;
   EXPECT_NE(slurp(d + "/report.html").find("; protocol paper; "), std::string::npos);
   const std::string transcript = slurp(d + "/transcript.jsonl");
   EXPECT_NE(transcript.find("as maximising, minimising or setting one of the listed state"),

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/io.h"
+#include "curriculum/budgets.h"
 #include "curriculum/experiment.h"
 #include "curriculum/json_util.h"
 #include "curriculum/loop.h"
@@ -98,6 +99,35 @@ TEST(ExperimentBudget, SmallBudgetsGiveBaselinesTheCurriculumsLineage) {
   EXPECT_EQ(runs[3].config.seed, 2u);
   EXPECT_EQ(runs[3].config.algo, "sac");
   EXPECT_EQ(runs[3].lineage_steps, lineage);
+}
+
+// --protocol paper names what a run lacks of the paper's budget; with no --budget an
+// experiment under it plans the paper's.
+TEST(ExperimentBudget, PaperProtocolNamesTheShortfallAndImpliesThePaperBudget) {
+  RunConfig none = no_overrides();
+  RunConfig small = budget_config("fetch-push", "curricullm", "small", none);
+  EXPECT_EQ(paper_budget_shortfall(small),
+            "steps per subtask 30000 < 500000, final steps 120000 < 3000000");
+  EXPECT_EQ(paper_budget_shortfall(budget_config("fetch-push", "sac", "small", none)),
+            "final steps 180000 < 10000000");
+  EXPECT_EQ(paper_budget_shortfall(budget_config("antmaze-umaze", "her", "paper", none)), "");
+  RunConfig humanoid = budget_config("humanoid-velocity", "curricullm", "paper", none);
+  EXPECT_EQ(paper_budget_shortfall(humanoid), "");
+  humanoid.samples = 3;
+  humanoid.num_envs = 1024;
+  EXPECT_EQ(paper_budget_shortfall(humanoid), "envs per candidate 1024 < 4096, samples 3 < 4");
+  RunConfig ant = small;
+  ant.env = "ant";
+  EXPECT_EQ(paper_budget_shortfall(ant), "the paper has no budget for env 'ant'");
+  testing::CommandResult r = testing::run_curricullm(
+      "experiment --env fetch-push --methods curricullm,sac --protocol paper --seeds 1 --out " +
+      std::filesystem::temp_directory_path().string() + "/curricullm_plan_paper --plan");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("curricullm__seed1            lineage 4000000 env steps"), std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("sac__seed1                   lineage 10000000 env steps"),
+            std::string::npos)
+      << r.out;
 }
 
 rapidjson::Document results_without_timing(const std::string& dir) {
