@@ -50,8 +50,8 @@ StatisticsReport example_statistics(const EnvSpec& spec, int agents) {
 }
 
 void print_prompt(const PromptOptions& o) {
-  const EnvSpec& spec = find_env_spec(o.env);
   const Protocol protocol = parse_protocol(o.protocol);
+  const EnvSpec spec = protocol_env_spec(find_env_spec(o.env), protocol);
   if (protocol == Protocol::kPaper && paper_family(spec).empty())
     throw UsageError("--protocol paper: env '" + spec.name +
                      "' belongs to none of the paper's env families");

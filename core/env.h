@@ -25,6 +25,11 @@ struct GoalDimension {
   float outer_lo = 0, outer_hi = 0;    // hard bounds any task code must stay inside
   std::string unit;
   std::string description;
+  // Restrictions of the paper protocol (curriculum/prompts.h: protocol_env_spec). `fixed`: a task
+  // code may only give the target range (or omit the dimension). `choices` non-empty: it may
+  // only fix the dimension at one of these values ([c, c]).
+  bool fixed = false;
+  std::vector<float> choices = {};
 };
 
 // Sampling ranges, one [lo, hi] per GoalDimension, in the same order as EnvSpec::goal_space.
@@ -37,13 +42,13 @@ struct GoalRanges {
 // three cannot disagree about the boundary.
 struct GoalConditioning {
   int dim = 0;
-  int achieved_variable = -1;       // schema variable index holding the achieved goal (scale 1)
-  int desired_variable = -1;        // schema variable index holding the desired goal (scale 1)
-  std::string achieved_obs_field;   // ObsLayout field holding the achieved goal (width dim)
-  std::string desired_obs_field;    // ObsLayout field holding the desired goal (width dim)
-  float success_distance = 0;       // success iff |achieved - desired| < (or <=) this
-  bool success_inclusive = false;   // true: <= (AntMaze's test), false: < (Fetch's test)
-  float sparse_success_reward = 0;  // sparse reward on success ...
+  int achieved_variable = -1;        // schema variable index holding the achieved goal (scale 1)
+  int desired_variable = -1;         // schema variable index holding the desired goal (scale 1)
+  std::string achieved_obs_field;    // ObsLayout field holding the achieved goal (width dim)
+  std::string desired_obs_field;     // ObsLayout field holding the desired goal (width dim)
+  float success_distance = 0;        // success iff |achieved - desired| < (or <=) this
+  bool success_inclusive = false;    // true: <= (AntMaze's test), false: < (Fetch's test)
+  float sparse_success_reward = 0;   // sparse reward on success ...
   float sparse_failure_reward = -1;  // ... and otherwise (Fetch: 0 / -1, AntMaze: 1 / 0)
 
   bool reached(double distance) const {
@@ -66,10 +71,10 @@ struct EnvSpec {
   std::string initial_state;      // how episodes start (prompts' initial-state note)
   Schema schema;                  // reward-visible variables (normalised in the columns)
   ObsLayout obs;                  // the policy observation, field by field
-  int action_dim = 0;         // actions are in [-1, 1]^action_dim
-  int max_episode_steps = 0;  // truncation (kCauseTimeout) after this many steps
-  float control_dt = 0;       // seconds per env step
-  int physics_substeps = 1;   // physics steps per env step
+  int action_dim = 0;             // actions are in [-1, 1]^action_dim
+  int max_episode_steps = 0;      // truncation (kCauseTimeout) after this many steps
+  float control_dt = 0;           // seconds per env step
+  int physics_substeps = 1;       // physics steps per env step
   std::vector<GoalDimension> goal_space;
   // Names of causes kFirstEnvCause, kFirstEnvCause + 1, ... (e.g. "unhealthy").
   std::vector<std::string> termination_causes;

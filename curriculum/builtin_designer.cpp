@@ -157,10 +157,19 @@ std::vector<BuiltinStage> goal_reaching_plan(const EnvSpec& spec, int max_tasks)
   const double lo = d.outer_lo, full = d.target_hi;
   std::vector<BuiltinStage> plan(4);
   const double highs[] = {lo, lo + 0.25 * (full - lo), lo + 0.5 * (full - lo), full};
+  // Offered values only (the paper protocol's 5, 8, no limit): the nearest, as [v, v].
+  auto nearest_choice = [&](double x) {
+    float best = d.choices.front();
+    for (float c : d.choices)
+      if (std::fabs(c - x) < std::fabs(best - x)) best = c;
+    return best;
+  };
   for (int i = 0; i < 4; ++i) {
     plan[i].goals = target;
     plan[i].goals.lo[g] = i < 3 ? static_cast<float>(lo) : d.target_lo;
     plan[i].goals.hi[g] = i < 3 ? round_to(highs[i], 0.5) : d.target_hi;
+    if (!d.choices.empty() && i < 3)
+      plan[i].goals.lo[g] = plan[i].goals.hi[g] = nearest_choice(highs[i]);
     plan[i].fraction = (highs[i] - lo) / std::max(1e-9, full - lo);
   }
   const std::string range = "goal_dist_threshold in [";
@@ -251,10 +260,11 @@ std::vector<BuiltinStage> builtin_curriculum_plan(const EnvSpec& spec, int max_t
     for (size_t g = 0; g < spec.goal_space.size(); ++g) {
       const GoalDimension& d = spec.goal_space[g];
       double rest = std::clamp(0.0f, d.target_lo, d.target_hi);
+      const bool target_range = last || d.fixed;  // a fixed dimension keeps its target range
       st.goals.lo[g] =
-          last ? d.target_lo : round_to(rest + st.fraction * (d.target_lo - rest), 0.01);
+          target_range ? d.target_lo : round_to(rest + st.fraction * (d.target_lo - rest), 0.01);
       st.goals.hi[g] =
-          last ? d.target_hi : round_to(rest + st.fraction * (d.target_hi - rest), 0.01);
+          target_range ? d.target_hi : round_to(rest + st.fraction * (d.target_hi - rest), 0.01);
     }
     std::string ranges =
         spec.goal_space.empty() ? "" : " Command ranges: " + ranges_phrase(spec, st.goals) + ".";

@@ -196,7 +196,8 @@ void check_replay_fits(const RunConfig& c) {
   if (c.method != "curricullm" || c.llm.rfind("replay:", 0) != 0) return;
   const std::string path = c.llm.substr(7);
   ReplayClient replay = ReplayClient::from_file(path);
-  if (std::string why = replay.mismatch(curriculum_request(find_env_spec(c.env), c)); !why.empty())
+  const EnvSpec spec = protocol_env_spec(find_env_spec(c.env), parse_protocol(c.protocol));
+  if (std::string why = replay.mismatch(curriculum_request(spec, c)); !why.empty())
     throw std::invalid_argument(why);
 }
 
@@ -210,7 +211,7 @@ class Loop {
       : options_(options),
         dir_(std::move(dir)),
         config_(dir_.config()),
-        spec_(find_env_spec(config_.env)),
+        spec_(protocol_env_spec(find_env_spec(config_.env), parse_protocol(config_.protocol))),
         pool_(options.threads >= 0 ? options.threads : config_.threads) {
     if (method_uses_llm(config_.method)) {
       LlmBackendOptions bo;
@@ -256,7 +257,8 @@ class Loop {
             " family): the official code's prompt rules, agents numbered from 0 and their "
             "statistics from one rollout of " +
             std::to_string(paper_rollout_steps(spec_)) +
-            " steps each; the goal space, scales and baselines are still the full protocol's");
+            " steps each, the official goal space; the normalisation scales and baselines are "
+            "still the full protocol's");
       if (protocol() == Protocol::kPaper) {
         if (std::string shortfall = paper_budget_shortfall(config_); !shortfall.empty())
           log("protocol paper: this run is below the paper's budget: " + shortfall +
@@ -909,7 +911,7 @@ class Loop {
   const LoopOptions& options_;
   RunDir dir_;
   RunConfig config_;
-  const EnvSpec& spec_;
+  const EnvSpec spec_;  // the env's, with the goal space the run's protocol offers
   ThreadPool pool_;
   LoopTiming timing_;
   BusyClock llm_clock_, compile_clock_;

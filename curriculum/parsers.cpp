@@ -315,6 +315,28 @@ ParseResult<TaskCode> parse_goal_lines(const std::string& body, const EnvSpec& s
                        format_number(dim.outer_hi) + "]");
       continue;
     }
+    if (dim.fixed && (std::fabs(*lo - dim.target_lo) > slack(dim.target_lo) ||
+                      std::fabs(*hi - dim.target_hi) > slack(dim.target_hi))) {
+      errors.push_back("goal '" + name + "': range [" + format_number(static_cast<float>(*lo)) +
+                       ", " + format_number(static_cast<float>(*hi)) +
+                       "] differs from its fixed range [" + format_number(dim.target_lo) + ", " +
+                       format_number(dim.target_hi) + "] (it cannot be changed)");
+      continue;
+    }
+    if (!dim.choices.empty()) {
+      bool chosen = false;
+      for (float c : dim.choices)
+        chosen = chosen || (std::fabs(*lo - c) <= slack(c) && std::fabs(*hi - c) <= slack(c));
+      if (!chosen) {
+        std::vector<std::string> offered;
+        for (float c : dim.choices)
+          offered.push_back("[" + format_number(c) + ", " + format_number(c) + "]");
+        errors.push_back("goal '" + name + "': range [" + format_number(static_cast<float>(*lo)) +
+                         ", " + format_number(static_cast<float>(*hi)) + "] is not one of " +
+                         join(offered, ", "));
+        continue;
+      }
+    }
     code.goals.lo[index] = std::max(static_cast<float>(*lo), dim.outer_lo);
     code.goals.hi[index] = std::min(static_cast<float>(*hi), dim.outer_hi);
     code.goal_given[index] = true;

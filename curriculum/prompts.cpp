@@ -106,6 +106,24 @@ std::string paper_family(const EnvSpec& spec) {
   return "";
 }
 
+EnvSpec protocol_env_spec(const EnvSpec& spec, Protocol protocol) {
+  EnvSpec out = spec;
+  if (protocol == Protocol::kFull) return out;
+  for (GoalDimension& g : out.goal_space) {
+    const bool fixed = design_family(spec) == DesignFamily::kManipulation ||
+                       (paper_family(spec) == "locomotion" && g.name == "ang_vel_z");
+    if (fixed) {
+      if (g.name == "ang_vel_z") g.target_lo = -1.0f, g.target_hi = 1.0f;
+      g.fixed = true;
+    }
+    if (g.name == "goal_dist_threshold") {
+      g.choices = {5.0f, 8.0f, g.target_hi};  // the target's value is the official "None"
+      g.outer_lo = 5.0f;
+    }
+  }
+  return out;
+}
+
 std::vector<std::string> reward_api_functions() {
   std::vector<std::string> names;
   for (const ApiFunction& f : parse_api_functions()) names.push_back(f.name);
@@ -157,8 +175,17 @@ std::string goal_space_text(const EnvSpec& spec) {
   for (const GoalDimension& g : spec.goal_space) {
     std::string unit = g.unit.empty() ? "" : " " + g.unit;
     out += "- " + g.name + ": " + g.description + "; target range [" + format_number(g.target_lo) +
-           ", " + format_number(g.target_hi) + "]" + unit + "; allowed bounds [" +
-           format_number(g.outer_lo) + ", " + format_number(g.outer_hi) + "]" + unit + "\n";
+           ", " + format_number(g.target_hi) + "]" + unit;
+    if (!g.choices.empty()) {
+      std::vector<std::string> values;
+      for (float c : g.choices) values.push_back(format_number(c));
+      out += "; allowed: one of " + join(values, ", ") + unit + " (as [v, v])\n";
+    } else if (g.fixed) {
+      out += "; fixed: it cannot be changed\n";
+    } else {
+      out += "; allowed bounds [" + format_number(g.outer_lo) + ", " + format_number(g.outer_hi) +
+             "]" + unit + "\n";
+    }
   }
   return out;
 }

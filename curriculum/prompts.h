@@ -43,8 +43,8 @@ struct ChosenTask {
 // (sparse) reward for the original task and a dense one before it; the locomotion family keeps
 // "stability first, tracking later" and "do not select an agent whose episode length is shorter
 // than 100 steps"; agents are numbered from 0 and the evaluator's statistics come from one
-// rollout per agent (run_eval.h: paper_rollout_statistics). The other differences the paper
-// protocol is to cover (goal space, scales, baselines) are not yet implemented.
+// rollout per agent (run_eval.h: paper_rollout_statistics); the goal space is the official one
+// (protocol_env_spec). Not yet implemented: the official normalisation scales and baselines.
 enum class Protocol { kFull, kPaper };
 // "full" or "paper"; std::invalid_argument naming the flag for anything else.
 Protocol parse_protocol(const std::string& name);
@@ -52,6 +52,14 @@ const char* protocol_name(Protocol protocol);
 // The official code's prompt family of an env: "gym" (goal-conditioned envs: Fetch, AntMaze,
 // point-reach) or "locomotion" (velocity-command envs: ant, humanoid-velocity); "" for neither.
 std::string paper_family(const EnvSpec& spec);
+
+// The goal space a protocol offers the LLM (a copy of `spec`; kFull: unchanged). kPaper, as the
+// official code: the Fetch goal distribution is fixed at the target (outer bounds = target);
+// AntMaze's goal_dist_threshold is one of 5, 8 or the target's 15 (the official "None": no
+// limit); a locomotion env's ang_vel_z command is fixed at [-1, 1] as the official humanoid
+// prompt states (the committed env config draws +-0.5; the prompt's value is the one the LLM
+// saw). humanoid-velocity commands a heading, not ang_vel_z, so nothing of it is fixed.
+EnvSpec protocol_env_spec(const EnvSpec& spec, Protocol protocol);
 
 Prompt curriculum_prompt(const EnvSpec& spec, int max_tasks = 5,
                          Protocol protocol = Protocol::kFull);

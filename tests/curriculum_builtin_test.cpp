@@ -140,6 +140,73 @@ TEST(BuiltinDesigner, GoalReachingGrowsTheGoalDistance) {
   EXPECT_EQ(builtin_task_code_reply(spec, o, 2, 1, false).find("speed"), std::string::npos);
 }
 
+// --protocol paper's goal space (protocol_env_spec): Fetch fixed at the target, AntMaze's
+// goal_dist_threshold one of 5, 8 or 15 (no limit), the ant's ang_vel_z fixed at [-1, 1]; the
+// builtin designer keeps to it and the parser enforces it.
+TEST(BuiltinDesigner, PaperProtocolGoalSpaceIsOfferedKeptAndEnforced) {
+  auto goal_error = [](const EnvSpec& spec, const std::string& goal) {
+    auto r = parse_task_code(
+        "```cpp\nfloat reward_curriculum(const State& s) {\n  return 0.0f;\n}\n```\n```goal\n" +
+            goal + "\n```\n",
+        spec);
+    return r.ok() ? std::string("ok") : r.error;
+  };
+  const EnvSpec maze = protocol_env_spec(find_env_spec("antmaze-umaze"), Protocol::kPaper);
+  const EnvSpec fetch = protocol_env_spec(find_env_spec("fetch-push"), Protocol::kPaper);
+  const EnvSpec ant = protocol_env_spec(find_env_spec("ant"), Protocol::kPaper);
+  EXPECT_EQ(goal_space_text(maze),
+            "- goal_dist_threshold: " + maze.goal_space[0].description +
+                "; target range [15, 15] m; allowed: one of 5, 8, 15 m (as [v, v])\n");
+  EXPECT_NE(goal_space_text(fetch).find("; target range [0.15, 0.15] m; fixed: it cannot be "
+                                        "changed\n"),
+            std::string::npos);
+  EXPECT_NE(goal_space_text(ant).find("ang_vel_z: commanded turning rate (counter-clockwise +); "
+                                      "target range [-1, 1] rad/s; fixed: it cannot be changed\n"),
+            std::string::npos);
+  EXPECT_NE(goal_space_text(ant).find("lin_vel_x: "), std::string::npos);
+  EXPECT_EQ(goal_space_text(ant).find("lin_vel_x: commanded forward velocity; target range [-1, "
+                                      "1] m/s; fixed"),
+            std::string::npos);
+  EXPECT_EQ(goal_error(maze, "goal_dist_threshold: [8, 8]"), "ok");
+  EXPECT_EQ(goal_error(maze, "goal_dist_threshold: [15, 15]"), "ok");
+  EXPECT_EQ(goal_error(maze, "goal_dist_threshold: [5, 8]"),
+            "goal 'goal_dist_threshold': range [5, 8] is not one of [5, 5], [8, 8], [15, 15]");
+  EXPECT_EQ(goal_error(find_env_spec("antmaze-umaze"), "goal_dist_threshold: [5, 8]"), "ok");
+  EXPECT_EQ(goal_error(fetch, "target_range: [0, 0.05]"),
+            "goal 'target_range': range [0, 0.05] differs from its fixed range [0.15, 0.15] (it "
+            "cannot be changed)");
+  EXPECT_EQ(goal_error(fetch, "target_range: [0.15, 0.15]"), "ok");
+  EXPECT_EQ(goal_error(ant, "ang_vel_z: [-0.5, 0.5]"),
+            "goal 'ang_vel_z': range [-0.5, 0.5] differs from its fixed range [-1, 1] (it cannot "
+            "be changed)");
+  EXPECT_EQ(goal_error(ant, "lin_vel_x: [-0.5, 0.5]"), "ok");
+  // The full protocol's goal space is the env's own.
+  const EnvSpec full = protocol_env_spec(find_env_spec("antmaze-umaze"), Protocol::kFull);
+  EXPECT_TRUE(full.goal_space[0].choices.empty());
+  EXPECT_EQ(full.goal_space[0].outer_lo, 3.0f);
+  // The designer's plan under paper: thresholds snapped to the offered values, ang_vel_z kept.
+  auto plan = builtin_curriculum_plan(maze, 5);
+  const std::vector<float> thresholds = {5, 8, 8, 15};  // 5, 7.5, 10, 15 snapped
+  ASSERT_EQ(plan.size(), 4u);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(plan[i].goals.lo[0], thresholds[i]) << i;
+    EXPECT_EQ(plan[i].goals.hi[0], thresholds[i]) << i;
+  }
+  for (const auto& stage : builtin_curriculum_plan(ant, 5)) {
+    EXPECT_EQ(stage.goals.lo[2], -1.0f);
+    EXPECT_EQ(stage.goals.hi[2], 1.0f);
+  }
+  for (const EnvSpec* spec : {&maze, &fetch, &ant}) {
+    BuiltinOptions o{7, 5};
+    const int stages = static_cast<int>(builtin_curriculum_plan(*spec, 5).size());
+    for (int n = 1; n <= stages; ++n)
+      for (int k = 1; k <= 3; ++k) {
+        auto code = parse_task_code(builtin_task_code_reply(*spec, o, n, k, false), *spec);
+        EXPECT_TRUE(code.ok()) << spec->name << " " << n << "/" << k << ": " << code.error;
+      }
+  }
+}
+
 TEST(BuiltinDesigner, TaskCodesParseWithThePlannedRangesForEveryEnv) {
   std::vector<EnvSpec> specs = {find_env_spec("ant"),
                                 find_env_spec("humanoid-velocity"),
