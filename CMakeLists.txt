@@ -17,6 +17,14 @@ if(CURRICULLM_NATIVE)
   add_compile_options(-march=native)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -fno-math-errno)
+# scripts/test --sanitize: the whole project and its tests under ASan + UBSan, every UBSan report
+# fatal. System libraries (Bullet, TBB, LLVM) and JIT-compiled kernels are not instrumented.
+option(CURRICULLM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(CURRICULLM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

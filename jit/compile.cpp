@@ -1,6 +1,7 @@
 #include "jit/compile.h"
 
 #include <atomic>
+#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -52,6 +53,22 @@ std::string key_material(const Schema& schema, std::string_view source, const Co
                   (o.probe ? "on" : "off") + "\n";
   return m;
 }
+
+}  // namespace
+
+int default_compile_timeout_ms() {
+  const char* env = std::getenv("CURRICULLM_COMPILE_TIMEOUT_MS");
+  if (!env || !*env) return 20000;
+  const std::string text = env;
+  long long ms = 0;
+  auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), ms);
+  if (error != std::errc() || end != text.data() + text.size() || ms < 1000 || ms > 3600000)
+    throw std::invalid_argument("CURRICULLM_COMPILE_TIMEOUT_MS=" + text +
+                                ": not a whole number of milliseconds in [1000, 3600000]");
+  return static_cast<int>(ms);
+}
+
+namespace {
 
 struct Built {
   CompileResult result;

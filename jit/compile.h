@@ -50,12 +50,18 @@ namespace curricullm {
 // The longest reward snippet the sandbox takes (a reward function is far shorter).
 inline constexpr size_t kMaxRewardSourceBytes = 256 * 1024;
 
+// The compile worker's default wall-clock limit: $CURRICULLM_COMPILE_TIMEOUT_MS when set (a
+// whole number of milliseconds in [1000, 3600000]; std::invalid_argument naming it otherwise),
+// else 20000. Slow or loaded machines raise it (scripts/test --sanitize sets 120000: the
+// sanitized worker compiles several times slower). Time-outs are never cached.
+int default_compile_timeout_ms();
+
 struct CompileOptions {
-  bool probe = true;                     // run the synthetic-input probe
-  bool use_cache = true;                 // memory + disk cache
-  std::string cache_dir;                 // empty: $CURRICULLM_CACHE or ~/.cache/curricullm
-  int compile_timeout_ms = 20000;        // compile worker wall-clock limit
-  int probe_timeout_ms = 2000;           // probe child wall-clock limit
+  bool probe = true;      // run the synthetic-input probe
+  bool use_cache = true;  // memory + disk cache
+  std::string cache_dir;  // empty: $CURRICULLM_CACHE or ~/.cache/curricullm
+  int compile_timeout_ms = default_compile_timeout_ms();  // compile worker wall-clock limit
+  int probe_timeout_ms = 2000;                            // probe child wall-clock limit
   bool simulate_compiler_crash = false;  // test hook: the worker crashes as a compiler would
 };
 

@@ -260,8 +260,16 @@ TEST(KernelGuard, AFaultOutsideAGuardedCallStillKillsTheProcess) {
   GTEST_FLAG_SET(death_test_style, "threadsafe");
   std::vector<float> reward(1);
   ASSERT_EQ(call_guarded(&dividing_kernel, nullptr, 0, 1, reward.data()), SIGFPE);
+#if defined(__SANITIZE_ADDRESS__)
+  // Under scripts/test --sanitize the handler before ours is AddressSanitizer's: it reports
+  // and exits 1, exactly as it would without the guard.
+  EXPECT_EXIT(dividing_kernel(nullptr, 0, 1, reward.data()), testing::ExitedWithCode(1),
+              "AddressSanitizer: FPE");
+  EXPECT_EXIT(raise(SIGSEGV), testing::ExitedWithCode(1), "AddressSanitizer: SEGV");
+#else
   EXPECT_EXIT(dividing_kernel(nullptr, 0, 1, reward.data()), testing::KilledBySignal(SIGFPE), "");
   EXPECT_EXIT(raise(SIGSEGV), testing::KilledBySignal(SIGSEGV), "");
+#endif
 }
 
 TEST(BatchEnv, AGroupWhoseKernelFaultsIsNamedAndTheBatchSurvives) {

@@ -192,6 +192,32 @@ TEST(JitCompile, KernelsAreVectorisedWithAvx512) {
   EXPECT_NE(la.assembly.find("_ZGVeN16v_expf"), std::string::npos);
 }
 
+// scripts/test --sanitize raises the compile worker's wall-clock limit through the environment.
+TEST(JitCompile, CompileTimeOutComesFromTheEnvironmentWhenSet) {
+  const char* before = std::getenv("CURRICULLM_COMPILE_TIMEOUT_MS");
+  const std::string saved = before ? before : "";
+  unsetenv("CURRICULLM_COMPILE_TIMEOUT_MS");
+  EXPECT_EQ(default_compile_timeout_ms(), 20000);
+  EXPECT_EQ(CompileOptions{}.compile_timeout_ms, 20000);
+  setenv("CURRICULLM_COMPILE_TIMEOUT_MS", "120000", 1);
+  EXPECT_EQ(CompileOptions{}.compile_timeout_ms, 120000);
+  for (const char* bad : {"abc", "999", "12.5", "3600001", "-5"}) {
+    setenv("CURRICULLM_COMPILE_TIMEOUT_MS", bad, 1);
+    try {
+      default_compile_timeout_ms();
+      ADD_FAILURE() << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), std::string("CURRICULLM_COMPILE_TIMEOUT_MS=") + bad +
+                                           ": not a whole number of milliseconds in [1000, "
+                                           "3600000]");
+    }
+  }
+  if (before)
+    setenv("CURRICULLM_COMPILE_TIMEOUT_MS", saved.c_str(), 1);
+  else
+    unsetenv("CURRICULLM_COMPILE_TIMEOUT_MS");
+}
+
 TEST(JitCompile, KernelComputesTheSnippet) {
   const char* src =
       "constexpr float w = 0.5f;\n"
