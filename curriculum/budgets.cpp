@@ -37,6 +37,14 @@ Budget budget_of(const EnvSpec& spec, const std::string& budget, bool ppo) {
   throw std::invalid_argument("unknown --budget '" + budget + "' (expected small or paper)");
 }
 
+int paper_samples(const EnvSpec& spec) {
+  try {
+    return budget_of(spec, "paper", spec.goal.dim == 0).samples;
+  } catch (const std::invalid_argument&) {
+    return 3;
+  }
+}
+
 std::string paper_budget_shortfall(const RunConfig& c) {
   const EnvSpec& spec = find_env_spec(c.env);
   Budget paper{};

@@ -26,5 +26,7 @@ Budget budget_of(const EnvSpec& spec, const std::string& budget, bool ppo);
 // in the run's first lines and its report): "" when nothing; "the paper has no budget for env
 // 'ant'"; or e.g. "final steps 6000 < 3000000, steps per subtask 3000 < 500000".
 std::string paper_budget_shortfall(const RunConfig& config);
+// The paper's K (candidates per subtask) for `spec`: its paper budget's, 3 where it has none.
+int paper_samples(const EnvSpec& spec);
 
 }  // namespace curricullm

@@ -257,8 +257,8 @@ class Loop {
             " family): the official code's prompt rules, agents numbered from 0 and their "
             "statistics from one rollout of " +
             std::to_string(paper_rollout_steps(spec_)) +
-            " steps each, the official goal space; the normalisation scales and baselines are "
-            "still the full protocol's");
+            " steps each, the official goal space, K and HER start; the normalisation scales "
+            "and the humanoid's two human-reward baselines are still the full protocol's");
       if (protocol() == Protocol::kPaper) {
         if (std::string shortfall = paper_budget_shortfall(config_); !shortfall.empty())
           log("protocol paper: this run is below the paper's budget: " + shortfall +
@@ -1007,7 +1007,8 @@ RunConfig resolve_run_config(RunConfig c) {
     c.samples = 1;
     c.llm = "none";
   } else {
-    if (c.samples == 0) c.samples = 3;
+    // The paper's K (budgets.h: 4 for the humanoid) under --protocol paper, else 3.
+    if (c.samples == 0) c.samples = c.protocol == "paper" ? paper_samples(spec) : 3;
     if (c.samples < 1 || c.samples > 16)
       throw std::invalid_argument("--samples must be in [1, 16] (got " + std::to_string(c.samples) +
                                   ")");
@@ -1092,6 +1093,8 @@ LearnerSpec run_learner_spec(const RunConfig& c) {
       l.sac.utd_ratio = 1.0f / static_cast<float>(std::max(1, c.num_envs));
     }
     l.sac.her = c.method == "her";
+    // The official code's HER baseline starts learning after 16000 env steps.
+    if (l.sac.her && c.protocol == "paper") l.sac.learning_starts = 16000;
   }
   return l;
 }

@@ -44,7 +44,9 @@ struct ChosenTask {
 // "stability first, tracking later" and "do not select an agent whose episode length is shorter
 // than 100 steps"; agents are numbered from 0 and the evaluator's statistics come from one
 // rollout per agent (run_eval.h: paper_rollout_statistics); the goal space is the official one
-// (protocol_env_spec). Not yet implemented: the official normalisation scales and baselines.
+// (protocol_env_spec); K and HER's learning_starts are the official ones (resolve_run_config,
+// run_learner_spec). Not yet implemented: the official normalisation scales and the humanoid's
+// two human-reward baselines.
 enum class Protocol { kFull, kPaper };
 // "full" or "paper"; std::invalid_argument naming the flag for anything else.
 Protocol parse_protocol(const std::string& name);

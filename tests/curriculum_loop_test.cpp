@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "core/io.h"
@@ -452,6 +453,28 @@ TEST(TrainCandidates, ACandidateWhoseRewardFaultsFailsAndTheOthersAreUnaffected)
 // ---------------------------------------------------------------------------------------------
 // Evaluation rollouts
 // ---------------------------------------------------------------------------------------------
+
+// --protocol paper: the paper's K (4 for the humanoid) when --samples is not given, and the
+// official HER baseline's learning_starts of 16000 env steps.
+TEST(PaperProtocol, SamplesAndHerLearningStartsAsTheOfficialCode) {
+  for (auto [env, protocol, k] : {std::tuple{"humanoid-velocity", "paper", 4},
+                                  {"humanoid-velocity", "full", 3},
+                                  {"fetch-push", "paper", 3},
+                                  {"ant", "paper", 3}}) {
+    RunConfig c = unset(env);
+    c.protocol = protocol;
+    EXPECT_EQ(resolve_run_config(c).samples, k) << env << " " << protocol;
+  }
+  RunConfig her = unset("fetch-push");
+  her.method = "her";
+  her = resolve_run_config(her);
+  const int64_t full_starts = run_learner_spec(her).sac.learning_starts;
+  EXPECT_NE(full_starts, 16000);
+  her.protocol = "paper";
+  EXPECT_EQ(run_learner_spec(her).sac.learning_starts, 16000);
+  her.method = "sac";
+  EXPECT_EQ(run_learner_spec(her).sac.learning_starts, full_starts);  // SAC keeps its own
+}
 
 // An ant policy after 96 env steps of PPO on `reward` (what the evaluation tests roll out).
 Policy tiny_ant_policy(const std::string& name, const RewardKernel& reward, ThreadPool& pool) {
