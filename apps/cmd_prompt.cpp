@@ -51,10 +51,8 @@ StatisticsReport example_statistics(const EnvSpec& spec, int agents) {
 
 void print_prompt(const PromptOptions& o) {
   const Protocol protocol = parse_protocol(o.protocol);
+  // An env outside the paper's families: the prompt builders' invalid_argument (exit 2).
   const EnvSpec spec = protocol_env_spec(find_env_spec(o.env), protocol);
-  if (protocol == Protocol::kPaper && paper_family(spec).empty())
-    throw UsageError("--protocol paper: env '" + spec.name +
-                     "' belongs to none of the paper's env families");
   Prompt prompt;
   if (o.step == "curriculum") {
     prompt = curriculum_prompt(spec, o.max_tasks, protocol);

@@ -7,6 +7,7 @@
 
 #include "curriculum/json_util.h"
 #include "curriculum/loop_train.h"
+#include "curriculum/prompts.h"
 #include "kernels/reward_kernel.h"
 #include "robots/registry.h"
 
@@ -111,7 +112,8 @@ std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, Thread
 }
 
 int paper_rollout_steps(const EnvSpec& spec) {
-  return spec.goal.dim > 0 ? 7000 : 1000;  // METHOD.md: Gym 7000 steps of env 0, humanoid 1000
+  // METHOD.md: Gym 7000 steps of env 0, humanoid 1000.
+  return paper_family(spec) == "gym" ? 7000 : 1000;
 }
 
 std::vector<CandidateStatistics> paper_rollout_statistics(
