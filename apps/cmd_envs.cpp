@@ -16,20 +16,26 @@ int& command_exit_code() {
 
 namespace {
 
-std::string schema_json(const Schema& schema) {
+std::string scales_json(const std::vector<float>& values) {
+  std::string out = "[";
+  for (size_t k = 0; k < values.size(); ++k) {
+    JsonLine tmp;
+    tmp.add("s", static_cast<double>(values[k]));
+    std::string s = tmp.str();  // {"s": x}
+    out += (k ? ", " : "") + s.substr(6, s.size() - 7);
+  }
+  return out + "]";
+}
+
+// `paper_scale`: what `--protocol paper` shows reward code (EnvSpec::paper_scales).
+std::string schema_json(const Schema& schema, const Schema& paper) {
   std::string out = "[";
   for (size_t i = 0; i < schema.variables().size(); ++i) {
     const Variable& v = schema.variables()[i];
-    std::string scales = "[";
-    for (size_t k = 0; k < v.scales.size(); ++k) {
-      JsonLine tmp;
-      tmp.add("s", static_cast<double>(v.scales[k]));
-      std::string s = tmp.str();  // {"s": x}
-      scales += (k ? ", " : "") + s.substr(6, s.size() - 7);
-    }
-    scales += "]";
     JsonLine j;
-    j.add("name", v.name).add("width", v.width).add("unit", v.unit).add_raw("scale", scales);
+    j.add("name", v.name).add("width", v.width).add("unit", v.unit);
+    j.add_raw("scale", scales_json(v.scales));
+    j.add_raw("paper_scale", scales_json(paper.variables()[i].scales));
     j.add("description", v.description);
     out += (i ? ", " : "") + j.str();
   }
@@ -78,7 +84,7 @@ void print_envs(bool json) {
       j.add("name", s.name).add("obs_dim", s.obs_dim()).add("action_dim", s.action_dim);
       j.add("max_episode_steps", s.max_episode_steps)
           .add("control_dt", static_cast<double>(s.control_dt));
-      j.add_raw("schema", schema_json(s.schema));
+      j.add_raw("schema", schema_json(s.schema, rescaled_schema(s.schema, s.paper_scales)));
       std::string goals = "[";
       for (size_t g = 0; g < s.goal_space.size(); ++g) {
         const GoalDimension& d = s.goal_space[g];

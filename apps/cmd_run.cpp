@@ -182,8 +182,9 @@ void add_run_command(CLI::App& app) {
   c.samples = 0;
   c.llm = "builtin";
   cmd->add_option("--env", c.env, "Env name (see `curricullm envs`)");
-  cmd->add_option("--method", c.method, "curricullm (default), zeroshot, human, sac or her")
-      ->check(CLI::IsMember({"curricullm", "zeroshot", "human", "sac", "her"}));
+  cmd->add_option("--method", c.method,
+                  "curricullm (default), zeroshot, human, human-alive (humanoid), sac or her")
+      ->check(CLI::IsMember({"curricullm", "zeroshot", "human", "human-alive", "sac", "her"}));
   cmd->add_option("--protocol", c.protocol,
                   "full (default: this project's prompts and statistics) or paper (the official "
                   "code's prompt rules per env family; see README)")

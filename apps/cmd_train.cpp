@@ -61,6 +61,7 @@ void run_train(const TrainFlags& f) {
   std::string source;
   if (f.human) {
     o.reward = builtin_reward_kernel(spec.human_reward);
+    o.env_task = spec.human_task;  // as `run --method human`
   } else {
     // The snippet goes through the same sandboxed JIT (and probe) as LLM-written rewards.
     source = read_reward_file("--reward", f.reward_file);

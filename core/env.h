@@ -78,8 +78,16 @@ struct EnvSpec {
   std::vector<GoalDimension> goal_space;
   // Names of causes kFirstEnvCause, kFirstEnvCause + 1, ... (e.g. "unhealthy").
   std::vector<std::string> termination_causes;
-  std::string human_reward;  // name of the built-in human-designed reward kernel
-  GoalConditioning goal;     // goal-conditioned envs only
+  std::string human_reward;  // name of the built-in human-designed reward kernel (method human)
+  // The env task (EnvOptions::task) method human trains on: "" = the env's own.
+  std::string human_task;
+  // A second human baseline with an alive bonus where the paper has that row too (humanoid
+  // Table I, method human-alive; it trains on the env's own task); "" = none.
+  std::string human_alive_reward;
+  GoalConditioning goal;  // goal-conditioned envs only
+  // The official CurricuLLM code's normalisation where it differs from `schema`'s
+  // (`--protocol paper` shows reward code these, see rescaled_schema); empty: the same.
+  std::vector<ScaleOverride> paper_scales;
   // Per-episode evaluation metrics the env reports when an episode ends (e.g. the paper's
   // "tracking_error" in m/s), in the order EnvInstances::episode_metrics writes them.
   std::vector<std::string> metric_names;
@@ -105,14 +113,16 @@ struct EnvStatus {
   float reward_bonus = 0;         // fixed terms the env adds to any task reward (e.g. safety)
 };
 
-// Row `row` of a batch's columns; writes raw values, stores them normalised (raw * scale).
+// Row `row` of a batch's columns; writes raw values, stores them normalised (raw * the
+// variable's storage scale, which is its scale unless the schema is a protocol's view).
 class StateRow {
  public:
   StateRow(ColumnStore& columns, const Schema& schema, int row)
       : columns_(columns), schema_(schema), row_(row) {}
   void set(int variable, int component, float raw) {
     const Variable& v = schema_.variables()[variable];
-    columns_.at(schema_.first_column(variable) + component, row_) = raw * v.scale(component);
+    columns_.at(schema_.first_column(variable) + component, row_) =
+        raw * v.storage_scale(component);
   }
   void set(int variable, float raw) { set(variable, 0, raw); }
   void set(int variable, const float* raw) {

@@ -15,6 +15,29 @@ uint64_t fnv1a64(std::string_view bytes, uint64_t seed) {
   return h;
 }
 
+namespace {
+
+void check_scales(const Variable& v, const std::vector<float>& scales, const char* what) {
+  if (scales.size() != 1 && scales.size() != static_cast<size_t>(v.width))
+    throw std::invalid_argument("schema: variable '" + v.name + "' has " +
+                                std::to_string(scales.size()) + " " + what + "s for width " +
+                                std::to_string(v.width) + " (must be 1 or the width)");
+  for (float scale : scales)
+    if (!std::isfinite(scale) || scale <= 0.0f)
+      throw std::invalid_argument("schema: variable '" + v.name + "' has " + what + " " +
+                                  std::to_string(scale) + " (must be finite and > 0)");
+}
+
+void hash_floats(const std::vector<float>& values, uint64_t& h) {
+  for (float x : values) {
+    uint32_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    h = fnv1a64(std::to_string(bits), h);
+  }
+}
+
+}  // namespace
+
 Schema::Schema(std::vector<Variable> variables) : variables_(std::move(variables)) {
   for (size_t i = 0; i < variables_.size(); ++i) {
     const Variable& v = variables_[i];
@@ -23,14 +46,8 @@ Schema::Schema(std::vector<Variable> variables) : variables_(std::move(variables
     if (v.width < 1 || v.width > 64)
       throw std::invalid_argument("schema: variable '" + v.name + "' has width " +
                                   std::to_string(v.width) + " (must be 1..64)");
-    if (v.scales.size() != 1 && v.scales.size() != static_cast<size_t>(v.width))
-      throw std::invalid_argument("schema: variable '" + v.name + "' has " +
-                                  std::to_string(v.scales.size()) + " scales for width " +
-                                  std::to_string(v.width) + " (must be 1 or the width)");
-    for (float scale : v.scales)
-      if (!std::isfinite(scale) || scale <= 0.0f)
-        throw std::invalid_argument("schema: variable '" + v.name + "' has scale " +
-                                    std::to_string(scale) + " (must be finite and > 0)");
+    check_scales(v, v.scales, "scale");
+    if (!v.storage_scales.empty()) check_scales(v, v.storage_scales, "storage scale");
     for (size_t j = 0; j < i; ++j)
       if (variables_[j].name == v.name)
         throw std::invalid_argument("schema: variable '" + v.name + "' is declared twice");
@@ -67,13 +84,39 @@ uint64_t Schema::fingerprint() const {
   for (const Variable& v : variables_) {
     h = fnv1a64(v.name, h);
     h = fnv1a64(std::to_string(v.width), h);
-    for (float scale : v.scales) {
-      uint32_t bits;
-      std::memcpy(&bits, &scale, sizeof bits);
-      h = fnv1a64(std::to_string(bits), h);
+    hash_floats(v.scales, h);
+    // Only views hash a storage part, so every plain schema keeps its fingerprint.
+    if (!v.storage_scales.empty()) {
+      h = fnv1a64("storage", h);
+      hash_floats(v.storage_scales, h);
     }
   }
   return h;
+}
+
+std::vector<float> Schema::view_factors() const {
+  std::vector<float> out;
+  out.reserve(num_columns_);
+  for (const Variable& v : variables_)
+    for (int k = 0; k < v.width; ++k) out.push_back(v.view_factor(k));
+  return out;
+}
+
+Schema rescaled_schema(const Schema& stored, const std::vector<ScaleOverride>& overrides) {
+  std::vector<Variable> variables = stored.variables();
+  std::vector<bool> seen(variables.size(), false);
+  for (const ScaleOverride& o : overrides) {
+    const int index = stored.find(o.variable);
+    if (index < 0)
+      throw std::invalid_argument("schema: no variable named '" + o.variable + "' to rescale");
+    if (seen[index])
+      throw std::invalid_argument("schema: variable '" + o.variable + "' is rescaled twice");
+    seen[index] = true;
+    Variable& v = variables[index];
+    if (v.storage_scales.empty()) v.storage_scales = v.scales;
+    v.scales = o.scales;
+  }
+  return Schema(std::move(variables));  // checks the new scales
 }
 
 Schema indexed_schema(const std::string& env, int count,

@@ -28,9 +28,22 @@ struct Variable {
   // one per component (e.g. command: xy x1.5, yaw rate x0.3)
   std::vector<float> scales = {1.0f};
   std::string description;  // one line, used verbatim in prompts
+  // The scales the batch's columns hold, when a protocol shows reward code other ones
+  // (rescaled_schema); empty: the columns hold `scales`. Envs always store with their own
+  // declaration, so a view is converted on load (view_factor) and never changes an env.
+  std::vector<float> storage_scales;
 
   float scale(int component) const {
     return scales.size() == 1 ? scales[0] : scales[static_cast<size_t>(component)];
+  }
+  float storage_scale(int component) const {
+    if (storage_scales.empty()) return scale(component);
+    return storage_scales.size() == 1 ? storage_scales[0]
+                                      : storage_scales[static_cast<size_t>(component)];
+  }
+  // Column value x view_factor = the value reward code sees (1 unless a view rescales it).
+  float view_factor(int component) const {
+    return storage_scales.empty() ? 1.0f : scale(component) / storage_scale(component);
   }
 };
 
@@ -52,14 +65,27 @@ class Schema {
   int column_of(std::string_view name) const;
   // "command[2]" for a column inside a wide variable, "is_alive" for a width-1 variable.
   std::string column_name(int column) const;
-  // Stable 64-bit hash of names, widths and scales (part of JIT cache keys).
+  // Stable 64-bit hash of names, widths, scales and storage scales (part of JIT cache keys).
   uint64_t fingerprint() const;
+  // view_factor of every column, in column order (all 1 unless the schema is a view).
+  std::vector<float> view_factors() const;
 
  private:
   std::vector<Variable> variables_;
   std::vector<int> first_columns_;
   int num_columns_ = 0;
 };
+
+// Other normalisation scales for one variable (one entry, or one per component).
+struct ScaleOverride {
+  std::string variable;
+  std::vector<float> scales;
+};
+
+// `stored` with the overrides' scales shown to reward code and the stored ones kept as
+// storage_scales (columns are unchanged). Throws std::invalid_argument naming the variable when
+// it is unknown, named twice, or its scales break the Variable invariants.
+Schema rescaled_schema(const Schema& stored, const std::vector<ScaleOverride>& overrides);
 
 // A schema variable tagged with the index env code uses for it (an enum value).
 struct IndexedVariable {

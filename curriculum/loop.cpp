@@ -87,6 +87,12 @@ std::string builtin_method_reward(const EnvSpec& spec, const std::string& method
   if (method == "sac")
     if (const BuiltinKernel* k = env_kernel_with_suffix(spec, "_dense"))
       return std::string(k->name);
+  if (method == "human-alive") {
+    if (spec.human_alive_reward.empty())
+      throw std::invalid_argument("--method human-alive: env '" + spec.name +
+                                  "' has no human reward with an alive bonus");
+    return spec.human_alive_reward;
+  }
   if (spec.human_reward.empty())
     throw std::invalid_argument("--method " + method + ": env '" + spec.name +
                                 "' has no built-in reward");
@@ -257,8 +263,7 @@ class Loop {
             " family): the official code's prompt rules, agents numbered from 0 and their "
             "statistics from one rollout of " +
             std::to_string(paper_rollout_steps(spec_)) +
-            " steps each, the official goal space, K and HER start; the normalisation scales "
-            "and the humanoid's two human-reward baselines are still the full protocol's");
+            " steps each, the official goal space, normalisation scales, K and HER start");
       if (protocol() == Protocol::kPaper) {
         if (std::string shortfall = paper_budget_shortfall(config_); !shortfall.empty())
           log("protocol paper: this run is below the paper's budget: " + shortfall +
@@ -334,6 +339,12 @@ class Loop {
     }
   }
   bool builtin_candidate() const { return !method_uses_llm(config_.method); }
+  // The paper's Gym zero-shot baseline: K samples trained independently, no pick; every sample
+  // is a result (the final evaluation pools them).
+  bool independent_samples() const {
+    return config_.method == "zeroshot" && protocol() == Protocol::kPaper &&
+           paper_family(spec_) == "gym";
+  }
 
   std::string resume_summary(const RunProgress& p) const {
     std::string s = "resuming " + dir_.root() + ": ";
@@ -756,7 +767,15 @@ class Loop {
     StatisticsReport numbered = report;
     numbered.first_agent_number = first_number;
     Decision decision;
-    if (alive == 1) {
+    if (independent_samples()) {
+      decision.agent = static_cast<int>(std::find(selectable.begin(), selectable.end(), true) -
+                                        selectable.begin()) +
+                       1;
+      decision.reason =
+          "No pick (the paper's Gym zero-shot baseline): the samples are trained independently "
+          "and the final evaluation pools every one that trained; this agent is only the "
+          "policy `latest` points to.";
+    } else if (alive == 1) {
       decision.agent = static_cast<int>(std::find(selectable.begin(), selectable.end(), true) -
                                         selectable.begin()) +
                        1;
@@ -805,18 +824,36 @@ class Loop {
     const int chosen = dir_.read_decision(last).agent;
     const std::string path = dir_.candidate_file(last, chosen, "policy.ckpt");
     steady::time_point t0 = steady::now();
-    Policy policy = load_policy(path);
     RolloutSettings settings{config_.final_episodes, config_.eval_horizon,
                              derive_seed(config_.seed, kSeedFinal, 0, 0)};
-    FinalMetrics final = evaluate_final(spec_, pool_, policy, settings, path);
+    std::vector<int> agents = {chosen};
+    if (independent_samples()) agents = ok_candidates(last);
+    std::vector<Policy> policies;
+    std::vector<std::string> paths;
+    for (int k : agents) {
+      paths.push_back(dir_.candidate_file(last, k, "policy.ckpt"));
+      policies.push_back(load_policy(paths.back()));
+    }
+    std::vector<const Policy*> pointers;
+    for (const Policy& p : policies) pointers.push_back(&p);
+    std::vector<FinalMetrics> each;
+    FinalMetrics final = evaluate_final_pooled(spec_, pool_, pointers, settings, paths, &each);
     timing_.eval += seconds_since(t0);
-    dir_.write_metrics(metrics_json(final, path));
-    log("final (target task, " + std::to_string(final.episodes) +
-        " episodes): " + final_metrics_text(final));
+    std::vector<std::pair<int, FinalMetrics>> samples;
+    if (independent_samples())
+      for (size_t i = 0; i < agents.size(); ++i) samples.emplace_back(agents[i], each[i]);
+    dir_.write_metrics(metrics_json(final, path, samples));
+    log("final (target task, " + std::to_string(final.episodes) + " episodes" +
+        (samples.empty() ? std::string()
+                         : ", pooled over " + std::to_string(samples.size()) + " samples") +
+        "): " + final_metrics_text(final));
     kill_point("final");
   }
 
-  std::string metrics_json(const FinalMetrics& final, const std::string& policy_path) {
+  // `samples`: the independently trained samples' own metrics (the paper's Gym zero-shot;
+  // `final` then pools them).
+  std::string metrics_json(const FinalMetrics& final, const std::string& policy_path,
+                           const std::vector<std::pair<int, FinalMetrics>>& samples) {
     rapidjson::Document d(rapidjson::kObjectType);
     auto& a = d.GetAllocator();
     auto str = [&](const std::string& s) { return rapidjson::Value(s.c_str(), a); };
@@ -873,6 +910,18 @@ class Loop {
     json_parse(f, final_metrics_json(final), "final metrics");
     rapidjson::Value fv(f, a);
     d.AddMember("final", fv, a);
+    if (!samples.empty()) {
+      rapidjson::Value list(rapidjson::kArrayType);
+      for (const auto& [agent, m] : samples) {
+        rapidjson::Document one;
+        json_parse(one, final_metrics_json(m), "sample final metrics");
+        rapidjson::Value item(rapidjson::kObjectType);
+        item.AddMember("candidate", agent, a);
+        item.AddMember("final", rapidjson::Value(one, a), a);
+        list.PushBack(item, a);
+      }
+      d.AddMember("final_pooled_over_samples", list, a);
+    }
     rapidjson::StringBuffer b;
     rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
     d.Accept(w);
@@ -955,6 +1004,7 @@ class RunLock {
 std::vector<std::string> applicable_methods(const EnvSpec& spec) {
   std::vector<std::string> out = {"curricullm", "zeroshot"};  // the designer reads any schema
   if (!spec.human_reward.empty()) out.push_back("human");
+  if (!spec.human_alive_reward.empty()) out.push_back("human-alive");
   if (spec.goal.dim > 0) {
     if (env_kernel_with_suffix(spec, "_dense") || !spec.human_reward.empty()) out.push_back("sac");
     if (env_kernel_with_suffix(spec, "_sparse")) out.push_back("her");
@@ -969,15 +1019,20 @@ double LoopTiming::overhead_share() const {
 
 RunConfig resolve_run_config(RunConfig c) {
   const EnvSpec& spec = find_env_spec(c.env);  // unknown env: invalid_argument
-  static const std::set<std::string> methods = {"curricullm", "zeroshot", "human", "sac", "her"};
+  static const std::set<std::string> methods = {"curricullm",  "zeroshot", "human",
+                                                "human-alive", "sac",      "her"};
   if (!methods.count(c.method))
-    throw std::invalid_argument("unknown --method '" + c.method +
-                                "' (expected curricullm, zeroshot, human, sac or her)");
+    throw std::invalid_argument(
+        "unknown --method '" + c.method +
+        "' (expected curricullm, zeroshot, human, human-alive, sac or her)");
   const bool sac_method = c.method == "sac" || c.method == "her";
   const std::vector<std::string> applicable = applicable_methods(spec);
   if (std::find(applicable.begin(), applicable.end(), c.method) == applicable.end()) {
     std::string why = sac_method && spec.goal.dim <= 0
                           ? "it needs a goal-conditioned env (" + goal_env_list() + ")"
+                      : c.method == "human-alive"
+                          ? "the env has no human reward with an alive bonus (the humanoid's "
+                            "Table I has that row)"
                           : "the env has no built-in " +
                                 std::string(c.method == "her" ? "sparse " : "") + "reward";
     throw std::invalid_argument("--method " + c.method + " does not apply to env '" + spec.name +
@@ -1106,6 +1161,7 @@ CandidateTrainingOptions subtask_training_options(const RunConfig& c, bool targe
   o.num_envs = c.num_envs;
   o.steps = target ? c.final_steps : c.steps_per_subtask;
   o.init_checkpoint = init_checkpoint;
+  if (c.method == "human") o.env_task = find_env_spec(c.env).human_task;
   return o;
 }
 

@@ -7,8 +7,14 @@
 //               subtask's chosen policy (subtask 1: from scratch) -> evaluation rollouts -> the
 //               LLM's decision; the last subtask (the target task) trains final_steps.
 //   zeroshot    one subtask = the target task (no curriculum request), K task codes from scratch,
-//               the LLM's pick; trains final_steps.
-//   human       the env's built-in reward on the target ranges, one candidate, no LLM.
+//               the LLM's pick; trains final_steps. Under --protocol paper on a Gym env, as the
+//               paper: no pick, the K samples are all results (metrics.json's `final` pools
+//               their final evaluations, `final_pooled_over_samples` lists each).
+//   human       the env's built-in reward on the target ranges, one candidate, no LLM; it trains
+//               on EnvSpec::human_task (humanoid-velocity: the official velocity task, Table I's
+//               "Human reward"); every method is evaluated on the env's own task.
+//   human-alive the humanoid's second Table I row: the curriculum env config's reward with its
+//               alive bonus (EnvSpec::human_alive_reward) on the env's own task.
 //   sac / her   goal-conditioned envs only: SAC with the env's dense built-in reward
 //               (<env>_dense, else its human reward) / SAC + HER with its sparse one
 //               (<env>_sparse); one candidate, no LLM.
@@ -59,8 +65,9 @@ namespace curricullm {
 // from any directory). Throws std::invalid_argument (a usage error) naming the flag.
 RunConfig resolve_run_config(RunConfig config);
 // The methods that apply to `spec`'s env, in the order above: curricullm and zeroshot always;
-// human with a built-in reward; sac (dense reward) and her (a built-in <env>_sparse reward) on
-// goal-conditioned envs. resolve_run_config refuses any other, naming the env and these.
+// human with a built-in reward, human-alive with one with an alive bonus; sac (dense reward) and
+// her (a built-in <env>_sparse reward) on goal-conditioned envs. resolve_run_config refuses any
+// other, naming the env and these.
 std::vector<std::string> applicable_methods(const EnvSpec& spec);
 
 // The learner (algorithm and its configuration) of a run: PPO's rsl_rl recipe, or SAC with the

@@ -104,7 +104,7 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     steady::time_point t0 = steady::now();
     const int g_count = static_cast<int>(active.size());
     BatchEnv batch(
-        make_env(spec.name, g_count * n), pool,
+        make_env(spec.name, g_count * n, EnvOptions{"", options.env_task}), pool,
         BatchConfig{candidates[0].seed, balanced_block_size(g_count * n, pool.threads())});
     std::vector<EnvGroup> groups;
     std::vector<RngState> rngs(static_cast<size_t>(g_count) * n);

@@ -53,8 +53,8 @@ struct TrainCandidate {
 // the first report at or after each multiple of `every` lineage steps (offset + the candidate's
 // own steps), at the start when offset == 0 (the initial policy) and at the end of training.
 struct CurveSettings {
-  int64_t every = 0;    // lineage env steps between points; 0 = no curve
-  int64_t offset = 0;   // lineage env steps before this subtask (the chosen predecessors')
+  int64_t every = 0;         // lineage env steps between points; 0 = no curve
+  int64_t offset = 0;        // lineage env steps before this subtask (the chosen predecessors')
   RolloutSettings rollouts;  // episodes per candidate, horizon, seed (the same for every point)
 };
 
@@ -69,6 +69,7 @@ struct CandidateTrainingOptions {
   int num_envs = 0;             // envs per candidate
   int64_t steps = 0;            // env steps per candidate (rounded, see train_steps_per_candidate)
   std::string init_checkpoint;  // "" = from scratch
+  std::string env_task;         // EnvOptions::task the candidates train on ("" = the env's own)
   CurveSettings curve;
   // Builds the learner of candidates[index] over envs [begin, end) (default: PPO or SAC from
   // `learner`, seeded with the candidate's seed). A seam for other learners and for tests.
@@ -87,7 +88,7 @@ struct CandidateOutcome {
   std::vector<double> row_times;    // unix wall time of each row
   std::vector<std::string> losses;  // the learner's loss names
   int64_t env_steps = 0;
-  std::vector<CurvePoint> curve;    // when options.curve.every > 0
+  std::vector<CurvePoint> curve;  // when options.curve.every > 0
 };
 
 struct CandidateTraining {

@@ -109,6 +109,7 @@ std::string paper_family(const EnvSpec& spec) {
 EnvSpec protocol_env_spec(const EnvSpec& spec, Protocol protocol) {
   EnvSpec out = spec;
   if (protocol == Protocol::kFull) return out;
+  out.schema = rescaled_schema(spec.schema, spec.paper_scales);
   for (GoalDimension& g : out.goal_space) {
     const bool fixed = design_family(spec) == DesignFamily::kManipulation ||
                        (paper_family(spec) == "locomotion" && g.name == "ang_vel_z");

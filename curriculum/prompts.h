@@ -45,8 +45,9 @@ struct ChosenTask {
 // than 100 steps"; agents are numbered from 0 and the evaluator's statistics come from one
 // rollout per agent (run_eval.h: paper_rollout_statistics); the goal space is the official one
 // (protocol_env_spec); K and HER's learning_starts are the official ones (resolve_run_config,
-// run_learner_spec). Not yet implemented: the official normalisation scales and the humanoid's
-// two human-reward baselines.
+// run_learner_spec); the normalisation scales are the official ones (EnvSpec::paper_scales,
+// shown to reward code through protocol_env_spec's schema view) and the humanoid's baselines
+// are its two Table I rows (human, human-alive).
 enum class Protocol { kFull, kPaper };
 // "full" or "paper"; std::invalid_argument naming the flag for anything else.
 Protocol parse_protocol(const std::string& name);
@@ -55,12 +56,14 @@ const char* protocol_name(Protocol protocol);
 // point-reach) or "locomotion" (velocity-command envs: ant, humanoid-velocity); "" for neither.
 std::string paper_family(const EnvSpec& spec);
 
-// The goal space a protocol offers the LLM (a copy of `spec`; kFull: unchanged). kPaper, as the
-// official code: the Fetch goal distribution is fixed at the target (outer bounds = target);
-// AntMaze's goal_dist_threshold is one of 5, 8 or the target's 15 (the official "None": no
-// limit); a locomotion env's ang_vel_z command is fixed at [-1, 1] as the official humanoid
-// prompt states (the committed env config draws +-0.5; the prompt's value is the one the LLM
-// saw). humanoid-velocity commands a heading, not ang_vel_z, so nothing of it is fixed.
+// The goal space and schema a protocol offers the LLM (a copy of `spec`; kFull: unchanged).
+// kPaper, as the official code: the schema shows EnvSpec::paper_scales (rescaled_schema: the
+// columns keep the env's normalisation and kernels compiled against the view convert on load,
+// so built-in kernels and envs are untouched); the Fetch goal distribution is fixed at the target
+// (outer bounds = target); AntMaze's goal_dist_threshold is one of 5, 8 or the target's 15 (the
+// official "None": no limit); a locomotion env's ang_vel_z command is fixed at [-1, 1] as the
+// official humanoid prompt states (the committed env config draws +-0.5; the prompt's value is the
+// one the LLM saw). humanoid-velocity commands a heading, not ang_vel_z, so nothing of it is fixed.
 EnvSpec protocol_env_spec(const EnvSpec& spec, Protocol protocol);
 
 Prompt curriculum_prompt(const EnvSpec& spec, int max_tasks = 5,

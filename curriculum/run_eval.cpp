@@ -83,6 +83,7 @@ std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, Thread
   const int n = batch->num_envs(), columns = spec.schema.num_columns();
   std::vector<uint8_t> finished(n, 0);
   std::vector<float> row(columns);
+  const std::vector<float> view = spec.schema.view_factors();
   auto on_step = [&](const BatchEnv& b) {
     const ColumnStore& state = b.state();
     for (int i = 0; i < n; ++i) {
@@ -91,7 +92,7 @@ std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, Thread
         finished[i] = 1;
         continue;
       }
-      for (int c = 0; c < columns; ++c) row[c] = state.at(c, i);
+      for (int c = 0; c < columns; ++c) row[c] = state.at(c, i) * view[c];
       acc[i / e].add_state(row.data());
     }
   };
@@ -132,9 +133,11 @@ std::vector<CandidateStatistics> paper_rollout_statistics(
   std::vector<StatisticsAccumulator> acc;
   for (size_t g = 0; g < candidates.size(); ++g) acc.emplace_back(spec, false);
   std::vector<float> row(spec.schema.num_columns());
+  const std::vector<float> view = spec.schema.view_factors();  // the values reward code saw
   auto on_step = [&](const BatchEnv& b) {
     for (int i = 0; i < b.num_envs(); ++i) {
-      for (size_t c = 0; c < row.size(); ++c) row[c] = b.state().at(static_cast<int>(c), i);
+      for (size_t c = 0; c < row.size(); ++c)
+        row[c] = b.state().at(static_cast<int>(c), i) * view[c];
       acc[i].add_state(row.data());
     }
   };
@@ -181,29 +184,20 @@ std::vector<EvalResult> TargetEvaluator::evaluate(const std::vector<const Policy
   return evaluate_policies(*batch_, policies, eval_options(spec_, settings_));
 }
 
-FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy& policy,
-                            const RolloutSettings& settings, const std::string& policy_path) {
-  check_policy(spec, policy, policy_path);
-  if (settings.episodes < 1)
-    throw std::invalid_argument("--episodes must be >= 1 (got " +
-                                std::to_string(settings.episodes) + ")");
-  if (spec.human_reward.empty())
-    throw std::invalid_argument("env '" + spec.name + "' has no built-in reward to evaluate with");
-  RewardKernel human = builtin_reward_kernel(spec.human_reward);
-  std::unique_ptr<BatchEnv> batch =
-      rollout_batch(spec, pool, {EnvGroup{settings.episodes, human.fn(), spec.target_ranges()}},
-                    settings.episodes, settings.seed);
-  std::vector<const Policy*> policies{&policy};
-  EvalResult r = evaluate_policies(*batch, policies, eval_options(spec, settings))[0];
+namespace {
+
+// The metrics of `episodes` (with their env metrics, EnvSpec::metric_names per episode).
+FinalMetrics final_metrics_of(const EnvSpec& spec, const std::vector<EpisodeRecord>& episodes,
+                              const std::vector<float>& episode_metrics, int horizon) {
   FinalMetrics f;
   f.env = spec.name;
-  f.episodes = static_cast<int>(r.episodes.size());
-  f.horizon = rollout_horizon(spec, settings);
+  f.episodes = static_cast<int>(episodes.size());
+  f.horizon = horizon;
   f.has_success = env_has_success(spec);
   std::vector<double> returns, lengths;
   std::vector<int> causes(kFirstEnvCause + spec.termination_causes.size(), 0);
   int successes = 0;
-  for (const EpisodeRecord& ep : r.episodes) {
+  for (const EpisodeRecord& ep : episodes) {
     returns.push_back(ep.episode_return);
     lengths.push_back(ep.length);
     ++causes[episode_cause(ep)];
@@ -218,10 +212,49 @@ FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy&
   const size_t m = spec.metric_names.size();
   for (size_t j = 0; j < m; ++j) {
     std::vector<double> v;
-    for (size_t k = 0; k < r.episodes.size(); ++k) v.push_back(r.metrics[k * m + j]);
+    for (size_t k = 0; k < episodes.size(); ++k) v.push_back(episode_metrics[k * m + j]);
     f.metrics.emplace_back(spec.metric_names[j], mean_and_std(v));
   }
   return f;
+}
+
+}  // namespace
+
+FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy& policy,
+                            const RolloutSettings& settings, const std::string& policy_path) {
+  return evaluate_final_pooled(spec, pool, {&policy}, settings, {policy_path}, nullptr);
+}
+
+FinalMetrics evaluate_final_pooled(const EnvSpec& spec, ThreadPool& pool,
+                                   const std::vector<const Policy*>& policies,
+                                   const RolloutSettings& settings,
+                                   const std::vector<std::string>& policy_paths,
+                                   std::vector<FinalMetrics>* each) {
+  if (policies.empty()) throw std::invalid_argument("a final evaluation needs >= 1 policy");
+  for (size_t i = 0; i < policies.size(); ++i)
+    check_policy(spec, *policies[i], i < policy_paths.size() ? policy_paths[i] : "");
+  if (settings.episodes < 1)
+    throw std::invalid_argument("--episodes must be >= 1 (got " +
+                                std::to_string(settings.episodes) + ")");
+  if (spec.human_reward.empty())
+    throw std::invalid_argument("env '" + spec.name + "' has no built-in reward to evaluate with");
+  RewardKernel human = builtin_reward_kernel(spec.human_reward);
+  const int horizon = rollout_horizon(spec, settings);
+  std::vector<EpisodeRecord> all_episodes;
+  std::vector<float> all_metrics;
+  if (each) each->clear();
+  // One batch per policy on the same seed: every policy meets the same starts and goals.
+  for (const Policy* policy : policies) {
+    std::unique_ptr<BatchEnv> batch =
+        rollout_batch(spec, pool, {EnvGroup{settings.episodes, human.fn(), spec.target_ranges()}},
+                      settings.episodes, settings.seed);
+    const std::vector<const Policy*> one{policy};
+    EvalResult r = evaluate_policies(*batch, one, eval_options(spec, settings))[0];
+    if (each) each->push_back(final_metrics_of(spec, r.episodes, r.metrics, horizon));
+    all_episodes.insert(all_episodes.end(), r.episodes.begin(), r.episodes.end());
+    all_metrics.insert(all_metrics.end(), r.metrics.begin(), r.metrics.end());
+  }
+  return final_metrics_of(spec, all_episodes, all_metrics, horizon);
 }
 
 std::string final_metrics_json(const FinalMetrics& f) {

@@ -109,6 +109,14 @@ struct FinalMetrics {
 // ("policy.ckpt was trained on 'x', not 'ant'").
 FinalMetrics evaluate_final(const EnvSpec& spec, ThreadPool& pool, const Policy& policy,
                             const RolloutSettings& settings, const std::string& policy_path = "");
+// Several policies, each on the same episodes (starts and goals), pooled into one set of
+// metrics: those of an episode of a policy drawn at random from them (the paper's Gym zero-shot
+// baseline, whose K samples are all results). `each`, if given, gets every policy's own.
+FinalMetrics evaluate_final_pooled(const EnvSpec& spec, ThreadPool& pool,
+                                   const std::vector<const Policy*>& policies,
+                                   const RolloutSettings& settings,
+                                   const std::vector<std::string>& policy_paths,
+                                   std::vector<FinalMetrics>* each);
 
 // {"episodes": .., "horizon": .., "mean_return": [m, s], "episode_length": [m, s],
 //  "success_rate": .. (envs with a success test), "terminations": {..}, "metrics": {name: [m, s]}}

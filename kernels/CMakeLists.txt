@@ -8,6 +8,7 @@ set(CURRICULLM_BUILTIN_REWARDS
   antmaze_umaze_dense:antmaze-umaze:${CMAKE_CURRENT_SOURCE_DIR}/builtin/antmaze_umaze_dense.cpp
   antmaze_umaze_sparse:antmaze-umaze:${CMAKE_CURRENT_SOURCE_DIR}/builtin/antmaze_umaze_sparse.cpp
   humanoid_human:humanoid-velocity:${CMAKE_CURRENT_SOURCE_DIR}/builtin/humanoid_human.cpp
+  humanoid_human_alive:humanoid-velocity:${CMAKE_CURRENT_SOURCE_DIR}/builtin/humanoid_human_alive.cpp
   pendulum_gym:pendulum:${CMAKE_CURRENT_SOURCE_DIR}/builtin/pendulum_gym.cpp
   point_reach_sparse:point-reach:${CMAKE_CURRENT_SOURCE_DIR}/builtin/point_reach_sparse.cpp
   point_reach_dense:point-reach:${CMAKE_CURRENT_SOURCE_DIR}/builtin/point_reach_dense.cpp

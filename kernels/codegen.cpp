@@ -1,5 +1,6 @@
 #include "kernels/codegen.h"
 
+#include <cstdio>
 #include <sstream>
 
 namespace curricullm {
@@ -25,6 +26,13 @@ namespace {
 // scalar (or narrower-vector) remainder.
 constexpr int kChunk = 64;
 
+// `x` as a C float literal that reads back as exactly `x`.
+std::string float_literal(float x) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.9ef", static_cast<double>(x));
+  return buf;
+}
+
 // The statements that fill `State s` from row `row` of the column pointers `prefix<c>`.
 void load_state(std::ostringstream& out, const Schema& schema, const std::string& prefix,
                 const std::string& row) {
@@ -34,7 +42,10 @@ void load_state(std::ostringstream& out, const Schema& schema, const std::string
     for (int k = 0; k < var.width; ++k) {
       out << "    s." << var.name;
       if (var.width > 1) out << "[" << k << "]";
-      out << " = " << prefix << first + k << "[" << row << "];\n";
+      out << " = " << prefix << first + k << "[" << row << "]";
+      // A protocol's view (rescaled_schema): the columns hold the env's own normalisation.
+      if (const float f = var.view_factor(k); f != 1.0f) out << " * " << float_literal(f);
+      out << ";\n";
     }
   }
 }

@@ -74,7 +74,7 @@ TrainSummary run_training(const TrainOptions& o) {
   const bool ppo = o.learner.algo == "ppo";
   const int n = o.num_envs > 0 ? o.num_envs : (ppo ? 64 : 1);
   ThreadPool pool(o.threads);
-  BatchEnv batch(make_env(o.env, n), pool, BatchConfig{o.seed, 64});
+  BatchEnv batch(make_env(o.env, n, EnvOptions{"", o.env_task}), pool, BatchConfig{o.seed, 64});
   batch.set_groups({EnvGroup{n, o.reward.fn(), o.goals}});
   GroupTrainer trainer(batch, make_group_learners(batch, o.learner, o.seed));
   Learner& learner = trainer.learner(0);

@@ -24,9 +24,10 @@ namespace curricullm {
 
 struct TrainOptions {
   std::string env;
-  RewardKernel reward;          // the task's reward (built-in or JIT); required
-  GoalRanges goals;             // empty: the env's target ranges
-  LearnerSpec learner;          // algorithm and its configuration (HER: learner.sac.her)
+  std::string env_task;  // EnvOptions::task ("" = the env's own; --human: EnvSpec::human_task)
+  RewardKernel reward;   // the task's reward (built-in or JIT); required
+  GoalRanges goals;      // empty: the env's target ranges
+  LearnerSpec learner;   // algorithm and its configuration (HER: learner.sac.her)
   std::string init_checkpoint;  // fine-tune from this learner checkpoint ("" = fresh)
   int64_t steps = 0;            // env steps over all envs
   int num_envs = 0;             // 0: 64 for PPO, 1 for SAC

@@ -163,6 +163,8 @@ EnvSpec make_antmaze_spec() {
                    "maximum distance between the ant's initial position and the goal position "
                    "(15 = no limit: the farthest start and goal are 14.1 m apart)"}};
   s.termination_causes = {"nonfinite_state"};
+  // The official CurricuLLM code normalises the torso velocity x2 and its angular velocity x0.5.
+  s.paper_scales = {{"torso_velocity", {2.0f}}, {"torso_angular_velocity", {0.5f}}};
   s.human_reward = "antmaze_umaze_dense";
   s.goal.dim = 2;
   s.goal.achieved_variable = kTorsoCoordinate;
@@ -305,9 +307,11 @@ void AntMazeEnv::write_obs(int env, float* obs) {
   const Instance& e = *envs_[env];
   const AntState& s = e.state;
   ObsRow row(spec().obs, obs);
-  const float quat[4] = {static_cast<float>(s.orientation.w()), static_cast<float>(s.orientation.x()),
-                         static_cast<float>(s.orientation.y()), static_cast<float>(s.orientation.z())};
-  const float achieved[2] = {static_cast<float>(s.position.x()), static_cast<float>(s.position.y())};
+  const float quat[4] = {
+      static_cast<float>(s.orientation.w()), static_cast<float>(s.orientation.x()),
+      static_cast<float>(s.orientation.y()), static_cast<float>(s.orientation.z())};
+  const float achieved[2] = {static_cast<float>(s.position.x()),
+                             static_cast<float>(s.position.y())};
   row.set(kObsTorsoZ, static_cast<float>(s.position.z()));
   row.set(kObsTorsoQuat, quat);
   for (int j = 0; j < kAntJoints; ++j) row.set(kObsJointPos, j, s.joint_pos[j]);

@@ -198,6 +198,11 @@ EnvSpec make_fetch_spec(const FetchTask& t) {
                        std::string(t.slide ? ", shifted 0.4 m along x" : "") +
                        ") in which the goal's xy is drawn"}};
   s.termination_causes = {"nonfinite_state"};
+  // The official code reads its variables from Gymnasium-Robotics' observation, whose velocities
+  // are multiplied by dt (fetch_facts.md, "observation"): metres per env step.
+  const float dt = static_cast<float>(kControlDt);
+  s.paper_scales = {{s.schema.variables()[kBlockVelocity].name, {dt}},
+                    {"end_effector_linear_velocity", {dt}}};
   s.human_reward = t.slide ? "fetch_slide_dense" : "fetch_push_dense";
   s.goal.dim = 3;
   s.goal.achieved_variable = kBlockPosition;

@@ -29,9 +29,11 @@ constexpr float kActionScale = 0.5f;
 constexpr float kContactForce = 1.0f;  // N: "in contact" for every contact test
 constexpr float kFriction = 1.0f;      // ground and robot (Bullet multiplies them)
 constexpr float kSoftLimitFactor = 0.95f;
-constexpr float kYawRateLimit = 0.5f;        // rad/s, the command's wz range
-constexpr float kHeadingGain = 0.5f;         // heading_control_stiffness
-constexpr float kActivationVelocity = 0.1f;  // rad/s, of the static friction's tanh
+constexpr float kYawRateLimit = 0.5f;              // rad/s, the command's wz range (kCurriculum)
+constexpr float kVelocityTaskYawRateLimit = 1.0f;  // rad/s, facts 7.8b
+constexpr int kVelocityTaskResampleSteps = 500;    // 10 s, facts 7.8b
+constexpr float kHeadingGain = 0.5f;               // heading_control_stiffness
+constexpr float kActivationVelocity = 0.1f;        // rad/s, of the static friction's tanh
 constexpr float kSplitFraction = 0.8f;  // of the effort: beyond, motor and rotor rows are separate
 
 // Safety-term weights (facts 7.8).
@@ -236,12 +238,23 @@ void HumanoidEnv::read_state(Instance& e) {
 
 void HumanoidEnv::update_command(Instance& e) {
   float error = wrap_angle(e.heading_target - e.state.heading);
-  e.command[2] = std::clamp(kHeadingGain * error, -kYawRateLimit, kYawRateLimit);
+  const float limit =
+      config_.task == HumanoidTask::kVelocity ? kVelocityTaskYawRateLimit : kYawRateLimit;
+  e.command[2] = std::clamp(kHeadingGain * error, -limit, limit);
 }
 
-void HumanoidEnv::step(int env, const float* action, Rng& rng, const GoalRanges&) {
+void HumanoidEnv::step(int env, const float* action, Rng& rng, const GoalRanges& goals) {
   Instance& e = *envs_[env];
   btMultiBody& b = *e.body;
+  // The velocity task's new command takes effect with this step, so the reward of the step
+  // before still scored the command its state was reached under.
+  if (config_.task == HumanoidTask::kVelocity && e.steps > 0 &&
+      e.steps % kVelocityTaskResampleSteps == 0) {
+    e.command[0] = rng.uniform(goals.lo[0], goals.hi[0]);
+    e.command[1] = rng.uniform(goals.lo[1], goals.hi[1]);
+    e.heading_target = rng.uniform(goals.lo[2], goals.hi[2]);
+    update_command(e);
+  }
   e.previous_action = e.action;
   std::array<float, kHumanoidJoints> target;
   for (int k = 0; k < kHumanoidJoints; ++k) {
@@ -357,6 +370,8 @@ void HumanoidEnv::check_terminations(Instance& e) {
     e.cause = kCauseNonfinite;
   } else if (s.torso_contact) {
     e.cause = kCauseTorsoContact;
+  } else if (config_.task == HumanoidTask::kVelocity) {
+    return;  // timeout (BatchEnv) and torso contact only
   } else if (e.steps > kVelocityTrackingAfter) {
     float t = e.steps * kStepDt;
     float dx = s.position.x() - e.start.x(), dy = s.position.y() - e.start.y();
@@ -387,9 +402,10 @@ void HumanoidEnv::compute_safety(Instance& e, float feet_slide) {
         t.feet_air_time += std::min(e.last_air_time[f] - kAirTimeMin, kAirTimeMax - kAirTimeMin);
   t.feet_slide = feet_slide;
   t.undesired_contacts = static_cast<float>(s.undesired_contacts);
-  float bonus = kWeightActionRate * t.action_rate + kWeightFeetAirTime * t.feet_air_time +
-                kWeightFeetSlide * t.feet_slide + kWeightUndesiredContacts * t.undesired_contacts +
-                kWeightJointPosLimits * t.joint_pos_limits;
+  float bonus =
+      kWeightActionRate * t.action_rate + kWeightFeetAirTime * t.feet_air_time +
+      kWeightFeetSlide * t.feet_slide + kWeightUndesiredContacts * t.undesired_contacts +
+      (config_.task == HumanoidTask::kVelocity ? 0.0f : kWeightJointPosLimits) * t.joint_pos_limits;
   e.bonus = std::isfinite(bonus) ? bonus : 0.0f;
 }
 

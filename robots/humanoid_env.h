@@ -121,8 +121,19 @@ struct HumanoidActuator {
 // are for experiments and tests (e.g. a stiff PD that holds the robot up without a policy: the
 // official ankles' kp of 1 N m/rad is far below the ~70 N m/rad it takes to hold the 16 kg
 // robot's weight over them, so with zero action the official robot sags and falls in ~1 s).
+// The official task the env runs. kCurriculum: CurricuLLM's curriculum env config (facts 7.5,
+// 7.6, 7.8), what every task code and the human-alive baseline train on. kVelocity: the
+// velocity task of Table I's "Human reward" row (facts 7.8b): terminations timeout and
+// torso_contact only (no velocity or heading tracking), joint_pos_limits weight 0 (the other
+// safety terms as above), yaw-rate command clipped to +-1 rad/s, and the command (lin_vel_x,
+// lin_vel_y, heading) drawn again from the goal ranges every 10 s (at the start of steps 500,
+// 1000, ...: the state of step 500 is rewarded for the old command, the policy sees the new one
+// from step 501's observation on, one step after Isaac Lab's command manager).
+enum class HumanoidTask { kCurriculum, kVelocity };
+
 struct HumanoidConfig {
   std::array<HumanoidActuator, kHumanoidJoints> actuators;  // joint order
+  HumanoidTask task = HumanoidTask::kCurriculum;
   // Scales the reset randomisation's widths (joint scale 1 +- 0.5, base xy +- 0.5 m, base
   // velocity components +- 0.5): 1 = official, 0 = the default pose at rest (the heading is
   // random either way).

@@ -1,5 +1,6 @@
 #include "robots/registry.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "robots/ant_env.h"
@@ -40,9 +41,18 @@ std::unique_ptr<EnvInstances> make_antmaze(int n, const EnvOptions&) {
 }
 
 std::unique_ptr<EnvInstances> make_humanoid(int n, const EnvOptions& options) {
-  if (options.robot_urdf.empty()) return std::make_unique<HumanoidEnv>(n);
-  return std::make_unique<HumanoidEnv>(n,
-                                       std::make_shared<RobotModel>(load_urdf(options.robot_urdf)));
+  HumanoidConfig config;
+  if (options.task == "velocity") config.task = HumanoidTask::kVelocity;
+  std::shared_ptr<const RobotModel> model;
+  if (!options.robot_urdf.empty())
+    model = std::make_shared<RobotModel>(load_urdf(options.robot_urdf));
+  return std::make_unique<HumanoidEnv>(n, std::move(model), config);
+}
+
+std::string join_tasks(const std::vector<std::string>& tasks) {
+  std::string out;
+  for (const std::string& t : tasks) out += (out.empty() ? "" : ", ") + t;
+  return out;
 }
 
 const EnvEntry* find_entry(const std::string& name) {
@@ -56,7 +66,7 @@ const EnvEntry* find_entry(const std::string& name) {
 const std::vector<EnvEntry>& env_registry() {
   static const std::vector<EnvEntry> entries = {
       {&ant_spec, &make_ant},
-      {&humanoid_velocity_spec, &make_humanoid, true},
+      {&humanoid_velocity_spec, &make_humanoid, true, {"velocity"}},
       {&fetch_push_spec, &make_fetch_push},
       {&fetch_slide_spec, &make_fetch_slide},
       {&antmaze_umaze_spec, &make_antmaze},
@@ -88,6 +98,12 @@ std::unique_ptr<EnvInstances> make_env(const std::string& name, int num_envs,
   if (!options.robot_urdf.empty() && !find_entry(name)->takes_robot_urdf)
     throw std::invalid_argument("env '" + name +
                                 "' has a built-in robot only (--robot-urdf is not supported)");
+  const std::vector<std::string>& tasks = find_entry(name)->tasks;
+  if (!options.task.empty() && std::find(tasks.begin(), tasks.end(), options.task) == tasks.end())
+    throw std::invalid_argument("env '" + name + "' has no task '" + options.task + "' (" +
+                                (tasks.empty() ? std::string("it runs its own task only")
+                                               : "other tasks: " + join_tasks(tasks)) +
+                                ")");
   if (num_envs <= 0)
     throw std::invalid_argument("env '" + name + "': num_envs must be >= 1 (got " +
                                 std::to_string(num_envs) + ")");

@@ -1,7 +1,7 @@
 // The env registry: every env the project knows, by name.
 //
 // Specs are cheap and static (no physics is built to read one); make_env builds N instances.
-// Unknown names give an error listing the known ones.
+// Unknown names give an error listing the known ones; so do unknown EnvOptions::task names.
 #pragma once
 
 #include <memory>
@@ -14,12 +14,16 @@ namespace curricullm {
 
 struct EnvOptions {
   std::string robot_urdf;  // humanoid-velocity: load the robot from this URDF instead
+  // "" = the env's own task; else one of EnvEntry::tasks (humanoid-velocity: "velocity", the
+  // official velocity task of the "Human reward" baseline, EnvSpec::human_task).
+  std::string task;
 };
 
 struct EnvEntry {
   const EnvSpec& (*spec)();
   std::unique_ptr<EnvInstances> (*make)(int num_envs, const EnvOptions& options);
   bool takes_robot_urdf = false;  // EnvOptions::robot_urdf is honoured (else make_env rejects it)
+  std::vector<std::string> tasks = {};  // the other tasks EnvOptions::task may name
 };
 
 const std::vector<EnvEntry>& env_registry();

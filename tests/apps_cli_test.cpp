@@ -41,6 +41,22 @@ TEST(Cli, EnvsListsTheAntSchema) {
   EXPECT_EQ(line.rfind("{\"envs\": [{\"name\": \"ant\"", 0), 0u) << line;
   EXPECT_NE(line.find("{\"name\": \"torques\", \"width\": 8, \"unit\": \"N m\""),
             std::string::npos);
+  // --protocol paper's scales beside each env's own (EnvSpec::paper_scales).
+  EXPECT_NE(line.find("{\"name\": \"base_lin_vel\", \"width\": 3, \"unit\": \"m/s\", \"scale\": "
+                      "[1.5], \"paper_scale\": [1.5, 1.5, 1], "),
+            std::string::npos);
+  EXPECT_NE(line.find("\"name\": \"base_ang_vel\", \"width\": 3, \"unit\": \"rad/s\", \"scale\": "
+                      "[0.30000001192092896], \"paper_scale\": [1, 1, 0.30000001192092896], "),
+            std::string::npos);
+  EXPECT_NE(line.find("\"name\": \"torso_velocity\", \"width\": 2, \"unit\": \"m/s\", "
+                      "\"scale\": [1], \"paper_scale\": [2], "),
+            std::string::npos);
+  EXPECT_NE(line.find("\"name\": \"end_effector_linear_velocity\", \"width\": 3, \"unit\": "
+                      "\"m/s\", \"scale\": [1], \"paper_scale\": [0.04000000283122063], "),
+            std::string::npos);
+  EXPECT_NE(line.find("{\"name\": \"torques\", \"width\": 8, \"unit\": \"N m\", \"scale\": "
+                      "[0.006666666828095913], \"paper_scale\": [0.006666666828095913], "),
+            std::string::npos);
 }
 
 TEST(Cli, BenchEnvJsonHasEveryKey) {

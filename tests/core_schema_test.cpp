@@ -87,6 +87,53 @@ TEST(Schema, FingerprintChangesWithScaleAndWidth) {
   EXPECT_NE(a.fingerprint(), b.fingerprint());
 }
 
+// A protocol's view (rescaled_schema): other scales over the same columns, stored scales kept.
+TEST(Schema, RescaledSchemaShowsOtherScalesOverTheSameColumns) {
+  const Schema stored = test_schema();
+  const Schema view =
+      rescaled_schema(stored, {{"command", {1.5f, 1.5f, 0.6f}}, {"joint_vel", {0.4f}}});
+  EXPECT_EQ(view.num_columns(), stored.num_columns());
+  EXPECT_EQ(view.column_of("joint_vel"), stored.column_of("joint_vel"));
+  EXPECT_EQ(view.variables()[0].scale(2), 0.6f);
+  EXPECT_EQ(view.variables()[0].storage_scale(2), 0.3f);
+  EXPECT_EQ(view.variables()[0].view_factor(2), 2.0f);
+  EXPECT_EQ(view.variables()[0].view_factor(0), 1.0f);
+  EXPECT_EQ(view.variables()[1].view_factor(0), 1.0f);  // not overridden: no storage part
+  EXPECT_TRUE(view.variables()[1].storage_scales.empty());
+  const std::vector<float> factors = view.view_factors();
+  ASSERT_EQ(factors.size(), 16u);
+  EXPECT_EQ(factors[2], 2.0f);
+  EXPECT_EQ(factors[3], 1.0f);
+  EXPECT_EQ(factors[4], 0.4f / 0.1f);
+  for (float f : stored.view_factors()) EXPECT_EQ(f, 1.0f);
+  // A view hashes apart from its storage and from a plain schema declaring the view's scales.
+  const Schema plain({{"command", 3, "m/s", {1.5f, 1.5f, 0.6f}, "cmd"},
+                      {"is_alive", 1, "", {1.0f}, "alive"},
+                      {"joint_vel", 12, "rad/s", {0.4f}, "qd"}});
+  EXPECT_NE(view.fingerprint(), stored.fingerprint());
+  EXPECT_NE(view.fingerprint(), plain.fingerprint());
+  EXPECT_EQ(rescaled_schema(stored, {}).fingerprint(), stored.fingerprint());
+  // A view of a view keeps the columns' (first) storage scales.
+  const Schema twice = rescaled_schema(view, {{"joint_vel", {0.2f}}});
+  EXPECT_EQ(twice.variables()[2].storage_scale(0), 0.1f);
+  EXPECT_EQ(twice.variables()[2].view_factor(0), 0.2f / 0.1f);
+  auto message = [&](std::vector<ScaleOverride> o) {
+    try {
+      rescaled_schema(stored, o);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(message({{"nope", {1.0f}}}), "schema: no variable named 'nope' to rescale");
+  EXPECT_EQ(message({{"is_alive", {2.0f}}, {"is_alive", {3.0f}}}),
+            "schema: variable 'is_alive' is rescaled twice");
+  EXPECT_EQ(message({{"command", {1.0f, 2.0f}}}),
+            "schema: variable 'command' has 2 scales for width 3 (must be 1 or the width)");
+  EXPECT_EQ(message({{"command", {0.0f}}}),
+            "schema: variable 'command' has scale 0.000000 (must be finite and > 0)");
+}
+
 TEST(ColumnStore, ColumnsAre64ByteAlignedAndZeroed) {
   for (int rows : {1, 15, 16, 17, 1000}) {
     ColumnStore c(16, rows);

@@ -159,6 +159,16 @@ TEST(RunConfigResolve, DefaultsPerEnvAndMethod) {
   RunConfig human = resolve_run_config(unset("ant", "human"));
   EXPECT_EQ(human.samples, 1);
   EXPECT_EQ(human.llm, "none");
+  // The humanoid's two Table I human rows: `human` trains on the official velocity task,
+  // `human-alive` on the env's own (curriculum) task with the alive bonus.
+  RunConfig plain = resolve_run_config(unset("humanoid-velocity", "human"));
+  RunConfig alive = resolve_run_config(unset("humanoid-velocity", "human-alive"));
+  EXPECT_EQ(alive.samples, 1);
+  EXPECT_EQ(alive.llm, "none");
+  EXPECT_EQ(subtask_training_options(plain, true, "").env_task, "velocity");
+  EXPECT_EQ(subtask_training_options(alive, true, "").env_task, "");
+  EXPECT_EQ(subtask_training_options(human, true, "").env_task, "");
+
   RunConfig her = resolve_run_config(unset("fetch-push", "her"));
   EXPECT_EQ(her.algo, "sac");
   EXPECT_TRUE(run_learner_spec(her).sac.her);
@@ -195,7 +205,11 @@ TEST(RunConfigResolve, UsageErrorsNameTheFlag) {
       unset("humanoid-velocity", "her"),
       "--method her does not apply to env 'humanoid-velocity': it needs a goal-conditioned env "
       "(fetch-push, fetch-slide, antmaze-umaze, point-reach); methods for humanoid-velocity: "
-      "curricullm, zeroshot, human");
+      "curricullm, zeroshot, human, human-alive");
+  expect_usage_error(unset("ant", "human-alive"),
+                     "--method human-alive does not apply to env 'ant': the env has no human "
+                     "reward with an alive bonus (the humanoid's Table I has that row); methods "
+                     "for ant: curricullm, zeroshot, human");
   expect_usage_error(unset("pendulum", "sac"),
                      "--method sac does not apply to env 'pendulum': it needs a goal-conditioned "
                      "env (fetch-push, fetch-slide, antmaze-umaze, point-reach); methods for "
@@ -207,7 +221,7 @@ TEST(RunConfigResolve, UsageErrorsNameTheFlag) {
                      "be 1");
   expect_usage_error(
       unset("ant", "random"),
-      "unknown --method 'random' (expected curricullm, zeroshot, human, sac or her)");
+      "unknown --method 'random' (expected curricullm, zeroshot, human, human-alive, sac or her)");
   c = unset("fetch-push", "her");
   c.algo = "ppo";
   expect_usage_error(c, "--method her trains SAC; --algo ppo does not apply");
@@ -519,6 +533,22 @@ TEST(PaperRollout, OneEnvPerCandidateOnTheSameStreamAndOnlyVariablesAndLength) {
   EXPECT_EQ(alone[0].episode_length.mean, st[1].episode_length.mean);
   EXPECT_EQ(alone[0].variables[3].components[0].mean, st[1].variables[3].components[0].mean);
   EXPECT_THROW(paper_rollout_statistics(spec, pool, two, 0, 5), std::invalid_argument);
+  // Under a view of the schema (protocol_env_spec's paper scales) the statistics are the values
+  // reward code saw: joint_vel shown x0.2 over columns that hold x0.1 doubles, the rest is equal.
+  EnvSpec view = spec;
+  view.schema = rescaled_schema(spec.schema, {{"joint_vel", {0.2f}}});
+  std::vector<CandidateStatistics> shown = paper_rollout_statistics(view, pool, two, 300, 5);
+  const int joint_vel = spec.schema.find("joint_vel");
+  for (size_t v = 0; v < st[0].variables.size(); ++v)
+    for (size_t k = 0; k < st[0].variables[v].components.size(); ++k) {
+      const double factor = static_cast<int>(v) == joint_vel ? 2.0 : 1.0;
+      EXPECT_EQ(shown[0].variables[v].components[k].mean,
+                factor * st[0].variables[v].components[k].mean)
+          << v << " " << k;
+      EXPECT_EQ(shown[0].variables[v].components[k].std,
+                factor * st[0].variables[v].components[k].std)
+          << v << " " << k;
+    }
 }
 
 TEST(EvaluateCandidates, CommonRandomNumbersHorizonAndThreadCount) {

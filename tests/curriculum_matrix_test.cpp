@@ -14,6 +14,7 @@
 #include "curriculum/json_util.h"
 #include "curriculum/loop.h"
 #include "curriculum/loop_train.h"
+#include "curriculum/transcript.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -70,9 +71,10 @@ TEST_P(MethodMatrix, EveryApplicableMethodRunsToItsMetrics) {
   const EnvSpec& spec = find_env_spec(env);
   std::vector<std::string> expected = {"curricullm", "zeroshot"};
   if (!spec.human_reward.empty()) expected.push_back("human");
+  if (!spec.human_alive_reward.empty()) expected.push_back("human-alive");
   if (spec.goal.dim > 0) expected.insert(expected.end(), {"sac", "her"});
   ASSERT_EQ(applicable_methods(spec), expected);
-  for (const char* method_name : {"curricullm", "zeroshot", "human", "sac", "her"}) {
+  for (const char* method_name : {"curricullm", "zeroshot", "human", "human-alive", "sac", "her"}) {
     const std::string method = method_name;
     SCOPED_TRACE(env + " / " + method);
     RunConfig c = tiny(env, method);
@@ -129,6 +131,67 @@ INSTANTIATE_TEST_SUITE_P(AllEnvs, MethodMatrix, testing::ValuesIn(env_names()),
                            return n;
                          });
 
+// --protocol paper's Gym zero-shot: the K samples are trained independently and all of them are
+// results: no evaluator is asked, and metrics.json's final evaluation pools the samples' own.
+TEST(PaperZeroshot, GymSamplesAreAllResultsWithoutAPick) {
+  const std::string dir = temp_dir("paper_zeroshot");
+  RunConfig c = tiny("point-reach", "zeroshot");
+  c.protocol = "paper";
+  c.samples = 3;
+  LoopResult r = run_loop(options(dir, c));
+  ASSERT_EQ(r.decisions.size(), 1u);
+  EXPECT_EQ(r.decisions[0].agent, 1);
+  EXPECT_EQ(r.decisions[0].reason,
+            "No pick (the paper's Gym zero-shot baseline): the samples are trained independently "
+            "and the final evaluation pools every one that trained; this agent is only the "
+            "policy `latest` points to.");
+  size_t evaluations = 0;
+  for (const TranscriptRecord& t : read_transcript(dir + "/transcript.jsonl"))
+    evaluations += t.tag.step == "evaluation" ? 1 : 0;
+  EXPECT_EQ(evaluations, 0u);
+  rapidjson::Document m;
+  json_parse(m, read_file(dir + "/metrics.json"), "metrics.json");
+  const rapidjson::Value& samples = m["final_pooled_over_samples"];
+  ASSERT_EQ(samples.Size(), 3u);
+  EXPECT_EQ(m["final"]["episodes"].GetInt(), 3 * c.final_episodes);
+  double success = 0, length = 0;
+  for (rapidjson::SizeType k = 0; k < samples.Size(); ++k) {
+    EXPECT_EQ(samples[k]["candidate"].GetInt(), static_cast<int>(k) + 1);
+    EXPECT_EQ(samples[k]["final"]["episodes"].GetInt(), c.final_episodes);
+    success += samples[k]["final"]["success_rate"].GetDouble() / 3;
+    length += samples[k]["final"]["episode_length"][0].GetDouble() / 3;
+  }
+  EXPECT_NEAR(m["final"]["success_rate"].GetDouble(), success, 1e-12);
+  EXPECT_NEAR(m["final"]["episode_length"][0].GetDouble(), length, 1e-9);
+  // The full protocol's zero-shot asks the evaluator and has no pooled list.
+  const std::string full_dir = temp_dir("full_zeroshot");
+  RunConfig full = tiny("point-reach", "zeroshot");
+  full.samples = 3;
+  run_loop(options(full_dir, full));
+  json_parse(m, read_file(full_dir + "/metrics.json"), "metrics.json");
+  EXPECT_FALSE(m.HasMember("final_pooled_over_samples"));
+  EXPECT_EQ(m["final"]["episodes"].GetInt(), c.final_episodes);
+}
+
+// The humanoid's two Table I human rows: each trains its own built-in reward (and `human` the
+// official velocity task: EnvSpec::human_task), one candidate, no LLM.
+TEST(HumanBaselines, TheHumanoidHasThePlainAndTheAliveBonusRow) {
+  for (const char* method : {"human", "human-alive"}) {
+    SCOPED_TRACE(method);
+    const std::string dir = temp_dir(std::string("humanoid_") + method);
+    RunConfig c = tiny("humanoid-velocity", method);
+    c.eval_horizon = 20;
+    run_loop(options(dir, c));
+    const std::string kernel =
+        std::string(method) == "human" ? "humanoid_human" : "humanoid_human_alive";
+    EXPECT_EQ(read_file(dir + "/subtask_1/candidate_1/compile.log"),
+              "built-in reward '" + kernel + "' (compiled ahead of time; no JIT, no LLM)\n");
+    rapidjson::Document m;
+    json_parse(m, read_file(dir + "/metrics.json"), "metrics.json");
+    EXPECT_STREQ(m["method"].GetString(), method);
+  }
+}
+
 // x = cumulative env steps of the chosen lineage: subtask n's points sit at (n-1) subtasks'
 // steps plus the candidate's own; the run's curve joins the chosen candidates' segments and
 // counts every trained candidate's steps beside it.
@@ -151,7 +214,7 @@ TEST(LearningCurve, FilesAndTheirXAxis) {
       CsvTable t = parse_csv(text, "curve.csv");
       ASSERT_FALSE(t.rows.empty());
       for (const auto& row : t.rows) EXPECT_EQ(row[0], (n - 1) * per + row[1]);
-      EXPECT_EQ(t.rows.back()[1], per);             // the end of training
+      EXPECT_EQ(t.rows.back()[1], per);  // the end of training
       if (n == 1) {
         EXPECT_EQ(t.rows.front()[1], 0);  // the initial policy
       }

@@ -85,6 +85,42 @@ TEST(Prompts, CurriculumPromptHasTheStructureOfTheMethod) {
   expect_contains(p.user, "- is_alive (scalar): ", "variables");
 }
 
+// --protocol paper's normalisation (EnvSpec::paper_scales) is what the variable list shows; the
+// full protocol keeps each env's own.
+TEST(Prompts, PaperProtocolShowsTheOfficialScales) {
+  auto line_of = [](const std::string& env, Protocol protocol, const std::string& variable) {
+    const std::string text = variables_text(protocol_env_spec(find_env_spec(env), protocol).schema);
+    const size_t at = text.find("- " + variable + " ");
+    if (at == std::string::npos) return std::string("missing");
+    const size_t from = text.find("normalised: ", at), end = text.find('\n', at);
+    return from < end ? text.substr(from, end - from) : std::string("unscaled");
+  };
+  EXPECT_EQ(line_of("humanoid-velocity", Protocol::kPaper, "base_lin_vel"),
+            "normalised: raw value x 1.5, 1.5, 1");
+  EXPECT_EQ(line_of("humanoid-velocity", Protocol::kPaper, "base_ang_vel"),
+            "normalised: raw value x 1, 1, 0.3");
+  EXPECT_EQ(line_of("humanoid-velocity", Protocol::kFull, "base_lin_vel"),
+            "normalised: raw value x 1.5");
+  EXPECT_EQ(line_of("humanoid-velocity", Protocol::kPaper, "command"),
+            "normalised: raw value x 1.5, 1.5, 0.3");
+  EXPECT_EQ(line_of("antmaze-umaze", Protocol::kPaper, "torso_velocity"),
+            "normalised: raw value x 2");
+  EXPECT_EQ(line_of("antmaze-umaze", Protocol::kPaper, "torso_angular_velocity"),
+            "normalised: raw value x 0.5");
+  EXPECT_EQ(line_of("antmaze-umaze", Protocol::kFull, "torso_velocity"), "unscaled");
+  for (const char* env : {"fetch-push", "fetch-slide"}) {
+    EXPECT_EQ(line_of(env, Protocol::kPaper, "end_effector_linear_velocity"),
+              "normalised: raw value x 0.04")
+        << env;
+    EXPECT_EQ(line_of(env, Protocol::kPaper, "end_effector_position"), "unscaled") << env;
+    EXPECT_EQ(line_of(env, Protocol::kFull, "end_effector_linear_velocity"), "unscaled") << env;
+  }
+  EXPECT_EQ(line_of("fetch-push", Protocol::kPaper, "block_relative_linear_velocity"),
+            "normalised: raw value x 0.04");
+  EXPECT_EQ(line_of("fetch-slide", Protocol::kPaper, "block_linear_velocity"),
+            "normalised: raw value x 0.04");
+}
+
 TEST(Prompts, TaskCodePromptHasStateApiHistoryAndCurrentTask) {
   const EnvSpec& spec = find_env_spec("ant");
   Subtask current{"Walk fast", "Track the full range.", "Last.", true};

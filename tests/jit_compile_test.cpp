@@ -238,6 +238,35 @@ TEST(JitCompile, KernelComputesTheSnippet) {
   }
 }
 
+// A kernel compiled against a protocol's view (the humanoid's paper scales: only the tracked
+// velocity components scaled) reads the env's columns and sees the view's normalisation.
+TEST(JitCompile, KernelOfARescaledViewConvertsTheStoredColumnsOnLoad) {
+  const EnvSpec& spec = find_env_spec("humanoid-velocity");
+  const Schema view = rescaled_schema(spec.schema, spec.paper_scales);
+  const char* src =
+      "float reward_curriculum(const State& s) {\n"
+      "  return s.base_lin_vel[2] + 100.0f * s.base_ang_vel[0] + 1000.0f * s.base_lin_vel[0];\n"
+      "}\n";
+  CompileResult r = compile_reward(view, src, no_cache());
+  ASSERT_TRUE(r.ok) << r.diagnostics;
+  CompileResult plain = compile_reward(spec.schema, src, no_cache());
+  ASSERT_TRUE(plain.ok) << plain.diagnostics;
+  ColumnStore cols = random_states(spec.schema, 70, 9);
+  std::vector<float> out = run(r.kernel.fn(), cols), out_plain = run(plain.kernel.fn(), cols);
+  const int lin = spec.schema.column_of("base_lin_vel"),
+            ang = spec.schema.column_of("base_ang_vel");
+  for (int i = 0; i < 70; ++i) {
+    // Stored: v_z x1.5, w_x x0.3; shown: v_z x1, w_x x1; v_x x1.5 both.
+    const float vz = cols.at(lin + 2, i) * (1.0f / 1.5f), wx = cols.at(ang, i) * (1.0f / 0.3f);
+    // Near, not equal: this file's compiler may contract the sums into FMAs; a missed factor
+    // (1.5 or 3.3) is far outside the tolerance.
+    const double shown = vz + 100.0 * wx + 1000.0 * cols.at(lin, i);
+    const double stored = cols.at(lin + 2, i) + 100.0 * cols.at(ang, i) + 1000.0 * cols.at(lin, i);
+    EXPECT_NEAR(out[i], shown, 1e-5 * (1 + std::fabs(shown))) << i;
+    EXPECT_NEAR(out_plain[i], stored, 1e-5 * (1 + std::fabs(stored))) << i;
+  }
+}
+
 TEST(JitCompile, KernelWritesOnlyItsBlock) {
   CompileResult r = compile_reward(
       humanoid(), "float reward_curriculum(const State& s) { return 7.0f; }", no_cache());

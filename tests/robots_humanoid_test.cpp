@@ -369,19 +369,92 @@ TEST(Humanoid, HumanRewardIsTheOfficialBaseTerms) {
   row.set(kHumanoidIsAlive, 1.0f);
   double torque_sq = 0;
   for (float t : torques) torque_sq += double(t) * t;
-  double expected = 1.0                                                // is_alive
-                    + 1.0 * std::exp(-(0.4 * 0.4 + 0.2 * 0.2) / 0.25)  // track lin
-                    + 0.5 * std::exp(-(0.15 * 0.15) / 0.25)            // track yaw
-                    - 2.0 * 0.1 * 0.1                                  // lin_vel_z
-                    - 0.05 * (0.2 * 0.2 + 0.1 * 0.1)                   // ang_vel_xy
-                    - 1e-5 * torque_sq                                 // torques
-                    - 0.1 * (0.1 + 0.2 + 0.05 + 0.0)                   // HR, HAA
-                    - 0.01 * (0.2 + 0.1)                               // knees
-                    - 5.0 * (0.04 / 5);                                // flat
-  float reward = 0;
+  // Both Table I rows share these terms (facts 7.8 / 7.8b) ...
+  const double shared = 1.0 * std::exp(-(0.4 * 0.4 + 0.2 * 0.2) / 0.25)  // track lin
+                        + 0.5 * std::exp(-(0.15 * 0.15) / 0.25)          // track yaw
+                        - 2.0 * 0.1 * 0.1                                // lin_vel_z
+                        - 0.05 * (0.2 * 0.2 + 0.1 * 0.1)                 // ang_vel_xy
+                        - 0.1 * (0.1 + 0.2 + 0.05 + 0.0)                 // HR, HAA
+                        - 0.01 * (0.2 + 0.1)                             // knees
+                        - 5.0 * (0.04 / 5);                              // flat
+  // ... and differ in the alive term and the torque weight (the flat config's -2.5e-5).
+  float reward = 0, reward_alive = 0;
   builtin_reward_kernel("humanoid_human")(cols, 0, 1, &reward);
-  EXPECT_NEAR(reward, expected, 2e-5);
+  builtin_reward_kernel("humanoid_human_alive")(cols, 0, 1, &reward_alive);
+  EXPECT_NEAR(reward, shared - 2.5e-5 * torque_sq, 2e-5);
+  EXPECT_NEAR(reward_alive, 1.0 + shared - 1e-5 * torque_sq, 2e-5);
   EXPECT_EQ(humanoid_velocity_spec().human_reward, "humanoid_human");
+  EXPECT_EQ(humanoid_velocity_spec().human_task, "velocity");
+  EXPECT_EQ(humanoid_velocity_spec().human_alive_reward, "humanoid_human_alive");
+}
+
+// The "Human reward" row's env task (facts 7.8b): robots held standing never end by tracking
+// (timeout and torso contact only), joint_pos_limits costs nothing, the yaw-rate command runs
+// to +-1 rad/s and the command is drawn again every 500 steps.
+TEST(Humanoid, VelocityTaskHasOnlyTimeoutAndTorsoContactAndResamplesCommands) {
+  ThreadPool pool(2);
+  HumanoidConfig config = holding_config();
+  config.reset_noise = 0;
+  config.task = HumanoidTask::kVelocity;
+  config.pushes = false;  // the first push may come at 10 s
+  auto batch = humanoid_batch(8, pool, 5, 8, config);
+  // The first command is fixed by the first reset's draw; a wide heading range gives yaw rates
+  // beyond the curriculum task's 0.5 rad/s.
+  const GoalRanges goals{{1.5f, -1.0f, -kPi}, {2.0f, 1.0f, kPi}};
+  batch->set_groups({{8, nullptr, goals}});
+  batch->reset();
+  HumanoidEnv& env = env_of(*batch);
+  std::vector<float> zero(8 * kJoints, 0.0f);
+  std::vector<std::array<float, 3>> first(8);
+  for (int i = 0; i < 8; ++i)
+    first[i] = {env.command(i)[0], env.command(i)[1], env.heading_target(i)};
+  bool yaw_beyond_half = false;
+  for (int s = 1; s <= 501; ++s) {
+    batch->step(zero);
+    for (int i = 0; i < 8; ++i) {
+      ASSERT_FALSE(batch->done(i)) << "env " << i << " ended at step " << s;
+      float error = std::remainder(env.heading_target(i) - env.state(i).heading, 2 * kPi);
+      EXPECT_NEAR(env.command(i)[2], std::clamp(0.5f * error, -1.0f, 1.0f), 1e-5f);
+      yaw_beyond_half = yaw_beyond_half || std::fabs(env.command(i)[2]) > 0.5f;
+      const bool same = env.command(i)[0] == first[i][0] && env.command(i)[1] == first[i][1] &&
+                        env.heading_target(i) == first[i][2];
+      EXPECT_EQ(same, s < 501) << "env " << i << " step " << s;  // redrawn as step 501 starts
+    }
+  }
+  EXPECT_TRUE(yaw_beyond_half);
+  // joint_pos_limits: the curriculum task charges the soft-limit excess, the velocity task not.
+  for (HumanoidTask task : {HumanoidTask::kCurriculum, HumanoidTask::kVelocity}) {
+    HumanoidConfig c;
+    c.reset_noise = 0;
+    c.actuators[2].kp = 100;
+    c.task = task;
+    HumanoidEnv one(1, nullptr, c);
+    Rng rng(3, 0);
+    GoalRanges g{{1, 0, 0}, {1, 0, 0}};
+    one.reset(0, rng, g);
+    one.place_base(0, btQuaternion::getIdentity(), btVector3(0, 0, 3));
+    float a[kJoints] = {};
+    a[2] = 1.0f;
+    for (int s = 0; s < 11; ++s) one.step(0, a, rng, g);
+    const HumanoidSafetyTerms& t = one.safety_terms(0);
+    ASSERT_GT(t.joint_pos_limits, 0.01f);
+    EXPECT_FLOAT_EQ(one.reward_bonus(0), task == HumanoidTask::kVelocity
+                                             ? -0.01f * t.action_rate
+                                             : -0.01f * t.action_rate - t.joint_pos_limits);
+  }
+  EXPECT_NE(make_env("humanoid-velocity", 2, EnvOptions{"", "velocity"}), nullptr);
+  auto task_error = [](const std::string& env, const std::string& task) {
+    try {
+      make_env(env, 1, EnvOptions{"", task});
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(task_error("humanoid-velocity", "flat"),
+            "env 'humanoid-velocity' has no task 'flat' (other tasks: velocity)");
+  EXPECT_EQ(task_error("ant", "velocity"),
+            "env 'ant' has no task 'velocity' (it runs its own task only)");
 }
 
 std::vector<float> humanoid_rollout(int threads, int block) {
