@@ -8,6 +8,7 @@
 #include "bench/learner_bench.h"
 #include "bench/loop_bench.h"
 #include "robots/registry.h"
+#include "robots/urdf.h"
 
 namespace curricullm {
 
@@ -31,7 +32,11 @@ void add_bench_env(CLI::App& bench) {
                   "humanoid-velocity: load the robot from this URDF instead of the built-in model");
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json, vs] {
-    find_env_spec(config->env);  // unknown env: usage error before any work
+    usage_checked([&] {
+      find_env_spec(config->env);
+      check_env_options(config->env, {config->robot_urdf, ""});
+      if (!config->robot_urdf.empty()) load_urdf(config->robot_urdf);
+    });
     config->vs_mujoco = *vs == "mujoco";
     EnvBenchResult r = run_env_bench(*config);
     std::printf("%s", r.text().c_str());
@@ -65,6 +70,7 @@ void add_bench_learner(CLI::App& bench) {
   cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json] {
+    usage_checked([&] { check_learner_bench(*config); });
     LearnerBenchResult r = run_learner_bench(*config);
     std::printf("%s", r.text().c_str());
     if (*json) std::printf("%s\n", r.json().c_str());
@@ -99,7 +105,7 @@ void add_bench_loop(CLI::App& bench) {
   cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json] {
-    find_env_spec(config->env);  // unknown env: usage error before any work
+    usage_checked([&] { find_env_spec(config->env); });
     LoopBenchResult r = run_loop_bench(*config);
     std::printf("%s", r.text().c_str());
     if (*json) std::printf("%s\n", r.json().c_str());

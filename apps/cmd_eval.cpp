@@ -25,7 +25,7 @@ struct EvalFlags {
 };
 
 void run_eval(const EvalFlags& f) {
-  const EnvSpec& spec = find_env_spec(f.env);  // unknown env: usage error
+  const EnvSpec& spec = usage_checked([&]() -> const EnvSpec& { return find_env_spec(f.env); });
   Policy policy = load_input_policy("--policy", f.policy, spec);
   ThreadPool pool(f.threads);
   FinalMetrics m = evaluate_final(spec, pool, policy, {f.episodes, f.horizon, f.seed}, f.policy);

@@ -45,9 +45,9 @@ std::string self_executable() {
 void run(const ExperimentFlags& f) {
   ExperimentOptions o;
   o.plan.env = f.env;
-  find_env_spec(f.env);  // unknown env: a usage error naming the known ones
-  o.plan.methods =
-      f.methods.empty() ? applicable_methods(find_env_spec(f.env)) : split_commas(f.methods);
+  o.plan.methods = usage_checked([&] {
+    return f.methods.empty() ? applicable_methods(find_env_spec(f.env)) : split_commas(f.methods);
+  });
   for (int s = 1; s <= f.seeds; ++s) o.plan.seeds.push_back(static_cast<uint64_t>(s));
   o.plan.budget = f.budget;
   o.plan.overrides = f.overrides;
@@ -59,8 +59,8 @@ void run(const ExperimentFlags& f) {
     std::fprintf(stderr, "[experiment] %s\n", line.c_str());
     std::fflush(stderr);
   };
+  const std::vector<PlannedRun> runs = usage_checked([&] { return check_experiment(o); });
   if (f.plan_only) {
-    std::vector<PlannedRun> runs = plan_runs(o.plan);
     for (const PlannedRun& r : runs)
       std::printf("%-28s lineage %lld env steps, all candidates %lld\n", r.name.c_str(),
                   static_cast<long long>(r.lineage_steps), static_cast<long long>(r.all_steps));

@@ -28,7 +28,8 @@ void add_check(CLI::App& kernel) {
   cmd->add_option("file", *file, "Reward snippet (defines reward_curriculum)")->required();
   cmd->add_flag("--no-cache", *no_cache, "Compile even if the JIT cache has the result");
   cmd->callback([env, file, no_cache] {
-    const Schema& schema = find_env_spec(*env).schema;
+    const Schema& schema =
+        usage_checked([&]() -> const Schema& { return find_env_spec(*env).schema; });
     std::string source = read_reward_file("reward file", *file);
     CompileOptions options;
     options.use_cache = !*no_cache;
@@ -57,7 +58,7 @@ void add_bench(CLI::App& kernel) {
       ->check(real_number(1e-6, 3600));
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, file, num_envs, json] {
-    find_env_spec(config->env);  // unknown env: usage error before any work
+    usage_checked([&] { find_env_spec(config->env); });
     config->source = read_reward_file("reward file", *file);
     config->source_name = *file;
     config->num_envs = {*num_envs};

@@ -116,7 +116,8 @@ void add_prompt_command(CLI::App& app) {
   cmd->add_option("--protocol", o->protocol, "full (default) or paper")
       ->check(CLI::IsMember({"full", "paper"}));
   cmd->add_flag("--json", o->json, "One JSON object (with the messages) on the last line");
-  cmd->callback([o] { print_prompt(*o); });
+  // Everything here is flags and the prompt builders' checks of them: no work that could fail.
+  cmd->callback([o] { usage_checked([&] { print_prompt(*o); }); });
 }
 
 }  // namespace curricullm

@@ -149,7 +149,7 @@ void run(const RunFlags& f, CLI::App& cmd) {
     o.resume = true;
   } else {
     if (f.config.env.empty()) throw UsageError("run: --env is required (or --resume DIR)");
-    o.config = resolve_run_config(f.config);  // usage errors before any work
+    o.config = usage_checked([&] { return resolve_run_config(f.config); });
     const auto now = std::chrono::system_clock::now().time_since_epoch();
     o.dir =
         f.out.empty()
@@ -164,7 +164,9 @@ void run(const RunFlags& f, CLI::App& cmd) {
   auto console = std::make_shared<Console>(isatty(fileno(stderr)));
   o.log = [console](const std::string& line) { console->log(line); };
   if (console->tty()) o.status = [console](const std::string& text) { console->status(text); };
-  LoopResult r = run_loop(o);
+  // run_loop's contract: an invalid_argument is the configuration's (or --resume DIR's) fault;
+  // the work's own failures come out as other exceptions.
+  LoopResult r = usage_checked([&] { return run_loop(o); });
   print_summary(r, f.json);
 }
 

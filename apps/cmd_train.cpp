@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,15 +51,16 @@ void check_train_out_dir(const std::string& out, bool overwrite) {
   }
 }
 
-void run_train(const TrainFlags& f) {
-  const EnvSpec& spec = find_env_spec(f.env);  // unknown env: usage error
+// The flags and inputs as TrainOptions (usage errors throw), with the snippet's text in
+// `source`; std::nullopt when the reward snippet does not compile (its diagnostics printed).
+std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& source) {
+  const EnvSpec& spec = find_env_spec(f.env);
   if (f.human == !f.reward_file.empty())
     throw UsageError("train: give exactly one of --reward FILE.cpp and --human");
   if (f.human && spec.human_reward.empty())
     throw UsageError("train: env '" + f.env + "' has no built-in reward for --human");
   TrainOptions o;
   o.env = f.env;
-  std::string source;
   if (f.human) {
     o.reward = builtin_reward_kernel(spec.human_reward);
     o.env_task = spec.human_task;  // as `run --method human`
@@ -68,8 +70,7 @@ void run_train(const TrainFlags& f) {
     CompileResult compiled = compile_reward(spec.schema, source);
     if (!compiled.ok) {
       std::fprintf(stderr, "%s", with_file_name(compiled.diagnostics, f.reward_file).c_str());
-      command_exit_code() = 1;
-      return;
+      return std::nullopt;
     }
     o.reward = compiled.kernel;
   }
@@ -96,7 +97,17 @@ void run_train(const TrainFlags& f) {
   o.out_dir = f.out;
   check_train_out_dir(f.out, f.overwrite);
   o.progress = isatty(fileno(stderr));
-  TrainSummary s = run_training(o);
+  return o;
+}
+
+void run_train(const TrainFlags& f) {
+  std::string source;
+  std::optional<TrainOptions> o = usage_checked([&] { return prepare_training(f, source); });
+  if (!o) {
+    command_exit_code() = 1;  // the work: the reward does not compile
+    return;
+  }
+  TrainSummary s = run_training(*o);
   if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
   const GroupMetrics& m = s.last;
   std::printf(

@@ -6,6 +6,7 @@
 #include <CLI/CLI.hpp>
 
 #include <functional>
+#include <stdexcept>
 #include <string>
 
 namespace curricullm {
@@ -14,6 +15,21 @@ namespace curricullm {
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+// Runs a handler's checks of its flags and inputs: what they throw is a usage error (exit 2),
+// std::invalid_argument from the library's validators included. Everything a handler does
+// outside usage_checked is the work, whose failures exit 1 whatever their exception type (an
+// invalid_argument deep inside the batch is not a bad flag).
+template <class Check>
+auto usage_checked(Check&& check) -> decltype(check()) {
+  try {
+    return check();
+  } catch (const UsageError&) {
+    throw;
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+}
 
 // The exit code a handler asks for; set by the callback, read by main().
 int& command_exit_code();

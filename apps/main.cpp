@@ -31,9 +31,6 @@ int main(int argc, char** argv) {
   } catch (const UsageError& e) {
     std::fprintf(stderr, "curricullm: %s\n", e.what());
     return 2;
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "curricullm: %s\n", e.what());
-    return 2;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr,
                  "curricullm: error: not enough memory for what the flags ask: fewer envs "

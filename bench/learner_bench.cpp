@@ -26,12 +26,6 @@ namespace {
 
 using clock_type = SteadyClock;
 
-double process_cpu_seconds() {
-  timespec t;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
 // One sgemm of the update: C (m x n) = op(A) op(B) with k the inner size.
 struct Gemm {
   int m, n, k;
@@ -265,46 +259,22 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
 
 }  // namespace
 
-PendulumSolve solve_pendulum(const SacConfig& config, uint64_t seed, int64_t max_steps,
-                             int eval_every, double threshold) {
-  const EnvSpec& spec = pendulum_spec();
-  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
-  ThreadPool one(1);
-  BatchEnv train_env(make_env("pendulum", 1), one, BatchConfig{seed, 64});
-  train_env.set_reward(reward.fn());
-  BatchEnv eval_env(make_env("pendulum", 10), one, BatchConfig{seed + 1000003, 64});
-  eval_env.set_reward(reward.fn());
-  GroupTrainer trainer(train_env, make_group_learners(train_env, {"sac", {}, config}, seed),
-                       eval_every);
-  PendulumSolve out;
-  auto start = clock_type::now();
-  double cpu_start = process_cpu_seconds();
-  trainer.train(max_steps, [&](const GroupMetrics& m) {
-    EvalResult r = evaluate_policy(eval_env, trainer.learner(0).policy(), EvalOptions{1, 0});
-    out.evals.push_back({m.env_steps, seconds_since(start), r.mean_return});
-    if (r.mean_return >= threshold) {
-      out.solved = true;
-      out.steps = m.env_steps;
-      out.seconds = out.evals.back().seconds;
-      out.cpu_seconds = process_cpu_seconds() - cpu_start;
-      return false;
-    }
-    return true;
-  });
-  return out;
-}
-
-LearnerBenchResult run_learner_bench(const LearnerBenchConfig& c) {
+void check_learner_bench(const LearnerBenchConfig& c) {
   if (c.algo == "ppo") {
     if (c.num_envs < 1 || c.steps_per_env < 1)
       throw std::invalid_argument("--num-envs and --steps-per-env must be >= 1");
-    return bench_ppo(c);
+    return;
   }
   if (c.algo == "sac") {
     SacConfig::preset(c.preset);  // validates the name
-    return bench_sac(c);
+    return;
   }
   throw std::invalid_argument("unknown algorithm '" + c.algo + "' (known: ppo, sac)");
+}
+
+LearnerBenchResult run_learner_bench(const LearnerBenchConfig& c) {
+  check_learner_bench(c);
+  return c.algo == "ppo" ? bench_ppo(c) : bench_sac(c);
 }
 
 std::string LearnerBenchResult::json() const {

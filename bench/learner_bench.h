@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "learners/pendulum_solve.h"
 #include "learners/sac.h"
 
 namespace curricullm {
@@ -57,23 +58,8 @@ struct LearnerBenchResult {
   std::string text() const;
 };
 
+// std::invalid_argument naming the flag for a configuration run_learner_bench refuses.
+void check_learner_bench(const LearnerBenchConfig& config);
 LearnerBenchResult run_learner_bench(const LearnerBenchConfig& config);
-
-// One evaluation of the RLtools-style protocol.
-struct PendulumEval {
-  int64_t steps = 0;
-  double seconds = 0, mean_return = 0;
-};
-struct PendulumSolve {
-  bool solved = false;
-  int64_t steps = -1;
-  double seconds = -1;
-  double cpu_seconds = -1;  // process CPU time over the same span
-  std::vector<PendulumEval> evals;
-};
-// Trains SAC (1 env, 1 thread) on pendulum, evaluating every `eval_every` env steps on 10
-// deterministic episodes; stops at the first mean return >= threshold or after max_steps.
-PendulumSolve solve_pendulum(const SacConfig& config, uint64_t seed, int64_t max_steps,
-                             int eval_every = 1000, double threshold = -200.0);
 
 }  // namespace curricullm

@@ -11,7 +11,7 @@
 //     compiles cold, as in a run with new LLM code). overhead_share = (wall - LLM calls -
 //     training) / (wall - LLM calls): prompts, parsing, compiling, evaluation rollouts, building
 //     batches and learners, checkpoints, run-directory files, TensorBoard file and report.
-//     Target: <= 0.05. loop_overhead_share counts only what the issue lists (prompts, parsing,
+//     Target: <= 0.05. loop_overhead_share counts only the loop's own work (prompts, parsing,
 //     compiling, evaluation rollouts): (prompt_parse + compile + eval) / (wall - LLM calls).
 //     The run's budgets are the defaults scaled down at the defaults'
 //     evaluation-to-training ratio (eval_episodes x eval_horizon / steps_per_subtask =

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <string>
 
 namespace curricullm {
@@ -13,6 +14,13 @@ using SteadyClock = std::chrono::steady_clock;
 // Seconds elapsed on the steady clock since `start`.
 inline double seconds_since(SteadyClock::time_point start) {
   return std::chrono::duration<double>(SteadyClock::now() - start).count();
+}
+
+// CPU seconds of this process (all threads), for CPU-time ratios beside wall time.
+inline double process_cpu_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
 // Seconds since the Unix epoch (for timestamps in run files and logs).

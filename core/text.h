@@ -14,6 +14,22 @@ inline std::string trim(const std::string& s) {
   return s.substr(a, b - a + 1);
 }
 
+// `s` on one line: line breaks and tabs become spaces, then trim (a failure reason inside a
+// prompt line).
+inline std::string flatten_lines(const std::string& s) {
+  std::string out;
+  for (char c : s) out += (c == '\n' || c == '\r' || c == '\t') ? ' ' : c;
+  return trim(out);
+}
+
+// `s` for one log line: line breaks become spaces, cut to `max_chars` (ending in "...").
+inline std::string log_excerpt(const std::string& s, size_t max_chars = 160) {
+  std::string out;
+  for (char c : s) out += (c == '\n' || c == '\r') ? ' ' : c;
+  if (out.size() > max_chars) out = out.substr(0, max_chars - 3) + "...";
+  return out;
+}
+
 // `v` with 6 significant digits, as printf's %g writes it ("0.5", "1e+06", "-3.14159").
 inline std::string format_g6(double v) {
   char buf[32];

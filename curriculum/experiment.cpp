@@ -294,19 +294,24 @@ std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan) {
   return runs;
 }
 
-ExperimentResult run_experiment(const ExperimentOptions& o) {
+std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
   if (o.dir.empty()) throw std::invalid_argument("experiment: --out DIR is required");
   if (o.jobs < 1) throw std::invalid_argument("--jobs must be >= 1");
   if (o.executable.empty()) throw std::invalid_argument("experiment: no curricullm executable");
-  const std::vector<PlannedRun> runs = plan_runs(o.plan);
+  std::vector<PlannedRun> runs = plan_runs(o.plan);
+  const std::string plan_path = o.dir + "/experiment.json";
+  if (file_exists(plan_path) && read_file(plan_path) != plan_json(o.plan, runs))
+    throw std::invalid_argument(
+        o.dir + " holds an experiment planned differently (" + plan_path +
+        "); give the same flags to continue it, or another --out for a new one");
+  return runs;
+}
+
+ExperimentResult run_experiment(const ExperimentOptions& o) {
+  const std::vector<PlannedRun> runs = check_experiment(o);
   const std::string plan_text = plan_json(o.plan, runs);
   const std::string plan_path = o.dir + "/experiment.json";
-  if (file_exists(plan_path)) {
-    if (read_file(plan_path) != plan_text)
-      throw std::invalid_argument(
-          o.dir + " holds an experiment planned differently (" + plan_path +
-          "); give the same flags to continue it, or another --out for a new one");
-  } else {
+  if (!file_exists(plan_path)) {
     make_directories(o.dir + "/runs");
     write_file_atomic(plan_path, plan_text);
   }

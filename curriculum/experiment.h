@@ -81,8 +81,12 @@ struct ExperimentResult {
   std::string results_json;         // path
 };
 
-// Runs (or continues) the experiment, then aggregates whatever runs have finished. Throws
-// std::invalid_argument for usage errors (an existing DIR planned differently is one).
+// The usage errors of an experiment, before any work: options, every run's configuration, and
+// an existing DIR planned differently (std::invalid_argument naming the flag or the file).
+// Returns the planned runs.
+std::vector<PlannedRun> check_experiment(const ExperimentOptions& options);
+// Runs (or continues) the experiment (check_experiment first), then aggregates whatever runs
+// have finished.
 ExperimentResult run_experiment(const ExperimentOptions& options);
 // Aggregates DIR's finished runs into results.json, results.csv and results.html.
 void write_experiment_results(const std::string& dir);

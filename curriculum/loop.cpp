@@ -20,6 +20,7 @@
 
 #include "core/clock.h"
 #include "core/io.h"
+#include "core/text.h"
 #include "curriculum/budgets.h"
 #include "curriculum/builtin_designer.h"
 #include "curriculum/json_util.h"
@@ -182,13 +183,6 @@ class TimedClient : public LlmClient {
   LlmClient& inner_;
   BusyClock& clock_;
 };
-
-std::string one_line(const std::string& s, size_t max_chars = 160) {
-  std::string out;
-  for (char c : s) out += (c == '\n' || c == '\r') ? ' ' : c;
-  if (out.size() > max_chars) out = out.substr(0, max_chars - 3) + "...";
-  return out;
-}
 
 // Step 1's request: the first one a run asks.
 ChatRequest curriculum_request(const EnvSpec& spec, const RunConfig& c) {
@@ -424,8 +418,9 @@ class Loop {
       r = compile_reward(spec_.schema, source, options_.compile);
     }
     if (!r.ok)
-      throw std::runtime_error(dir_.candidate_file(n, k, "reward.cpp") +
-                               " compiled during design but not now: " + one_line(r.diagnostics));
+      throw std::runtime_error(
+          dir_.candidate_file(n, k, "reward.cpp") +
+          " compiled during design but not now: " + log_excerpt(r.diagnostics));
     return r.kernel;
   }
 
@@ -486,7 +481,7 @@ class Loop {
           (d.ok ? "compiled" + (d.repair_rounds ? " after " + std::to_string(d.repair_rounds) +
                                                       " repair round(s)"
                                                 : std::string())
-                : "FAILED: " + one_line(d.failure)));
+                : "FAILED: " + log_excerpt(d.failure)));
     }
     // LLM calls and compiles of different candidates may overlap: clamp at 0.
     timing_.prompt_parse += std::max(0.0, seconds_since(t0) - (llm_clock_.seconds() - llm0) -
@@ -561,7 +556,7 @@ class Loop {
         out += std::to_string(static_cast<int64_t>(row[0])) + "," +
                std::to_string(all_before + step * trained) + "," + std::to_string(n) + "," +
                std::to_string(sp.chosen);
-        for (size_t c = 2; c < row.size(); ++c) out += "," + format_csv_number(row[c]);
+        for (size_t c = 2; c < row.size(); ++c) out += "," + format_g6(row[c]);
         out += "\n";
       }
       all_before += subtask_steps(n) * trained;
@@ -664,7 +659,7 @@ class Loop {
         dir_.set_candidate_state(n, o.agent, CandidateState::kTrained);
       } else {
         dir_.set_candidate_state(n, o.agent, CandidateState::kFailed, o.failure);
-        log("  candidate " + std::to_string(o.agent) + " FAILED: " + one_line(o.failure));
+        log("  candidate " + std::to_string(o.agent) + " FAILED: " + log_excerpt(o.failure));
       }
     }
     timing_.train_setup += t.setup_s + t.save_s + seconds_since(t0);
@@ -705,7 +700,7 @@ class Loop {
       const int agent = agents[f.group];
       const std::string reason = std::string("evaluation broke down: ") + f.what();
       dir_.set_candidate_state(n, agent, CandidateState::kFailed, reason);
-      log("  candidate " + std::to_string(agent) + " FAILED: " + one_line(reason));
+      log("  candidate " + std::to_string(agent) + " FAILED: " + log_excerpt(reason));
       timing_.eval += seconds_since(t0);
       evaluate(n);
       return;
@@ -812,7 +807,8 @@ class Loop {
     dir_.write_decision(n, decision);
     dir_.update_latest(dir_.candidate_file(n, decision.agent, "policy.ckpt"));
     write_run_curve();
-    log("  decision: agent " + std::to_string(decision.agent) + ": " + one_line(decision.reason));
+    log("  decision: agent " + std::to_string(decision.agent) + ": " +
+        log_excerpt(decision.reason));
     write_run_events(dir_);
     kill_point("decision:" + std::to_string(n));
   }

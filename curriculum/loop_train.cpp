@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "core/clock.h"
+#include "core/text.h"
 #include "learners/ppo.h"
 #include "learners/sac.h"
 #include "robots/registry.h"
@@ -54,12 +55,6 @@ void drop(CandidateTraining& out, int index, const std::string& reason,
 }
 
 }  // namespace
-
-std::string format_csv_number(double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof(buf), "%.6g", v);
-  return buf;
-}
 
 int balanced_block_size(int num_envs, int threads) {
   const int t = std::max(1, threads);
@@ -200,29 +195,6 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
   }
 }
 
-std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>& loss_names) {
-  std::string h = "step,mean_return,episode_length,success_rate,episodes";
-  for (const std::string& m : spec.metric_names) h += "," + m;
-  for (const std::string& l : loss_names) h += "," + l;
-  h += ",steps_per_s,time_physics_s,time_reward_s,time_env_other_s,time_inference_s,"
-       "time_update_s,wall_time";
-  return h;
-}
-
-std::string train_csv_row(const GroupMetrics& m, double wall_time) {
-  std::string r = std::to_string(m.env_steps) + "," + format_csv_number(m.mean_return) + "," +
-                  format_csv_number(m.mean_length) + "," + format_csv_number(m.success_rate) + "," +
-                  std::to_string(m.episodes);
-  for (double v : m.mean_metrics) r += "," + format_csv_number(v);
-  for (double v : m.losses) r += "," + format_csv_number(v);
-  char wall[32];
-  std::snprintf(wall, sizeof wall, "%.3f", wall_time);
-  r += "," + format_csv_number(m.steps_per_s) + "," + format_csv_number(m.time.physics) + "," +
-       format_csv_number(m.time.reward) + "," + format_csv_number(m.time.env_other) + "," +
-       format_csv_number(m.time.inference) + "," + format_csv_number(m.time.update) + "," + wall;
-  return r;
-}
-
 std::string curve_csv_header(const EnvSpec& spec) {
   std::string h = "lineage_step,step,success_rate,mean_return,episode_length";
   for (const std::string& m : spec.metric_names) h += "," + m;
@@ -231,9 +203,9 @@ std::string curve_csv_header(const EnvSpec& spec) {
 
 std::string curve_csv_row(const CurvePoint& p, int64_t offset) {
   std::string r = std::to_string(offset + p.step) + "," + std::to_string(p.step) + "," +
-                  format_csv_number(p.success_rate) + "," + format_csv_number(p.mean_return) + "," +
-                  format_csv_number(p.mean_length);
-  for (double v : p.metrics) r += "," + format_csv_number(v);
+                  format_g6(p.success_rate) + "," + format_g6(p.mean_return) + "," +
+                  format_g6(p.mean_length);
+  for (double v : p.metrics) r += "," + format_g6(v);
   return r;
 }
 

@@ -28,6 +28,7 @@
 #include "core/thread_pool.h"
 #include "curriculum/run_eval.h"
 #include "learners/group_trainer.h"
+#include "learners/train_run.h"
 
 namespace curricullm {
 
@@ -115,13 +116,8 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
                                    const CandidateTrainingOptions& options,
                                    const TrainingCallbacks& callbacks = {});
 
-// train.csv: the columns of `curricullm train` (learners/train_run.h) plus wall_time (unix
-// seconds) last.
-std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>& loss_names);
-std::string train_csv_row(const GroupMetrics& m, double wall_time);
-
-// Numbers in train.csv and curve.csv: %.6g (a value read back and printed again is unchanged).
-std::string format_csv_number(double v);
+// train.csv is learners/train_run.h's train_csv_header / train_csv_row; curve.csv's numbers are
+// written the same way (format_g6).
 
 // curve.csv of one candidate: lineage_step, step, success_rate, mean_return, episode_length and
 // the env's metrics, one row per point (lineage_step = offset + step).

@@ -113,7 +113,7 @@ Repaired<T> repair_reply(LlmClient& client, const ChatRequest& request,
 // Candidates of a subtask: parse repair + compile/probe repair
 // ---------------------------------------------------------------------------------------------
 
-// Checks a parsed task code (phase 2: JIT compile + probe). Returns "" when it is usable, or the
+// Checks a parsed task code (the JIT's compile + probe). Returns "" when it is usable, or the
 // diagnostics to send back (clang-style "reward.cpp:L:C: error: ..." lines).
 using TaskCodeCheck = std::function<std::string(const TaskCode&)>;
 
@@ -133,7 +133,8 @@ struct CandidateDesign {
 };
 
 // One candidate: `first_reply` is choice `sample` of `request`; parse with repair, check, repair.
-// The clients are thread-safe, so phase 2 may run the K candidates of a subtask concurrently.
+// The clients are thread-safe, so the loop runs the K candidates' repairs of a subtask
+// concurrently.
 CandidateDesign design_candidate(LlmClient& client, const ChatRequest& request,
                                  const std::string& first_reply, int sample, const EnvSpec& spec,
                                  const TaskCodeCheck& check, const RepairLimits& limits = {});

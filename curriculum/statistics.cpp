@@ -42,12 +42,6 @@ std::string percent(double fraction) {
   return buf;
 }
 
-std::string one_line(const std::string& s) {
-  std::string out;
-  for (char c : s) out += (c == '\n' || c == '\r' || c == '\t') ? ' ' : c;
-  return trim(out);
-}
-
 }  // namespace
 
 namespace {
@@ -59,7 +53,7 @@ std::string format_paper_statistics(const StatisticsReport& report) {
   for (const CandidateStatistics& a : report.agents) {
     out += "Agent " + std::to_string(a.agent - 1 + report.first_agent_number) + ":";
     if (a.failed) {
-      out += " FAILED (" + one_line(a.failure) + "). Do not choose this agent.\n";
+      out += " FAILED (" + flatten_lines(a.failure) + "). Do not choose this agent.\n";
       continue;
     }
     out += "\n";
@@ -86,7 +80,7 @@ std::string format_statistics(const StatisticsReport& report) {
   for (const CandidateStatistics& a : report.agents) {
     out += "Agent " + std::to_string(a.agent - 1 + report.first_agent_number) + ":";
     if (a.failed) {
-      out += " FAILED (" + one_line(a.failure) + "). Do not choose this agent.\n";
+      out += " FAILED (" + flatten_lines(a.failure) + "). Do not choose this agent.\n";
       continue;
     }
     out += "\n  episode length: " + mean_std(a.episode_length) + " steps\n";
@@ -251,7 +245,7 @@ CandidateStatistics failed_candidate(int agent, const std::string& failure) {
   CandidateStatistics c;
   c.agent = agent;
   c.failed = true;
-  c.failure = one_line(failure);
+  c.failure = flatten_lines(failure);
   return c;
 }
 

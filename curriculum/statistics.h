@@ -1,10 +1,11 @@
 // Trajectory statistics of K candidate policies, and the ONE text format in which the evaluator
 // (the LLM, or the builtin designer) reads them.
 //
-// Phase 2 fills CandidateStatistics from evaluation rollouts (StatisticsAccumulator does the
-// arithmetic: Welford mean/std in double, in the order values are added, so the text is
-// deterministic); format_statistics renders them for the evaluation prompt; parse_statistics
-// reads that text back (the builtin evaluator scores from exactly what an LLM would see).
+// The loop's evaluation step fills CandidateStatistics from evaluation rollouts
+// (StatisticsAccumulator does the arithmetic: Welford mean/std in double, in the order values are
+// added, so the text is deterministic); format_statistics renders them for the evaluation prompt;
+// parse_statistics reads that text back (the builtin evaluator scores from exactly what an LLM
+// would see).
 //
 // Text format (numbers are printed with %.4g; "±" is U+00B1):
 //   Rollout statistics (N episodes per agent; max episode length L steps = S s):

@@ -49,8 +49,8 @@ std::vector<TranscriptRecord> read_transcript(const std::string& path);
 size_t drop_unterminated_last_line(const std::string& path);
 
 // Wraps a backend: every exchange (successful or failed) is appended durably to `path` before
-// complete() returns, and token usage is summed. Thread-safe (phase 2 may ask from several
-// threads); lines never interleave.
+// complete() returns, and token usage is summed. Thread-safe (the K task-code repairs of a subtask
+// ask from several threads); lines never interleave.
 class RecordingClient : public LlmClient {
  public:
   using Log = std::function<void(const std::string&)>;

@@ -25,8 +25,8 @@
 //      rlimits): its crash or hang is reported as a diagnostic, never taken down the caller;
 //   6. each new kernel is probed in a forked child on synthetic inputs (all 0, all 1, all -1,
 //      random in [-2, 2]): NaN/Inf rewards, SIGFPE, crashes and over-long runs are rejected.
-// Choices where the issue is silent: immutable file-scope constants (`constexpr float w = 0.2f;`)
-// are allowed because they hold no state; `i++` is accepted like `++i`.
+// Choices beyond the reward API contract (DESIGN.md): immutable file-scope constants (`constexpr
+// float w = 0.2f;`) are allowed because they hold no state; `i++` is accepted like `++i`.
 //
 // Diagnostics are clang-style lines `reward.cpp:LINE:COL: error: ...` whose positions point into
 // the user's snippet (not the generated wrapper), short enough to send back to the LLM.

@@ -225,50 +225,51 @@ void PpoLearner::act(const BatchEnv& batch, float* actions) {
 }
 
 void PpoLearner::forward_rollout_step(int t) {
-  const int n = num_envs();
-  infer_mode_ = true;
-  infer_t_ = t;
-  run_slices(n);
-}
-
-// Splits `samples` columns into at most config_.slices slices of whole chunks (never by thread
-// count, so sums stay in a fixed order) and runs them on the pool.
-void PpoLearner::run_slices(int samples) {
-  int chunks = (samples + config_.chunk - 1) / config_.chunk;
-  mb_slices_ = std::min(config_.slices, chunks);
-  pool_.parallel_for(mb_slices_, 1, [this](int64_t b, int64_t e) {
-    for (int64_t s = b; s < e; ++s) run_slice(static_cast<int>(s));
+  const int slices = slice_count(num_envs());
+  pool_.parallel_for(slices, 1, [this, slices, t](int64_t b, int64_t e) {
+    for (int64_t s = b; s < e; ++s) infer_slice(static_cast<int>(s), slices, t);
   });
 }
 
-void PpoLearner::run_slice(int s) {
+// At most config_.slices slices of whole chunks (never by thread count, so sums stay in a fixed
+// order).
+int PpoLearner::slice_count(int samples) const {
+  const int chunks = (samples + config_.chunk - 1) / config_.chunk;
+  return std::min(config_.slices, chunks);
+}
+
+// Chunks s, s + slices, ... of rollout step t's n envs: actor means and critic values.
+void PpoLearner::infer_slice(int s, int slices, int t) {
+  Slice& sl = *slices_[s];
+  const int chunk = config_.chunk, n = num_envs();
+  const float* params = params_.data();
+  const size_t base = static_cast<size_t>(t) * n;
+  for (int c0 = s * chunk; c0 < n; c0 += slices * chunk) {
+    int c = std::min(chunk, n - c0);
+    const float* x = obs_.data() + (base + c0) * obs_dim_;
+    const float* mu = mlp_forward(actor_, params, x, c, sl.actor_ws);
+    std::copy(mu, mu + static_cast<size_t>(c) * action_dim_,
+              mu_.data() + (base + c0) * action_dim_);
+    const float* v = mlp_forward(critic_, params + critic_offset_, x, c, sl.critic_ws);
+    std::copy(v, v + c, values_.data() + base + c0);
+  }
+}
+
+// Slice s of `slices` of the minibatch `indices` (m samples): its loss sums and its share of the
+// gradient, into the slice's own buffers (update_minibatch adds them in slice order).
+void PpoLearner::update_slice(int s, int slices, const uint32_t* indices, int m) {
   Slice& sl = *slices_[s];
   const int chunk = config_.chunk;
   const float* params = params_.data();
-  if (infer_mode_) {  // chunks s, s + S, ... of the rollout step's n envs
-    const int n = num_envs();
-    const size_t base = static_cast<size_t>(infer_t_) * n;
-    for (int c0 = s * chunk; c0 < n; c0 += mb_slices_ * chunk) {
-      int c = std::min(chunk, n - c0);
-      const float* x = obs_.data() + (base + c0) * obs_dim_;
-      const float* mu = mlp_forward(actor_, params, x, c, sl.actor_ws);
-      std::copy(mu, mu + static_cast<size_t>(c) * action_dim_,
-                mu_.data() + (base + c0) * action_dim_);
-      const float* v = mlp_forward(critic_, params + critic_offset_, x, c, sl.critic_ws);
-      std::copy(v, v + c, values_.data() + base + c0);
-    }
-    return;
-  }
   std::fill(sl.grads.begin(), sl.grads.end(), 0.0f);
   sl.sums = PpoLossSums{};
-  const int m = mb_size_;
-  const int lo = static_cast<int>(static_cast<int64_t>(s) * m / mb_slices_);
-  const int hi = static_cast<int>(static_cast<int64_t>(s + 1) * m / mb_slices_);
+  const int lo = static_cast<int>(static_cast<int64_t>(s) * m / slices);
+  const int hi = static_cast<int>(static_cast<int64_t>(s + 1) * m / slices);
   const float weight = 1.0f / static_cast<float>(m);
   for (int c0 = lo; c0 < hi; c0 += chunk) {
     const int c = std::min(chunk, hi - c0);
     for (int j = 0; j < c; ++j) {
-      uint32_t idx = mb_indices_[c0 + j];
+      uint32_t idx = indices[c0 + j];
       copy_column(obs_.data(), obs_dim_, idx, sl.obs.data(), j);
       copy_column(actions_.data(), action_dim_, idx, sl.actions.data(), j);
       copy_column(mu_.data(), action_dim_, idx, sl.old_mu.data(), j);
@@ -348,13 +349,19 @@ void PpoLearner::observe(const BatchEnv& batch) {
 }
 
 void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
-  mb_indices_ = indices;
-  mb_size_ = m;
-  infer_mode_ = false;
-  run_slices(m);
+  const int slices = slice_count(m);
+  // Captured by reference: a closure of at most 16 bytes lives inside std::function, so the
+  // update allocates nothing.
+  struct Minibatch {
+    const uint32_t* indices;
+    int m, slices;
+  } mb{indices, m, slices};
+  pool_.parallel_for(slices, 1, [this, &mb](int64_t b, int64_t e) {
+    for (int64_t s = b; s < e; ++s) update_slice(static_cast<int>(s), mb.slices, mb.indices, mb.m);
+  });
   std::copy(slices_[0]->grads.begin(), slices_[0]->grads.end(), grads_.begin());
   PpoLossSums sums = slices_[0]->sums;
-  for (int s = 1; s < mb_slices_; ++s) {
+  for (int s = 1; s < slices; ++s) {
     const float* g = slices_[s]->grads.data();
     for (size_t k = 0; k < num_params_; ++k) grads_[k] += g[k];
     sums.add(slices_[s]->sums);
@@ -383,7 +390,7 @@ void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
   losses_[6] += norm;
   losses_[7] += sums.bounds / m;
   last_flops_ +=
-      static_cast<double>(mb_slices_ - 1 + 3) * num_params_ + kAdamFlopsPerParam * num_params_;
+      static_cast<double>(slices - 1 + 3) * num_params_ + kAdamFlopsPerParam * num_params_;
 }
 
 void PpoLearner::update() {

@@ -154,8 +154,9 @@ class PpoLearner : public Learner {
   struct Slice;
   void forward_rollout_step(int t);
   void update_minibatch(const uint32_t* indices, int m);
-  void run_slices(int samples);
-  void run_slice(int s);
+  int slice_count(int samples) const;
+  void infer_slice(int s, int slices, int t);
+  void update_slice(int s, int slices, const uint32_t* indices, int m);
   void bootstrap_timeouts(const BatchEnv& batch);
   void write_state(CheckpointWriter& w) const;
 
@@ -178,11 +179,6 @@ class PpoLearner : public Learner {
   std::vector<int> timeout_envs_;
   std::vector<uint32_t> permutation_;
   std::vector<std::unique_ptr<Slice>> slices_;
-  // what the slices of the current parallel call work on
-  const uint32_t* mb_indices_ = nullptr;
-  int mb_size_ = 0, mb_slices_ = 0;
-  int infer_t_ = 0;
-  bool infer_mode_ = false;
   std::vector<double> losses_;
   double last_flops_ = 0, last_samples_ = 0;
   double first_kl_ = 0, first_max_log_ratio_ = 0;

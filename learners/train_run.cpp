@@ -10,6 +10,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "core/clock.h"
 #include "core/io.h"
 #include "core/text.h"
 #include "robots/registry.h"
@@ -29,27 +30,6 @@ void point_latest(const std::string& dir, const std::string& file) {
   if (ec) throw std::runtime_error("cannot update " + dir + "/latest: " + ec.message());
 }
 
-std::string csv_header(const EnvSpec& spec, const Learner& learner) {
-  std::string h = "step,mean_return,episode_length,success_rate,episodes";
-  for (const std::string& m : spec.metric_names) h += "," + m;
-  for (const std::string& l : learner.loss_names()) h += "," + l;
-  h += ",steps_per_s,time_physics_s,time_reward_s,time_env_other_s,time_inference_s,"
-       "time_update_s";
-  return h;
-}
-
-std::string csv_row(const GroupMetrics& m) {
-  std::string r = std::to_string(m.env_steps) + "," + format_g6(m.mean_return) + "," +
-                  format_g6(m.mean_length) + "," + format_g6(m.success_rate) + "," +
-                  std::to_string(m.episodes);
-  for (double v : m.mean_metrics) r += "," + format_g6(v);
-  for (double v : m.losses) r += "," + format_g6(v);
-  r += "," + format_g6(m.steps_per_s) + "," + format_g6(m.time.physics) + "," +
-       format_g6(m.time.reward) + "," + format_g6(m.time.env_other) + "," +
-       format_g6(m.time.inference) + "," + format_g6(m.time.update);
-  return r;
-}
-
 void print_progress(const GroupMetrics& m, int64_t total) {
   double t = m.time.total();
   auto pct = [&](double x) { return t > 0 ? 100.0 * x / t : 0.0; };
@@ -64,6 +44,29 @@ void print_progress(const GroupMetrics& m, int64_t total) {
 }
 
 }  // namespace
+
+std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>& loss_names) {
+  std::string h = "step,mean_return,episode_length,success_rate,episodes";
+  for (const std::string& m : spec.metric_names) h += "," + m;
+  for (const std::string& l : loss_names) h += "," + l;
+  h += ",steps_per_s,time_physics_s,time_reward_s,time_env_other_s,time_inference_s,"
+       "time_update_s,wall_time";
+  return h;
+}
+
+std::string train_csv_row(const GroupMetrics& m, double wall_time) {
+  std::string r = std::to_string(m.env_steps) + "," + format_g6(m.mean_return) + "," +
+                  format_g6(m.mean_length) + "," + format_g6(m.success_rate) + "," +
+                  std::to_string(m.episodes);
+  for (double v : m.mean_metrics) r += "," + format_g6(v);
+  for (double v : m.losses) r += "," + format_g6(v);
+  char wall[32];
+  std::snprintf(wall, sizeof wall, "%.3f", wall_time);
+  r += "," + format_g6(m.steps_per_s) + "," + format_g6(m.time.physics) + "," +
+       format_g6(m.time.reward) + "," + format_g6(m.time.env_other) + "," +
+       format_g6(m.time.inference) + "," + format_g6(m.time.update) + "," + wall;
+  return r;
+}
 
 TrainSummary run_training(const TrainOptions& o) {
   const EnvSpec& spec = find_env_spec(o.env);
@@ -82,7 +85,7 @@ TrainSummary run_training(const TrainOptions& o) {
 
   make_directories(o.out_dir);
   const std::string csv = o.out_dir + "/train.csv";
-  write_file_atomic(csv, csv_header(spec, learner) + "\n");
+  write_file_atomic(csv, train_csv_header(spec, learner.loss_names()) + "\n");
   int64_t per_group = o.steps;
   if (ppo) {
     int64_t iteration = static_cast<int64_t>(n) * o.learner.ppo.steps_per_env;
@@ -96,7 +99,7 @@ TrainSummary run_training(const TrainOptions& o) {
   std::string previous;
   auto start = std::chrono::steady_clock::now();
   trainer.train(per_group, [&](const GroupMetrics& m) {
-    append_line_durable(csv, csv_row(m));
+    append_line_durable(csv, train_csv_row(m, unix_time_s()));
     summary.last = m;
     summary.reports = m.iteration;
     if (o.progress) print_progress(m, per_group);

@@ -5,7 +5,9 @@
 //   train.csv    one row per report: step, mean_return, episode_length, success_rate, episodes,
 //                the env's metrics, the learner's losses, steps_per_s and the wall-time split
 //                time_physics_s, time_reward_s, time_env_other_s, time_inference_s,
-//                time_update_s (seconds spent in that stage since the previous row)
+//                time_update_s (seconds spent in that stage since the previous row), wall_time
+//                (unix seconds); the run directory's train.csv (curriculum/loop_train.h) is the
+//                same file, written by the same train_csv_header / train_csv_row
 //   ckpt_<step>.ckpt  periodic full learner checkpoints (the newest one is kept)
 //   policy.ckpt  the final full learner checkpoint (written atomically, core/io.h)
 //   latest       symlink to the newest checkpoint (policy.ckpt at the end)
@@ -14,6 +16,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "core/env.h"
 #include "core/goal_ranges.h"
@@ -37,6 +40,12 @@ struct TrainOptions {
   int checkpoint_every = 0;  // reports between periodic checkpoints (0: about 10 per run)
   bool progress = false;     // rewrite a progress line on stderr
 };
+
+// train.csv, the one format of every training run (`train`, and every candidate of `run`):
+// numbers as %.6g (format_g6: a value read back and printed again is unchanged), wall_time as
+// unix seconds with 3 decimals.
+std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>& loss_names);
+std::string train_csv_row(const GroupMetrics& m, double wall_time);
 
 struct TrainSummary {
   int64_t env_steps = 0;

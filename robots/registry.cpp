@@ -92,8 +92,7 @@ const EnvSpec& find_env_spec(const std::string& name) {
   return e->spec();
 }
 
-std::unique_ptr<EnvInstances> make_env(const std::string& name, int num_envs,
-                                       const EnvOptions& options) {
+void check_env_options(const std::string& name, const EnvOptions& options) {
   find_env_spec(name);  // throws for unknown names
   if (!options.robot_urdf.empty() && !find_entry(name)->takes_robot_urdf)
     throw std::invalid_argument("env '" + name +
@@ -104,6 +103,11 @@ std::unique_ptr<EnvInstances> make_env(const std::string& name, int num_envs,
                                 (tasks.empty() ? std::string("it runs its own task only")
                                                : "other tasks: " + join_tasks(tasks)) +
                                 ")");
+}
+
+std::unique_ptr<EnvInstances> make_env(const std::string& name, int num_envs,
+                                       const EnvOptions& options) {
+  check_env_options(name, options);
   if (num_envs <= 0)
     throw std::invalid_argument("env '" + name + "': num_envs must be >= 1 (got " +
                                 std::to_string(num_envs) + ")");

@@ -29,6 +29,9 @@ struct EnvEntry {
 const std::vector<EnvEntry>& env_registry();
 // Throws std::invalid_argument("unknown env 'x' (known: ant, ...)").
 const EnvSpec& find_env_spec(const std::string& name);
+// The usage errors make_env would throw for `options` (unknown env, a URDF for an env with a
+// built-in robot only, an unknown task), without building anything.
+void check_env_options(const std::string& name, const EnvOptions& options);
 std::unique_ptr<EnvInstances> make_env(const std::string& name, int num_envs,
                                        const EnvOptions& options = {});
 std::vector<std::string> env_names();

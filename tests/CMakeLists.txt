@@ -41,7 +41,7 @@ add_dependencies(curriculum_prompt_cli_test curricullm)
 curricullm_test(learners_mlp_test curricullm_learners)
 curricullm_test(robots_pendulum_test curricullm_kernels curricullm_robots)
 curricullm_test(learners_ppo_test curricullm_learners)
-curricullm_test(learners_sac_test curricullm_bench)
+curricullm_test(learners_sac_test curricullm_learners)
 curricullm_test(learners_her_test curricullm_learners)
 curricullm_test(learners_checkpoint_test curricullm_learners)
 # Counts allocations by replacing malloc itself, which AddressSanitizer owns: plain builds only.

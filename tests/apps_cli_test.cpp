@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "apps/commands.h"
 #include "tests/support/cli_runner.h"
 
 namespace {
@@ -18,6 +19,36 @@ using curricullm::testing::last_line;
 
 CommandResult run(const std::string& args) {
   return curricullm::testing::run_curricullm(args);
+}
+
+// Exit codes follow what failed: usage_checked turns the checks' invalid_argument into a usage
+// error (exit 2); the same exception type from the work passes through as a failure (exit 1).
+TEST(Cli, OnlyTheChecksOfFlagsAndInputsAreUsageErrors) {
+  using curricullm::usage_checked;
+  using curricullm::UsageError;
+  try {
+    usage_checked([] { throw std::invalid_argument("--steps must be >= 1"); });
+    ADD_FAILURE() << "no exception";
+  } catch (const UsageError& e) {
+    EXPECT_STREQ(e.what(), "--steps must be >= 1");
+  }
+  EXPECT_THROW(usage_checked([] { throw UsageError("bad flag"); }), UsageError);
+  EXPECT_THROW(usage_checked([] { throw std::runtime_error("work"); }), std::runtime_error);
+  EXPECT_EQ(usage_checked([] { return 7; }), 7);
+  // The work's invalid_argument (e.g. BatchEnv refusing a NaN action) is not a usage error.
+  auto work = [] { throw std::invalid_argument("BatchEnv::step: action 0 of env 0 is nan"); };
+  EXPECT_THROW(work(), std::invalid_argument);
+  // Whole commands: a bad env name is a usage error in every verb that takes one.
+  for (const char* args : {"bench env --env nope --num-envs 4 --steps 2", "bench loop --env nope",
+                           "eval --env nope --policy x.ckpt", "kernel check --env nope x.cpp",
+                           "train --env nope --human --steps 10 --out /tmp/x", "run --env nope",
+                           "experiment --env nope --out /tmp/curricullm_nope",
+                           "prompt --env nope --step curriculum"}) {
+    CommandResult r = run(args);
+    EXPECT_EQ(r.code, 2) << args << ": " << r.out;
+    EXPECT_NE(r.out.find("unknown env 'nope' (known: ant"), std::string::npos)
+        << args << ": " << r.out;
+  }
 }
 
 TEST(Cli, EnvsListsTheAntSchema) {

@@ -36,7 +36,7 @@ TEST(TrainCli, SacOnPendulumWritesCsvCheckpointsAndJson) {
   std::string csv = slurp(out + "/train.csv");
   EXPECT_EQ(csv.rfind("step,mean_return,episode_length,success_rate,episodes,critic_loss,"
                       "actor_loss,ent_coef,ent_coef_loss,steps_per_s,time_physics_s,"
-                      "time_reward_s,time_env_other_s,time_inference_s,time_update_s\n",
+                      "time_reward_s,time_env_other_s,time_inference_s,time_update_s,wall_time\n",
                       0),
             0u)
       << csv;

@@ -407,9 +407,10 @@ TEST(TrainCandidates, ACandidateThatBreaksDownFailsAndTheOthersAreUnaffected) {
   EXPECT_EQ(read_file(dir + "/2.ckpt"), read_file(dir + "/alone.ckpt"));
 }
 
-// The case: a reward whose integer divisor is zero only in a narrow band of the state
-// (theta in [2.5, 2.6) rad), compiled with the sandbox's AST checks off (they refuse it, see
-// JitSandbox) so that the run-time guard is what is tested. The compile-time probe (inputs 0 and
+// The hard case for the sandbox: a reward whose integer divisor is zero only in a narrow band of
+// the state (theta in [2.5, 2.6) rad), compiled with the sandbox's AST checks off (they refuse it,
+// see JitSandbox) so that the run-time guard is what is tested. The compile-time probe (inputs 0
+// and
 // [-2, 2]) never lands in the band; a swinging pendulum does. (100 / band, not 1 / band: LLVM
 // folds 1 / x into a select that cannot trap.)
 TEST(TrainCandidates, ACandidateWhoseRewardFaultsFailsAndTheOthersAreUnaffected) {

@@ -153,7 +153,7 @@ TEST(RecordingClient, RecordsEveryExchangeIncludingFailures) {
   EXPECT_EQ(replay.complete(cur).choices, r.choices);
 }
 
-// What phase 1 of the loop asks, in order: curriculum, then per subtask K task codes (with
+// What the loop asks the LLM, in order: curriculum, then per subtask K task codes (with
 // repair) and a decision over fixed example statistics. Returns every parsed result as text.
 struct Sequence {
   std::vector<Subtask> curriculum;

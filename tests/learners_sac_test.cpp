@@ -4,9 +4,9 @@
 #include <cmath>
 #include <vector>
 
-#include "bench/learner_bench.h"
 #include "kernels/reward_kernel.h"
 #include "learners/group_trainer.h"
+#include "learners/pendulum_solve.h"
 #include "learners/sac.h"
 #include "robots/registry.h"
 
@@ -68,7 +68,8 @@ TEST(SacPresets, KnownNamesOnly) {
   EXPECT_THROW(SacConfig::preset("fast"), std::invalid_argument);
 }
 
-// The check: mean return >= -200 over 10 deterministic episodes within 20k env steps.
+// RLtools' pendulum protocol: mean return >= -200 over 10 deterministic episodes within 20k env
+// steps.
 TEST(SacLearner, SolvesPendulumWithin20kSteps) {
   PendulumSolve s = solve_pendulum(SacConfig::pendulum(), 1, 20000);
   ASSERT_TRUE(s.solved) << "last mean return "

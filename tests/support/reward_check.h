@@ -8,7 +8,8 @@
 //  - compile_snippets: compiles every snippet against the real reward_api.h and the env's
 //    generated State (each in its own namespace, one translation unit, -fsyntax-only with the
 //    build's C++ compiler). Returns "" or the compiler's output.
-// The JIT (phase 2) enforces the rules for real; these make sure the texts we ship obey them.
+// The JIT's sandbox (jit/sandbox.h) enforces the rules for real; these make sure the texts we ship
+// obey them.
 #pragma once
 
 #include <string>
