@@ -90,7 +90,10 @@ void BM_CompileWarm(benchmark::State& state) {
   CompileOptions o;
   o.cache_dir = "/tmp/curricullm_bench_kernels_cache_" + std::to_string(getpid());
   clear_compile_memory_cache();
-  compile_reward(schema, k.source, o);
+  if (!compile_reward(schema, k.source, o).ok) {  // fills the caches the loop times
+    state.SkipWithError("humanoid_basic_locomotion does not compile");
+    return;
+  }
   for (auto _ : state) {
     if (disk) clear_compile_memory_cache();
     benchmark::DoNotOptimize(compile_reward(schema, k.source, o).cache_hit);

@@ -1,6 +1,7 @@
 // Text helpers every layer shares.
 #pragma once
 
+#include <charconv>
 #include <cstdio>
 #include <string>
 
@@ -28,6 +29,14 @@ inline std::string log_excerpt(const std::string& s, size_t max_chars = 160) {
   for (char c : s) out += (c == '\n' || c == '\r') ? ' ' : c;
   if (out.size() > max_chars) out = out.substr(0, max_chars - 3) + "...";
   return out;
+}
+
+// "-0.5", "1", "0.333": the shortest text that reads back as the same float (no "-0").
+inline std::string format_number(float value) {
+  if (value == 0.0f) return "0";
+  char buf[32];
+  auto res = std::to_chars(buf, buf + sizeof buf, value);
+  return std::string(buf, res.ptr);
 }
 
 // `v` with 6 significant digits, as printf's %g writes it ("0.5", "1e+06", "-3.14159").

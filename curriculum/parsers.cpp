@@ -1,5 +1,7 @@
 #include "curriculum/parsers.h"
 
+#include "core/goal_ranges.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
@@ -234,20 +236,7 @@ std::optional<double> parse_goal_number(std::string s) {
   return sign * factor * M_PI / divisor;
 }
 
-std::string allowed_goal_names(const EnvSpec& spec) {
-  std::vector<std::string> names;
-  for (const GoalDimension& g : spec.goal_space) names.push_back(g.name);
-  return join(names, ", ");
-}
-
 }  // namespace
-
-std::string format_number(float value) {
-  if (value == 0.0f) return "0";  // no "-0"
-  char buf[32];
-  auto res = std::to_chars(buf, buf + sizeof buf, value);
-  return std::string(buf, res.ptr);
-}
 
 std::string format_goal_block(const EnvSpec& spec, const GoalRanges& goals) {
   std::string out;
@@ -280,14 +269,9 @@ ParseResult<TaskCode> parse_goal_lines(const std::string& body, const EnvSpec& s
       continue;
     }
     std::string name = m[1].str();
-    int index = -1;
-    for (size_t g = 0; g < spec.goal_space.size(); ++g)
-      if (spec.goal_space[g].name == name) index = static_cast<int>(g);
+    const int index = goal_dimension_index(spec, name);
     if (index < 0) {
-      errors.push_back("unknown goal name '" + name + "' (allowed: " +
-                       (spec.goal_space.empty() ? std::string("none: this env has no goal space")
-                                                : allowed_goal_names(spec)) +
-                       ")");
+      errors.push_back(unknown_goal_name_message(spec, name));
       continue;
     }
     if (code.goal_given[index]) {
@@ -300,42 +284,12 @@ ParseResult<TaskCode> parse_goal_lines(const std::string& body, const EnvSpec& s
                        "' is not a number");
       continue;
     }
-    if (*lo > *hi) {
-      errors.push_back("goal '" + name + "': lo " + format_number(static_cast<float>(*lo)) +
-                       " is greater than hi " + format_number(static_cast<float>(*hi)));
-      continue;
-    }
     const GoalDimension& dim = spec.goal_space[index];
-    // Tolerance for rounded bounds (3.1416 for pi): within it, the value is clamped to the bound.
-    auto slack = [](double bound) { return 1e-4 * std::max(1.0, std::fabs(bound)); };
-    if (*lo < dim.outer_lo - slack(dim.outer_lo) || *hi > dim.outer_hi + slack(dim.outer_hi)) {
-      errors.push_back("goal '" + name + "': range [" + format_number(static_cast<float>(*lo)) +
-                       ", " + format_number(static_cast<float>(*hi)) +
-                       "] exceeds the outer bounds [" + format_number(dim.outer_lo) + ", " +
-                       format_number(dim.outer_hi) + "]");
+    // Rounded bounds (3.1416 for pi) pass; the value is then clamped to the bound.
+    if (std::string problem = goal_range_problem(dim, *lo, *hi, kGoalBoundSlack);
+        !problem.empty()) {
+      errors.push_back("goal '" + name + "': " + problem);
       continue;
-    }
-    if (dim.fixed && (std::fabs(*lo - dim.target_lo) > slack(dim.target_lo) ||
-                      std::fabs(*hi - dim.target_hi) > slack(dim.target_hi))) {
-      errors.push_back("goal '" + name + "': range [" + format_number(static_cast<float>(*lo)) +
-                       ", " + format_number(static_cast<float>(*hi)) +
-                       "] differs from its fixed range [" + format_number(dim.target_lo) + ", " +
-                       format_number(dim.target_hi) + "] (it cannot be changed)");
-      continue;
-    }
-    if (!dim.choices.empty()) {
-      bool chosen = false;
-      for (float c : dim.choices)
-        chosen = chosen || (std::fabs(*lo - c) <= slack(c) && std::fabs(*hi - c) <= slack(c));
-      if (!chosen) {
-        std::vector<std::string> offered;
-        for (float c : dim.choices)
-          offered.push_back("[" + format_number(c) + ", " + format_number(c) + "]");
-        errors.push_back("goal '" + name + "': range [" + format_number(static_cast<float>(*lo)) +
-                         ", " + format_number(static_cast<float>(*hi)) + "] is not one of " +
-                         join(offered, ", "));
-        continue;
-      }
     }
     code.goals.lo[index] = std::max(static_cast<float>(*lo), dim.outer_lo);
     code.goals.hi[index] = std::min(static_cast<float>(*hi), dim.outer_hi);
@@ -375,7 +329,7 @@ ParseResult<TaskCode> parse_task_code(const std::string& reply, const EnvSpec& s
   if (!goal) {
     if (!spec.goal_space.empty())
       errors.push_back("no ```goal block found (expected one line 'name: [lo, hi]' per goal: " +
-                       allowed_goal_names(spec) + ")");
+                       goal_dimension_names(spec) + ")");
     else
       goals = parse_goal_lines("", spec);
   } else if (!goal->closed) {

@@ -25,11 +25,12 @@
 #include <vector>
 
 #include "core/env.h"
+#include "core/text.h"
 
 namespace curricullm {
 
 template <class T>
-struct ParseResult {
+struct [[nodiscard]] ParseResult {
   std::optional<T> value;
   std::string error;  // empty iff value is set
   bool ok() const { return value.has_value(); }
@@ -74,7 +75,6 @@ ParseResult<Decision> parse_decision(const std::string& reply, const std::vector
 ParseResult<TaskCode> parse_goal_lines(const std::string& body, const EnvSpec& spec);
 // "lin_vel_x: [-0.5, 0.5]\n..." for every dimension: the canonical goal block body.
 std::string format_goal_block(const EnvSpec& spec, const GoalRanges& goals);
-// "-0.5", "1", "0.333": shortest text that reads back as the same float.
-std::string format_number(float value);
+// format_number (shortest float text) lives in core/text.h.
 
 }  // namespace curricullm

@@ -29,7 +29,7 @@ struct Attempt {
 };
 
 template <class T>
-struct Repaired {
+struct [[nodiscard]] Repaired {
   std::optional<T> value;
   std::string error;  // the last error when !value
   std::vector<Attempt> attempts;
@@ -122,7 +122,7 @@ struct RepairLimits {
   int max_repair_rounds = 3;  // compile/probe repair rounds per candidate
 };
 
-struct CandidateDesign {
+struct [[nodiscard]] CandidateDesign {
   int sample = 0;                 // 1-based
   bool ok = false;                // parsed and passed the check
   TaskCode code;                  // the accepted task code (when ok) or the last parsed one

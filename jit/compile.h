@@ -65,7 +65,7 @@ struct CompileOptions {
   bool simulate_compiler_crash = false;  // test hook: the worker crashes as a compiler would
 };
 
-struct CompileResult {
+struct [[nodiscard]] CompileResult {
   bool ok = false;
   RewardKernel kernel;      // valid when ok
   std::string diagnostics;  // clang-style "reward.cpp:L:C: error: ..." lines, for the LLM

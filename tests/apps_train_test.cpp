@@ -118,17 +118,33 @@ TEST(TrainCli, UsageAndInputErrors) {
   CommandResult goal = run("train --env point-reach --human --steps 10 --goal " + out +
                            "/bad_goal.txt --out " + out);
   EXPECT_EQ(goal.code, 2);
-  EXPECT_NE(goal.out.find(out + "/bad_goal.txt:1: goal_x range [-3, 0.5] leaves the allowed "
-                                "[-1, 1]"),
+  EXPECT_NE(goal.out.find(out + "/bad_goal.txt:1: goal 'goal_x': range [-3, 0.5] exceeds the "
+                                "outer bounds [-1, 1]"),
             std::string::npos)
       << goal.out;
   std::ofstream(out + "/unknown_goal.txt") << "speed: [0, 1]\n";
   CommandResult unknown = run("train --env point-reach --human --steps 10 --goal " + out +
                               "/unknown_goal.txt --out " + out);
   EXPECT_EQ(unknown.code, 2);
-  EXPECT_NE(unknown.out.find("unknown goal dimension 'speed' (known: goal_x, goal_y)"),
+  EXPECT_NE(unknown.out.find("/unknown_goal.txt:1: unknown goal name 'speed' (allowed: goal_x, "
+                             "goal_y)"),
             std::string::npos)
       << unknown.out;
+  // The same rules as the LLM's goal block (core/goal_ranges.h): a name given twice, lo > hi.
+  std::ofstream(out + "/twice_goal.txt") << "goal_x: [0, 0.5]\ngoal_x: [0, 0.2]\n";
+  CommandResult twice = run("train --env point-reach --human --steps 10 --goal " + out +
+                            "/twice_goal.txt --out " + out);
+  EXPECT_EQ(twice.code, 2);
+  EXPECT_NE(twice.out.find("/twice_goal.txt:2: goal 'goal_x' is given twice"), std::string::npos)
+      << twice.out;
+  std::ofstream(out + "/reversed_goal.txt") << "goal_y: [0.5, -0.5]\n";
+  CommandResult reversed = run("train --env point-reach --human --steps 10 --goal " + out +
+                               "/reversed_goal.txt --out " + out);
+  EXPECT_EQ(reversed.code, 2);
+  EXPECT_NE(
+      reversed.out.find("/reversed_goal.txt:1: goal 'goal_y': lo 0.5 is greater than hi -0.5"),
+      std::string::npos)
+      << reversed.out;
   CommandResult missing =
       run("train --env pendulum --human --steps 10 --init /nonexistent.ckpt "
           "--out " +
