@@ -180,8 +180,6 @@ void add_run_command(CLI::App& app) {
   cmd->option_defaults()->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   auto f = std::make_shared<RunFlags>();
   RunConfig& c = f->config;
-  c.algo = "";
-  c.samples = 0;
   c.llm = "builtin";
   cmd->add_option("--env", c.env, "Env name (see `curricullm envs`)");
   cmd->add_option("--method", c.method,

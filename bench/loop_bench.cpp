@@ -86,7 +86,6 @@ LoopBenchResult run_loop_bench(const LoopBenchConfig& c) {
     rc.env = c.env;
     rc.method = "curricullm";
     rc.llm = "builtin";
-    rc.algo = "";
     rc.samples = c.samples;
     rc.num_envs = c.num_envs;
     rc.steps_per_subtask = c.steps_per_subtask;

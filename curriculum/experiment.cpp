@@ -41,10 +41,6 @@ std::string fmt(double v, const char* format = "%.4g") {
   return buf;
 }
 
-bool uses_llm(const std::string& method) {
-  return method == "curricullm" || method == "zeroshot";
-}
-
 // Subtasks a curricullm run of `config` will have: the builtin designer's plan is known ahead;
 // an LLM's curriculum is not (assume 4, the designer's and the paper's usual length).
 int planned_subtasks(const EnvSpec& spec, const RunConfig& c) {
@@ -106,7 +102,7 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
     a.push_back(flag);
     a.push_back(v);
   };
-  if (uses_llm(c.method)) {
+  if (method_uses_llm(c.method)) {
     add("--llm", c.llm);
     add("--model", c.model);
     add("--temperature", fmt(c.temperature, "%.17g"));
@@ -193,7 +189,7 @@ void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
     lineage += r.lineage_steps, all += r.all_steps;
     if (done.count(r.name)) continue;
     ++todo;
-    const int groups = uses_llm(r.config.method) ? r.config.samples : 1;
+    const int groups = method_uses_llm(r.config.method) ? r.config.samples : 1;
     const std::string key = r.config.algo + " x" + std::to_string(groups) + " groups of " +
                             std::to_string(r.config.num_envs);
     if (!o.estimate) continue;
@@ -218,8 +214,6 @@ void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
 RunConfig no_overrides() {
   RunConfig c;
   c.method = "";
-  c.algo = "";
-  c.samples = 0;
   c.max_tasks = 0;
   return c;
 }
@@ -239,11 +233,11 @@ RunConfig budget_config(const std::string& env, const std::string& method,
   c.num_envs = b.num_envs;
   c.steps_per_subtask = b.steps_per_subtask;
   c.final_steps = b.final_steps;
-  c.samples = uses_llm(method) ? b.samples : 0;
+  c.samples = method_uses_llm(method) ? b.samples : 0;
   override_if_set(c.model, overrides.model);
   override_if_set(c.sac_preset, overrides.sac_preset);
   c.temperature = overrides.temperature;
-  override_if_set(c.samples, uses_llm(method) ? overrides.samples : 0);
+  override_if_set(c.samples, method_uses_llm(method) ? overrides.samples : 0);
   override_if_set(c.num_envs, overrides.num_envs);
   override_if_set(c.steps_per_subtask, overrides.steps_per_subtask);
   override_if_set(c.max_tasks, overrides.max_tasks);
@@ -288,7 +282,7 @@ std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan) {
       const int64_t sub = train_steps_per_candidate(subtask_training_options(r.config, false, ""));
       const int64_t fin = train_steps_per_candidate(subtask_training_options(r.config, true, ""));
       r.lineage_steps = (tasks - 1) * sub + fin;
-      r.all_steps = r.lineage_steps * (uses_llm(method) ? r.config.samples : 1);
+      r.all_steps = r.lineage_steps * (method_uses_llm(method) ? r.config.samples : 1);
       runs.push_back(r);
     }
   return runs;

@@ -23,12 +23,14 @@
 #include "core/text.h"
 #include "curriculum/budgets.h"
 #include "curriculum/builtin_designer.h"
+#include "curriculum/busy_clock.h"
 #include "curriculum/json_util.h"
 #include "curriculum/llm_backends.h"
 #include "curriculum/prompts.h"
 #include "curriculum/repair.h"
 #include "curriculum/replay_client.h"
 #include "curriculum/report.h"
+#include "curriculum/run_config.h"
 #include "curriculum/run_events.h"
 #include "curriculum/text_util.h"
 #include "curriculum/transcript.h"
@@ -50,139 +52,6 @@ std::string iso_now() {
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
 }
-
-bool method_uses_llm(const std::string& method) {
-  return method == "curricullm" || method == "zeroshot";
-}
-
-std::string join_names(const std::vector<std::string>& names) {
-  std::string out;
-  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out;
-}
-
-std::string goal_env_list() {
-  std::string out;
-  for (const EnvEntry& e : env_registry())
-    if (e.spec().goal.dim > 0) out += (out.empty() ? "" : ", ") + e.spec().name;
-  return out;
-}
-
-// A built-in kernel of `spec`'s env whose name ends with `suffix`, or nullptr.
-const BuiltinKernel* env_kernel_with_suffix(const EnvSpec& spec, const std::string& suffix) {
-  for (const BuiltinKernel& k : builtin_kernels())
-    if (k.env == spec.name && k.name.size() > suffix.size() &&
-        k.name.substr(k.name.size() - suffix.size()) == suffix)
-      return &k;
-  return nullptr;
-}
-
-// The reward of the no-LLM methods.
-std::string builtin_method_reward(const EnvSpec& spec, const std::string& method) {
-  if (method == "her") {
-    const BuiltinKernel* k = env_kernel_with_suffix(spec, "_sparse");
-    if (!k)
-      throw std::invalid_argument("--method her: env '" + spec.name + "' has no sparse reward");
-    return std::string(k->name);
-  }
-  if (method == "sac")
-    if (const BuiltinKernel* k = env_kernel_with_suffix(spec, "_dense"))
-      return std::string(k->name);
-  if (method == "human-alive") {
-    if (spec.human_alive_reward.empty())
-      throw std::invalid_argument("--method human-alive: env '" + spec.name +
-                                  "' has no human reward with an alive bonus");
-    return spec.human_alive_reward;
-  }
-  if (spec.human_reward.empty())
-    throw std::invalid_argument("--method " + method + ": env '" + spec.name +
-                                "' has no built-in reward");
-  return spec.human_reward;
-}
-
-// ---------------------------------------------------------------------------------------------
-// LLM stack: backend <- own transcript (resume) <- recording <- timing
-// ---------------------------------------------------------------------------------------------
-
-// Answers from the run's own transcript by request hash when it has the request (an exchange
-// completed before an interruption), else asks the backend. Only backend answers are new
-// (replayed = false), so the recording client appends exactly those.
-class OwnTranscriptClient : public LlmClient {
- public:
-  OwnTranscriptClient(std::vector<TranscriptRecord> own, const std::string& path,
-                      LlmClient* backend)
-      : own_(std::move(own), path), backend_(backend) {}
-  ChatResponse complete(const ChatRequest& request) override {
-    if (own_.num_records() > 0) {
-      try {
-        ChatResponse r = own_.complete(request);
-        r.replayed = true;
-        return r;
-      } catch (const LlmError& e) {
-        if (e.kind() != LlmErrorKind::kReplayMiss) throw;
-      }
-    }
-    if (!backend_)
-      throw LlmError(LlmErrorKind::kUnsupported,
-                     "this method asks no LLM, yet " + describe_request(request) + " was asked");
-    ChatResponse r = backend_->complete(request);
-    r.replayed = false;
-    return r;
-  }
-  std::string backend() const override { return backend_ ? backend_->backend() : "none"; }
-  std::string label() const override {
-    return backend_ ? backend_->label() : "none (built-in reward)";
-  }
-
- private:
-  ReplayClient own_;
-  LlmClient* backend_;
-};
-
-// Wall time during which at least one of possibly concurrent activities (LLM calls or compiles
-// of the K candidates) was in flight: the union of their intervals.
-class BusyClock {
- public:
-  void begin() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (active_++ == 0) start_ = steady::now();
-  }
-  void end() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (--active_ == 0) seconds_ += seconds_since(start_);
-  }
-  double seconds() const {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return seconds_ + (active_ > 0 ? seconds_since(start_) : 0.0);
-  }
-
- private:
-  mutable std::mutex mutex_;
-  int active_ = 0;
-  steady::time_point start_;
-  double seconds_ = 0;
-};
-
-struct BusyScope {
-  explicit BusyScope(BusyClock& clock) : clock(clock) { clock.begin(); }
-  ~BusyScope() { clock.end(); }
-  BusyClock& clock;
-};
-
-class TimedClient : public LlmClient {
- public:
-  TimedClient(LlmClient& inner, BusyClock& clock) : inner_(inner), clock_(clock) {}
-  ChatResponse complete(const ChatRequest& request) override {
-    BusyScope busy(clock_);
-    return inner_.complete(request);
-  }
-  std::string backend() const override { return inner_.backend(); }
-  std::string label() const override { return inner_.label(); }
-
- private:
-  LlmClient& inner_;
-  BusyClock& clock_;
-};
 
 // Step 1's request: the first one a run asks.
 ChatRequest curriculum_request(const EnvSpec& spec, const RunConfig& c) {
@@ -223,21 +92,8 @@ class Loop {
       bo.log = [this](const std::string& line) { log(line); };
       backend_ = make_llm_client(config_.llm, spec_, bo);
     }
-    std::vector<TranscriptRecord> own;
-    if (file_exists(dir_.transcript_path())) {
-      if (size_t dropped = drop_unterminated_last_line(dir_.transcript_path()))
-        log("transcript.jsonl: dropped a half-written last line (" + std::to_string(dropped) +
-            " bytes) left by an interrupted run; that exchange is asked again");
-      own = read_transcript(dir_.transcript_path());
-    }
-    const int64_t next_seq = static_cast<int64_t>(own.size()) + 1;
-    own_ = std::make_unique<OwnTranscriptClient>(std::move(own), dir_.transcript_path(),
-                                                 backend_.get());
-    recording_ = std::make_unique<RecordingClient>(*own_, dir_.transcript_path());
-    recording_->set_record_replayed(false);
-    recording_->set_next_seq(next_seq);
-    llm_ = std::make_unique<TimedClient>(*recording_, llm_clock_);
-    if (!file_exists(dir_.transcript_path())) write_file_atomic(dir_.transcript_path(), "");
+    llm_ = std::make_unique<RunLlm>(backend_.get(), dir_.transcript_path(), llm_clock_,
+                                    [this](const std::string& line) { log(line); });
   }
 
   Protocol protocol() const { return parse_protocol(config_.protocol); }
@@ -846,111 +702,26 @@ class Loop {
     kill_point("final");
   }
 
-  // `samples`: the independently trained samples' own metrics (the paper's Gym zero-shot;
-  // `final` then pools them).
   std::string metrics_json(const FinalMetrics& final, const std::string& policy_path,
                            const std::vector<std::pair<int, FinalMetrics>>& samples) {
-    rapidjson::Document d(rapidjson::kObjectType);
-    auto& a = d.GetAllocator();
-    auto str = [&](const std::string& s) { return rapidjson::Value(s.c_str(), a); };
-    d.AddMember("env", str(config_.env), a);
-    d.AddMember("method", str(config_.method), a);
-    d.AddMember("llm", str(llm_->label()), a);
-    d.AddMember("algo", str(config_.algo), a);
-    d.AddMember("seed", rapidjson::Value(static_cast<uint64_t>(config_.seed)), a);
-    d.AddMember("samples", config_.samples, a);
-    d.AddMember("num_envs", config_.num_envs, a);
-    rapidjson::Value subtasks(rapidjson::kArrayType);
-    int64_t lineage = 0, total = 0;
-    RunProgress p = dir_.progress();
-    for (int n = 1; n <= subtask_count(); ++n) {
-      rapidjson::Value s(rapidjson::kObjectType);
-      const SubtaskProgress& sp = p.subtasks[n - 1];
-      s.AddMember("subtask", n, a);
-      s.AddMember("name", str(curriculum_[n - 1].name), a);
-      s.AddMember("chosen", sp.chosen, a);
-      rapidjson::Value failed(rapidjson::kArrayType);
-      int trained = 0;
-      for (size_t k = 0; k < sp.candidates.size(); ++k) {
-        if (sp.candidates[k].state == CandidateState::kFailed)
-          failed.PushBack(static_cast<int>(k) + 1, a);
-        else
-          ++trained;
-      }
-      s.AddMember("failed", failed, a);
-      const int64_t steps = subtask_steps(n);
-      s.AddMember("env_steps_per_candidate", static_cast<int64_t>(steps), a);
-      lineage += steps;
-      total += steps * trained;
-      subtasks.PushBack(s, a);
-    }
-    d.AddMember("subtasks", subtasks, a);
-    d.AddMember("env_steps_chosen_lineage", static_cast<int64_t>(lineage), a);
-    d.AddMember("env_steps_all_candidates", static_cast<int64_t>(total), a);
-    std::vector<TranscriptRecord> records = read_transcript(dir_.transcript_path());
-    Usage usage;
-    int64_t failed_exchanges = 0;
-    for (const TranscriptRecord& r : records) {
-      usage += r.usage;
-      failed_exchanges += r.error.empty() ? 0 : 1;
-    }
-    rapidjson::Value llm(rapidjson::kObjectType);
-    llm.AddMember("exchanges", static_cast<int64_t>(records.size()), a);
-    llm.AddMember("failed_exchanges", static_cast<int64_t>(failed_exchanges), a);
-    llm.AddMember("prompt_tokens", static_cast<int64_t>(usage.prompt_tokens), a);
-    llm.AddMember("completion_tokens", static_cast<int64_t>(usage.completion_tokens), a);
-    d.AddMember("llm_usage", llm, a);
-    std::string rel = policy_path.substr(dir_.root().size() + 1);
-    d.AddMember("policy", str(rel), a);
-    rapidjson::Document f;
-    json_parse(f, final_metrics_json(final), "final metrics");
-    rapidjson::Value fv(f, a);
-    d.AddMember("final", fv, a);
-    if (!samples.empty()) {
-      rapidjson::Value list(rapidjson::kArrayType);
-      for (const auto& [agent, m] : samples) {
-        rapidjson::Document one;
-        json_parse(one, final_metrics_json(m), "sample final metrics");
-        rapidjson::Value item(rapidjson::kObjectType);
-        item.AddMember("candidate", agent, a);
-        item.AddMember("final", rapidjson::Value(one, a), a);
-        list.PushBack(item, a);
-      }
-      d.AddMember("final_pooled_over_samples", list, a);
-    }
-    rapidjson::StringBuffer b;
-    rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
-    d.Accept(w);
-    return std::string(b.GetString(), b.GetSize()) + "\n";
+    RunMetricsRecord r;
+    r.config = &config_;
+    r.llm_label = llm_->label();
+    const RunProgress p = dir_.progress();
+    r.progress = &p;
+    r.curriculum = &curriculum_;
+    for (int n = 1; n <= subtask_count(); ++n) r.steps_per_candidate.push_back(subtask_steps(n));
+    const std::vector<TranscriptRecord> transcript = read_transcript(dir_.transcript_path());
+    r.transcript = &transcript;
+    r.policy = policy_path.substr(dir_.root().size() + 1);
+    r.final = &final;
+    r.samples = samples;
+    return run_metrics_json(r);
   }
 
   void write_timing(bool resumed) {
-    rapidjson::StringBuffer b;
-    rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
-    auto num = [&](const char* k, double v) {
-      w.Key(k);
-      w.Double(v);
-    };
-    w.StartObject();
-    w.Key("resumed");
-    w.Bool(resumed);
-    json_key_string(w, "finished", iso_now());
-    w.Key("threads");
-    w.Int(pool_.threads());
-    num("total_s", timing_.total);
-    num("llm_s", timing_.llm);
-    num("prompt_parse_s", timing_.prompt_parse);
-    num("compile_s", timing_.compile);
-    num("train_s", timing_.train);
-    num("train_setup_s", timing_.train_setup);
-    num("eval_s", timing_.eval);
-    num("other_s", timing_.other);
-    w.Key("train_env_steps");
-    w.Int64(timing_.train_env_steps);
-    num("train_steps_per_s", timing_.train > 0 ? timing_.train_env_steps / timing_.train : 0.0);
-    num("overhead_share", timing_.overhead_share());
-    w.EndObject();
-    write_file_atomic(dir_.root() + "/timing.json", std::string(b.GetString(), b.GetSize()) + "\n");
+    write_file_atomic(dir_.root() + "/timing.json",
+                      timing_json(timing_, pool_.threads(), resumed, iso_now()));
   }
 
   const LoopOptions& options_;
@@ -961,167 +732,11 @@ class Loop {
   LoopTiming timing_;
   BusyClock llm_clock_, compile_clock_;
   std::unique_ptr<LlmClient> backend_;
-  std::unique_ptr<OwnTranscriptClient> own_;
-  std::unique_ptr<RecordingClient> recording_;
-  std::unique_ptr<TimedClient> llm_;
+  std::unique_ptr<RunLlm> llm_;  // the run's stack over backend_ (llm_backends.h)
   std::vector<Subtask> curriculum_;
 };
 
-// DIR/run.lock holds a POSIX record lock while a process works on the run, so a second
-// `run --resume DIR` cannot interleave its writes with a live one. Record locks belong to the
-// process (forked compile workers do not inherit them) and vanish when it dies, kill -9
-// included.
-class RunLock {
- public:
-  explicit RunLock(const std::string& dir) : path_(dir + "/run.lock") {
-    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw std::runtime_error("cannot open " + path_ + ": " + std::strerror(errno));
-    struct flock lock {};
-    lock.l_type = F_WRLCK;
-    lock.l_whence = SEEK_SET;
-    if (::fcntl(fd_, F_SETLK, &lock) != 0) {
-      ::close(fd_);
-      throw std::runtime_error("run directory " + dir +
-                               " is in use by another curricullm process (" + path_ +
-                               " is locked)");
-    }
-  }
-  ~RunLock() { ::close(fd_); }
-  RunLock(const RunLock&) = delete;
-  RunLock& operator=(const RunLock&) = delete;
-
- private:
-  std::string path_;
-  int fd_ = -1;
-};
-
 }  // namespace
-
-std::vector<std::string> applicable_methods(const EnvSpec& spec) {
-  std::vector<std::string> out = {"curricullm", "zeroshot"};  // the designer reads any schema
-  if (!spec.human_reward.empty()) out.push_back("human");
-  if (!spec.human_alive_reward.empty()) out.push_back("human-alive");
-  if (spec.goal.dim > 0) {
-    if (env_kernel_with_suffix(spec, "_dense") || !spec.human_reward.empty()) out.push_back("sac");
-    if (env_kernel_with_suffix(spec, "_sparse")) out.push_back("her");
-  }
-  return out;
-}
-
-double LoopTiming::overhead_share() const {
-  double work = total - llm;
-  return work > 0 ? std::max(0.0, work - train) / work : 0.0;
-}
-
-RunConfig resolve_run_config(RunConfig c) {
-  const EnvSpec& spec = find_env_spec(c.env);  // unknown env: invalid_argument
-  static const std::set<std::string> methods = {"curricullm",  "zeroshot", "human",
-                                                "human-alive", "sac",      "her"};
-  if (!methods.count(c.method))
-    throw std::invalid_argument(
-        "unknown --method '" + c.method +
-        "' (expected curricullm, zeroshot, human, human-alive, sac or her)");
-  const bool sac_method = c.method == "sac" || c.method == "her";
-  const std::vector<std::string> applicable = applicable_methods(spec);
-  if (std::find(applicable.begin(), applicable.end(), c.method) == applicable.end()) {
-    std::string why = sac_method && spec.goal.dim <= 0
-                          ? "it needs a goal-conditioned env (" + goal_env_list() + ")"
-                      : c.method == "human-alive"
-                          ? "the env has no human reward with an alive bonus (the humanoid's "
-                            "Table I has that row)"
-                          : "the env has no built-in " +
-                                std::string(c.method == "her" ? "sparse " : "") + "reward";
-    throw std::invalid_argument("--method " + c.method + " does not apply to env '" + spec.name +
-                                "': " + why + "; methods for " + spec.name + ": " +
-                                join_names(applicable));
-  }
-  if (c.algo.empty()) c.algo = (sac_method || spec.goal.dim > 0) ? "sac" : "ppo";
-  if (c.algo != "ppo" && c.algo != "sac")
-    throw std::invalid_argument("unknown --algo '" + c.algo + "' (expected ppo or sac)");
-  if (sac_method && c.algo != "sac")
-    throw std::invalid_argument("--method " + c.method + " trains SAC; --algo " + c.algo +
-                                " does not apply");
-  if (c.algo == "sac") {
-    if (c.sac_preset.empty()) c.sac_preset = "robotics";
-    if (c.sac_preset != "robotics" && c.sac_preset != "sb3")
-      throw std::invalid_argument("unknown --sac-preset '" + c.sac_preset +
-                                  "' (expected robotics or sb3)");
-  } else if (!c.sac_preset.empty()) {
-    throw std::invalid_argument("--sac-preset applies to SAC runs only (this run trains " + c.algo +
-                                ")");
-  }
-  const bool llm = method_uses_llm(c.method);
-  if (!llm) {
-    if (c.samples > 1)
-      throw std::invalid_argument("--method " + c.method +
-                                  " trains one candidate (a built-in reward); --samples must be 1");
-    c.samples = 1;
-    c.llm = "none";
-  } else {
-    // The paper's K (budgets.h: 4 for the humanoid) under --protocol paper, else 3.
-    if (c.samples == 0) c.samples = c.protocol == "paper" ? paper_samples(spec) : 3;
-    if (c.samples < 1 || c.samples > 16)
-      throw std::invalid_argument("--samples must be in [1, 16] (got " + std::to_string(c.samples) +
-                                  ")");
-    if (c.llm.empty()) c.llm = "builtin";
-    if (c.llm.rfind("replay:", 0) == 0) {
-      std::string path = c.llm.substr(7);
-      if (path.empty()) throw std::invalid_argument("--llm replay: needs a path (replay:PATH)");
-      if (std::string problem = input_file_problem(path); !problem.empty())
-        throw std::invalid_argument("--llm replay:" + path + ": " + problem);
-      // Absolute, so that --resume works from any directory.
-      c.llm = "replay:" + std::filesystem::absolute(path).lexically_normal().string();
-    } else if (c.llm != "builtin" && c.llm != "openai") {
-      throw std::invalid_argument("unknown --llm '" + c.llm +
-                                  "' (expected builtin, openai or replay:PATH)");
-    }
-  }
-  const bool ppo = c.algo == "ppo";
-  if (c.num_envs == 0) c.num_envs = ppo ? 128 : 16;
-  if (c.steps_per_subtask == 0) c.steps_per_subtask = ppo ? 1000000 : 500000;
-  if (c.final_steps == 0) c.final_steps = 2 * c.steps_per_subtask;
-  if (c.eval_episodes == 0) c.eval_episodes = 16;
-  if (c.eval_horizon == 0) c.eval_horizon = spec.max_episode_steps;
-  if (c.final_episodes == 0) c.final_episodes = 64;
-  if (c.max_tasks == 0) c.max_tasks = 5;
-  auto positive = [](const char* flag, int64_t v) {
-    if (v < 1)
-      throw std::invalid_argument(std::string(flag) + " must be >= 1 (got " + std::to_string(v) +
-                                  ")");
-  };
-  positive("--num-envs", c.num_envs);
-  positive("--steps-per-subtask", c.steps_per_subtask);
-  positive("--final-steps", c.final_steps);
-  positive("--eval-episodes", c.eval_episodes);
-  positive("--eval-horizon", c.eval_horizon);
-  positive("--final-episodes", c.final_episodes);
-  positive("--max-parse-tries", c.max_parse_tries);
-  if (c.max_repair_rounds < 0) throw std::invalid_argument("--max-repair-rounds must be >= 0");
-  if (c.eval_every < 0)
-    throw std::invalid_argument("--eval-every must be >= 0 (got " + std::to_string(c.eval_every) +
-                                "; 0 = 20 points over the run)");
-  if (c.curve_episodes < 0)
-    throw std::invalid_argument("--curve-episodes must be >= 0 (got " +
-                                std::to_string(c.curve_episodes) + "; 0 = no learning curve)");
-  if (c.max_tasks < 1 || c.max_tasks > 5)
-    throw std::invalid_argument("--max-tasks must be in [1, 5] (got " +
-                                std::to_string(c.max_tasks) + ")");
-  if (parse_protocol(c.protocol) == Protocol::kPaper && paper_family(spec).empty()) {
-    std::vector<std::string> gym, locomotion;
-    for (const std::string& name : env_names()) {
-      const std::string family = paper_family(find_env_spec(name));
-      if (family == "gym") gym.push_back(name);
-      if (family == "locomotion") locomotion.push_back(name);
-    }
-    throw std::invalid_argument(
-        "--protocol paper applies to the paper's env families: goal-conditioned Gym envs (" +
-        join(gym, ", ") + ") and velocity-command locomotion (" + join(locomotion, ", ") +
-        "); env '" + c.env + "' is neither");
-  }
-  if (c.eval_horizon > spec.max_episode_steps) c.eval_horizon = spec.max_episode_steps;
-  if (c.threads < 0) throw std::invalid_argument("--threads must be >= 0");
-  return c;
-}
 
 LearnerSpec run_learner_spec(const RunConfig& c) {
   LearnerSpec l;

@@ -55,20 +55,7 @@
 
 namespace curricullm {
 
-// Fills the defaults of every unset field (0 or "") for the env and method, and validates.
-// Defaults: algo sac for goal-conditioned envs (EnvSpec::goal), ppo otherwise (sac/her force
-// sac); samples 3 (1 for human/sac/her); num_envs 128 (ppo) / 16 (sac) per candidate;
-// steps_per_subtask 1,000,000 (ppo) / 500,000 (sac) per candidate; final_steps 2 x
-// steps_per_subtask; eval_episodes 16; eval_horizon the env's episode limit (it also cuts the
-// learning-curve episodes); final_episodes 64; eval_every 0 = 20 curve points over the run's
-// lineage; curve_episodes 16 (0: no curve); max_tasks 5; a replay:PATH is made absolute (resume
-// from any directory). Throws std::invalid_argument (a usage error) naming the flag.
-RunConfig resolve_run_config(RunConfig config);
-// The methods that apply to `spec`'s env, in the order above: curricullm and zeroshot always;
-// human with a built-in reward, human-alive with one with an alive bonus; sac (dense reward) and
-// her (a built-in <env>_sparse reward) on goal-conditioned envs. resolve_run_config refuses any
-// other, naming the env and these.
-std::vector<std::string> applicable_methods(const EnvSpec& spec);
+// resolve_run_config and applicable_methods are in run_config.h.
 
 // The learner (algorithm and its configuration) of a run: PPO's rsl_rl recipe, or SAC with the
 // robotics preset (SacConfig::robotics: tuned for the goal envs; the default) or SB3's defaults
@@ -80,20 +67,7 @@ LearnerSpec run_learner_spec(const RunConfig& config);
 CandidateTrainingOptions subtask_training_options(const RunConfig& config, bool target,
                                                   const std::string& init_checkpoint);
 
-struct LoopTiming {  // wall seconds of this process
-  double total = 0;
-  double llm = 0;           // inside LLM calls (backend, replay, transcript append)
-  double prompt_parse = 0;  // building prompts, parsing replies, writing designs
-  double compile = 0;       // JIT compile + probe (cache hits included)
-  double train = 0;         // GroupTrainer::train (env steps, inference, updates)
-  double train_setup = 0;   // batches, learners, loading inits, saving checkpoints, train.csv
-  double eval = 0;          // evaluation rollouts (candidates and final)
-  double other = 0;         // the rest: run directory, TensorBoard file, report
-  int64_t train_env_steps = 0;
-  // Loop overhead: everything but LLM calls and training, as a share of the run without LLM
-  // calls: (total - llm - train) / (total - llm).
-  double overhead_share() const;
-};
+// LoopTiming (timing.json) is in run_eval.h.
 
 struct LoopOptions {
   std::string dir;      // the run directory (created, or continued with resume)

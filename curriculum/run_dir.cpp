@@ -1,7 +1,10 @@
 #include "curriculum/run_dir.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <regex>
@@ -120,10 +123,10 @@ RunConfig parse_run_config(const std::string& json, const std::string& where) {
   c.llm = json_get_string(d, "llm", where, c.llm);
   c.model = json_get_string(d, "model", where, c.model);
   c.temperature = json_get_double(d, "temperature", where, c.temperature);
-  c.algo = json_get_string(d, "algo", where, c.algo);
+  c.algo = json_get_string(d, "algo", where, "ppo");  // every config.json has it; older: ppo
   // SAC runs made before presets existed used SB3's defaults.
   c.sac_preset = json_get_string(d, "sac_preset", where, c.algo == "sac" ? "sb3" : "");
-  c.samples = static_cast<int>(json_get_int(d, "samples", where, c.samples));
+  c.samples = static_cast<int>(json_get_int(d, "samples", where, 3));
   c.max_tasks = static_cast<int>(json_get_int(d, "max_tasks", where, c.max_tasks));
   c.max_parse_tries =
       static_cast<int>(json_get_int(d, "max_parse_tries", where, c.max_parse_tries));
@@ -535,6 +538,23 @@ void RunDir::update_latest(const std::string& checkpoint) {
   if (ec) throw std::runtime_error("cannot create symlink " + tmp + ": " + ec.message());
   fs::rename(tmp, link, ec);
   if (ec) throw std::runtime_error("cannot rename onto " + link + ": " + ec.message());
+}
+
+RunLock::RunLock(const std::string& dir) : path_(dir + "/run.lock") {
+  fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw std::runtime_error("cannot open " + path_ + ": " + std::strerror(errno));
+  struct flock lock {};
+  lock.l_type = F_WRLCK;
+  lock.l_whence = SEEK_SET;
+  if (::fcntl(fd_, F_SETLK, &lock) != 0) {
+    ::close(fd_);
+    throw std::runtime_error("run directory " + dir + " is in use by another curricullm process (" +
+                             path_ + " is locked)");
+  }
+}
+
+RunLock::~RunLock() {
+  ::close(fd_);
 }
 
 }  // namespace curricullm

@@ -33,36 +33,12 @@
 #include "curriculum/parsers.h"
 #include "curriculum/prompts.h"
 #include "curriculum/repair.h"
+#include "curriculum/run_config.h"
 #include "curriculum/statistics.h"
 
 namespace curricullm {
 
-struct RunConfig {
-  std::string env;
-  std::string method = "curricullm";  // curricullm | zeroshot | human | sac | her
-  std::string protocol = "full";      // full | paper (prompts.h: Protocol)
-  std::string llm = "builtin";        // builtin | openai | replay:PATH
-  std::string model = "gpt-4-turbo";
-  double temperature = 1.0;
-  std::string algo = "ppo";
-  std::string sac_preset;  // SAC runs: robotics (default) | sb3 (SB3's defaults, the paper's)
-  int samples = 3;         // K task codes per subtask
-  int max_tasks = 5;
-  int max_parse_tries = 5;
-  int max_repair_rounds = 3;
-  int num_envs = 0;  // envs per candidate group (K groups x num_envs envs in one batch)
-  int64_t steps_per_subtask = 0;  // env steps per candidate (all its envs), non-target subtasks
-  int64_t final_steps = 0;        // env steps per candidate of the last (target) subtask
-  int eval_episodes = 0;          // evaluation episodes per candidate (one per evaluation env)
-  int eval_horizon = 0;           // evaluation episodes are cut after this many steps
-  int final_episodes = 0;         // episodes of the final evaluation on the target task
-  int64_t eval_every = 0;         // lineage env steps between learning-curve points (0: 20 points)
-  int curve_episodes = 16;        // target-task episodes per curve point and candidate (0: none)
-  int threads = 0;
-  uint64_t seed = 0;
-  std::string created;  // UTC time the run was created, ISO 8601
-};
-
+// config.json: RunConfig (run_config.h) as the run directory stores it.
 std::string run_config_json(const RunConfig& config);
 RunConfig parse_run_config(const std::string& json, const std::string& where);
 // "<env>__<method>__<seed>__<YYYYmmdd-HHMMSS>" (UTC) for `runs/`.
@@ -157,6 +133,23 @@ class RunDir {
   RunConfig config_;
   RunProgress progress_;
   mutable std::mutex mutex_;
+};
+
+// DIR/run.lock holds a POSIX record lock while a process works on the run, so a second
+// `run --resume DIR` cannot interleave its writes with a live one. Record locks belong to the
+// process (forked compile workers do not inherit them) and vanish when it dies, kill -9
+// included. Throws std::runtime_error ("run directory DIR is in use by another curricullm
+// process (DIR/run.lock is locked)") when another process holds it.
+class RunLock {
+ public:
+  explicit RunLock(const std::string& dir);
+  ~RunLock();
+  RunLock(const RunLock&) = delete;
+  RunLock& operator=(const RunLock&) = delete;
+
+ private:
+  std::string path_;
+  int fd_ = -1;
 };
 
 }  // namespace curricullm

@@ -1,5 +1,6 @@
 #include "curriculum/run_eval.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -8,6 +9,8 @@
 #include "curriculum/json_util.h"
 #include "curriculum/loop_train.h"
 #include "curriculum/prompts.h"
+#include "curriculum/run_dir.h"
+#include "curriculum/transcript.h"
 #include "kernels/reward_kernel.h"
 #include "robots/registry.h"
 
@@ -345,6 +348,114 @@ std::string final_metrics_text(const FinalMetrics& f) {
   for (const auto& [name, m] : f.metrics) s += ", " + name + " " + ms(m);
   s += " (" + std::to_string(f.episodes) + " episodes)";
   return s;
+}
+
+std::string run_metrics_json(const RunMetricsRecord& r) {
+  const RunConfig& c = *r.config;
+  rapidjson::Document d(rapidjson::kObjectType);
+  auto& a = d.GetAllocator();
+  auto str = [&](const std::string& s) { return rapidjson::Value(s.c_str(), a); };
+  d.AddMember("env", str(c.env), a);
+  d.AddMember("method", str(c.method), a);
+  d.AddMember("llm", str(r.llm_label), a);
+  d.AddMember("algo", str(c.algo), a);
+  d.AddMember("seed", rapidjson::Value(static_cast<uint64_t>(c.seed)), a);
+  d.AddMember("samples", c.samples, a);
+  d.AddMember("num_envs", c.num_envs, a);
+  rapidjson::Value subtasks(rapidjson::kArrayType);
+  int64_t lineage = 0, total = 0;
+  for (int n = 1; n <= static_cast<int>(r.curriculum->size()); ++n) {
+    rapidjson::Value s(rapidjson::kObjectType);
+    const SubtaskProgress& sp = r.progress->subtasks[n - 1];
+    s.AddMember("subtask", n, a);
+    s.AddMember("name", str((*r.curriculum)[n - 1].name), a);
+    s.AddMember("chosen", sp.chosen, a);
+    rapidjson::Value failed(rapidjson::kArrayType);
+    int trained = 0;
+    for (size_t k = 0; k < sp.candidates.size(); ++k) {
+      if (sp.candidates[k].state == CandidateState::kFailed)
+        failed.PushBack(static_cast<int>(k) + 1, a);
+      else
+        ++trained;
+    }
+    s.AddMember("failed", failed, a);
+    const int64_t steps = r.steps_per_candidate[n - 1];
+    s.AddMember("env_steps_per_candidate", static_cast<int64_t>(steps), a);
+    lineage += steps;
+    total += steps * trained;
+    subtasks.PushBack(s, a);
+  }
+  d.AddMember("subtasks", subtasks, a);
+  d.AddMember("env_steps_chosen_lineage", static_cast<int64_t>(lineage), a);
+  d.AddMember("env_steps_all_candidates", static_cast<int64_t>(total), a);
+  Usage usage;
+  int64_t failed_exchanges = 0;
+  for (const TranscriptRecord& t : *r.transcript) {
+    usage += t.usage;
+    failed_exchanges += t.error.empty() ? 0 : 1;
+  }
+  rapidjson::Value llm(rapidjson::kObjectType);
+  llm.AddMember("exchanges", static_cast<int64_t>(r.transcript->size()), a);
+  llm.AddMember("failed_exchanges", static_cast<int64_t>(failed_exchanges), a);
+  llm.AddMember("prompt_tokens", static_cast<int64_t>(usage.prompt_tokens), a);
+  llm.AddMember("completion_tokens", static_cast<int64_t>(usage.completion_tokens), a);
+  d.AddMember("llm_usage", llm, a);
+  d.AddMember("policy", str(r.policy), a);
+  rapidjson::Document f;
+  json_parse(f, final_metrics_json(*r.final), "final metrics");
+  rapidjson::Value fv(f, a);
+  d.AddMember("final", fv, a);
+  if (!r.samples.empty()) {
+    rapidjson::Value list(rapidjson::kArrayType);
+    for (const auto& [agent, m] : r.samples) {
+      rapidjson::Document one;
+      json_parse(one, final_metrics_json(m), "sample final metrics");
+      rapidjson::Value item(rapidjson::kObjectType);
+      item.AddMember("candidate", agent, a);
+      item.AddMember("final", rapidjson::Value(one, a), a);
+      list.PushBack(item, a);
+    }
+    d.AddMember("final_pooled_over_samples", list, a);
+  }
+  rapidjson::StringBuffer b;
+  rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
+  d.Accept(w);
+  return std::string(b.GetString(), b.GetSize()) + "\n";
+}
+
+double LoopTiming::overhead_share() const {
+  double work = total - llm;
+  return work > 0 ? std::max(0.0, work - train) / work : 0.0;
+}
+
+std::string timing_json(const LoopTiming& t, int threads, bool resumed,
+                        const std::string& finished) {
+  rapidjson::StringBuffer b;
+  rapidjson::PrettyWriter<rapidjson::StringBuffer> w(b);
+  auto num = [&](const char* k, double v) {
+    w.Key(k);
+    w.Double(v);
+  };
+  w.StartObject();
+  w.Key("resumed");
+  w.Bool(resumed);
+  json_key_string(w, "finished", finished);
+  w.Key("threads");
+  w.Int(threads);
+  num("total_s", t.total);
+  num("llm_s", t.llm);
+  num("prompt_parse_s", t.prompt_parse);
+  num("compile_s", t.compile);
+  num("train_s", t.train);
+  num("train_setup_s", t.train_setup);
+  num("eval_s", t.eval);
+  num("other_s", t.other);
+  w.Key("train_env_steps");
+  w.Int64(t.train_env_steps);
+  num("train_steps_per_s", t.train > 0 ? t.train_env_steps / t.train : 0.0);
+  num("overhead_share", t.overhead_share());
+  w.EndObject();
+  return std::string(b.GetString(), b.GetSize()) + "\n";
 }
 
 }  // namespace curricullm

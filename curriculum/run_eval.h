@@ -31,7 +31,9 @@
 #include "core/batch_env.h"
 #include "core/env.h"
 #include "core/thread_pool.h"
+#include "curriculum/run_dir.h"
 #include "curriculum/statistics.h"
+#include "curriculum/transcript.h"
 #include "learners/learner.h"
 
 namespace curricullm {
@@ -126,5 +128,44 @@ std::string final_metrics_json(const FinalMetrics& m);
 FinalMetrics parse_final_metrics(const std::string& json, const std::string& where);
 // "mean return 12.3 ± 4.5, episode length 812 ± 210 steps, tracking_error 0.41 ± 0.1, ..."
 std::string final_metrics_text(const FinalMetrics& m);
+
+struct LoopTiming {  // wall seconds of this process
+  double total = 0;
+  double llm = 0;           // inside LLM calls (backend, replay, transcript append)
+  double prompt_parse = 0;  // building prompts, parsing replies, writing designs
+  double compile = 0;       // JIT compile + probe (cache hits included)
+  double train = 0;         // GroupTrainer::train (env steps, inference, updates)
+  double train_setup = 0;   // batches, learners, loading inits, saving checkpoints, train.csv
+  double eval = 0;          // evaluation rollouts (candidates and final)
+  double other = 0;         // the rest: run directory, TensorBoard file, report
+  int64_t train_env_steps = 0;
+  // Loop overhead: everything but LLM calls and training, as a share of the run without LLM
+  // calls: (total - llm - train) / (total - llm).
+  double overhead_share() const;
+};
+
+// timing.json: this process's part of the run (`finished`: ISO time), one field per LoopTiming
+// member plus train_steps_per_s and overhead_share.
+std::string timing_json(const LoopTiming& timing, int threads, bool resumed,
+                        const std::string& finished);
+
+// What metrics.json records of a finished run (pointers: the caller's, alive for the call).
+struct RunMetricsRecord {
+  const RunConfig* config = nullptr;
+  std::string llm_label;
+  const RunProgress* progress = nullptr;
+  const std::vector<Subtask>* curriculum = nullptr;
+  std::vector<int64_t> steps_per_candidate;  // per subtask
+  const std::vector<TranscriptRecord>* transcript = nullptr;
+  std::string policy;  // the final policy, relative to the run directory
+  const FinalMetrics* final = nullptr;
+  // The independently trained samples' own metrics (the paper's Gym zero-shot; `final` then
+  // pools them): candidate number, metrics.
+  std::vector<std::pair<int, FinalMetrics>> samples;
+};
+// metrics.json: env, method, llm, algo, seed, samples, num_envs, subtasks (name, chosen, failed,
+// env steps per candidate), env steps of the chosen lineage and of all candidates, LLM usage, the
+// policy, `final` and (samples only) final_pooled_over_samples.
+std::string run_metrics_json(const RunMetricsRecord& record);
 
 }  // namespace curricullm

@@ -34,7 +34,6 @@ RunConfig tiny(const std::string& method = "curricullm") {
   RunConfig c;
   c.env = "ant";
   c.method = method;
-  c.algo = "";
   c.samples = method == "human" ? 0 : 2;
   c.num_envs = 16;
   c.steps_per_subtask = 384;  // one PPO rollout of 16 envs x 24 steps

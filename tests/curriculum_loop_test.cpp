@@ -136,8 +136,6 @@ RunConfig unset(const std::string& env, const std::string& method = "curricullm"
   RunConfig c;
   c.env = env;
   c.method = method;
-  c.algo = "";
-  c.samples = 0;
   return c;
 }
 
@@ -185,6 +183,20 @@ TEST(RunConfigResolve, DefaultsPerEnvAndMethod) {
   RunConfig h = unset("ant");
   h.eval_horizon = 5000;
   EXPECT_EQ(resolve_run_config(h).eval_horizon, 1000);  // clamped to the episode limit
+}
+
+// RunConfig's fields default to "not given", so a library caller's RunConfig{} gets what the
+// CLI would choose: SAC for a goal env, the paper's K under --protocol paper.
+TEST(RunConfigResolve, AFreshRunConfigLeavesEveryChoiceToTheEnv) {
+  RunConfig push;
+  push.env = "fetch-push";
+  EXPECT_EQ(resolve_run_config(push).algo, "sac");
+  EXPECT_EQ(resolve_run_config(push).samples, 3);
+  RunConfig humanoid;
+  humanoid.env = "humanoid-velocity";
+  humanoid.protocol = "paper";
+  EXPECT_EQ(resolve_run_config(humanoid).algo, "ppo");
+  EXPECT_EQ(resolve_run_config(humanoid).samples, 4);
 }
 
 void expect_usage_error(const RunConfig& c, const std::string& message) {

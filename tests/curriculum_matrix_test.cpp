@@ -35,7 +35,6 @@ RunConfig tiny(const std::string& env, const std::string& method) {
   RunConfig c;
   c.env = env;
   c.method = method;
-  c.algo = "";
   c.samples = (method == "curricullm" || method == "zeroshot") ? 2 : 0;
   c.num_envs = 8;
   const bool sac = spec.goal.dim > 0;

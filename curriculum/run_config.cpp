@@ -1,0 +1,191 @@
+#include "curriculum/run_config.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+#include <stdexcept>
+
+#include "core/io.h"
+#include "curriculum/budgets.h"
+#include "curriculum/prompts.h"
+#include "curriculum/text_util.h"
+#include "kernels/builtin_kernels.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+
+namespace {
+
+std::string join_names(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+std::string goal_env_list() {
+  std::string out;
+  for (const EnvEntry& e : env_registry())
+    if (e.spec().goal.dim > 0) out += (out.empty() ? "" : ", ") + e.spec().name;
+  return out;
+}
+
+// A built-in kernel of `spec`'s env whose name ends with `suffix`, or nullptr.
+const BuiltinKernel* env_kernel_with_suffix(const EnvSpec& spec, const std::string& suffix) {
+  for (const BuiltinKernel& k : builtin_kernels())
+    if (k.env == spec.name && k.name.size() > suffix.size() &&
+        k.name.substr(k.name.size() - suffix.size()) == suffix)
+      return &k;
+  return nullptr;
+}
+
+}  // namespace
+
+bool method_uses_llm(const std::string& method) {
+  return method == "curricullm" || method == "zeroshot";
+}
+
+// The reward of the no-LLM methods.
+std::string builtin_method_reward(const EnvSpec& spec, const std::string& method) {
+  if (method == "her") {
+    const BuiltinKernel* k = env_kernel_with_suffix(spec, "_sparse");
+    if (!k)
+      throw std::invalid_argument("--method her: env '" + spec.name + "' has no sparse reward");
+    return std::string(k->name);
+  }
+  if (method == "sac")
+    if (const BuiltinKernel* k = env_kernel_with_suffix(spec, "_dense"))
+      return std::string(k->name);
+  if (method == "human-alive") {
+    if (spec.human_alive_reward.empty())
+      throw std::invalid_argument("--method human-alive: env '" + spec.name +
+                                  "' has no human reward with an alive bonus");
+    return spec.human_alive_reward;
+  }
+  if (spec.human_reward.empty())
+    throw std::invalid_argument("--method " + method + ": env '" + spec.name +
+                                "' has no built-in reward");
+  return spec.human_reward;
+}
+
+std::vector<std::string> applicable_methods(const EnvSpec& spec) {
+  std::vector<std::string> out = {"curricullm", "zeroshot"};  // the designer reads any schema
+  if (!spec.human_reward.empty()) out.push_back("human");
+  if (!spec.human_alive_reward.empty()) out.push_back("human-alive");
+  if (spec.goal.dim > 0) {
+    if (env_kernel_with_suffix(spec, "_dense") || !spec.human_reward.empty()) out.push_back("sac");
+    if (env_kernel_with_suffix(spec, "_sparse")) out.push_back("her");
+  }
+  return out;
+}
+
+RunConfig resolve_run_config(RunConfig c) {
+  const EnvSpec& spec = find_env_spec(c.env);  // unknown env: invalid_argument
+  static const std::set<std::string> methods = {"curricullm",  "zeroshot", "human",
+                                                "human-alive", "sac",      "her"};
+  if (!methods.count(c.method))
+    throw std::invalid_argument(
+        "unknown --method '" + c.method +
+        "' (expected curricullm, zeroshot, human, human-alive, sac or her)");
+  const bool sac_method = c.method == "sac" || c.method == "her";
+  const std::vector<std::string> applicable = applicable_methods(spec);
+  if (std::find(applicable.begin(), applicable.end(), c.method) == applicable.end()) {
+    std::string why = sac_method && spec.goal.dim <= 0
+                          ? "it needs a goal-conditioned env (" + goal_env_list() + ")"
+                      : c.method == "human-alive"
+                          ? "the env has no human reward with an alive bonus (the humanoid's "
+                            "Table I has that row)"
+                          : "the env has no built-in " +
+                                std::string(c.method == "her" ? "sparse " : "") + "reward";
+    throw std::invalid_argument("--method " + c.method + " does not apply to env '" + spec.name +
+                                "': " + why + "; methods for " + spec.name + ": " +
+                                join_names(applicable));
+  }
+  if (c.algo.empty()) c.algo = (sac_method || spec.goal.dim > 0) ? "sac" : "ppo";
+  if (c.algo != "ppo" && c.algo != "sac")
+    throw std::invalid_argument("unknown --algo '" + c.algo + "' (expected ppo or sac)");
+  if (sac_method && c.algo != "sac")
+    throw std::invalid_argument("--method " + c.method + " trains SAC; --algo " + c.algo +
+                                " does not apply");
+  if (c.algo == "sac") {
+    if (c.sac_preset.empty()) c.sac_preset = "robotics";
+    if (c.sac_preset != "robotics" && c.sac_preset != "sb3")
+      throw std::invalid_argument("unknown --sac-preset '" + c.sac_preset +
+                                  "' (expected robotics or sb3)");
+  } else if (!c.sac_preset.empty()) {
+    throw std::invalid_argument("--sac-preset applies to SAC runs only (this run trains " + c.algo +
+                                ")");
+  }
+  const bool llm = method_uses_llm(c.method);
+  if (!llm) {
+    if (c.samples > 1)
+      throw std::invalid_argument("--method " + c.method +
+                                  " trains one candidate (a built-in reward); --samples must be 1");
+    c.samples = 1;
+    c.llm = "none";
+  } else {
+    // The paper's K (budgets.h: 4 for the humanoid) under --protocol paper, else 3.
+    if (c.samples == 0) c.samples = c.protocol == "paper" ? paper_samples(spec) : 3;
+    if (c.samples < 1 || c.samples > 16)
+      throw std::invalid_argument("--samples must be in [1, 16] (got " + std::to_string(c.samples) +
+                                  ")");
+    if (c.llm.empty()) c.llm = "builtin";
+    if (c.llm.rfind("replay:", 0) == 0) {
+      std::string path = c.llm.substr(7);
+      if (path.empty()) throw std::invalid_argument("--llm replay: needs a path (replay:PATH)");
+      if (std::string problem = input_file_problem(path); !problem.empty())
+        throw std::invalid_argument("--llm replay:" + path + ": " + problem);
+      // Absolute, so that --resume works from any directory.
+      c.llm = "replay:" + std::filesystem::absolute(path).lexically_normal().string();
+    } else if (c.llm != "builtin" && c.llm != "openai") {
+      throw std::invalid_argument("unknown --llm '" + c.llm +
+                                  "' (expected builtin, openai or replay:PATH)");
+    }
+  }
+  const bool ppo = c.algo == "ppo";
+  if (c.num_envs == 0) c.num_envs = ppo ? 128 : 16;
+  if (c.steps_per_subtask == 0) c.steps_per_subtask = ppo ? 1000000 : 500000;
+  if (c.final_steps == 0) c.final_steps = 2 * c.steps_per_subtask;
+  if (c.eval_episodes == 0) c.eval_episodes = 16;
+  if (c.eval_horizon == 0) c.eval_horizon = spec.max_episode_steps;
+  if (c.final_episodes == 0) c.final_episodes = 64;
+  if (c.max_tasks == 0) c.max_tasks = 5;
+  auto positive = [](const char* flag, int64_t v) {
+    if (v < 1)
+      throw std::invalid_argument(std::string(flag) + " must be >= 1 (got " + std::to_string(v) +
+                                  ")");
+  };
+  positive("--num-envs", c.num_envs);
+  positive("--steps-per-subtask", c.steps_per_subtask);
+  positive("--final-steps", c.final_steps);
+  positive("--eval-episodes", c.eval_episodes);
+  positive("--eval-horizon", c.eval_horizon);
+  positive("--final-episodes", c.final_episodes);
+  positive("--max-parse-tries", c.max_parse_tries);
+  if (c.max_repair_rounds < 0) throw std::invalid_argument("--max-repair-rounds must be >= 0");
+  if (c.eval_every < 0)
+    throw std::invalid_argument("--eval-every must be >= 0 (got " + std::to_string(c.eval_every) +
+                                "; 0 = 20 points over the run)");
+  if (c.curve_episodes < 0)
+    throw std::invalid_argument("--curve-episodes must be >= 0 (got " +
+                                std::to_string(c.curve_episodes) + "; 0 = no learning curve)");
+  if (c.max_tasks < 1 || c.max_tasks > 5)
+    throw std::invalid_argument("--max-tasks must be in [1, 5] (got " +
+                                std::to_string(c.max_tasks) + ")");
+  if (parse_protocol(c.protocol) == Protocol::kPaper && paper_family(spec).empty()) {
+    std::vector<std::string> gym, locomotion;
+    for (const std::string& name : env_names()) {
+      const std::string family = paper_family(find_env_spec(name));
+      if (family == "gym") gym.push_back(name);
+      if (family == "locomotion") locomotion.push_back(name);
+    }
+    throw std::invalid_argument(
+        "--protocol paper applies to the paper's env families: goal-conditioned Gym envs (" +
+        join(gym, ", ") + ") and velocity-command locomotion (" + join(locomotion, ", ") +
+        "); env '" + c.env + "' is neither");
+  }
+  if (c.eval_horizon > spec.max_episode_steps) c.eval_horizon = spec.max_episode_steps;
+  if (c.threads < 0) throw std::invalid_argument("--threads must be >= 0");
+  return c;
+}
+
+}  // namespace curricullm
