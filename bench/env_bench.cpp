@@ -48,7 +48,7 @@ struct ActionRing {
 };
 
 std::unique_ptr<BatchEnv> make_batch(const EnvBenchConfig& c, ThreadPool& pool) {
-  auto batch = std::make_unique<BatchEnv>(make_env(c.env, c.num_envs, {c.robot_urdf}), pool,
+  auto batch = std::make_unique<BatchEnv>(make_env(c.env, c.num_envs, {c.robot_urdf, ""}), pool,
                                           BatchConfig{c.seed, c.block_size});
   const EnvSpec& spec = batch->spec();
   if (!spec.human_reward.empty()) batch->set_reward(builtin_reward_kernel(spec.human_reward).fn());
@@ -63,7 +63,7 @@ std::unique_ptr<BatchEnv> make_batch(const EnvBenchConfig& c, ThreadPool& pool) 
 class RawLoop {
  public:
   explicit RawLoop(const EnvBenchConfig& c)
-      : envs_(make_env(c.env, c.num_envs, {c.robot_urdf})),
+      : envs_(make_env(c.env, c.num_envs, {c.robot_urdf, ""})),
         goals_(envs_->spec().target_ranges()),
         lengths_(c.num_envs, 0) {
     for (int i = 0; i < c.num_envs; ++i) rngs_.emplace_back(c.seed, static_cast<uint64_t>(i));

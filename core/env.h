@@ -120,9 +120,8 @@ class StateRow {
   StateRow(ColumnStore& columns, const Schema& schema, int row)
       : columns_(columns), schema_(schema), row_(row) {}
   void set(int variable, int component, float raw) {
-    const Variable& v = schema_.variables()[variable];
     columns_.at(schema_.first_column(variable) + component, row_) =
-        raw * v.storage_scale(component);
+        raw * schema_.storage_scale(variable, component);
   }
   void set(int variable, float raw) { set(variable, 0, raw); }
   void set(int variable, const float* raw) {

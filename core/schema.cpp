@@ -38,7 +38,13 @@ void hash_floats(const std::vector<float>& values, uint64_t& h) {
 
 }  // namespace
 
-Schema::Schema(std::vector<Variable> variables) : variables_(std::move(variables)) {
+Schema::Schema(std::vector<Variable> variables, std::vector<std::vector<float>> storage_scales)
+    : variables_(std::move(variables)), storage_scales_(std::move(storage_scales)) {
+  if (storage_scales_.size() > variables_.size())
+    throw std::invalid_argument("schema: storage scales for " +
+                                std::to_string(storage_scales_.size()) + " variables, " +
+                                std::to_string(variables_.size()) + " declared");
+  storage_scales_.resize(variables_.size());
   for (size_t i = 0; i < variables_.size(); ++i) {
     const Variable& v = variables_[i];
     if (!is_c_identifier(v.name))
@@ -47,7 +53,7 @@ Schema::Schema(std::vector<Variable> variables) : variables_(std::move(variables
       throw std::invalid_argument("schema: variable '" + v.name + "' has width " +
                                   std::to_string(v.width) + " (must be 1..64)");
     check_scales(v, v.scales, "scale");
-    if (!v.storage_scales.empty()) check_scales(v, v.storage_scales, "storage scale");
+    if (!storage_scales_[i].empty()) check_scales(v, storage_scales_[i], "storage scale");
     for (size_t j = 0; j < i; ++j)
       if (variables_[j].name == v.name)
         throw std::invalid_argument("schema: variable '" + v.name + "' is declared twice");
@@ -81,29 +87,37 @@ std::string Schema::column_name(int column) const {
 
 uint64_t Schema::fingerprint() const {
   uint64_t h = fnv1a64("schema-v1");
-  for (const Variable& v : variables_) {
+  for (size_t i = 0; i < variables_.size(); ++i) {
+    const Variable& v = variables_[i];
     h = fnv1a64(v.name, h);
     h = fnv1a64(std::to_string(v.width), h);
     hash_floats(v.scales, h);
     // Only views hash a storage part, so every plain schema keeps its fingerprint.
-    if (!v.storage_scales.empty()) {
+    if (!storage_scales_[i].empty()) {
       h = fnv1a64("storage", h);
-      hash_floats(v.storage_scales, h);
+      hash_floats(storage_scales_[i], h);
     }
   }
   return h;
 }
 
+float Schema::view_factor(int v, int component) const {
+  if (storage_scales_[v].empty()) return 1.0f;
+  return variables_[v].scale(component) / storage_scale(v, component);
+}
+
 std::vector<float> Schema::view_factors() const {
   std::vector<float> out;
   out.reserve(num_columns_);
-  for (const Variable& v : variables_)
-    for (int k = 0; k < v.width; ++k) out.push_back(v.view_factor(k));
+  for (int v = 0; v < num_variables(); ++v)
+    for (int k = 0; k < variables_[v].width; ++k) out.push_back(view_factor(v, k));
   return out;
 }
 
 Schema rescaled_schema(const Schema& stored, const std::vector<ScaleOverride>& overrides) {
   std::vector<Variable> variables = stored.variables();
+  std::vector<std::vector<float>> storage(variables.size());
+  for (int v = 0; v < stored.num_variables(); ++v) storage[v] = stored.storage_scales(v);
   std::vector<bool> seen(variables.size(), false);
   for (const ScaleOverride& o : overrides) {
     const int index = stored.find(o.variable);
@@ -113,10 +127,10 @@ Schema rescaled_schema(const Schema& stored, const std::vector<ScaleOverride>& o
       throw std::invalid_argument("schema: variable '" + o.variable + "' is rescaled twice");
     seen[index] = true;
     Variable& v = variables[index];
-    if (v.storage_scales.empty()) v.storage_scales = v.scales;
+    if (storage[index].empty()) storage[index] = v.scales;
     v.scales = o.scales;
   }
-  return Schema(std::move(variables));  // checks the new scales
+  return Schema(std::move(variables), std::move(storage));  // checks the new scales
 }
 
 Schema indexed_schema(const std::string& env, int count,

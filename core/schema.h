@@ -28,22 +28,9 @@ struct Variable {
   // one per component (e.g. command: xy x1.5, yaw rate x0.3)
   std::vector<float> scales = {1.0f};
   std::string description;  // one line, used verbatim in prompts
-  // The scales the batch's columns hold, when a protocol shows reward code other ones
-  // (rescaled_schema); empty: the columns hold `scales`. Envs always store with their own
-  // declaration, so a view is converted on load (view_factor) and never changes an env.
-  std::vector<float> storage_scales;
 
   float scale(int component) const {
     return scales.size() == 1 ? scales[0] : scales[static_cast<size_t>(component)];
-  }
-  float storage_scale(int component) const {
-    if (storage_scales.empty()) return scale(component);
-    return storage_scales.size() == 1 ? storage_scales[0]
-                                      : storage_scales[static_cast<size_t>(component)];
-  }
-  // Column value x view_factor = the value reward code sees (1 unless a view rescales it).
-  float view_factor(int component) const {
-    return storage_scales.empty() ? 1.0f : scale(component) / storage_scale(component);
   }
 };
 
@@ -51,7 +38,10 @@ class Schema {
  public:
   Schema() = default;
   // Throws std::invalid_argument naming the offending variable when an invariant is broken.
-  explicit Schema(std::vector<Variable> variables);
+  // `storage_scales` (rescaled_schema's views only): per variable, the scales the batch's columns
+  // hold when reward code is shown other ones; an empty entry (or none) = the variable's scales.
+  explicit Schema(std::vector<Variable> variables,
+                  std::vector<std::vector<float>> storage_scales = {});
 
   const std::vector<Variable>& variables() const { return variables_; }
   int num_variables() const { return static_cast<int>(variables_.size()); }
@@ -67,11 +57,24 @@ class Schema {
   std::string column_name(int column) const;
   // Stable 64-bit hash of names, widths, scales and storage scales (part of JIT cache keys).
   uint64_t fingerprint() const;
+  // The scales variable `v`'s columns hold: the env's own declaration, which a view keeps
+  // (empty: its `scales`). Envs always store that way, so a view is converted on load and never
+  // changes an env.
+  const std::vector<float>& storage_scales(int v) const { return storage_scales_[v]; }
+  // Inline: StateRow calls it for every value an env writes.
+  float storage_scale(int v, int component) const {
+    const std::vector<float>& stored = storage_scales_[v];
+    if (stored.empty()) return variables_[v].scale(component);
+    return stored.size() == 1 ? stored[0] : stored[static_cast<size_t>(component)];
+  }
+  // Column value x view_factor = the value reward code sees (1 unless a view rescales it).
+  float view_factor(int v, int component) const;
   // view_factor of every column, in column order (all 1 unless the schema is a view).
   std::vector<float> view_factors() const;
 
  private:
   std::vector<Variable> variables_;
+  std::vector<std::vector<float>> storage_scales_;  // one entry per variable
   std::vector<int> first_columns_;
   int num_columns_ = 0;
 };
@@ -82,8 +85,8 @@ struct ScaleOverride {
   std::vector<float> scales;
 };
 
-// `stored` with the overrides' scales shown to reward code and the stored ones kept as
-// storage_scales (columns are unchanged). Throws std::invalid_argument naming the variable when
+// `stored` with the overrides' scales shown to reward code and the stored ones kept as its
+// storage scales (columns are unchanged). Throws std::invalid_argument naming the variable when
 // it is unknown, named twice, or its scales break the Variable invariants.
 Schema rescaled_schema(const Schema& stored, const std::vector<ScaleOverride>& overrides);
 

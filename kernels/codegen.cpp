@@ -44,7 +44,7 @@ void load_state(std::ostringstream& out, const Schema& schema, const std::string
       if (var.width > 1) out << "[" << k << "]";
       out << " = " << prefix << first + k << "[" << row << "]";
       // A protocol's view (rescaled_schema): the columns hold the env's own normalisation.
-      if (const float f = var.view_factor(k); f != 1.0f) out << " * " << float_literal(f);
+      if (const float f = schema.view_factor(v, k); f != 1.0f) out << " * " << float_literal(f);
       out << ";\n";
     }
   }

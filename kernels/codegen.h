@@ -5,7 +5,7 @@
 // Generated kernel signature (RewardKernelFn):
 //   extern "C" void SYMBOL(const float* const* columns, long begin, long end, float* reward)
 // For each env i in [begin, end) it loads State from column c at row i (times the column's
-// view factor where the schema is a protocol's view, Variable::view_factor), calls the inlined
+// view factor where the schema is a protocol's view, Schema::view_factor), calls the inlined
 // reward_curriculum and stores reward[i]. Envs run in chunks of 64; a last partial chunk runs on
 // a copy padded to 64 rows, so every env goes through the same (vector) code and an env's reward
 // does not depend on the block boundaries (libmvec and scalar libm round differently).

@@ -95,11 +95,11 @@ TEST(Schema, RescaledSchemaShowsOtherScalesOverTheSameColumns) {
   EXPECT_EQ(view.num_columns(), stored.num_columns());
   EXPECT_EQ(view.column_of("joint_vel"), stored.column_of("joint_vel"));
   EXPECT_EQ(view.variables()[0].scale(2), 0.6f);
-  EXPECT_EQ(view.variables()[0].storage_scale(2), 0.3f);
-  EXPECT_EQ(view.variables()[0].view_factor(2), 2.0f);
-  EXPECT_EQ(view.variables()[0].view_factor(0), 1.0f);
-  EXPECT_EQ(view.variables()[1].view_factor(0), 1.0f);  // not overridden: no storage part
-  EXPECT_TRUE(view.variables()[1].storage_scales.empty());
+  EXPECT_EQ(view.storage_scale(0, 2), 0.3f);
+  EXPECT_EQ(view.view_factor(0, 2), 2.0f);
+  EXPECT_EQ(view.view_factor(0, 0), 1.0f);
+  EXPECT_EQ(view.view_factor(1, 0), 1.0f);  // not overridden: no storage part
+  EXPECT_TRUE(view.storage_scales(1).empty());
   const std::vector<float> factors = view.view_factors();
   ASSERT_EQ(factors.size(), 16u);
   EXPECT_EQ(factors[2], 2.0f);
@@ -115,8 +115,8 @@ TEST(Schema, RescaledSchemaShowsOtherScalesOverTheSameColumns) {
   EXPECT_EQ(rescaled_schema(stored, {}).fingerprint(), stored.fingerprint());
   // A view of a view keeps the columns' (first) storage scales.
   const Schema twice = rescaled_schema(view, {{"joint_vel", {0.2f}}});
-  EXPECT_EQ(twice.variables()[2].storage_scale(0), 0.1f);
-  EXPECT_EQ(twice.variables()[2].view_factor(0), 0.2f / 0.1f);
+  EXPECT_EQ(twice.storage_scale(2, 0), 0.1f);
+  EXPECT_EQ(twice.view_factor(2, 0), 0.2f / 0.1f);
   auto message = [&](std::vector<ScaleOverride> o) {
     try {
       rescaled_schema(stored, o);

@@ -488,7 +488,7 @@ TEST(Humanoid, RobotUrdfOption) {
   // A URDF without the humanoid's joints is refused, naming what is missing.
   std::string arm = std::string(CURRICULLM_SOURCE_DIR) + "/tests/data/test_arm.urdf";
   try {
-    make_env("humanoid-velocity", 2, {arm});
+    make_env("humanoid-velocity", 2, {arm, ""});
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()),
@@ -496,7 +496,7 @@ TEST(Humanoid, RobotUrdfOption) {
               "LR_HAA, LL_HFE, LR_HFE, LL_KFE, LR_KFE, LL_FFE, LR_FFE, LL_FAA, LR_FAA");
   }
   try {
-    make_env("ant", 2, {arm});
+    make_env("ant", 2, {arm, ""});
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()),
@@ -506,7 +506,8 @@ TEST(Humanoid, RobotUrdfOption) {
     GTEST_SKIP() << kBerkeleyUrdf << " is absent (shared/reference is not on this machine)";
   // The original URDF behaves like the built-in model (same physics up to the facts' rounding).
   ThreadPool pool(1);
-  BatchEnv from_urdf(make_env("humanoid-velocity", 4, {kBerkeleyUrdf}), pool, BatchConfig{6, 4});
+  BatchEnv from_urdf(make_env("humanoid-velocity", 4, {kBerkeleyUrdf, ""}), pool,
+                     BatchConfig{6, 4});
   BatchEnv builtin(make_env("humanoid-velocity", 4), pool, BatchConfig{6, 4});
   from_urdf.reset();
   builtin.reset();
