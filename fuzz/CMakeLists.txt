@@ -26,15 +26,14 @@ function(fuzz_target name)
 endfunction()
 
 set(core ${repo}/core/io.cpp ${repo}/core/schema.cpp ${repo}/core/env.cpp
-    ${repo}/core/obs_layout.cpp)
+    ${repo}/core/goal_ranges.cpp ${repo}/core/obs_layout.cpp)
 set(text ${repo}/curriculum/text_util.cpp)
 set(json ${repo}/curriculum/json_util.cpp)
 
 fuzz_target(fuzz_curriculum ${repo}/curriculum/parsers.cpp ${text} ${core})
 fuzz_target(fuzz_task_code ${repo}/curriculum/parsers.cpp ${text} ${core})
 fuzz_target(fuzz_decision ${repo}/curriculum/parsers.cpp ${text} ${core})
-fuzz_target(fuzz_goal_ranges ${repo}/core/goal_ranges.cpp ${repo}/curriculum/parsers.cpp ${text}
-            ${core})
+fuzz_target(fuzz_goal_ranges ${repo}/curriculum/parsers.cpp ${text} ${core})
 fuzz_target(fuzz_transcript ${repo}/curriculum/transcript.cpp ${repo}/curriculum/llm_client.cpp
             ${json} ${text} ${core})
 fuzz_target(fuzz_run_json ${repo}/curriculum/run_dir.cpp ${repo}/curriculum/parsers.cpp ${json} ${text}
