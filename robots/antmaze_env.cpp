@@ -164,7 +164,8 @@ EnvSpec make_antmaze_spec() {
                    "(15 = no limit: the farthest start and goal are 14.1 m apart)"}};
   s.termination_causes = {"nonfinite_state"};
   // The official CurricuLLM code normalises the torso velocity x2 and its angular velocity x0.5.
-  s.paper_scales = {{"torso_velocity", {2.0f}}, {"torso_angular_velocity", {0.5f}}};
+  const auto& v = s.schema.variables();  // names derived from the schema, never retyped
+  s.paper_scales = {{v[kTorsoVelocity].name, {2.0f}}, {v[kTorsoAngularVelocity].name, {0.5f}}};
   s.human_reward = "antmaze_umaze_dense";
   s.goal.dim = 2;
   s.goal.achieved_variable = kTorsoCoordinate;

@@ -202,7 +202,7 @@ EnvSpec make_fetch_spec(const FetchTask& t) {
   // are multiplied by dt (fetch_facts.md, "observation"): metres per env step.
   const float dt = static_cast<float>(kControlDt);
   s.paper_scales = {{s.schema.variables()[kBlockVelocity].name, {dt}},
-                    {"end_effector_linear_velocity", {dt}}};
+                    {s.schema.variables()[kEndEffectorLinearVelocity].name, {dt}}};
   s.human_reward = t.slide ? "fetch_slide_dense" : "fetch_push_dense";
   s.goal.dim = 3;
   s.goal.achieved_variable = kBlockPosition;

@@ -83,7 +83,9 @@ EnvSpec make_spec() {
                           "nonfinite_state"};
   // METHOD.md's normalised variables: only the tracked components of the base velocities are
   // scaled (lin vel x, y x1.5; yaw rate x0.3); the schema above scales every component.
-  s.paper_scales = {{"base_lin_vel", {1.5f, 1.5f, 1.0f}}, {"base_ang_vel", {1.0f, 1.0f, 0.3f}}};
+  const auto& v = s.schema.variables();  // names derived from the schema, never retyped
+  s.paper_scales = {{v[kHumanoidBaseLinVel].name, {1.5f, 1.5f, 1.0f}},
+                    {v[kHumanoidBaseAngVel].name, {1.0f, 1.0f, 0.3f}}};
   s.human_reward = "humanoid_human";
   s.human_task = "velocity";  // HumanoidTask::kVelocity (facts 7.8b)
   s.human_alive_reward = "humanoid_human_alive";
