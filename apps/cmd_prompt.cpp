@@ -114,7 +114,7 @@ void add_prompt_command(CLI::App& app) {
   cmd->add_option("--seed", o->seed, "Seed of the builtin designer (example history)")
       ->check(seed_number());
   cmd->add_option("--protocol", o->protocol, "full (default) or paper")
-      ->check(CLI::IsMember({"full", "paper"}));
+      ->check(CLI::IsMember(protocol_names()));
   cmd->add_flag("--json", o->json, "One JSON object (with the messages) on the last line");
   // Everything here is flags and the prompt builders' checks of them: no work that could fail.
   cmd->callback([o] { usage_checked([&] { print_prompt(*o); }); });

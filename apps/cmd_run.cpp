@@ -26,6 +26,9 @@ namespace {
 
 struct RunFlags {
   RunConfig config;
+  // The named choices as given (checked against their names); run() types them.
+  std::string method = "curricullm", protocol = "full", algo;
+  int samples = 0;  // 0: not given
   std::string out, resume;
   int llm_timeout_s = 300;
   int llm_tries = 6;
@@ -68,7 +71,7 @@ std::string mean_std(const MeanStd& m) {
 
 void print_summary(const LoopResult& r, bool json) {
   std::printf("run directory: %s\n", r.dir.c_str());
-  std::printf("method %s on %s, LLM: %s, seed %llu\n", r.config.method.c_str(),
+  std::printf("method %s on %s, LLM: %s, seed %llu\n", method_name(r.config.method).c_str(),
               r.config.env.c_str(), r.llm_label.c_str(),
               static_cast<unsigned long long>(r.config.seed));
   for (size_t n = 0; n < r.curriculum.size() && n < r.decisions.size(); ++n)
@@ -97,7 +100,7 @@ void print_summary(const LoopResult& r, bool json) {
   }
   if (!json) return;
   JsonLine j;
-  j.add("run_dir", r.dir).add("env", r.config.env).add("method", r.config.method);
+  j.add("run_dir", r.dir).add("env", r.config.env).add("method", method_name(r.config.method));
   j.add("llm", r.llm_label).add("seed", static_cast<int64_t>(r.config.seed));
   j.add("subtasks", static_cast<int64_t>(r.curriculum.size()));
   std::string chosen = "[";
@@ -149,7 +152,14 @@ void run(const RunFlags& f, CLI::App& cmd) {
     o.resume = true;
   } else {
     if (f.config.env.empty()) throw UsageError("run: --env is required (or --resume DIR)");
-    o.config = usage_checked([&] { return resolve_run_config(f.config); });
+    o.config = usage_checked([&] {
+      RunConfig c = f.config;
+      c.method = method_from_flag("--method", f.method);
+      c.protocol = parse_protocol(f.protocol);
+      if (!f.algo.empty()) c.algo = algo_from_flag("--algo", f.algo);
+      if (f.samples > 0) c.samples = f.samples;
+      return resolve_run_config(c);
+    });
     const auto now = std::chrono::system_clock::now().time_since_epoch();
     o.dir =
         f.out.empty()
@@ -182,13 +192,13 @@ void add_run_command(CLI::App& app) {
   RunConfig& c = f->config;
   c.llm = "builtin";
   cmd->add_option("--env", c.env, "Env name (see `curricullm envs`)");
-  cmd->add_option("--method", c.method,
+  cmd->add_option("--method", f->method,
                   "curricullm (default), zeroshot, human, human-alive (humanoid), sac or her")
-      ->check(CLI::IsMember({"curricullm", "zeroshot", "human", "human-alive", "sac", "her"}));
-  cmd->add_option("--protocol", c.protocol,
+      ->check(CLI::IsMember(method_names()));
+  cmd->add_option("--protocol", f->protocol,
                   "full (default: this project's prompts and statistics) or paper (the official "
                   "code's prompt rules per env family; see README)")
-      ->check(CLI::IsMember({"full", "paper"}));
+      ->check(CLI::IsMember(protocol_names()));
   cmd->add_option("--llm", c.llm, "builtin (default, no network), openai or replay:PATH");
   cmd->add_option("--llm-timeout", f->llm_timeout_s,
                   "--llm openai: seconds one HTTP call may take before it is retried (default 300)")
@@ -198,13 +208,13 @@ void add_run_command(CLI::App& app) {
       ->check(whole_number(1, 20));
   cmd->add_option("--model", c.model, "Model name sent to the OpenAI-compatible server");
   cmd->add_option("--temperature", c.temperature, "Sampling temperature")->check(real_number(0, 2));
-  cmd->add_option("--algo", c.algo, "ppo or sac (default: sac for goal envs, else ppo)")
-      ->check(CLI::IsMember({"ppo", "sac"}));
+  cmd->add_option("--algo", f->algo, "ppo or sac (default: sac for goal envs, else ppo)")
+      ->check(CLI::IsMember(algo_names()));
   cmd->add_option("--sac-preset", c.sac_preset,
                   "SAC runs: robotics (default; tuned for the goal envs) or sb3 (SB3's defaults, "
                   "as the paper)")
       ->check(CLI::IsMember({"robotics", "sb3"}));
-  cmd->add_option("--samples", c.samples, "K task codes (candidates) per subtask (default 3)")
+  cmd->add_option("--samples", f->samples, "K task codes (candidates) per subtask (default 3)")
       ->check(whole_number(1, 16));
   cmd->add_option("--num-envs", c.num_envs,
                   "Envs per candidate: K candidates train as K groups x N envs in one batch "

@@ -79,16 +79,16 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
     std::string text = read_input_file("--goal", f.goal_file, 64 * 1024);
     o.goals = parse_goal_ranges(text, spec, f.goal_file);
   }
-  o.learner.algo = f.algo;
-  if (f.algo == "sac") o.learner.sac = SacConfig::preset(f.preset);
+  o.learner.algo = *parse_algo(f.algo);  // the flag's check admits only algo_names()
+  if (o.learner.algo == Algo::kSac) o.learner.sac = SacConfig::preset(f.preset);
   if (f.her) {
-    if (f.algo != "sac") throw UsageError("train: --her needs --algo sac");
+    if (o.learner.algo != Algo::kSac) throw UsageError("train: --her needs --algo sac");
     if (spec.goal.dim <= 0)
       throw UsageError("train: --her needs a goal-conditioned env; '" + f.env + "' is not");
     o.learner.sac.her = true;
   }
   // Checked before any work: the checkpoint must fit the env and the algorithm.
-  if (!f.init.empty()) load_input_policy("--init", f.init, spec, f.algo);
+  if (!f.init.empty()) load_input_policy("--init", f.init, spec, o.learner.algo);
   o.init_checkpoint = f.init;
   o.steps = f.steps;
   o.num_envs = f.num_envs;
@@ -148,7 +148,7 @@ void add_train_command(CLI::App& app) {
                   "Reward snippet (reward_curriculum), compiled by the JIT");
   cmd->add_flag("--human", f->human, "Use the env's built-in (human-designed) reward");
   cmd->add_option("--goal", f->goal_file, "Goal/command ranges file (name: [lo, hi] lines)");
-  cmd->add_option("--algo", f->algo, "ppo or sac")->check(CLI::IsMember({"ppo", "sac"}));
+  cmd->add_option("--algo", f->algo, "ppo or sac")->check(CLI::IsMember(algo_names()));
   cmd->add_option("--preset", f->preset, "SAC preset: sb3 (default), pendulum or robotics")
       ->check(CLI::IsMember({"sb3", "pendulum", "robotics"}));
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");

@@ -33,7 +33,7 @@ std::string read_input_file(const std::string& flag, const std::string& path, si
 }
 
 Policy load_input_policy(const std::string& flag, const std::string& path, const EnvSpec& spec,
-                         const std::string& algo) {
+                         std::optional<Algo> algo) {
   check_input_file(flag, path);
   Policy policy;
   try {
@@ -42,8 +42,9 @@ Policy load_input_policy(const std::string& flag, const std::string& path, const
   } catch (const std::exception& e) {
     throw_input_error(flag, path, e.what());
   }
-  if (!algo.empty() && policy.algo != algo)
-    throw_input_error(flag, path, "holds a " + policy.algo + " learner, expected " + algo);
+  if (algo && policy.algo != *algo)
+    throw_input_error(
+        flag, path, "holds a " + algo_name(policy.algo) + " learner, expected " + algo_name(*algo));
   return policy;
 }
 

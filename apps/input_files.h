@@ -10,6 +10,7 @@
 #pragma once
 
 #include <cstddef>
+#include <optional>
 #include <string>
 
 #include "core/env.h"
@@ -24,7 +25,7 @@ std::string read_input_file(const std::string& flag, const std::string& path, si
 // check_input_file, then the checkpoint's policy, which must fit `spec` and, when `algo` is not
 // empty, have been trained by that algorithm. A corrupt checkpoint is a UsageError too.
 Policy load_input_policy(const std::string& flag, const std::string& path, const EnvSpec& spec,
-                         const std::string& algo = "");
+                         std::optional<Algo> algo = std::nullopt);
 // A UsageError "<flag> <path>: <reason>", where a leading "cannot read PATH: " or "PATH: " of
 // `what` (the readers' own prefixes) is dropped so the path is named once.
 [[noreturn]] void throw_input_error(const std::string& flag, const std::string& path,

@@ -156,7 +156,7 @@ LearnerBenchResult bench_ppo(const LearnerBenchConfig& c) {
     best_cpu = std::min(best_cpu, process_cpu_seconds() - c0);
   }
   LearnerBenchResult res;
-  res.algo = "ppo";
+  res.algo = Algo::kPpo;
   res.threads = pool.threads();
   res.update_threads = pool.threads();
   int m = c.num_envs * c.steps_per_env / cfg.minibatches;
@@ -206,7 +206,7 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
     cpu = std::min(cpu, process_cpu_seconds() - c0);
   }
   LearnerBenchResult res;
-  res.algo = "sac";
+  res.algo = Algo::kSac;
   res.preset = c.preset;
   res.threads = all.threads();
   res.update_threads = std::min(2, all.threads());
@@ -260,26 +260,22 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
 }  // namespace
 
 void check_learner_bench(const LearnerBenchConfig& c) {
-  if (c.algo == "ppo") {
+  if (c.algo == Algo::kPpo) {
     if (c.num_envs < 1 || c.steps_per_env < 1)
       throw std::invalid_argument("--num-envs and --steps-per-env must be >= 1");
     return;
   }
-  if (c.algo == "sac") {
-    SacConfig::preset(c.preset);  // validates the name
-    return;
-  }
-  throw std::invalid_argument("unknown algorithm '" + c.algo + "' (known: ppo, sac)");
+  SacConfig::preset(c.preset);  // validates the name
 }
 
 LearnerBenchResult run_learner_bench(const LearnerBenchConfig& c) {
   check_learner_bench(c);
-  return c.algo == "ppo" ? bench_ppo(c) : bench_sac(c);
+  return c.algo == Algo::kPpo ? bench_ppo(c) : bench_sac(c);
 }
 
 std::string LearnerBenchResult::json() const {
   JsonLine j;
-  j.add("algo", algo);
+  j.add("algo", algo_name(algo));
   if (!preset.empty()) j.add("preset", preset);
   j.add("threads", threads).add("update_threads", update_threads).add("batch", batch);
   j.add("samples_per_s", samples_per_s).add("gflops", gflops);
@@ -301,9 +297,9 @@ std::string LearnerBenchResult::json() const {
 
 std::string LearnerBenchResult::text() const {
   std::ostringstream s;
-  s << algo << (preset.empty() ? "" : " (" + preset + ")") << " update: " << samples_per_s
-    << " samples/s, " << gflops << " GFLOP/s on " << update_threads << " thread(s), batch " << batch
-    << "\n"
+  s << algo_name(algo) << (preset.empty() ? "" : " (" + preset + ")")
+    << " update: " << samples_per_s << " samples/s, " << gflops << " GFLOP/s on " << update_threads
+    << " thread(s), batch " << batch << "\n"
     << "  sgemm, same shapes: " << gemm_1thread_gflops << " GFLOP/s (1 thread), "
     << gemm_all_threads_gflops << " GFLOP/s (" << threads << " threads); ratio " << ratio_vs_gemm
     << "\n"

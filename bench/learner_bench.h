@@ -27,7 +27,7 @@
 namespace curricullm {
 
 struct LearnerBenchConfig {
-  std::string algo = "ppo";
+  Algo algo = Algo::kPpo;
   std::string preset = "pendulum";  // SAC preset (sb3 | pendulum)
   int threads = 0;                  // 0: all cores
   int num_envs = 4096;              // PPO rollout envs
@@ -41,7 +41,8 @@ struct LearnerBenchConfig {
 };
 
 struct LearnerBenchResult {
-  std::string algo, preset;
+  Algo algo = Algo::kPpo;
+  std::string preset;
   int threads = 0, update_threads = 0, batch = 0;
   double samples_per_s = 0, gflops = 0;
   double gemm_1thread_gflops = 0, gemm_all_threads_gflops = 0, gemm_peak_gflops = 0;

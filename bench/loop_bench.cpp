@@ -33,7 +33,7 @@ double time_groups(const EnvSpec& spec, ThreadPool& pool, RewardKernelFn reward,
   std::vector<EnvGroup> g(groups, EnvGroup{total_envs / groups, reward, {}});
   batch.set_groups(g);
   LearnerSpec l;
-  l.algo = "ppo";
+  l.algo = Algo::kPpo;
   GroupTrainer trainer(batch, make_group_learners(batch, l, seed));
   auto t0 = std::chrono::steady_clock::now();
   trainer.train(batch_steps * (total_envs / groups));
@@ -84,7 +84,7 @@ LoopBenchResult run_loop_bench(const LoopBenchConfig& c) {
     o.compile.cache_dir = root + "/jit_cache";  // cold: every reward compiles
     RunConfig& rc = o.config;
     rc.env = c.env;
-    rc.method = "curricullm";
+    rc.method = Method::kCurricullm;
     rc.llm = "builtin";
     rc.samples = c.samples;
     rc.num_envs = c.num_envs;

@@ -50,4 +50,19 @@ std::string EnvSpec::cause_name(int cause) const {
   return "cause_" + std::to_string(cause);
 }
 
+std::vector<std::string> indexed_metric_names(const std::string& env, int count,
+                                              const std::vector<IndexedMetric>& metrics) {
+  std::vector<std::string> names;
+  for (const EpisodeMetric& m : place_at_tags(env, "episode metric", count, metrics,
+                                              &IndexedMetric::metric, &EpisodeMetric::name))
+    names.push_back(m.name);
+  return names;
+}
+
+int metric_index(const EnvSpec& spec, const std::string& name) {
+  for (size_t k = 0; k < spec.metric_names.size(); ++k)
+    if (spec.metric_names[k] == name) return static_cast<int>(k);
+  throw std::logic_error(spec.name + ": no episode metric '" + name + "'");
+}
+
 }  // namespace curricullm

@@ -98,6 +98,23 @@ struct EnvSpec {
   std::string cause_name(int cause) const;
 };
 
+// A per-episode metric, tagged with the index env code writes it at (an enum value), so that
+// EnvSpec::metric_names and EnvInstances::episode_metrics cannot disagree about the order.
+struct EpisodeMetric {
+  std::string name;
+};
+struct IndexedMetric {
+  int index;
+  EpisodeMetric metric;
+};
+// The names in index order; std::logic_error naming `env` unless the tags are exactly
+// 0 .. count-1, each once (as indexed_schema).
+std::vector<std::string> indexed_metric_names(const std::string& env, int count,
+                                              const std::vector<IndexedMetric>& metrics);
+// Index of metric `name` in spec.metric_names; std::logic_error naming the env and the metric
+// when it has none of that name.
+int metric_index(const EnvSpec& spec, const std::string& name);
+
 // Where the goals sit in the observation (from GoalConditioning's field names).
 struct GoalObsOffsets {
   int achieved = -1, desired = -1;

@@ -3,9 +3,21 @@
 
 #include <charconv>
 #include <cstdio>
+#include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 namespace curricullm {
+
+// Position of `name` in `names`, or nullopt: how a named choice is read (an enum whose values
+// are in `names`' order, e.g. Algo and algo_names()).
+inline std::optional<size_t> name_position(const std::vector<std::string>& names,
+                                           std::string_view name) {
+  for (size_t k = 0; k < names.size(); ++k)
+    if (names[k] == name) return k;
+  return std::nullopt;
+}
 
 // `s` without leading and trailing spaces, tabs, '\r' and '\n'.
 inline std::string trim(const std::string& s) {

@@ -20,6 +20,7 @@ add_library(curricullm_curriculum STATIC
   repair.cpp
   replay_client.cpp
   report.cpp
+  run_choices.cpp
   run_config.cpp
   run_dir.cpp
   run_eval.cpp

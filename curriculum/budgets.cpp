@@ -49,11 +49,11 @@ std::string paper_budget_shortfall(const RunConfig& c) {
   const EnvSpec& spec = find_env_spec(c.env);
   Budget paper{};
   try {
-    paper = budget_of(spec, "paper", c.algo == "ppo");
+    paper = budget_of(spec, "paper", c.algo == Algo::kPpo);
   } catch (const std::invalid_argument&) {
     return "the paper has no budget for env '" + c.env + "'";
   }
-  const bool baseline = c.method != "curricullm";
+  const bool baseline = c.method != Method::kCurricullm;
   const int64_t final_steps =
       baseline && paper.baseline_steps > 0 ? paper.baseline_steps : paper.final_steps;
   std::vector<std::string> short_of;
@@ -64,7 +64,7 @@ std::string paper_budget_shortfall(const RunConfig& c) {
   };
   check("envs per candidate", c.num_envs, paper.num_envs);
   if (!baseline) {
-    check("samples", c.samples, paper.samples);
+    check("samples", c.samples.value_or(0), paper.samples);
     check("steps per subtask", c.steps_per_subtask, paper.steps_per_subtask);
   }
   check("final steps", c.final_steps, final_steps);

@@ -44,7 +44,7 @@ std::string fmt(double v, const char* format = "%.4g") {
 // Subtasks a curricullm run of `config` will have: the builtin designer's plan is known ahead;
 // an LLM's curriculum is not (assume 4, the designer's and the paper's usual length).
 int planned_subtasks(const EnvSpec& spec, const RunConfig& c) {
-  if (c.method != "curricullm") return 1;
+  if (c.method != Method::kCurricullm) return 1;
   const int max_tasks = c.max_tasks > 0 ? c.max_tasks : 5;
   if (c.llm == "builtin" || c.llm.empty())
     return static_cast<int>(builtin_curriculum_plan(spec, max_tasks).size());
@@ -56,8 +56,8 @@ void override_if_set(T& field, const T& value) {
   if (value != T{}) field = value;
 }
 
-std::string run_name(const std::string& method, uint64_t seed) {
-  return method + "__seed" + std::to_string(seed);
+std::string run_name(Method method, uint64_t seed) {
+  return method_name(method) + "__seed" + std::to_string(seed);
 }
 
 std::string plan_json(const ExperimentPlan& plan, const std::vector<PlannedRun>& runs) {
@@ -68,7 +68,7 @@ std::string plan_json(const ExperimentPlan& plan, const std::vector<PlannedRun>&
   json_key_string(w, "budget", plan.budget);
   w.Key("methods");
   w.StartArray();
-  for (const std::string& m : plan.methods) w.String(m.c_str());
+  for (Method m : plan.methods) w.String(method_name(m).c_str());
   w.EndArray();
   w.Key("seeds");
   w.StartArray();
@@ -97,7 +97,8 @@ std::string plan_json(const ExperimentPlan& plan, const std::vector<PlannedRun>&
 // `curricullm run` flags that reproduce a resolved configuration.
 std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, int threads) {
   std::vector<std::string> a = {
-      "run", "--env", c.env, "--method", c.method, "--seed", std::to_string(c.seed), "--out", dir};
+      "run",   "--env", c.env, "--method", method_name(c.method), "--seed", std::to_string(c.seed),
+      "--out", dir};
   auto add = [&](const char* flag, const std::string& v) {
     a.push_back(flag);
     a.push_back(v);
@@ -106,9 +107,9 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
     add("--llm", c.llm);
     add("--model", c.model);
     add("--temperature", fmt(c.temperature, "%.17g"));
-    add("--samples", std::to_string(c.samples));
+    add("--samples", std::to_string(c.samples.value_or(0)));
   }
-  add("--algo", c.algo);
+  if (c.algo) add("--algo", algo_name(*c.algo));
   if (!c.sac_preset.empty()) add("--sac-preset", c.sac_preset);
   add("--num-envs", std::to_string(c.num_envs));
   add("--steps-per-subtask", std::to_string(c.steps_per_subtask));
@@ -119,7 +120,7 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
   add("--eval-every", std::to_string(c.eval_every));
   add("--curve-episodes", std::to_string(c.curve_episodes));
   add("--max-tasks", std::to_string(c.max_tasks));
-  if (c.protocol != "full") add("--protocol", c.protocol);
+  if (c.protocol != Protocol::kFull) add("--protocol", protocol_name(c.protocol));
   add("--max-parse-tries", std::to_string(c.max_parse_tries));
   add("--max-repair-rounds", std::to_string(c.max_repair_rounds));
   add("--threads", std::to_string(threads));
@@ -166,7 +167,7 @@ double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int g
   batch.set_groups(g);
   GroupTrainer trainer(batch, make_group_learners(batch, run_learner_spec(config), 1));
   const LearnerSpec l = run_learner_spec(config);
-  const int64_t warm = l.algo == "ppo" ? int64_t{n} * l.ppo.steps_per_env : 300;
+  const int64_t warm = l.algo == Algo::kPpo ? int64_t{n} * l.ppo.steps_per_env : 300;
   trainer.train(warm);
   SteadyClock::time_point t0 = SteadyClock::now();
   int64_t steps = 0;
@@ -189,8 +190,9 @@ void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
     lineage += r.lineage_steps, all += r.all_steps;
     if (done.count(r.name)) continue;
     ++todo;
-    const int groups = method_uses_llm(r.config.method) ? r.config.samples : 1;
-    const std::string key = r.config.algo + " x" + std::to_string(groups) + " groups of " +
+    const int groups = method_uses_llm(r.config.method) ? r.config.samples.value_or(1) : 1;
+    const std::string key = algo_name(r.config.algo.value_or(Algo::kPpo)) + " x" +
+                            std::to_string(groups) + " groups of " +
                             std::to_string(r.config.num_envs);
     if (!o.estimate) continue;
     if (!rates.count(key)) rates[key] = measure_training_rate(spec, r.config, groups, threads);
@@ -213,39 +215,38 @@ void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
 
 RunConfig no_overrides() {
   RunConfig c;
-  c.method = "";
   c.max_tasks = 0;
   return c;
 }
 
-RunConfig budget_config(const std::string& env, const std::string& method,
-                        const std::string& budget, const RunConfig& overrides) {
+RunConfig budget_config(const std::string& env, Method method, const std::string& budget,
+                        const RunConfig& overrides) {
   const EnvSpec& spec = find_env_spec(env);
   RunConfig c;
   c.env = env;
   c.method = method;
   c.llm = overrides.llm.empty() ? "builtin" : overrides.llm;
-  c.protocol = overrides.protocol.empty() ? "full" : overrides.protocol;
+  c.protocol = overrides.protocol;
   c.algo = overrides.algo;
-  const bool ppo = !c.algo.empty() ? c.algo == "ppo"
-                                   : !(method == "sac" || method == "her" || spec.goal.dim > 0);
+  const bool ppo =
+      c.algo ? c.algo == Algo::kPpo : !(method_trains_sac(method) || spec.goal.dim > 0);
   const Budget b = budget_of(spec, budget, ppo);
   c.num_envs = b.num_envs;
   c.steps_per_subtask = b.steps_per_subtask;
   c.final_steps = b.final_steps;
-  c.samples = method_uses_llm(method) ? b.samples : 0;
+  if (method_uses_llm(method)) c.samples = b.samples;
   override_if_set(c.model, overrides.model);
   override_if_set(c.sac_preset, overrides.sac_preset);
   c.temperature = overrides.temperature;
-  override_if_set(c.samples, method_uses_llm(method) ? overrides.samples : 0);
+  if (method_uses_llm(method) && overrides.samples) c.samples = overrides.samples;
   override_if_set(c.num_envs, overrides.num_envs);
   override_if_set(c.steps_per_subtask, overrides.steps_per_subtask);
   override_if_set(c.max_tasks, overrides.max_tasks);
-  if (method != "curricullm" && overrides.final_steps == 0) {
+  if (method != Method::kCurricullm && overrides.final_steps == 0) {
     // Baselines train the target task for as many env steps as curricullm's whole lineage.
     const int tasks = planned_subtasks(spec, [&] {
       RunConfig cc = c;
-      cc.method = "curricullm";
+      cc.method = Method::kCurricullm;
       return cc;
     }());
     c.final_steps =
@@ -265,13 +266,14 @@ RunConfig budget_config(const std::string& env, const std::string& method,
 std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan) {
   if (plan.methods.empty()) throw std::invalid_argument("--methods: no method given");
   if (plan.seeds.empty()) throw std::invalid_argument("--seeds must be >= 1");
-  std::set<std::string> seen;
-  for (const std::string& m : plan.methods)
-    if (!seen.insert(m).second) throw std::invalid_argument("--methods: '" + m + "' given twice");
+  std::set<Method> seen;
+  for (Method m : plan.methods)
+    if (!seen.insert(m).second)
+      throw std::invalid_argument("--methods: '" + method_name(m) + "' given twice");
   const EnvSpec& spec = find_env_spec(plan.env);
   std::vector<PlannedRun> runs;
   for (uint64_t seed : plan.seeds)
-    for (const std::string& method : plan.methods) {
+    for (Method method : plan.methods) {
       RunConfig c = budget_config(plan.env, method, plan.budget, plan.overrides);
       c.seed = seed;
       PlannedRun r;
@@ -282,7 +284,7 @@ std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan) {
       const int64_t sub = train_steps_per_candidate(subtask_training_options(r.config, false, ""));
       const int64_t fin = train_steps_per_candidate(subtask_training_options(r.config, true, ""));
       r.lineage_steps = (tasks - 1) * sub + fin;
-      r.all_steps = r.lineage_steps * (method_uses_llm(method) ? r.config.samples : 1);
+      r.all_steps = r.lineage_steps * (method_uses_llm(method) ? *r.config.samples : 1);
       runs.push_back(r);
     }
   return runs;

@@ -42,16 +42,16 @@
 
 namespace curricullm {
 
-// A RunConfig with every budget field "not given" (0 or ""), to fill with explicit flags.
+// A RunConfig with every budget field "not given" (nullopt or 0), to fill with explicit flags.
 RunConfig no_overrides();
 // One method's runs at one budget, before resolve_run_config: fields of `overrides` left as in
 // no_overrides() are the budget's.
-RunConfig budget_config(const std::string& env, const std::string& method,
-                        const std::string& budget, const RunConfig& overrides);
+RunConfig budget_config(const std::string& env, Method method, const std::string& budget,
+                        const RunConfig& overrides);
 
 struct ExperimentPlan {
   std::string env;
-  std::vector<std::string> methods;
+  std::vector<Method> methods;
   std::vector<uint64_t> seeds;
   std::string budget = "small";          // small | paper
   RunConfig overrides = no_overrides();  // explicit budget flags

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <climits>
 #include <cmath>
 #include <cstdlib>
 
@@ -166,6 +167,65 @@ std::string json_try_parse(rapidjson::Document& doc, const std::string& text) {
 void json_parse(rapidjson::Document& doc, const std::string& text, const std::string& where) {
   const std::string error = json_try_parse(doc, text);
   if (!error.empty()) throw std::runtime_error(where + ": not valid JSON (" + error + ")");
+}
+
+void JsonFields::text(const char* key, std::string& v, const std::string& fallback) {
+  if (reader_) {
+    v = json_get_string(*reader_, key, where_, fallback);
+    return;
+  }
+  json_key_string(*writer_, key, v);
+}
+
+void JsonFields::integer(const char* key, int64_t& v, int64_t fallback) {
+  if (reader_) {
+    v = json_get_int(*reader_, key, where_, fallback);
+    return;
+  }
+  writer_->Key(key);
+  writer_->Int64(v);
+}
+
+void JsonFields::integer(const char* key, int& v, int fallback) {
+  int64_t wide = v;
+  integer(key, wide, fallback);
+  if (wide < INT32_MIN || wide > INT32_MAX)
+    throw std::runtime_error(where_ + ": \"" + key + "\" is out of range");
+  v = static_cast<int>(wide);
+}
+
+void JsonFields::real(const char* key, double& v, double fallback) {
+  if (reader_) {
+    v = json_get_double(*reader_, key, where_, fallback);
+    return;
+  }
+  writer_->Key(key);
+  writer_->Double(v);
+}
+
+void JsonFields::unsigned_integer(const char* key, uint64_t& v, uint64_t fallback) {
+  if (!reader_) {
+    writer_->Key(key);
+    writer_->Uint64(v);
+    return;
+  }
+  auto it = reader_->FindMember(key);
+  if (it == reader_->MemberEnd()) {
+    v = fallback;
+    return;
+  }
+  if (!it->value.IsUint64())
+    throw std::runtime_error(where_ + ": \"" + key + "\" is not an unsigned integer");
+  v = it->value.GetUint64();
+}
+
+void JsonFields::boolean(const char* key, bool& v, bool fallback) {
+  if (reader_) {
+    v = json_get_bool(*reader_, key, where_, fallback);
+    return;
+  }
+  writer_->Key(key);
+  writer_->Bool(v);
 }
 
 }  // namespace curricullm

@@ -11,6 +11,8 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace curricullm {
 
@@ -37,5 +39,55 @@ const rapidjson::Value& json_require(const rapidjson::Value& object, const char*
 void json_parse(rapidjson::Document& doc, const std::string& text, const std::string& where);
 // The same without throwing: "" or "<reason> at offset N"; `doc` is unchanged on an error.
 std::string json_try_parse(rapidjson::Document& doc, const std::string& text);
+
+// One field list for a JSON record's writer and reader (as learners/checkpoint.h's
+// CheckpointFields): a record's fields function names each key once, with the value a file
+// written before the key existed stands for (`fallback`). Writing appends the keys in the list's
+// order to an open object and never changes the values; reading takes each key from `object`
+// (the json_get_* rules: missing -> fallback, wrong type -> error naming `where`).
+class JsonFields {
+ public:
+  explicit JsonFields(rapidjson::PrettyWriter<rapidjson::StringBuffer>& w) : writer_(&w) {}
+  JsonFields(const rapidjson::Value& object, std::string where)
+      : reader_(&object), where_(std::move(where)) {}
+  bool reading() const { return reader_ != nullptr; }
+  const std::string& where() const { return where_; }
+  void text(const char* key, std::string& v, const std::string& fallback);
+  void integer(const char* key, int& v, int fallback);
+  void integer(const char* key, int64_t& v, int64_t fallback);
+  void real(const char* key, double& v, double fallback);
+  // An unsigned 64-bit integer (seeds); reading a negative or fractional number is an error.
+  void unsigned_integer(const char* key, uint64_t& v, uint64_t fallback);
+  void boolean(const char* key, bool& v, bool fallback);
+  // A required array of objects, each walked by `fields(JsonFields&, T&)`: writing writes
+  // `items` in order; reading replaces `items` with one T per element of the file's array.
+  template <class T, class Fields>
+  void objects(const char* key, std::vector<T>& items, Fields fields) {
+    if (!reader_) {
+      writer_->Key(key);
+      writer_->StartArray();
+      for (T& item : items) {
+        writer_->StartObject();
+        fields(*this, item);
+        writer_->EndObject();
+      }
+      writer_->EndArray();
+      return;
+    }
+    const rapidjson::Value& array = json_require(*reader_, key, where_);
+    if (!array.IsArray()) throw std::runtime_error(where_ + ": \"" + key + "\" is not an array");
+    items.clear();
+    for (const rapidjson::Value& element : array.GetArray()) {
+      JsonFields inner(element, where_);
+      items.emplace_back();
+      fields(inner, items.back());
+    }
+  }
+
+ private:
+  rapidjson::PrettyWriter<rapidjson::StringBuffer>* writer_ = nullptr;
+  const rapidjson::Value* reader_ = nullptr;
+  std::string where_;
+};
 
 }  // namespace curricullm

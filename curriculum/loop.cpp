@@ -55,17 +55,17 @@ std::string iso_now() {
 
 // Step 1's request: the first one a run asks.
 ChatRequest curriculum_request(const EnvSpec& spec, const RunConfig& c) {
-  return make_request(curriculum_prompt(spec, c.max_tasks, parse_protocol(c.protocol)), c.model,
-                      c.temperature, 1, {"curriculum", 0, 0, 0});
+  return make_request(curriculum_prompt(spec, c.max_tasks, c.protocol), c.model, c.temperature, 1,
+                      {"curriculum", 0, 0, 0});
 }
 
 // A replay transcript recorded for another env or configuration is refused before the run
 // directory is created: its curriculum request (the first of the run) must be one it recorded.
 void check_replay_fits(const RunConfig& c) {
-  if (c.method != "curricullm" || c.llm.rfind("replay:", 0) != 0) return;
+  if (c.method != Method::kCurricullm || c.llm.rfind("replay:", 0) != 0) return;
   const std::string path = c.llm.substr(7);
   ReplayClient replay = ReplayClient::from_file(path);
-  const EnvSpec spec = protocol_env_spec(find_env_spec(c.env), parse_protocol(c.protocol));
+  const EnvSpec spec = protocol_env_spec(find_env_spec(c.env), c.protocol);
   if (std::string why = replay.mismatch(curriculum_request(spec, c)); !why.empty())
     throw std::invalid_argument(why);
 }
@@ -80,7 +80,7 @@ class Loop {
       : options_(options),
         dir_(std::move(dir)),
         config_(dir_.config()),
-        spec_(protocol_env_spec(find_env_spec(config_.env), parse_protocol(config_.protocol))),
+        spec_(protocol_env_spec(find_env_spec(config_.env), config_.protocol)),
         pool_(options.threads >= 0 ? options.threads : config_.threads) {
     if (method_uses_llm(config_.method)) {
       LlmBackendOptions bo;
@@ -96,7 +96,7 @@ class Loop {
                                     [this](const std::string& line) { log(line); });
   }
 
-  Protocol protocol() const { return parse_protocol(config_.protocol); }
+  Protocol protocol() const { return config_.protocol; }
 
   LoopResult run(bool resumed) {
     steady::time_point start = steady::now();
@@ -176,11 +176,11 @@ class Loop {
                                ": the run directory is inconsistent and cannot be resumed");
     for (size_t n = 0; n < p.subtasks.size(); ++n) {
       const SubtaskProgress& sp = p.subtasks[n];
-      if (static_cast<int>(sp.candidates.size()) != config_.samples)
+      if (static_cast<int>(sp.candidates.size()) != *config_.samples)
         throw std::runtime_error(progress + ": subtask " + std::to_string(n + 1) + " lists " +
                                  std::to_string(sp.candidates.size()) + " candidate(s), " +
                                  dir_.root() + "/config.json has samples " +
-                                 std::to_string(config_.samples) +
+                                 std::to_string(*config_.samples) +
                                  ": the run directory is inconsistent and cannot be resumed");
       if (sp.chosen < 0 || sp.chosen > static_cast<int>(sp.candidates.size()))
         throw std::runtime_error(progress + ": subtask " + std::to_string(n + 1) +
@@ -192,7 +192,7 @@ class Loop {
   // The paper's Gym zero-shot baseline: K samples trained independently, no pick; every sample
   // is a result (the final evaluation pools them).
   bool independent_samples() const {
-    return config_.method == "zeroshot" && protocol() == Protocol::kPaper &&
+    return config_.method == Method::kZeroshot && protocol() == Protocol::kPaper &&
            paper_family(spec_) == "gym";
   }
 
@@ -217,7 +217,7 @@ class Loop {
 
   void make_curriculum() {
     std::vector<Subtask> subtasks;
-    if (config_.method == "curricullm") {
+    if (config_.method == Method::kCurricullm) {
       steady::time_point t0 = steady::now();
       const double llm0 = llm_clock_.seconds();
       ChatRequest request = curriculum_request(spec_, config_);
@@ -233,9 +233,10 @@ class Loop {
       subtasks = *r.value;
       timing_.prompt_parse += seconds_since(t0) - (llm_clock_.seconds() - llm0);
     } else {
-      subtasks.push_back({"Original task", spec_.target_task,
-                          "The " + config_.method + " baseline trains on the target task only.",
-                          true});
+      subtasks.push_back(
+          {"Original task", spec_.target_task,
+           "The " + method_name(config_.method) + " baseline trains on the target task only.",
+           true});
     }
     dir_.write_curriculum(subtasks);
     std::string names;
@@ -302,7 +303,7 @@ class Loop {
     std::vector<ChosenTask> history = dir_.history(n, spec_);
     ChatRequest request =
         make_request(taskcode_prompt(spec_, curriculum_[n - 1], n, history, protocol()),
-                     config_.model, config_.temperature, config_.samples, {"taskcode", n, 0, 0});
+                     config_.model, config_.temperature, *config_.samples, {"taskcode", n, 0, 0});
     TaskCodeCheck check = [this](const TaskCode& code) {
       BusyScope busy(compile_clock_);
       CompileResult r = compile_reward(spec_.schema, code.reward_source, options_.compile);
@@ -423,7 +424,7 @@ class Loop {
   void training_progress(int n, int candidates, int64_t step, int64_t steps, double steps_per_s,
                          int& last_quarter) {
     int64_t remaining = (steps - step) * candidates;
-    for (int i = n + 1; i <= subtask_count(); ++i) remaining += subtask_steps(i) * config_.samples;
+    for (int i = n + 1; i <= subtask_count(); ++i) remaining += subtask_steps(i) * *config_.samples;
     char buf[256];
     std::snprintf(buf, sizeof buf,
                   "subtask %d/%d training %d candidate(s): %lld/%lld steps each, %.0f steps/s, "
@@ -459,7 +460,7 @@ class Loop {
     const int64_t steps = train_steps_per_candidate(options);
     log("  training " + std::to_string(cands.size()) + " candidate(s) x " +
         std::to_string(options.num_envs) + " envs, " + std::to_string(steps) + " steps each (" +
-        config_.algo +
+        algo_name(*config_.algo) +
         (n > 1 ? ", fine-tuned from subtask " + std::to_string(n - 1) + "'s choice"
                : ", from scratch") +
         ")");
@@ -630,10 +631,10 @@ class Loop {
       decision.agent = static_cast<int>(std::find(selectable.begin(), selectable.end(), true) -
                                         selectable.begin()) +
                        1;
-      decision.reason =
-          builtin_candidate()
-              ? "The only candidate: the " + config_.method + " baseline's built-in reward."
-              : "The only candidate that compiled and trained (no evaluator asked).";
+      decision.reason = builtin_candidate()
+                            ? "The only candidate: the " + method_name(config_.method) +
+                                  " baseline's built-in reward."
+                            : "The only candidate that compiled and trained (no evaluator asked).";
     } else {
       steady::time_point t0 = steady::now();
       const double llm0 = llm_clock_.seconds();
@@ -740,8 +741,9 @@ class Loop {
 
 LearnerSpec run_learner_spec(const RunConfig& c) {
   LearnerSpec l;
-  l.algo = c.algo;
-  if (c.algo == "ppo") {
+  if (!c.algo) throw std::logic_error("run_learner_spec: the run configuration is not resolved");
+  l.algo = *c.algo;
+  if (l.algo == Algo::kPpo) {
     // Work buffers sized to what one update slice really processes (a minibatch / slices): the
     // default 512-sample chunk costs ~20 MB of zeroed workspace per learner and ~70 ms to build
     // on this machine, for slices of 48 samples at 64 envs. Chunks never split a slice either
@@ -751,16 +753,16 @@ LearnerSpec run_learner_spec(const RunConfig& c) {
     const int64_t per_slice = (minibatch + l.ppo.slices - 1) / std::max(1, l.ppo.slices);
     l.ppo.chunk = static_cast<int>(std::clamp<int64_t>(per_slice, 32, 512));
   }
-  if (c.algo == "sac") {
+  if (l.algo == Algo::kSac) {
     if (c.sac_preset == "robotics") {
       l.sac = SacConfig::robotics();
     } else {
       l.sac = SacConfig::sb3();
       l.sac.utd_ratio = 1.0f / static_cast<float>(std::max(1, c.num_envs));
     }
-    l.sac.her = c.method == "her";
+    l.sac.her = c.method == Method::kHer;
     // The official code's HER baseline starts learning after 16000 env steps.
-    if (l.sac.her && c.protocol == "paper") l.sac.learning_starts = 16000;
+    if (l.sac.her && c.protocol == Protocol::kPaper) l.sac.learning_starts = 16000;
   }
   return l;
 }
@@ -772,7 +774,7 @@ CandidateTrainingOptions subtask_training_options(const RunConfig& c, bool targe
   o.num_envs = c.num_envs;
   o.steps = target ? c.final_steps : c.steps_per_subtask;
   o.init_checkpoint = init_checkpoint;
-  if (c.method == "human") o.env_task = find_env_spec(c.env).human_task;
+  if (c.method == Method::kHuman) o.env_task = find_env_spec(c.env).human_task;
   return o;
 }
 

@@ -29,9 +29,9 @@ uint64_t splitmix64(uint64_t x) {
 
 std::unique_ptr<Learner> make_learner(const EnvSpec& spec, const LearnerSpec& l, int begin, int end,
                                       uint64_t seed, ThreadPool& pool) {
-  if (l.algo == "ppo") return std::make_unique<PpoLearner>(spec, begin, end, l.ppo, seed, 0, pool);
-  if (l.algo == "sac") return std::make_unique<SacLearner>(spec, begin, end, l.sac, seed, 0, &pool);
-  throw std::invalid_argument("unknown algorithm '" + l.algo + "' (known: ppo, sac)");
+  if (l.algo == Algo::kPpo)
+    return std::make_unique<PpoLearner>(spec, begin, end, l.ppo, seed, 0, pool);
+  return std::make_unique<SacLearner>(spec, begin, end, l.sac, seed, 0, &pool);
 }
 
 // The env index named by BatchEnv::step's rejection of a non-finite action, or -1.
@@ -71,7 +71,7 @@ uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) {
 }
 
 int64_t train_steps_per_candidate(const CandidateTrainingOptions& o) {
-  if (o.learner.algo != "ppo") return o.steps;
+  if (o.learner.algo != Algo::kPpo) return o.steps;
   const int64_t rollout = static_cast<int64_t>(o.num_envs) * o.learner.ppo.steps_per_env;
   return (o.steps + rollout - 1) / rollout * rollout;
 }
@@ -120,7 +120,7 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     // SAC reports about every 1000 env steps per group; a denser curve needs denser reports
     // (they change train.csv's rows, never the training). PPO reports after every rollout.
     int report_every = 0;
-    if (options.learner.algo == "sac" && options.curve.every > 0)
+    if (options.learner.algo == Algo::kSac && options.curve.every > 0)
       report_every = static_cast<int>(
           std::clamp<int64_t>((options.curve.every + n - 1) / n, 1, (1000 + n - 1) / n));
     GroupTrainer trainer(batch, std::move(learners), report_every);

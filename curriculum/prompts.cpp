@@ -90,16 +90,6 @@ std::string system_template_name(const std::string& name, const EnvSpec& spec, P
 
 }  // namespace
 
-Protocol parse_protocol(const std::string& name) {
-  if (name == "full") return Protocol::kFull;
-  if (name == "paper") return Protocol::kPaper;
-  throw std::invalid_argument("--protocol must be full or paper, not '" + name + "'");
-}
-
-const char* protocol_name(Protocol protocol) {
-  return protocol == Protocol::kPaper ? "paper" : "full";
-}
-
 std::string paper_family(const EnvSpec& spec) {
   if (spec.goal.dim > 0) return "gym";
   if (design_family(spec) == DesignFamily::kLocomotion) return "locomotion";

@@ -15,12 +15,15 @@
 // lists the previous subtasks and the statistics text of statistics.h.
 #pragma once
 
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/env.h"
 #include "curriculum/llm_client.h"
 #include "curriculum/parsers.h"
+#include "curriculum/run_choices.h"
 #include "curriculum/statistics.h"
 
 namespace curricullm {
@@ -37,21 +40,6 @@ struct ChosenTask {
   std::string goal_block;  // format_goal_block() of the chosen ranges
 };
 
-// Which prompts a run uses (RunConfig::protocol). kFull: this project's (one set for every env,
-// agents numbered from 1). kPaper: the official code's rules per env family (paper_family): the
-// Gym family describes tasks as maximising, minimising or setting a variable, with a signal
-// (sparse) reward for the original task and a dense one before it; the locomotion family keeps
-// "stability first, tracking later" and "do not select an agent whose episode length is shorter
-// than 100 steps"; agents are numbered from 0 and the evaluator's statistics come from one
-// rollout per agent (run_eval.h: paper_rollout_statistics); the goal space is the official one
-// (protocol_env_spec); K and HER's learning_starts are the official ones (resolve_run_config,
-// run_learner_spec); the normalisation scales are the official ones (EnvSpec::paper_scales,
-// shown to reward code through protocol_env_spec's schema view) and the humanoid's baselines
-// are its two Table I rows (human, human-alive).
-enum class Protocol { kFull, kPaper };
-// "full" or "paper"; std::invalid_argument naming the flag for anything else.
-Protocol parse_protocol(const std::string& name);
-const char* protocol_name(Protocol protocol);
 // The official code's prompt family of an env: "gym" (goal-conditioned envs: Fetch, AntMaze,
 // point-reach) or "locomotion" (velocity-command envs: ant, humanoid-velocity); "" for neither.
 std::string paper_family(const EnvSpec& spec);

@@ -361,16 +361,18 @@ std::string render_report(const std::string& dir) {
     if (auto it = metrics.FindMember("llm"); it != metrics.MemberEnd() && it->value.IsString())
       llm = it->value.GetString();
 
-  std::string out = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>" +
-                    html_escape("CurricuLLM run " + config.env + " / " + config.method) +
-                    "</title>\n<style>" + kStyle + "</style></head><body>\n";
-  out += "<h1>CurricuLLM run: " + html_escape(config.env) + " / " + html_escape(config.method) +
-         " / seed " + std::to_string(config.seed) + "</h1>\n";
+  std::string out =
+      "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>" +
+      html_escape("CurricuLLM run " + config.env + " / " + method_name(config.method)) +
+      "</title>\n<style>" + kStyle + "</style></head><body>\n";
+  out += "<h1>CurricuLLM run: " + html_escape(config.env) + " / " +
+         html_escape(method_name(config.method)) + " / seed " + std::to_string(config.seed) +
+         "</h1>\n";
   out += "<p>Run directory <code>" + html_escape(dir) + "</code>; LLM: " + html_escape(llm) +
-         "; protocol " + html_escape(config.protocol) + "; created " + html_escape(config.created) +
-         ".</p>\n";
+         "; protocol " + html_escape(protocol_name(config.protocol)) + "; created " +
+         html_escape(config.created) + ".</p>\n";
 
-  if (config.protocol == "paper")
+  if (config.protocol == Protocol::kPaper)
     if (std::string shortfall = paper_budget_shortfall(config); !shortfall.empty())
       out += "<p><strong>Protocol paper, below the paper's budget:</strong> " +
              html_escape(shortfall) + ".</p>\n";

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <set>
 #include <stdexcept>
 
 #include "core/io.h"
@@ -15,12 +14,6 @@
 namespace curricullm {
 
 namespace {
-
-std::string join_names(const std::vector<std::string>& names) {
-  std::string out;
-  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out;
-}
 
 std::string goal_env_list() {
   std::string out;
@@ -40,94 +33,94 @@ const BuiltinKernel* env_kernel_with_suffix(const EnvSpec& spec, const std::stri
 
 }  // namespace
 
-bool method_uses_llm(const std::string& method) {
-  return method == "curricullm" || method == "zeroshot";
+bool method_uses_llm(Method method) {
+  return method == Method::kCurricullm || method == Method::kZeroshot;
+}
+
+bool method_trains_sac(Method method) {
+  return method == Method::kSac || method == Method::kHer;
 }
 
 // The reward of the no-LLM methods.
-std::string builtin_method_reward(const EnvSpec& spec, const std::string& method) {
-  if (method == "her") {
+std::string builtin_method_reward(const EnvSpec& spec, Method method) {
+  if (method == Method::kHer) {
     const BuiltinKernel* k = env_kernel_with_suffix(spec, "_sparse");
     if (!k)
       throw std::invalid_argument("--method her: env '" + spec.name + "' has no sparse reward");
     return std::string(k->name);
   }
-  if (method == "sac")
+  if (method == Method::kSac)
     if (const BuiltinKernel* k = env_kernel_with_suffix(spec, "_dense"))
       return std::string(k->name);
-  if (method == "human-alive") {
+  if (method == Method::kHumanAlive) {
     if (spec.human_alive_reward.empty())
       throw std::invalid_argument("--method human-alive: env '" + spec.name +
                                   "' has no human reward with an alive bonus");
     return spec.human_alive_reward;
   }
   if (spec.human_reward.empty())
-    throw std::invalid_argument("--method " + method + ": env '" + spec.name +
+    throw std::invalid_argument("--method " + method_name(method) + ": env '" + spec.name +
                                 "' has no built-in reward");
   return spec.human_reward;
 }
 
-std::vector<std::string> applicable_methods(const EnvSpec& spec) {
-  std::vector<std::string> out = {"curricullm", "zeroshot"};  // the designer reads any schema
-  if (!spec.human_reward.empty()) out.push_back("human");
-  if (!spec.human_alive_reward.empty()) out.push_back("human-alive");
+std::vector<Method> applicable_methods(const EnvSpec& spec) {
+  std::vector<Method> out = {Method::kCurricullm, Method::kZeroshot};  // any schema
+  if (!spec.human_reward.empty()) out.push_back(Method::kHuman);
+  if (!spec.human_alive_reward.empty()) out.push_back(Method::kHumanAlive);
   if (spec.goal.dim > 0) {
-    if (env_kernel_with_suffix(spec, "_dense") || !spec.human_reward.empty()) out.push_back("sac");
-    if (env_kernel_with_suffix(spec, "_sparse")) out.push_back("her");
+    if (env_kernel_with_suffix(spec, "_dense") || !spec.human_reward.empty())
+      out.push_back(Method::kSac);
+    if (env_kernel_with_suffix(spec, "_sparse")) out.push_back(Method::kHer);
   }
   return out;
 }
 
 RunConfig resolve_run_config(RunConfig c) {
   const EnvSpec& spec = find_env_spec(c.env);  // unknown env: invalid_argument
-  static const std::set<std::string> methods = {"curricullm",  "zeroshot", "human",
-                                                "human-alive", "sac",      "her"};
-  if (!methods.count(c.method))
-    throw std::invalid_argument(
-        "unknown --method '" + c.method +
-        "' (expected curricullm, zeroshot, human, human-alive, sac or her)");
-  const bool sac_method = c.method == "sac" || c.method == "her";
-  const std::vector<std::string> applicable = applicable_methods(spec);
+  const std::string method = method_name(c.method);
+  const bool sac_method = method_trains_sac(c.method);
+  const std::vector<Method> applicable = applicable_methods(spec);
   if (std::find(applicable.begin(), applicable.end(), c.method) == applicable.end()) {
     std::string why = sac_method && spec.goal.dim <= 0
                           ? "it needs a goal-conditioned env (" + goal_env_list() + ")"
-                      : c.method == "human-alive"
+                      : c.method == Method::kHumanAlive
                           ? "the env has no human reward with an alive bonus (the humanoid's "
                             "Table I has that row)"
                           : "the env has no built-in " +
-                                std::string(c.method == "her" ? "sparse " : "") + "reward";
-    throw std::invalid_argument("--method " + c.method + " does not apply to env '" + spec.name +
+                                std::string(c.method == Method::kHer ? "sparse " : "") + "reward";
+    std::vector<std::string> names;
+    for (Method m : applicable) names.push_back(method_name(m));
+    throw std::invalid_argument("--method " + method + " does not apply to env '" + spec.name +
                                 "': " + why + "; methods for " + spec.name + ": " +
-                                join_names(applicable));
+                                join(names, ", "));
   }
-  if (c.algo.empty()) c.algo = (sac_method || spec.goal.dim > 0) ? "sac" : "ppo";
-  if (c.algo != "ppo" && c.algo != "sac")
-    throw std::invalid_argument("unknown --algo '" + c.algo + "' (expected ppo or sac)");
-  if (sac_method && c.algo != "sac")
-    throw std::invalid_argument("--method " + c.method + " trains SAC; --algo " + c.algo +
+  if (!c.algo) c.algo = (sac_method || spec.goal.dim > 0) ? Algo::kSac : Algo::kPpo;
+  if (sac_method && c.algo != Algo::kSac)
+    throw std::invalid_argument("--method " + method + " trains SAC; --algo " + algo_name(*c.algo) +
                                 " does not apply");
-  if (c.algo == "sac") {
+  if (c.algo == Algo::kSac) {
     if (c.sac_preset.empty()) c.sac_preset = "robotics";
     if (c.sac_preset != "robotics" && c.sac_preset != "sb3")
       throw std::invalid_argument("unknown --sac-preset '" + c.sac_preset +
                                   "' (expected robotics or sb3)");
   } else if (!c.sac_preset.empty()) {
-    throw std::invalid_argument("--sac-preset applies to SAC runs only (this run trains " + c.algo +
-                                ")");
+    throw std::invalid_argument("--sac-preset applies to SAC runs only (this run trains " +
+                                algo_name(*c.algo) + ")");
   }
   const bool llm = method_uses_llm(c.method);
   if (!llm) {
     if (c.samples > 1)
-      throw std::invalid_argument("--method " + c.method +
+      throw std::invalid_argument("--method " + method +
                                   " trains one candidate (a built-in reward); --samples must be 1");
     c.samples = 1;
     c.llm = "none";
   } else {
     // The paper's K (budgets.h: 4 for the humanoid) under --protocol paper, else 3.
-    if (c.samples == 0) c.samples = c.protocol == "paper" ? paper_samples(spec) : 3;
-    if (c.samples < 1 || c.samples > 16)
-      throw std::invalid_argument("--samples must be in [1, 16] (got " + std::to_string(c.samples) +
-                                  ")");
+    if (!c.samples) c.samples = c.protocol == Protocol::kPaper ? paper_samples(spec) : 3;
+    if (*c.samples < 1 || *c.samples > 16)
+      throw std::invalid_argument("--samples must be in [1, 16] (got " +
+                                  std::to_string(*c.samples) + ")");
     if (c.llm.empty()) c.llm = "builtin";
     if (c.llm.rfind("replay:", 0) == 0) {
       std::string path = c.llm.substr(7);
@@ -141,7 +134,7 @@ RunConfig resolve_run_config(RunConfig c) {
                                   "' (expected builtin, openai or replay:PATH)");
     }
   }
-  const bool ppo = c.algo == "ppo";
+  const bool ppo = c.algo == Algo::kPpo;
   if (c.num_envs == 0) c.num_envs = ppo ? 128 : 16;
   if (c.steps_per_subtask == 0) c.steps_per_subtask = ppo ? 1000000 : 500000;
   if (c.final_steps == 0) c.final_steps = 2 * c.steps_per_subtask;
@@ -171,7 +164,7 @@ RunConfig resolve_run_config(RunConfig c) {
   if (c.max_tasks < 1 || c.max_tasks > 5)
     throw std::invalid_argument("--max-tasks must be in [1, 5] (got " +
                                 std::to_string(c.max_tasks) + ")");
-  if (parse_protocol(c.protocol) == Protocol::kPaper && paper_family(spec).empty()) {
+  if (c.protocol == Protocol::kPaper && paper_family(spec).empty()) {
     std::vector<std::string> gym, locomotion;
     for (const std::string& name : env_names()) {
       const std::string family = paper_family(find_env_spec(name));

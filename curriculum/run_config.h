@@ -1,27 +1,31 @@
-// The configuration of one run (config.json) and its one home: the fields, which of them were
-// given (0 or "" = not given: resolve_run_config chooses for the env, method and protocol),
-// resolution and validation, and the method facts every caller asks (which methods use an LLM,
-// which apply to an env, which built-in reward a baseline trains).
+// The configuration of one run (config.json) and its one home: the fields and which of them were
+// given (std::nullopt, or 0 for a count that must be >= 1: resolve_run_config chooses for the env,
+// method and protocol), resolution and validation, and the method facts every caller asks (which
+// methods use an LLM, which apply to an env, which built-in reward a baseline trains).
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/env.h"
+#include "curriculum/run_choices.h"
+#include "learners/algo.h"
 
 namespace curricullm {
 
 struct RunConfig {
   std::string env;
-  std::string method = "curricullm";  // curricullm | zeroshot | human | human-alive | sac | her
-  std::string protocol = "full";      // full | paper (prompts.h: Protocol)
-  std::string llm = "builtin";        // builtin | openai | replay:PATH
+  Method method = Method::kCurricullm;
+  Protocol protocol = Protocol::kFull;
+  std::string llm = "builtin";  // builtin | openai | replay:PATH
   std::string model = "gpt-4-turbo";
   double temperature = 1.0;
-  std::string algo;        // ppo | sac; "" = not given: resolve_run_config chooses for the env
-  std::string sac_preset;  // SAC runs: robotics (default) | sb3 (SB3's defaults, the paper's)
-  int samples = 0;         // K task codes per subtask; 0 = not given (resolve_run_config)
+  std::optional<Algo> algo;    // not given: resolve_run_config chooses for the env
+  std::string sac_preset;      // SAC runs: robotics (default) | sb3 (SB3's defaults, the paper's)
+  std::optional<int> samples;  // K task codes per subtask; not given: resolve_run_config
   int max_tasks = 5;
   int max_parse_tries = 5;
   int max_repair_rounds = 3;
@@ -38,7 +42,7 @@ struct RunConfig {
   std::string created;  // UTC time the run was created, ISO 8601
 };
 
-// Fills the defaults of every unset field (0 or "") for the env and method, and validates.
+// Fills the defaults of every unset field (nullopt or 0) for the env and method, and validates.
 // Defaults: algo sac for goal-conditioned envs (EnvSpec::goal), ppo otherwise (sac/her force
 // sac); samples 3 (1 for human/sac/her); num_envs 128 (ppo) / 16 (sac) per candidate;
 // steps_per_subtask 1,000,000 (ppo) / 500,000 (sac) per candidate; final_steps 2 x
@@ -51,12 +55,14 @@ RunConfig resolve_run_config(RunConfig config);
 // human with a built-in reward, human-alive with one with an alive bonus; sac (dense reward) and
 // her (a built-in <env>_sparse reward) on goal-conditioned envs. resolve_run_config refuses any
 // other, naming the env and these.
-std::vector<std::string> applicable_methods(const EnvSpec& spec);
+std::vector<Method> applicable_methods(const EnvSpec& spec);
 // curricullm and zeroshot ask an LLM; the baselines (human, human-alive, sac, her) do not.
-bool method_uses_llm(const std::string& method);
+bool method_uses_llm(Method method);
+// sac and her train SAC whatever --algo says.
+bool method_trains_sac(Method method);
 // The built-in reward kernel a baseline trains: her the env's <env>_sparse kernel, sac its
 // <env>_dense one (else the human reward), human-alive EnvSpec::human_alive_reward, human
 // EnvSpec::human_reward. std::invalid_argument naming the method and env when there is none.
-std::string builtin_method_reward(const EnvSpec& spec, const std::string& method);
+std::string builtin_method_reward(const EnvSpec& spec, Method method);
 
 }  // namespace curricullm

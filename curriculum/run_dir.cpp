@@ -12,6 +12,7 @@
 
 #include "core/io.h"
 #include "curriculum/json_util.h"
+#include "curriculum/text_util.h"
 
 namespace curricullm {
 
@@ -75,34 +76,71 @@ const char* candidate_state_name(CandidateState s) {
 // config.json / progress.json
 // ---------------------------------------------------------------------------------------------
 
+namespace {
+
+// A named choice (method, protocol, algo) read as `text`: a name outside `names` is an error
+// naming the key and the choices.
+template <class Parse>
+auto parse_named(const JsonFields& f, const char* key, const std::string& text, Parse parse,
+                 const std::vector<std::string>& names) {
+  if (auto parsed = parse(text)) return *parsed;
+  throw std::runtime_error(f.where() + ": \"" + key + "\" is '" + text + "' (expected " +
+                           join(names, ", ") + ")");
+}
+
+// config.json's fields in file order: the one list run_config_json and parse_run_config use.
+// Fallbacks are what runs made before a key existed did.
+void config_fields(JsonFields& f, RunConfig& c) {
+  f.text("env", c.env, "");
+  if (f.reading() && c.env.empty()) throw std::runtime_error(f.where() + ": missing \"env\"");
+  std::string method = method_name(c.method), protocol = protocol_name(c.protocol);
+  f.text("method", method, "curricullm");
+  if (f.reading()) c.method = parse_named(f, "method", method, parse_method, method_names());
+  f.text("protocol", protocol, "full");
+  if (f.reading())
+    c.protocol = parse_named(f, "protocol", protocol, find_protocol, protocol_names());
+  f.text("llm", c.llm, c.llm);
+  f.text("model", c.model, c.model);
+  f.real("temperature", c.temperature, c.temperature);
+  // "" is an unresolved configuration's "not given".
+  std::string algo = c.algo ? algo_name(*c.algo) : "";
+  f.text("algo", algo, "ppo");
+  if (f.reading())
+    c.algo = algo.empty()
+                 ? std::nullopt
+                 : std::optional<Algo>(parse_named(f, "algo", algo, parse_algo, algo_names()));
+  // Only SAC runs have one; SAC runs made before presets existed used SB3's defaults.
+  if (f.reading() || !c.sac_preset.empty())
+    f.text("sac_preset", c.sac_preset, c.algo == Algo::kSac ? "sb3" : "");
+  // 0 is an unresolved configuration's "not given".
+  int samples = c.samples.value_or(0);
+  f.integer("samples", samples, 3);
+  if (f.reading()) c.samples = samples != 0 ? std::optional<int>(samples) : std::nullopt;
+  f.integer("max_tasks", c.max_tasks, c.max_tasks);
+  f.integer("max_parse_tries", c.max_parse_tries, c.max_parse_tries);
+  f.integer("max_repair_rounds", c.max_repair_rounds, c.max_repair_rounds);
+  f.integer("num_envs", c.num_envs, c.num_envs);
+  f.integer("steps_per_subtask", c.steps_per_subtask, c.steps_per_subtask);
+  f.integer("final_steps", c.final_steps, c.final_steps);
+  f.integer("eval_episodes", c.eval_episodes, c.eval_episodes);
+  f.integer("eval_horizon", c.eval_horizon, c.eval_horizon);
+  f.integer("final_episodes", c.final_episodes, c.final_episodes);
+  f.integer("eval_every", c.eval_every, c.eval_every);
+  f.integer("curve_episodes", c.curve_episodes, 0);  // runs before learning curves had none
+  f.integer("threads", c.threads, c.threads);
+  f.unsigned_integer("seed", c.seed, c.seed);
+  f.text("created", c.created, "");
+}
+
+}  // namespace
+
 std::string run_config_json(const RunConfig& c) {
   rapidjson::StringBuffer b;
   Pretty w(b);
   w.StartObject();
-  json_key_string(w, "env", c.env);
-  json_key_string(w, "method", c.method);
-  json_key_string(w, "protocol", c.protocol);
-  json_key_string(w, "llm", c.llm);
-  json_key_string(w, "model", c.model);
-  key_double(w, "temperature", c.temperature);
-  json_key_string(w, "algo", c.algo);
-  if (!c.sac_preset.empty()) json_key_string(w, "sac_preset", c.sac_preset);
-  key_int(w, "samples", c.samples);
-  key_int(w, "max_tasks", c.max_tasks);
-  key_int(w, "max_parse_tries", c.max_parse_tries);
-  key_int(w, "max_repair_rounds", c.max_repair_rounds);
-  key_int(w, "num_envs", c.num_envs);
-  key_int(w, "steps_per_subtask", c.steps_per_subtask);
-  key_int(w, "final_steps", c.final_steps);
-  key_int(w, "eval_episodes", c.eval_episodes);
-  key_int(w, "eval_horizon", c.eval_horizon);
-  key_int(w, "final_episodes", c.final_episodes);
-  key_int(w, "eval_every", c.eval_every);
-  key_int(w, "curve_episodes", c.curve_episodes);
-  key_int(w, "threads", c.threads);
-  w.Key("seed");
-  w.Uint64(c.seed);
-  json_key_string(w, "created", c.created);
+  JsonFields f(w);
+  RunConfig copy = c;  // the field list takes references; writing changes nothing
+  config_fields(f, copy);
   w.EndObject();
   return finish(b);
 }
@@ -112,42 +150,8 @@ RunConfig parse_run_config(const std::string& json, const std::string& where) {
   json_parse(d, json, where);
   if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
   RunConfig c;
-  c.env = json_get_string(d, "env", where, "");
-  if (c.env.empty()) throw std::runtime_error(where + ": missing \"env\"");
-  c.method = json_get_string(d, "method", where, c.method);
-  // Runs made before protocols existed ran today's full protocol.
-  c.protocol = json_get_string(d, "protocol", where, "full");
-  if (c.protocol != "full" && c.protocol != "paper")
-    throw std::runtime_error(where + ": \"protocol\" is '" + c.protocol +
-                             "' (expected full or paper)");
-  c.llm = json_get_string(d, "llm", where, c.llm);
-  c.model = json_get_string(d, "model", where, c.model);
-  c.temperature = json_get_double(d, "temperature", where, c.temperature);
-  c.algo = json_get_string(d, "algo", where, "ppo");  // every config.json has it; older: ppo
-  // SAC runs made before presets existed used SB3's defaults.
-  c.sac_preset = json_get_string(d, "sac_preset", where, c.algo == "sac" ? "sb3" : "");
-  c.samples = static_cast<int>(json_get_int(d, "samples", where, 3));
-  c.max_tasks = static_cast<int>(json_get_int(d, "max_tasks", where, c.max_tasks));
-  c.max_parse_tries =
-      static_cast<int>(json_get_int(d, "max_parse_tries", where, c.max_parse_tries));
-  c.max_repair_rounds =
-      static_cast<int>(json_get_int(d, "max_repair_rounds", where, c.max_repair_rounds));
-  c.num_envs = static_cast<int>(json_get_int(d, "num_envs", where, c.num_envs));
-  c.steps_per_subtask = json_get_int(d, "steps_per_subtask", where, c.steps_per_subtask);
-  c.final_steps = json_get_int(d, "final_steps", where, c.final_steps);
-  c.eval_episodes = static_cast<int>(json_get_int(d, "eval_episodes", where, c.eval_episodes));
-  c.eval_horizon = static_cast<int>(json_get_int(d, "eval_horizon", where, c.eval_horizon));
-  c.final_episodes = static_cast<int>(json_get_int(d, "final_episodes", where, c.final_episodes));
-  c.eval_every = json_get_int(d, "eval_every", where, c.eval_every);
-  // Runs made before learning curves existed have none.
-  c.curve_episodes = static_cast<int>(json_get_int(d, "curve_episodes", where, 0));
-  c.threads = static_cast<int>(json_get_int(d, "threads", where, c.threads));
-  if (auto it = d.FindMember("seed"); it != d.MemberEnd()) {
-    if (!it->value.IsUint64())
-      throw std::runtime_error(where + ": \"seed\" is not an unsigned integer");
-    c.seed = it->value.GetUint64();
-  }
-  c.created = json_get_string(d, "created", where, "");
+  JsonFields f(d, where);
+  config_fields(f, c);
   return c;
 }
 
@@ -157,7 +161,7 @@ std::string default_run_name(const RunConfig& c, int64_t unix_seconds) {
   gmtime_r(&t, &tm);
   char stamp[32];
   std::strftime(stamp, sizeof stamp, "%Y%m%d-%H%M%S", &tm);
-  return c.env + "__" + c.method + "__" + std::to_string(c.seed) + "__" + stamp;
+  return c.env + "__" + method_name(c.method) + "__" + std::to_string(c.seed) + "__" + stamp;
 }
 
 int RunProgress::next_subtask() const {
@@ -166,31 +170,40 @@ int RunProgress::next_subtask() const {
   return static_cast<int>(subtasks.size()) + 1;
 }
 
+namespace {
+
+// progress.json's fields in file order: the one list run_progress_json and parse_run_progress
+// use. "subtask" (1-based) is written for readers of the file and ignored on reading (the
+// array's order is the subtasks').
+void progress_fields(JsonFields& f, RunProgress& p) {
+  int version = 1;
+  f.integer("version", version, 0);
+  if (version != 1) throw std::runtime_error(f.where() + ": unsupported progress version");
+  f.boolean("curriculum_done", p.curriculum_done, false);
+  int number = 0;
+  f.objects("subtasks", p.subtasks, [&number](JsonFields& s, SubtaskProgress& sp) {
+    ++number;
+    s.integer("subtask", number, number);
+    s.integer("chosen", sp.chosen, 0);
+    s.objects("candidates", sp.candidates, [](JsonFields& c, CandidateProgress& cp) {
+      std::string state = candidate_state_name(cp.state);
+      c.text("state", state, "pending");
+      if (c.reading()) cp.state = parse_state(state, c.where());
+      if (c.reading() || !cp.reason.empty()) c.text("reason", cp.reason, "");
+    });
+  });
+  f.boolean("final_done", p.final_done, false);
+}
+
+}  // namespace
+
 std::string run_progress_json(const RunProgress& p) {
   rapidjson::StringBuffer b;
   Pretty w(b);
   w.StartObject();
-  key_int(w, "version", 1);
-  key_bool(w, "curriculum_done", p.curriculum_done);
-  w.Key("subtasks");
-  w.StartArray();
-  for (size_t n = 0; n < p.subtasks.size(); ++n) {
-    w.StartObject();
-    key_int(w, "subtask", static_cast<int64_t>(n) + 1);
-    key_int(w, "chosen", p.subtasks[n].chosen);
-    w.Key("candidates");
-    w.StartArray();
-    for (const CandidateProgress& c : p.subtasks[n].candidates) {
-      w.StartObject();
-      json_key_string(w, "state", candidate_state_name(c.state));
-      if (!c.reason.empty()) json_key_string(w, "reason", c.reason);
-      w.EndObject();
-    }
-    w.EndArray();
-    w.EndObject();
-  }
-  w.EndArray();
-  key_bool(w, "final_done", p.final_done);
+  JsonFields f(w);
+  RunProgress copy = p;  // the field list takes references; writing changes nothing
+  progress_fields(f, copy);
   w.EndObject();
   return finish(b);
 }
@@ -199,23 +212,9 @@ RunProgress parse_run_progress(const std::string& json, const std::string& where
   rapidjson::Document d;
   json_parse(d, json, where);
   if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
-  if (json_get_int(d, "version", where, 0) != 1)
-    throw std::runtime_error(where + ": unsupported progress version");
   RunProgress p;
-  p.curriculum_done = json_get_bool(d, "curriculum_done", where, false);
-  p.final_done = json_get_bool(d, "final_done", where, false);
-  const rapidjson::Value& subtasks = json_require(d, "subtasks", where);
-  if (!subtasks.IsArray()) throw std::runtime_error(where + ": \"subtasks\" is not an array");
-  for (const rapidjson::Value& s : subtasks.GetArray()) {
-    SubtaskProgress sp;
-    sp.chosen = static_cast<int>(json_get_int(s, "chosen", where, 0));
-    const rapidjson::Value& cands = json_require(s, "candidates", where);
-    if (!cands.IsArray()) throw std::runtime_error(where + ": \"candidates\" is not an array");
-    for (const rapidjson::Value& c : cands.GetArray())
-      sp.candidates.push_back({parse_state(json_get_string(c, "state", where, "pending"), where),
-                               json_get_string(c, "reason", where, "")});
-    p.subtasks.push_back(std::move(sp));
-  }
+  JsonFields f(d, where);
+  progress_fields(f, p);
   return p;
 }
 
@@ -312,7 +311,7 @@ void RunDir::write_curriculum(const std::vector<Subtask>& subtasks) {
   progress_.curriculum_done = true;
   progress_.subtasks.assign(subtasks.size(), SubtaskProgress{});
   for (SubtaskProgress& s : progress_.subtasks)
-    s.candidates.assign(std::max(1, config_.samples), CandidateProgress{});
+    s.candidates.assign(std::max(1, config_.samples.value_or(1)), CandidateProgress{});
   save_progress_locked();
 }
 

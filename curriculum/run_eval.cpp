@@ -356,11 +356,11 @@ std::string run_metrics_json(const RunMetricsRecord& r) {
   auto& a = d.GetAllocator();
   auto str = [&](const std::string& s) { return rapidjson::Value(s.c_str(), a); };
   d.AddMember("env", str(c.env), a);
-  d.AddMember("method", str(c.method), a);
+  d.AddMember("method", str(method_name(c.method)), a);
   d.AddMember("llm", str(r.llm_label), a);
-  d.AddMember("algo", str(c.algo), a);
+  d.AddMember("algo", str(c.algo ? algo_name(*c.algo) : ""), a);
   d.AddMember("seed", rapidjson::Value(static_cast<uint64_t>(c.seed)), a);
-  d.AddMember("samples", c.samples, a);
+  d.AddMember("samples", c.samples.value_or(0), a);
   d.AddMember("num_envs", c.num_envs, a);
   rapidjson::Value subtasks(rapidjson::kArrayType);
   int64_t lineage = 0, total = 0;

@@ -36,8 +36,8 @@ fuzz_target(fuzz_decision ${repo}/curriculum/parsers.cpp ${text} ${core})
 fuzz_target(fuzz_goal_ranges ${repo}/curriculum/parsers.cpp ${text} ${core})
 fuzz_target(fuzz_transcript ${repo}/curriculum/transcript.cpp ${repo}/curriculum/llm_client.cpp
             ${json} ${text} ${core})
-fuzz_target(fuzz_run_json ${repo}/curriculum/run_dir.cpp ${repo}/curriculum/parsers.cpp ${json} ${text}
-            ${core})
+fuzz_target(fuzz_run_json ${repo}/curriculum/run_dir.cpp ${repo}/curriculum/parsers.cpp
+            ${repo}/curriculum/run_choices.cpp ${repo}/learners/algo.cpp ${json} ${text} ${core})
 fuzz_target(fuzz_checkpoint ${repo}/learners/checkpoint.cpp ${core})
 fuzz_target(fuzz_urdf ${repo}/robots/urdf.cpp ${repo}/robots/robot_model.cpp
             ${repo}/robots/bullet_world.cpp ${core})

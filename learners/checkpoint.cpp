@@ -108,4 +108,9 @@ std::string_view CheckpointReader::bytes(const std::string& name) const {
   return it->second;
 }
 
+void CheckpointFields::fail(const std::string& what) const {
+  if (reader_) reader_->fail(what);
+  throw CheckpointError(what);
+}
+
 }  // namespace curricullm

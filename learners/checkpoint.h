@@ -4,7 +4,7 @@
 //   magic "CLLMCKPT" (8) | version u32 | reserved u32 | payload size u64 | FNV-1a 64 of payload
 //   payload: fields, each  name length u32 | name | byte count u64 | bytes
 // Learners store weights, optimiser moments, normalisers, RNG states and counters as fields
-// (see PpoLearner::save / SacLearner::save); a reader asks for fields by name and size.
+// (see PpoLearner::persist / SacLearner::persist); a reader asks for fields by name and size.
 // Every failure throws CheckpointError whose message starts with the file name:
 //   "policy.ckpt: not a CurricuLLM checkpoint", "policy.ckpt: version 7 not supported",
 //   "policy.ckpt: truncated (...)", "policy.ckpt: checksum mismatch",
@@ -87,6 +87,46 @@ class CheckpointReader {
   std::string path_;
   std::string data_;
   std::map<std::string, std::string_view> fields_;
+};
+
+// One field list for both directions. A type's `persist(CheckpointFields&, name, T&)` names
+// each of its fields once: on a writer it stores them, on a reader it loads them (sizes checked
+// exactly by the reader), so a type's save and its load cannot drift apart (learners/mlp.h,
+// replay.h, ppo.cpp, sac.cpp). Writing never modifies the values it is given.
+class CheckpointFields {
+ public:
+  explicit CheckpointFields(CheckpointWriter& w) : writer_(&w) {}
+  explicit CheckpointFields(const CheckpointReader& r) : reader_(&r) {}
+  bool loading() const { return reader_ != nullptr; }
+  // Loading only: the file's name in messages ("policy.ckpt: ...").
+  [[noreturn]] void fail(const std::string& what) const;
+
+  // A block of trivially copyable values whose count the caller knows.
+  template <class T>
+  void array(const std::string& name, std::span<T> values) {
+    if (reader_)
+      reader_->get(name, values);
+    else
+      writer_->put(name, std::span<const T>(values.data(), values.size()));
+  }
+  template <class T>
+  void value(const std::string& name, T& v) {
+    array(name, std::span<T>(&v, 1));
+  }
+  template <class T, class A>
+  void vector(const std::string& name, std::vector<T, A>& v) {
+    array(name, std::span<T>(v.data(), v.size()));
+  }
+  void text(const std::string& name, std::string& s) {
+    if (reader_)
+      s = reader_->get_string(name);
+    else
+      writer_->put_string(name, s);
+  }
+
+ private:
+  CheckpointWriter* writer_ = nullptr;
+  const CheckpointReader* reader_ = nullptr;
 };
 
 }  // namespace curricullm

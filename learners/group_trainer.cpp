@@ -18,12 +18,10 @@ double since(steady::time_point t) {
 
 std::vector<std::unique_ptr<Learner>> make_group_learners(BatchEnv& batch, const LearnerSpec& spec,
                                                           uint64_t seed) {
-  if (spec.algo != "ppo" && spec.algo != "sac")
-    throw std::invalid_argument("unknown algorithm '" + spec.algo + "' (known: ppo, sac)");
   std::vector<std::unique_ptr<Learner>> out;
   for (int g = 0; g < batch.num_groups(); ++g) {
     int begin = batch.group_begin(g), end = begin + batch.group(g).num_envs;
-    if (spec.algo == "ppo")
+    if (spec.algo == Algo::kPpo)
       out.push_back(
           std::make_unique<PpoLearner>(batch.spec(), begin, end, spec.ppo, seed, g, batch.pool()));
     else

@@ -53,7 +53,7 @@ struct GroupMetrics {
 using MetricsCallback = std::function<bool(const GroupMetrics&)>;
 
 struct LearnerSpec {
-  std::string algo = "ppo";  // "ppo" or "sac"
+  Algo algo = Algo::kPpo;
   PpoConfig ppo;
   SacConfig sac;
 };

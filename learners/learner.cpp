@@ -6,72 +6,26 @@
 
 namespace curricullm {
 
-void write_floats(CheckpointWriter& w, const std::string& name, const FloatBuffer& v) {
-  w.put(name, std::span<const float>(v.data(), v.size()));
-}
-
-void read_floats(const CheckpointReader& r, const std::string& name, FloatBuffer& out) {
-  r.get(name, std::span<float>(out.data(), out.size()));
-}
-
-void write_normalizer(CheckpointWriter& w, const std::string& p, const ObsNormalizer& n) {
-  w.put_value<uint8_t>(p + ".enabled", n.enabled ? 1 : 0);
-  w.put_value<int32_t>(p + ".dim", n.dim);
-  w.put_value<float>(p + ".clip", n.clip);
-  w.put_value<double>(p + ".count", n.count);
-  w.put(p + ".mean", std::span<const double>(n.mean));
-  w.put(p + ".m2", std::span<const double>(n.m2));
-}
-
-void write_adam(CheckpointWriter& w, const std::string& prefix, const AdamState& s) {
-  write_floats(w, prefix + ".m", s.m);
-  write_floats(w, prefix + ".v", s.v);
-  w.put_value<int64_t>(prefix + ".step", s.step);
-}
-
-void read_adam(const CheckpointReader& r, const std::string& prefix, AdamState& s) {
-  read_floats(r, prefix + ".m", s.m);
-  read_floats(r, prefix + ".v", s.v);
-  s.step = r.get_value<int64_t>(prefix + ".step");
-}
-
-void read_normalizer(const CheckpointReader& r, const std::string& p, ObsNormalizer& n) {
-  int dim = r.get_value<int32_t>(p + ".dim");
-  if (dim != n.dim)
-    r.fail("normaliser '" + p + "' has " + std::to_string(dim) + " features, expected " +
-           std::to_string(n.dim));
-  n.enabled = r.get_value<uint8_t>(p + ".enabled") != 0;
-  n.clip = r.get_value<float>(p + ".clip");
-  n.count = r.get_value<double>(p + ".count");
-  r.get(p + ".mean", std::span<double>(n.mean));
-  r.get(p + ".m2", std::span<double>(n.m2));
-  n.refresh();
-}
-
-void write_rng(CheckpointWriter& w, const std::string& name, const Rng& rng) {
+void persist(CheckpointFields& f, const std::string& name, Rng& rng) {
   const RngState& st = rng.state();
   uint64_t v[4] = {st.seed, st.stream, st.counter, st.index};
-  w.put(name, std::span<const uint64_t>(v, 4));
+  f.array(name, std::span<uint64_t>(v, 4));
+  if (!f.loading()) return;
+  if (v[3] > 4) f.fail("field '" + name + "' is not an Rng state");
+  rng = Rng(RngState{v[0], v[1], v[2], static_cast<uint32_t>(v[3])});
 }
 
-Rng read_rng(const CheckpointReader& r, const std::string& name) {
-  uint64_t v[4];
-  r.get(name, std::span<uint64_t>(v, 4));
-  if (v[3] > 4) r.fail("field '" + name + "' is not an Rng state");
-  return Rng(RngState{v[0], v[1], v[2], static_cast<uint32_t>(v[3])});
-}
-
-void write_learner_header(CheckpointWriter& w, const std::string& algo, const EnvSpec& spec) {
-  w.put_string("learner.algo", algo);
+void write_learner_header(CheckpointWriter& w, Algo algo, const EnvSpec& spec) {
+  w.put_string("learner.algo", algo_name(algo));
   w.put_string("learner.env", spec.name);
   w.put_value<int32_t>("learner.obs_dim", spec.obs_dim());
   w.put_value<int32_t>("learner.action_dim", spec.action_dim);
 }
 
-void check_learner_header(const CheckpointReader& r, const std::string& algo, const EnvSpec& spec) {
+void check_learner_header(const CheckpointReader& r, Algo algo, const EnvSpec& spec) {
   if (!r.has("learner.algo")) r.fail("not a learner checkpoint (no 'learner.algo' field)");
   std::string got = r.get_string("learner.algo");
-  if (got != algo) r.fail("holds a " + got + " learner, expected " + algo);
+  if (got != algo_name(algo)) r.fail("holds a " + got + " learner, expected " + algo_name(algo));
   int obs = r.get_value<int32_t>("learner.obs_dim"),
       act = r.get_value<int32_t>("learner.action_dim");
   if (obs != spec.obs_dim() || act != spec.action_dim)
@@ -81,21 +35,25 @@ void check_learner_header(const CheckpointReader& r, const std::string& algo, co
 }
 
 void Policy::save(CheckpointWriter& w) const {
-  w.put_string("policy.algo", algo);
+  w.put_string("policy.algo", algo_name(algo));
   w.put_string("policy.env", env);
   w.put_value<int32_t>("policy.obs_dim", obs_dim);
   w.put_value<int32_t>("policy.action_dim", action_dim);
   std::vector<int32_t> sizes(actor.sizes().begin(), actor.sizes().end());
   w.put("policy.sizes", std::span<const int32_t>(sizes));
   w.put_string("policy.activation", activation_name(actor.activation()));
-  write_floats(w, "policy.params", params);
-  write_normalizer(w, "policy.norm", normalizer);
+  CheckpointFields f(w);  // writing leaves the policy as it is
+  Policy& self = const_cast<Policy&>(*this);
+  f.vector("policy.params", self.params);
+  persist(f, "policy.norm", self.normalizer);
 }
 
 Policy Policy::load(const CheckpointReader& r) {
   Policy p;
-  p.algo = r.get_string("policy.algo");
-  if (p.algo != "ppo" && p.algo != "sac") r.fail("unknown policy kind '" + p.algo + "'");
+  const std::string kind = r.get_string("policy.algo");
+  const std::optional<Algo> algo = parse_algo(kind);
+  if (!algo) r.fail("unknown policy kind '" + kind + "'");
+  p.algo = *algo;
   p.env = r.get_string("policy.env");
   p.obs_dim = r.get_value<int32_t>("policy.obs_dim");
   p.action_dim = r.get_value<int32_t>("policy.action_dim");
@@ -107,14 +65,15 @@ Policy Policy::load(const CheckpointReader& r) {
   } catch (const std::invalid_argument& e) {
     r.fail(std::string("bad policy network: ") + e.what());
   }
-  int want_out = p.algo == "sac" ? 2 * p.action_dim : p.action_dim;
+  int want_out = p.algo == Algo::kSac ? 2 * p.action_dim : p.action_dim;
   if (p.actor.in_dim() != p.obs_dim || p.actor.out_dim() != want_out)
     r.fail("policy network " + p.actor.describe() + " does not fit obs " +
            std::to_string(p.obs_dim) + " / actions " + std::to_string(p.action_dim));
   p.params.assign(p.actor.num_params(), 0.0f);
-  read_floats(r, "policy.params", p.params);
+  CheckpointFields f(r);
+  f.vector("policy.params", p.params);
   p.normalizer.init(p.obs_dim, false);
-  read_normalizer(r, "policy.norm", p.normalizer);
+  persist(f, "policy.norm", p.normalizer);
   return p;
 }
 
@@ -131,7 +90,7 @@ PolicyRunner::PolicyRunner(const Policy& policy, int max_batch) : policy_(policy
 void PolicyRunner::act(const float* obs, int n, int stride, float* actions) {
   const int o_dim = policy_.obs_dim, a_dim = policy_.action_dim;
   const int out_dim = policy_.actor.out_dim();
-  const bool squash = policy_.algo == "sac";
+  const bool squash = policy_.algo == Algo::kSac;
   for (int start = 0; start < n; start += ws_.max_batch) {
     int c = std::min(ws_.max_batch, n - start);
     policy_.normalizer.normalize(obs + static_cast<size_t>(start) * stride, c, stride,

@@ -16,11 +16,14 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/batch_env.h"
+#include "learners/algo.h"
 #include "learners/checkpoint.h"
 #include "learners/mlp.h"
 
@@ -30,10 +33,10 @@ namespace curricullm {
 constexpr uint64_t kLearnerStreamBase = 1ull << 40;
 
 // A deterministic policy: normaliser + actor network + how its output becomes an action.
-//   "ppo": action = output (the Gaussian mean), rows 0..A-1
-//   "sac": action = tanh(output rows 0..A-1) (the squashed Gaussian's mean)
+//   Algo::kPpo: action = output (the Gaussian mean), rows 0..A-1
+//   Algo::kSac: action = tanh(output rows 0..A-1) (the squashed Gaussian's mean)
 struct Policy {
-  std::string algo;
+  Algo algo = Algo::kPpo;
   std::string env;  // EnvSpec::name it was trained on
   int obs_dim = 0, action_dim = 0;
   Mlp actor;
@@ -86,7 +89,7 @@ EvalResult evaluate_policy(BatchEnv& batch, const Policy& policy, const EvalOpti
 class Learner {
  public:
   virtual ~Learner() = default;
-  virtual std::string algo() const = 0;
+  virtual Algo algo() const = 0;
   int begin() const { return begin_; }
   int end() const { return end_; }
   int num_envs() const { return end_ - begin_; }
@@ -129,18 +132,10 @@ class Learner {
 
 // Checks the fields every learner checkpoint starts with; throws CheckpointError naming the
 // file ("policy.ckpt: holds a sac learner, expected ppo", "... trained on 'ant', not ...").
-void check_learner_header(const CheckpointReader& r, const std::string& algo, const EnvSpec& spec);
-void write_learner_header(CheckpointWriter& w, const std::string& algo, const EnvSpec& spec);
-// Reads a float field into a buffer of the expected size (size mismatch names the field).
-void read_floats(const CheckpointReader& r, const std::string& name, FloatBuffer& out);
-void write_floats(CheckpointWriter& w, const std::string& name, const FloatBuffer& v);
-void write_normalizer(CheckpointWriter& w, const std::string& prefix, const ObsNormalizer& n);
-// Rng state as four explicit integers (no struct padding in the file).
-void write_rng(CheckpointWriter& w, const std::string& name, const Rng& rng);
-Rng read_rng(const CheckpointReader& r, const std::string& name);
-void read_normalizer(const CheckpointReader& r, const std::string& prefix, ObsNormalizer& n);
-// Adam's moments and step as fields "<prefix>.m", "<prefix>.v", "<prefix>.step".
-void write_adam(CheckpointWriter& w, const std::string& prefix, const AdamState& s);
-void read_adam(const CheckpointReader& r, const std::string& prefix, AdamState& s);
+void check_learner_header(const CheckpointReader& r, Algo algo, const EnvSpec& spec);
+void write_learner_header(CheckpointWriter& w, Algo algo, const EnvSpec& spec);
+// An Rng's state as four explicit integers (no struct padding in the file); loading fails on
+// a state no Rng can have.
+void persist(CheckpointFields& f, const std::string& name, Rng& rng);
 
 }  // namespace curricullm

@@ -286,4 +286,33 @@ void ObsNormalizer::normalize(const float* rows, int n, int stride, float* out) 
   }
 }
 
+void persist(CheckpointFields& f, const std::string& name, AdamState& s) {
+  f.vector(name + ".m", s.m);
+  f.vector(name + ".v", s.v);
+  f.value(name + ".step", s.step);
+}
+
+void persist(CheckpointFields& f, const std::string& name, ObsNormalizer& n) {
+  uint8_t enabled = n.enabled ? 1 : 0;
+  f.value(name + ".enabled", enabled);
+  n.enabled = enabled != 0;
+  int32_t dim = n.dim;
+  f.value(name + ".dim", dim);
+  if (dim != n.dim)
+    f.fail("normaliser '" + name + "' has " + std::to_string(dim) + " features, expected " +
+           std::to_string(n.dim));
+  f.value(name + ".clip", n.clip);
+  f.value(name + ".count", n.count);
+  f.vector(name + ".mean", n.mean);
+  f.vector(name + ".m2", n.m2);
+  if (f.loading()) n.refresh();
+}
+
+void persist_shape(CheckpointFields& f, const std::string& name, const std::string& role,
+                   const Mlp& net) {
+  std::string shape = net.describe();
+  f.text(name, shape);
+  if (shape != net.describe()) f.fail(role + " " + shape + " does not match " + net.describe());
+}
+
 }  // namespace curricullm

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "core/rng.h"
+#include "learners/checkpoint.h"
 
 namespace curricullm {
 
@@ -130,5 +131,17 @@ struct ObsNormalizer {
   void normalize(const float* rows, int n, int stride, float* out) const;
   void refresh();  // recomputes scale/shift from mean/m2
 };
+
+// Checkpoint fields of these types (learners/checkpoint.h: one list for save and load).
+// Adam: "<name>.m", "<name>.v", "<name>.step" (the moments must already have their size).
+void persist(CheckpointFields& f, const std::string& name, AdamState& s);
+// "<name>.enabled|dim|clip|count|mean|m2"; loading fails unless the file's dim is n.dim, then
+// refreshes the cached scale and shift.
+void persist(CheckpointFields& f, const std::string& name, ObsNormalizer& n);
+// A network's shape as text (Mlp::describe) in field `name`: the parameters live in the
+// owner's flat block. Loading fails unless the file's shape is `net`'s:
+// "<role> 8-64-64-4 elu does not match 8-32-4 elu".
+void persist_shape(CheckpointFields& f, const std::string& name, const std::string& role,
+                   const Mlp& net);
 
 }  // namespace curricullm

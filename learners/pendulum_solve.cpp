@@ -19,7 +19,7 @@ PendulumSolve solve_pendulum(const SacConfig& config, uint64_t seed, int64_t max
   train_env.set_reward(reward.fn());
   BatchEnv eval_env(make_env("pendulum", 10), one, BatchConfig{seed + 1000003, 64});
   eval_env.set_reward(reward.fn());
-  GroupTrainer trainer(train_env, make_group_learners(train_env, {"sac", {}, config}, seed),
+  GroupTrainer trainer(train_env, make_group_learners(train_env, {Algo::kSac, {}, config}, seed),
                        eval_every);
   PendulumSolve out;
   auto start = SteadyClock::now();

@@ -451,7 +451,7 @@ void PpoLearner::fill_synthetic_rollout(uint64_t seed) {
 
 Policy PpoLearner::policy() const {
   Policy p;
-  p.algo = "ppo";
+  p.algo = Algo::kPpo;
   p.env = spec_.name;
   p.obs_dim = obs_dim_;
   p.action_dim = action_dim_;
@@ -461,13 +461,22 @@ Policy PpoLearner::policy() const {
   return p;
 }
 
-void PpoLearner::write_state(CheckpointWriter& w) const {
-  write_learner_header(w, "ppo", spec_);
-  policy().save(w);
-  w.put_string("ppo.actor", actor_.describe());
-  w.put_string("ppo.critic", critic_.describe());
-  write_floats(w, "ppo.params", params_);
-  write_normalizer(w, "ppo.norm", normalizer_);
+void PpoLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
+  persist_shape(f, "ppo.actor", "actor", actor_);
+  persist_shape(f, "ppo.critic", "critic", critic_);
+  f.vector("ppo.params", params_);
+  persist(f, "ppo.norm", normalizer_);
+  // A fine-tune carries these as rsl_rl's resume does: the optimiser's moments and the adaptive
+  // learning rate go on, so the first steps of a fine-tune are not Adam's bias-corrected sign
+  // steps of size lr on every parameter (a large jump of a trained policy).
+  persist(f, "ppo.adam", adam_);
+  float lr = lr_;
+  f.value("ppo.lr", lr);
+  if (exact_resume || config_.adaptive_lr) lr_ = lr;
+  if (!exact_resume) return;
+  persist(f, "ppo.rng", rng_);
+  f.value("ppo.env_steps", env_steps_);
+  f.value("ppo.updates", updates_);
 }
 
 void PpoLearner::save(const std::string& path) const {
@@ -475,51 +484,27 @@ void PpoLearner::save(const std::string& path) const {
     throw std::logic_error("PpoLearner::save: checkpoints are taken between iterations (" +
                            std::to_string(step_in_rollout_) + " rollout steps pending)");
   CheckpointWriter w;
-  write_state(w);
-  write_adam(w, "ppo.adam", adam_);
-  w.put_value<float>("ppo.lr", lr_);
-  write_rng(w, "ppo.rng", rng_);
-  w.put_value<int64_t>("ppo.env_steps", env_steps_);
-  w.put_value<int64_t>("ppo.updates", updates_);
+  write_learner_header(w, Algo::kPpo, spec_);
+  policy().save(w);
+  CheckpointFields f(w);
+  const_cast<PpoLearner*>(this)->checkpoint_fields(f, true);  // writing changes nothing
   w.save(path);
 }
 
-namespace {
-
-void check_shapes(const CheckpointReader& r, const Mlp& actor, const Mlp& critic) {
-  std::string a = r.get_string("ppo.actor"), c = r.get_string("ppo.critic");
-  if (a != actor.describe()) r.fail("actor " + a + " does not match " + actor.describe());
-  if (c != critic.describe()) r.fail("critic " + c + " does not match " + critic.describe());
-}
-
-}  // namespace
-
 void PpoLearner::load(const std::string& path) {
   CheckpointReader r(path);
-  check_learner_header(r, "ppo", spec_);
-  check_shapes(r, actor_, critic_);
-  read_floats(r, "ppo.params", params_);
-  read_normalizer(r, "ppo.norm", normalizer_);
-  read_adam(r, "ppo.adam", adam_);
-  lr_ = r.get_value<float>("ppo.lr");
-  rng_ = read_rng(r, "ppo.rng");
-  env_steps_ = r.get_value<int64_t>("ppo.env_steps");
-  updates_ = r.get_value<int64_t>("ppo.updates");
+  check_learner_header(r, Algo::kPpo, spec_);
+  CheckpointFields f(r);
+  checkpoint_fields(f, true);
   step_in_rollout_ = 0;
 }
 
 void PpoLearner::init_from(const std::string& path) {
   CheckpointReader r(path);
-  check_learner_header(r, "ppo", spec_);
-  check_shapes(r, actor_, critic_);
-  read_floats(r, "ppo.params", params_);
-  read_normalizer(r, "ppo.norm", normalizer_);
+  check_learner_header(r, Algo::kPpo, spec_);
+  CheckpointFields f(r);
+  checkpoint_fields(f, false);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
-  // As rsl_rl's resume: the optimiser's moments and the adaptive learning rate go on, so the
-  // first steps of a fine-tune are not Adam's bias-corrected sign steps of size lr on every
-  // parameter (a large jump of a trained policy).
-  read_adam(r, "ppo.adam", adam_);
-  if (config_.adaptive_lr) lr_ = r.get_value<float>("ppo.lr");
 }
 
 }  // namespace curricullm

@@ -118,7 +118,7 @@ class PpoLearner : public Learner {
              int group, ThreadPool& pool);
   ~PpoLearner() override;
 
-  std::string algo() const override { return "ppo"; }
+  Algo algo() const override { return Algo::kPpo; }
   void act(const BatchEnv& batch, float* actions) override;
   void observe(const BatchEnv& batch) override;
   bool update_due() const override { return step_in_rollout_ == config_.steps_per_env; }
@@ -158,7 +158,9 @@ class PpoLearner : public Learner {
   void infer_slice(int s, int slices, int t);
   void update_slice(int s, int slices, const uint32_t* indices, int m);
   void bootstrap_timeouts(const BatchEnv& batch);
-  void write_state(CheckpointWriter& w) const;
+  // Every field of a checkpoint after its header and policy, in file order, for save and load
+  // (CheckpointFields). Without `exact_resume`, what a fine-tune carries (init_from).
+  void checkpoint_fields(CheckpointFields& f, bool exact_resume);
 
   const EnvSpec& spec_;
   PpoConfig config_;

@@ -127,40 +127,27 @@ void ReplayBuffer::sample_her(int batch, const HerRelabelling& her, Rng& rng,
   }
 }
 
-void ReplayBuffer::save(CheckpointWriter& w, const std::string& p) const {
-  const size_t rows = static_cast<size_t>(filled_slots()) * num_envs_;
-  w.put_value<int64_t>(p + ".slots", slots_);
-  w.put_value<int64_t>(p + ".pos", pos_);
-  w.put_value<uint8_t>(p + ".full", full_ ? 1 : 0);
-  w.put_value<int64_t>(p + ".finished", finished_episodes_);
-  w.put(p + ".obs", std::span<const float>(obs_.data(), rows * obs_dim_));
-  w.put(p + ".next_obs", std::span<const float>(next_obs_.data(), rows * obs_dim_));
-  w.put(p + ".actions", std::span<const float>(actions_.data(), rows * action_dim_));
-  w.put(p + ".rewards", std::span<const float>(rewards_.data(), rows));
-  w.put(p + ".terminated", std::span<const float>(terminated_.data(), rows));
-  w.put(p + ".ep_start", std::span<const int32_t>(ep_start_.data(), rows));
-  w.put(p + ".ep_length", std::span<const int32_t>(ep_length_.data(), rows));
-  w.put(p + ".current_start", std::span<const int32_t>(current_start_));
-}
-
-void ReplayBuffer::load(const CheckpointReader& r, const std::string& p) {
-  int64_t slots = r.get_value<int64_t>(p + ".slots");
+void ReplayBuffer::persist(CheckpointFields& f, const std::string& p) {
+  int64_t slots = slots_;
+  f.value(p + ".slots", slots);
   if (slots != slots_)
-    r.fail("replay buffer has " + std::to_string(slots) + " slots per env, this learner " +
+    f.fail("replay buffer has " + std::to_string(slots) + " slots per env, this learner " +
            std::to_string(slots_));
-  pos_ = r.get_value<int64_t>(p + ".pos");
-  full_ = r.get_value<uint8_t>(p + ".full") != 0;
-  finished_episodes_ = r.get_value<int64_t>(p + ".finished");
-  if (pos_ < 0 || pos_ >= slots_) r.fail("replay position out of range");
+  f.value(p + ".pos", pos_);
+  uint8_t full = full_ ? 1 : 0;
+  f.value(p + ".full", full);
+  full_ = full != 0;
+  f.value(p + ".finished", finished_episodes_);
+  if (pos_ < 0 || pos_ >= slots_) f.fail("replay position out of range");
   const size_t rows = static_cast<size_t>(filled_slots()) * num_envs_;
-  r.get(p + ".obs", std::span<float>(obs_.data(), rows * obs_dim_));
-  r.get(p + ".next_obs", std::span<float>(next_obs_.data(), rows * obs_dim_));
-  r.get(p + ".actions", std::span<float>(actions_.data(), rows * action_dim_));
-  r.get(p + ".rewards", std::span<float>(rewards_.data(), rows));
-  r.get(p + ".terminated", std::span<float>(terminated_.data(), rows));
-  r.get(p + ".ep_start", std::span<int32_t>(ep_start_.data(), rows));
-  r.get(p + ".ep_length", std::span<int32_t>(ep_length_.data(), rows));
-  r.get(p + ".current_start", std::span<int32_t>(current_start_));
+  f.array(p + ".obs", std::span<float>(obs_.data(), rows * obs_dim_));
+  f.array(p + ".next_obs", std::span<float>(next_obs_.data(), rows * obs_dim_));
+  f.array(p + ".actions", std::span<float>(actions_.data(), rows * action_dim_));
+  f.array(p + ".rewards", std::span<float>(rewards_.data(), rows));
+  f.array(p + ".terminated", std::span<float>(terminated_.data(), rows));
+  f.array(p + ".ep_start", std::span<int32_t>(ep_start_.data(), rows));
+  f.array(p + ".ep_length", std::span<int32_t>(ep_length_.data(), rows));
+  f.vector(p + ".current_start", current_start_);
 }
 
 }  // namespace curricullm

@@ -72,8 +72,9 @@ class ReplayBuffer {
   // episode (throws std::logic_error otherwise).
   void sample_her(int batch, const HerRelabelling& her, Rng& rng, SampledBatch& out) const;
 
-  void save(CheckpointWriter& w, const std::string& prefix) const;
-  void load(const CheckpointReader& r, const std::string& prefix);
+  // Checkpoint fields "<prefix>.*" (CheckpointFields: one list for save and load); only the
+  // filled slots are stored. Loading fails unless the file's slots per env are this buffer's.
+  void persist(CheckpointFields& f, const std::string& prefix);
 
   // Direct access for tests.
   int64_t pos() const { return pos_; }

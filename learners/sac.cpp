@@ -385,7 +385,7 @@ void SacLearner::gradient_step() {
 
 Policy SacLearner::policy() const {
   Policy p;
-  p.algo = "sac";
+  p.algo = Algo::kSac;
   p.env = spec_.name;
   p.obs_dim = obs_dim_;
   p.action_dim = action_dim_;
@@ -395,67 +395,49 @@ Policy SacLearner::policy() const {
   return p;
 }
 
-void SacLearner::write_networks(CheckpointWriter& w) const {
-  write_learner_header(w, "sac", spec_);
-  policy().save(w);
-  w.put_string("sac.actor", actor_.describe());
-  w.put_string("sac.critic", critic_.describe());
-  write_floats(w, "sac.actor.params", actor_params_);
-  write_floats(w, "sac.critic.params", critic_params_);
-  write_floats(w, "sac.target.params", target_params_);
-  w.put_value<float>("sac.log_alpha", log_alpha_);
-  write_normalizer(w, "sac.norm", normalizer_);
-}
-
-void SacLearner::read_networks(const CheckpointReader& r) {
-  check_learner_header(r, "sac", spec_);
-  std::string a = r.get_string("sac.actor"), c = r.get_string("sac.critic");
-  if (a != actor_.describe()) r.fail("actor " + a + " does not match " + actor_.describe());
-  if (c != critic_.describe()) r.fail("critic " + c + " does not match " + critic_.describe());
-  read_floats(r, "sac.actor.params", actor_params_);
-  read_floats(r, "sac.critic.params", critic_params_);
-  read_floats(r, "sac.target.params", target_params_);
-  log_alpha_ = r.get_value<float>("sac.log_alpha");
-  read_normalizer(r, "sac.norm", normalizer_);
+void SacLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
+  persist_shape(f, "sac.actor", "actor", actor_);
+  persist_shape(f, "sac.critic", "critic", critic_);
+  f.vector("sac.actor.params", actor_params_);
+  f.vector("sac.critic.params", critic_params_);
+  f.vector("sac.target.params", target_params_);
+  f.value("sac.log_alpha", log_alpha_);
+  persist(f, "sac.norm", normalizer_);
+  // A fine-tune carries the three optimisers' states, as SB3's load does; not the replay.
+  persist(f, "sac.adam.actor", actor_adam_);
+  persist(f, "sac.adam.critic", critic_adam_);
+  persist(f, "sac.adam.alpha", alpha_adam_);
+  if (!exact_resume) return;
+  persist(f, "sac.rng", rng_);
+  f.value("sac.env_steps", env_steps_);
+  f.value("sac.updates", updates_);
+  f.value("sac.gradient_steps", gradient_steps_);
+  f.value("sac.update_credit", update_credit_);
+  replay_.persist(f, "sac.replay");
 }
 
 void SacLearner::save(const std::string& path) const {
   CheckpointWriter w;
-  write_networks(w);
-  write_adam(w, "sac.adam.actor", actor_adam_);
-  write_adam(w, "sac.adam.critic", critic_adam_);
-  write_adam(w, "sac.adam.alpha", alpha_adam_);
-  write_rng(w, "sac.rng", rng_);
-  w.put_value<int64_t>("sac.env_steps", env_steps_);
-  w.put_value<int64_t>("sac.updates", updates_);
-  w.put_value<int64_t>("sac.gradient_steps", gradient_steps_);
-  w.put_value<double>("sac.update_credit", update_credit_);
-  replay_.save(w, "sac.replay");
+  write_learner_header(w, Algo::kSac, spec_);
+  policy().save(w);
+  CheckpointFields f(w);
+  const_cast<SacLearner*>(this)->checkpoint_fields(f, true);  // writing changes nothing
   w.save(path);
 }
 
 void SacLearner::load(const std::string& path) {
   CheckpointReader r(path);
-  read_networks(r);
-  read_adam(r, "sac.adam.actor", actor_adam_);
-  read_adam(r, "sac.adam.critic", critic_adam_);
-  read_adam(r, "sac.adam.alpha", alpha_adam_);
-  rng_ = read_rng(r, "sac.rng");
-  env_steps_ = r.get_value<int64_t>("sac.env_steps");
-  updates_ = r.get_value<int64_t>("sac.updates");
-  gradient_steps_ = r.get_value<int64_t>("sac.gradient_steps");
-  update_credit_ = r.get_value<double>("sac.update_credit");
-  replay_.load(r, "sac.replay");
+  check_learner_header(r, Algo::kSac, spec_);
+  CheckpointFields f(r);
+  checkpoint_fields(f, true);
 }
 
 void SacLearner::init_from(const std::string& path) {
   CheckpointReader r(path);
-  read_networks(r);  // actor, critics, target critics, entropy coefficient, normaliser
+  check_learner_header(r, Algo::kSac, spec_);
+  CheckpointFields f(r);
+  checkpoint_fields(f, false);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
-  // As SB3's load: the three optimisers' states go on; the replay buffer does not.
-  read_adam(r, "sac.adam.actor", actor_adam_);
-  read_adam(r, "sac.adam.critic", critic_adam_);
-  read_adam(r, "sac.adam.alpha", alpha_adam_);
 }
 
 }  // namespace curricullm

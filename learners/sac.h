@@ -77,7 +77,7 @@ class SacLearner : public Learner {
              int group, ThreadPool* pool = nullptr);
   ~SacLearner() override;
 
-  std::string algo() const override { return "sac"; }
+  Algo algo() const override { return Algo::kSac; }
   void act(const BatchEnv& batch, float* actions) override;
   void observe(const BatchEnv& batch) override;
   bool update_due() const override;
@@ -108,8 +108,9 @@ class SacLearner : public Learner {
 
  private:
   void sample_batch();
-  void write_networks(CheckpointWriter& w) const;
-  void read_networks(const CheckpointReader& r);
+  // Every field of a checkpoint after its header and policy, in file order, for save and load
+  // (CheckpointFields). Without `exact_resume`, what a fine-tune carries (init_from).
+  void checkpoint_fields(CheckpointFields& f, bool exact_resume);
 
   const EnvSpec& spec_;
   SacConfig config_;

@@ -74,7 +74,7 @@ TrainSummary run_training(const TrainOptions& o) {
   if (o.steps <= 0)
     throw std::invalid_argument("--steps must be >= 1 (got " + std::to_string(o.steps) + ")");
   if (o.out_dir.empty()) throw std::invalid_argument("--out: an output directory is required");
-  const bool ppo = o.learner.algo == "ppo";
+  const bool ppo = o.learner.algo == Algo::kPpo;
   const int n = o.num_envs > 0 ? o.num_envs : (ppo ? 64 : 1);
   ThreadPool pool(o.threads);
   BatchEnv batch(make_env(o.env, n, EnvOptions{"", o.env_task}), pool, BatchConfig{o.seed, 64});

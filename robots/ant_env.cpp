@@ -8,6 +8,9 @@ namespace curricullm {
 
 namespace {
 
+// Episode metric indices (indexed_metric_names).
+enum AntMetric { kTrackingErrorMetric, kYawRateErrorMetric, kNumAntMetrics };
+
 // Schema variable indices: indexed_schema() puts each variable at its own.
 enum AntVariable {
   kCommand,
@@ -123,7 +126,9 @@ EnvSpec make_ant_spec() {
   };
   s.termination_causes = {"unhealthy"};
   s.human_reward = "ant_human";
-  s.metric_names = {"tracking_error", "yaw_rate_error"};
+  s.metric_names = indexed_metric_names(
+      s.name, kNumAntMetrics,
+      {{kTrackingErrorMetric, {"tracking_error"}}, {kYawRateErrorMetric, {"yaw_rate_error"}}});
   return s;
 }
 
@@ -178,8 +183,8 @@ void AntEnv::step(int env, const float* action, Rng&, const GoalRanges&) {
 void AntEnv::episode_metrics(int env, float* out) {
   const Instance& e = *envs_[env];
   double n = e.steps > 0 ? e.steps : 1;
-  out[0] = static_cast<float>(e.lin_error_sum / n);
-  out[1] = static_cast<float>(e.yaw_error_sum / n);
+  out[kTrackingErrorMetric] = static_cast<float>(e.lin_error_sum / n);
+  out[kYawRateErrorMetric] = static_cast<float>(e.yaw_error_sum / n);
 }
 
 void AntEnv::write_state(int env, StateRow& row) {

@@ -8,6 +8,15 @@ namespace curricullm {
 
 namespace {
 
+// Episode metric indices (indexed_metric_names).
+enum AntMazeMetric {
+  kFinalDistanceMetric,
+  kMinDistanceMetric,
+  kSuccessMetric,
+  kStartGoalDistanceMetric,
+  kNumAntMazeMetrics
+};
+
 // Schema variable indices: indexed_schema() puts each variable at its own.
 enum AntMazeVariable {
   kTorsoCoordinate,
@@ -176,7 +185,11 @@ EnvSpec make_antmaze_spec() {
   s.goal.success_inclusive = true;  // Gymnasium-Robotics AntMaze: d <= 0.45
   s.goal.sparse_success_reward = 1;
   s.goal.sparse_failure_reward = 0;
-  s.metric_names = {"final_distance", "min_distance", "success", "start_goal_distance"};
+  s.metric_names = indexed_metric_names(s.name, kNumAntMazeMetrics,
+                                        {{kFinalDistanceMetric, {"final_distance"}},
+                                         {kMinDistanceMetric, {"min_distance"}},
+                                         {kSuccessMetric, {"success"}},
+                                         {kStartGoalDistanceMetric, {"start_goal_distance"}}});
   return s;
 }
 
@@ -338,10 +351,10 @@ EnvStatus AntMazeEnv::status(int env) {
 void AntMazeEnv::episode_metrics(int env, float* out) {
   const Instance& e = *envs_[env];
   float d = distance(e);
-  out[0] = d;
-  out[1] = e.min_distance;
-  out[2] = spec().goal.reached(d) ? 1.0f : 0.0f;
-  out[3] = planar_distance(e.episode.goal, e.episode.start);
+  out[kFinalDistanceMetric] = d;
+  out[kMinDistanceMetric] = e.min_distance;
+  out[kSuccessMetric] = spec().goal.reached(d) ? 1.0f : 0.0f;
+  out[kStartGoalDistanceMetric] = planar_distance(e.episode.goal, e.episode.start);
 }
 
 }  // namespace curricullm

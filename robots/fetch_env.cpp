@@ -13,6 +13,15 @@ namespace curricullm {
 
 namespace {
 
+// Episode metric indices (indexed_metric_names).
+enum FetchMetric {
+  kFinalDistanceMetric,
+  kMinDistanceMetric,
+  kSuccessMetric,
+  kObjectMovedMetric,
+  kNumFetchMetrics
+};
+
 // Schema variable indices: indexed_schema() puts each variable at its own.
 enum FetchVariable {
   kEndEffectorPosition,
@@ -213,7 +222,11 @@ EnvSpec make_fetch_spec(const FetchTask& t) {
   s.goal.success_inclusive = false;  // Gymnasium-Robotics Fetch: d < distance_threshold
   s.goal.sparse_success_reward = 0;
   s.goal.sparse_failure_reward = -1;
-  s.metric_names = {"final_distance", "min_distance", "success", "object_moved"};
+  s.metric_names = indexed_metric_names(s.name, kNumFetchMetrics,
+                                        {{kFinalDistanceMetric, {"final_distance"}},
+                                         {kMinDistanceMetric, {"min_distance"}},
+                                         {kSuccessMetric, {"success"}},
+                                         {kObjectMovedMetric, {"object_moved"}}});
   return s;
 }
 
@@ -416,10 +429,11 @@ EnvStatus FetchEnv::status(int env) {
 void FetchEnv::episode_metrics(int env, float* out) {
   const Instance& e = *envs_[env];
   float d = distance(e);
-  out[0] = d;
-  out[1] = e.min_distance;
-  out[2] = spec().goal.reached(d) ? 1.0f : 0.0f;
-  out[3] = static_cast<float>((e.object->getCenterOfMassPosition() - e.object_start).length());
+  out[kFinalDistanceMetric] = d;
+  out[kMinDistanceMetric] = e.min_distance;
+  out[kSuccessMetric] = spec().goal.reached(d) ? 1.0f : 0.0f;
+  out[kObjectMovedMetric] =
+      static_cast<float>((e.object->getCenterOfMassPosition() - e.object_start).length());
 }
 
 }  // namespace curricullm

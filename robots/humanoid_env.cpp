@@ -456,8 +456,8 @@ EnvStatus HumanoidEnv::status(int env) {
 
 void HumanoidEnv::episode_metrics(int env, float* out) {
   const Instance& e = *envs_[env];
-  out[0] = static_cast<float>(e.tracking_error_sum / std::max(e.steps, 1));
-  out[1] = e.steps < kFailureSteps ? 1.0f : 0.0f;
+  out[kTrackingErrorMetric] = static_cast<float>(e.tracking_error_sum / std::max(e.steps, 1));
+  out[kFailureMetric] = e.steps < kFailureSteps ? 1.0f : 0.0f;
 }
 
 }  // namespace curricullm

@@ -89,7 +89,9 @@ EnvSpec make_spec() {
   s.human_reward = "humanoid_human";
   s.human_task = "velocity";  // HumanoidTask::kVelocity (facts 7.8b)
   s.human_alive_reward = "humanoid_human_alive";
-  s.metric_names = {"tracking_error", "failure"};
+  s.metric_names = indexed_metric_names(
+      s.name, kNumHumanoidMetrics,
+      {{kTrackingErrorMetric, {"tracking_error"}}, {kFailureMetric, {"failure"}}});
   return s;
 }
 

@@ -10,6 +10,10 @@ namespace curricullm {
 const EnvSpec& humanoid_velocity_spec();
 
 // Schema variable indices: indexed_schema() puts each variable at its own.
+// Episode metric indices (indexed_metric_names): the mean tracking error in m/s and failure
+// (an episode shorter than 2 s), the paper's Table I columns.
+enum HumanoidMetric { kTrackingErrorMetric, kFailureMetric, kNumHumanoidMetrics };
+
 enum HumanoidVariable {
   kHumanoidCommand,
   kHumanoidBaseLinVel,

@@ -12,6 +12,9 @@ namespace {
 constexpr float kDt = 0.1f, kVelocityDecay = 0.8f, kAccelPerStep = 0.4f, kArena = 1.0f;
 constexpr float kStartRange = 0.8f, kSuccessDistance = 0.1f;
 
+// Episode metric indices (indexed_metric_names).
+enum PointReachMetric { kFinalDistanceMetric, kNumPointReachMetrics };
+
 // Schema variable indices: indexed_schema() puts each variable at its own.
 enum PointReachVariable { kPosition, kVelocity, kGoal, kNumPointReachVariables };
 
@@ -49,7 +52,8 @@ EnvSpec make_point_reach_spec() {
       {"goal_y", -kStartRange, kStartRange, -kArena, kArena, "m", "goal y position"},
   };
   s.human_reward = "point_reach_sparse";
-  s.metric_names = {"final_distance"};
+  s.metric_names = indexed_metric_names(s.name, kNumPointReachMetrics,
+                                        {{kFinalDistanceMetric, {"final_distance"}}});
   s.goal.dim = 2;
   s.goal.achieved_variable = kPosition;
   s.goal.desired_variable = kGoal;
@@ -116,7 +120,7 @@ EnvStatus PointReachEnv::status(int env) {
 }
 
 void PointReachEnv::episode_metrics(int env, float* out) {
-  out[0] = goal_distance(state_[env]);
+  out[kFinalDistanceMetric] = goal_distance(state_[env]);
 }
 
 }  // namespace curricullm

@@ -3,6 +3,7 @@
 #include <cstdint>
 
 #include "core/columns.h"
+#include "core/env.h"
 #include "core/obs_layout.h"
 #include "core/schema.h"
 
@@ -198,4 +199,29 @@ TEST(ObsLayout, RejectsBadFieldsAndMismatchedTags) {
 }
 
 }  // namespace
+// Episode metrics are declared like the schema: each name tagged with the index env code
+// writes it at, so the names' order is the enum's whatever order they are listed in.
+TEST(EpisodeMetrics, NamesFollowTheirTagsAndAGapOrATwiceUsedIndexIsRefused) {
+  enum { kB, kA, kNum };
+  EXPECT_EQ(indexed_metric_names("toy", kNum, {{kA, {"a"}}, {kB, {"b"}}}),
+            (std::vector<std::string>{"b", "a"}));
+  try {
+    indexed_metric_names("toy", kNum, {{kA, {"a"}}, {kA, {"b"}}});
+    ADD_FAILURE() << "accepted";
+  } catch (const std::logic_error& e) {
+    EXPECT_STREQ(e.what(), "toy: episode metric 'b' has index 1 (indices must be 0..1, each once)");
+  }
+  EXPECT_THROW(indexed_metric_names("toy", kNum, {{kA, {"a"}}}), std::logic_error);
+  EnvSpec spec;
+  spec.name = "toy";
+  spec.metric_names = {"b", "a"};
+  EXPECT_EQ(metric_index(spec, "a"), 1);
+  try {
+    metric_index(spec, "c");
+    ADD_FAILURE() << "accepted";
+  } catch (const std::logic_error& e) {
+    EXPECT_STREQ(e.what(), "toy: no episode metric 'c'");
+  }
+}
+
 }  // namespace curricullm

@@ -59,26 +59,29 @@ TEST(ExperimentAggregation, MeanAndStdOverSeedsOnTheUnionGrid) {
 
 TEST(ExperimentBudget, SmallBudgetsGiveBaselinesTheCurriculumsLineage) {
   RunConfig none = no_overrides();
-  RunConfig cur = budget_config("fetch-push", "curricullm", "small", none);
+  RunConfig cur = budget_config("fetch-push", *parse_method("curricullm"), "small", none);
   EXPECT_EQ(cur.num_envs, 16);
   EXPECT_EQ(cur.steps_per_subtask, 30000);
   EXPECT_EQ(cur.final_steps, 120000);
   EXPECT_EQ(cur.samples, 3);
   const int64_t lineage = 2 * 30000 + 120000;  // the builtin designer's 3 Fetch subtasks
   for (const char* m : {"sac", "her", "zeroshot"})
-    EXPECT_EQ(budget_config("fetch-push", m, "small", none).final_steps, lineage) << m;
+    EXPECT_EQ(budget_config("fetch-push", *parse_method(m), "small", none).final_steps, lineage)
+        << m;
   RunConfig over = no_overrides();
   over.final_steps = 5000;
   over.num_envs = 4;
-  EXPECT_EQ(budget_config("fetch-push", "her", "small", over).final_steps, 5000);
-  EXPECT_EQ(budget_config("fetch-push", "her", "small", over).num_envs, 4);
-  RunConfig paper = budget_config("fetch-slide", "curricullm", "paper", none);
+  EXPECT_EQ(budget_config("fetch-push", *parse_method("her"), "small", over).final_steps, 5000);
+  EXPECT_EQ(budget_config("fetch-push", *parse_method("her"), "small", over).num_envs, 4);
+  RunConfig paper = budget_config("fetch-slide", *parse_method("curricullm"), "paper", none);
   EXPECT_EQ(paper.steps_per_subtask, 500000);
   EXPECT_EQ(paper.final_steps, 5000000);
-  EXPECT_EQ(budget_config("fetch-slide", "sac", "paper", none).final_steps, 13000000);
-  EXPECT_EQ(budget_config("humanoid-velocity", "curricullm", "paper", none).samples, 4);
+  EXPECT_EQ(budget_config("fetch-slide", *parse_method("sac"), "paper", none).final_steps,
+            13000000);
+  EXPECT_EQ(budget_config("humanoid-velocity", *parse_method("curricullm"), "paper", none).samples,
+            4);
   try {
-    budget_config("ant", "human", "paper", none);
+    budget_config("ant", *parse_method("human"), "paper", none);
     FAIL() << "no throw";
   } catch (const std::invalid_argument& e) {
     EXPECT_STREQ(e.what(),
@@ -87,17 +90,17 @@ TEST(ExperimentBudget, SmallBudgetsGiveBaselinesTheCurriculumsLineage) {
   }
   ExperimentPlan plan;
   plan.env = "fetch-push";
-  plan.methods = {"sac", "sac"};
+  plan.methods = {Method::kSac, Method::kSac};
   plan.seeds = {1};
   EXPECT_THROW(plan_runs(plan), std::invalid_argument);
-  plan.methods = {"sac", "her"};
+  plan.methods = {Method::kSac, Method::kHer};
   plan.seeds = {1, 2};
   std::vector<PlannedRun> runs = plan_runs(plan);
   ASSERT_EQ(runs.size(), 4u);
   EXPECT_EQ(runs[0].name, "sac__seed1");
   EXPECT_EQ(runs[3].name, "her__seed2");
   EXPECT_EQ(runs[3].config.seed, 2u);
-  EXPECT_EQ(runs[3].config.algo, "sac");
+  EXPECT_EQ(runs[3].config.algo, Algo::kSac);
   EXPECT_EQ(runs[3].lineage_steps, lineage);
 }
 
@@ -105,13 +108,17 @@ TEST(ExperimentBudget, SmallBudgetsGiveBaselinesTheCurriculumsLineage) {
 // experiment under it plans the paper's.
 TEST(ExperimentBudget, PaperProtocolNamesTheShortfallAndImpliesThePaperBudget) {
   RunConfig none = no_overrides();
-  RunConfig small = budget_config("fetch-push", "curricullm", "small", none);
+  RunConfig small = budget_config("fetch-push", *parse_method("curricullm"), "small", none);
   EXPECT_EQ(paper_budget_shortfall(small),
             "steps per subtask 30000 < 500000, final steps 120000 < 3000000");
-  EXPECT_EQ(paper_budget_shortfall(budget_config("fetch-push", "sac", "small", none)),
-            "final steps 180000 < 10000000");
-  EXPECT_EQ(paper_budget_shortfall(budget_config("antmaze-umaze", "her", "paper", none)), "");
-  RunConfig humanoid = budget_config("humanoid-velocity", "curricullm", "paper", none);
+  EXPECT_EQ(
+      paper_budget_shortfall(budget_config("fetch-push", *parse_method("sac"), "small", none)),
+      "final steps 180000 < 10000000");
+  EXPECT_EQ(
+      paper_budget_shortfall(budget_config("antmaze-umaze", *parse_method("her"), "paper", none)),
+      "");
+  RunConfig humanoid =
+      budget_config("humanoid-velocity", *parse_method("curricullm"), "paper", none);
   EXPECT_EQ(paper_budget_shortfall(humanoid), "");
   humanoid.samples = 3;
   humanoid.num_envs = 1024;

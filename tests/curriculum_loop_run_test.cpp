@@ -33,8 +33,8 @@ std::string temp_dir(const std::string& name) {
 RunConfig tiny(const std::string& method = "curricullm") {
   RunConfig c;
   c.env = "ant";
-  c.method = method;
-  c.samples = method == "human" ? 0 : 2;
+  c.method = method_from_flag("--method", method);
+  if (method != "human") c.samples = 2;
   c.num_envs = 16;
   c.steps_per_subtask = 384;  // one PPO rollout of 16 envs x 24 steps
   c.final_steps = 768;        // two
@@ -70,8 +70,8 @@ TEST(LoopRun, BuiltinRunWritesEveryFileOfTheRunDirectory) {
 
   RunConfig config = parse_run_config(read_file(dir + "/config.json"), "config.json");
   EXPECT_EQ(config.env, "ant");
-  EXPECT_EQ(config.method, "curricullm");
-  EXPECT_EQ(config.algo, "ppo");
+  EXPECT_EQ(config.method, Method::kCurricullm);
+  EXPECT_EQ(config.algo, Algo::kPpo);
   EXPECT_EQ(config.samples, 2);
   EXPECT_EQ(config.num_envs, 16);
   EXPECT_EQ(config.seed, 1u);

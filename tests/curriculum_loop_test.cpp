@@ -135,13 +135,13 @@ TEST(TfEvents, CorruptionIsReportedWithTheRecordOffset) {
 RunConfig unset(const std::string& env, const std::string& method = "curricullm") {
   RunConfig c;
   c.env = env;
-  c.method = method;
+  c.method = method_from_flag("--method", method);
   return c;
 }
 
 TEST(RunConfigResolve, DefaultsPerEnvAndMethod) {
   RunConfig ant = resolve_run_config(unset("ant"));
-  EXPECT_EQ(ant.algo, "ppo");
+  EXPECT_EQ(ant.algo, Algo::kPpo);
   EXPECT_EQ(ant.samples, 3);
   EXPECT_EQ(ant.num_envs, 128);
   EXPECT_EQ(ant.steps_per_subtask, 1000000);
@@ -151,7 +151,7 @@ TEST(RunConfigResolve, DefaultsPerEnvAndMethod) {
   EXPECT_EQ(ant.final_episodes, 64);
   EXPECT_EQ(ant.llm, "builtin");
   RunConfig push = resolve_run_config(unset("fetch-push"));
-  EXPECT_EQ(push.algo, "sac");
+  EXPECT_EQ(push.algo, Algo::kSac);
   EXPECT_EQ(push.num_envs, 16);
   EXPECT_EQ(push.steps_per_subtask, 500000);
   RunConfig human = resolve_run_config(unset("ant", "human"));
@@ -168,7 +168,7 @@ TEST(RunConfigResolve, DefaultsPerEnvAndMethod) {
   EXPECT_EQ(subtask_training_options(human, true, "").env_task, "");
 
   RunConfig her = resolve_run_config(unset("fetch-push", "her"));
-  EXPECT_EQ(her.algo, "sac");
+  EXPECT_EQ(her.algo, Algo::kSac);
   EXPECT_TRUE(run_learner_spec(her).sac.her);
   EXPECT_EQ(her.sac_preset, "robotics");  // the default: 1 gradient step per 4 transitions
   EXPECT_FLOAT_EQ(run_learner_spec(her).sac.utd_ratio, 0.25f);
@@ -190,12 +190,12 @@ TEST(RunConfigResolve, DefaultsPerEnvAndMethod) {
 TEST(RunConfigResolve, AFreshRunConfigLeavesEveryChoiceToTheEnv) {
   RunConfig push;
   push.env = "fetch-push";
-  EXPECT_EQ(resolve_run_config(push).algo, "sac");
+  EXPECT_EQ(resolve_run_config(push).algo, Algo::kSac);
   EXPECT_EQ(resolve_run_config(push).samples, 3);
   RunConfig humanoid;
   humanoid.env = "humanoid-velocity";
-  humanoid.protocol = "paper";
-  EXPECT_EQ(resolve_run_config(humanoid).algo, "ppo");
+  humanoid.protocol = Protocol::kPaper;
+  EXPECT_EQ(resolve_run_config(humanoid).algo, Algo::kPpo);
   EXPECT_EQ(resolve_run_config(humanoid).samples, 4);
 }
 
@@ -231,11 +231,16 @@ TEST(RunConfigResolve, UsageErrorsNameTheFlag) {
   expect_usage_error(c,
                      "--method human trains one candidate (a built-in reward); --samples must "
                      "be 1");
-  expect_usage_error(
-      unset("ant", "random"),
-      "unknown --method 'random' (expected curricullm, zeroshot, human, human-alive, sac or her)");
+  try {
+    method_from_flag("--method", "random");
+    ADD_FAILURE() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(),
+                 "unknown --method 'random' (expected curricullm, zeroshot, human, human-alive, "
+                 "sac or her)");
+  }
   c = unset("fetch-push", "her");
-  c.algo = "ppo";
+  c.algo = Algo::kPpo;
   expect_usage_error(c, "--method her trains SAC; --algo ppo does not apply");
   c = unset("ant");
   c.llm = "replay:/nonexistent/t.jsonl";
@@ -366,7 +371,7 @@ class DivergingLearner : public Learner {
  public:
   DivergingLearner(std::unique_ptr<Learner> inner)
       : Learner(inner->begin(), inner->end()), inner_(std::move(inner)) {}
-  std::string algo() const override { return inner_->algo(); }
+  Algo algo() const override { return inner_->algo(); }
   void act(const BatchEnv& batch, float* actions) override {
     inner_->act(batch, actions);
     if (inner_->updates() > 0)
@@ -489,17 +494,17 @@ TEST(PaperProtocol, SamplesAndHerLearningStartsAsTheOfficialCode) {
                                   {"fetch-push", "paper", 3},
                                   {"ant", "paper", 3}}) {
     RunConfig c = unset(env);
-    c.protocol = protocol;
+    c.protocol = parse_protocol(protocol);
     EXPECT_EQ(resolve_run_config(c).samples, k) << env << " " << protocol;
   }
   RunConfig her = unset("fetch-push");
-  her.method = "her";
+  her.method = Method::kHer;
   her = resolve_run_config(her);
   const int64_t full_starts = run_learner_spec(her).sac.learning_starts;
   EXPECT_NE(full_starts, 16000);
-  her.protocol = "paper";
+  her.protocol = Protocol::kPaper;
   EXPECT_EQ(run_learner_spec(her).sac.learning_starts, 16000);
-  her.method = "sac";
+  her.method = Method::kSac;
   EXPECT_EQ(run_learner_spec(her).sac.learning_starts, full_starts);  // SAC keeps its own
 }
 

@@ -34,8 +34,8 @@ RunConfig tiny(const std::string& env, const std::string& method) {
   const EnvSpec& spec = find_env_spec(env);
   RunConfig c;
   c.env = env;
-  c.method = method;
-  c.samples = (method == "curricullm" || method == "zeroshot") ? 2 : 0;
+  c.method = method_from_flag("--method", method);
+  if (method == "curricullm" || method == "zeroshot") c.samples = 2;
   c.num_envs = 8;
   const bool sac = spec.goal.dim > 0;
   const int64_t episode = std::min(spec.max_episode_steps, 60);
@@ -72,7 +72,9 @@ TEST_P(MethodMatrix, EveryApplicableMethodRunsToItsMetrics) {
   if (!spec.human_reward.empty()) expected.push_back("human");
   if (!spec.human_alive_reward.empty()) expected.push_back("human-alive");
   if (spec.goal.dim > 0) expected.insert(expected.end(), {"sac", "her"});
-  ASSERT_EQ(applicable_methods(spec), expected);
+  std::vector<std::string> applicable;
+  for (Method m : applicable_methods(spec)) applicable.push_back(method_name(m));
+  ASSERT_EQ(applicable, expected);
   for (const char* method_name : {"curricullm", "zeroshot", "human", "human-alive", "sac", "her"}) {
     const std::string method = method_name;
     SCOPED_TRACE(env + " / " + method);
@@ -135,7 +137,7 @@ INSTANTIATE_TEST_SUITE_P(AllEnvs, MethodMatrix, testing::ValuesIn(env_names()),
 TEST(PaperZeroshot, GymSamplesAreAllResultsWithoutAPick) {
   const std::string dir = temp_dir("paper_zeroshot");
   RunConfig c = tiny("point-reach", "zeroshot");
-  c.protocol = "paper";
+  c.protocol = Protocol::kPaper;
   c.samples = 3;
   LoopResult r = run_loop(options(dir, c));
   ASSERT_EQ(r.decisions.size(), 1u);

@@ -123,7 +123,7 @@ TEST(JsonGet, AValueThatIsNotAnObjectIsAnErrorNamingTheKey) {
     parse_run_progress("{\"version\": 1, \"subtasks\": [9999000000000.99999]}", "p.json");
     FAIL();
   } catch (const std::runtime_error& e) {
-    EXPECT_STREQ(e.what(), "p.json: expected an object with \"chosen\", got a number");
+    EXPECT_STREQ(e.what(), "p.json: expected an object with \"subtask\", got a number");
   }
   rapidjson::Document d;
   json_parse(d, "[[1], \"a\", null, true]", "t.json");
@@ -152,6 +152,40 @@ TEST(RunConfig, JsonRoundTripAndDefaultName) {
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_STREQ(e.what(), "x/config.json: missing \"env\"");
+  }
+}
+
+// Methods, algorithms and protocols are typed; their names are spelled once, and config.json
+// names a value outside them with the key and the choices.
+TEST(RunConfig, NamedChoicesRoundTripAndAnUnknownNameInConfigJsonIsNamed) {
+  for (const std::string& name : method_names()) EXPECT_EQ(method_name(*parse_method(name)), name);
+  for (const std::string& name : algo_names()) EXPECT_EQ(algo_name(*parse_algo(name)), name);
+  for (const std::string& name : protocol_names())
+    EXPECT_EQ(protocol_name(*find_protocol(name)), name);
+  EXPECT_FALSE(parse_method("HER"));
+  EXPECT_FALSE(parse_algo("td3"));
+  EXPECT_EQ(method_from_flag("--method", "human-alive"), Method::kHumanAlive);
+  try {
+    algo_from_flag("--algo", "td3");
+    ADD_FAILURE() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "unknown --algo 'td3' (expected ppo or sac)");
+  }
+  RunConfig c;
+  c.env = "ant";
+  std::string json = run_config_json(c);
+  EXPECT_EQ(parse_run_config(json, "config.json").algo, std::nullopt);  // not given stays so
+  EXPECT_EQ(parse_run_config(json, "config.json").samples, std::nullopt);
+  const std::string method = "\"method\": \"curricullm\"";
+  ASSERT_NE(json.find(method), std::string::npos);
+  json.replace(json.find(method), method.size(), "\"method\": \"random\"");
+  try {
+    parse_run_config(json, "config.json");
+    ADD_FAILURE() << "accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_STREQ(e.what(),
+                 "config.json: \"method\" is 'random' (expected curricullm, zeroshot, human, "
+                 "human-alive, sac, her)");
   }
 }
 

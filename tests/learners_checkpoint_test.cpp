@@ -137,7 +137,7 @@ TEST(Checkpoint, PolicyOnlyLoadAndFineTuneInit) {
   std::string path = temp_path("policy.ckpt");
   l.save(path);
   Policy p = load_policy(path);
-  EXPECT_EQ(p.algo, "ppo");
+  EXPECT_EQ(p.algo, Algo::kPpo);
   EXPECT_EQ(p.env, "pendulum");
   Policy q = l.policy();
   ASSERT_EQ(p.params.size(), q.params.size());
@@ -217,4 +217,59 @@ TEST(Checkpoint, PpoRefusesToSaveMidRollout) {
 }
 
 }  // namespace
+// A type's persist() is one field list: the writer stores what the reader loads, and a
+// shape that does not fit is an error naming the file.
+TEST(CheckpointFields, OneListSavesAndLoadsAdamNormaliserAndRng) {
+  AdamState adam;
+  adam.resize(3);
+  adam.m = {1, 2, 3};
+  adam.v = {4, 5, 6};
+  adam.step = 7;
+  ObsNormalizer norm;
+  norm.init(2, true);
+  const float rows[4] = {1, 2, 3, 5};
+  norm.update(rows, 2, 2);
+  Rng rng(11, 3);
+  rng.uniform();
+  CheckpointWriter w;
+  CheckpointFields out(w);
+  persist(out, "adam", adam);
+  persist(out, "norm", norm);
+  persist(out, "rng", rng);
+  CheckpointReader r("mem.ckpt", w.bytes());
+  CheckpointFields in(r);
+  AdamState adam2;
+  adam2.resize(3);
+  persist(in, "adam", adam2);
+  EXPECT_EQ(adam2.m, adam.m);
+  EXPECT_EQ(adam2.v, adam.v);
+  EXPECT_EQ(adam2.step, 7);
+  ObsNormalizer norm2;
+  norm2.init(2, false);
+  persist(in, "norm", norm2);
+  EXPECT_TRUE(norm2.enabled);
+  EXPECT_EQ(norm2.mean, norm.mean);
+  EXPECT_EQ(norm2.m2, norm.m2);
+  EXPECT_EQ(norm2.scale, norm.scale);  // refreshed on load
+  Rng rng2(0, 0);
+  persist(in, "rng", rng2);
+  EXPECT_EQ(rng2.uniform(), rng.uniform());
+  ObsNormalizer wide;
+  wide.init(3, false);
+  try {
+    persist(in, "norm", wide);
+    ADD_FAILURE() << "accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_STREQ(e.what(), "mem.ckpt: normaliser 'norm' has 2 features, expected 3");
+  }
+  AdamState longer;
+  longer.resize(4);
+  try {
+    persist(in, "adam", longer);
+    ADD_FAILURE() << "accepted";
+  } catch (const CheckpointError& e) {
+    EXPECT_STREQ(e.what(), "mem.ckpt: field 'adam.m' has 12 bytes, expected 16");
+  }
+}
+
 }  // namespace curricullm

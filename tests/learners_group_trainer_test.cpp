@@ -32,7 +32,7 @@ TwoGroupRun run_two_groups(int threads) {
   BatchEnv batch(make_env("pendulum", 40), pool, BatchConfig{9, 8});
   RewardKernel r = builtin_reward_kernel("pendulum_gym");
   batch.set_groups({{16, r.fn(), {}}, {24, r.fn(), {}}});
-  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", small_ppo(), {}}, 21));
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, small_ppo(), {}}, 21));
   TwoGroupRun out;
   trainer.train(16 * 16 * 3, [&](const GroupMetrics& m) {
     out.reports_per_group[m.group] += 1;
@@ -79,7 +79,7 @@ TEST(GroupTrainer, PerGroupCheckpointsAndFineTuning) {
   BatchEnv batch(make_env("pendulum", 8), pool, BatchConfig{1, 8});
   RewardKernel r = builtin_reward_kernel("pendulum_gym");
   batch.set_groups({{4, r.fn(), {}}, {4, r.fn(), {}}});
-  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", small_ppo(), {}}, 3));
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, small_ppo(), {}}, 3));
   trainer.train(4 * 16);
   std::string path = std::filesystem::temp_directory_path().string() + "/gt_group0.ckpt";
   trainer.save(0, path);
@@ -100,11 +100,12 @@ TEST(GroupTrainer, PpoImprovesAntTrainingReturnAndTracking) {
   BatchEnv batch(make_env("ant", 32), pool, BatchConfig{1, 16});
   RewardKernel r = builtin_reward_kernel("ant_human");
   batch.set_groups({{32, r.fn(), GoalRanges{{0.5f, 0.0f, 0.0f}, {0.5f, 0.0f, 0.0f}}}});
-  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", PpoConfig{}, {}}, 1));
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, PpoConfig{}, {}}, 1));
   std::vector<double> step_reward, tracking_sum, episodes;
+  const int tracking = metric_index(batch.spec(), "tracking_error");
   trainer.train(32 * 24 * 30, [&](const GroupMetrics& m) {
     step_reward.push_back(m.mean_step_reward);
-    tracking_sum.push_back(m.mean_metrics[0] * m.episodes);
+    tracking_sum.push_back(m.mean_metrics[tracking] * m.episodes);
     episodes.push_back(m.episodes);
     return true;
   });
@@ -134,7 +135,7 @@ TEST(Evaluate, PerGroupPoliciesAndPartialEpisodes) {
   BatchEnv batch(make_env("pendulum", 6), pool, BatchConfig{1, 2});
   RewardKernel r = builtin_reward_kernel("pendulum_gym");
   batch.set_groups({{2, r.fn(), {}}, {4, r.fn(), {}}});
-  auto learners = make_group_learners(batch, {"ppo", small_ppo(), {}}, 5);
+  auto learners = make_group_learners(batch, {Algo::kPpo, small_ppo(), {}}, 5);
   Policy a = learners[0]->policy(), b = learners[1]->policy();
   std::vector<const Policy*> ps = {&a, &b};
   std::vector<EvalResult> full = evaluate_policies(batch, ps, EvalOptions{2, 0});

@@ -127,7 +127,7 @@ double point_reach_success(bool her, int64_t steps) {
   RewardKernel sparse = builtin_reward_kernel("point_reach_sparse");
   BatchEnv batch(make_env("point-reach", 1), pool, BatchConfig{1, 64});
   batch.set_reward(sparse.fn());
-  GroupTrainer trainer(batch, make_group_learners(batch, {"sac", {}, c}, 1));
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kSac, {}, c}, 1));
   trainer.train(steps);
   BatchEnv eval(make_env("point-reach", 100), pool, BatchConfig{100, 64});
   eval.set_reward(sparse.fn());

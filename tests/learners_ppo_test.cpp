@@ -173,7 +173,7 @@ FloatBuffer params_after_iteration(int threads) {
   cfg.actor_hidden = cfg.critic_hidden = {32, 32};
   cfg.steps_per_env = 16;
   cfg.chunk = 64;
-  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", cfg, {}}, 7));
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 7));
   trainer.train(32 * 16 * 2);
   return static_cast<PpoLearner&>(trainer.learner(0)).params();
 }
@@ -192,7 +192,7 @@ TEST(PpoLearner, ImprovesPendulumReturn) {
   cfg.actor_hidden = cfg.critic_hidden = {64, 64};
   cfg.steps_per_env = 50;
   cfg.entropy_coef = 0.0f;
-  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", cfg, {}}, 3));
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 3));
   std::vector<double> step_reward;
   trainer.train(64 * 50 * 60, [&](const GroupMetrics& m) {
     step_reward.push_back(m.mean_step_reward);
@@ -219,7 +219,7 @@ TEST(PpoLearner, FirstMinibatchOfEveryUpdateSeesRatioOneAndKlZero) {
     cfg.actor_hidden = cfg.critic_hidden = {64, 64};
     cfg.steps_per_env = 8;
     cfg.chunk = 40;  // rollout steps of 24 envs in one chunk, minibatches of 48 in two
-    GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", cfg, {}}, 9 + phase));
+    GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 9 + phase));
     auto& ppo = static_cast<PpoLearner&>(trainer.learner(0));
     if (phase == 1) trainer.init_from(0, ckpt);
     int updates = 0;
@@ -245,7 +245,7 @@ TEST(PpoLearner, FineTuneContinuesWithTheSavedOptimiserState) {
   cfg.steps_per_env = 16;
   BatchEnv batch(make_env("pendulum", 32), pool, BatchConfig{5, 16});
   batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
-  GroupTrainer trainer(batch, make_group_learners(batch, {"ppo", cfg, {}}, 3));
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 3));
   trainer.train(32 * 16 * 3);
   trainer.save(0, ckpt);
   const auto& trained = static_cast<const PpoLearner&>(trainer.learner(0));

@@ -90,7 +90,7 @@ TEST(SacLearner, BitwiseIdenticalForAnyThreadCount) {
     SacConfig c = SacConfig::robotics();
     c.learning_starts = 64;
     c.her = true;
-    GroupTrainer trainer(batch, make_group_learners(batch, {"sac", {}, c}, 5));
+    GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kSac, {}, c}, 5));
     trainer.train(8 * 120);
     const auto& sac = static_cast<const SacLearner&>(trainer.learner(0));
     EXPECT_GT(sac.gradient_steps(), 100);

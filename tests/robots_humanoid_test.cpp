@@ -342,9 +342,11 @@ TEST(Humanoid, EpisodeMetricsSummariseTheEpisode) {
     }
     float metrics[2];
     env.episode_metrics(0, metrics);
-    EXPECT_NEAR(metrics[0], sum / length, 1e-6) << "tracking error, length " << length;
-    EXPECT_GT(metrics[0], 0.0f);
-    EXPECT_EQ(metrics[1], length < 100 ? 1.0f : 0.0f) << "failure, length " << length;
+    const int tracking = metric_index(env.spec(), "tracking_error");
+    const int failure = metric_index(env.spec(), "failure");
+    EXPECT_NEAR(metrics[tracking], sum / length, 1e-6) << "tracking error, length " << length;
+    EXPECT_GT(metrics[tracking], 0.0f);
+    EXPECT_EQ(metrics[failure], length < 100 ? 1.0f : 0.0f) << "failure, length " << length;
   }
   EXPECT_EQ(humanoid_velocity_spec().metric_names,
             (std::vector<std::string>{"tracking_error", "failure"}));
