@@ -34,6 +34,25 @@ void check_learner_header(const CheckpointReader& r, Algo algo, const EnvSpec& s
            std::to_string(spec.obs_dim()) + ", actions " + std::to_string(spec.action_dim) + ")");
 }
 
+void save_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,
+                             const Policy& policy,
+                             const std::function<void(CheckpointFields&)>& fields) {
+  CheckpointWriter w;
+  write_learner_header(w, algo, spec);
+  policy.save(w);
+  CheckpointFields f(w);
+  fields(f);
+  w.save(path);
+}
+
+void load_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,
+                             const std::function<void(CheckpointFields&)>& fields) {
+  CheckpointReader r(path);
+  check_learner_header(r, algo, spec);
+  CheckpointFields f(r);
+  fields(f);
+}
+
 void Policy::save(CheckpointWriter& w) const {
   w.put_string("policy.algo", algo_name(algo));
   w.put_string("policy.env", env);

@@ -134,6 +134,14 @@ class Learner {
 // file ("policy.ckpt: holds a sac learner, expected ppo", "... trained on 'ant', not ...").
 void check_learner_header(const CheckpointReader& r, Algo algo, const EnvSpec& spec);
 void write_learner_header(CheckpointWriter& w, Algo algo, const EnvSpec& spec);
+// A learner checkpoint file: the header, the policy ("policy.*", what evaluation and `eval`
+// read), then the learner's own field list (`fields`, walked once to write). Loading checks
+// the header and walks the same list to read.
+void save_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,
+                             const Policy& policy,
+                             const std::function<void(CheckpointFields&)>& fields);
+void load_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,
+                             const std::function<void(CheckpointFields&)>& fields);
 // An Rng's state as four explicit integers (no struct padding in the file); loading fails on
 // a state no Rng can have.
 void persist(CheckpointFields& f, const std::string& name, Rng& rng);

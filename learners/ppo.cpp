@@ -483,27 +483,20 @@ void PpoLearner::save(const std::string& path) const {
   if (step_in_rollout_ != 0)
     throw std::logic_error("PpoLearner::save: checkpoints are taken between iterations (" +
                            std::to_string(step_in_rollout_) + " rollout steps pending)");
-  CheckpointWriter w;
-  write_learner_header(w, Algo::kPpo, spec_);
-  policy().save(w);
-  CheckpointFields f(w);
-  const_cast<PpoLearner*>(this)->checkpoint_fields(f, true);  // writing changes nothing
-  w.save(path);
+  auto* self = const_cast<PpoLearner*>(this);  // writing the fields changes nothing
+  save_learner_checkpoint(path, Algo::kPpo, spec_, policy(),
+                          [self](CheckpointFields& f) { self->checkpoint_fields(f, true); });
 }
 
 void PpoLearner::load(const std::string& path) {
-  CheckpointReader r(path);
-  check_learner_header(r, Algo::kPpo, spec_);
-  CheckpointFields f(r);
-  checkpoint_fields(f, true);
+  load_learner_checkpoint(path, Algo::kPpo, spec_,
+                          [this](CheckpointFields& f) { checkpoint_fields(f, true); });
   step_in_rollout_ = 0;
 }
 
 void PpoLearner::init_from(const std::string& path) {
-  CheckpointReader r(path);
-  check_learner_header(r, Algo::kPpo, spec_);
-  CheckpointFields f(r);
-  checkpoint_fields(f, false);
+  load_learner_checkpoint(path, Algo::kPpo, spec_,
+                          [this](CheckpointFields& f) { checkpoint_fields(f, false); });
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
 }
 

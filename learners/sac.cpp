@@ -417,26 +417,19 @@ void SacLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
 }
 
 void SacLearner::save(const std::string& path) const {
-  CheckpointWriter w;
-  write_learner_header(w, Algo::kSac, spec_);
-  policy().save(w);
-  CheckpointFields f(w);
-  const_cast<SacLearner*>(this)->checkpoint_fields(f, true);  // writing changes nothing
-  w.save(path);
+  auto* self = const_cast<SacLearner*>(this);  // writing the fields changes nothing
+  save_learner_checkpoint(path, Algo::kSac, spec_, policy(),
+                          [self](CheckpointFields& f) { self->checkpoint_fields(f, true); });
 }
 
 void SacLearner::load(const std::string& path) {
-  CheckpointReader r(path);
-  check_learner_header(r, Algo::kSac, spec_);
-  CheckpointFields f(r);
-  checkpoint_fields(f, true);
+  load_learner_checkpoint(path, Algo::kSac, spec_,
+                          [this](CheckpointFields& f) { checkpoint_fields(f, true); });
 }
 
 void SacLearner::init_from(const std::string& path) {
-  CheckpointReader r(path);
-  check_learner_header(r, Algo::kSac, spec_);
-  CheckpointFields f(r);
-  checkpoint_fields(f, false);
+  load_learner_checkpoint(path, Algo::kSac, spec_,
+                          [this](CheckpointFields& f) { checkpoint_fields(f, false); });
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
 }
 
