@@ -195,6 +195,29 @@ void progress_fields(JsonFields& f, RunProgress& p) {
   f.boolean("final_done", p.final_done, false);
 }
 
+// curriculum.json's fields: the one list write_curriculum and read_curriculum use ("subtask",
+// 1-based, is written for readers of the file; the array's order is the curriculum's).
+void curriculum_fields(JsonFields& f, std::vector<Subtask>& subtasks) {
+  int number = 0;
+  f.objects("subtasks", subtasks, [&number](JsonFields& s, Subtask& t) {
+    ++number;
+    s.integer("subtask", number, number);
+    s.text("name", t.name, "");
+    s.text("description", t.description, "");
+    s.text("reason", t.reason, "");
+    s.boolean("is_target", t.is_target, false);
+  });
+}
+
+// decision.json's fields: the one list write_decision and read_decision use.
+void decision_fields(JsonFields& f, int subtask, Decision& d) {
+  f.integer("subtask", subtask, subtask);
+  f.integer("agent", d.agent, 0);
+  f.text("reason", d.reason, "");
+  if (f.reading() && d.agent < 1)
+    throw std::runtime_error(f.where() + ": missing or invalid \"agent\"");
+}
+
 }  // namespace
 
 std::string run_progress_json(const RunProgress& p) {
@@ -293,18 +316,9 @@ void RunDir::write_curriculum(const std::vector<Subtask>& subtasks) {
   rapidjson::StringBuffer b;
   Pretty w(b);
   w.StartObject();
-  w.Key("subtasks");
-  w.StartArray();
-  for (size_t i = 0; i < subtasks.size(); ++i) {
-    w.StartObject();
-    key_int(w, "subtask", static_cast<int64_t>(i) + 1);
-    json_key_string(w, "name", subtasks[i].name);
-    json_key_string(w, "description", subtasks[i].description);
-    json_key_string(w, "reason", subtasks[i].reason);
-    key_bool(w, "is_target", subtasks[i].is_target);
-    w.EndObject();
-  }
-  w.EndArray();
+  JsonFields f(w);
+  std::vector<Subtask> copy = subtasks;  // the field list takes references; writing changes nothing
+  curriculum_fields(f, copy);
   w.EndObject();
   write_file_atomic(root_ + "/curriculum.json", finish(b));
   std::lock_guard<std::mutex> lock(mutex_);
@@ -318,13 +332,9 @@ void RunDir::write_curriculum(const std::vector<Subtask>& subtasks) {
 std::vector<Subtask> RunDir::read_curriculum() const {
   std::string path = root_ + "/curriculum.json";
   rapidjson::Document d = load(path);
-  const rapidjson::Value& list = json_require(d, "subtasks", path);
-  if (!list.IsArray()) throw std::runtime_error(path + ": \"subtasks\" is not an array");
+  JsonFields f(d, path);
   std::vector<Subtask> out;
-  for (const rapidjson::Value& s : list.GetArray())
-    out.push_back(
-        {json_get_string(s, "name", path, ""), json_get_string(s, "description", path, ""),
-         json_get_string(s, "reason", path, ""), json_get_bool(s, "is_target", path, false)});
+  curriculum_fields(f, out);
   return out;
 }
 
@@ -489,9 +499,9 @@ void RunDir::write_decision(int n, const Decision& decision) {
   rapidjson::StringBuffer b;
   Pretty w(b);
   w.StartObject();
-  key_int(w, "subtask", n);
-  key_int(w, "agent", decision.agent);
-  json_key_string(w, "reason", decision.reason);
+  JsonFields f(w);
+  Decision copy = decision;  // the field list takes references; writing changes nothing
+  decision_fields(f, n, copy);
   w.EndObject();
   write_file_atomic(subtask_dir(n) + "/decision.json", finish(b));
   std::lock_guard<std::mutex> lock(mutex_);
@@ -502,10 +512,9 @@ void RunDir::write_decision(int n, const Decision& decision) {
 Decision RunDir::read_decision(int n) const {
   std::string path = subtask_dir(n) + "/decision.json";
   rapidjson::Document d = load(path);
+  JsonFields f(d, path);
   Decision out;
-  out.agent = static_cast<int>(json_get_int(d, "agent", path, 0));
-  out.reason = json_get_string(d, "reason", path, "");
-  if (out.agent < 1) throw std::runtime_error(path + ": missing or invalid \"agent\"");
+  decision_fields(f, n, out);
   return out;
 }
 
