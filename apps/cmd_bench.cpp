@@ -49,8 +49,7 @@ void add_bench_learner(CLI::App& bench) {
       bench.add_subcommand("learner", "Learner update throughput vs sgemm (SAC: pendulum solve)");
   auto config = std::make_shared<LearnerBenchConfig>();
   auto json = std::make_shared<bool>(false);
-  auto algo = std::make_shared<std::string>();
-  cmd->add_option("--algo", *algo, "ppo or sac")->required()->check(CLI::IsMember(algo_names()));
+  add_choice<Algo>(cmd, "--algo", config->algo, algo_names(), "ppo or sac")->required();
   cmd->add_option("--preset", config->preset, "SAC preset: pendulum (default), sb3 or robotics")
       ->check(CLI::IsMember({"pendulum", "sb3", "robotics"}));
   cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
@@ -68,8 +67,7 @@ void add_bench_learner(CLI::App& bench) {
       ->check(kAtLeastOne);
   cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
   cmd->add_flag("--json", *json, "One JSON object on the last line");
-  cmd->callback([config, json, algo] {
-    config->algo = *parse_algo(*algo);  // the flag's check admits only algo_names()
+  cmd->callback([config, json] {
     usage_checked([&] { check_learner_bench(*config); });
     LearnerBenchResult r = run_learner_bench(*config);
     std::printf("%s", r.text().c_str());

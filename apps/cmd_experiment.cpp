@@ -24,9 +24,6 @@ struct ExperimentFlags {
   int seeds = 5, jobs = 1, threads = 0;
   bool plan_only = false, json = false;
   RunConfig overrides = no_overrides();
-  // The named choices as given (checked against their names); run() types them.
-  std::string protocol = "full", algo;
-  int samples = 0;  // 0: not given
 };
 
 std::vector<std::string> split_commas(const std::string& s) {
@@ -58,10 +55,6 @@ void run(const ExperimentFlags& f) {
   for (int s = 1; s <= f.seeds; ++s) o.plan.seeds.push_back(static_cast<uint64_t>(s));
   o.plan.budget = f.budget;
   o.plan.overrides = f.overrides;
-  o.plan.overrides.protocol = parse_protocol(f.protocol);
-  if (!f.algo.empty())
-    o.plan.overrides.algo = usage_checked([&] { return algo_from_flag("--algo", f.algo); });
-  if (f.samples > 0) o.plan.overrides.samples = f.samples;
   o.dir = f.out;
   o.jobs = f.jobs;
   o.threads = f.threads;
@@ -115,16 +108,16 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_flag("--plan", f->plan_only, "Print the planned runs and their env steps, run nothing");
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   // Every budget flag of `run`, applied to every run of the experiment.
-  cmd->add_option("--protocol", f->protocol, "full (default) or paper: see `curricullm run --help`")
-      ->check(CLI::IsMember(protocol_names()));
+  add_choice<Protocol>(cmd, "--protocol", c.protocol, protocol_names(),
+                       "full (default) or paper: see `curricullm run --help`");
   cmd->add_option("--llm", c.llm, "builtin (default), openai or replay:PATH");
   cmd->add_option("--model", c.model, "Model name for --llm openai");
   cmd->add_option("--temperature", c.temperature, "Sampling temperature")->check(real_number(0, 2));
-  cmd->add_option("--algo", f->algo, "ppo or sac (default: per env)")
-      ->check(CLI::IsMember(algo_names()));
+  add_choice<Algo>(cmd, "--algo", c.algo, algo_names(), "ppo or sac (default: per env)");
   cmd->add_option("--sac-preset", c.sac_preset, "SAC runs: robotics (default) or sb3")
       ->check(CLI::IsMember({"robotics", "sb3"}));
-  cmd->add_option("--samples", f->samples, "K candidates per subtask (LLM methods)")
+  cmd->add_option_function<int>(
+         "--samples", [&c](int k) { c.samples = k; }, "K candidates per subtask (LLM methods)")
       ->check(whole_number(1, 16));
   cmd->add_option("--num-envs", c.num_envs, "Envs per candidate")->check(kEnvCount);
   cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
@@ -148,7 +141,8 @@ void add_experiment_command(CLI::App& app) {
       ->check(whole_number(1, 5));
   cmd->callback([f, cmd] {
     // --protocol paper implies the paper's budget unless one is given.
-    if (f->protocol == "paper" && cmd->count("--budget") == 0) f->budget = "paper";
+    if (f->overrides.protocol == Protocol::kPaper && cmd->count("--budget") == 0)
+      f->budget = "paper";
     run(*f);
   });
 }

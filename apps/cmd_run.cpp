@@ -26,9 +26,6 @@ namespace {
 
 struct RunFlags {
   RunConfig config;
-  // The named choices as given (checked against their names); run() types them.
-  std::string method = "curricullm", protocol = "full", algo;
-  int samples = 0;  // 0: not given
   std::string out, resume;
   int llm_timeout_s = 300;
   int llm_tries = 6;
@@ -152,14 +149,7 @@ void run(const RunFlags& f, CLI::App& cmd) {
     o.resume = true;
   } else {
     if (f.config.env.empty()) throw UsageError("run: --env is required (or --resume DIR)");
-    o.config = usage_checked([&] {
-      RunConfig c = f.config;
-      c.method = method_from_flag("--method", f.method);
-      c.protocol = parse_protocol(f.protocol);
-      if (!f.algo.empty()) c.algo = algo_from_flag("--algo", f.algo);
-      if (f.samples > 0) c.samples = f.samples;
-      return resolve_run_config(c);
-    });
+    o.config = usage_checked([&] { return resolve_run_config(f.config); });
     const auto now = std::chrono::system_clock::now().time_since_epoch();
     o.dir =
         f.out.empty()
@@ -192,13 +182,11 @@ void add_run_command(CLI::App& app) {
   RunConfig& c = f->config;
   c.llm = "builtin";
   cmd->add_option("--env", c.env, "Env name (see `curricullm envs`)");
-  cmd->add_option("--method", f->method,
-                  "curricullm (default), zeroshot, human, human-alive (humanoid), sac or her")
-      ->check(CLI::IsMember(method_names()));
-  cmd->add_option("--protocol", f->protocol,
-                  "full (default: this project's prompts and statistics) or paper (the official "
-                  "code's prompt rules per env family; see README)")
-      ->check(CLI::IsMember(protocol_names()));
+  add_choice<Method>(cmd, "--method", c.method, method_names(),
+                     "curricullm (default), zeroshot, human, human-alive (humanoid), sac or her");
+  add_choice<Protocol>(cmd, "--protocol", c.protocol, protocol_names(),
+                       "full (default: this project's prompts and statistics) or paper (the "
+                       "official code's prompt rules per env family; see README)");
   cmd->add_option("--llm", c.llm, "builtin (default, no network), openai or replay:PATH");
   cmd->add_option("--llm-timeout", f->llm_timeout_s,
                   "--llm openai: seconds one HTTP call may take before it is retried (default 300)")
@@ -208,13 +196,15 @@ void add_run_command(CLI::App& app) {
       ->check(whole_number(1, 20));
   cmd->add_option("--model", c.model, "Model name sent to the OpenAI-compatible server");
   cmd->add_option("--temperature", c.temperature, "Sampling temperature")->check(real_number(0, 2));
-  cmd->add_option("--algo", f->algo, "ppo or sac (default: sac for goal envs, else ppo)")
-      ->check(CLI::IsMember(algo_names()));
+  add_choice<Algo>(cmd, "--algo", c.algo, algo_names(),
+                   "ppo or sac (default: sac for goal envs, else ppo)");
   cmd->add_option("--sac-preset", c.sac_preset,
                   "SAC runs: robotics (default; tuned for the goal envs) or sb3 (SB3's defaults, "
                   "as the paper)")
       ->check(CLI::IsMember({"robotics", "sb3"}));
-  cmd->add_option("--samples", f->samples, "K task codes (candidates) per subtask (default 3)")
+  cmd->add_option_function<int>(
+         "--samples", [&c](int k) { c.samples = k; },
+         "K task codes (candidates) per subtask (default 3)")
       ->check(whole_number(1, 16));
   cmd->add_option("--num-envs", c.num_envs,
                   "Envs per candidate: K candidates train as K groups x N envs in one batch "

@@ -25,7 +25,8 @@ namespace curricullm {
 namespace {
 
 struct TrainFlags {
-  std::string env, reward_file, goal_file, algo = "ppo", init, out, preset = "sb3";
+  std::string env, reward_file, goal_file, init, out, preset = "sb3";
+  Algo algo = Algo::kPpo;
   bool overwrite = false;
   bool human = false, her = false, json = false;
   int64_t steps = 0;
@@ -79,7 +80,7 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
     std::string text = read_input_file("--goal", f.goal_file, 64 * 1024);
     o.goals = parse_goal_ranges(text, spec, f.goal_file);
   }
-  o.learner.algo = *parse_algo(f.algo);  // the flag's check admits only algo_names()
+  o.learner.algo = f.algo;
   if (o.learner.algo == Algo::kSac) o.learner.sac = SacConfig::preset(f.preset);
   if (f.her) {
     if (o.learner.algo != Algo::kSac) throw UsageError("train: --her needs --algo sac");
@@ -113,7 +114,7 @@ void run_train(const TrainFlags& f) {
   std::printf(
       "trained %s on %s: %lld env steps in %.2f s (%.0f steps/s); last report: return "
       "%.2f, length %.1f, success %.2f\n",
-      f.algo.c_str(), f.env.c_str(), static_cast<long long>(s.env_steps), s.wall_s,
+      algo_name(f.algo).c_str(), f.env.c_str(), static_cast<long long>(s.env_steps), s.wall_s,
       s.wall_s > 0 ? s.env_steps / s.wall_s : 0.0, m.mean_return, m.mean_length, m.success_rate);
   double t = s.time.total();
   auto pct = [&](double x) { return t > 0 ? 100.0 * x / t : 0.0; };
@@ -125,7 +126,7 @@ void run_train(const TrainFlags& f) {
   std::printf("wrote %s/train.csv and %s\n", f.out.c_str(), s.checkpoint.c_str());
   if (f.json) {
     JsonLine j;
-    j.add("env", f.env).add("algo", f.algo).add("her", f.her);
+    j.add("env", f.env).add("algo", algo_name(f.algo)).add("her", f.her);
     j.add("env_steps", s.env_steps).add("wall_s", s.wall_s);
     j.add("steps_per_s", s.wall_s > 0 ? s.env_steps / s.wall_s : 0.0);
     j.add("mean_return", m.mean_return).add("episode_length", m.mean_length);
@@ -148,7 +149,7 @@ void add_train_command(CLI::App& app) {
                   "Reward snippet (reward_curriculum), compiled by the JIT");
   cmd->add_flag("--human", f->human, "Use the env's built-in (human-designed) reward");
   cmd->add_option("--goal", f->goal_file, "Goal/command ranges file (name: [lo, hi] lines)");
-  cmd->add_option("--algo", f->algo, "ppo or sac")->check(CLI::IsMember(algo_names()));
+  add_choice<Algo>(cmd, "--algo", f->algo, algo_names(), "ppo or sac");
   cmd->add_option("--preset", f->preset, "SAC preset: sb3 (default), pendulum or robotics")
       ->check(CLI::IsMember({"sb3", "pendulum", "robotics"}));
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");

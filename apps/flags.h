@@ -10,6 +10,10 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/text.h"
 
 namespace curricullm {
 
@@ -17,6 +21,22 @@ inline constexpr int64_t kMaxCount = 1000000000000;  // env steps, episodes, ...
 inline constexpr int64_t kMaxEnvs = 1000000;         // envs per candidate / batch
 
 CLI::Validator whole_number(int64_t lo, int64_t hi);
+
+// A flag whose text must be one of `names` (an enum's name table, in the enum's order:
+// method_names(), algo_names(), protocol_names()); parsing it sets `target` to the enum value at
+// that position. `target` is the enum or a std::optional of it ("not given" until the flag is).
+template <class Enum, class Target>
+CLI::Option* add_choice(CLI::App* cmd, const std::string& flag, Target& target,
+                        const std::vector<std::string>& names, const std::string& help) {
+  return cmd
+      ->add_option_function<std::string>(
+          flag,
+          [&target, &names](const std::string& text) {
+            target = static_cast<Enum>(name_position(names, text).value());
+          },
+          help)
+      ->check(CLI::IsMember(names));
+}
 // A seed: digits only, any value that fits in 64 bits unsigned.
 CLI::Validator seed_number();
 CLI::Validator real_number(double lo, double hi);

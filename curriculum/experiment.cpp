@@ -228,8 +228,7 @@ RunConfig budget_config(const std::string& env, Method method, const std::string
   c.llm = overrides.llm.empty() ? "builtin" : overrides.llm;
   c.protocol = overrides.protocol;
   c.algo = overrides.algo;
-  const bool ppo =
-      c.algo ? c.algo == Algo::kPpo : !(method_trains_sac(method) || spec.goal.dim > 0);
+  const bool ppo = c.algo.value_or(default_algo(spec, method)) == Algo::kPpo;
   const Budget b = budget_of(spec, budget, ppo);
   c.num_envs = b.num_envs;
   c.steps_per_subtask = b.steps_per_subtask;

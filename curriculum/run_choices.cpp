@@ -38,12 +38,6 @@ Method method_from_flag(const std::string& flag, const std::string& name) {
                               expected_names(method_names()) + ")");
 }
 
-Algo algo_from_flag(const std::string& flag, const std::string& name) {
-  if (std::optional<Algo> a = parse_algo(name)) return *a;
-  throw std::invalid_argument("unknown " + flag + " '" + name + "' (expected " +
-                              expected_names(algo_names()) + ")");
-}
-
 const std::vector<std::string>& protocol_names() {
   static const std::vector<std::string> names = {"full", "paper"};  // Protocol's order
   return names;

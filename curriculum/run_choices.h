@@ -25,10 +25,9 @@ enum class Method {
 std::string method_name(Method method);  // curricullm | zeroshot | human | human-alive | sac | her
 std::optional<Method> parse_method(std::string_view name);  // nullopt for any other name
 const std::vector<std::string>& method_names();             // Method's order: flags' choices
-// parse_method or parse_algo, else std::invalid_argument naming the flag:
+// parse_method, else std::invalid_argument naming the flag:
 // "unknown --method 'x' (expected curricullm, zeroshot, human, human-alive, sac or her)".
 Method method_from_flag(const std::string& flag, const std::string& name);
-Algo algo_from_flag(const std::string& flag, const std::string& name);
 
 // Which prompts a run uses (RunConfig::protocol). kFull: this project's (one set for every env,
 // agents numbered from 1). kPaper: the official code's rules per env family (paper_family): the

@@ -37,6 +37,10 @@ bool method_uses_llm(Method method) {
   return method == Method::kCurricullm || method == Method::kZeroshot;
 }
 
+Algo default_algo(const EnvSpec& spec, Method method) {
+  return method_trains_sac(method) || spec.goal.dim > 0 ? Algo::kSac : Algo::kPpo;
+}
+
 bool method_trains_sac(Method method) {
   return method == Method::kSac || method == Method::kHer;
 }
@@ -95,7 +99,7 @@ RunConfig resolve_run_config(RunConfig c) {
                                 "': " + why + "; methods for " + spec.name + ": " +
                                 join(names, ", "));
   }
-  if (!c.algo) c.algo = (sac_method || spec.goal.dim > 0) ? Algo::kSac : Algo::kPpo;
+  if (!c.algo) c.algo = default_algo(spec, c.method);
   if (sac_method && c.algo != Algo::kSac)
     throw std::invalid_argument("--method " + method + " trains SAC; --algo " + algo_name(*c.algo) +
                                 " does not apply");

@@ -60,6 +60,9 @@ std::vector<Method> applicable_methods(const EnvSpec& spec);
 bool method_uses_llm(Method method);
 // sac and her train SAC whatever --algo says.
 bool method_trains_sac(Method method);
+// The learner a run of `method` on `spec`'s env trains when --algo is not given: SAC for sac,
+// her and goal-conditioned envs (as the paper), PPO otherwise.
+Algo default_algo(const EnvSpec& spec, Method method);
 // The built-in reward kernel a baseline trains: her the env's <env>_sparse kernel, sac its
 // <env>_dense one (else the human reward), human-alive EnvSpec::human_alive_reward, human
 // EnvSpec::human_reward. std::invalid_argument naming the method and env when there is none.

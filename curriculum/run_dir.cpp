@@ -88,6 +88,19 @@ auto parse_named(const JsonFields& f, const char* key, const std::string& text, 
                            join(names, ", ") + ")");
 }
 
+// A record's JSON text: `fields` walks a copy of `value` (field lists take references; writing
+// changes nothing).
+template <class T, class Fields>
+std::string record_json(T value, Fields fields) {
+  rapidjson::StringBuffer b;
+  Pretty w(b);
+  w.StartObject();
+  JsonFields f(w);
+  fields(f, value);
+  w.EndObject();
+  return finish(b);
+}
+
 // config.json's fields in file order: the one list run_config_json and parse_run_config use.
 // Fallbacks are what runs made before a key existed did.
 void config_fields(JsonFields& f, RunConfig& c) {
@@ -135,14 +148,7 @@ void config_fields(JsonFields& f, RunConfig& c) {
 }  // namespace
 
 std::string run_config_json(const RunConfig& c) {
-  rapidjson::StringBuffer b;
-  Pretty w(b);
-  w.StartObject();
-  JsonFields f(w);
-  RunConfig copy = c;  // the field list takes references; writing changes nothing
-  config_fields(f, copy);
-  w.EndObject();
-  return finish(b);
+  return record_json(c, config_fields);
 }
 
 RunConfig parse_run_config(const std::string& json, const std::string& where) {
@@ -221,14 +227,7 @@ void decision_fields(JsonFields& f, int subtask, Decision& d) {
 }  // namespace
 
 std::string run_progress_json(const RunProgress& p) {
-  rapidjson::StringBuffer b;
-  Pretty w(b);
-  w.StartObject();
-  JsonFields f(w);
-  RunProgress copy = p;  // the field list takes references; writing changes nothing
-  progress_fields(f, copy);
-  w.EndObject();
-  return finish(b);
+  return record_json(p, progress_fields);
 }
 
 RunProgress parse_run_progress(const std::string& json, const std::string& where) {
@@ -313,14 +312,7 @@ CandidateProgress& RunDir::candidate_locked(int n, int k) {
 }
 
 void RunDir::write_curriculum(const std::vector<Subtask>& subtasks) {
-  rapidjson::StringBuffer b;
-  Pretty w(b);
-  w.StartObject();
-  JsonFields f(w);
-  std::vector<Subtask> copy = subtasks;  // the field list takes references; writing changes nothing
-  curriculum_fields(f, copy);
-  w.EndObject();
-  write_file_atomic(root_ + "/curriculum.json", finish(b));
+  write_file_atomic(root_ + "/curriculum.json", record_json(subtasks, curriculum_fields));
   std::lock_guard<std::mutex> lock(mutex_);
   progress_.curriculum_done = true;
   progress_.subtasks.assign(subtasks.size(), SubtaskProgress{});
@@ -496,14 +488,9 @@ void RunDir::write_decision(int n, const Decision& decision) {
     std::lock_guard<std::mutex> lock(mutex_);
     candidate_locked(n, decision.agent);
   }
-  rapidjson::StringBuffer b;
-  Pretty w(b);
-  w.StartObject();
-  JsonFields f(w);
-  Decision copy = decision;  // the field list takes references; writing changes nothing
-  decision_fields(f, n, copy);
-  w.EndObject();
-  write_file_atomic(subtask_dir(n) + "/decision.json", finish(b));
+  write_file_atomic(
+      subtask_dir(n) + "/decision.json",
+      record_json(decision, [n](JsonFields& f, Decision& d) { decision_fields(f, n, d); }));
   std::lock_guard<std::mutex> lock(mutex_);
   progress_.subtasks[n - 1].chosen = decision.agent;
   save_progress_locked();

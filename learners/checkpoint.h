@@ -4,8 +4,8 @@
 //   magic "CLLMCKPT" (8) | version u32 | reserved u32 | payload size u64 | FNV-1a 64 of payload
 //   payload: fields, each  name length u32 | name | byte count u64 | bytes
 // Learners store weights, optimiser moments, normalisers, RNG states and counters as fields
-// (see PpoLearner::persist / SacLearner::persist); a reader asks for fields by name and size.
-// Every failure throws CheckpointError whose message starts with the file name:
+// (see PpoLearner::checkpoint_fields / SacLearner::checkpoint_fields); a reader asks for fields by
+// name and size. Every failure throws CheckpointError whose message starts with the file name:
 //   "policy.ckpt: not a CurricuLLM checkpoint", "policy.ckpt: version 7 not supported",
 //   "policy.ckpt: truncated (...)", "policy.ckpt: checksum mismatch",
 //   "policy.ckpt: missing field 'actor.params'", "policy.ckpt: field 'x' has N bytes, expected M".
@@ -98,7 +98,8 @@ class CheckpointFields {
   explicit CheckpointFields(CheckpointWriter& w) : writer_(&w) {}
   explicit CheckpointFields(const CheckpointReader& r) : reader_(&r) {}
   bool loading() const { return reader_ != nullptr; }
-  // Loading only: the file's name in messages ("policy.ckpt: ...").
+  // Throws CheckpointError; when loading, the message starts with the file's name
+  // ("policy.ckpt: ...").
   [[noreturn]] void fail(const std::string& what) const;
 
   // A block of trivially copyable values whose count the caller knows.

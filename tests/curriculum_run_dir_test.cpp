@@ -165,12 +165,6 @@ TEST(RunConfig, NamedChoicesRoundTripAndAnUnknownNameInConfigJsonIsNamed) {
   EXPECT_FALSE(parse_method("HER"));
   EXPECT_FALSE(parse_algo("td3"));
   EXPECT_EQ(method_from_flag("--method", "human-alive"), Method::kHumanAlive);
-  try {
-    algo_from_flag("--algo", "td3");
-    ADD_FAILURE() << "accepted";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_STREQ(e.what(), "unknown --algo 'td3' (expected ppo or sac)");
-  }
   RunConfig c;
   c.env = "ant";
   std::string json = run_config_json(c);
