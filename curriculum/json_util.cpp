@@ -228,4 +228,27 @@ void JsonFields::boolean(const char* key, bool& v, bool fallback) {
   writer_->Bool(v);
 }
 
+void JsonFields::pair(const char* key, double& a, double& b) {
+  if (!reader_) {
+    writer_->Key(key);
+    write_pair(a, b);
+    return;
+  }
+  read_pair(json_require(*reader_, key, where_), key, a, b);
+}
+
+void JsonFields::write_pair(double a, double b) {
+  writer_->StartArray();
+  writer_->Double(a);
+  writer_->Double(b);
+  writer_->EndArray();
+}
+
+void JsonFields::read_pair(const rapidjson::Value& v, const char* key, double& a, double& b) const {
+  if (!v.IsArray() || v.Size() != 2 || !v[0].IsNumber() || !v[1].IsNumber())
+    throw std::runtime_error(where_ + ": \"" + key + "\" is not a [mean, std] pair");
+  a = v[0].GetDouble();
+  b = v[1].GetDouble();
+}
+
 }  // namespace curricullm

@@ -84,7 +84,59 @@ class JsonFields {
     }
   }
 
+  // A required [mean, std] pair of numbers (any record with double members mean and std).
+  template <class MeanStd>
+  void mean_std(const char* key, MeanStd& m) {
+    pair(key, m.mean, m.std);
+  }
+  // A required array of [mean, std] pairs.
+  template <class MeanStd>
+  void mean_std_array(const char* key, std::vector<MeanStd>& items) {
+    if (!reader_) {
+      writer_->Key(key);
+      writer_->StartArray();
+      for (MeanStd& m : items) write_pair(m.mean, m.std);
+      writer_->EndArray();
+      return;
+    }
+    const rapidjson::Value& array = json_require(*reader_, key, where_);
+    if (!array.IsArray()) throw std::runtime_error(where_ + ": \"" + key + "\" is not an array");
+    items.assign(array.Size(), MeanStd{});
+    for (rapidjson::SizeType i = 0; i < array.Size(); ++i)
+      read_pair(array[i], key, items[i].mean, items[i].std);
+  }
+  // An optional object of named values ({"timeout": 0.5, ...}): writing writes one member per
+  // item, keyed `name(item)`, in order; reading replaces `items` with one per member in the
+  // file's order (a missing key reads as none). `value(f, key, item)` walks the item's value as
+  // one field of `f` (f.real(key, ...), f.mean_std(key, ...)); reading also sets `name(item)`.
+  template <class T, class Name, class Value>
+  void keyed(const char* key, std::vector<T>& items, Name name, Value value) {
+    if (!reader_) {
+      writer_->Key(key);
+      writer_->StartObject();
+      for (T& item : items) value(*this, name(item).c_str(), item);
+      writer_->EndObject();
+      return;
+    }
+    items.clear();
+    if (!reader_->IsObject()) json_require(*reader_, key, where_);  // the error naming it
+    auto it = reader_->FindMember(key);
+    if (it == reader_->MemberEnd()) return;
+    const rapidjson::Value& object = it->value;
+    if (!object.IsObject()) throw std::runtime_error(where_ + ": \"" + key + "\" is not an object");
+    JsonFields members(object, where_);
+    for (const auto& m : object.GetObject()) {
+      items.emplace_back();
+      name(items.back()) = std::string(m.name.GetString(), m.name.GetStringLength());
+      value(members, name(items.back()).c_str(), items.back());
+    }
+  }
+
  private:
+  void pair(const char* key, double& a, double& b);
+  void write_pair(double a, double b);
+  void read_pair(const rapidjson::Value& v, const char* key, double& a, double& b) const;
+
   rapidjson::PrettyWriter<rapidjson::StringBuffer>* writer_ = nullptr;
   const rapidjson::Value* reader_ = nullptr;
   std::string where_;

@@ -25,32 +25,6 @@ std::string finish(rapidjson::StringBuffer& b) {
   return std::string(b.GetString(), b.GetSize()) + "\n";
 }
 
-void key_int(Pretty& w, const char* k, int64_t v) {
-  w.Key(k);
-  w.Int64(v);
-}
-void key_double(Pretty& w, const char* k, double v) {
-  w.Key(k);
-  w.Double(v);
-}
-void key_bool(Pretty& w, const char* k, bool v) {
-  w.Key(k);
-  w.Bool(v);
-}
-
-void write_mean_std(Pretty& w, const MeanStd& m) {
-  w.StartArray();
-  w.Double(m.mean);
-  w.Double(m.std);
-  w.EndArray();
-}
-
-MeanStd read_mean_std(const rapidjson::Value& v, const std::string& where) {
-  if (!v.IsArray() || v.Size() != 2 || !v[0].IsNumber() || !v[1].IsNumber())
-    throw std::runtime_error(where + ": expected [mean, std]");
-  return {v[0].GetDouble(), v[1].GetDouble()};
-}
-
 const char* kStateNames[] = {"pending", "designed", "compiled", "trained", "evaluated", "failed"};
 
 CandidateState parse_state(const std::string& s, const std::string& where) {
@@ -240,6 +214,48 @@ RunProgress parse_run_progress(const std::string& json, const std::string& where
   return p;
 }
 
+namespace {
+
+// stats.json's fields in file order: the one list write_candidate_stats and read_candidate_stats
+// use ("failure" only for a failed candidate).
+void stats_fields(JsonFields& f, CandidateStatistics& s) {
+  f.integer("agent", s.agent, s.agent);
+  f.boolean("failed", s.failed, false);
+  if (f.reading() || s.failed) f.text("failure", s.failure, "");
+  f.integer("episodes", s.episodes, 0);
+  f.mean_std("episode_length", s.episode_length);
+  auto first = [](auto& named) -> std::string& { return named.first; };
+  f.keyed("terminations", s.terminations, first,
+          [](JsonFields& g, const char* cause, auto& t) { g.real(cause, t.second, 0); });
+  f.boolean("has_success", s.has_success, false);
+  f.real("success_rate", s.success_rate, 0);
+  f.keyed("metrics", s.metrics, first,
+          [](JsonFields& g, const char* metric, auto& m) { g.mean_std(metric, m.second); });
+  f.keyed(
+      "variables", s.variables, [](VariableStatistics& v) -> std::string& { return v.name; },
+      [](JsonFields& g, const char* name, VariableStatistics& v) {
+        g.mean_std_array(name, v.components);
+      });
+}
+
+// goal.json: one record per goal-space entry, in the goal space's order.
+struct GoalRecord {
+  std::string name;
+  double lo = 0, hi = 0;
+  bool given = true;  // a file written before "given" existed: every range was the LLM's
+};
+
+void goal_file_fields(JsonFields& f, std::vector<GoalRecord>& goals) {
+  f.objects("goals", goals, [](JsonFields& g, GoalRecord& r) {
+    g.text("name", r.name, "");
+    g.real("lo", r.lo, 0);
+    g.real("hi", r.hi, 0);
+    g.boolean("given", r.given, true);
+  });
+}
+
+}  // namespace
+
 // ---------------------------------------------------------------------------------------------
 // RunDir
 // ---------------------------------------------------------------------------------------------
@@ -339,23 +355,12 @@ void RunDir::write_candidate_design(int n, const CandidateDesign& design, const 
   }
   if (design.ok || !design.code.reward_source.empty()) {
     write_file_atomic(candidate_file(n, k, "reward.cpp"), design.code.reward_source);
-    rapidjson::StringBuffer b;
-    Pretty w(b);
-    w.StartObject();
-    w.Key("goals");
-    w.StartArray();
     GoalRanges goals = design.code.goals.lo.empty() ? spec.target_ranges() : design.code.goals;
-    for (size_t g = 0; g < spec.goal_space.size(); ++g) {
-      w.StartObject();
-      json_key_string(w, "name", spec.goal_space[g].name);
-      key_double(w, "lo", goals.lo[g]);
-      key_double(w, "hi", goals.hi[g]);
-      key_bool(w, "given", g < design.code.goal_given.size() && design.code.goal_given[g]);
-      w.EndObject();
-    }
-    w.EndArray();
-    w.EndObject();
-    write_file_atomic(candidate_file(n, k, "goal.json"), finish(b));
+    std::vector<GoalRecord> records;
+    for (size_t g = 0; g < spec.goal_space.size(); ++g)
+      records.push_back({spec.goal_space[g].name, goals.lo[g], goals.hi[g],
+                         g < design.code.goal_given.size() && design.code.goal_given[g]});
+    write_file_atomic(candidate_file(n, k, "goal.json"), record_json(records, goal_file_fields));
   }
   std::string log = design.diagnostics;
   if (!design.ok)
@@ -374,22 +379,21 @@ TaskCode RunDir::read_candidate_task_code(int n, int k, const EnvSpec& spec) con
   code.reward_source = read_file(candidate_file(n, k, "reward.cpp"));
   std::string path = candidate_file(n, k, "goal.json");
   rapidjson::Document d = load(path);
-  const rapidjson::Value& goals = json_require(d, "goals", path);
-  if (!goals.IsArray()) throw std::runtime_error(path + ": \"goals\" is not an array");
+  JsonFields f(d, path);
+  std::vector<GoalRecord> records;
+  goal_file_fields(f, records);
+  // The ranges go through the goal-block parser, so a file's ranges obey the same rules (known
+  // names, lo <= hi, inside the goal space) as an LLM's.
   std::string body;
   code.goal_given.assign(spec.goal_space.size(), false);
-  std::vector<bool> given;
-  for (const rapidjson::Value& g : goals.GetArray()) {
-    body += json_get_string(g, "name", path, "") + ": [" +
-            format_number(static_cast<float>(json_get_double(g, "lo", path, 0))) + ", " +
-            format_number(static_cast<float>(json_get_double(g, "hi", path, 0))) + "]\n";
-    given.push_back(json_get_bool(g, "given", path, true));
-  }
+  for (const GoalRecord& g : records)
+    body += g.name + ": [" + format_number(static_cast<float>(g.lo)) + ", " +
+            format_number(static_cast<float>(g.hi)) + "]\n";
   ParseResult<TaskCode> parsed = parse_goal_lines(body, spec);
   if (!parsed.ok()) throw std::runtime_error(path + ": " + parsed.error);
   code.goals = parsed.value->goals;
-  for (size_t g = 0; g < given.size() && g < code.goal_given.size(); ++g)
-    code.goal_given[g] = given[g];
+  for (size_t g = 0; g < records.size() && g < code.goal_given.size(); ++g)
+    code.goal_given[g] = records[g].given;
   return code;
 }
 
@@ -398,39 +402,7 @@ void RunDir::write_compile_log(int n, int k, const std::string& text) {
 }
 
 void RunDir::write_candidate_stats(int n, int k, const CandidateStatistics& s) {
-  rapidjson::StringBuffer b;
-  Pretty w(b);
-  w.StartObject();
-  key_int(w, "agent", s.agent);
-  key_bool(w, "failed", s.failed);
-  if (s.failed) json_key_string(w, "failure", s.failure);
-  key_int(w, "episodes", s.episodes);
-  w.Key("episode_length");
-  write_mean_std(w, s.episode_length);
-  w.Key("terminations");
-  w.StartObject();
-  for (const auto& [cause, f] : s.terminations) key_double(w, cause.c_str(), f);
-  w.EndObject();
-  key_bool(w, "has_success", s.has_success);
-  key_double(w, "success_rate", s.success_rate);
-  w.Key("metrics");
-  w.StartObject();
-  for (const auto& [name, m] : s.metrics) {
-    w.Key(name.c_str());
-    write_mean_std(w, m);
-  }
-  w.EndObject();
-  w.Key("variables");
-  w.StartObject();
-  for (const VariableStatistics& v : s.variables) {
-    w.Key(v.name.c_str());
-    w.StartArray();
-    for (const MeanStd& m : v.components) write_mean_std(w, m);
-    w.EndArray();
-  }
-  w.EndObject();
-  w.EndObject();
-  write_file_atomic(candidate_file(n, k, "stats.json"), finish(b));
+  write_file_atomic(candidate_file(n, k, "stats.json"), record_json(s, stats_fields));
   std::lock_guard<std::mutex> lock(mutex_);
   CandidateProgress& c = candidate_locked(n, k);
   if (s.failed) {
@@ -446,32 +418,9 @@ CandidateStatistics RunDir::read_candidate_stats(int n, int k) const {
   std::string path = candidate_file(n, k, "stats.json");
   rapidjson::Document d = load(path);
   CandidateStatistics s;
-  s.agent = static_cast<int>(json_get_int(d, "agent", path, k));
-  s.failed = json_get_bool(d, "failed", path, false);
-  s.failure = json_get_string(d, "failure", path, "");
-  s.episodes = static_cast<int>(json_get_int(d, "episodes", path, 0));
-  s.episode_length = read_mean_std(json_require(d, "episode_length", path), path);
-  if (auto it = d.FindMember("terminations"); it != d.MemberEnd() && it->value.IsObject())
-    for (const auto& m : it->value.GetObject()) {
-      if (!m.value.IsNumber())
-        throw std::runtime_error(path + ": termination fraction is not a number");
-      s.terminations.emplace_back(m.name.GetString(), m.value.GetDouble());
-    }
-  s.has_success = json_get_bool(d, "has_success", path, false);
-  s.success_rate = json_get_double(d, "success_rate", path, 0);
-  if (auto it = d.FindMember("metrics"); it != d.MemberEnd() && it->value.IsObject())
-    for (const auto& m : it->value.GetObject())
-      s.metrics.emplace_back(m.name.GetString(), read_mean_std(m.value, path));
-  if (auto it = d.FindMember("variables"); it != d.MemberEnd() && it->value.IsObject())
-    for (const auto& m : it->value.GetObject()) {
-      VariableStatistics v;
-      v.name = m.name.GetString();
-      if (!m.value.IsArray())
-        throw std::runtime_error(path + ": variable " + v.name + " is not an array");
-      for (const rapidjson::Value& c : m.value.GetArray())
-        v.components.push_back(read_mean_std(c, path));
-      s.variables.push_back(std::move(v));
-    }
+  s.agent = k;  // the fallback of a file without "agent"
+  JsonFields f(d, path);
+  stats_fields(f, s);
   return s;
 }
 

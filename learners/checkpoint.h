@@ -118,6 +118,12 @@ class CheckpointFields {
   void vector(const std::string& name, std::vector<T, A>& v) {
     array(name, std::span<T>(v.data(), v.size()));
   }
+  // A vector whose length the file gives: reading resizes `v` to the field's element count.
+  template <class T, class A>
+  void sized_vector(const std::string& name, std::vector<T, A>& v) {
+    if (reader_) v.resize(reader_->count<T>(name));
+    vector(name, v);
+  }
   void text(const std::string& name, std::string& s) {
     if (reader_)
       s = reader_->get_string(name);

@@ -53,46 +53,44 @@ void load_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& 
   fields(f);
 }
 
+namespace {
+
+// The policy's checkpoint fields, "policy.*", in file order: the one list save and load walk.
+void policy_fields(CheckpointFields& f, Policy& p) {
+  std::string kind = algo_name(p.algo);
+  f.text("policy.algo", kind);
+  if (f.loading()) {
+    const std::optional<Algo> algo = parse_algo(kind);
+    if (!algo) f.fail("unknown policy kind '" + kind + "'");
+    p.algo = *algo;
+  }
+  f.text("policy.env", p.env);
+  f.value("policy.obs_dim", p.obs_dim);
+  f.value("policy.action_dim", p.action_dim);
+  persist_architecture(f, "policy", "policy", p.actor);
+  if (f.loading()) {
+    const int want_out = p.algo == Algo::kSac ? 2 * p.action_dim : p.action_dim;
+    if (p.actor.in_dim() != p.obs_dim || p.actor.out_dim() != want_out)
+      f.fail("policy network " + p.actor.describe() + " does not fit obs " +
+             std::to_string(p.obs_dim) + " / actions " + std::to_string(p.action_dim));
+    p.params.assign(p.actor.num_params(), 0.0f);
+    p.normalizer.init(p.obs_dim, false);
+  }
+  f.vector("policy.params", p.params);
+  persist(f, "policy.norm", p.normalizer);
+}
+
+}  // namespace
+
 void Policy::save(CheckpointWriter& w) const {
-  w.put_string("policy.algo", algo_name(algo));
-  w.put_string("policy.env", env);
-  w.put_value<int32_t>("policy.obs_dim", obs_dim);
-  w.put_value<int32_t>("policy.action_dim", action_dim);
-  std::vector<int32_t> sizes(actor.sizes().begin(), actor.sizes().end());
-  w.put("policy.sizes", std::span<const int32_t>(sizes));
-  w.put_string("policy.activation", activation_name(actor.activation()));
   CheckpointFields f(w);  // writing leaves the policy as it is
-  Policy& self = const_cast<Policy&>(*this);
-  f.vector("policy.params", self.params);
-  persist(f, "policy.norm", self.normalizer);
+  policy_fields(f, const_cast<Policy&>(*this));
 }
 
 Policy Policy::load(const CheckpointReader& r) {
   Policy p;
-  const std::string kind = r.get_string("policy.algo");
-  const std::optional<Algo> algo = parse_algo(kind);
-  if (!algo) r.fail("unknown policy kind '" + kind + "'");
-  p.algo = *algo;
-  p.env = r.get_string("policy.env");
-  p.obs_dim = r.get_value<int32_t>("policy.obs_dim");
-  p.action_dim = r.get_value<int32_t>("policy.action_dim");
-  std::vector<int32_t> sizes(r.count<int32_t>("policy.sizes"));
-  r.get("policy.sizes", std::span<int32_t>(sizes));
-  try {
-    p.actor = Mlp(std::vector<int>(sizes.begin(), sizes.end()),
-                  parse_activation(r.get_string("policy.activation")));
-  } catch (const std::invalid_argument& e) {
-    r.fail(std::string("bad policy network: ") + e.what());
-  }
-  int want_out = p.algo == Algo::kSac ? 2 * p.action_dim : p.action_dim;
-  if (p.actor.in_dim() != p.obs_dim || p.actor.out_dim() != want_out)
-    r.fail("policy network " + p.actor.describe() + " does not fit obs " +
-           std::to_string(p.obs_dim) + " / actions " + std::to_string(p.action_dim));
-  p.params.assign(p.actor.num_params(), 0.0f);
   CheckpointFields f(r);
-  f.vector("policy.params", p.params);
-  p.normalizer.init(p.obs_dim, false);
-  persist(f, "policy.norm", p.normalizer);
+  policy_fields(f, p);
   return p;
 }
 

@@ -315,4 +315,18 @@ void persist_shape(CheckpointFields& f, const std::string& name, const std::stri
   if (shape != net.describe()) f.fail(role + " " + shape + " does not match " + net.describe());
 }
 
+void persist_architecture(CheckpointFields& f, const std::string& name, const std::string& role,
+                          Mlp& net) {
+  std::vector<int32_t> sizes(net.sizes().begin(), net.sizes().end());
+  std::string activation = activation_name(net.activation());
+  f.sized_vector(name + ".sizes", sizes);
+  f.text(name + ".activation", activation);
+  if (!f.loading()) return;
+  try {
+    net = Mlp(std::vector<int>(sizes.begin(), sizes.end()), parse_activation(activation));
+  } catch (const std::invalid_argument& e) {
+    f.fail("bad " + role + " network: " + e.what());
+  }
+}
+
 }  // namespace curricullm

@@ -143,5 +143,10 @@ void persist(CheckpointFields& f, const std::string& name, ObsNormalizer& n);
 // "<role> 8-64-64-4 elu does not match 8-32-4 elu".
 void persist_shape(CheckpointFields& f, const std::string& name, const std::string& role,
                    const Mlp& net);
+// A network's architecture, for an owner that learns it from the file (a Policy):
+// "<name>.sizes" (int32 layer widths) and "<name>.activation"; loading builds `net` from them
+// (zero parameters: the owner holds them) or fails "bad <role> network: <why>".
+void persist_architecture(CheckpointFields& f, const std::string& name, const std::string& role,
+                          Mlp& net);
 
 }  // namespace curricullm

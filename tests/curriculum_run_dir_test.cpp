@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 
 #include "core/io.h"
 #include "curriculum/builtin_designer.h"
@@ -181,6 +182,82 @@ TEST(RunConfig, NamedChoicesRoundTripAndAnUnknownNameInConfigJsonIsNamed) {
                  "config.json: \"method\" is 'random' (expected curricullm, zeroshot, human, "
                  "human-alive, sac, her)");
   }
+}
+
+std::string read_error(const std::function<void()>& read) {
+  try {
+    read();
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(RunDir, CandidateRecordsRoundTripAndABrokenFieldIsNamed) {
+  const EnvSpec& spec = find_env_spec("ant");
+  std::string root = fresh("records");
+  RunDir dir = RunDir::create(root, config());
+  auto curriculum = parse_curriculum(builtin_curriculum_reply(spec, 5));
+  dir.write_curriculum(*curriculum.value);
+  CandidateStatistics failed;
+  failed.agent = 3;
+  failed.failed = true;
+  failed.failure = "the policy diverged";
+  failed.episode_length = {0, 0};
+  dir.write_candidate_stats(1, 3, failed);
+  CandidateStatistics back = dir.read_candidate_stats(1, 3);
+  EXPECT_TRUE(back.failed);
+  EXPECT_EQ(back.failure, "the policy diverged");
+  EXPECT_TRUE(back.terminations.empty() && back.metrics.empty() && back.variables.empty());
+  EXPECT_EQ(
+      read_file(dir.candidate_file(1, 3, "stats.json")),
+      "{\n    \"agent\": 3,\n    \"failed\": true,\n    \"failure\": \"the policy diverged\",\n"
+      "    \"episodes\": 0,\n    \"episode_length\": [\n        0.0,\n        0.0\n    ],\n"
+      "    \"terminations\": {},\n    \"has_success\": false,\n    \"success_rate\": 0.0,\n"
+      "    \"metrics\": {},\n    \"variables\": {}\n}\n");
+  const std::string stats = dir.candidate_file(1, 2, "stats.json");
+  auto stats_error = [&](const std::string& json) {
+    write_file_atomic(stats, json);
+    return read_error([&] { dir.read_candidate_stats(1, 2); });
+  };
+  // An older file without "agent" or the keyed blocks reads as agent k with none of them.
+  write_file_atomic(stats, "{\"episode_length\": [5, 1]}");
+  back = dir.read_candidate_stats(1, 2);
+  EXPECT_EQ(back.agent, 2);
+  EXPECT_EQ(back.episode_length.mean, 5);
+  EXPECT_EQ(stats_error("{\"episode_length\": [5]}"),
+            stats + ": \"episode_length\" is not a [mean, std] pair");
+  EXPECT_EQ(stats_error("{\"episode_length\": [5, 1], \"metrics\": [1]}"),
+            stats + ": \"metrics\" is not an object");
+  EXPECT_EQ(stats_error("{\"episode_length\": [5, 1], \"terminations\": {\"timeout\": \"x\"}}"),
+            stats + ": \"timeout\" is not a number");
+  EXPECT_EQ(stats_error("{\"episode_length\": [5, 1], \"variables\": {\"command\": 3}}"),
+            stats + ": \"command\" is not an array");
+  EXPECT_EQ(stats_error("{\"episode_length\": [5, 1], \"variables\": {\"command\": [[1, 2], 3]}}"),
+            stats + ": \"command\" is not a [mean, std] pair");
+  EXPECT_EQ(stats_error("[]"), stats + ": not a JSON object");
+
+  dir.write_candidate_design(1, design(spec, 1, 1), spec, true);
+  const std::string goal = dir.candidate_file(1, 1, "goal.json");
+  EXPECT_EQ(read_file(goal).rfind("{\n    \"goals\": [\n        {\n            \"name\": "
+                                  "\"lin_vel_x\",\n            \"lo\": 0.0,",
+                                  0),
+            0u);
+  auto goal_error = [&](const std::string& json) {
+    write_file_atomic(goal, json);
+    return read_error([&] { dir.read_candidate_task_code(1, 1, spec); });
+  };
+  // A file written before "given" existed: every range was the LLM's.
+  write_file_atomic(goal, "{\"goals\": [{\"name\": \"lin_vel_y\", \"lo\": -0.5, \"hi\": 0.5}]}");
+  TaskCode code = dir.read_candidate_task_code(1, 1, spec);
+  EXPECT_EQ(code.goals.lo, (std::vector<float>{-1, -0.5f, -1}));
+  EXPECT_EQ(code.goal_given, (std::vector<bool>{true, false, false}));
+  EXPECT_EQ(goal_error("{\"goals\": {}}"), goal + ": \"goals\" is not an array");
+  EXPECT_EQ(goal_error("{\"goals\": [{\"name\": \"lin_vel_y\", \"lo\": \"x\"}]}"),
+            goal + ": \"lo\" is not a number");
+  EXPECT_EQ(goal_error("{\"goals\": [{\"name\": \"speed\", \"lo\": 0, \"hi\": 1}]}")
+                .rfind(goal + ": ", 0),
+            0u);
 }
 
 TEST(RunDir, LayoutAndProgressOfACompleteSubtask) {

@@ -272,4 +272,46 @@ TEST(CheckpointFields, OneListSavesAndLoadsAdamNormaliserAndRng) {
   }
 }
 
+TEST(CheckpointFields, APolicyReadsItsArchitectureFromTheFileAndABadOneIsNamed) {
+  Policy p;
+  p.algo = Algo::kSac;
+  p.env = "pendulum";
+  p.obs_dim = 3;
+  p.action_dim = 1;
+  p.actor = Mlp({3, 5, 2}, Activation::kRelu);
+  p.params.assign(p.actor.num_params(), 0.25f);
+  p.normalizer.init(3, true);
+  CheckpointWriter w;
+  p.save(w);
+  Policy q = Policy::load(CheckpointReader("mem.ckpt", w.bytes()));
+  EXPECT_EQ(q.algo, Algo::kSac);
+  EXPECT_EQ(q.env, "pendulum");
+  EXPECT_EQ(q.actor.describe(), "[3, 5, 2] relu");
+  EXPECT_EQ(q.params, p.params);
+  EXPECT_TRUE(q.normalizer.enabled);
+  auto load_error = [](Policy bad) {
+    CheckpointWriter out;
+    bad.save(out);
+    return error_of([&] { Policy::load(CheckpointReader("bad.ckpt", out.bytes())); });
+  };
+  Policy two_actions = p;
+  two_actions.action_dim = 2;
+  EXPECT_EQ(load_error(two_actions),
+            "bad.ckpt: policy network [3, 5, 2] relu does not fit obs 3 / actions 2");
+  std::vector<int32_t> zero_width = {3, 0, 2};
+  CheckpointWriter forged;
+  forged.put_string("policy.algo", "sac");
+  forged.put_string("policy.env", "pendulum");
+  forged.put_value<int32_t>("policy.obs_dim", 3);
+  forged.put_value<int32_t>("policy.action_dim", 1);
+  forged.put("policy.sizes", std::span<const int32_t>(zero_width));
+  forged.put_string("policy.activation", "relu");
+  EXPECT_EQ(error_of([&] { Policy::load(CheckpointReader("forged.ckpt", forged.bytes())); }),
+            "forged.ckpt: bad policy network: Mlp: layer sizes must be >= 1 (got [3, 0, 2] relu)");
+  CheckpointWriter foreign;
+  foreign.put_string("policy.algo", "td3");
+  EXPECT_EQ(error_of([&] { Policy::load(CheckpointReader("td3.ckpt", foreign.bytes())); }),
+            "td3.ckpt: unknown policy kind 'td3'");
+}
+
 }  // namespace curricullm
