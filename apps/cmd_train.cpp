@@ -17,6 +17,7 @@
 #include "core/io.h"
 #include "core/json_line.h"
 #include "kernels/reward_kernel.h"
+#include "learners/ppo.h"
 #include "learners/train_run.h"
 #include "robots/registry.h"
 
@@ -31,6 +32,7 @@ struct TrainFlags {
   bool human = false, her = false, json = false;
   int64_t steps = 0;
   int num_envs = 0, threads = 0;
+  std::vector<std::string> ppo_options;  // PPO: name=value overrides of PpoConfig
   uint64_t seed = 0;
 };
 
@@ -82,6 +84,15 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   }
   o.learner.algo = f.algo;
   if (o.learner.algo == Algo::kSac) o.learner.sac = SacConfig::preset(f.preset);
+  if (o.learner.algo != Algo::kPpo && !f.ppo_options.empty())
+    throw UsageError("train: --ppo applies to --algo ppo only");
+  for (const std::string& option : f.ppo_options) {
+    try {
+      set_ppo_option(o.learner.ppo, option);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(e.what());
+    }
+  }
   if (f.her) {
     if (o.learner.algo != Algo::kSac) throw UsageError("train: --her needs --algo sac");
     if (spec.goal.dim <= 0)
@@ -152,6 +163,9 @@ void add_train_command(CLI::App& app) {
   add_choice<Algo>(cmd, "--algo", f->algo, algo_names(), "ppo or sac");
   cmd->add_option("--preset", f->preset, "SAC preset: sb3 (default), pendulum or robotics")
       ->check(CLI::IsMember({"sb3", "pendulum", "robotics"}));
+  cmd->add_option("--ppo", f->ppo_options,
+                  "PPO hyperparameter as name=value, repeatable (e.g. --ppo learning_rate=3e-4 "
+                  "--ppo adaptive_lr=0); names: the fields of learners/ppo.h's PpoConfig");
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");
   cmd->add_option("--init", f->init, "Fine-tune from this learner checkpoint");
   cmd->add_option("--steps", f->steps, "Env steps (all envs)")->required()->check(kAtLeastOne);

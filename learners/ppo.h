@@ -64,9 +64,22 @@ struct PpoConfig {
   float max_grad_norm = 1.0f;
   bool normalize_obs = true;
   bool bootstrap_timeouts = true;
+  // Rewards are multiplied by this before they are stored (GAE, the critic's targets). Isaac
+  // Lab's reward manager multiplies every term by step_dt (0.02 s for the humanoid); PPO's
+  // clipped value loss moves a value at most `clip` per update, an absolute amount, so the
+  // recipe depends on the rewards' scale, not only on their ratios.
+  float reward_scale = 1.0f;
   int chunk = 512;  // samples per forward/backward call
   int slices = 8;   // parallel slices per minibatch (fixed: determinism)
 };
+
+// Sets one PpoConfig field from "name=value" (a command line's --ppo). The names are the
+// fields' own (learning_rate, adaptive_lr, desired_kl, entropy_coef, clip, ...; bools take
+// 0/1/true/false). Throws std::invalid_argument naming the option: "--ppo 'lr=1': unknown
+// option 'lr' (known: ...)", "--ppo 'clip=x': 'x' is not a number".
+void set_ppo_option(PpoConfig& config, const std::string& assignment);
+// The names set_ppo_option knows, in PpoConfig's order.
+std::vector<std::string> ppo_option_names();
 
 // Loss terms on c samples (columns), the pieces the update differentiates (exposed for tests).
 struct PpoLossInput {

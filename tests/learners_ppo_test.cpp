@@ -178,6 +178,74 @@ FloatBuffer params_after_iteration(int threads) {
   return static_cast<PpoLearner&>(trainer.learner(0)).params();
 }
 
+// The pendulum's reward times two, for the reward_scale test.
+RewardKernelFn g_pendulum_reward = nullptr;
+void doubled_pendulum_reward(const float* const* columns, int64_t begin, int64_t end, float* out) {
+  g_pendulum_reward(columns, begin, end, out);
+  for (int64_t i = begin; i < end; ++i) out[i] *= 2.0f;
+}
+
+// Parameters after two iterations with the given reward kernel and reward_scale.
+FloatBuffer params_with_reward(RewardKernelFn reward, float reward_scale) {
+  ThreadPool pool(1);
+  BatchEnv batch(make_env("pendulum", 32), pool, BatchConfig{4, 8});
+  batch.set_reward(reward);
+  PpoConfig cfg;
+  cfg.actor_hidden = cfg.critic_hidden = {32, 32};
+  cfg.steps_per_env = 16;
+  cfg.reward_scale = reward_scale;
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 7));
+  trainer.train(32 * 16 * 2);
+  return static_cast<PpoLearner&>(trainer.learner(0)).params();
+}
+
+// reward_scale multiplies what the learner stores: scale 2 on r learns exactly what scale 1
+// learns on 2 r (and differs from scale 1 on r: the clipped value loss is absolute).
+TEST(PpoLearner, RewardScaleMultipliesTheStoredRewards) {
+  g_pendulum_reward = builtin_reward_kernel("pendulum_gym").fn();
+  FloatBuffer scaled = params_with_reward(g_pendulum_reward, 2.0f);
+  FloatBuffer doubled = params_with_reward(doubled_pendulum_reward, 1.0f);
+  FloatBuffer plain = params_with_reward(g_pendulum_reward, 1.0f);
+  ASSERT_EQ(scaled.size(), doubled.size());
+  size_t differ = 0;
+  for (size_t k = 0; k < scaled.size(); ++k) {
+    ASSERT_EQ(scaled[k], doubled[k]) << k;
+    differ += scaled[k] != plain[k];
+  }
+  EXPECT_GT(differ, scaled.size() / 2);
+}
+
+TEST(PpoOptions, SetByNameWithErrorsThatNameTheOption) {
+  PpoConfig c;
+  set_ppo_option(c, "learning_rate=3e-4");
+  set_ppo_option(c, "adaptive_lr=0");
+  set_ppo_option(c, "epochs=8");
+  set_ppo_option(c, "reward_scale=0.02");
+  EXPECT_EQ(c.learning_rate, 3e-4f);
+  EXPECT_FALSE(c.adaptive_lr);
+  EXPECT_EQ(c.epochs, 8);
+  EXPECT_EQ(c.reward_scale, 0.02f);
+  EXPECT_EQ(ppo_option_names().size(), 18u);
+  auto error = [&](const std::string& assignment) {
+    try {
+      set_ppo_option(c, assignment);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(error("epochs"), "--ppo 'epochs': expected name=value");
+  EXPECT_EQ(error("clip=x"), "--ppo 'clip=x': 'x' is not a number");
+  EXPECT_EQ(error("clip=inf"), "--ppo 'clip=inf': 'inf' is not a number");
+  EXPECT_EQ(error("epochs=2.5"), "--ppo 'epochs=2.5': '2.5' is not an integer from 1 to 1000000");
+  EXPECT_EQ(error("adaptive_lr=yes"), "--ppo 'adaptive_lr=yes': 'yes' is not 0, 1, true or false");
+  EXPECT_EQ(error("lr=1").rfind("--ppo 'lr=1': unknown option 'lr' (known: init_noise_std, "
+                                "steps_per_env, epochs,",
+                                0),
+            0u);
+  EXPECT_EQ(c.epochs, 8);  // a refused option changes nothing
+}
+
 TEST(PpoLearner, BitwiseIdenticalForAnyThreadCount) {
   FloatBuffer one = params_after_iteration(1), two = params_after_iteration(2);
   ASSERT_EQ(one.size(), two.size());
