@@ -94,6 +94,19 @@ Policy Policy::load(const CheckpointReader& r) {
   return p;
 }
 
+Policy make_policy(Algo algo, const EnvSpec& spec, const Mlp& actor, const float* params,
+                   const ObsNormalizer& normalizer) {
+  Policy p;
+  p.algo = algo;
+  p.env = spec.name;
+  p.obs_dim = spec.obs_dim();
+  p.action_dim = spec.action_dim;
+  p.actor = actor;
+  p.params.assign(params, params + actor.num_params());
+  p.normalizer = normalizer;
+  return p;
+}
+
 Policy load_policy(const std::string& path) {
   return Policy::load(CheckpointReader(path));
 }

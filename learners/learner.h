@@ -49,6 +49,10 @@ struct Policy {
 };
 // Reads the policy (and its normaliser) from a learner checkpoint file.
 Policy load_policy(const std::string& path);
+// A learner's current policy for `spec`: a copy of the actor's first actor.num_params()
+// parameters from `params` and of the normaliser.
+Policy make_policy(Algo algo, const EnvSpec& spec, const Mlp& actor, const float* params,
+                   const ObsNormalizer& normalizer);
 
 // Runs a Policy on batches of observations; owns the scratch (one forward per call).
 class PolicyRunner {

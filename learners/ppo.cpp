@@ -451,15 +451,7 @@ void PpoLearner::fill_synthetic_rollout(uint64_t seed) {
 }
 
 Policy PpoLearner::policy() const {
-  Policy p;
-  p.algo = Algo::kPpo;
-  p.env = spec_.name;
-  p.obs_dim = obs_dim_;
-  p.action_dim = action_dim_;
-  p.actor = actor_;
-  p.params.assign(params_.begin(), params_.begin() + actor_.num_params());
-  p.normalizer = normalizer_;
-  return p;
+  return make_policy(Algo::kPpo, spec_, actor_, params_.data(), normalizer_);
 }
 
 void PpoLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {

@@ -384,15 +384,7 @@ void SacLearner::gradient_step() {
 }
 
 Policy SacLearner::policy() const {
-  Policy p;
-  p.algo = Algo::kSac;
-  p.env = spec_.name;
-  p.obs_dim = obs_dim_;
-  p.action_dim = action_dim_;
-  p.actor = actor_;
-  p.params = actor_params_;
-  p.normalizer = normalizer_;
-  return p;
+  return make_policy(Algo::kSac, spec_, actor_, actor_params_.data(), normalizer_);
 }
 
 void SacLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
