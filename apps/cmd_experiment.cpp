@@ -116,6 +116,9 @@ void add_experiment_command(CLI::App& app) {
   add_choice<Algo>(cmd, "--algo", c.algo, algo_names(), "ppo or sac (default: per env)");
   cmd->add_option("--sac-preset", c.sac_preset, "SAC runs: robotics (default) or sb3")
       ->check(CLI::IsMember({"robotics", "sb3"}));
+  cmd->add_option("--ppo", c.ppo_options,
+                  "PPO runs: a hyperparameter as name=value, repeatable (the SAC baselines "
+                  "ignore it)");
   cmd->add_option_function<int>(
          "--samples", [&c](int k) { c.samples = k; }, "K candidates per subtask (LLM methods)")
       ->check(whole_number(1, 16));

@@ -126,6 +126,7 @@ void run(const RunFlags& f, CLI::App& cmd) {
                              "--temperature",
                              "--algo",
                              "--sac-preset",
+                             "--ppo",
                              "--samples",
                              "--num-envs",
                              "--steps-per-subtask",
@@ -202,6 +203,10 @@ void add_run_command(CLI::App& app) {
                   "SAC runs: robotics (default; tuned for the goal envs) or sb3 (SB3's defaults, "
                   "as the paper)")
       ->check(CLI::IsMember({"robotics", "sb3"}));
+  cmd->add_option("--ppo", c.ppo_options,
+                  "PPO runs: a hyperparameter as name=value, repeatable (e.g. --ppo "
+                  "reward_scale=0.02); names: the fields of learners/ppo.h's PpoConfig; kept in "
+                  "config.json");
   cmd->add_option_function<int>(
          "--samples", [&c](int k) { c.samples = k; },
          "K task codes (candidates) per subtask (default 3)")

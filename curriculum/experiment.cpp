@@ -111,6 +111,7 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
   }
   if (c.algo) add("--algo", algo_name(*c.algo));
   if (!c.sac_preset.empty()) add("--sac-preset", c.sac_preset);
+  for (const std::string& option : c.ppo_options) add("--ppo", option);
   add("--num-envs", std::to_string(c.num_envs));
   add("--steps-per-subtask", std::to_string(c.steps_per_subtask));
   add("--final-steps", std::to_string(c.final_steps));
@@ -236,6 +237,7 @@ RunConfig budget_config(const std::string& env, Method method, const std::string
   if (method_uses_llm(method)) c.samples = b.samples;
   override_if_set(c.model, overrides.model);
   override_if_set(c.sac_preset, overrides.sac_preset);
+  if (ppo) c.ppo_options = overrides.ppo_options;  // the SAC baselines of an experiment ignore them
   c.temperature = overrides.temperature;
   if (method_uses_llm(method) && overrides.samples) c.samples = overrides.samples;
   override_if_set(c.num_envs, overrides.num_envs);

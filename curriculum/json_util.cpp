@@ -251,4 +251,23 @@ void JsonFields::read_pair(const rapidjson::Value& v, const char* key, double& a
   b = v[1].GetDouble();
 }
 
+void JsonFields::texts(const char* key, std::vector<std::string>& v) {
+  if (!reader_) {
+    writer_->Key(key);
+    writer_->StartArray();
+    for (const std::string& s : v)
+      writer_->String(s.c_str(), static_cast<rapidjson::SizeType>(s.size()));
+    writer_->EndArray();
+    return;
+  }
+  v.clear();
+  auto it = find_member(*reader_, key, where_);
+  if (it == reader_->MemberEnd()) return;
+  if (!it->value.IsArray()) throw wrong_type(where_, key, "an array of strings");
+  for (const rapidjson::Value& s : it->value.GetArray()) {
+    if (!s.IsString()) throw wrong_type(where_, key, "an array of strings");
+    v.emplace_back(s.GetString(), s.GetStringLength());
+  }
+}
+
 }  // namespace curricullm

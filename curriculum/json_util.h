@@ -59,6 +59,8 @@ class JsonFields {
   // An unsigned 64-bit integer (seeds); reading a negative or fractional number is an error.
   void unsigned_integer(const char* key, uint64_t& v, uint64_t fallback);
   void boolean(const char* key, bool& v, bool fallback);
+  // An optional array of strings (a missing key reads as none).
+  void texts(const char* key, std::vector<std::string>& v);
   // A required array of objects, each walked by `fields(JsonFields&, T&)`: writing writes
   // `items` in order; reading replaces `items` with one T per element of the file's array.
   template <class T, class Fields>

@@ -36,6 +36,7 @@
 #include "curriculum/transcript.h"
 #include "kernels/builtin_kernels.h"
 #include "kernels/reward_kernel.h"
+#include "learners/ppo.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -744,6 +745,7 @@ LearnerSpec run_learner_spec(const RunConfig& c) {
   if (!c.algo) throw std::logic_error("run_learner_spec: the run configuration is not resolved");
   l.algo = *c.algo;
   if (l.algo == Algo::kPpo) {
+    for (const std::string& option : c.ppo_options) set_ppo_option(l.ppo, option);
     // Work buffers sized to what one update slice really processes (a minibatch / slices): the
     // default 512-sample chunk costs ~20 MB of zeroed workspace per learner and ~70 ms to build
     // on this machine, for slices of 48 samples at 64 envs. Chunks never split a slice either

@@ -9,6 +9,7 @@
 #include "curriculum/prompts.h"
 #include "curriculum/text_util.h"
 #include "kernels/builtin_kernels.h"
+#include "learners/ppo.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -112,6 +113,11 @@ RunConfig resolve_run_config(RunConfig c) {
     throw std::invalid_argument("--sac-preset applies to SAC runs only (this run trains " +
                                 algo_name(*c.algo) + ")");
   }
+  if (c.algo != Algo::kPpo && !c.ppo_options.empty())
+    throw std::invalid_argument("--ppo applies to PPO runs only (this run trains " +
+                                algo_name(*c.algo) + ")");
+  PpoConfig checked;
+  for (const std::string& option : c.ppo_options) set_ppo_option(checked, option);
   const bool llm = method_uses_llm(c.method);
   if (!llm) {
     if (c.samples > 1)

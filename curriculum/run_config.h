@@ -23,8 +23,10 @@ struct RunConfig {
   std::string llm = "builtin";  // builtin | openai | replay:PATH
   std::string model = "gpt-4-turbo";
   double temperature = 1.0;
-  std::optional<Algo> algo;    // not given: resolve_run_config chooses for the env
-  std::string sac_preset;      // SAC runs: robotics (default) | sb3 (SB3's defaults, the paper's)
+  std::optional<Algo> algo;  // not given: resolve_run_config chooses for the env
+  std::string sac_preset;    // SAC runs: robotics (default) | sb3 (SB3's defaults, the paper's)
+  // PPO runs: "name=value" overrides of learners/ppo.h's PpoConfig (set_ppo_option), in order.
+  std::vector<std::string> ppo_options;
   std::optional<int> samples;  // K task codes per subtask; not given: resolve_run_config
   int max_tasks = 5;
   int max_parse_tries = 5;

@@ -264,6 +264,32 @@ TEST(RunConfigResolve, PpoWorkBuffersFitTheUpdateSlices) {
   EXPECT_EQ(run_learner_spec(c).ppo.chunk, 32);
 }
 
+// --ppo name=value overrides reach the learner (after the defaults, before the work buffers
+// are sized), round-trip through config.json, and are refused for SAC or an unknown name.
+TEST(RunConfigResolve, PpoOptionsReachTheLearnerAndConfigJson) {
+  RunConfig c = unset("ant");
+  c.ppo_options = {"reward_scale=0.05", "minibatches=8"};
+  c = resolve_run_config(c);
+  c.num_envs = 64;  // 64 x 24 / 8 minibatches / 8 slices = 24 samples -> the 32 floor
+  LearnerSpec l = run_learner_spec(c);
+  EXPECT_EQ(l.ppo.reward_scale, 0.05f);
+  EXPECT_EQ(l.ppo.minibatches, 8);
+  EXPECT_EQ(l.ppo.chunk, 32);
+  const std::string json = run_config_json(c);
+  EXPECT_NE(json.find("\"ppo\": [\n        \"reward_scale=0.05\",\n        \"minibatches=8\"\n"
+                      "    ]"),
+            std::string::npos)
+      << json;
+  EXPECT_EQ(parse_run_config(json, "config.json").ppo_options, c.ppo_options);
+  EXPECT_EQ(run_config_json(resolve_run_config(unset("ant"))).find("\"ppo\": ["), std::string::npos);
+  RunConfig sac = unset("fetch-push", "her");
+  sac.ppo_options = {"epochs=3"};
+  expect_usage_error(sac, "--ppo applies to PPO runs only (this run trains sac)");
+  RunConfig unknown = unset("ant");
+  unknown.ppo_options = {"epochs=0"};
+  expect_usage_error(unknown, "--ppo 'epochs=0': '0' is not an integer from 1 to 1000000");
+}
+
 TEST(LoopSeeds, DerivedSeedsAreDeterministicAndDistinct) {
   EXPECT_EQ(derive_seed(1, kSeedTrain, 2, 3), derive_seed(1, kSeedTrain, 2, 3));
   std::vector<uint64_t> seen;
