@@ -188,6 +188,12 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
 
 PpoLearner::~PpoLearner() = default;
 
+// Each is the mean over the update's epochs x minibatches (kl: of each minibatch's KL from the
+// rollout policy, measured before its step), except entropy (after the update) and
+// learning_rate (after the last minibatch). The adaptive schedule moves the rate every
+// minibatch, up to x1.5^20 within one update, so a row's kl and learning_rate are not a pair:
+// at a fixed 1e-5 the humanoid's KL per update is 3e-5..1e-4, not the ~0.015 rows show at a
+// logged 1e-5.
 const std::vector<std::string>& PpoLearner::loss_names() const {
   static const std::vector<std::string> names = {
       "surrogate_loss", "value_loss",    "entropy",   "kl",
