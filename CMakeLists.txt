@@ -42,6 +42,29 @@ find_package(TBB REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
+# Optional: Bullet's static libraries built from Debian's own 3.24 source package with -O3
+# -march=native (scripts/build-bullet-native prints the flag). The headers stay the system's
+# (the same source, so declarations and layouts are identical); only the objects differ. The
+# default is the packaged build (RelWithDebInfo, shared, Debian's hardening flags).
+set(CURRICULLM_BULLET_LIB_DIR "" CACHE PATH
+    "Directory with libBulletDynamics.a, libBulletCollision.a, libLinearMath.a to link instead of the system's Bullet")
+if(CURRICULLM_BULLET_LIB_DIR)
+  foreach(lib BulletDynamics BulletCollision LinearMath)
+    if(NOT EXISTS "${CURRICULLM_BULLET_LIB_DIR}/lib${lib}.a")
+      message(FATAL_ERROR "CURRICULLM_BULLET_LIB_DIR=${CURRICULLM_BULLET_LIB_DIR} has no lib${lib}.a")
+    endif()
+  endforeach()
+  add_library(curricullm_bullet INTERFACE)
+  target_include_directories(curricullm_bullet SYSTEM INTERFACE ${BULLET_INCLUDE_DIRS})
+  target_link_libraries(curricullm_bullet INTERFACE
+    "${CURRICULLM_BULLET_LIB_DIR}/libBulletDynamics.a"
+    "${CURRICULLM_BULLET_LIB_DIR}/libBulletCollision.a"
+    "${CURRICULLM_BULLET_LIB_DIR}/libLinearMath.a")
+  message(STATUS "Bullet: static libraries from ${CURRICULLM_BULLET_LIB_DIR}")
+else()
+  add_library(curricullm_bullet INTERFACE)
+  target_link_libraries(curricullm_bullet INTERFACE PkgConfig::BULLET)
+endif()
 find_package(LLVM 16 REQUIRED CONFIG PATHS /usr/lib/llvm-16/lib/cmake/llvm NO_DEFAULT_PATH)
 find_package(Clang REQUIRED CONFIG PATHS /usr/lib/llvm-16/lib/cmake/clang NO_DEFAULT_PATH)
 find_package(CURL REQUIRED)

@@ -41,5 +41,5 @@ fuzz_target(fuzz_run_json ${repo}/curriculum/run_dir.cpp ${repo}/curriculum/pars
 fuzz_target(fuzz_checkpoint ${repo}/learners/checkpoint.cpp ${core})
 fuzz_target(fuzz_urdf ${repo}/robots/urdf.cpp ${repo}/robots/robot_model.cpp
             ${repo}/robots/bullet_world.cpp ${core})
-target_link_libraries(fuzz_urdf PRIVATE tinyxml2::tinyxml2 PkgConfig::BULLET)
+target_link_libraries(fuzz_urdf PRIVATE tinyxml2::tinyxml2 curricullm_bullet)
 fuzz_target(fuzz_tfevents ${repo}/curriculum/tfevents.cpp ${core})
