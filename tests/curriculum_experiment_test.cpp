@@ -88,6 +88,12 @@ TEST(ExperimentBudget, SmallBudgetsGiveBaselinesTheCurriculumsLineage) {
                  "--budget paper: the paper has no budget for env 'ant' (it has for fetch-push, "
                  "fetch-slide, antmaze-umaze, humanoid-velocity)");
   }
+  // --ppo reaches an experiment's PPO runs only (its SAC baselines would refuse it).
+  RunConfig ppo = no_overrides();
+  ppo.ppo_options = {"epochs=3"};
+  EXPECT_EQ(budget_config("ant", *parse_method("human"), "small", ppo).ppo_options,
+            ppo.ppo_options);
+  EXPECT_TRUE(budget_config("fetch-push", *parse_method("her"), "small", ppo).ppo_options.empty());
   ExperimentPlan plan;
   plan.env = "fetch-push";
   plan.methods = {Method::kSac, Method::kSac};
