@@ -75,6 +75,18 @@ std::string record_json(T value, Fields fields) {
   return finish(b);
 }
 
+// A record read from its JSON text by the same field list.
+template <class T, class Fields>
+T parse_record(const std::string& json, const std::string& where, Fields fields) {
+  rapidjson::Document d;
+  json_parse(d, json, where);
+  if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
+  T value;
+  JsonFields f(d, where);
+  fields(f, value);
+  return value;
+}
+
 // config.json's fields in file order: the one list run_config_json and parse_run_config use.
 // Fallbacks are what runs made before a key existed did.
 void config_fields(JsonFields& f, RunConfig& c) {
@@ -127,13 +139,7 @@ std::string run_config_json(const RunConfig& c) {
 }
 
 RunConfig parse_run_config(const std::string& json, const std::string& where) {
-  rapidjson::Document d;
-  json_parse(d, json, where);
-  if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
-  RunConfig c;
-  JsonFields f(d, where);
-  config_fields(f, c);
-  return c;
+  return parse_record<RunConfig>(json, where, config_fields);
 }
 
 std::string default_run_name(const RunConfig& c, int64_t unix_seconds) {
@@ -206,13 +212,7 @@ std::string run_progress_json(const RunProgress& p) {
 }
 
 RunProgress parse_run_progress(const std::string& json, const std::string& where) {
-  rapidjson::Document d;
-  json_parse(d, json, where);
-  if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
-  RunProgress p;
-  JsonFields f(d, where);
-  progress_fields(f, p);
-  return p;
+  return parse_record<RunProgress>(json, where, progress_fields);
 }
 
 namespace {
