@@ -33,13 +33,6 @@ CandidateState parse_state(const std::string& s, const std::string& where) {
   throw std::runtime_error(where + ": unknown candidate state '" + s + "'");
 }
 
-rapidjson::Document load(const std::string& path) {
-  rapidjson::Document d;
-  json_parse(d, read_file(path), path);
-  if (!d.IsObject()) throw std::runtime_error(path + ": not a JSON object");
-  return d;
-}
-
 }  // namespace
 
 const char* candidate_state_name(CandidateState s) {
@@ -75,13 +68,13 @@ std::string record_json(T value, Fields fields) {
   return finish(b);
 }
 
-// A record read from its JSON text by the same field list.
+// A record read from its JSON text by the same field list; `value` holds the fallbacks of
+// fields the list reads with "keep what is there".
 template <class T, class Fields>
-T parse_record(const std::string& json, const std::string& where, Fields fields) {
+T parse_record(const std::string& json, const std::string& where, Fields fields, T value = T{}) {
   rapidjson::Document d;
   json_parse(d, json, where);
   if (!d.IsObject()) throw std::runtime_error(where + ": not a JSON object");
-  T value;
   JsonFields f(d, where);
   fields(f, value);
   return value;
@@ -340,11 +333,7 @@ void RunDir::write_curriculum(const std::vector<Subtask>& subtasks) {
 
 std::vector<Subtask> RunDir::read_curriculum() const {
   std::string path = root_ + "/curriculum.json";
-  rapidjson::Document d = load(path);
-  JsonFields f(d, path);
-  std::vector<Subtask> out;
-  curriculum_fields(f, out);
-  return out;
+  return parse_record<std::vector<Subtask>>(read_file(path), path, curriculum_fields);
 }
 
 void RunDir::write_candidate_design(int n, const CandidateDesign& design, const EnvSpec& spec,
@@ -379,10 +368,8 @@ TaskCode RunDir::read_candidate_task_code(int n, int k, const EnvSpec& spec) con
   TaskCode code;
   code.reward_source = read_file(candidate_file(n, k, "reward.cpp"));
   std::string path = candidate_file(n, k, "goal.json");
-  rapidjson::Document d = load(path);
-  JsonFields f(d, path);
-  std::vector<GoalRecord> records;
-  goal_file_fields(f, records);
+  const std::vector<GoalRecord> records =
+      parse_record<std::vector<GoalRecord>>(read_file(path), path, goal_file_fields);
   // The ranges go through the goal-block parser, so a file's ranges obey the same rules (known
   // names, lo <= hi, inside the goal space) as an LLM's.
   std::string body;
@@ -417,12 +404,9 @@ void RunDir::write_candidate_stats(int n, int k, const CandidateStatistics& s) {
 
 CandidateStatistics RunDir::read_candidate_stats(int n, int k) const {
   std::string path = candidate_file(n, k, "stats.json");
-  rapidjson::Document d = load(path);
   CandidateStatistics s;
   s.agent = k;  // the fallback of a file without "agent"
-  JsonFields f(d, path);
-  stats_fields(f, s);
-  return s;
+  return parse_record(read_file(path), path, stats_fields, s);
 }
 
 void RunDir::set_candidate_state(int n, int k, CandidateState state, const std::string& reason) {
@@ -448,11 +432,8 @@ void RunDir::write_decision(int n, const Decision& decision) {
 
 Decision RunDir::read_decision(int n) const {
   std::string path = subtask_dir(n) + "/decision.json";
-  rapidjson::Document d = load(path);
-  JsonFields f(d, path);
-  Decision out;
-  decision_fields(f, n, out);
-  return out;
+  return parse_record<Decision>(read_file(path), path,
+                                [n](JsonFields& f, Decision& d) { decision_fields(f, n, d); });
 }
 
 std::vector<ChosenTask> RunDir::history(int n, const EnvSpec& spec) const {
