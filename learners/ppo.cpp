@@ -551,7 +551,7 @@ void set_ppo_option(PpoConfig& config, const std::string& assignment) {
                          [&](const PpoOption& o) { return name == o.name; });
   if (it == options.end()) {
     std::string known;
-    for (const PpoOption& o : options) known += (known.empty() ? "" : ", ") + std::string(o.name);
+    for (const std::string& n : ppo_option_names()) known += (known.empty() ? "" : ", ") + n;
     throw std::invalid_argument(where + "unknown option '" + name + "' (known: " + known + ")");
   }
   if (it->flag) {
