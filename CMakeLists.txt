@@ -67,6 +67,18 @@ else()
 endif()
 find_package(LLVM 16 REQUIRED CONFIG PATHS /usr/lib/llvm-16/lib/cmake/llvm NO_DEFAULT_PATH)
 find_package(Clang REQUIRED CONFIG PATHS /usr/lib/llvm-16/lib/cmake/clang NO_DEFAULT_PATH)
+# OpenMPI (optional): `mpirun -np R curricullm ...` scale-out (core/cluster.h). Off when not
+# installed or with -DCURRICULLM_MPI=OFF; the build and every single-process feature work
+# without it.
+option(CURRICULLM_MPI "Build with MPI when it is installed" ON)
+set(CURRICULLM_HAS_MPI OFF)
+if(CURRICULLM_MPI)
+  find_package(MPI COMPONENTS C QUIET)
+  if(MPI_C_FOUND)
+    set(CURRICULLM_HAS_MPI ON)
+  endif()
+endif()
+message(STATUS "MPI scale-out: ${CURRICULLM_HAS_MPI}")
 find_package(CURL REQUIRED)
 find_package(RapidJSON REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -14,8 +14,10 @@
 
 #include "apps/commands.h"
 #include "apps/flags.h"
+#include "core/cluster.h"
 #include "core/json_line.h"
 #include "curriculum/loop.h"
+#include "curriculum/scale_out.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -116,6 +118,12 @@ void print_summary(const LoopResult& r, bool json) {
 }
 
 void run(const RunFlags& f, CLI::App& cmd) {
+  if (!cluster_root()) {
+    // Under mpirun, ranks > 0 train the candidates rank 0 hands them (curriculum/scale_out.h).
+    ThreadPool pool(std::max(0, f.threads));
+    serve_training_jobs(pool);
+    return;
+  }
   LoopOptions o;
   if (!f.resume.empty()) {
     for (const char* flag : {"--env",
@@ -168,6 +176,7 @@ void run(const RunFlags& f, CLI::App& cmd) {
   // run_loop's contract: an invalid_argument is the configuration's (or --resume DIR's) fault;
   // the work's own failures come out as other exceptions.
   LoopResult r = usage_checked([&] { return run_loop(o); });
+  end_training_jobs();
   print_summary(r, f.json);
 }
 

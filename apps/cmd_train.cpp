@@ -1,6 +1,8 @@
 // `curricullm train`: one task code, no LLM. Flags in, learners/train_run.h does the work.
 // --reward FILE.cpp compiles the snippet with the sandboxed JIT (diagnostics name FILE, exit 1);
 // --human uses the env's built-in reward. The snippet is copied to OUT/reward.cpp.
+// `mpirun -np R curricullm train ...` trains PPO data-parallel over the R ranks
+// (learners/train_run.h): rank 0 reads the inputs, writes every file and prints.
 #include <unistd.h>
 
 #include <cstdio>
@@ -14,6 +16,7 @@
 #include "apps/flags.h"
 #include "apps/input_files.h"
 #include "apps/reward_file.h"
+#include "core/cluster.h"
 #include "core/io.h"
 #include "core/json_line.h"
 #include "kernels/reward_kernel.h"
@@ -69,7 +72,9 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
     o.env_task = spec.human_task;  // as `run --method human`
   } else {
     // The snippet goes through the same sandboxed JIT (and probe) as LLM-written rewards.
-    source = read_reward_file("--reward", f.reward_file);
+    // Under mpirun rank 0 reads the inputs and sends them; other ranks open no files.
+    if (cluster_root()) source = read_reward_file("--reward", f.reward_file);
+    broadcast(source);
     CompileResult compiled = compile_reward(spec.schema, source);
     if (!compiled.ok) {
       std::fprintf(stderr, "%s", with_file_name(compiled.diagnostics, f.reward_file).c_str());
@@ -79,7 +84,8 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   }
   if (!f.goal_file.empty()) {
     // A goal block is a few lines.
-    std::string text = read_input_file("--goal", f.goal_file, 64 * 1024);
+    std::string text = cluster_root() ? read_input_file("--goal", f.goal_file, 64 * 1024) : "";
+    broadcast(text);
     o.goals = parse_goal_ranges(text, spec, f.goal_file);
   }
   o.learner.algo = f.algo;
@@ -100,14 +106,19 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
     o.learner.sac.her = true;
   }
   // Checked before any work: the checkpoint must fit the env and the algorithm.
-  if (!f.init.empty()) load_input_policy("--init", f.init, spec, o.learner.algo);
+  if (!f.init.empty() && cluster_root()) load_input_policy("--init", f.init, spec, o.learner.algo);
   o.init_checkpoint = f.init;
   o.steps = f.steps;
   o.num_envs = f.num_envs;
   o.seed = f.seed;
   o.threads = f.threads;
   o.out_dir = f.out;
-  check_train_out_dir(f.out, f.overwrite);
+  if (cluster_root()) check_train_out_dir(f.out, f.overwrite);
+  try {
+    data_parallel_split(o.learner, o.num_envs > 0 ? o.num_envs : 64);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
   o.progress = isatty(fileno(stderr));
   return o;
 }
@@ -120,6 +131,7 @@ void run_train(const TrainFlags& f) {
     return;
   }
   TrainSummary s = run_training(*o);
+  if (!cluster_root()) return;  // rank 0 writes and prints
   if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
   const GroupMetrics& m = s.last;
   std::printf(

@@ -1,14 +1,36 @@
 // curricullm: the command-line driver. Thin by design: flags in, library calls, output out.
+// Under `mpirun -np R` (core/cluster.h) every rank runs this; verbs that do not scale out
+// refuse to run on more than one rank, and an error on any rank ends the whole job.
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <new>
+#include <string>
 
 #include "apps/commands.h"
+#include "core/cluster.h"
 
-int main(int argc, char** argv) {
+namespace {
+
+// Verbs that run on R > 1 ranks.
+bool scales_out(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i) {
+    if (argv[i][0] == '-') continue;
+    return std::strcmp(argv[i], "train") == 0 || std::strcmp(argv[i], "bench") == 0 ||
+           std::strcmp(argv[i], "run") == 0;
+  }
+  return true;  // no verb: CLI11 reports it
+}
+
+int run(int argc, char** argv) {
   using namespace curricullm;
   CLI::App app{"CurricuLLM-C++: LLM-designed task curricula for robot RL, on a throughput engine",
                "curricullm"};
+  app.footer(cluster_compiled()
+                 ? "MPI scale-out: on (mpirun -np R curricullm run ...: candidates across ranks; "
+                   "mpirun -np R curricullm train ...: data-parallel PPO)"
+                 : "MPI scale-out: off (this build has no MPI; install libopenmpi-dev and "
+                   "rebuild)");
   app.require_subcommand(1);
   add_envs_command(app);
   add_bench_command(app);
@@ -20,6 +42,9 @@ int main(int argc, char** argv) {
   add_report_command(app);
   add_experiment_command(app);
   try {
+    if (cluster_size() > 1 && !scales_out(argc, argv))
+      throw UsageError("this verb runs on one rank; under mpirun with " +
+                       std::to_string(cluster_size()) + " ranks only run, train and bench run");
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
@@ -41,4 +66,26 @@ int main(int argc, char** argv) {
     return 1;
   }
   return command_exit_code();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace curricullm;
+  try {
+    cluster_init(&argc, &argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "curricullm: error: %s\n", e.what());
+    return 1;
+  }
+  const int code = run(argc, argv);
+  if (code != 0 && cluster_size() > 1) {
+    // The other ranks may wait in a collective for this one: end them all, naming this rank.
+    std::fprintf(stderr, "curricullm: rank %d of %d failed (exit %d); ending the job\n",
+                 cluster_rank(), cluster_size(), code);
+    std::fflush(stderr);
+    cluster_abort(code);
+  }
+  cluster_finalize();
+  return code;
 }

@@ -3,12 +3,19 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
+#include <sched.h>
+
 #include <algorithm>
 #include <thread>
 
 namespace curricullm {
 
+// The cores this process may run on (its affinity mask: taskset, a container's cpuset, or
+// mpirun binding each rank to its cores), not all the machine's.
 int ThreadPool::hardware_threads() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof set, &set) == 0) return std::max(1, CPU_COUNT(&set));
   return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 }
 

@@ -22,6 +22,7 @@ add_library(curricullm_curriculum STATIC
   report.cpp
   run_choices.cpp
   run_config.cpp
+  scale_out.cpp
   run_dir.cpp
   run_eval.cpp
   run_events.cpp

@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "core/clock.h"
+#include "core/cluster.h"
 #include "core/io.h"
 #include "core/text.h"
 #include "curriculum/budgets.h"
@@ -32,6 +33,7 @@
 #include "curriculum/report.h"
 #include "curriculum/run_config.h"
 #include "curriculum/run_events.h"
+#include "curriculum/scale_out.h"
 #include "curriculum/text_util.h"
 #include "curriculum/transcript.h"
 #include "kernels/builtin_kernels.h"
@@ -456,8 +458,18 @@ class Loop {
       cands.push_back({k, kernels.back().fn(), goals(n, k),
                        derive_seed(config_.seed, kSeedTrain, static_cast<uint64_t>(n),
                                    static_cast<uint64_t>(k)),
-                       dir_.candidate_file(n, k, "policy.ckpt")});
+                       dir_.candidate_file(n, k, "policy.ckpt"), "", ""});
+      // What another rank needs to make the same kernel (curriculum/scale_out.h).
+      if (builtin_candidate())
+        cands.back().builtin_reward = builtin_method_reward(spec_, config_.method);
+      else
+        cands.back().reward_source = read_file(dir_.candidate_file(n, k, "reward.cpp"));
     }
+    // Under mpirun the candidates train across the ranks; rank 0's share reports live, and its
+    // last candidate drives the progress line.
+    const std::vector<int> local =
+        candidate_split(static_cast<int>(agents.size()), cluster_size(), 0);
+    const int progress_index = local.empty() ? -1 : local.back();
     const int64_t steps = train_steps_per_candidate(options);
     log("  training " + std::to_string(cands.size()) + " candidate(s) x " +
         std::to_string(options.num_envs) + " envs, " + std::to_string(steps) + " steps each (" +
@@ -478,7 +490,7 @@ class Loop {
         live.csv.assign(agents.size(), header);
       }
       live.csv[index] += train_csv_row(m, unix_time_s()) + "\n";
-      if (index + 1 == static_cast<int>(agents.size())) {
+      if (index == progress_index) {
         training_progress(n, static_cast<int>(agents.size()), m.env_steps, steps, m.steps_per_s,
                           last_quarter);
         if (seconds_since(last_events) > 10) {
@@ -492,7 +504,8 @@ class Loop {
       live.csv.assign(agents.size(), header);
       log("  a candidate broke down; training the others again");
     };
-    CandidateTraining t = train_candidates(spec_, pool_, cands, options, callbacks);
+    CandidateTraining t = train_candidates_across_ranks(spec_, pool_, cands, options, config_,
+                                                        n == subtask_count(), callbacks);
     if (options_.status) options_.status("");
     timing_.train += t.train_s - t.curve_s;
     timing_.eval += t.curve_s;

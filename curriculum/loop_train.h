@@ -47,6 +47,9 @@ struct TrainCandidate {
   GoalRanges goals;  // empty: target ranges
   uint64_t seed = 0;
   std::string checkpoint;  // where the trained learner is saved (policy.ckpt)
+  // What `reward` was made from, for another rank to make it again (curriculum/scale_out.h):
+  // the snippet the JIT compiled, or the name of a built-in kernel.
+  std::string reward_source, builtin_reward;
 };
 
 // Learning curves: the target task evaluated during training (run_eval.h's TargetEvaluator, a

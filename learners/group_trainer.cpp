@@ -4,6 +4,8 @@
 #include <chrono>
 #include <stdexcept>
 
+#include "core/cluster.h"
+
 namespace curricullm {
 
 namespace {
@@ -45,6 +47,10 @@ GroupTrainer::GroupTrainer(BatchEnv& batch, std::vector<std::unique_ptr<Learner>
                                   " does not cover env group " + std::to_string(g) + " [" +
                                   std::to_string(begin) + ", " + std::to_string(end) + ")");
   }
+  for (int g = 0; g < num_groups(); ++g)
+    if (learners_[g]->data_parallel_ranks() > 1 && num_groups() != 1)
+      throw std::invalid_argument(
+          "GroupTrainer: a data-parallel learner must be the batch's only group");
   if (report_every_ <= 0) {
     if (auto* ppo = dynamic_cast<PpoLearner*>(learners_[0].get()))
       report_every_ = ppo->config().steps_per_env;
@@ -102,13 +108,36 @@ void GroupTrainer::run_phase(int phase) {
   });
 }
 
+// A data-parallel learner's ranks each saw their own envs' episodes: every rank gets the sums
+// over all ranks (folded in rank order), so every rank reports the same numbers.
+void GroupTrainer::combine_across_ranks(Accumulator& a) {
+  const size_t m = a.metrics.size();
+  combine_buffer_.resize(6 + m);
+  double* v = combine_buffer_.data();
+  v[0] = a.episodes, v[1] = a.ret, v[2] = a.len, v[3] = a.success, v[4] = a.step_reward;
+  v[5] = static_cast<double>(a.steps);
+  std::copy(a.metrics.begin(), a.metrics.end(), v + 6);
+  allgather(v, 6 + m, combine_gathered_);
+  a = Accumulator{0, 0, 0, 0, 0, 0, std::move(a.metrics)};
+  std::fill(a.metrics.begin(), a.metrics.end(), 0.0);
+  for (int r = 0; r < cluster_size(); ++r) {
+    const double* x = combine_gathered_.data() + (6 + m) * r;
+    a.episodes += static_cast<int>(x[0]);
+    a.ret += x[1], a.len += x[2], a.success += x[3], a.step_reward += x[4];
+    a.steps += static_cast<int64_t>(x[5]);
+    for (size_t k = 0; k < m; ++k) a.metrics[k] += x[6 + k];
+  }
+}
+
 void GroupTrainer::report(const MetricsCallback& callback, double wall, bool& keep_going) {
   ++reports_;
+  const int ranks = learners_[0]->data_parallel_ranks();
   const double steps_per_s =
-      wall > 0 ? static_cast<double>(interval_steps_) * batch_.num_envs() / wall : 0.0;
+      wall > 0 ? static_cast<double>(interval_steps_) * batch_.num_envs() * ranks / wall : 0.0;
   for (int g = 0; g < num_groups(); ++g) {
     GroupMetrics& m = metrics_[g];
     Accumulator& a = acc_[g];
+    if (ranks > 1) combine_across_ranks(a);
     m.iteration = reports_;
     m.env_steps = learners_[g]->env_steps();
     m.episodes = a.episodes;

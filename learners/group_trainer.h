@@ -15,6 +15,9 @@
 // since the last report, the learner's losses, env steps/s and the batch's wall-time split
 // (physics / reward kernel / other env stages / policy inference / update; the env step's wall
 // time is split by the batch's per-stage thread-seconds). The callback returns false to stop.
+// Data-parallel learners (Learner::data_parallel_ranks() > 1, the batch's only group): each
+// rank steps its own envs; reports sum the episodes of all ranks (every rank gets the same
+// GroupMetrics) and steps_per_s counts all ranks' envs.
 // Allocation: the learners' act/observe/update and the trainer's phases allocate nothing after
 // warm-up (reports reuse their buffers); BatchEnv::step itself is core's (see core/batch_env.h).
 #pragma once
@@ -102,6 +105,8 @@ class GroupTrainer {
     std::vector<double> metrics;
   };
   std::vector<Accumulator> acc_;
+  void combine_across_ranks(Accumulator& a);
+  std::vector<double> combine_buffer_, combine_gathered_;
   std::vector<GroupMetrics> metrics_;
   std::vector<uint8_t> due_;
   TimeSplit interval_time_, total_time_;

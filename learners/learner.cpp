@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
+
+#include "core/cluster.h"
+#include "core/io.h"
 
 namespace curricullm {
 
@@ -36,20 +40,41 @@ void check_learner_header(const CheckpointReader& r, Algo algo, const EnvSpec& s
 
 void save_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,
                              const Policy& policy,
-                             const std::function<void(CheckpointFields&)>& fields) {
+                             const std::function<void(CheckpointFields&)>& fields,
+                             bool collective) {
   CheckpointWriter w;
   write_learner_header(w, algo, spec);
   policy.save(w);
   CheckpointFields f(w);
   fields(f);
-  w.save(path);
+  if (!collective || cluster_root()) w.save(path);
+}
+
+std::string read_checkpoint_bytes_everywhere(const std::string& path) {
+  // The first byte says whether rank 0 could read the file; the rest is the file or the error.
+  std::string message;
+  if (cluster_root()) {
+    try {
+      message = "1" + read_file(path);
+    } catch (const std::exception& e) {
+      message = std::string("0") + e.what();
+    }
+  }
+  broadcast(message);
+  if (message.empty() || message[0] != '1') throw CheckpointError(message.substr(1));
+  return message.substr(1);
 }
 
 void load_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,
-                             const std::function<void(CheckpointFields&)>& fields) {
-  CheckpointReader r(path);
-  check_learner_header(r, algo, spec);
-  CheckpointFields f(r);
+                             const std::function<void(CheckpointFields&)>& fields,
+                             bool collective) {
+  std::optional<CheckpointReader> reader;
+  if (collective && cluster_size() > 1)
+    reader.emplace(path, read_checkpoint_bytes_everywhere(path));
+  else
+    reader.emplace(path);
+  check_learner_header(*reader, algo, spec);
+  CheckpointFields f(*reader);
   fields(f);
 }
 

@@ -115,6 +115,10 @@ class Learner {
   // Samples (transitions x passes) processed by the last update().
   virtual double last_update_samples() const = 0;
 
+  // > 1: this learner is one part of a data-parallel learner spread over that many ranks
+  // (core/cluster.h); its update and checkpoints are collective calls.
+  virtual int data_parallel_ranks() const { return 1; }
+
   virtual Policy policy() const = 0;
   // Full state (networks, optimisers, normaliser, RNG, counters, replay): exact resume.
   virtual void save(const std::string& path) const = 0;
@@ -141,11 +145,19 @@ void write_learner_header(CheckpointWriter& w, Algo algo, const EnvSpec& spec);
 // A learner checkpoint file: the header, the policy ("policy.*", what evaluation and `eval`
 // read), then the learner's own field list (`fields`, walked once to write). Loading checks
 // the header and walks the same list to read.
+// With `collective` (a data-parallel learner's ranks, core/cluster.h), every rank walks the
+// fields (they may gather), only rank 0 writes the file, and loading reads it on rank 0 and
+// broadcasts its bytes (other ranks open no files; a failure is the same error on every rank).
 void save_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,
                              const Policy& policy,
-                             const std::function<void(CheckpointFields&)>& fields);
+                             const std::function<void(CheckpointFields&)>& fields,
+                             bool collective = false);
 void load_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,
-                             const std::function<void(CheckpointFields&)>& fields);
+                             const std::function<void(CheckpointFields&)>& fields,
+                             bool collective = false);
+// A checkpoint file's bytes on every rank (read by rank 0). Throws CheckpointError on every
+// rank when rank 0 cannot read it.
+std::string read_checkpoint_bytes_everywhere(const std::string& path);
 // An Rng's state as four explicit integers (no struct padding in the file); loading fails on
 // a state no Rng can have.
 void persist(CheckpointFields& f, const std::string& name, Rng& rng);

@@ -248,6 +248,30 @@ void ObsNormalizer::init(int d, bool on) {
   refresh();
 }
 
+void batch_moments(const float* rows, int n, int dim, int stride, double* mean, double* m2) {
+  for (int k = 0; k < dim; ++k) {
+    double s = 0;
+    for (int r = 0; r < n; ++r) s += rows[static_cast<size_t>(r) * stride + k];
+    double bmean = s / n, bm2 = 0;
+    for (int r = 0; r < n; ++r) {
+      double d = rows[static_cast<size_t>(r) * stride + k] - bmean;
+      bm2 += d * d;
+    }
+    mean[k] = bmean;
+    m2[k] = bm2;
+  }
+}
+
+void ObsNormalizer::merge(double n, const double* bmean, const double* bm2) {
+  if (n <= 0) return;
+  for (int k = 0; k < dim; ++k) {
+    double total = count + n, delta = bmean[k] - mean[k];
+    mean[k] += delta * n / total;
+    m2[k] += bm2[k] + delta * delta * count * n / total;
+  }
+  count += n;
+}
+
 void ObsNormalizer::update(const float* rows, int n, int stride) {
   if (!enabled || n <= 0) return;
   for (int k = 0; k < dim; ++k) {

@@ -125,12 +125,19 @@ struct ObsNormalizer {
   std::vector<double> mean, m2;  // (dim) running mean and sum of squared deviations
   FloatBuffer scale, shift;      // (dim) cached 1/(std + eps) and mean, as float
   void init(int dim, bool enabled);
-  // Adds n rows (row-major n x dim, rows `stride` floats apart) to the statistics.
+  // Adds n rows (row-major n x dim, rows `stride` floats apart) to the statistics (the same
+  // arithmetic as batch_moments, then merge).
   void update(const float* rows, int n, int stride);
+  // Adds a batch of `n` rows with per-dimension `batch_mean` and `batch_m2` (Chan's merge; does
+  // not refresh). A data-parallel learner folds its shards' batches with it.
+  void merge(double n, const double* batch_mean, const double* batch_m2);
   // Writes normalised rows (n x dim, contiguous) from rows `stride` floats apart.
   void normalize(const float* rows, int n, int stride, float* out) const;
   void refresh();  // recomputes scale/shift from mean/m2
 };
+
+// Per-dimension mean and sum of squared deviations of n rows (row-major, `stride` floats apart).
+void batch_moments(const float* rows, int n, int dim, int stride, double* mean, double* m2);
 
 // Checkpoint fields of these types (learners/checkpoint.h: one list for save and load).
 // Adam: "<name>.m", "<name>.v", "<name>.step" (the moments must already have their size).

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 
 namespace curricullm {
@@ -124,7 +125,7 @@ void compute_gae(int steps, int n, float gamma, float lambda, const float* rewar
 }
 
 PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig& config,
-                       uint64_t seed, int group, ThreadPool& pool)
+                       uint64_t seed, int group, ThreadPool& pool, const PpoPlacement& placement)
     : Learner(begin, end),
       spec_(spec),
       config_(config),
@@ -140,10 +141,30 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
         "PpoLearner: steps_per_env, epochs, minibatches, chunk and slices must be >= 1");
   const int n = num_envs(), t = config_.steps_per_env;
   const size_t s = static_cast<size_t>(n) * t;
-  if (s < static_cast<size_t>(config_.minibatches))
-    throw std::invalid_argument("PpoLearner: rollout of " + std::to_string(s) +
-                                " samples is smaller than " + std::to_string(config_.minibatches) +
-                                " minibatches");
+  shards_ = config_.shards;
+  first_shard_ = placement.first_shard;
+  local_shards_ = placement.local_shards > 0 ? placement.local_shards : shards_;
+  if (shards_ < 1 || shards_ > kMaxFixedPointTerms)
+    throw std::invalid_argument("PpoLearner: shards must be 1 to " +
+                                std::to_string(kMaxFixedPointTerms) + " (got " +
+                                std::to_string(shards_) + ")");
+  if (first_shard_ < 0 || local_shards_ < 1 || first_shard_ + local_shards_ > shards_)
+    throw std::invalid_argument("PpoLearner: shards [" + std::to_string(first_shard_) + ", " +
+                                std::to_string(first_shard_ + local_shards_) + ") of " +
+                                std::to_string(shards_) + " do not exist");
+  if (n % local_shards_ != 0)
+    throw std::invalid_argument("PpoLearner: " + std::to_string(n) + " envs do not split into " +
+                                std::to_string(local_shards_) + " equal shards");
+  shard_envs_ = n / local_shards_;
+  collective_ = local_shards_ < shards_;
+  if (collective_ && cluster_size() * local_shards_ != shards_)
+    throw std::invalid_argument("PpoLearner: " + std::to_string(local_shards_) +
+                                " shards on each of " + std::to_string(cluster_size()) +
+                                " ranks is not " + std::to_string(shards_) + " shards");
+  if (static_cast<size_t>(shard_envs_) * t < static_cast<size_t>(config_.minibatches))
+    throw std::invalid_argument("PpoLearner: rollout of " + std::to_string(s / local_shards_) +
+                                " samples per shard is smaller than " +
+                                std::to_string(config_.minibatches) + " minibatches");
   actor_ = Mlp(with_ends(obs_dim_, config_.actor_hidden, action_dim_), config_.activation);
   critic_ = Mlp(with_ends(obs_dim_, config_.critic_hidden, 1), config_.activation);
   critic_offset_ = actor_.num_params();
@@ -152,6 +173,16 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
   params_.assign(num_params_, 0.0f);
   actor_.init(params_.data(), rng_);
   critic_.init(params_.data() + critic_offset_, rng_);
+  for (int j = 0; j < local_shards_; ++j) {
+    const uint64_t g = static_cast<uint64_t>(first_shard_ + j);
+    shard_rngs_.emplace_back(seed, kLearnerStreamBase + static_cast<uint64_t>(group) + (g << 32));
+  }
+  if (shards_ > 1) {
+    fixed_grads_.assign(num_params_ + 1, 0);
+    shard_batch_.init(obs_dim_, true);
+    shard_scratch_.reserve(std::max<size_t>(6, 1 + 2 * static_cast<size_t>(obs_dim_)) *
+                           local_shards_);
+  }
   std::fill(params_.begin() + log_std_offset_, params_.end(), std::log(config_.init_noise_std));
   grads_.assign(num_params_, 0.0f);
   adam_.resize(num_params_);
@@ -211,7 +242,7 @@ void PpoLearner::act(const BatchEnv& batch, float* actions) {
       inv_sigma_[k] = 1.0f / sigma_[k];  // as ppo_loss_terms computes it
     }
   const float* obs = batch.obs() + static_cast<size_t>(begin_) * obs_dim_;
-  normalizer_.update(obs, n, obs_dim_);
+  update_normalizer(obs);
   normalizer_.normalize(obs, n, obs_dim_, obs_.data() + static_cast<size_t>(t) * n * obs_dim_);
   forward_rollout_step(t);
   const size_t base = static_cast<size_t>(t) * n;
@@ -221,8 +252,9 @@ void PpoLearner::act(const BatchEnv& batch, float* actions) {
   float* out = actions + static_cast<size_t>(begin_) * action_dim_;
   for (int i = 0; i < n; ++i) {
     const size_t row = (base + i) * action_dim_;
+    Rng& rng = shard_rng(i / shard_envs_);
     for (int k = 0; k < action_dim_; ++k) {
-      float a = mu_[row + k] + sigma_[k] * rng_.normal();
+      float a = mu_[row + k] + sigma_[k] * rng.normal();
       actions_[row + k] = a;
       out[static_cast<size_t>(i) * action_dim_ + k] = a;
     }
@@ -231,11 +263,50 @@ void PpoLearner::act(const BatchEnv& batch, float* actions) {
   }
 }
 
+// Shards one after another, each in chunks from its own first env (as on its own rank).
 void PpoLearner::forward_rollout_step(int t) {
-  const int slices = slice_count(num_envs());
-  pool_.parallel_for(slices, 1, [this, slices, t](int64_t b, int64_t e) {
-    for (int64_t s = b; s < e; ++s) infer_slice(static_cast<int>(s), slices, t);
-  });
+  // Captured by reference: a closure of at most 16 bytes lives inside std::function, so the
+  // rollout allocates nothing.
+  struct Step {
+    int slices, t, lo, hi;
+  } step{slice_count(shard_envs_), t, 0, 0};
+  for (int j = 0; j < local_shards_; ++j) {
+    step.lo = j * shard_envs_;
+    step.hi = step.lo + shard_envs_;
+    pool_.parallel_for(step.slices, 1, [this, &step](int64_t b, int64_t e) {
+      for (int64_t s = b; s < e; ++s)
+        infer_slice(static_cast<int>(s), step.slices, step.t, step.lo, step.hi);
+    });
+  }
+}
+
+// The normaliser sees each step's obs of all envs; with shards, as S batches whose moments are
+// gathered and folded in shard order (the same on every rank).
+void PpoLearner::update_normalizer(const float* obs) {
+  if (shards_ == 1 || !normalizer_.enabled) {
+    normalizer_.update(obs, num_envs(), obs_dim_);
+    return;
+  }
+  const size_t width = 1 + 2 * static_cast<size_t>(obs_dim_);
+  shard_scratch_.assign(width * local_shards_, 0.0);
+  for (int j = 0; j < local_shards_; ++j) {
+    double* m = shard_scratch_.data() + width * j;
+    m[0] = shard_envs_;
+    batch_moments(obs + static_cast<size_t>(j) * shard_envs_ * obs_dim_, shard_envs_, obs_dim_,
+                  obs_dim_, m + 1, m + 1 + obs_dim_);
+  }
+  const std::vector<double>& all = gather_shards();
+  // The S batches folded into one, which then joins the running statistics.
+  ObsNormalizer& batch = shard_batch_;
+  batch.count = 0;
+  std::fill(batch.mean.begin(), batch.mean.end(), 0.0);
+  std::fill(batch.m2.begin(), batch.m2.end(), 0.0);
+  for (int g = 0; g < shards_; ++g) {
+    const double* m = all.data() + width * g;
+    batch.merge(m[0], m + 1, m + 1 + obs_dim_);
+  }
+  normalizer_.merge(batch.count, batch.mean.data(), batch.m2.data());
+  normalizer_.refresh();
 }
 
 // At most config_.slices slices of whole chunks (never by thread count, so sums stay in a fixed
@@ -245,14 +316,14 @@ int PpoLearner::slice_count(int samples) const {
   return std::min(config_.slices, chunks);
 }
 
-// Chunks s, s + slices, ... of rollout step t's n envs: actor means and critic values.
-void PpoLearner::infer_slice(int s, int slices, int t) {
+// Chunks s, s + slices, ... of rollout step t's envs [lo, hi): actor means and critic values.
+void PpoLearner::infer_slice(int s, int slices, int t, int lo, int hi) {
   Slice& sl = *slices_[s];
   const int chunk = config_.chunk, n = num_envs();
   const float* params = params_.data();
   const size_t base = static_cast<size_t>(t) * n;
-  for (int c0 = s * chunk; c0 < n; c0 += slices * chunk) {
-    int c = std::min(chunk, n - c0);
+  for (int c0 = lo + s * chunk; c0 < hi; c0 += slices * chunk) {
+    int c = std::min(chunk, hi - c0);
     const float* x = obs_.data() + (base + c0) * obs_dim_;
     const float* mu = mlp_forward(actor_, params, x, c, sl.actor_ws);
     std::copy(mu, mu + static_cast<size_t>(c) * action_dim_,
@@ -264,7 +335,7 @@ void PpoLearner::infer_slice(int s, int slices, int t) {
 
 // Slice s of `slices` of the minibatch `indices` (m samples): its loss sums and its share of the
 // gradient, into the slice's own buffers (update_minibatch adds them in slice order).
-void PpoLearner::update_slice(int s, int slices, const uint32_t* indices, int m) {
+void PpoLearner::update_slice(int s, int slices, const uint32_t* indices, int m, float weight) {
   Slice& sl = *slices_[s];
   const int chunk = config_.chunk;
   const float* params = params_.data();
@@ -272,7 +343,6 @@ void PpoLearner::update_slice(int s, int slices, const uint32_t* indices, int m)
   sl.sums = PpoLossSums{};
   const int lo = static_cast<int>(static_cast<int64_t>(s) * m / slices);
   const int hi = static_cast<int>(static_cast<int64_t>(s + 1) * m / slices);
-  const float weight = 1.0f / static_cast<float>(m);
   for (int c0 = lo; c0 < hi; c0 += chunk) {
     const int c = std::min(chunk, hi - c0);
     for (int j = 0; j < c; ++j) {
@@ -318,9 +388,14 @@ void PpoLearner::bootstrap_timeouts(const BatchEnv& batch) {
       timeout_envs_.push_back(i);
   if (timeout_envs_.empty()) return;
   Slice& sl = *slices_[0];
-  const int chunk = config_.chunk;
-  for (size_t c0 = 0; c0 < timeout_envs_.size(); c0 += chunk) {
-    int c = static_cast<int>(std::min<size_t>(chunk, timeout_envs_.size() - c0));
+  const size_t chunk = static_cast<size_t>(config_.chunk);
+  // Chunks never span two shards (each shard's chunks as on its own rank).
+  for (size_t c0 = 0; c0 < timeout_envs_.size();) {
+    const int shard = timeout_envs_[c0] / shard_envs_;
+    size_t c1 = c0;
+    while (c1 < timeout_envs_.size() && c1 - c0 < chunk && timeout_envs_[c1] / shard_envs_ == shard)
+      ++c1;
+    const int c = static_cast<int>(c1 - c0);
     for (int j = 0; j < c; ++j) {
       int env = begin_ + timeout_envs_[c0 + j];
       normalizer_.normalize(batch.final_obs() + static_cast<size_t>(env) * obs_dim_, 1, obs_dim_,
@@ -329,6 +404,7 @@ void PpoLearner::bootstrap_timeouts(const BatchEnv& batch) {
     const float* v =
         mlp_forward(critic_, params_.data() + critic_offset_, sl.obs.data(), c, sl.critic_ws);
     for (int j = 0; j < c; ++j) rewards_[base + timeout_envs_[c0 + j]] += config_.gamma * v[j];
+    c0 = c1;
   }
 }
 
@@ -340,39 +416,82 @@ void PpoLearner::observe(const BatchEnv& batch) {
     dones_[base + i] = batch.done(begin_ + i) ? 1.0f : 0.0f;
   }
   if (config_.bootstrap_timeouts) bootstrap_timeouts(batch);
-  env_steps_ += n;
+  env_steps_ += static_cast<int64_t>(n) / local_shards_ * shards_;  // all ranks' envs
   step_in_rollout_ = t + 1;
   if (step_in_rollout_ < config_.steps_per_env) return;
   // V of the obs after the last step (stats not updated: they count it at the next act()).
   Slice& sl = *slices_[0];
   const float* obs = batch.obs() + static_cast<size_t>(begin_) * obs_dim_;
-  for (int c0 = 0; c0 < n; c0 += config_.chunk) {
-    int c = std::min(config_.chunk, n - c0);
+  for (int c0 = 0; c0 < n;) {
+    const int c = std::min(config_.chunk, (c0 / shard_envs_ + 1) * shard_envs_ - c0);
     normalizer_.normalize(obs + static_cast<size_t>(c0) * obs_dim_, c, obs_dim_, sl.obs.data());
     const float* v =
         mlp_forward(critic_, params_.data() + critic_offset_, sl.obs.data(), c, sl.critic_ws);
     std::copy(v, v + c, last_values_.data() + c0);
+    c0 += c;
   }
 }
 
-void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
+// The gradient of `m` samples (`indices`) into grads_, each weighted by `weight`; the loss
+// sums into `sums`. Slices in parallel, summed in slice order.
+void PpoLearner::minibatch_gradient(const uint32_t* indices, int m, float weight,
+                                    PpoLossSums& sums) {
   const int slices = slice_count(m);
   // Captured by reference: a closure of at most 16 bytes lives inside std::function, so the
   // update allocates nothing.
   struct Minibatch {
     const uint32_t* indices;
     int m, slices;
-  } mb{indices, m, slices};
+    float weight;
+  } mb{indices, m, slices, weight};
   pool_.parallel_for(slices, 1, [this, &mb](int64_t b, int64_t e) {
-    for (int64_t s = b; s < e; ++s) update_slice(static_cast<int>(s), mb.slices, mb.indices, mb.m);
+    for (int64_t s = b; s < e; ++s)
+      update_slice(static_cast<int>(s), mb.slices, mb.indices, mb.m, mb.weight);
   });
   std::copy(slices_[0]->grads.begin(), slices_[0]->grads.end(), grads_.begin());
-  PpoLossSums sums = slices_[0]->sums;
+  sums = slices_[0]->sums;
   for (int s = 1; s < slices; ++s) {
     const float* g = slices_[s]->grads.data();
     for (size_t k = 0; k < num_params_; ++k) grads_[k] += g[k];
     sums.add(slices_[s]->sums);
   }
+  last_flops_ += static_cast<double>(slices - 1) * num_params_;
+}
+
+// Minibatch b of every shard (m_shard samples each): gradients summed in fixed point over the
+// local shards and then over the ranks; loss sums gathered and folded in shard order.
+void PpoLearner::combine_shards(int b, int m_shard, float weight, PpoLossSums& sums) {
+  constexpr size_t kSums = 6;
+  std::fill(fixed_grads_.begin(), fixed_grads_.end(), 0);
+  shard_scratch_.assign(kSums * local_shards_, 0.0);
+  const size_t shard_samples = static_cast<size_t>(shard_envs_) * config_.steps_per_env;
+  for (int j = 0; j < local_shards_; ++j) {
+    PpoLossSums part;
+    minibatch_gradient(permutation_.data() + j * shard_samples + static_cast<size_t>(b) * m_shard,
+                       m_shard, weight, part);
+    add_fixed_point(grads_.data(), num_params_, fixed_grads_.data());
+    double* out = shard_scratch_.data() + kSums * j;
+    out[0] = part.surrogate, out[1] = part.value, out[2] = part.kl, out[3] = part.clipped;
+    out[4] = part.bounds, out[5] = part.max_abs_log_ratio;
+  }
+  if (collective_) allreduce_fixed_point(fixed_grads_.data(), fixed_grads_.size());
+  from_fixed_point(fixed_grads_.data(), num_params_, grads_.data());
+  const std::vector<double>& all = gather_shards();
+  sums = PpoLossSums{};
+  for (int g = 0; g < shards_; ++g) {
+    const double* in = all.data() + kSums * g;
+    sums.add(PpoLossSums{in[0], in[1], in[2], in[3], in[4], in[5]});
+  }
+}
+
+// Minibatch b: m samples in all (m / shards from each shard).
+void PpoLearner::update_minibatch(int b, int m) {
+  const float weight = 1.0f / static_cast<float>(m);
+  PpoLossSums sums;
+  if (shards_ == 1)
+    minibatch_gradient(permutation_.data() + static_cast<size_t>(b) * m, m, weight, sums);
+  else
+    combine_shards(b, m / shards_, weight, sums);
   double kl_mean = sums.kl / m;
   if (first_minibatch_) {
     first_kl_ = kl_mean;
@@ -396,8 +515,54 @@ void PpoLearner::update_minibatch(const uint32_t* indices, int m) {
   losses_[5] += sums.clipped / m;
   losses_[6] += norm;
   losses_[7] += sums.bounds / m;
-  last_flops_ +=
-      static_cast<double>(slices - 1 + 3) * num_params_ + kAdamFlopsPerParam * num_params_;
+  last_flops_ += 3.0 * num_params_ + kAdamFlopsPerParam * num_params_;
+}
+
+void PpoLearner::normalize_advantages() {
+  const int n = num_envs(), t = config_.steps_per_env;
+  const size_t s = static_cast<size_t>(n) * t;
+  double mean = 0, sq = 0;
+  size_t total = s;
+  if (shards_ == 1) {
+    for (size_t k = 0; k < s; ++k) mean += advantages_[k];
+    mean /= s;
+    for (size_t k = 0; k < s; ++k) sq += (advantages_[k] - mean) * (advantages_[k] - mean);
+  } else {
+    // Each shard's sum over its own samples (step-major), folded in shard order.
+    auto fold = [&](auto term) {
+      shard_scratch_.assign(local_shards_, 0.0);
+      for (int j = 0; j < local_shards_; ++j)
+        for (int step = 0; step < t; ++step)
+          for (int i = j * shard_envs_; i < (j + 1) * shard_envs_; ++i)
+            shard_scratch_[j] += term(advantages_[static_cast<size_t>(step) * n + i]);
+      const std::vector<double>& all = gather_shards();
+      double sum = 0;
+      for (double v : all) sum += v;
+      return sum;
+    };
+    total = static_cast<size_t>(shard_envs_) * t * shards_;
+    mean = fold([](float a) { return static_cast<double>(a); }) / total;
+    sq = fold([mean](float a) { return (a - mean) * (a - mean); });
+  }
+  double std = total > 1 ? std::sqrt(sq / (total - 1)) : 0.0;
+  float fm = static_cast<float>(mean), inv = static_cast<float>(1.0 / (std + 1e-8));
+  for (size_t k = 0; k < s; ++k) advantages_[k] = (advantages_[k] - fm) * inv;
+}
+
+// One permutation per update, reused by every epoch (rsl_rl's mini_batch_generator); with
+// shards, one per shard over its own samples (step-major), from its own stream, stored shard
+// after shard.
+void PpoLearner::shuffle() {
+  const int n = num_envs(), t = config_.steps_per_env;
+  const size_t per_shard = static_cast<size_t>(shard_envs_) * t;
+  for (int j = 0; j < local_shards_; ++j) {
+    uint32_t* p = permutation_.data() + j * per_shard;
+    for (size_t k = 0; k < per_shard; ++k)
+      p[k] = static_cast<uint32_t>((k / shard_envs_) * n + j * shard_envs_ + k % shard_envs_);
+    Rng& rng = shard_rng(j);
+    for (size_t k = per_shard - 1; k > 0; --k)
+      std::swap(p[k], p[rng.below(static_cast<uint32_t>(k + 1))]);
+  }
 }
 
 void PpoLearner::update() {
@@ -406,29 +571,20 @@ void PpoLearner::update() {
   const size_t s = static_cast<size_t>(n) * t;
   compute_gae(t, n, config_.gamma, config_.lambda, rewards_.data(), dones_.data(), values_.data(),
               last_values_.data(), advantages_.data(), returns_.data());
-  double mean = 0, sq = 0;
-  for (size_t k = 0; k < s; ++k) mean += advantages_[k];
-  mean /= s;
-  for (size_t k = 0; k < s; ++k) sq += (advantages_[k] - mean) * (advantages_[k] - mean);
-  double std = s > 1 ? std::sqrt(sq / (s - 1)) : 0.0;
-  float fm = static_cast<float>(mean), inv = static_cast<float>(1.0 / (std + 1e-8));
-  for (size_t k = 0; k < s; ++k) advantages_[k] = (advantages_[k] - fm) * inv;
-  // One permutation per update, reused by every epoch (rsl_rl's mini_batch_generator).
-  for (size_t k = 0; k < s; ++k) permutation_[k] = static_cast<uint32_t>(k);
-  for (size_t k = s - 1; k > 0; --k)
-    std::swap(permutation_[k], permutation_[rng_.below(static_cast<uint32_t>(k + 1))]);
-  const int m = static_cast<int>(s / config_.minibatches);
+  normalize_advantages();
+  shuffle();
+  // Minibatch size over all shards (and ranks).
+  const int m = static_cast<int>(s / local_shards_ / config_.minibatches) * shards_;
   std::fill(losses_.begin(), losses_.end(), 0.0);
   last_flops_ = 0;
   first_minibatch_ = true;
   for (int e = 0; e < config_.epochs; ++e)
-    for (int b = 0; b < config_.minibatches; ++b)
-      update_minibatch(permutation_.data() + static_cast<size_t>(b) * m, m);
+    for (int b = 0; b < config_.minibatches; ++b) update_minibatch(b, m);
   const double passes = static_cast<double>(config_.epochs) * config_.minibatches;
   for (double& l : losses_) l /= passes;
   losses_[2] = gaussian_entropy(params_.data() + log_std_offset_, action_dim_);
   losses_[4] = lr_;
-  last_samples_ = passes * m;
+  last_samples_ = passes * (m / shards_) * local_shards_;  // this process's samples
   const double per_sample = actor_.forward_flops_per_sample() +
                             actor_.backward_flops_per_sample(false) +
                             critic_.forward_flops_per_sample() +
@@ -474,28 +630,84 @@ void PpoLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
   if (exact_resume || config_.adaptive_lr) lr_ = lr;
   if (!exact_resume) return;
   persist(f, "ppo.rng", rng_);
+  if (shards_ > 1) persist_shard_rngs(f);
   f.value("ppo.env_steps", env_steps_);
   f.value("ppo.updates", updates_);
+}
+
+void PpoLearner::persist_shard_rngs(CheckpointFields& f) {
+  auto pack = [](const RngState& st, uint64_t* v) {
+    v[0] = st.seed, v[1] = st.stream, v[2] = st.counter, v[3] = st.index;
+  };
+  std::vector<uint64_t> all(static_cast<size_t>(shards_) * 4);
+  if (!f.loading()) {
+    std::string mine(static_cast<size_t>(local_shards_) * 4 * sizeof(uint64_t), '\0');
+    for (int j = 0; j < local_shards_; ++j)
+      pack(shard_rng(j).state(), reinterpret_cast<uint64_t*>(mine.data()) + 4 * j);
+    std::string gathered;
+    if (collective_) {
+      for (const std::string& part : gather(mine)) gathered += part;
+    } else {
+      gathered = mine;
+    }
+    if (cluster_root() || !collective_) std::memcpy(all.data(), gathered.data(), gathered.size());
+  }
+  f.vector("ppo.shard_rngs", all);
+  if (!f.loading()) return;
+  for (int j = 0; j < local_shards_; ++j) {
+    const uint64_t* v = all.data() + 4 * (first_shard_ + j);
+    if (v[3] > 4) f.fail("field 'ppo.shard_rngs' is not a list of Rng states");
+    shard_rng(j) = Rng(RngState{v[0], v[1], v[2], static_cast<uint32_t>(v[3])});
+  }
+}
+
+// shard_scratch_ of every rank (its local shards' values), in rank order = shard order.
+const std::vector<double>& PpoLearner::gather_shards() {
+  if (!collective_) return shard_scratch_;
+  allgather(shard_scratch_.data(), shard_scratch_.size(), shard_gathered_);
+  return shard_gathered_;
+}
+
+// Data-parallel ranks apply the same steps to the same parameters; a checkpoint checks it.
+void PpoLearner::check_ranks_agree() const {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a over the parameters and normaliser means
+  auto add = [&h](const void* data, size_t bytes) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (size_t k = 0; k < bytes; ++k) h = (h ^ p[k]) * 1099511628211ull;
+  };
+  add(params_.data(), params_.size() * sizeof(float));
+  add(normalizer_.mean.data(), normalizer_.mean.size() * sizeof(double));
+  double mine[2] = {static_cast<double>(h >> 32), static_cast<double>(h & 0xffffffffu)};
+  std::vector<double> all;
+  allgather(mine, 2, all);
+  for (int r = 1; r < cluster_size(); ++r)
+    if (all[2 * r] != all[0] || all[2 * r + 1] != all[1])
+      throw ClusterError("data-parallel ranks diverged: rank " + std::to_string(r) +
+                         "'s parameters differ from rank 0's");
 }
 
 void PpoLearner::save(const std::string& path) const {
   if (step_in_rollout_ != 0)
     throw std::logic_error("PpoLearner::save: checkpoints are taken between iterations (" +
                            std::to_string(step_in_rollout_) + " rollout steps pending)");
+  if (collective_) check_ranks_agree();
   auto* self = const_cast<PpoLearner*>(this);  // writing the fields changes nothing
-  save_learner_checkpoint(path, Algo::kPpo, spec_, policy(),
-                          [self](CheckpointFields& f) { self->checkpoint_fields(f, true); });
+  save_learner_checkpoint(
+      path, Algo::kPpo, spec_, policy(),
+      [self](CheckpointFields& f) { self->checkpoint_fields(f, true); }, collective_);
 }
 
 void PpoLearner::load(const std::string& path) {
-  load_learner_checkpoint(path, Algo::kPpo, spec_,
-                          [this](CheckpointFields& f) { checkpoint_fields(f, true); });
+  load_learner_checkpoint(
+      path, Algo::kPpo, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, true); },
+      collective_);
   step_in_rollout_ = 0;
 }
 
 void PpoLearner::init_from(const std::string& path) {
-  load_learner_checkpoint(path, Algo::kPpo, spec_,
-                          [this](CheckpointFields& f) { checkpoint_fields(f, false); });
+  load_learner_checkpoint(
+      path, Algo::kPpo, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, false); },
+      collective_);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
 }
 
@@ -529,6 +741,7 @@ const std::vector<PpoOption>& ppo_options() {
       {"normalize_obs", nullptr, nullptr, &PpoConfig::normalize_obs},
       {"bootstrap_timeouts", nullptr, nullptr, &PpoConfig::bootstrap_timeouts},
       {"reward_scale", &PpoConfig::reward_scale},
+      {"shards", nullptr, &PpoConfig::shards},
   };
   return options;
 }

@@ -27,6 +27,18 @@
 // Update parallelism: each minibatch is split into a fixed number of slices (PpoConfig::slices,
 // never the thread count); each slice runs forward + backward on chunks of `chunk` samples into
 // its own gradient block; blocks are summed in slice order, then clipped, then one Adam step.
+//
+// Shards (data-parallel learning, PpoConfig::shards = S > 1): the learner's envs are S equal
+// contiguous blocks, each learned from as a rank of a data-parallel job would: its own noise
+// and permutation stream (shard 0 keeps the learner's stream, shard g > 0 has
+// kLearnerStreamBase + group + g << 32), its own forward/backward chunks and slices, its part
+// (1/S) of every minibatch. What crosses shards: the observation normaliser's batch moments
+// (gathered per step, folded in shard order), the advantages' mean and variance (the same), the
+// minibatch gradient (summed in exact fixed point, core/cluster.h, so the order does not
+// matter) and the loss sums (folded in shard order). A learner may hold all S shards (one
+// process) or some of them, the rest on other MPI ranks (PpoPlacement): the result is bitwise
+// the same for any split of the S shards over ranks and for any thread count. S = 1 is the
+// plain learner above (float gradient sums, no fixed point).
 #pragma once
 
 #include <algorithm>
@@ -35,6 +47,7 @@
 #include <vector>
 
 #include "core/batch_env.h"
+#include "core/cluster.h"
 #include "learners/learner.h"
 
 namespace curricullm {
@@ -71,6 +84,15 @@ struct PpoConfig {
   float reward_scale = 1.0f;
   int chunk = 512;  // samples per forward/backward call
   int slices = 8;   // parallel slices per minibatch (fixed: determinism)
+  // Data-parallel shards (see the header comment): 1 = none. The envs must split evenly.
+  int shards = 1;
+};
+
+// Which of the S shards this learner holds; the others are on other ranks of the job
+// (core/cluster.h), in rank order: rank r holds shards [r * S / R, (r + 1) * S / R).
+struct PpoPlacement {
+  int first_shard = 0;
+  int local_shards = 0;  // 0: all of config.shards (one process)
 };
 
 // Sets one PpoConfig field from "name=value" (a command line's --ppo). The names are the
@@ -128,7 +150,7 @@ class PpoLearner : public Learner {
  public:
   // Learner over envs [begin, end) of batches of `spec`; `group` picks its Rng stream.
   PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig& config, uint64_t seed,
-             int group, ThreadPool& pool);
+             int group, ThreadPool& pool, const PpoPlacement& placement = {});
   ~PpoLearner() override;
 
   Algo algo() const override { return Algo::kPpo; }
@@ -141,6 +163,7 @@ class PpoLearner : public Learner {
   const std::vector<double>& losses() const override { return losses_; }
   double last_update_flops() const override { return last_flops_; }
   double last_update_samples() const override { return last_samples_; }
+  int data_parallel_ranks() const override { return collective_ ? cluster_size() : 1; }
   Policy policy() const override;
   void save(const std::string& path) const override;
   void load(const std::string& path) override;
@@ -166,11 +189,23 @@ class PpoLearner : public Learner {
  private:
   struct Slice;
   void forward_rollout_step(int t);
-  void update_minibatch(const uint32_t* indices, int m);
+  void update_minibatch(int b, int m);
+  void minibatch_gradient(const uint32_t* indices, int m, float weight, PpoLossSums& sums);
+  void combine_shards(int b, int m_shard, float weight, PpoLossSums& sums);
   int slice_count(int samples) const;
-  void infer_slice(int s, int slices, int t);
-  void update_slice(int s, int slices, const uint32_t* indices, int m);
+  void infer_slice(int s, int slices, int t, int env_begin, int env_end);
+  void update_slice(int s, int slices, const uint32_t* indices, int m, float weight);
   void bootstrap_timeouts(const BatchEnv& batch);
+  void update_normalizer(const float* obs);
+  void normalize_advantages();
+  void shuffle();
+  Rng& shard_rng(int local) { return first_shard_ + local == 0 ? rng_ : shard_rngs_[local]; }
+  // Every shard's Rng state (4 integers each, shard order) on the root rank; loading picks this
+  // learner's shards from it.
+  void persist_shard_rngs(CheckpointFields& f);
+  // Throws ClusterError naming the first rank whose parameters differ from rank 0's.
+  void check_ranks_agree() const;
+  const std::vector<double>& gather_shards();
   // Every field of a checkpoint after its header and policy, in file order, for save and load
   // (CheckpointFields). Without `exact_resume`, what a fine-tune carries (init_from).
   void checkpoint_fields(CheckpointFields& f, bool exact_resume);
@@ -186,6 +221,13 @@ class PpoLearner : public Learner {
   float lr_;
   ObsNormalizer normalizer_;
   Rng rng_;
+  // shards (see the header comment)
+  int shards_ = 1, first_shard_ = 0, local_shards_ = 1, shard_envs_ = 0;
+  bool collective_ = false;           // some shards are on other ranks
+  std::vector<Rng> shard_rngs_;       // (local_shards); entry of global shard 0 unused (rng_)
+  std::vector<int64_t> fixed_grads_;  // num_params + 1
+  std::vector<double> shard_scratch_, shard_gathered_;  // per-shard values, gathered
+  ObsNormalizer shard_batch_;                           // one step's shards folded
   // rollout storage (see the header comment)
   int step_in_rollout_ = 0;
   FloatBuffer obs_, actions_, mu_, logp_, values_, rewards_, dones_, advantages_, returns_;

@@ -11,8 +11,10 @@
 #include <stdexcept>
 
 #include "core/clock.h"
+#include "core/cluster.h"
 #include "core/io.h"
 #include "core/text.h"
+#include "learners/ppo.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -68,6 +70,28 @@ std::string train_csv_row(const GroupMetrics& m, double wall_time) {
   return r;
 }
 
+DataParallelSplit data_parallel_split(const LearnerSpec& learner, int num_envs) {
+  DataParallelSplit split;
+  split.ranks = cluster_size();
+  split.shards = learner.algo == Algo::kPpo ? learner.ppo.shards : 1;
+  if (split.ranks == 1) return split;
+  if (learner.algo != Algo::kPpo)
+    throw std::invalid_argument("train: " + algo_name(learner.algo) +
+                                " does not train data-parallel; run it on one rank (this job "
+                                "has " +
+                                std::to_string(split.ranks) + ")");
+  if (split.shards == 1) split.shards = split.ranks;
+  if (split.shards % split.ranks != 0)
+    throw std::invalid_argument("train: --ppo shards=" + std::to_string(split.shards) +
+                                " does not split over " + std::to_string(split.ranks) +
+                                " ranks (give a multiple of the rank count)");
+  if (num_envs % split.shards != 0)
+    throw std::invalid_argument("train: --num-envs " + std::to_string(num_envs) +
+                                " does not split into " + std::to_string(split.shards) +
+                                " equal shards");
+  return split;
+}
+
 TrainSummary run_training(const TrainOptions& o) {
   const EnvSpec& spec = find_env_spec(o.env);
   if (!o.reward) throw std::invalid_argument("train: no reward kernel given");
@@ -76,16 +100,35 @@ TrainSummary run_training(const TrainOptions& o) {
   if (o.out_dir.empty()) throw std::invalid_argument("--out: an output directory is required");
   const bool ppo = o.learner.algo == Algo::kPpo;
   const int n = o.num_envs > 0 ? o.num_envs : (ppo ? 64 : 1);
+  const DataParallelSplit split = data_parallel_split(o.learner, n);
   ThreadPool pool(o.threads);
-  BatchEnv batch(make_env(o.env, n, EnvOptions{"", o.env_task}), pool, BatchConfig{o.seed, 64});
-  batch.set_groups({EnvGroup{n, o.reward.fn(), o.goals}});
-  GroupTrainer trainer(batch, make_group_learners(batch, o.learner, o.seed));
+  const int local = n / split.ranks;
+  BatchEnv batch(make_env(o.env, local, EnvOptions{"", o.env_task}), pool, BatchConfig{o.seed, 64});
+  batch.set_groups({EnvGroup{local, o.reward.fn(), o.goals}});
+  std::vector<std::unique_ptr<Learner>> learners;
+  if (split.ranks > 1) {
+    // This rank's envs are [rank * local, (rank + 1) * local) of the whole batch: their streams.
+    std::vector<RngState> rngs(local);
+    for (int j = 0; j < local; ++j)
+      rngs[j] = RngState{o.seed, static_cast<uint64_t>(cluster_rank() * local + j), 0, 4};
+    batch.set_rng_states(rngs);
+    PpoConfig config = o.learner.ppo;
+    config.shards = split.shards;
+    const int per_rank = split.shards / split.ranks;
+    learners.push_back(
+        std::make_unique<PpoLearner>(spec, 0, local, config, o.seed, 0, pool,
+                                     PpoPlacement{cluster_rank() * per_rank, per_rank}));
+  } else {
+    learners = make_group_learners(batch, o.learner, o.seed);
+  }
+  GroupTrainer trainer(batch, std::move(learners));
   Learner& learner = trainer.learner(0);
   if (!o.init_checkpoint.empty()) learner.init_from(o.init_checkpoint);
 
-  make_directories(o.out_dir);
+  const bool root = cluster_root();  // the only rank that writes files
+  if (root) make_directories(o.out_dir);
   const std::string csv = o.out_dir + "/train.csv";
-  write_file_atomic(csv, train_csv_header(spec, learner.loss_names()) + "\n");
+  if (root) write_file_atomic(csv, train_csv_header(spec, learner.loss_names()) + "\n");
   int64_t per_group = o.steps;
   if (ppo) {
     int64_t iteration = static_cast<int64_t>(n) * o.learner.ppo.steps_per_env;
@@ -98,25 +141,29 @@ TrainSummary run_training(const TrainOptions& o) {
   TrainSummary summary;
   std::string previous;
   auto start = std::chrono::steady_clock::now();
-  trainer.train(per_group, [&](const GroupMetrics& m) {
-    append_line_durable(csv, train_csv_row(m, unix_time_s()));
+  trainer.train(per_group / split.ranks, [&](const GroupMetrics& m) {
+    if (root) append_line_durable(csv, train_csv_row(m, unix_time_s()));
     summary.last = m;
     summary.reports = m.iteration;
-    if (o.progress) print_progress(m, per_group);
+    if (o.progress && root) print_progress(m, per_group);
     if (m.iteration % every == 0 && m.env_steps < per_group) {
       std::string name = "ckpt_" + std::to_string(m.env_steps) + ".ckpt";
-      learner.save(o.out_dir + "/" + name);
-      point_latest(o.out_dir, name);
-      if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
+      learner.save(o.out_dir + "/" + name);  // collective when data-parallel
+      if (root) {
+        point_latest(o.out_dir, name);
+        if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
+      }
       previous = name;
     }
     return true;
   });
-  if (o.progress) std::fprintf(stderr, "\n");
+  if (o.progress && root) std::fprintf(stderr, "\n");
   summary.checkpoint = o.out_dir + "/policy.ckpt";
   learner.save(summary.checkpoint);
-  point_latest(o.out_dir, "policy.ckpt");
-  if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
+  if (root) {
+    point_latest(o.out_dir, "policy.ckpt");
+    if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
+  }
   summary.env_steps = learner.env_steps();
   summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   summary.time = trainer.total_time();

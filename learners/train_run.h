@@ -56,6 +56,18 @@ struct TrainSummary {
   std::string checkpoint;
 };
 
+// Under `mpirun -np R` (core/cluster.h) a PPO training is data-parallel: rank r steps envs
+// [r N / R, (r + 1) N / R) (their own env streams) and holds shards [r S / R, (r + 1) S / R)
+// of the learner (learners/ppo.h), S = PpoConfig::shards, or R when it is 1. Only rank 0
+// writes files. The learning is a function of S alone: R ranks give bitwise the checkpoint
+// that one rank gives with `--ppo shards=S` (train.csv's episode columns can differ in the
+// last digit: the ranks' episode sums are added in another order).
+struct DataParallelSplit {
+  int ranks = 1, shards = 1;
+};
+// Throws std::invalid_argument when the job's ranks cannot split this learner or these envs.
+DataParallelSplit data_parallel_split(const LearnerSpec& learner, int num_envs);
+
 TrainSummary run_training(const TrainOptions& options);
 
 }  // namespace curricullm

@@ -14,6 +14,7 @@
 #include "curriculum/loop_train.h"
 #include "curriculum/report.h"
 #include "curriculum/run_eval.h"
+#include "curriculum/scale_out.h"
 #include "curriculum/tfevents.h"
 #include "jit/testing.h"
 #include "kernels/reward_kernel.h"
@@ -281,7 +282,8 @@ TEST(RunConfigResolve, PpoOptionsReachTheLearnerAndConfigJson) {
             std::string::npos)
       << json;
   EXPECT_EQ(parse_run_config(json, "config.json").ppo_options, c.ppo_options);
-  EXPECT_EQ(run_config_json(resolve_run_config(unset("ant"))).find("\"ppo\": ["), std::string::npos);
+  EXPECT_EQ(run_config_json(resolve_run_config(unset("ant"))).find("\"ppo\": ["),
+            std::string::npos);
   RunConfig sac = unset("fetch-push", "her");
   sac.ppo_options = {"epochs=3"};
   expect_usage_error(sac, "--ppo applies to PPO runs only (this run trains sac)");
@@ -358,6 +360,27 @@ CandidateTrainingOptions pendulum_options() {
   return subtask_training_options(c, false, "");
 }
 
+// Rank r of R trains candidates [r K / R, (r + 1) K / R): rank 0 (which also runs the loop) the
+// fewest; every candidate exactly once.
+TEST(CandidateSplit, ContiguousSharesWithTheFewestOnRankZero) {
+  using V = std::vector<int>;
+  EXPECT_EQ(candidate_split(3, 2, 0), V({0}));
+  EXPECT_EQ(candidate_split(3, 2, 1), V({1, 2}));
+  EXPECT_EQ(candidate_split(1, 2, 0), V({}));
+  EXPECT_EQ(candidate_split(1, 2, 1), V({0}));
+  EXPECT_EQ(candidate_split(4, 4, 2), V({2}));
+  EXPECT_EQ(candidate_split(5, 1, 0), V({0, 1, 2, 3, 4}));
+  for (int k = 1; k <= 7; ++k)
+    for (int r = 1; r <= 5; ++r) {
+      V all;
+      for (int rank = 0; rank < r; ++rank)
+        for (int i : candidate_split(k, r, rank)) all.push_back(i);
+      V expected(k);
+      for (int i = 0; i < k; ++i) expected[i] = i;
+      EXPECT_EQ(all, expected) << k << " candidates on " << r << " ranks";
+    }
+}
+
 TEST(TrainCandidates, ACandidateTrainsTheSameWithOthersOrAlone) {
   const EnvSpec& spec = find_env_spec("pendulum");
   RewardKernel reward = builtin_reward_kernel(spec.human_reward);
@@ -365,8 +388,8 @@ TEST(TrainCandidates, ACandidateTrainsTheSameWithOthersOrAlone) {
   CandidateTrainingOptions o = pendulum_options();
   ThreadPool pool(2);
   std::vector<TrainCandidate> both = {
-      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/a1.ckpt"},
-      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/a2.ckpt"}};
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/a1.ckpt", "", ""},
+      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/a2.ckpt", "", ""}};
   int reports = 0;
   CandidateTraining t =
       train_candidates(spec, pool, both, o, {[&](int, const GroupMetrics&) { ++reports; }, {}});
@@ -426,8 +449,8 @@ TEST(TrainCandidates, ACandidateThatBreaksDownFailsAndTheOthersAreUnaffected) {
   CandidateTrainingOptions o = pendulum_options();
   ThreadPool pool(2);
   std::vector<TrainCandidate> cands = {
-      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt"},
-      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt"}};
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt", "", ""},
+      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt", "", ""}};
   CandidateTrainingOptions diverging = o;
   diverging.make_learner = [&](int index, int begin, int end, uint64_t seed) {
     std::unique_ptr<Learner> ppo =
@@ -476,8 +499,8 @@ TEST(TrainCandidates, ACandidateWhoseRewardFaultsFailsAndTheOthersAreUnaffected)
   o.steps = 8 * 24 * 8;
   ThreadPool pool(2);
   std::vector<TrainCandidate> cands = {
-      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt"},
-      {2, faulty.kernel.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt"}};
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt", "", ""},
+      {2, faulty.kernel.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt", "", ""}};
   int restarts = 0;
   CandidateTraining t = train_candidates(spec, pool, cands, o, {{}, [&] { ++restarts; }});
   ASSERT_EQ(t.outcomes.size(), 2u);
@@ -542,7 +565,7 @@ Policy tiny_ant_policy(const std::string& name, const RewardKernel& reward, Thre
   c.num_envs = 4;
   c.steps_per_subtask = 96;
   c = resolve_run_config(c);
-  train_candidates(spec, pool, {{1, reward.fn(), {}, 11, dir + "/p.ckpt"}},
+  train_candidates(spec, pool, {{1, reward.fn(), {}, 11, dir + "/p.ckpt", "", ""}},
                    subtask_training_options(c, false, ""));
   return load_policy(dir + "/p.ckpt");
 }

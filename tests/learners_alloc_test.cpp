@@ -107,6 +107,19 @@ TEST(Allocations, PpoIterationAllocatesNothingAfterWarmUp) {
   EXPECT_EQ(learner_allocations(ppo, batch, 16, 16), 0);
 }
 
+// The sharded learner (data-parallel layout in one process) too: its per-shard moments, loss
+// sums and fixed-point gradient live in buffers sized at construction.
+TEST(Allocations, ShardedPpoIterationAllocatesNothingAfterWarmUp) {
+  ThreadPool pool(2);
+  BatchEnv batch(make_env("pendulum", 256), pool, BatchConfig{1, 64});
+  batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+  PpoConfig c;
+  c.steps_per_env = 8;
+  c.shards = 4;
+  PpoLearner ppo(batch.spec(), 0, 256, c, 1, 0, pool);
+  EXPECT_EQ(learner_allocations(ppo, batch, 16, 16), 0);
+}
+
 TEST(Allocations, SacGradientStepsAllocateNothingAfterWarmUp) {
   for (int threads : {1, 2}) {  // 2: the critics' passes as two pool tasks
     ThreadPool pool(threads);

@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <span>
+#include <string>
 #include <vector>
 
 #include "core/batch_env.h"
+#include "core/io.h"
 #include "kernels/reward_kernel.h"
 #include "learners/group_trainer.h"
 #include "learners/ppo.h"
@@ -225,7 +228,7 @@ TEST(PpoOptions, SetByNameWithErrorsThatNameTheOption) {
   EXPECT_FALSE(c.adaptive_lr);
   EXPECT_EQ(c.epochs, 8);
   EXPECT_EQ(c.reward_scale, 0.02f);
-  EXPECT_EQ(ppo_option_names().size(), 18u);
+  EXPECT_EQ(ppo_option_names().size(), 19u);
   auto error = [&](const std::string& assignment) {
     try {
       set_ppo_option(c, assignment);
@@ -331,6 +334,87 @@ TEST(PpoLearner, FineTuneContinuesWithTheSavedOptimiserState) {
   }
   EXPECT_EQ(fine.normalizer().count, trained.normalizer().count);
   EXPECT_EQ(fine.env_steps(), 0);  // counters start again: a new task
+}
+
+// Parameters after `iterations` PPO iterations on pendulum with 32 envs and `shards` shards.
+FloatBuffer sharded_params(int shards, int threads, int iterations) {
+  PpoConfig cfg;
+  cfg.actor_hidden = cfg.critic_hidden = {32, 32};
+  cfg.steps_per_env = 16;
+  cfg.chunk = 64;
+  cfg.shards = shards;
+  ThreadPool pool(threads);
+  BatchEnv batch(make_env("pendulum", 32), pool, BatchConfig{4, 8});
+  batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 7));
+  trainer.train(32 * 16 * iterations);
+  return static_cast<PpoLearner&>(trainer.learner(0)).params();
+}
+
+// Shards are a fixed decomposition: the same bits for any thread count, different from the
+// unsharded learner (other noise streams, per-shard permutations, fixed-point sums).
+TEST(PpoShards, BitwiseIdenticalForAnyThreadCountAndNotThePlainLearner) {
+  FloatBuffer one = sharded_params(4, 1, 2), two = sharded_params(4, 2, 2);
+  FloatBuffer plain = sharded_params(1, 1, 2);
+  ASSERT_EQ(one.size(), two.size());
+  size_t differ = 0;
+  for (size_t k = 0; k < one.size(); ++k) {
+    ASSERT_EQ(one[k], two[k]) << k;
+    differ += one[k] != plain[k];
+  }
+  EXPECT_GT(differ, one.size() / 2);
+}
+
+// A checkpoint carries every shard's noise stream (for an exact resume on any rank count):
+// loading it into another learner and saving again gives the same bytes.
+TEST(PpoShards, CheckpointsCarryEveryShardsStream) {
+  const std::string first = testing::TempDir() + "/ppo_sharded_1.ckpt";
+  const std::string second = testing::TempDir() + "/ppo_sharded_2.ckpt";
+  PpoConfig cfg;
+  cfg.actor_hidden = cfg.critic_hidden = {32, 32};
+  cfg.steps_per_env = 16;
+  cfg.shards = 2;
+  ThreadPool pool(1);
+  BatchEnv batch(make_env("pendulum", 32), pool, BatchConfig{4, 8});
+  batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 7));
+  trainer.train(32 * 16);
+  trainer.save(0, first);
+  PpoLearner other(batch.spec(), 0, 32, cfg, 99, 0, pool);
+  other.load(first);
+  other.save(second);
+  const std::string a = read_file(first), b = read_file(second);
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(a, b);
+  CheckpointReader r(first);
+  ASSERT_EQ(r.count<uint64_t>("ppo.shard_rngs"), 8u);
+  std::vector<uint64_t> rngs(8);
+  r.get("ppo.shard_rngs", std::span<uint64_t>(rngs));
+  EXPECT_EQ(rngs[0], 7u);  // seed
+  EXPECT_EQ(rngs[1], kLearnerStreamBase);
+  EXPECT_EQ(rngs[5], kLearnerStreamBase + (1ull << 32));  // shard 1's own stream
+  EXPECT_GT(rngs[6], 0u);                                 // which has been drawn from
+}
+
+TEST(PpoShards, EnvsThatDoNotSplitAreRefused) {
+  ThreadPool pool(1);
+  const EnvSpec& spec = find_env_spec("pendulum");
+  auto error = [&](int shards, PpoPlacement placement) {
+    PpoConfig cfg;
+    cfg.shards = shards;
+    try {
+      PpoLearner l(spec, 0, 30, cfg, 1, 0, pool, placement);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(error(4, {}), "PpoLearner: 30 envs do not split into 4 equal shards");
+  EXPECT_EQ(error(300, {}), "PpoLearner: shards must be 1 to 256 (got 300)");
+  EXPECT_EQ(error(4, {3, 2}), "PpoLearner: shards [3, 5) of 4 do not exist");
+  // Holding 1 of 2 shards needs a second rank.
+  EXPECT_EQ(error(2, {0, 1}), "PpoLearner: 1 shards on each of 1 ranks is not 2 shards");
+  EXPECT_EQ(error(2, {}), "(accepted)");
 }
 
 }  // namespace
