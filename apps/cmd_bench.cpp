@@ -7,6 +7,8 @@
 #include "bench/env_bench.h"
 #include "bench/learner_bench.h"
 #include "bench/loop_bench.h"
+#include "bench/scale_bench.h"
+#include "core/cluster.h"
 #include "robots/registry.h"
 #include "robots/urdf.h"
 
@@ -110,6 +112,36 @@ void add_bench_loop(CLI::App& bench) {
   });
 }
 
+void add_bench_scale(CLI::App& bench) {
+  CLI::App* cmd = bench.add_subcommand(
+      "scale", "MPI scale-out (mpirun -np R): R ranks x 1 thread vs 1 rank x R threads");
+  auto config = std::make_shared<ScaleBenchConfig>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("--env", config->env, "Env name (default ant)");
+  cmd->add_option("--num-envs", config->num_envs,
+                  "Data-parallel: envs over all ranks; candidates: envs per candidate (default "
+                  "256)")
+      ->check(kEnvCount);
+  cmd->add_option("--iterations", config->iterations, "PPO iterations per timing (default 3)")
+      ->check(kAtLeastOne);
+  cmd->add_option("--repeats", config->repeats, "Alternating timings per layout (default 3)")
+      ->check(kAtLeastOne);
+  cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
+  cmd->add_flag("--json", *json, "One JSON object on the last line");
+  cmd->callback([config, json] {
+    usage_checked([&] {
+      find_env_spec(config->env);
+      if (!cluster_compiled())
+        throw UsageError("bench scale: this build has no MPI (install libopenmpi-dev and rebuild)");
+      check_scale_bench(*config);
+    });
+    ScaleBenchResult r = run_scale_bench(*config);
+    if (!cluster_root()) return;
+    std::printf("%s", r.text().c_str());
+    if (*json) std::printf("%s\n", r.json().c_str());
+  });
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
@@ -118,6 +150,7 @@ void add_bench_command(CLI::App& app) {
   add_bench_env(*bench);
   add_bench_learner(*bench);
   add_bench_loop(*bench);
+  add_bench_scale(*bench);
   add_bench_kernel_command(*bench);
 }
 

@@ -4,7 +4,7 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/torch_reward.py CURRICULLM_TORCH_SCRIPT)
 file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/torch_reward_text.cpp CONTENT
   "// Generated from bench/torch_reward.py by CMake; do not edit.\n#include <string>\nnamespace curricullm {\nconst std::string& torch_reward_script() {\n  static const std::string text = R\"CURRICULLM_RAW(@CURRICULLM_TORCH_SCRIPT@)CURRICULLM_RAW\";\n  return text;\n}\n}  // namespace curricullm\n" @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS torch_reward.py)
-add_library(curricullm_bench STATIC env_bench.cpp mujoco_ant.cpp mujoco_fetch.cpp learner_bench.cpp kernel_bench.cpp loop_bench.cpp
+add_library(curricullm_bench STATIC env_bench.cpp mujoco_ant.cpp mujoco_fetch.cpp learner_bench.cpp kernel_bench.cpp loop_bench.cpp scale_bench.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/torch_reward_text.cpp)
 target_link_libraries(curricullm_bench PUBLIC curricullm_curriculum curricullm_jit curricullm_learners curricullm_kernels curricullm_robots curricullm_core
   PRIVATE ${CMAKE_DL_LIBS})
