@@ -2,7 +2,7 @@
 // --reward FILE.cpp compiles the snippet with the sandboxed JIT (diagnostics name FILE, exit 1);
 // --human uses the env's built-in reward. The snippet is copied to OUT/reward.cpp.
 // `mpirun -np R curricullm train ...` trains PPO data-parallel over the R ranks
-// (learners/train_run.h): rank 0 reads the inputs, writes every file and prints.
+// (learners/train_run.h) and SAC likewise: rank 0 reads the inputs, writes every file and prints.
 #include <unistd.h>
 
 #include <cstdio>
@@ -34,7 +34,7 @@ struct TrainFlags {
   bool overwrite = false;
   bool human = false, her = false, json = false;
   int64_t steps = 0;
-  int num_envs = 0, threads = 0;
+  int num_envs = 0, threads = 0, shards = 0;
   std::vector<std::string> ppo_options;  // PPO: name=value overrides of PpoConfig
   uint64_t seed = 0;
 };
@@ -114,8 +114,9 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   o.threads = f.threads;
   o.out_dir = f.out;
   if (cluster_root()) check_train_out_dir(f.out, f.overwrite);
+  o.shards = f.shards;
   try {
-    data_parallel_split(o.learner, o.num_envs > 0 ? o.num_envs : 64);
+    data_parallel_split(f.shards, o.num_envs > 0 ? o.num_envs : (f.algo == Algo::kPpo ? 64 : 1));
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
@@ -185,6 +186,10 @@ void add_train_command(CLI::App& app) {
       ->check(kEnvCount);
   cmd->add_option("--seed", f->seed, "Seed")->check(seed_number());
   cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
+  cmd->add_option("--shards", f->shards,
+                  "Data-parallel shards of the learner (default: the mpirun rank count, 1 alone); "
+                  "one rank with --shards S learns bitwise what S ranks learn")
+      ->check(whole_number(1, 256));
   cmd->add_option("--out", f->out, "Output directory")->required();
   cmd->add_flag("--overwrite", f->overwrite,
                 "Replace an earlier training's train.csv / policy.ckpt in --out");

@@ -28,7 +28,7 @@ int run(int argc, char** argv) {
                "curricullm"};
   app.footer(cluster_compiled()
                  ? "MPI scale-out: on (mpirun -np R curricullm run ...: candidates across ranks; "
-                   "mpirun -np R curricullm train ...: data-parallel PPO)"
+                   "mpirun -np R curricullm train ...: data-parallel PPO and SAC)"
                  : "MPI scale-out: off (this build has no MPI; install libopenmpi-dev and "
                    "rebuild)");
   app.require_subcommand(1);

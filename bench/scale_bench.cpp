@@ -73,7 +73,7 @@ double time_data_parallel(const EnvSpec& spec, ThreadPool& pool, RewardKernelFn 
   batch.set_rng_states(rngs);
   std::vector<std::unique_ptr<Learner>> learners;
   learners.push_back(std::make_unique<PpoLearner>(spec, 0, envs, bench_ppo(shards), seed, 0, pool,
-                                                  PpoPlacement{first, local}));
+                                                  ShardPlacement{first, local}));
   GroupTrainer trainer(batch, std::move(learners));
   const int64_t steps = static_cast<int64_t>(iterations) * PpoConfig{}.steps_per_env * envs;
   steady::time_point t0 = steady::now();
@@ -185,7 +185,7 @@ ScaleBenchResult run_scale_bench(const ScaleBenchConfig& c) {
   const PpoConfig ppo;
   {
     ThreadPool pool(1);
-    PpoLearner shape(spec, 0, local, bench_ppo(ranks), c.seed, 0, pool, PpoPlacement{rank, 1});
+    PpoLearner shape(spec, 0, local, bench_ppo(ranks), c.seed, 0, pool, ShardPlacement{rank, 1});
     r.params = static_cast<int64_t>(shape.params().size());
     if (rank == 0) r.checkpoint_bytes = checkpoint_size(spec, pool, local);
   }

@@ -54,8 +54,11 @@ GroupTrainer::GroupTrainer(BatchEnv& batch, std::vector<std::unique_ptr<Learner>
   if (report_every_ <= 0) {
     if (auto* ppo = dynamic_cast<PpoLearner*>(learners_[0].get()))
       report_every_ = ppo->config().steps_per_env;
-    else
-      report_every_ = std::max(1, (1000 + learners_[0]->num_envs() - 1) / learners_[0]->num_envs());
+    else {
+      // About 1000 env steps per report over all ranks' envs (the same rows for any split).
+      const int envs = learners_[0]->num_envs() * learners_[0]->data_parallel_ranks();
+      report_every_ = std::max(1, (1000 + envs - 1) / envs);
+    }
   }
   actions_.assign(static_cast<size_t>(batch_.num_envs()) * batch_.action_dim(), 0.0f);
   const size_t m = batch_.spec().metric_names.size();

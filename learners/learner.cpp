@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <optional>
 #include <stdexcept>
 
@@ -36,6 +37,110 @@ void check_learner_header(const CheckpointReader& r, Algo algo, const EnvSpec& s
     r.fail("trained on '" + r.get_string("learner.env") + "' (obs " + std::to_string(obs) +
            ", actions " + std::to_string(act) + "), not on '" + spec.name + "' (obs " +
            std::to_string(spec.obs_dim()) + ", actions " + std::to_string(spec.action_dim) + ")");
+}
+
+ShardLayout make_shard_layout(const std::string& who, int shards, const ShardPlacement& placement,
+                              int n) {
+  ShardLayout l;
+  l.shards = shards;
+  l.first = placement.first_shard;
+  l.local = placement.local_shards > 0 ? placement.local_shards : shards;
+  if (shards < 1 || shards > kMaxFixedPointTerms)
+    throw std::invalid_argument(who + ": shards must be 1 to " +
+                                std::to_string(kMaxFixedPointTerms) + " (got " +
+                                std::to_string(shards) + ")");
+  if (l.first < 0 || l.local < 1 || l.first + l.local > shards)
+    throw std::invalid_argument(who + ": shards [" + std::to_string(l.first) + ", " +
+                                std::to_string(l.first + l.local) + ") of " +
+                                std::to_string(shards) + " do not exist");
+  if (n % l.local != 0)
+    throw std::invalid_argument(who + ": " + std::to_string(n) + " envs do not split into " +
+                                std::to_string(l.local) + " equal shards");
+  l.shard_envs = n / l.local;
+  l.collective = l.local < shards;
+  if (l.collective && cluster_size() * l.local != shards)
+    throw std::invalid_argument(who + ": " + std::to_string(l.local) + " shards on each of " +
+                                std::to_string(cluster_size()) + " ranks is not " +
+                                std::to_string(shards) + " shards");
+  return l;
+}
+
+uint64_t shard_stream(int group, int g) {
+  return kLearnerStreamBase + static_cast<uint64_t>(group) + (static_cast<uint64_t>(g) << 32);
+}
+
+const std::vector<double>& gather_shards(const ShardLayout& layout, const std::vector<double>& mine,
+                                         std::vector<double>& all) {
+  if (!layout.collective) return mine;
+  allgather(mine.data(), mine.size(), all);
+  return all;
+}
+
+void ShardedMoments::init(int obs_dim, int local_shards) {
+  mine.reserve((1 + 2 * static_cast<size_t>(obs_dim)) * local_shards);
+  batch.init(obs_dim, true);
+}
+
+void update_normalizer_sharded(ObsNormalizer& normalizer, const float* obs,
+                               const ShardLayout& layout, ShardedMoments& s) {
+  const int d = normalizer.dim;
+  const size_t width = 1 + 2 * static_cast<size_t>(d);
+  s.mine.assign(width * layout.local, 0.0);
+  for (int j = 0; j < layout.local; ++j) {
+    double* m = s.mine.data() + width * j;
+    m[0] = layout.shard_envs;
+    batch_moments(obs + static_cast<size_t>(j) * layout.shard_envs * d, layout.shard_envs, d, d,
+                  m + 1, m + 1 + d);
+  }
+  const std::vector<double>& all = gather_shards(layout, s.mine, s.all);
+  // The S batches folded into one, which then joins the running statistics.
+  s.batch.count = 0;
+  std::fill(s.batch.mean.begin(), s.batch.mean.end(), 0.0);
+  std::fill(s.batch.m2.begin(), s.batch.m2.end(), 0.0);
+  for (int g = 0; g < layout.shards; ++g) {
+    const double* m = all.data() + width * g;
+    s.batch.merge(m[0], m + 1, m + 1 + d);
+  }
+  normalizer.merge(s.batch.count, s.batch.mean.data(), s.batch.m2.data());
+  normalizer.refresh();
+}
+
+std::vector<std::string> gather_shard_bytes(const ShardLayout& layout,
+                                            const std::vector<std::string>& mine) {
+  if (!layout.collective) return mine;
+  // One message per rank: its shards' byte counts, then their bytes.
+  std::string packed;
+  for (const std::string& b : mine) {
+    const uint64_t size = b.size();
+    packed.append(reinterpret_cast<const char*>(&size), sizeof size);
+  }
+  for (const std::string& b : mine) packed += b;
+  std::vector<std::string> out;
+  for (const std::string& part : gather(packed)) {
+    size_t at = static_cast<size_t>(layout.local) * sizeof(uint64_t);
+    for (int j = 0; j < layout.local; ++j) {
+      uint64_t size = 0;
+      std::memcpy(&size, part.data() + j * sizeof(uint64_t), sizeof size);
+      out.push_back(part.substr(at, size));
+      at += size;
+    }
+  }
+  return out;
+}
+
+void check_ranks_agree(std::initializer_list<std::pair<const void*, size_t>> blocks) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (const auto& [data, bytes] : blocks) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (size_t k = 0; k < bytes; ++k) h = (h ^ p[k]) * 1099511628211ull;
+  }
+  const double mine[2] = {static_cast<double>(h >> 32), static_cast<double>(h & 0xffffffffu)};
+  std::vector<double> all;
+  allgather(mine, 2, all);
+  for (int r = 1; r < cluster_size(); ++r)
+    if (all[2 * r] != all[0] || all[2 * r + 1] != all[1])
+      throw ClusterError("data-parallel ranks diverged: rank " + std::to_string(r) +
+                         "'s parameters differ from rank 0's");
 }
 
 void save_learner_checkpoint(const std::string& path, Algo algo, const EnvSpec& spec,

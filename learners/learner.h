@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <memory>
 #include <optional>
 #include <span>
@@ -89,6 +90,50 @@ std::vector<EvalResult> evaluate_policies(
     const std::function<void(const BatchEnv&)>& on_step = nullptr);
 // One policy on every group; the groups' episodes pooled.
 EvalResult evaluate_policy(BatchEnv& batch, const Policy& policy, const EvalOptions& options);
+
+// Which of a data-parallel learner's S shards (PpoConfig::shards, SacConfig::shards) this
+// learner holds; the others are on other ranks of the job (core/cluster.h), in rank order: rank
+// r holds shards [r * S / R, (r + 1) * S / R).
+struct ShardPlacement {
+  int first_shard = 0;
+  int local_shards = 0;  // 0: all S shards (one process)
+};
+
+// The shard layout of a data-parallel learner (see PpoLearner's header comment for what is
+// per shard and what crosses shards).
+struct ShardLayout {
+  int shards = 1, first = 0, local = 1;  // S shards; this learner holds [first, first + local)
+  int shard_envs = 0;                    // envs per shard
+  bool collective = false;               // some shards are on other ranks
+  int64_t total_envs() const { return static_cast<int64_t>(shard_envs) * shards; }
+};
+// Checks the placement against `shards` and the learner's `num_envs` (throws
+// std::invalid_argument "<who>: 30 envs do not split into 4 equal shards", "<who>: shards must
+// be 1 to 256 (got 300)", ...).
+ShardLayout make_shard_layout(const std::string& who, int shards, const ShardPlacement& placement,
+                              int num_envs);
+// Rng stream of shard g of learner group `group` (shard 0 keeps the learner's own stream).
+uint64_t shard_stream(int group, int g);
+// `mine` (the local shards' values, equal counts) of every rank in shard order: `mine` itself
+// when no shard is elsewhere, else gathered into `all`.
+const std::vector<double>& gather_shards(const ShardLayout& layout, const std::vector<double>& mine,
+                                         std::vector<double>& all);
+// The observation normaliser's update from the S shards' batches of one step: each shard's
+// moments, gathered and folded in shard order, then merged (buffers sized once).
+struct ShardedMoments {
+  std::vector<double> mine, all;
+  ObsNormalizer batch;
+  void init(int obs_dim, int local_shards);
+};
+void update_normalizer_sharded(ObsNormalizer& normalizer, const float* obs,
+                               const ShardLayout& layout, ShardedMoments& scratch);
+// Every local shard's bytes, gathered to rank 0 in shard order (its own when not collective);
+// empty elsewhere.
+std::vector<std::string> gather_shard_bytes(const ShardLayout& layout,
+                                            const std::vector<std::string>& mine);
+// Data-parallel ranks hold the same parameters: throws ClusterError naming the first rank whose
+// blocks hash differently from rank 0's.
+void check_ranks_agree(std::initializer_list<std::pair<const void*, size_t>> blocks);
 
 class Learner {
  public:

@@ -125,7 +125,7 @@ void compute_gae(int steps, int n, float gamma, float lambda, const float* rewar
 }
 
 PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig& config,
-                       uint64_t seed, int group, ThreadPool& pool, const PpoPlacement& placement)
+                       uint64_t seed, int group, ThreadPool& pool, const ShardPlacement& placement)
     : Learner(begin, end),
       spec_(spec),
       config_(config),
@@ -141,26 +141,9 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
         "PpoLearner: steps_per_env, epochs, minibatches, chunk and slices must be >= 1");
   const int n = num_envs(), t = config_.steps_per_env;
   const size_t s = static_cast<size_t>(n) * t;
-  shards_ = config_.shards;
-  first_shard_ = placement.first_shard;
-  local_shards_ = placement.local_shards > 0 ? placement.local_shards : shards_;
-  if (shards_ < 1 || shards_ > kMaxFixedPointTerms)
-    throw std::invalid_argument("PpoLearner: shards must be 1 to " +
-                                std::to_string(kMaxFixedPointTerms) + " (got " +
-                                std::to_string(shards_) + ")");
-  if (first_shard_ < 0 || local_shards_ < 1 || first_shard_ + local_shards_ > shards_)
-    throw std::invalid_argument("PpoLearner: shards [" + std::to_string(first_shard_) + ", " +
-                                std::to_string(first_shard_ + local_shards_) + ") of " +
-                                std::to_string(shards_) + " do not exist");
-  if (n % local_shards_ != 0)
-    throw std::invalid_argument("PpoLearner: " + std::to_string(n) + " envs do not split into " +
-                                std::to_string(local_shards_) + " equal shards");
-  shard_envs_ = n / local_shards_;
-  collective_ = local_shards_ < shards_;
-  if (collective_ && cluster_size() * local_shards_ != shards_)
-    throw std::invalid_argument("PpoLearner: " + std::to_string(local_shards_) +
-                                " shards on each of " + std::to_string(cluster_size()) +
-                                " ranks is not " + std::to_string(shards_) + " shards");
+  layout_ = make_shard_layout("PpoLearner", config_.shards, placement, n);
+  shards_ = layout_.shards, first_shard_ = layout_.first, local_shards_ = layout_.local;
+  shard_envs_ = layout_.shard_envs, collective_ = layout_.collective;
   if (static_cast<size_t>(shard_envs_) * t < static_cast<size_t>(config_.minibatches))
     throw std::invalid_argument("PpoLearner: rollout of " + std::to_string(s / local_shards_) +
                                 " samples per shard is smaller than " +
@@ -173,15 +156,12 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
   params_.assign(num_params_, 0.0f);
   actor_.init(params_.data(), rng_);
   critic_.init(params_.data() + critic_offset_, rng_);
-  for (int j = 0; j < local_shards_; ++j) {
-    const uint64_t g = static_cast<uint64_t>(first_shard_ + j);
-    shard_rngs_.emplace_back(seed, kLearnerStreamBase + static_cast<uint64_t>(group) + (g << 32));
-  }
+  for (int j = 0; j < local_shards_; ++j)
+    shard_rngs_.emplace_back(seed, shard_stream(group, first_shard_ + j));
   if (shards_ > 1) {
     fixed_grads_.assign(num_params_ + 1, 0);
-    shard_batch_.init(obs_dim_, true);
-    shard_scratch_.reserve(std::max<size_t>(6, 1 + 2 * static_cast<size_t>(obs_dim_)) *
-                           local_shards_);
+    moments_.init(obs_dim_, local_shards_);
+    shard_scratch_.reserve(6 * static_cast<size_t>(local_shards_));
   }
   std::fill(params_.begin() + log_std_offset_, params_.end(), std::log(config_.init_noise_std));
   grads_.assign(num_params_, 0.0f);
@@ -283,30 +263,10 @@ void PpoLearner::forward_rollout_step(int t) {
 // The normaliser sees each step's obs of all envs; with shards, as S batches whose moments are
 // gathered and folded in shard order (the same on every rank).
 void PpoLearner::update_normalizer(const float* obs) {
-  if (shards_ == 1 || !normalizer_.enabled) {
+  if (shards_ == 1 || !normalizer_.enabled)
     normalizer_.update(obs, num_envs(), obs_dim_);
-    return;
-  }
-  const size_t width = 1 + 2 * static_cast<size_t>(obs_dim_);
-  shard_scratch_.assign(width * local_shards_, 0.0);
-  for (int j = 0; j < local_shards_; ++j) {
-    double* m = shard_scratch_.data() + width * j;
-    m[0] = shard_envs_;
-    batch_moments(obs + static_cast<size_t>(j) * shard_envs_ * obs_dim_, shard_envs_, obs_dim_,
-                  obs_dim_, m + 1, m + 1 + obs_dim_);
-  }
-  const std::vector<double>& all = gather_shards();
-  // The S batches folded into one, which then joins the running statistics.
-  ObsNormalizer& batch = shard_batch_;
-  batch.count = 0;
-  std::fill(batch.mean.begin(), batch.mean.end(), 0.0);
-  std::fill(batch.m2.begin(), batch.m2.end(), 0.0);
-  for (int g = 0; g < shards_; ++g) {
-    const double* m = all.data() + width * g;
-    batch.merge(m[0], m + 1, m + 1 + obs_dim_);
-  }
-  normalizer_.merge(batch.count, batch.mean.data(), batch.m2.data());
-  normalizer_.refresh();
+  else
+    update_normalizer_sharded(normalizer_, obs, layout_, moments_);
 }
 
 // At most config_.slices slices of whole chunks (never by thread count, so sums stay in a fixed
@@ -476,7 +436,7 @@ void PpoLearner::combine_shards(int b, int m_shard, float weight, PpoLossSums& s
   }
   if (collective_) allreduce_fixed_point(fixed_grads_.data(), fixed_grads_.size());
   from_fixed_point(fixed_grads_.data(), num_params_, grads_.data());
-  const std::vector<double>& all = gather_shards();
+  const std::vector<double>& all = gather_shards(layout_, shard_scratch_, shard_gathered_);
   sums = PpoLossSums{};
   for (int g = 0; g < shards_; ++g) {
     const double* in = all.data() + kSums * g;
@@ -535,7 +495,7 @@ void PpoLearner::normalize_advantages() {
         for (int step = 0; step < t; ++step)
           for (int i = j * shard_envs_; i < (j + 1) * shard_envs_; ++i)
             shard_scratch_[j] += term(advantages_[static_cast<size_t>(step) * n + i]);
-      const std::vector<double>& all = gather_shards();
+      const std::vector<double>& all = gather_shards(layout_, shard_scratch_, shard_gathered_);
       double sum = 0;
       for (double v : all) sum += v;
       return sum;
@@ -636,21 +596,16 @@ void PpoLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
 }
 
 void PpoLearner::persist_shard_rngs(CheckpointFields& f) {
-  auto pack = [](const RngState& st, uint64_t* v) {
-    v[0] = st.seed, v[1] = st.stream, v[2] = st.counter, v[3] = st.index;
-  };
   std::vector<uint64_t> all(static_cast<size_t>(shards_) * 4);
   if (!f.loading()) {
-    std::string mine(static_cast<size_t>(local_shards_) * 4 * sizeof(uint64_t), '\0');
-    for (int j = 0; j < local_shards_; ++j)
-      pack(shard_rng(j).state(), reinterpret_cast<uint64_t*>(mine.data()) + 4 * j);
-    std::string gathered;
-    if (collective_) {
-      for (const std::string& part : gather(mine)) gathered += part;
-    } else {
-      gathered = mine;
+    std::vector<std::string> mine;
+    for (int j = 0; j < local_shards_; ++j) {
+      const RngState& st = shard_rng(j).state();
+      const uint64_t v[4] = {st.seed, st.stream, st.counter, st.index};
+      mine.emplace_back(reinterpret_cast<const char*>(v), sizeof v);
     }
-    if (cluster_root() || !collective_) std::memcpy(all.data(), gathered.data(), gathered.size());
+    const std::vector<std::string> every = gather_shard_bytes(layout_, mine);
+    for (size_t g = 0; g < every.size(); ++g) std::memcpy(all.data() + 4 * g, every[g].data(), 32);
   }
   f.vector("ppo.shard_rngs", all);
   if (!f.loading()) return;
@@ -661,36 +616,14 @@ void PpoLearner::persist_shard_rngs(CheckpointFields& f) {
   }
 }
 
-// shard_scratch_ of every rank (its local shards' values), in rank order = shard order.
-const std::vector<double>& PpoLearner::gather_shards() {
-  if (!collective_) return shard_scratch_;
-  allgather(shard_scratch_.data(), shard_scratch_.size(), shard_gathered_);
-  return shard_gathered_;
-}
-
-// Data-parallel ranks apply the same steps to the same parameters; a checkpoint checks it.
-void PpoLearner::check_ranks_agree() const {
-  uint64_t h = 1469598103934665603ull;  // FNV-1a over the parameters and normaliser means
-  auto add = [&h](const void* data, size_t bytes) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (size_t k = 0; k < bytes; ++k) h = (h ^ p[k]) * 1099511628211ull;
-  };
-  add(params_.data(), params_.size() * sizeof(float));
-  add(normalizer_.mean.data(), normalizer_.mean.size() * sizeof(double));
-  double mine[2] = {static_cast<double>(h >> 32), static_cast<double>(h & 0xffffffffu)};
-  std::vector<double> all;
-  allgather(mine, 2, all);
-  for (int r = 1; r < cluster_size(); ++r)
-    if (all[2 * r] != all[0] || all[2 * r + 1] != all[1])
-      throw ClusterError("data-parallel ranks diverged: rank " + std::to_string(r) +
-                         "'s parameters differ from rank 0's");
-}
-
 void PpoLearner::save(const std::string& path) const {
   if (step_in_rollout_ != 0)
     throw std::logic_error("PpoLearner::save: checkpoints are taken between iterations (" +
                            std::to_string(step_in_rollout_) + " rollout steps pending)");
-  if (collective_) check_ranks_agree();
+  // Data-parallel ranks apply the same steps to the same parameters; a checkpoint checks it.
+  if (collective_)
+    check_ranks_agree({{params_.data(), params_.size() * sizeof(float)},
+                       {normalizer_.mean.data(), normalizer_.mean.size() * sizeof(double)}});
   auto* self = const_cast<PpoLearner*>(this);  // writing the fields changes nothing
   save_learner_checkpoint(
       path, Algo::kPpo, spec_, policy(),
@@ -741,7 +674,6 @@ const std::vector<PpoOption>& ppo_options() {
       {"normalize_obs", nullptr, nullptr, &PpoConfig::normalize_obs},
       {"bootstrap_timeouts", nullptr, nullptr, &PpoConfig::bootstrap_timeouts},
       {"reward_scale", &PpoConfig::reward_scale},
-      {"shards", nullptr, &PpoConfig::shards},
   };
   return options;
 }

@@ -36,7 +36,7 @@
 // (gathered per step, folded in shard order), the advantages' mean and variance (the same), the
 // minibatch gradient (summed in exact fixed point, core/cluster.h, so the order does not
 // matter) and the loss sums (folded in shard order). A learner may hold all S shards (one
-// process) or some of them, the rest on other MPI ranks (PpoPlacement): the result is bitwise
+// process) or some of them, the rest on other MPI ranks (ShardPlacement): the result is bitwise
 // the same for any split of the S shards over ranks and for any thread count. S = 1 is the
 // plain learner above (float gradient sums, no fixed point).
 #pragma once
@@ -86,13 +86,6 @@ struct PpoConfig {
   int slices = 8;   // parallel slices per minibatch (fixed: determinism)
   // Data-parallel shards (see the header comment): 1 = none. The envs must split evenly.
   int shards = 1;
-};
-
-// Which of the S shards this learner holds; the others are on other ranks of the job
-// (core/cluster.h), in rank order: rank r holds shards [r * S / R, (r + 1) * S / R).
-struct PpoPlacement {
-  int first_shard = 0;
-  int local_shards = 0;  // 0: all of config.shards (one process)
 };
 
 // Sets one PpoConfig field from "name=value" (a command line's --ppo). The names are the
@@ -150,7 +143,7 @@ class PpoLearner : public Learner {
  public:
   // Learner over envs [begin, end) of batches of `spec`; `group` picks its Rng stream.
   PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig& config, uint64_t seed,
-             int group, ThreadPool& pool, const PpoPlacement& placement = {});
+             int group, ThreadPool& pool, const ShardPlacement& placement = {});
   ~PpoLearner() override;
 
   Algo algo() const override { return Algo::kPpo; }
@@ -203,9 +196,7 @@ class PpoLearner : public Learner {
   // Every shard's Rng state (4 integers each, shard order) on the root rank; loading picks this
   // learner's shards from it.
   void persist_shard_rngs(CheckpointFields& f);
-  // Throws ClusterError naming the first rank whose parameters differ from rank 0's.
-  void check_ranks_agree() const;
-  const std::vector<double>& gather_shards();
+
   // Every field of a checkpoint after its header and policy, in file order, for save and load
   // (CheckpointFields). Without `exact_resume`, what a fine-tune carries (init_from).
   void checkpoint_fields(CheckpointFields& f, bool exact_resume);
@@ -222,12 +213,13 @@ class PpoLearner : public Learner {
   ObsNormalizer normalizer_;
   Rng rng_;
   // shards (see the header comment)
-  int shards_ = 1, first_shard_ = 0, local_shards_ = 1, shard_envs_ = 0;
+  ShardLayout layout_;
+  int shards_ = 1, first_shard_ = 0, local_shards_ = 1, shard_envs_ = 0;  // layout_'s
   bool collective_ = false;           // some shards are on other ranks
   std::vector<Rng> shard_rngs_;       // (local_shards); entry of global shard 0 unused (rng_)
   std::vector<int64_t> fixed_grads_;  // num_params + 1
   std::vector<double> shard_scratch_, shard_gathered_;  // per-shard values, gathered
-  ObsNormalizer shard_batch_;                           // one step's shards folded
+  ShardedMoments moments_;
   // rollout storage (see the header comment)
   int step_in_rollout_ = 0;
   FloatBuffer obs_, actions_, mu_, logp_, values_, rewards_, dones_, advantages_, returns_;

@@ -133,8 +133,19 @@ void sac_target(int batch, const float* rewards, const float* terminated, const 
   }
 }
 
+// What a shard of a data-parallel SAC learner owns (see sac.h): its replay, its stream (global
+// shard 0 uses the learner's) and the samples of a gradient step that live across its phases.
+struct SacLearner::Shard {
+  Rng rng;
+  ReplayBuffer replay;
+  SampledBatch batch;
+  FloatBuffer eps, eps_next, u, a_pi, logp;
+  MlpWorkspace actor_ws;
+  const float* out = nullptr;  // actor output of the step's first phase (in actor_ws)
+};
+
 SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig& config,
-                       uint64_t seed, int group, ThreadPool* pool)
+                       uint64_t seed, int group, ThreadPool* pool, const ShardPlacement& placement)
     : Learner(begin, end),
       spec_(spec),
       config_(config),
@@ -148,6 +159,11 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
     throw std::invalid_argument(
         "SacLearner: batch_size, buffer_size, target_update_interval must be >= 1, utd >= 0");
   if (config_.her) her_ = her_relabelling(spec, config_.her_k);  // throws for non-goal envs
+  layout_ = make_shard_layout("SacLearner", config_.shards, placement, num_envs());
+  if (config_.batch_size % layout_.shards != 0)
+    throw std::invalid_argument("SacLearner: batch_size " + std::to_string(config_.batch_size) +
+                                " does not split into " + std::to_string(layout_.shards) +
+                                " shards");
   target_entropy_ =
       config_.auto_target_entropy ? -static_cast<float>(action_dim_) : config_.target_entropy;
   const int o = obs_dim_, a = action_dim_, b = config_.batch_size, n = num_envs();
@@ -167,14 +183,35 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
   alpha_adam_.resize(1);
   log_alpha_ = std::log(config_.init_ent_coef);
   normalizer_.init(o, config_.normalize_obs);
-  replay_.init(o, a, n, std::max<int64_t>(config_.buffer_size, n));
+  const int se = layout_.shard_envs;
+  if (layout_.shards == 1) {
+    replay_.init(o, a, n, std::max<int64_t>(config_.buffer_size, n));
+  } else {
+    const int bs = b / layout_.shards;
+    for (int j = 0; j < layout_.local; ++j) {
+      auto sh = std::make_unique<Shard>();
+      sh->rng = Rng(seed, shard_stream(group, layout_.first + j));
+      sh->replay.init(o, a, se, std::max<int64_t>(config_.buffer_size / layout_.shards, se));
+      sh->batch.resize(o, a, bs);
+      sh->eps.assign(static_cast<size_t>(a) * bs, 0.0f);
+      sh->eps_next = sh->u = sh->a_pi = sh->eps;
+      sh->logp.assign(bs, 0.0f);
+      sh->actor_ws.resize(actor_, bs);
+      shards_.push_back(std::move(sh));
+    }
+    moments_.init(o, layout_.local);
+    shard_values_.reserve(2 * static_cast<size_t>(layout_.local));
+    fixed_actor_.assign(actor_params_.size() + 1, 0);
+    fixed_critic_.assign(critic_params_.size() + 1, 0);
+    shard_grads_.assign(critic_params_.size(), 0.0f);
+  }
 
   batch_.resize(o, a, b);
   actor_ws_.resize(actor_, b);
   actor_next_ws_.resize(actor_, b);
   q_ws_[0].resize(critic_, b);
   q_ws_[1].resize(critic_, b);
-  const int act_batch = std::min(n, 256);
+  const int act_batch = std::min(se, 256);  // per shard (S = 1: all envs)
   act_ws_.resize(actor_, act_batch);
   const size_t qin = static_cast<size_t>(o + a) * b, ab = static_cast<size_t>(a) * b;
   q_in_.assign(qin, 0.0f);
@@ -205,9 +242,17 @@ float SacLearner::ent_coef() const {
   return std::exp(log_alpha_);
 }
 
+Rng& SacLearner::shard_rng(int local) {
+  return layout_.first + local == 0 ? rng_ : shards_[local]->rng;
+}
+
 void SacLearner::act(const BatchEnv& batch, float* actions) {
   const int n = num_envs(), o = obs_dim_, a = action_dim_;
   const float* obs = batch.obs() + static_cast<size_t>(begin_) * o;
+  if (!shards_.empty()) {
+    act_sharded(obs, actions + static_cast<size_t>(begin_) * a);
+    return;
+  }
   normalizer_.update(obs, n, o);
   replay_.prepare_slot();
   std::copy_n(obs, static_cast<size_t>(n) * o, replay_.obs_rows());
@@ -230,7 +275,74 @@ void SacLearner::act(const BatchEnv& batch, float* actions) {
   std::copy_n(act_a_.data(), static_cast<size_t>(n) * a, replay_.action_rows());
 }
 
+// Each shard as the plain learner does it over its own envs, replay and stream.
+void SacLearner::act_sharded(const float* obs, float* out) {
+  const int o = obs_dim_, a = action_dim_, se = layout_.shard_envs;
+  if (normalizer_.enabled) update_normalizer_sharded(normalizer_, obs, layout_, moments_);
+  for (int j = 0; j < layout_.local; ++j) {
+    Shard& sh = *shards_[j];
+    Rng& rng = shard_rng(j);
+    const float* shard_obs = obs + static_cast<size_t>(j) * se * o;
+    sh.replay.prepare_slot();
+    std::copy_n(shard_obs, static_cast<size_t>(se) * o, sh.replay.obs_rows());
+    const size_t count = static_cast<size_t>(se) * a;
+    if (env_steps_ < config_.learning_starts) {
+      for (size_t k = 0; k < count; ++k) act_a_[k] = rng.uniform(-1.0f, 1.0f);
+    } else {
+      normalizer_.normalize(shard_obs, se, o, act_in_.data());
+      for (size_t k = 0; k < count; ++k) act_eps_[k] = rng.normal();
+      for (int c0 = 0; c0 < se; c0 += act_ws_.max_batch) {
+        int c = std::min(act_ws_.max_batch, se - c0);
+        const float* y = mlp_forward(actor_, actor_params_.data(),
+                                     act_in_.data() + static_cast<size_t>(c0) * o, c, act_ws_);
+        size_t off = static_cast<size_t>(c0) * a;
+        squashed_gaussian(a, c, y, act_eps_.data() + off, act_u_.data() + off, act_a_.data() + off,
+                          act_logp_.data() + c0);
+      }
+    }
+    std::copy_n(act_a_.data(), count, out + static_cast<size_t>(j) * count);
+    std::copy_n(act_a_.data(), count, sh.replay.action_rows());
+  }
+}
+
+// Every shard has a finished episode (HER can sample): the same answer on every rank.
+bool SacLearner::her_ready() {
+  if (her_ready_) return true;
+  double mine = 1;
+  for (const auto& sh : shards_)
+    if (sh->replay.finished_episodes() == 0) mine = 0;
+  if (layout_.collective) mine = -allreduce_max(-mine);  // min over the ranks
+  her_ready_ = mine > 0;
+  return her_ready_;
+}
+
+void SacLearner::observe_sharded(const BatchEnv& batch) {
+  const int o = obs_dim_, se = layout_.shard_envs;
+  uint8_t* d = done_.data();
+  for (int j = 0; j < layout_.local; ++j) {
+    Shard& sh = *shards_[j];
+    float* next = sh.replay.next_obs_rows();
+    const int first = begin_ + j * se;
+    for (int i = 0; i < se; ++i) {
+      const int env = first + i;
+      d[j * se + i] = batch.done(env) ? 1 : 0;
+      const float* src =
+          (d[j * se + i] ? batch.final_obs() : batch.obs()) + static_cast<size_t>(env) * o;
+      std::copy_n(src, o, next + static_cast<size_t>(i) * o);
+    }
+    sh.replay.commit(batch.reward() + first, batch.terminated() + first, d + j * se);
+  }
+  const int64_t all = layout_.total_envs();  // every rank's envs
+  env_steps_ += all;
+  bool ready = env_steps_ > config_.learning_starts && (!config_.her || her_ready());
+  if (ready) update_credit_ += static_cast<double>(config_.utd_ratio) * all;
+}
+
 void SacLearner::observe(const BatchEnv& batch) {
+  if (!shards_.empty()) {
+    observe_sharded(batch);
+    return;
+  }
   const int n = num_envs(), o = obs_dim_;
   float* next = replay_.next_obs_rows();
   uint8_t* d = done_.data();
@@ -286,6 +398,10 @@ void SacLearner::sample_batch() {
 }
 
 void SacLearner::gradient_step() {
+  if (!shards_.empty()) {
+    gradient_step_sharded();
+    return;
+  }
   const int b = config_.batch_size, o = obs_dim_, a = action_dim_;
   const float lr = config_.learning_rate, inv_b = 1.0f / static_cast<float>(b);
   sample_batch();
@@ -383,6 +499,161 @@ void SacLearner::gradient_step() {
   loss_sums_[3] += ent_loss;
 }
 
+// The plain step's phases, each over every local shard's batch_size / S samples; the entropy
+// coefficient's mean, the critic and the actor gradients and the losses cross the shards.
+void SacLearner::gradient_step_sharded() {
+  const int o = obs_dim_, a = action_dim_, bs = config_.batch_size / layout_.shards;
+  const int local = layout_.local;
+  const float lr = config_.learning_rate, inv_b = 1.0f / static_cast<float>(config_.batch_size);
+  shard_values_.assign(local, 0.0);
+  for (int j = 0; j < local; ++j) {
+    Shard& sh = *shards_[j];
+    Rng& rng = shard_rng(j);
+    if (config_.her)
+      sh.replay.sample_her(bs, her_, rng, sh.batch);
+    else
+      sh.replay.sample(bs, rng, sh.batch);
+    if (normalizer_.enabled) {
+      normalizer_.normalize(sh.batch.obs.data(), bs, o, sh.batch.obs.data());
+      normalizer_.normalize(sh.batch.next_obs.data(), bs, o, sh.batch.next_obs.data());
+    }
+    for (float& e : sh.eps) e = rng.normal();
+    for (float& e : sh.eps_next) e = rng.normal();
+    sh.out = mlp_forward(actor_, actor_params_.data(), sh.batch.obs.data(), bs, sh.actor_ws);
+    squashed_gaussian(a, bs, sh.out, sh.eps.data(), sh.u.data(), sh.a_pi.data(), sh.logp.data());
+    for (int k = 0; k < bs; ++k) shard_values_[j] += sh.logp[k] + target_entropy_;
+  }
+  const float alpha = std::exp(log_alpha_);
+  double ent_loss = 0;
+  if (config_.auto_entropy) {
+    double sum = 0;
+    for (double v : gather_shards(layout_, shard_values_, shard_gathered_)) sum += v;
+    const double mean = sum / config_.batch_size;
+    ent_loss = -log_alpha_ * mean;
+    float g = static_cast<float>(-mean);
+    adam_step(&log_alpha_, &g, 1, lr, AdamConfig{}, alpha_adam_);
+  }
+
+  // Critic step.
+  shard_values_.assign(2 * static_cast<size_t>(local), 0.0);  // critic, actor loss per shard
+  std::fill(fixed_critic_.begin(), fixed_critic_.end(), 0);
+  FloatBuffer* q_out[2] = {&q1_, &q2_};
+  for (int j = 0; j < local; ++j) {
+    Shard& sh = *shards_[j];
+    const float* out_next =
+        mlp_forward(actor_, actor_params_.data(), sh.batch.next_obs.data(), bs, actor_next_ws_);
+    squashed_gaussian(a, bs, out_next, sh.eps_next.data(), u_next_.data(), a_next_.data(),
+                      logp_next_.data());
+    concat_columns(o, a, bs, sh.batch.next_obs.data(), a_next_.data(), q_in_next_.data());
+    for_both_critics(pool_, [&](int q) {
+      const float* t = mlp_forward(critic_, target_params_.data() + q * q_params_,
+                                   q_in_next_.data(), bs, q_ws_[q]);
+      std::copy_n(t, bs, q_out[q]->data());
+    });
+    sac_target(bs, sh.batch.rewards.data(), sh.batch.terminated.data(), q1_.data(), q2_.data(),
+               logp_next_.data(), alpha, config_.gamma, y_.data());
+    concat_columns(o, a, bs, sh.batch.obs.data(), sh.batch.actions.data(), q_in_.data());
+    std::fill(shard_grads_.begin(), shard_grads_.end(), 0.0f);
+    double losses[2] = {0, 0};
+    for_both_critics(pool_, [&](int q) {
+      const float* p = critic_params_.data() + q * q_params_;
+      const float* qv = mlp_forward(critic_, p, q_in_.data(), bs, q_ws_[q]);
+      for (int k = 0; k < bs; ++k) {
+        float d = qv[k] - y_[k];
+        losses[q] += 0.5 * d * d / config_.batch_size;
+        dq_[q][k] = d * inv_b;
+      }
+      mlp_backward(critic_, p, q_in_.data(), dq_[q].data(), bs, q_ws_[q],
+                   shard_grads_.data() + q * q_params_, nullptr);
+    });
+    shard_values_[2 * j] = losses[0] + losses[1];
+    add_fixed_point(shard_grads_.data(), shard_grads_.size(), fixed_critic_.data());
+  }
+  if (layout_.collective) allreduce_fixed_point(fixed_critic_.data(), fixed_critic_.size());
+  from_fixed_point(fixed_critic_.data(), critic_grads_.size(), critic_grads_.data());
+  adam_step(critic_params_.data(), critic_grads_.data(), critic_params_.size(), lr, AdamConfig{},
+            critic_adam_);
+
+  // Actor step through the updated critics.
+  std::fill(fixed_actor_.begin(), fixed_actor_.end(), 0);
+  for (int j = 0; j < local; ++j) {
+    Shard& sh = *shards_[j];
+    concat_columns(o, a, bs, sh.batch.obs.data(), sh.a_pi.data(), q_in_pi_.data());
+    for_both_critics(pool_, [&](int q) {
+      const float* p = mlp_forward(critic_, critic_params_.data() + q * q_params_, q_in_pi_.data(),
+                                   bs, q_ws_[q]);
+      std::copy_n(p, bs, q_out[q]->data());
+    });
+    double actor_loss = 0;
+    for (int k = 0; k < bs; ++k) {
+      bool first = q1_[k] <= q2_[k];
+      actor_loss += (alpha * sh.logp[k] - (first ? q1_[k] : q2_[k])) / config_.batch_size;
+      dq_[0][k] = first ? -inv_b : 0.0f;
+      dq_[1][k] = first ? 0.0f : -inv_b;
+    }
+    for_both_critics(pool_, [&](int q) {
+      mlp_backward(critic_, critic_params_.data() + q * q_params_, q_in_pi_.data(), dq_[q].data(),
+                   bs, q_ws_[q], nullptr, dx_[q].data());
+    });
+    for (int k = 0; k < bs; ++k)
+      for (int c = 0; c < a; ++c) {
+        size_t x = static_cast<size_t>(k) * (o + a) + o + c;
+        d_action_[static_cast<size_t>(k) * a + c] = dx_[0][x] + dx_[1][x];
+      }
+    squashed_gaussian_backward(a, bs, sh.out, sh.eps.data(), sh.a_pi.data(), d_action_.data(),
+                               alpha * inv_b, d_out_.data());
+    std::fill(actor_grads_.begin(), actor_grads_.end(), 0.0f);
+    mlp_backward(actor_, actor_params_.data(), sh.batch.obs.data(), d_out_.data(), bs, sh.actor_ws,
+                 actor_grads_.data(), nullptr);
+    add_fixed_point(actor_grads_.data(), actor_grads_.size(), fixed_actor_.data());
+    shard_values_[2 * j + 1] = actor_loss;
+  }
+  if (layout_.collective) allreduce_fixed_point(fixed_actor_.data(), fixed_actor_.size());
+  from_fixed_point(fixed_actor_.data(), actor_grads_.size(), actor_grads_.data());
+  adam_step(actor_params_.data(), actor_grads_.data(), actor_params_.size(), lr, AdamConfig{},
+            actor_adam_);
+
+  if (gradient_steps_ % config_.target_update_interval == 0) {
+    const float tau = config_.tau, keep = 1.0f - config_.tau;
+    for (size_t k = 0; k < target_params_.size(); ++k)
+      target_params_[k] = target_params_[k] * keep + tau * critic_params_[k];
+  }
+  ++gradient_steps_;
+  double critic_loss = 0, actor_loss = 0;
+  const std::vector<double>& all = gather_shards(layout_, shard_values_, shard_gathered_);
+  for (int g = 0; g < layout_.shards; ++g) critic_loss += all[2 * g], actor_loss += all[2 * g + 1];
+  loss_sums_[0] += critic_loss;
+  loss_sums_[1] += actor_loss;
+  loss_sums_[2] += alpha;
+  loss_sums_[3] += ent_loss;
+}
+
+// Each shard's stream and replay as a nested container "sac.shard.<g>", gathered to rank 0.
+void SacLearner::persist_shards(CheckpointFields& f) {
+  if (!f.loading()) {
+    std::vector<std::string> mine;
+    for (int j = 0; j < layout_.local; ++j) {
+      CheckpointWriter w;
+      CheckpointFields nested(w);
+      persist(nested, "rng", shard_rng(j));
+      shards_[j]->replay.persist(nested, "replay");
+      mine.push_back(w.bytes());
+    }
+    std::vector<std::string> every = gather_shard_bytes(layout_, mine);
+    for (size_t g = 0; g < every.size(); ++g) f.text("sac.shard." + std::to_string(g), every[g]);
+    return;
+  }
+  for (int j = 0; j < layout_.local; ++j) {
+    const std::string name = "sac.shard." + std::to_string(layout_.first + j);
+    std::string bytes;
+    f.text(name, bytes);
+    CheckpointReader r(name, std::move(bytes));
+    CheckpointFields nested(r);
+    persist(nested, "rng", shard_rng(j));
+    shards_[j]->replay.persist(nested, "replay");
+  }
+}
+
 Policy SacLearner::policy() const {
   return make_policy(Algo::kSac, spec_, actor_, actor_params_.data(), normalizer_);
 }
@@ -405,23 +676,32 @@ void SacLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
   f.value("sac.updates", updates_);
   f.value("sac.gradient_steps", gradient_steps_);
   f.value("sac.update_credit", update_credit_);
-  replay_.persist(f, "sac.replay");
+  if (shards_.empty())
+    replay_.persist(f, "sac.replay");
+  else
+    persist_shards(f);
 }
 
 void SacLearner::save(const std::string& path) const {
+  if (layout_.collective)
+    check_ranks_agree({{actor_params_.data(), actor_params_.size() * sizeof(float)},
+                       {critic_params_.data(), critic_params_.size() * sizeof(float)}});
   auto* self = const_cast<SacLearner*>(this);  // writing the fields changes nothing
-  save_learner_checkpoint(path, Algo::kSac, spec_, policy(),
-                          [self](CheckpointFields& f) { self->checkpoint_fields(f, true); });
+  save_learner_checkpoint(
+      path, Algo::kSac, spec_, policy(),
+      [self](CheckpointFields& f) { self->checkpoint_fields(f, true); }, layout_.collective);
 }
 
 void SacLearner::load(const std::string& path) {
-  load_learner_checkpoint(path, Algo::kSac, spec_,
-                          [this](CheckpointFields& f) { checkpoint_fields(f, true); });
+  load_learner_checkpoint(
+      path, Algo::kSac, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, true); },
+      layout_.collective);
 }
 
 void SacLearner::init_from(const std::string& path) {
-  load_learner_checkpoint(path, Algo::kSac, spec_,
-                          [this](CheckpointFields& f) { checkpoint_fields(f, false); });
+  load_learner_checkpoint(
+      path, Algo::kSac, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, false); },
+      layout_.collective);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
 }
 

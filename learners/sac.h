@@ -15,14 +15,26 @@
 // Observation normalisation is off by default (as SB3); when on, the replay stores raw obs and
 // batches are normalised at sample time with the current statistics.
 //
+// Shards (data-parallel learning, SacConfig::shards = S > 1; the same scheme as PpoLearner's):
+// the envs are S equal contiguous blocks, each with its own replay buffer (buffer_size / S
+// transitions), its own Rng stream (exploration, sampling, noise; shard 0 keeps the learner's)
+// and its batch_size / S samples of every gradient step. Crossing shards: the observation
+// normaliser's batch moments, the entropy coefficient's mean log-prob, the critic and actor
+// gradients (exact fixed-point sums, core/cluster.h) and the loss sums; every shard's update
+// is then the same Adam step. A learner may hold all S shards or some of them, the others on
+// other ranks (ShardPlacement): bitwise the same result for any split. S = 1 is the plain
+// learner above.
+//
 // The `pendulum` preset (SacConfig::pendulum(), used by `bench learner --algo sac` and the
 // pendulum test) is this project's choice for fast Pendulum-v1 solving: see sac.cpp.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/batch_env.h"
+#include "core/cluster.h"
 #include "learners/learner.h"
 #include "learners/replay.h"
 
@@ -47,6 +59,7 @@ struct SacConfig {
   bool normalize_obs = false;
   bool her = false;
   int her_k = 4;
+  int shards = 1;  // data-parallel shards (see the header comment); batch_size must split
 
   static SacConfig sb3() { return SacConfig{}; }
   static SacConfig pendulum();
@@ -74,7 +87,7 @@ class SacLearner : public Learner {
   // `pool` (optional) runs the two critics' forward and backward passes of a gradient step as two
   // tasks; each critic's arithmetic is the same either way, so results do not depend on it.
   SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig& config, uint64_t seed,
-             int group, ThreadPool* pool = nullptr);
+             int group, ThreadPool* pool = nullptr, const ShardPlacement& placement = {});
   ~SacLearner() override;
 
   Algo algo() const override { return Algo::kSac; }
@@ -86,6 +99,7 @@ class SacLearner : public Learner {
   const std::vector<double>& losses() const override { return losses_; }
   double last_update_flops() const override { return last_flops_; }
   double last_update_samples() const override { return last_samples_; }
+  int data_parallel_ranks() const override { return layout_.collective ? cluster_size() : 1; }
   Policy policy() const override;
   void save(const std::string& path) const override;
   void load(const std::string& path) override;
@@ -108,6 +122,13 @@ class SacLearner : public Learner {
 
  private:
   void sample_batch();
+  struct Shard;
+  Rng& shard_rng(int local);
+  void act_sharded(const float* obs, float* out);
+  void observe_sharded(const BatchEnv& batch);
+  bool her_ready();
+  void gradient_step_sharded();
+  void persist_shards(CheckpointFields& f);
   // Every field of a checkpoint after its header and policy, in file order, for save and load
   // (CheckpointFields). Without `exact_resume`, what a fine-tune carries (init_from).
   void checkpoint_fields(CheckpointFields& f, bool exact_resume);
@@ -140,6 +161,14 @@ class SacLearner : public Learner {
   std::vector<double> losses_;
   std::vector<double> loss_sums_;
   double last_flops_ = 0, last_samples_ = 0;
+  // shards (see the header comment); empty when S = 1
+  ShardLayout layout_;
+  std::vector<std::unique_ptr<Shard>> shards_;
+  ShardedMoments moments_;
+  std::vector<double> shard_values_, shard_gathered_;
+  std::vector<int64_t> fixed_actor_, fixed_critic_;
+  FloatBuffer shard_grads_;
+  bool her_ready_ = false;
 };
 
 }  // namespace curricullm

@@ -15,6 +15,7 @@
 #include "core/io.h"
 #include "core/text.h"
 #include "learners/ppo.h"
+#include "learners/sac.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -70,19 +71,12 @@ std::string train_csv_row(const GroupMetrics& m, double wall_time) {
   return r;
 }
 
-DataParallelSplit data_parallel_split(const LearnerSpec& learner, int num_envs) {
+DataParallelSplit data_parallel_split(int shards, int num_envs) {
   DataParallelSplit split;
   split.ranks = cluster_size();
-  split.shards = learner.algo == Algo::kPpo ? learner.ppo.shards : 1;
-  if (split.ranks == 1) return split;
-  if (learner.algo != Algo::kPpo)
-    throw std::invalid_argument("train: " + algo_name(learner.algo) +
-                                " does not train data-parallel; run it on one rank (this job "
-                                "has " +
-                                std::to_string(split.ranks) + ")");
-  if (split.shards == 1) split.shards = split.ranks;
+  split.shards = shards > 0 ? shards : split.ranks;
   if (split.shards % split.ranks != 0)
-    throw std::invalid_argument("train: --ppo shards=" + std::to_string(split.shards) +
+    throw std::invalid_argument("train: --shards " + std::to_string(split.shards) +
                                 " does not split over " + std::to_string(split.ranks) +
                                 " ranks (give a multiple of the rank count)");
   if (num_envs % split.shards != 0)
@@ -100,26 +94,31 @@ TrainSummary run_training(const TrainOptions& o) {
   if (o.out_dir.empty()) throw std::invalid_argument("--out: an output directory is required");
   const bool ppo = o.learner.algo == Algo::kPpo;
   const int n = o.num_envs > 0 ? o.num_envs : (ppo ? 64 : 1);
-  const DataParallelSplit split = data_parallel_split(o.learner, n);
+  const DataParallelSplit split = data_parallel_split(o.shards, n);
   ThreadPool pool(o.threads);
   const int local = n / split.ranks;
   BatchEnv batch(make_env(o.env, local, EnvOptions{"", o.env_task}), pool, BatchConfig{o.seed, 64});
   batch.set_groups({EnvGroup{local, o.reward.fn(), o.goals}});
-  std::vector<std::unique_ptr<Learner>> learners;
   if (split.ranks > 1) {
     // This rank's envs are [rank * local, (rank + 1) * local) of the whole batch: their streams.
     std::vector<RngState> rngs(local);
     for (int j = 0; j < local; ++j)
       rngs[j] = RngState{o.seed, static_cast<uint64_t>(cluster_rank() * local + j), 0, 4};
     batch.set_rng_states(rngs);
+  }
+  const int per_rank = split.shards / split.ranks;
+  const ShardPlacement placement{cluster_rank() * per_rank, per_rank};
+  std::vector<std::unique_ptr<Learner>> learners;
+  if (ppo) {
     PpoConfig config = o.learner.ppo;
     config.shards = split.shards;
-    const int per_rank = split.shards / split.ranks;
     learners.push_back(
-        std::make_unique<PpoLearner>(spec, 0, local, config, o.seed, 0, pool,
-                                     PpoPlacement{cluster_rank() * per_rank, per_rank}));
+        std::make_unique<PpoLearner>(spec, 0, local, config, o.seed, 0, pool, placement));
   } else {
-    learners = make_group_learners(batch, o.learner, o.seed);
+    SacConfig config = o.learner.sac;
+    config.shards = split.shards;
+    learners.push_back(
+        std::make_unique<SacLearner>(spec, 0, local, config, o.seed, 0, &pool, placement));
   }
   GroupTrainer trainer(batch, std::move(learners));
   Learner& learner = trainer.learner(0);

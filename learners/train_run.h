@@ -36,6 +36,7 @@ struct TrainOptions {
   int num_envs = 0;             // 0: 64 for PPO, 1 for SAC
   uint64_t seed = 0;
   int threads = 0;  // 0: all cores
+  int shards = 0;   // data-parallel shards (learners/ppo.h, sac.h); 0: the job's rank count
   std::string out_dir;
   int checkpoint_every = 0;  // reports between periodic checkpoints (0: about 10 per run)
   bool progress = false;     // rewrite a progress line on stderr
@@ -58,15 +59,16 @@ struct TrainSummary {
 
 // Under `mpirun -np R` (core/cluster.h) a PPO training is data-parallel: rank r steps envs
 // [r N / R, (r + 1) N / R) (their own env streams) and holds shards [r S / R, (r + 1) S / R)
-// of the learner (learners/ppo.h), S = PpoConfig::shards, or R when it is 1. Only rank 0
+// of the learner (PPO: learners/ppo.h, SAC: sac.h), S = TrainOptions::shards or R. Only rank 0
 // writes files. The learning is a function of S alone: R ranks give bitwise the checkpoint
-// that one rank gives with `--ppo shards=S` (train.csv's episode columns can differ in the
-// last digit: the ranks' episode sums are added in another order).
+// that one rank gives with `--shards S` (train.csv's episode columns can differ in the last
+// digit: the ranks' episode sums are added in another order).
 struct DataParallelSplit {
   int ranks = 1, shards = 1;
 };
-// Throws std::invalid_argument when the job's ranks cannot split this learner or these envs.
-DataParallelSplit data_parallel_split(const LearnerSpec& learner, int num_envs);
+// Throws std::invalid_argument when the job's ranks cannot split `shards` (0: the rank count)
+// or these envs.
+DataParallelSplit data_parallel_split(int shards, int num_envs);
 
 TrainSummary run_training(const TrainOptions& options);
 

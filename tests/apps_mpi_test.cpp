@@ -33,8 +33,8 @@ std::string mpi_missing() {
 // `transport`: extra mpirun options, e.g. kTcpLoopback.
 CommandResult mpirun(int ranks, const std::string& args, const std::string& transport = "") {
   const std::string root = geteuid() == 0 ? " --allow-run-as-root" : "";
-  return run_command("mpirun --oversubscribe" + root + transport + " -np " +
-                     std::to_string(ranks) + " " + kBinary + " " + args + " 2>&1");
+  return run_command("mpirun --oversubscribe" + root + transport + " -np " + std::to_string(ranks) +
+                     " " + kBinary + " " + args + " 2>&1");
 }
 
 // The transport ranks on different hosts use (TCP), over loopback, instead of shared memory.
@@ -73,7 +73,7 @@ TEST(MpiTrain, TwoRanksGiveTheCheckpointOfOneRankWithTwoShards) {
   SKIP_WITHOUT_MPI();
   const std::string one = fresh_dir("one"), two = fresh_dir("two");
   const std::string flags = " --env ant --human --num-envs 32 --steps 3072 --seed 3 ";
-  CommandResult a = run_curricullm("train" + flags + "--threads 2 --ppo shards=2 --out " + one);
+  CommandResult a = run_curricullm("train" + flags + "--threads 2 --shards 2 --out " + one);
   ASSERT_EQ(a.code, 0) << a.out;
   CommandResult b = mpirun(2, "train" + flags + "--threads 1 --out " + two + " --json");
   ASSERT_EQ(b.code, 0) << b.out;
@@ -96,8 +96,7 @@ TEST(MpiTrain, TwoRanksGiveTheCheckpointOfOneRankWithTwoShards) {
   const std::string tuned_one = fresh_dir("tuned_one"), tuned_two = fresh_dir("tuned_two");
   const std::string tune =
       " --env ant --human --num-envs 32 --steps 1536 --seed 4 --init " + one + "/policy.ckpt ";
-  CommandResult c =
-      run_curricullm("train" + tune + "--threads 1 --ppo shards=2 --out " + tuned_one);
+  CommandResult c = run_curricullm("train" + tune + "--threads 1 --shards 2 --out " + tuned_one);
   ASSERT_EQ(c.code, 0) << c.out;
   CommandResult d = mpirun(2, "train" + tune + "--threads 1 --out " + tuned_two, kTcpLoopback);
   ASSERT_EQ(d.code, 0) << d.out;
@@ -105,14 +104,33 @@ TEST(MpiTrain, TwoRanksGiveTheCheckpointOfOneRankWithTwoShards) {
       << "fine-tuned policy.ckpt differs";
 }
 
+// Data-parallel SAC with HER (each rank its own replay of its envs) = 1 rank with 2 shards.
+TEST(MpiTrain, TwoRanksOfHerSacGiveTheCheckpointOfOneRankWithTwoShards) {
+  SKIP_WITHOUT_MPI();
+  const std::string one = fresh_dir("her_one"), two = fresh_dir("her_two");
+  const std::string flags =
+      " --env fetch-push --human --algo sac --her --preset robotics --num-envs 4 --steps 2400 "
+      "--seed 2 ";
+  CommandResult a = run_curricullm("train" + flags + "--threads 2 --shards 2 --out " + one);
+  ASSERT_EQ(a.code, 0) << a.out;
+  CommandResult b = mpirun(2, "train" + flags + "--threads 1 --out " + two);
+  ASSERT_EQ(b.code, 0) << b.out;
+  const std::string ckpt = slurp(one + "/policy.ckpt");
+  ASSERT_FALSE(ckpt.empty());
+  EXPECT_TRUE(ckpt == slurp(two + "/policy.ckpt")) << "policy.ckpt differs";
+  // The losses (columns 9-12 from 0: critic_loss .. ent_coef_loss) are the same numbers.
+  EXPECT_EQ(learning_columns(slurp(one + "/train.csv"), 9, 12),
+            learning_columns(slurp(two + "/train.csv"), 9, 12));
+}
+
 TEST(MpiTrain, SplitsThatDoNotFitAndOneRankVerbsAreRefused) {
   SKIP_WITHOUT_MPI();
   CommandResult odd = mpirun(2,
-                             "train --env pendulum --human --num-envs 30 --ppo shards=3 "
+                             "train --env pendulum --human --num-envs 30 --shards 3 "
                              "--steps 100 --out " +
                                  fresh_dir("odd"));
   EXPECT_EQ(odd.code, 2) << odd.out;
-  EXPECT_NE(odd.out.find("curricullm: train: --ppo shards=3 does not split over 2 ranks (give a "
+  EXPECT_NE(odd.out.find("curricullm: train: --shards 3 does not split over 2 ranks (give a "
                          "multiple of the rank count)"),
             std::string::npos)
       << odd.out;
@@ -120,7 +138,7 @@ TEST(MpiTrain, SplitsThatDoNotFitAndOneRankVerbsAreRefused) {
             std::string::npos)
       << odd.out;
   CommandResult envs = mpirun(2,
-                              "train --env pendulum --human --num-envs 30 --ppo shards=4 "
+                              "train --env pendulum --human --num-envs 30 --shards 4 "
                               "--steps 100 --out " +
                                   fresh_dir("envs"));
   EXPECT_NE(envs.out.find("curricullm: train: --num-envs 30 does not split into 4 equal shards"),
@@ -128,8 +146,7 @@ TEST(MpiTrain, SplitsThatDoNotFitAndOneRankVerbsAreRefused) {
       << envs.out;
   CommandResult sac =
       mpirun(2, "train --env pendulum --human --algo sac --steps 100 --out " + fresh_dir("sac"));
-  EXPECT_NE(sac.out.find("curricullm: train: sac does not train data-parallel; run it on one "
-                         "rank (this job has 2)"),
+  EXPECT_NE(sac.out.find("curricullm: train: --num-envs 1 does not split into 2 equal shards"),
             std::string::npos)
       << sac.out;
   CommandResult verb = mpirun(2, "envs");

@@ -133,5 +133,18 @@ TEST(Allocations, SacGradientStepsAllocateNothingAfterWarmUp) {
   }
 }
 
+// The sharded SAC learner (two shards of 2 envs, HER) as well.
+TEST(Allocations, ShardedSacGradientStepsAllocateNothingAfterWarmUp) {
+  ThreadPool pool(2);
+  BatchEnv batch(make_env("point-reach", 4), pool, BatchConfig{1, 64});
+  batch.set_reward(builtin_reward_kernel("point_reach_sparse").fn());
+  SacConfig c = SacConfig::sb3();
+  c.her = true;
+  c.learning_starts = 200;
+  c.shards = 2;
+  SacLearner sac(batch.spec(), 0, 4, c, 1, 0, &pool);
+  EXPECT_EQ(learner_allocations(sac, batch, 120, 20), 0);
+}
+
 }  // namespace
 }  // namespace curricullm

@@ -228,7 +228,7 @@ TEST(PpoOptions, SetByNameWithErrorsThatNameTheOption) {
   EXPECT_FALSE(c.adaptive_lr);
   EXPECT_EQ(c.epochs, 8);
   EXPECT_EQ(c.reward_scale, 0.02f);
-  EXPECT_EQ(ppo_option_names().size(), 19u);
+  EXPECT_EQ(ppo_option_names().size(), 18u);
   auto error = [&](const std::string& assignment) {
     try {
       set_ppo_option(c, assignment);
@@ -399,7 +399,7 @@ TEST(PpoShards, CheckpointsCarryEveryShardsStream) {
 TEST(PpoShards, EnvsThatDoNotSplitAreRefused) {
   ThreadPool pool(1);
   const EnvSpec& spec = find_env_spec("pendulum");
-  auto error = [&](int shards, PpoPlacement placement) {
+  auto error = [&](int shards, ShardPlacement placement) {
     PpoConfig cfg;
     cfg.shards = shards;
     try {

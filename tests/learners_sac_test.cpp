@@ -2,8 +2,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
 #include <vector>
 
+#include "core/io.h"
 #include "kernels/reward_kernel.h"
 #include "learners/group_trainer.h"
 #include "learners/pendulum_solve.h"
@@ -103,6 +105,83 @@ TEST(SacLearner, BitwiseIdenticalForAnyThreadCount) {
   std::vector<float> one = train(1), two = train(2);
   ASSERT_EQ(one.size(), two.size());
   for (size_t k = 0; k < one.size(); ++k) ASSERT_EQ(one[k], two[k]) << k;
+}
+
+// HER SAC on point-reach with `shards` shards (robotics preset: normaliser on): all the
+// learner's numbers after 120 batch steps of 8 envs.
+std::vector<float> sharded_sac(int shards, int threads) {
+  ThreadPool pool(threads);
+  BatchEnv batch(make_env("point-reach", 8), pool, BatchConfig{3, 4});
+  batch.set_reward(builtin_reward_kernel("point_reach_sparse").fn());
+  SacConfig c = SacConfig::robotics();
+  c.learning_starts = 64;
+  c.her = true;
+  c.shards = shards;
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kSac, {}, c}, 5));
+  trainer.train(8 * 120);
+  const auto& sac = static_cast<const SacLearner&>(trainer.learner(0));
+  EXPECT_GT(sac.gradient_steps(), 100);
+  std::vector<float> all(sac.actor_params().begin(), sac.actor_params().end());
+  all.insert(all.end(), sac.critic_params().begin(), sac.critic_params().end());
+  all.insert(all.end(), sac.target_params().begin(), sac.target_params().end());
+  all.push_back(sac.ent_coef());
+  return all;
+}
+
+// Shards (per-shard replays, streams and batches; fixed-point gradient sums) are a fixed
+// decomposition: the same bits for any thread count, and not the plain learner's.
+TEST(SacShards, BitwiseIdenticalForAnyThreadCountAndNotThePlainLearner) {
+  std::vector<float> one = sharded_sac(2, 1), two = sharded_sac(2, 2), plain = sharded_sac(1, 1);
+  ASSERT_EQ(one.size(), two.size());
+  size_t differ = 0;
+  for (size_t k = 0; k < one.size(); ++k) {
+    ASSERT_EQ(one[k], two[k]) << k;
+    differ += one[k] != plain[k];
+  }
+  EXPECT_GT(differ, one.size() / 2);
+}
+
+// A checkpoint carries every shard's stream and replay: loading it into another learner and
+// saving again gives the same bytes.
+TEST(SacShards, CheckpointsCarryEveryShardsReplayAndStream) {
+  const std::string first = testing::TempDir() + "/sac_sharded_1.ckpt";
+  const std::string second = testing::TempDir() + "/sac_sharded_2.ckpt";
+  ThreadPool pool(1);
+  BatchEnv batch(make_env("point-reach", 8), pool, BatchConfig{3, 4});
+  batch.set_reward(builtin_reward_kernel("point_reach_sparse").fn());
+  SacConfig c = SacConfig::robotics();
+  c.learning_starts = 64;
+  c.shards = 4;
+  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kSac, {}, c}, 5));
+  trainer.train(8 * 40);
+  trainer.save(0, first);
+  SacLearner other(batch.spec(), 0, 8, c, 77, 0, &pool);
+  other.load(first);
+  other.save(second);
+  const std::string a = read_file(first), b = read_file(second);
+  ASSERT_FALSE(a.empty());
+  EXPECT_TRUE(a == b) << "re-saved checkpoint differs";
+  CheckpointReader r(first);
+  for (int g = 0; g < 4; ++g) EXPECT_TRUE(r.has("sac.shard." + std::to_string(g))) << g;
+  EXPECT_FALSE(r.has("sac.replay.obs"));
+}
+
+TEST(SacShards, BatchesAndEnvsThatDoNotSplitAreRefused) {
+  const EnvSpec& spec = find_env_spec("point-reach");
+  auto error = [&](int shards, int envs, int batch_size) {
+    SacConfig c = SacConfig::robotics();
+    c.shards = shards;
+    c.batch_size = batch_size;
+    try {
+      SacLearner l(spec, 0, envs, c, 1, 0, nullptr);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(error(3, 6, 256), "SacLearner: batch_size 256 does not split into 3 shards");
+  EXPECT_EQ(error(4, 6, 256), "SacLearner: 6 envs do not split into 4 equal shards");
+  EXPECT_EQ(error(2, 6, 256), "(accepted)");
 }
 
 TEST(SacPresets, RoboticsIsTheTunedGoalEnvPreset) {

@@ -341,7 +341,8 @@ TEST(AntMaze, EpisodeMetricsSummariseTheEpisode) {
     const float* obs = batch.final_obs() + static_cast<size_t>(i) * batch.obs_dim();
     const float* m = batch.last_metrics(i);
     const GoalObsOffsets at = goal_obs_offsets(batch.spec());
-    float d = std::hypot(obs[at.achieved] - obs[at.desired], obs[at.achieved + 1] - obs[at.desired + 1]);
+    float d =
+        std::hypot(obs[at.achieved] - obs[at.desired], obs[at.achieved + 1] - obs[at.desired + 1]);
     EXPECT_NEAR(m[0], d, 1e-5f);
     EXPECT_LE(m[1], m[0]);
     EXPECT_EQ(m[2], batch.last_episode(i).success ? 1.0f : 0.0f);

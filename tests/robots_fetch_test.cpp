@@ -377,8 +377,8 @@ TEST(Fetch, ObservationStateAndRewardsAgree) {
         float d2 = 0;
         for (int k = 0; k < 3; ++k) {
           float a = batch.state().at(achieved + k, i), d = batch.state().at(desired + k, i);
-          ASSERT_EQ(a, obs[at.achieved + k]);            // achieved goal in the obs
-          ASSERT_EQ(d, obs[at.desired + k]);             // desired goal in the obs
+          ASSERT_EQ(a, obs[at.achieved + k]);                // achieved goal in the obs
+          ASSERT_EQ(d, obs[at.desired + k]);                 // desired goal in the obs
           ASSERT_EQ(batch.state().at(k, i), obs[grip + k]);  // end effector
           ASSERT_FLOAT_EQ(obs[rel + k], obs[at.achieved + k] - obs[grip + k]);
           d2 += (a - d) * (a - d);
