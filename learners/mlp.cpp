@@ -248,43 +248,45 @@ void ObsNormalizer::init(int d, bool on) {
   refresh();
 }
 
-void batch_moments(const float* rows, int n, int dim, int stride, double* mean, double* m2) {
-  for (int k = 0; k < dim; ++k) {
-    double s = 0;
-    for (int r = 0; r < n; ++r) s += rows[static_cast<size_t>(r) * stride + k];
-    double bmean = s / n, bm2 = 0;
-    for (int r = 0; r < n; ++r) {
-      double d = rows[static_cast<size_t>(r) * stride + k] - bmean;
-      bm2 += d * d;
-    }
-    mean[k] = bmean;
-    m2[k] = bm2;
+namespace {
+
+// Mean and sum of squared deviations of column k of n rows (`stride` floats apart).
+void column_moments(const float* rows, int n, int stride, int k, double& mean, double& m2) {
+  double s = 0;
+  for (int r = 0; r < n; ++r) s += rows[static_cast<size_t>(r) * stride + k];
+  mean = s / n;
+  m2 = 0;
+  for (int r = 0; r < n; ++r) {
+    double d = rows[static_cast<size_t>(r) * stride + k] - mean;
+    m2 += d * d;
   }
+}
+
+// Chan et al.'s merge of a batch of n (mean, m2) into running statistics of `count`.
+void merge_column(double count, double n, double bmean, double bm2, double& mean, double& m2) {
+  double total = count + n, delta = bmean - mean;
+  mean += delta * n / total;
+  m2 += bm2 + delta * delta * count * n / total;
+}
+
+}  // namespace
+
+void batch_moments(const float* rows, int n, int dim, int stride, double* mean, double* m2) {
+  for (int k = 0; k < dim; ++k) column_moments(rows, n, stride, k, mean[k], m2[k]);
 }
 
 void ObsNormalizer::merge(double n, const double* bmean, const double* bm2) {
   if (n <= 0) return;
-  for (int k = 0; k < dim; ++k) {
-    double total = count + n, delta = bmean[k] - mean[k];
-    mean[k] += delta * n / total;
-    m2[k] += bm2[k] + delta * delta * count * n / total;
-  }
+  for (int k = 0; k < dim; ++k) merge_column(count, n, bmean[k], bm2[k], mean[k], m2[k]);
   count += n;
 }
 
 void ObsNormalizer::update(const float* rows, int n, int stride) {
   if (!enabled || n <= 0) return;
   for (int k = 0; k < dim; ++k) {
-    double s = 0;
-    for (int r = 0; r < n; ++r) s += rows[static_cast<size_t>(r) * stride + k];
-    double bmean = s / n, bm2 = 0;
-    for (int r = 0; r < n; ++r) {
-      double d = rows[static_cast<size_t>(r) * stride + k] - bmean;
-      bm2 += d * d;
-    }
-    double total = count + n, delta = bmean - mean[k];
-    mean[k] += delta * n / total;
-    m2[k] += bm2 + delta * delta * count * n / total;
+    double bmean, bm2;
+    column_moments(rows, n, stride, k, bmean, bm2);
+    merge_column(count, n, bmean, bm2, mean[k], m2[k]);
   }
   count += n;
   refresh();

@@ -416,10 +416,7 @@ void SacLearner::gradient_step() {
   if (config_.auto_entropy) {
     double mean = 0;
     for (int j = 0; j < b; ++j) mean += logp_[j] + target_entropy_;
-    mean /= b;
-    ent_loss = -log_alpha_ * mean;
-    float g = static_cast<float>(-mean);
-    adam_step(&log_alpha_, &g, 1, lr, AdamConfig{}, alpha_adam_);
+    ent_loss = entropy_step(mean / b);
   }
 
   // Soft TD target from the target critics.
@@ -463,22 +460,12 @@ void SacLearner::gradient_step() {
         mlp_forward(critic_, critic_params_.data() + q * q_params_, q_in_pi_.data(), b, q_ws_[q]);
     std::copy_n(p, b, q_out[q]->data());
   });
-  double actor_loss = 0;
-  for (int j = 0; j < b; ++j) {
-    bool first = q1_[j] <= q2_[j];
-    actor_loss += (alpha * logp_[j] - (first ? q1_[j] : q2_[j])) / b;
-    dq_[0][j] = first ? -inv_b : 0.0f;  // the gradient flows through the smaller Q only
-    dq_[1][j] = first ? 0.0f : -inv_b;
-  }
+  const double actor_loss = actor_loss_terms(b, logp_.data(), alpha);
   for_both_critics(pool_, [&](int q) {
     mlp_backward(critic_, critic_params_.data() + q * q_params_, q_in_pi_.data(), dq_[q].data(), b,
                  q_ws_[q], nullptr, dx_[q].data());
   });
-  for (int j = 0; j < b; ++j)
-    for (int k = 0; k < a; ++k) {
-      size_t x = static_cast<size_t>(j) * (o + a) + o + k;
-      d_action_[static_cast<size_t>(j) * a + k] = dx_[0][x] + dx_[1][x];
-    }
+  action_gradients(b);
   squashed_gaussian_backward(a, b, out, eps_.data(), a_pi_.data(), d_action_.data(), alpha * inv_b,
                              d_out_.data());
   std::fill(actor_grads_.begin(), actor_grads_.end(), 0.0f);
@@ -487,6 +474,44 @@ void SacLearner::gradient_step() {
   adam_step(actor_params_.data(), actor_grads_.data(), actor_params_.size(), lr, AdamConfig{},
             actor_adam_);
 
+  finish_gradient_step(critic_loss, actor_loss, alpha, ent_loss);
+}
+
+// The entropy coefficient's Adam step for mean(log_prob + target entropy); returns its loss.
+double SacLearner::entropy_step(double mean) {
+  const double loss = -log_alpha_ * mean;
+  float g = static_cast<float>(-mean);
+  adam_step(&log_alpha_, &g, 1, config_.learning_rate, AdamConfig{}, alpha_adam_);
+  return loss;
+}
+
+// sum_j (alpha log_prob_j - min(Q1, Q2)_j) / batch_size over `count` samples of q1_ / q2_,
+// with its gradient w.r.t. the two Qs in dq_ (it flows through the smaller Q only).
+double SacLearner::actor_loss_terms(int count, const float* logp, float alpha) {
+  const float inv_b = 1.0f / static_cast<float>(config_.batch_size);
+  double loss = 0;
+  for (int j = 0; j < count; ++j) {
+    bool first = q1_[j] <= q2_[j];
+    loss += (alpha * logp[j] - (first ? q1_[j] : q2_[j])) / config_.batch_size;
+    dq_[0][j] = first ? -inv_b : 0.0f;
+    dq_[1][j] = first ? 0.0f : -inv_b;
+  }
+  return loss;
+}
+
+// dL/da of `count` samples: the action rows of both critics' input gradients (dx_), summed.
+void SacLearner::action_gradients(int count) {
+  const int o = obs_dim_, a = action_dim_;
+  for (int j = 0; j < count; ++j)
+    for (int k = 0; k < a; ++k) {
+      size_t x = static_cast<size_t>(j) * (o + a) + o + k;
+      d_action_[static_cast<size_t>(j) * a + k] = dx_[0][x] + dx_[1][x];
+    }
+}
+
+// Polyak averaging of the target critics and the step's losses.
+void SacLearner::finish_gradient_step(double critic_loss, double actor_loss, float alpha,
+                                      double ent_loss) {
   if (gradient_steps_ % config_.target_update_interval == 0) {
     const float tau = config_.tau, keep = 1.0f - config_.tau;
     for (size_t k = 0; k < target_params_.size(); ++k)
@@ -528,10 +553,7 @@ void SacLearner::gradient_step_sharded() {
   if (config_.auto_entropy) {
     double sum = 0;
     for (double v : gather_shards(layout_, shard_values_, shard_gathered_)) sum += v;
-    const double mean = sum / config_.batch_size;
-    ent_loss = -log_alpha_ * mean;
-    float g = static_cast<float>(-mean);
-    adam_step(&log_alpha_, &g, 1, lr, AdamConfig{}, alpha_adam_);
+    ent_loss = entropy_step(sum / config_.batch_size);
   }
 
   // Critic step.
@@ -584,22 +606,12 @@ void SacLearner::gradient_step_sharded() {
                                    bs, q_ws_[q]);
       std::copy_n(p, bs, q_out[q]->data());
     });
-    double actor_loss = 0;
-    for (int k = 0; k < bs; ++k) {
-      bool first = q1_[k] <= q2_[k];
-      actor_loss += (alpha * sh.logp[k] - (first ? q1_[k] : q2_[k])) / config_.batch_size;
-      dq_[0][k] = first ? -inv_b : 0.0f;
-      dq_[1][k] = first ? 0.0f : -inv_b;
-    }
+    const double actor_loss = actor_loss_terms(bs, sh.logp.data(), alpha);
     for_both_critics(pool_, [&](int q) {
       mlp_backward(critic_, critic_params_.data() + q * q_params_, q_in_pi_.data(), dq_[q].data(),
                    bs, q_ws_[q], nullptr, dx_[q].data());
     });
-    for (int k = 0; k < bs; ++k)
-      for (int c = 0; c < a; ++c) {
-        size_t x = static_cast<size_t>(k) * (o + a) + o + c;
-        d_action_[static_cast<size_t>(k) * a + c] = dx_[0][x] + dx_[1][x];
-      }
+    action_gradients(bs);
     squashed_gaussian_backward(a, bs, sh.out, sh.eps.data(), sh.a_pi.data(), d_action_.data(),
                                alpha * inv_b, d_out_.data());
     std::fill(actor_grads_.begin(), actor_grads_.end(), 0.0f);
@@ -613,19 +625,10 @@ void SacLearner::gradient_step_sharded() {
   adam_step(actor_params_.data(), actor_grads_.data(), actor_params_.size(), lr, AdamConfig{},
             actor_adam_);
 
-  if (gradient_steps_ % config_.target_update_interval == 0) {
-    const float tau = config_.tau, keep = 1.0f - config_.tau;
-    for (size_t k = 0; k < target_params_.size(); ++k)
-      target_params_[k] = target_params_[k] * keep + tau * critic_params_[k];
-  }
-  ++gradient_steps_;
   double critic_loss = 0, actor_loss = 0;
   const std::vector<double>& all = gather_shards(layout_, shard_values_, shard_gathered_);
   for (int g = 0; g < layout_.shards; ++g) critic_loss += all[2 * g], actor_loss += all[2 * g + 1];
-  loss_sums_[0] += critic_loss;
-  loss_sums_[1] += actor_loss;
-  loss_sums_[2] += alpha;
-  loss_sums_[3] += ent_loss;
+  finish_gradient_step(critic_loss, actor_loss, alpha, ent_loss);
 }
 
 // Each shard's stream and replay as a nested container "sac.shard.<g>", gathered to rank 0.

@@ -128,6 +128,10 @@ class SacLearner : public Learner {
   void observe_sharded(const BatchEnv& batch);
   bool her_ready();
   void gradient_step_sharded();
+  double entropy_step(double mean);
+  double actor_loss_terms(int count, const float* logp, float alpha);
+  void action_gradients(int count);
+  void finish_gradient_step(double critic_loss, double actor_loss, float alpha, double ent_loss);
   void persist_shards(CheckpointFields& f);
   // Every field of a checkpoint after its header and policy, in file order, for save and load
   // (CheckpointFields). Without `exact_resume`, what a fine-tune carries (init_from).

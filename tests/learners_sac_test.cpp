@@ -82,31 +82,6 @@ TEST(SacLearner, SolvesPendulumWithin20kSteps) {
   EXPECT_LT(s.evals.front().mean_return, -500.0);
 }
 
-// The two critics' passes run as two tasks on a 2-thread pool: the learner is bit for bit the
-// same as on one thread (and with no pool at all).
-TEST(SacLearner, BitwiseIdenticalForAnyThreadCount) {
-  auto train = [](int threads) {
-    ThreadPool pool(threads);
-    BatchEnv batch(make_env("point-reach", 8), pool, BatchConfig{3, 4});
-    batch.set_reward(builtin_reward_kernel("point_reach_sparse").fn());
-    SacConfig c = SacConfig::robotics();
-    c.learning_starts = 64;
-    c.her = true;
-    GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kSac, {}, c}, 5));
-    trainer.train(8 * 120);
-    const auto& sac = static_cast<const SacLearner&>(trainer.learner(0));
-    EXPECT_GT(sac.gradient_steps(), 100);
-    std::vector<float> all(sac.actor_params().begin(), sac.actor_params().end());
-    all.insert(all.end(), sac.critic_params().begin(), sac.critic_params().end());
-    all.insert(all.end(), sac.target_params().begin(), sac.target_params().end());
-    all.push_back(sac.ent_coef());
-    return all;
-  };
-  std::vector<float> one = train(1), two = train(2);
-  ASSERT_EQ(one.size(), two.size());
-  for (size_t k = 0; k < one.size(); ++k) ASSERT_EQ(one[k], two[k]) << k;
-}
-
 // HER SAC on point-reach with `shards` shards (robotics preset: normaliser on): all the
 // learner's numbers after 120 batch steps of 8 envs.
 std::vector<float> sharded_sac(int shards, int threads) {
@@ -126,6 +101,14 @@ std::vector<float> sharded_sac(int shards, int threads) {
   all.insert(all.end(), sac.target_params().begin(), sac.target_params().end());
   all.push_back(sac.ent_coef());
   return all;
+}
+
+// The two critics' passes run as two tasks on a 2-thread pool: the learner is bit for bit the
+// same as on one thread (and with no pool at all).
+TEST(SacLearner, BitwiseIdenticalForAnyThreadCount) {
+  std::vector<float> one = sharded_sac(1, 1), two = sharded_sac(1, 2);
+  ASSERT_EQ(one.size(), two.size());
+  for (size_t k = 0; k < one.size(); ++k) ASSERT_EQ(one[k], two[k]) << k;
 }
 
 // Shards (per-shard replays, streams and batches; fixed-point gradient sums) are a fixed
