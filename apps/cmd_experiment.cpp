@@ -22,6 +22,7 @@ namespace {
 struct ExperimentFlags {
   std::string env, methods, budget = "small", out;
   int seeds = 5, jobs = 1, threads = 0;
+  std::string launcher;  // e.g. "mpirun -np 4 --bind-to none"
   bool plan_only = false, json = false;
   RunConfig overrides = no_overrides();
 };
@@ -59,6 +60,8 @@ void run(const ExperimentFlags& f) {
   o.jobs = f.jobs;
   o.threads = f.threads;
   o.executable = self_executable();
+  std::stringstream words(f.launcher);
+  for (std::string w; words >> w;) o.launcher.push_back(w);
   o.log = [](const std::string& line) {
     std::fprintf(stderr, "[experiment] %s\n", line.c_str());
     std::fflush(stderr);
@@ -102,6 +105,9 @@ void add_experiment_command(CLI::App& app) {
       ->check(CLI::IsMember({"small", "paper"}));
   cmd->add_option("--jobs", f->jobs, "Runs at once (default 1); results do not depend on it")
       ->check(kAtLeastOne);
+  cmd->add_option("--launcher", f->launcher,
+                  "Command words before every run, e.g. \"mpirun -np 4 --bind-to none\": each run "
+                  "spans those ranks (candidates across ranks; same results)");
   cmd->add_option("--threads", f->threads, "Threads per run (default: the cores / --jobs)")
       ->check(kAtLeastZero);
   cmd->add_option("--out", f->out, "Experiment directory (created, or continued)")->required();

@@ -128,12 +128,13 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
   return a;
 }
 
-pid_t spawn(const std::string& exe, const std::vector<std::string>& args,
-            const std::string& log_path) {
+// `launcher` words (looked up in PATH), then `exe` and `args`.
+pid_t spawn(const std::vector<std::string>& launcher, const std::string& exe,
+            const std::vector<std::string>& args, const std::string& log_path) {
+  std::vector<std::string> copies = launcher;
+  copies.push_back(exe);
+  copies.insert(copies.end(), args.begin(), args.end());
   std::vector<char*> argv;
-  std::string exe_copy = exe;
-  argv.push_back(exe_copy.data());
-  std::vector<std::string> copies = args;
   for (std::string& s : copies) argv.push_back(s.data());
   argv.push_back(nullptr);
   posix_spawn_file_actions_t actions;
@@ -143,9 +144,11 @@ pid_t spawn(const std::string& exe, const std::vector<std::string>& args,
   posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
   posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   pid_t pid = 0;
-  int rc = posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ);
+  int rc = launcher.empty()
+               ? posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ)
+               : posix_spawnp(&pid, copies[0].c_str(), &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  if (rc != 0) throw std::runtime_error("cannot start " + exe + ": " + std::strerror(rc));
+  if (rc != 0) throw std::runtime_error("cannot start " + copies[0] + ": " + std::strerror(rc));
   return pid;
 }
 
@@ -348,7 +351,7 @@ ExperimentResult run_experiment(const ExperimentOptions& o) {
           resume ? std::vector<std::string>{"run", "--resume", dir, "--threads",
                                             std::to_string(threads)}
                  : run_args(r->config, dir, threads);
-      pid_t pid = spawn(o.executable, args, o.dir + "/runs/" + r->name + ".log");
+      pid_t pid = spawn(o.launcher, o.executable, args, o.dir + "/runs/" + r->name + ".log");
       running[pid] = {r, SteadyClock::now()};
       log((resume ? "resuming " : "started ") + r->name + " (" + std::to_string(threads) +
           " thread(s); log " + o.dir + "/runs/" + r->name + ".log)");

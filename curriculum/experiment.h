@@ -71,7 +71,11 @@ struct ExperimentOptions {
   int jobs = 1;
   int threads = 0;         // per run; 0 = max(1, cores / jobs)
   std::string executable;  // the curricullm binary that runs each `run`
-  bool estimate = true;    // measure a short warm-up and print the estimated wall time
+  // Words put before the executable of every run, e.g. {"mpirun", "-np", "4", "--bind-to",
+  // "none"}: each run then spans that launcher's ranks (curriculum/scale_out.h); its results
+  // are the same as without it. The first word is looked up in PATH.
+  std::vector<std::string> launcher;
+  bool estimate = true;  // measure a short warm-up and print the estimated wall time
   std::function<void(const std::string&)> log;
 };
 

@@ -476,7 +476,7 @@ class Loop {
         algo_name(*config_.algo) +
         (n > 1 ? ", fine-tuned from subtask " + std::to_string(n - 1) + "'s choice"
                : ", from scratch") +
-        ")");
+        (cluster_size() > 1 ? ", across " + std::to_string(cluster_size()) + " ranks" : "") + ")");
     LiveTraining live;
     live.subtask = n;
     live.agents = agents;

@@ -244,6 +244,31 @@ TEST(MpiRun, SacCandidatesAcrossTwoRanksGiveTheOneRankRunDirectory) {
     EXPECT_TRUE(slurp(one + "/" + f) == slurp(two + "/" + f)) << f << " differs";
 }
 
+// `experiment --launcher "mpirun ... -np 2"` runs every run across 2 ranks: the same results.
+TEST(MpiExperiment, ALauncherSpreadsEveryRunAndChangesNoResult) {
+  SKIP_WITHOUT_MPI();
+  const std::string root = geteuid() == 0 ? " --allow-run-as-root" : "";
+  const std::string flags =
+      " --env point-reach --methods curricullm,sac --seeds 1 --num-envs 4 --steps-per-subtask "
+      "1200 --final-steps 1200 --eval-episodes 2 --final-episodes 4 --curve-episodes 2 "
+      "--max-tasks 2 --threads 1 ";
+  const std::string one = fresh_dir("exp_one"), two = fresh_dir("exp_two");
+  CommandResult a = run_curricullm("experiment" + flags + "--out " + one);
+  ASSERT_EQ(a.code, 0) << a.out;
+  CommandResult b = run_curricullm("experiment" + flags + "--out " + two +
+                                   " --launcher 'mpirun --oversubscribe" + root + " -np 2'");
+  ASSERT_EQ(b.code, 0) << b.out;
+  for (const char* run : {"curricullm__seed1", "sac__seed1"}) {
+    const std::string m = slurp(one + "/runs/" + run + "/metrics.json");
+    ASSERT_FALSE(m.empty()) << run;
+    EXPECT_EQ(m, slurp(two + "/runs/" + run + "/metrics.json")) << run;
+  }
+  // The launcher really spread the run: its log says so (the plain one's does not).
+  EXPECT_NE(slurp(two + "/runs/curricullm__seed1.log").find(", across 2 ranks)"),
+            std::string::npos);
+  EXPECT_EQ(slurp(one + "/runs/curricullm__seed1.log").find("across"), std::string::npos);
+}
+
 // A rank killed during training ends the job naming it; `--resume` on one rank finishes the run
 // with the metrics.json of an uninterrupted run.
 TEST(MpiRun, AKilledRankEndsTheRunAndResumeOnOneRankFinishesIt) {
