@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdlib>
+
 #include <algorithm>
 #include <filesystem>
 #include <sstream>
@@ -21,6 +23,11 @@ using curricullm::testing::run_curricullm;
 using curricullm::testing::slurp;
 
 const std::string kBinary = std::string(CURRICULLM_BINARY_DIR) + "/apps/curricullm";
+
+// OpenMPI's shared-memory transport copies between ranks with process_vm_readv (CMA), which
+// containers without ptrace rights refuse; plain copies work everywhere. Inherited by every
+// mpirun below (an explicit setting in the environment wins).
+const bool kPlainSharedMemory = setenv("OMPI_MCA_btl_vader_single_copy_mechanism", "none", 0) == 0;
 
 // Why MPI tests cannot run here, or "" when they can.
 std::string mpi_missing() {
