@@ -6,20 +6,22 @@
 #include <exception>
 #include <new>
 #include <string>
+#include <vector>
 
 #include "apps/commands.h"
 #include "core/cluster.h"
 
 namespace {
 
-// Verbs that run on R > 1 ranks.
+// Verbs that run on R > 1 ranks: run, train and bench scale.
 bool scales_out(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    if (argv[i][0] == '-') continue;
-    return std::strcmp(argv[i], "train") == 0 || std::strcmp(argv[i], "bench") == 0 ||
-           std::strcmp(argv[i], "run") == 0;
-  }
-  return true;  // no verb: CLI11 reports it
+  std::vector<const char*> words;  // the verb and its sub-verb
+  for (int i = 1; i < argc && words.size() < 2; ++i)
+    if (argv[i][0] != '-') words.push_back(argv[i]);
+  if (words.empty()) return true;  // no verb: CLI11 reports it
+  if (std::strcmp(words[0], "bench") == 0)
+    return words.size() == 2 && std::strcmp(words[1], "scale") == 0;
+  return std::strcmp(words[0], "train") == 0 || std::strcmp(words[0], "run") == 0;
 }
 
 int run(int argc, char** argv) {
@@ -44,7 +46,8 @@ int run(int argc, char** argv) {
   try {
     if (cluster_size() > 1 && !scales_out(argc, argv))
       throw UsageError("this verb runs on one rank; under mpirun with " +
-                       std::to_string(cluster_size()) + " ranks only run, train and bench run");
+                       std::to_string(cluster_size()) +
+                       " ranks only run, train and bench scale run");
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);

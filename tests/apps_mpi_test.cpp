@@ -159,7 +159,7 @@ TEST(MpiTrain, SplitsThatDoNotFitAndOneRankVerbsAreRefused) {
   CommandResult verb = mpirun(2, "envs");
   EXPECT_EQ(verb.code, 2) << verb.out;
   EXPECT_NE(verb.out.find("curricullm: this verb runs on one rank; under mpirun with 2 ranks "
-                          "only run, train and bench run"),
+                          "only run, train and bench scale run"),
             std::string::npos)
       << verb.out;
 }
