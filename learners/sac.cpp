@@ -249,21 +249,34 @@ Rng& SacLearner::shard_rng(int local) {
 void SacLearner::act(const BatchEnv& batch, float* actions) {
   const int n = num_envs(), o = obs_dim_, a = action_dim_;
   const float* obs = batch.obs() + static_cast<size_t>(begin_) * o;
+  float* out = actions + static_cast<size_t>(begin_) * a;
   if (!shards_.empty()) {
-    act_sharded(obs, actions + static_cast<size_t>(begin_) * a);
+    if (normalizer_.enabled) update_normalizer_sharded(normalizer_, obs, layout_, moments_);
+    const int se = layout_.shard_envs;
+    for (int j = 0; j < layout_.local; ++j)
+      act_block(obs + static_cast<size_t>(j) * se * o, se, shard_rng(j), shards_[j]->replay,
+                out + static_cast<size_t>(j) * se * a);
     return;
   }
   normalizer_.update(obs, n, o);
-  replay_.prepare_slot();
-  std::copy_n(obs, static_cast<size_t>(n) * o, replay_.obs_rows());
-  float* out = actions + static_cast<size_t>(begin_) * a;
+  act_block(obs, n, rng_, replay_, out);
+}
+
+// `count` envs' actions from `rng` (uniform before learning starts, else the policy's sample),
+// written to `out` and, with their obs, to `replay`'s current slot.
+void SacLearner::act_block(const float* obs, int count, Rng& rng, ReplayBuffer& replay,
+                           float* out) {
+  const int o = obs_dim_, a = action_dim_;
+  const size_t values = static_cast<size_t>(count) * a;
+  replay.prepare_slot();
+  std::copy_n(obs, static_cast<size_t>(count) * o, replay.obs_rows());
   if (env_steps_ < config_.learning_starts) {
-    for (size_t k = 0; k < static_cast<size_t>(n) * a; ++k) act_a_[k] = rng_.uniform(-1.0f, 1.0f);
+    for (size_t k = 0; k < values; ++k) act_a_[k] = rng.uniform(-1.0f, 1.0f);
   } else {
-    normalizer_.normalize(obs, n, o, act_in_.data());
-    for (size_t k = 0; k < static_cast<size_t>(n) * a; ++k) act_eps_[k] = rng_.normal();
-    for (int c0 = 0; c0 < n; c0 += act_ws_.max_batch) {
-      int c = std::min(act_ws_.max_batch, n - c0);
+    normalizer_.normalize(obs, count, o, act_in_.data());
+    for (size_t k = 0; k < values; ++k) act_eps_[k] = rng.normal();
+    for (int c0 = 0; c0 < count; c0 += act_ws_.max_batch) {
+      int c = std::min(act_ws_.max_batch, count - c0);
       const float* y = mlp_forward(actor_, actor_params_.data(),
                                    act_in_.data() + static_cast<size_t>(c0) * o, c, act_ws_);
       size_t off = static_cast<size_t>(c0) * a;
@@ -271,38 +284,8 @@ void SacLearner::act(const BatchEnv& batch, float* actions) {
                         act_logp_.data() + c0);
     }
   }
-  std::copy_n(act_a_.data(), static_cast<size_t>(n) * a, out);
-  std::copy_n(act_a_.data(), static_cast<size_t>(n) * a, replay_.action_rows());
-}
-
-// Each shard as the plain learner does it over its own envs, replay and stream.
-void SacLearner::act_sharded(const float* obs, float* out) {
-  const int o = obs_dim_, a = action_dim_, se = layout_.shard_envs;
-  if (normalizer_.enabled) update_normalizer_sharded(normalizer_, obs, layout_, moments_);
-  for (int j = 0; j < layout_.local; ++j) {
-    Shard& sh = *shards_[j];
-    Rng& rng = shard_rng(j);
-    const float* shard_obs = obs + static_cast<size_t>(j) * se * o;
-    sh.replay.prepare_slot();
-    std::copy_n(shard_obs, static_cast<size_t>(se) * o, sh.replay.obs_rows());
-    const size_t count = static_cast<size_t>(se) * a;
-    if (env_steps_ < config_.learning_starts) {
-      for (size_t k = 0; k < count; ++k) act_a_[k] = rng.uniform(-1.0f, 1.0f);
-    } else {
-      normalizer_.normalize(shard_obs, se, o, act_in_.data());
-      for (size_t k = 0; k < count; ++k) act_eps_[k] = rng.normal();
-      for (int c0 = 0; c0 < se; c0 += act_ws_.max_batch) {
-        int c = std::min(act_ws_.max_batch, se - c0);
-        const float* y = mlp_forward(actor_, actor_params_.data(),
-                                     act_in_.data() + static_cast<size_t>(c0) * o, c, act_ws_);
-        size_t off = static_cast<size_t>(c0) * a;
-        squashed_gaussian(a, c, y, act_eps_.data() + off, act_u_.data() + off, act_a_.data() + off,
-                          act_logp_.data() + c0);
-      }
-    }
-    std::copy_n(act_a_.data(), count, out + static_cast<size_t>(j) * count);
-    std::copy_n(act_a_.data(), count, sh.replay.action_rows());
-  }
+  std::copy_n(act_a_.data(), values, out);
+  std::copy_n(act_a_.data(), values, replay.action_rows());
 }
 
 // Every shard has a finished episode (HER can sample): the same answer on every rank.
@@ -316,47 +299,38 @@ bool SacLearner::her_ready() {
   return her_ready_;
 }
 
-void SacLearner::observe_sharded(const BatchEnv& batch) {
-  const int o = obs_dim_, se = layout_.shard_envs;
-  uint8_t* d = done_.data();
-  for (int j = 0; j < layout_.local; ++j) {
-    Shard& sh = *shards_[j];
-    float* next = sh.replay.next_obs_rows();
-    const int first = begin_ + j * se;
-    for (int i = 0; i < se; ++i) {
-      const int env = first + i;
-      d[j * se + i] = batch.done(env) ? 1 : 0;
-      const float* src =
-          (d[j * se + i] ? batch.final_obs() : batch.obs()) + static_cast<size_t>(env) * o;
-      std::copy_n(src, o, next + static_cast<size_t>(i) * o);
-    }
-    sh.replay.commit(batch.reward() + first, batch.terminated() + first, d + j * se);
+// Envs [first, first + count) of the batch into `replay` (next obs: the final obs where an
+// episode ended; `done` gets their flags).
+void SacLearner::observe_block(const BatchEnv& batch, int first, int count, ReplayBuffer& replay,
+                               uint8_t* done) {
+  const int o = obs_dim_;
+  float* next = replay.next_obs_rows();
+  for (int i = 0; i < count; ++i) {
+    const int env = first + i;
+    done[i] = batch.done(env) ? 1 : 0;
+    const float* src = (done[i] ? batch.final_obs() : batch.obs()) + static_cast<size_t>(env) * o;
+    std::copy_n(src, o, next + static_cast<size_t>(i) * o);
   }
+  replay.commit(batch.reward() + first, batch.terminated() + first, done);
+}
+
+void SacLearner::observe(const BatchEnv& batch) {
+  const int n = num_envs();
+  if (shards_.empty()) {
+    observe_block(batch, begin_, n, replay_, done_.data());
+    env_steps_ += n;
+    bool ready =
+        env_steps_ > config_.learning_starts && (!config_.her || replay_.finished_episodes() > 0);
+    if (ready) update_credit_ += static_cast<double>(config_.utd_ratio) * n;
+    return;
+  }
+  const int se = layout_.shard_envs;
+  for (int j = 0; j < layout_.local; ++j)
+    observe_block(batch, begin_ + j * se, se, shards_[j]->replay, done_.data() + j * se);
   const int64_t all = layout_.total_envs();  // every rank's envs
   env_steps_ += all;
   bool ready = env_steps_ > config_.learning_starts && (!config_.her || her_ready());
   if (ready) update_credit_ += static_cast<double>(config_.utd_ratio) * all;
-}
-
-void SacLearner::observe(const BatchEnv& batch) {
-  if (!shards_.empty()) {
-    observe_sharded(batch);
-    return;
-  }
-  const int n = num_envs(), o = obs_dim_;
-  float* next = replay_.next_obs_rows();
-  uint8_t* d = done_.data();
-  for (int i = 0; i < n; ++i) {
-    int env = begin_ + i;
-    d[i] = batch.done(env) ? 1 : 0;
-    const float* src = (d[i] ? batch.final_obs() : batch.obs()) + static_cast<size_t>(env) * o;
-    std::copy_n(src, o, next + static_cast<size_t>(i) * o);
-  }
-  replay_.commit(batch.reward() + begin_, batch.terminated() + begin_, d);
-  env_steps_ += n;
-  bool ready =
-      env_steps_ > config_.learning_starts && (!config_.her || replay_.finished_episodes() > 0);
-  if (ready) update_credit_ += static_cast<double>(config_.utd_ratio) * n;
 }
 
 bool SacLearner::update_due() const {

@@ -124,8 +124,9 @@ class SacLearner : public Learner {
   void sample_batch();
   struct Shard;
   Rng& shard_rng(int local);
-  void act_sharded(const float* obs, float* out);
-  void observe_sharded(const BatchEnv& batch);
+  void act_block(const float* obs, int count, Rng& rng, ReplayBuffer& replay, float* out);
+  void observe_block(const BatchEnv& batch, int first, int count, ReplayBuffer& replay,
+                     uint8_t* done);
   bool her_ready();
   void gradient_step_sharded();
   double entropy_step(double mean);

@@ -13,6 +13,7 @@
 #include "learners/group_trainer.h"
 #include "learners/ppo.h"
 #include "robots/registry.h"
+#include "tests/support/same_bits.h"
 
 namespace curricullm {
 namespace {
@@ -354,15 +355,8 @@ FloatBuffer sharded_params(int shards, int threads, int iterations) {
 // Shards are a fixed decomposition: the same bits for any thread count, different from the
 // unsharded learner (other noise streams, per-shard permutations, fixed-point sums).
 TEST(PpoShards, BitwiseIdenticalForAnyThreadCountAndNotThePlainLearner) {
-  FloatBuffer one = sharded_params(4, 1, 2), two = sharded_params(4, 2, 2);
-  FloatBuffer plain = sharded_params(1, 1, 2);
-  ASSERT_EQ(one.size(), two.size());
-  size_t differ = 0;
-  for (size_t k = 0; k < one.size(); ++k) {
-    ASSERT_EQ(one[k], two[k]) << k;
-    differ += one[k] != plain[k];
-  }
-  EXPECT_GT(differ, one.size() / 2);
+  test_support::expect_same_bits_and_not(sharded_params(4, 1, 2), sharded_params(4, 2, 2),
+                                         sharded_params(1, 1, 2));
 }
 
 // A checkpoint carries every shard's noise stream (for an exact resume on any rank count):

@@ -11,6 +11,7 @@
 #include "learners/pendulum_solve.h"
 #include "learners/sac.h"
 #include "robots/registry.h"
+#include "tests/support/same_bits.h"
 
 namespace curricullm {
 namespace {
@@ -114,14 +115,7 @@ TEST(SacLearner, BitwiseIdenticalForAnyThreadCount) {
 // Shards (per-shard replays, streams and batches; fixed-point gradient sums) are a fixed
 // decomposition: the same bits for any thread count, and not the plain learner's.
 TEST(SacShards, BitwiseIdenticalForAnyThreadCountAndNotThePlainLearner) {
-  std::vector<float> one = sharded_sac(2, 1), two = sharded_sac(2, 2), plain = sharded_sac(1, 1);
-  ASSERT_EQ(one.size(), two.size());
-  size_t differ = 0;
-  for (size_t k = 0; k < one.size(); ++k) {
-    ASSERT_EQ(one[k], two[k]) << k;
-    differ += one[k] != plain[k];
-  }
-  EXPECT_GT(differ, one.size() / 2);
+  test_support::expect_same_bits_and_not(sharded_sac(2, 1), sharded_sac(2, 2), sharded_sac(1, 1));
 }
 
 // A checkpoint carries every shard's stream and replay: loading it into another learner and
