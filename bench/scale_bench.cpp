@@ -67,10 +67,7 @@ double time_data_parallel(const EnvSpec& spec, ThreadPool& pool, RewardKernelFn 
                           uint64_t seed) {
   BatchEnv batch(make_env(spec.name, envs), pool, BatchConfig{seed, 64});
   batch.set_groups({EnvGroup{envs, reward, {}}});
-  std::vector<RngState> rngs(envs);
-  for (int j = 0; j < envs; ++j)
-    rngs[j] = RngState{seed, static_cast<uint64_t>(first_env + j), 0, 4};
-  batch.set_rng_states(rngs);
+  batch.set_rng_states(env_stream_states(seed, static_cast<uint64_t>(first_env), envs));
   std::vector<std::unique_ptr<Learner>> learners;
   learners.push_back(std::make_unique<PpoLearner>(spec, 0, envs, bench_ppo(shards), seed, 0, pool,
                                                   ShardPlacement{first, local}));

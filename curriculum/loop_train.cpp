@@ -102,13 +102,13 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
         make_env(spec.name, g_count * n, EnvOptions{"", options.env_task}), pool,
         BatchConfig{candidates[0].seed, balanced_block_size(g_count * n, pool.threads())});
     std::vector<EnvGroup> groups;
-    std::vector<RngState> rngs(static_cast<size_t>(g_count) * n);
+    std::vector<RngState> rngs;  // each group's envs on their candidate's streams 0 .. n - 1
     std::vector<std::unique_ptr<Learner>> learners;
     for (int g = 0; g < g_count; ++g) {
       const TrainCandidate& c = candidates[active[g]];
       groups.push_back(EnvGroup{n, c.reward, c.goals});
-      for (int j = 0; j < n; ++j)
-        rngs[static_cast<size_t>(g) * n + j] = RngState{c.seed, static_cast<uint64_t>(j), 0, 4};
+      const std::vector<RngState> streams = env_stream_states(c.seed, 0, n);
+      rngs.insert(rngs.end(), streams.begin(), streams.end());
       learners.push_back(
           options.make_learner
               ? options.make_learner(active[g], g * n, (g + 1) * n, c.seed)

@@ -65,6 +65,12 @@ ShardLayout make_shard_layout(const std::string& who, int shards, const ShardPla
   return l;
 }
 
+std::vector<RngState> env_stream_states(uint64_t seed, uint64_t first_env, int count) {
+  std::vector<RngState> states(static_cast<size_t>(count));
+  for (int j = 0; j < count; ++j) states[j] = RngState{seed, first_env + j, 0, 4};
+  return states;
+}
+
 uint64_t shard_stream(int group, int g) {
   return kLearnerStreamBase + static_cast<uint64_t>(group) + (static_cast<uint64_t>(g) << 32);
 }

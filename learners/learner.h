@@ -112,6 +112,9 @@ struct ShardLayout {
 // be 1 to 256 (got 300)", ...).
 ShardLayout make_shard_layout(const std::string& who, int shards, const ShardPlacement& placement,
                               int num_envs);
+// The Rng states of `count` envs that draw from Rng(seed, first_env + j) (BatchEnv's default
+// is first_env 0): a block of a larger batch keeps its envs' streams wherever it runs.
+std::vector<RngState> env_stream_states(uint64_t seed, uint64_t first_env, int count);
 // Rng stream of shard g of learner group `group` (shard 0 keeps the learner's own stream).
 uint64_t shard_stream(int group, int g);
 // `mine` (the local shards' values, equal counts) of every rank in shard order: `mine` itself

@@ -142,10 +142,8 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
   const int n = num_envs(), t = config_.steps_per_env;
   const size_t s = static_cast<size_t>(n) * t;
   layout_ = make_shard_layout("PpoLearner", config_.shards, placement, n);
-  shards_ = layout_.shards, first_shard_ = layout_.first, local_shards_ = layout_.local;
-  shard_envs_ = layout_.shard_envs, collective_ = layout_.collective;
-  if (static_cast<size_t>(shard_envs_) * t < static_cast<size_t>(config_.minibatches))
-    throw std::invalid_argument("PpoLearner: rollout of " + std::to_string(s / local_shards_) +
+  if (static_cast<size_t>(layout_.shard_envs) * t < static_cast<size_t>(config_.minibatches))
+    throw std::invalid_argument("PpoLearner: rollout of " + std::to_string(s / layout_.local) +
                                 " samples per shard is smaller than " +
                                 std::to_string(config_.minibatches) + " minibatches");
   actor_ = Mlp(with_ends(obs_dim_, config_.actor_hidden, action_dim_), config_.activation);
@@ -156,12 +154,12 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
   params_.assign(num_params_, 0.0f);
   actor_.init(params_.data(), rng_);
   critic_.init(params_.data() + critic_offset_, rng_);
-  for (int j = 0; j < local_shards_; ++j)
-    shard_rngs_.emplace_back(seed, shard_stream(group, first_shard_ + j));
-  if (shards_ > 1) {
+  for (int j = 0; j < layout_.local; ++j)
+    shard_rngs_.emplace_back(seed, shard_stream(group, layout_.first + j));
+  if (layout_.shards > 1) {
     fixed_grads_.assign(num_params_ + 1, 0);
-    moments_.init(obs_dim_, local_shards_);
-    shard_scratch_.reserve(6 * static_cast<size_t>(local_shards_));
+    moments_.init(obs_dim_, layout_.local);
+    shard_scratch_.reserve(6 * static_cast<size_t>(layout_.local));
   }
   std::fill(params_.begin() + log_std_offset_, params_.end(), std::log(config_.init_noise_std));
   grads_.assign(num_params_, 0.0f);
@@ -232,7 +230,7 @@ void PpoLearner::act(const BatchEnv& batch, float* actions) {
   float* out = actions + static_cast<size_t>(begin_) * action_dim_;
   for (int i = 0; i < n; ++i) {
     const size_t row = (base + i) * action_dim_;
-    Rng& rng = shard_rng(i / shard_envs_);
+    Rng& rng = shard_rng(i / layout_.shard_envs);
     for (int k = 0; k < action_dim_; ++k) {
       float a = mu_[row + k] + sigma_[k] * rng.normal();
       actions_[row + k] = a;
@@ -249,10 +247,10 @@ void PpoLearner::forward_rollout_step(int t) {
   // rollout allocates nothing.
   struct Step {
     int slices, t, lo, hi;
-  } step{slice_count(shard_envs_), t, 0, 0};
-  for (int j = 0; j < local_shards_; ++j) {
-    step.lo = j * shard_envs_;
-    step.hi = step.lo + shard_envs_;
+  } step{slice_count(layout_.shard_envs), t, 0, 0};
+  for (int j = 0; j < layout_.local; ++j) {
+    step.lo = j * layout_.shard_envs;
+    step.hi = step.lo + layout_.shard_envs;
     pool_.parallel_for(step.slices, 1, [this, &step](int64_t b, int64_t e) {
       for (int64_t s = b; s < e; ++s)
         infer_slice(static_cast<int>(s), step.slices, step.t, step.lo, step.hi);
@@ -263,7 +261,7 @@ void PpoLearner::forward_rollout_step(int t) {
 // The normaliser sees each step's obs of all envs; with shards, as S batches whose moments are
 // gathered and folded in shard order (the same on every rank).
 void PpoLearner::update_normalizer(const float* obs) {
-  if (shards_ == 1 || !normalizer_.enabled)
+  if (layout_.shards == 1 || !normalizer_.enabled)
     normalizer_.update(obs, num_envs(), obs_dim_);
   else
     update_normalizer_sharded(normalizer_, obs, layout_, moments_);
@@ -351,9 +349,10 @@ void PpoLearner::bootstrap_timeouts(const BatchEnv& batch) {
   const size_t chunk = static_cast<size_t>(config_.chunk);
   // Chunks never span two shards (each shard's chunks as on its own rank).
   for (size_t c0 = 0; c0 < timeout_envs_.size();) {
-    const int shard = timeout_envs_[c0] / shard_envs_;
+    const int shard = timeout_envs_[c0] / layout_.shard_envs;
     size_t c1 = c0;
-    while (c1 < timeout_envs_.size() && c1 - c0 < chunk && timeout_envs_[c1] / shard_envs_ == shard)
+    while (c1 < timeout_envs_.size() && c1 - c0 < chunk &&
+           timeout_envs_[c1] / layout_.shard_envs == shard)
       ++c1;
     const int c = static_cast<int>(c1 - c0);
     for (int j = 0; j < c; ++j) {
@@ -376,14 +375,14 @@ void PpoLearner::observe(const BatchEnv& batch) {
     dones_[base + i] = batch.done(begin_ + i) ? 1.0f : 0.0f;
   }
   if (config_.bootstrap_timeouts) bootstrap_timeouts(batch);
-  env_steps_ += static_cast<int64_t>(n) / local_shards_ * shards_;  // all ranks' envs
+  env_steps_ += static_cast<int64_t>(n) / layout_.local * layout_.shards;  // all ranks' envs
   step_in_rollout_ = t + 1;
   if (step_in_rollout_ < config_.steps_per_env) return;
   // V of the obs after the last step (stats not updated: they count it at the next act()).
   Slice& sl = *slices_[0];
   const float* obs = batch.obs() + static_cast<size_t>(begin_) * obs_dim_;
   for (int c0 = 0; c0 < n;) {
-    const int c = std::min(config_.chunk, (c0 / shard_envs_ + 1) * shard_envs_ - c0);
+    const int c = std::min(config_.chunk, (c0 / layout_.shard_envs + 1) * layout_.shard_envs - c0);
     normalizer_.normalize(obs + static_cast<size_t>(c0) * obs_dim_, c, obs_dim_, sl.obs.data());
     const float* v =
         mlp_forward(critic_, params_.data() + critic_offset_, sl.obs.data(), c, sl.critic_ws);
@@ -423,9 +422,9 @@ void PpoLearner::minibatch_gradient(const uint32_t* indices, int m, float weight
 void PpoLearner::combine_shards(int b, int m_shard, float weight, PpoLossSums& sums) {
   constexpr size_t kSums = 6;
   std::fill(fixed_grads_.begin(), fixed_grads_.end(), 0);
-  shard_scratch_.assign(kSums * local_shards_, 0.0);
-  const size_t shard_samples = static_cast<size_t>(shard_envs_) * config_.steps_per_env;
-  for (int j = 0; j < local_shards_; ++j) {
+  shard_scratch_.assign(kSums * layout_.local, 0.0);
+  const size_t shard_samples = static_cast<size_t>(layout_.shard_envs) * config_.steps_per_env;
+  for (int j = 0; j < layout_.local; ++j) {
     PpoLossSums part;
     minibatch_gradient(permutation_.data() + j * shard_samples + static_cast<size_t>(b) * m_shard,
                        m_shard, weight, part);
@@ -434,11 +433,11 @@ void PpoLearner::combine_shards(int b, int m_shard, float weight, PpoLossSums& s
     out[0] = part.surrogate, out[1] = part.value, out[2] = part.kl, out[3] = part.clipped;
     out[4] = part.bounds, out[5] = part.max_abs_log_ratio;
   }
-  if (collective_) allreduce_fixed_point(fixed_grads_.data(), fixed_grads_.size());
+  if (layout_.collective) allreduce_fixed_point(fixed_grads_.data(), fixed_grads_.size());
   from_fixed_point(fixed_grads_.data(), num_params_, grads_.data());
   const std::vector<double>& all = gather_shards(layout_, shard_scratch_, shard_gathered_);
   sums = PpoLossSums{};
-  for (int g = 0; g < shards_; ++g) {
+  for (int g = 0; g < layout_.shards; ++g) {
     const double* in = all.data() + kSums * g;
     sums.add(PpoLossSums{in[0], in[1], in[2], in[3], in[4], in[5]});
   }
@@ -448,10 +447,10 @@ void PpoLearner::combine_shards(int b, int m_shard, float weight, PpoLossSums& s
 void PpoLearner::update_minibatch(int b, int m) {
   const float weight = 1.0f / static_cast<float>(m);
   PpoLossSums sums;
-  if (shards_ == 1)
+  if (layout_.shards == 1)
     minibatch_gradient(permutation_.data() + static_cast<size_t>(b) * m, m, weight, sums);
   else
-    combine_shards(b, m / shards_, weight, sums);
+    combine_shards(b, m / layout_.shards, weight, sums);
   double kl_mean = sums.kl / m;
   if (first_minibatch_) {
     first_kl_ = kl_mean;
@@ -483,24 +482,24 @@ void PpoLearner::normalize_advantages() {
   const size_t s = static_cast<size_t>(n) * t;
   double mean = 0, sq = 0;
   size_t total = s;
-  if (shards_ == 1) {
+  if (layout_.shards == 1) {
     for (size_t k = 0; k < s; ++k) mean += advantages_[k];
     mean /= s;
     for (size_t k = 0; k < s; ++k) sq += (advantages_[k] - mean) * (advantages_[k] - mean);
   } else {
     // Each shard's sum over its own samples (step-major), folded in shard order.
     auto fold = [&](auto term) {
-      shard_scratch_.assign(local_shards_, 0.0);
-      for (int j = 0; j < local_shards_; ++j)
+      shard_scratch_.assign(layout_.local, 0.0);
+      for (int j = 0; j < layout_.local; ++j)
         for (int step = 0; step < t; ++step)
-          for (int i = j * shard_envs_; i < (j + 1) * shard_envs_; ++i)
+          for (int i = j * layout_.shard_envs; i < (j + 1) * layout_.shard_envs; ++i)
             shard_scratch_[j] += term(advantages_[static_cast<size_t>(step) * n + i]);
       const std::vector<double>& all = gather_shards(layout_, shard_scratch_, shard_gathered_);
       double sum = 0;
       for (double v : all) sum += v;
       return sum;
     };
-    total = static_cast<size_t>(shard_envs_) * t * shards_;
+    total = static_cast<size_t>(layout_.shard_envs) * t * layout_.shards;
     mean = fold([](float a) { return static_cast<double>(a); }) / total;
     sq = fold([mean](float a) { return (a - mean) * (a - mean); });
   }
@@ -514,11 +513,12 @@ void PpoLearner::normalize_advantages() {
 // after shard.
 void PpoLearner::shuffle() {
   const int n = num_envs(), t = config_.steps_per_env;
-  const size_t per_shard = static_cast<size_t>(shard_envs_) * t;
-  for (int j = 0; j < local_shards_; ++j) {
+  const size_t per_shard = static_cast<size_t>(layout_.shard_envs) * t;
+  for (int j = 0; j < layout_.local; ++j) {
     uint32_t* p = permutation_.data() + j * per_shard;
     for (size_t k = 0; k < per_shard; ++k)
-      p[k] = static_cast<uint32_t>((k / shard_envs_) * n + j * shard_envs_ + k % shard_envs_);
+      p[k] = static_cast<uint32_t>((k / layout_.shard_envs) * n + j * layout_.shard_envs +
+                                   k % layout_.shard_envs);
     Rng& rng = shard_rng(j);
     for (size_t k = per_shard - 1; k > 0; --k)
       std::swap(p[k], p[rng.below(static_cast<uint32_t>(k + 1))]);
@@ -534,7 +534,7 @@ void PpoLearner::update() {
   normalize_advantages();
   shuffle();
   // Minibatch size over all shards (and ranks).
-  const int m = static_cast<int>(s / local_shards_ / config_.minibatches) * shards_;
+  const int m = static_cast<int>(s / layout_.local / config_.minibatches) * layout_.shards;
   std::fill(losses_.begin(), losses_.end(), 0.0);
   last_flops_ = 0;
   first_minibatch_ = true;
@@ -544,7 +544,7 @@ void PpoLearner::update() {
   for (double& l : losses_) l /= passes;
   losses_[2] = gaussian_entropy(params_.data() + log_std_offset_, action_dim_);
   losses_[4] = lr_;
-  last_samples_ = passes * (m / shards_) * local_shards_;  // this process's samples
+  last_samples_ = passes * (m / layout_.shards) * layout_.local;  // this process's samples
   const double per_sample = actor_.forward_flops_per_sample() +
                             actor_.backward_flops_per_sample(false) +
                             critic_.forward_flops_per_sample() +
@@ -590,16 +590,16 @@ void PpoLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
   if (exact_resume || config_.adaptive_lr) lr_ = lr;
   if (!exact_resume) return;
   persist(f, "ppo.rng", rng_);
-  if (shards_ > 1) persist_shard_rngs(f);
+  if (layout_.shards > 1) persist_shard_rngs(f);
   f.value("ppo.env_steps", env_steps_);
   f.value("ppo.updates", updates_);
 }
 
 void PpoLearner::persist_shard_rngs(CheckpointFields& f) {
-  std::vector<uint64_t> all(static_cast<size_t>(shards_) * 4);
+  std::vector<uint64_t> all(static_cast<size_t>(layout_.shards) * 4);
   if (!f.loading()) {
     std::vector<std::string> mine;
-    for (int j = 0; j < local_shards_; ++j) {
+    for (int j = 0; j < layout_.local; ++j) {
       const RngState& st = shard_rng(j).state();
       const uint64_t v[4] = {st.seed, st.stream, st.counter, st.index};
       mine.emplace_back(reinterpret_cast<const char*>(v), sizeof v);
@@ -609,8 +609,8 @@ void PpoLearner::persist_shard_rngs(CheckpointFields& f) {
   }
   f.vector("ppo.shard_rngs", all);
   if (!f.loading()) return;
-  for (int j = 0; j < local_shards_; ++j) {
-    const uint64_t* v = all.data() + 4 * (first_shard_ + j);
+  for (int j = 0; j < layout_.local; ++j) {
+    const uint64_t* v = all.data() + 4 * (layout_.first + j);
     if (v[3] > 4) f.fail("field 'ppo.shard_rngs' is not a list of Rng states");
     shard_rng(j) = Rng(RngState{v[0], v[1], v[2], static_cast<uint32_t>(v[3])});
   }
@@ -621,26 +621,26 @@ void PpoLearner::save(const std::string& path) const {
     throw std::logic_error("PpoLearner::save: checkpoints are taken between iterations (" +
                            std::to_string(step_in_rollout_) + " rollout steps pending)");
   // Data-parallel ranks apply the same steps to the same parameters; a checkpoint checks it.
-  if (collective_)
+  if (layout_.collective)
     check_ranks_agree({{params_.data(), params_.size() * sizeof(float)},
                        {normalizer_.mean.data(), normalizer_.mean.size() * sizeof(double)}});
   auto* self = const_cast<PpoLearner*>(this);  // writing the fields changes nothing
   save_learner_checkpoint(
       path, Algo::kPpo, spec_, policy(),
-      [self](CheckpointFields& f) { self->checkpoint_fields(f, true); }, collective_);
+      [self](CheckpointFields& f) { self->checkpoint_fields(f, true); }, layout_.collective);
 }
 
 void PpoLearner::load(const std::string& path) {
   load_learner_checkpoint(
       path, Algo::kPpo, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, true); },
-      collective_);
+      layout_.collective);
   step_in_rollout_ = 0;
 }
 
 void PpoLearner::init_from(const std::string& path) {
   load_learner_checkpoint(
       path, Algo::kPpo, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, false); },
-      collective_);
+      layout_.collective);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
 }
 

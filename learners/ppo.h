@@ -156,7 +156,7 @@ class PpoLearner : public Learner {
   const std::vector<double>& losses() const override { return losses_; }
   double last_update_flops() const override { return last_flops_; }
   double last_update_samples() const override { return last_samples_; }
-  int data_parallel_ranks() const override { return collective_ ? cluster_size() : 1; }
+  int data_parallel_ranks() const override { return layout_.collective ? cluster_size() : 1; }
   Policy policy() const override;
   void save(const std::string& path) const override;
   void load(const std::string& path) override;
@@ -192,7 +192,7 @@ class PpoLearner : public Learner {
   void update_normalizer(const float* obs);
   void normalize_advantages();
   void shuffle();
-  Rng& shard_rng(int local) { return first_shard_ + local == 0 ? rng_ : shard_rngs_[local]; }
+  Rng& shard_rng(int local) { return layout_.first + local == 0 ? rng_ : shard_rngs_[local]; }
   // Every shard's Rng state (4 integers each, shard order) on the root rank; loading picks this
   // learner's shards from it.
   void persist_shard_rngs(CheckpointFields& f);
@@ -214,8 +214,6 @@ class PpoLearner : public Learner {
   Rng rng_;
   // shards (see the header comment)
   ShardLayout layout_;
-  int shards_ = 1, first_shard_ = 0, local_shards_ = 1, shard_envs_ = 0;  // layout_'s
-  bool collective_ = false;           // some shards are on other ranks
   std::vector<Rng> shard_rngs_;       // (local_shards); entry of global shard 0 unused (rng_)
   std::vector<int64_t> fixed_grads_;  // num_params + 1
   std::vector<double> shard_scratch_, shard_gathered_;  // per-shard values, gathered

@@ -101,10 +101,8 @@ TrainSummary run_training(const TrainOptions& o) {
   batch.set_groups({EnvGroup{local, o.reward.fn(), o.goals}});
   if (split.ranks > 1) {
     // This rank's envs are [rank * local, (rank + 1) * local) of the whole batch: their streams.
-    std::vector<RngState> rngs(local);
-    for (int j = 0; j < local; ++j)
-      rngs[j] = RngState{o.seed, static_cast<uint64_t>(cluster_rank() * local + j), 0, 4};
-    batch.set_rng_states(rngs);
+    batch.set_rng_states(
+        env_stream_states(o.seed, static_cast<uint64_t>(cluster_rank()) * local, local));
   }
   const int per_rank = split.shards / split.ranks;
   const ShardPlacement placement{cluster_rank() * per_rank, per_rank};
