@@ -10,9 +10,12 @@
 
 #include "apps/commands.h"
 #include "apps/flags.h"
+#include "core/cluster.h"
 #include "core/json_line.h"
+#include "core/thread_pool.h"
 #include "curriculum/experiment.h"
 #include "curriculum/loop.h"
+#include "curriculum/scale_out.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -44,7 +47,14 @@ std::string self_executable() {
 }
 
 void run(const ExperimentFlags& f) {
+  if (cluster_world_rank() != 0) {
+    // Under mpirun, ranks > 0 train the candidates of each run rank 0 runs (scale_out.h).
+    ThreadPool pool(f.threads);
+    serve_training_jobs(pool);
+    return;
+  }
   ExperimentOptions o;
+  o.in_process = cluster_world_size() > 1;
   o.plan.env = f.env;
   o.plan.methods = usage_checked([&] {
     if (f.methods.empty()) return applicable_methods(find_env_spec(f.env));
@@ -71,9 +81,11 @@ void run(const ExperimentFlags& f) {
     for (const PlannedRun& r : runs)
       std::printf("%-28s lineage %lld env steps, all candidates %lld\n", r.name.c_str(),
                   static_cast<long long>(r.lineage_steps), static_cast<long long>(r.all_steps));
+    end_training_jobs();
     return;
   }
   ExperimentResult r = run_experiment(o);
+  end_training_jobs();
   std::printf("experiment %s: %d runs, %d already finished, %d completed now, %zu failed\n",
               f.out.c_str(), r.runs, r.skipped, r.completed, r.failed.size());
   for (const std::string& fail : r.failed) std::printf("  FAILED %s\n", fail.c_str());

@@ -33,6 +33,7 @@ struct RunFlags {
   int llm_tries = 6;
   bool json = false;
   int threads = -1;
+  int ranks_per_candidate = 0;
 };
 
 // Writes log lines and the live status line to stderr without mixing them up.
@@ -137,6 +138,7 @@ void run(const RunFlags& f, CLI::App& cmd) {
                              "--ppo",
                              "--samples",
                              "--num-envs",
+                             "--shards",
                              "--steps-per-subtask",
                              "--final-steps",
                              "--eval-episodes",
@@ -152,13 +154,23 @@ void run(const RunFlags& f, CLI::App& cmd) {
       if (cmd.count(flag))
         throw UsageError(std::string("--resume takes the configuration from ") + f.resume +
                          "/config.json; " + flag +
-                         " cannot be given with it (only --threads, --llm-timeout and "
-                         "--llm-tries)");
+                         " cannot be given with it (only --threads, --ranks-per-candidate, "
+                         "--llm-timeout and --llm-tries)");
     o.dir = f.resume;
     o.resume = true;
   } else {
     if (f.config.env.empty()) throw UsageError("run: --env is required (or --resume DIR)");
-    o.config = usage_checked([&] { return resolve_run_config(f.config); });
+    RunConfig config = f.config;
+    // P ranks per candidate hold its shards: without --shards, P of them (P checked first, so
+    // that a P that does not divide the ranks is named as such).
+    if (f.ranks_per_candidate > 0) {
+      if (config.shards == 0) config.shards = f.ranks_per_candidate;
+      usage_checked([&] {
+        return choose_ranks_per_candidate(f.ranks_per_candidate, cluster_world_size(), 1,
+                                          config.shards);
+      });
+    }
+    o.config = usage_checked([&] { return resolve_run_config(config); });
     const auto now = std::chrono::system_clock::now().time_since_epoch();
     o.dir =
         f.out.empty()
@@ -167,6 +179,7 @@ void run(const RunFlags& f, CLI::App& cmd) {
             : f.out;
   }
   o.threads = f.threads;
+  o.ranks_per_candidate = f.ranks_per_candidate;
   o.llm_timeout_s = f.llm_timeout_s;
   o.llm_tries = f.llm_tries;
   if (const char* kill = std::getenv("CURRICULLM_TEST_KILL_AT")) o.kill_at = kill;
@@ -224,6 +237,15 @@ void add_run_command(CLI::App& app) {
                   "Envs per candidate: K candidates train as K groups x N envs in one batch "
                   "(default 128 PPO, 16 SAC)")
       ->check(kEnvCount);
+  cmd->add_option("--shards", c.shards,
+                  "Data-parallel shards per candidate (PPO/SAC shards; results depend on it, not "
+                  "on the ranks; default 1, under mpirun with fewer candidates than ranks the "
+                  "ranks per candidate); kept in config.json")
+      ->check(whole_number(1, 256));
+  cmd->add_option("--ranks-per-candidate", f->ranks_per_candidate,
+                  "Under mpirun: ranks that train one candidate data-parallel (default: 1 when "
+                  "the candidates fill the ranks, else as many as divide the ranks and shards)")
+      ->check(whole_number(1, 4096));
   cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
                   "Env steps per candidate of a subtask (default 1M PPO, 500k SAC)")
       ->check(kAtLeastOne);

@@ -13,7 +13,7 @@
 
 namespace {
 
-// Verbs that run on R > 1 ranks: run, train and bench scale.
+// Verbs that run on R > 1 ranks: run, train, experiment and bench scale.
 bool scales_out(int argc, char** argv) {
   std::vector<const char*> words;  // the verb and its sub-verb
   for (int i = 1; i < argc && words.size() < 2; ++i)
@@ -21,18 +21,22 @@ bool scales_out(int argc, char** argv) {
   if (words.empty()) return true;  // no verb: CLI11 reports it
   if (std::strcmp(words[0], "bench") == 0)
     return words.size() == 2 && std::strcmp(words[1], "scale") == 0;
-  return std::strcmp(words[0], "train") == 0 || std::strcmp(words[0], "run") == 0;
+  return std::strcmp(words[0], "train") == 0 || std::strcmp(words[0], "run") == 0 ||
+         std::strcmp(words[0], "experiment") == 0;
 }
 
 int run(int argc, char** argv) {
   using namespace curricullm;
   CLI::App app{"CurricuLLM-C++: LLM-designed task curricula for robot RL, on a throughput engine",
                "curricullm"};
-  app.footer(cluster_compiled()
-                 ? "MPI scale-out: on (mpirun -np R curricullm run ...: candidates across ranks; "
-                   "mpirun -np R curricullm train ...: data-parallel PPO and SAC)"
-                 : "MPI scale-out: off (this build has no MPI; install libopenmpi-dev and "
-                   "rebuild)");
+  app.footer(
+      cluster_compiled()
+          ? "MPI scale-out: on (mpirun -np R curricullm run ...: candidates across ranks, or "
+            "data-parallel candidates with --ranks-per-candidate; "
+            "mpirun -np R curricullm train ...: data-parallel PPO and SAC; "
+            "mpirun -np R curricullm experiment ...: each run across the ranks)"
+          : "MPI scale-out: off (this build has no MPI; install libopenmpi-dev and "
+            "rebuild)");
   app.require_subcommand(1);
   add_envs_command(app);
   add_bench_command(app);
@@ -47,7 +51,7 @@ int run(int argc, char** argv) {
     if (cluster_size() > 1 && !scales_out(argc, argv))
       throw UsageError("this verb runs on one rank; under mpirun with " +
                        std::to_string(cluster_size()) +
-                       " ranks only run, train and bench scale run");
+                       " ranks only run, train, experiment and bench scale run");
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
     return app.exit(e);
@@ -82,10 +86,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   const int code = run(argc, argv);
-  if (code != 0 && cluster_size() > 1) {
+  if (code != 0 && cluster_world_size() > 1) {
     // The other ranks may wait in a collective for this one: end them all, naming this rank.
     std::fprintf(stderr, "curricullm: rank %d of %d failed (exit %d); ending the job\n",
-                 cluster_rank(), cluster_size(), code);
+                 cluster_world_rank(), cluster_world_size(), code);
     std::fflush(stderr);
     cluster_abort(code);
   }

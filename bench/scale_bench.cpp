@@ -43,11 +43,15 @@ constexpr Network kNetworks[] = {
     {"InfiniBand EDR (1.5 us, 12.5 GB/s)", 1.5e-6, 12.5e9},
 };
 
-// Allreduce of `bytes` (Rabenseifner: reduce-scatter + allgather) and allgather of `bytes` per
-// rank (recursive doubling), on `ranks` ranks.
+// Allreduce of `bytes` (Rabenseifner: reduce-scatter + allgather), allreduce of one small value
+// (recursive doubling) and allgather of `bytes` per rank (recursive doubling), on `ranks` ranks.
 double allreduce_s(const Network& n, int ranks, double bytes) {
   if (ranks < 2) return 0;
   return 2 * std::log2(ranks) * n.latency_s + 2.0 * (ranks - 1) / ranks * bytes / n.bytes_per_s;
+}
+double small_allreduce_s(const Network& n, int ranks) {
+  if (ranks < 2) return 0;
+  return std::log2(ranks) * n.latency_s;
 }
 double allgather_s(const Network& n, int ranks, double bytes) {
   if (ranks < 2) return 0;
@@ -195,6 +199,7 @@ ScaleBenchResult run_scale_bench(const ScaleBenchConfig& c) {
   // advantage gathers, one report gather (episode sums).
   r.gathers = ppo.steps_per_env + passes + 2 + 1;
   r.gather_bytes = (ppo.steps_per_env * (1 + 2 * obs) + passes * 6 + 2 + (6 + metrics)) * 8;
+  r.step_agreements = ppo.steps_per_env;
   r.candidates_bytes_per_subtask = r.checkpoint_bytes * (1 + ranks);
   r.compute_s_per_iteration = r.dp_ranks_s / c.iterations;
   // Model (weak scaling: `local` envs per rank, the measured per-rank time per iteration as
@@ -207,7 +212,8 @@ ScaleBenchResult run_scale_bench(const ScaleBenchConfig& c) {
       row.comm_seconds = passes * allreduce_s(net, R, (r.params + 1) * 8.0) +
                          ppo.steps_per_env * allgather_s(net, R, (1 + 2.0 * obs) * 8) +
                          passes * allgather_s(net, R, 6 * 8.0) + 2 * allgather_s(net, R, 8.0) +
-                         allgather_s(net, R, (6.0 + metrics) * 8);
+                         allgather_s(net, R, (6.0 + metrics) * 8) +
+                         ppo.steps_per_env * small_allreduce_s(net, R);
       row.seconds_per_iteration = r.compute_s_per_iteration + row.comm_seconds;
       row.env_steps_per_s =
           static_cast<double>(R) * local * ppo.steps_per_env / row.seconds_per_iteration;
@@ -231,6 +237,7 @@ std::string ScaleBenchResult::json() const {
   j.add("gradient_allreduces_per_iteration", gradient_allreduces);
   j.add("gradient_bytes_per_iteration", gradient_bytes);
   j.add("gathers_per_iteration", gathers).add("gather_bytes_per_iteration", gather_bytes);
+  j.add("step_agreements_per_iteration", step_agreements);
   j.add("checkpoint_bytes", checkpoint_bytes);
   j.add("candidates_bytes_per_subtask", candidates_bytes_per_subtask);
   j.add("compute_s_per_iteration", compute_s_per_iteration);
@@ -264,11 +271,12 @@ std::string ScaleBenchResult::text() const {
   o << line;
   std::snprintf(line, sizeof line,
                 "  per rank per PPO iteration: %lld collectives, %lld bytes (gradient: %lld "
-                "allreduces, %lld bytes; %lld gathers, %lld bytes)\n",
+                "allreduces, %lld bytes; %lld gathers, %lld bytes; %lld step agreements)\n",
                 static_cast<long long>(collectives_per_iteration),
                 static_cast<long long>(bytes_per_iteration),
                 static_cast<long long>(gradient_allreduces), static_cast<long long>(gradient_bytes),
-                static_cast<long long>(gathers), static_cast<long long>(gather_bytes));
+                static_cast<long long>(gathers), static_cast<long long>(gather_bytes),
+                static_cast<long long>(step_agreements));
   o << line;
   for (const ScaleModelRow& m : model) {
     std::snprintf(line, sizeof line,

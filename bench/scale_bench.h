@@ -16,8 +16,9 @@
 // Communication, counted by core/cluster.h during the scaled data-parallel timing (per rank):
 // collectives and bytes per PPO iteration (rollout + update) and, from the learner's shape,
 // the analytic split (gradient allreduces, loss/normaliser/advantage gathers, the report's
-// episode sums). A model then predicts throughput at 8, 64 and 512 ranks on 10 GbE and on
-// InfiniBand from the measured per-rank compute time (weak scaling: N / R envs per rank as
+// episode sums, the per-step failure agreements: one 8-byte allreduce per batch step, see
+// learners/group_trainer.h). A model then predicts throughput at 8, 64 and 512 ranks on 10 GbE and
+// on InfiniBand from the measured per-rank compute time (weak scaling: N / R envs per rank as
 // measured), with the latency/bandwidth figures and collective algorithms stated in the JSON
 // and the README. The candidates mode moves checkpoints only (one broadcast of the initial
 // policy, K gathered ones per subtask): its bytes per subtask are reported from the checkpoint
@@ -54,6 +55,7 @@ struct ScaleBenchResult {
   int64_t collectives_per_iteration = 0, bytes_per_iteration = 0;
   int64_t params = 0, gradient_allreduces = 0, gradient_bytes = 0;
   int64_t gathers = 0, gather_bytes = 0;
+  int64_t step_agreements = 0;  // one 8-byte allreduce per batch step
   int64_t checkpoint_bytes = 0, candidates_bytes_per_subtask = 0;
   double compute_s_per_iteration = 0;  // scaled data-parallel time per iteration (one rank)
   std::vector<ScaleModelRow> model;

@@ -7,8 +7,13 @@
 // MPI_COMM_WORLD's error handler (MPI_ERRORS_RETURN: a failed call throws ClusterError naming
 // the call; mpirun ends every rank when one exits non-zero or dies, naming it).
 //
-// Invariants: every collective is called by every rank in the same order (the code paths that
-// call them are the same on every rank: data-parallel learners, the train verb). Results do not
+// Groups: while a ClusterGroupScope lives, cluster_rank(), cluster_size() and every collective
+// refer to this rank's group of consecutive ranks (a data-parallel candidate of `run
+// --ranks-per-candidate P`); cluster_world_rank()/cluster_world_size() stay the whole job's.
+//
+// Invariants: every collective is called by every rank of the current group in the same order
+// (the code paths that call them are the same on every rank: data-parallel learners, the train
+// verb). Results do not
 // depend on timing or on the reduction tree MPI picks: sums of floating-point data go through
 // exact fixed-point integers (allreduce_fixed_point), and everything else is gathered in rank
 // order and folded by the caller in that order. Calls are made from one thread at a time
@@ -36,8 +41,10 @@ void cluster_finalize();
 // Ends every rank of the job with `code` (MPI_Abort); returns normally with one rank.
 void cluster_abort(int code);
 
-int cluster_rank();  // 0 .. cluster_size() - 1
-int cluster_size();  // 1 without MPI
+int cluster_rank();        // 0 .. cluster_size() - 1, within the current group
+int cluster_size();        // 1 without MPI; the current group's size
+int cluster_world_rank();  // the whole job's, whatever group is current
+int cluster_world_size();
 inline bool cluster_root() {
   return cluster_rank() == 0;
 }
@@ -70,6 +77,19 @@ void barrier();
 // Like barrier(), but waits without spinning (polls every millisecond), so a waiting rank
 // leaves its core to the others (bench scale's one-rank baselines).
 void idle_barrier();
+
+// Makes the group of `ranks_per_group` consecutive ranks that holds this rank the current one
+// ([g P, (g + 1) P) for g = world rank / P), until destroyed. Collective over the whole job (every
+// rank constructs one with the same P at the same point); the communicators are made once per P
+// and kept. P = 1 needs no MPI call. Scopes do not nest. std::invalid_argument when P does not
+// divide the job's rank count.
+class ClusterGroupScope {
+ public:
+  explicit ClusterGroupScope(int ranks_per_group);
+  ~ClusterGroupScope();
+  ClusterGroupScope(const ClusterGroupScope&) = delete;
+  ClusterGroupScope& operator=(const ClusterGroupScope&) = delete;
+};
 
 // What this rank has passed to collectives since the start: calls and payload bytes (its own
 // contribution: the vector it reduces, the values it gathers, the bytes it broadcasts).

@@ -12,11 +12,14 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
+#include <memory>
 #include <set>
 #include <stdexcept>
 
 #include "core/clock.h"
+#include "core/cluster.h"
 #include "core/io.h"
 #include "core/thread_pool.h"
 #include "curriculum/builtin_designer.h"
@@ -150,6 +153,29 @@ pid_t spawn(const std::vector<std::string>& launcher, const std::string& exe,
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) throw std::runtime_error("cannot start " + copies[0] + ": " + std::strerror(rc));
   return pid;
+}
+
+// One run as a call of run_loop in this process (under mpirun its candidates train across the
+// job's ranks, curriculum/scale_out.h); its log lines go to `log_path` as a child's would.
+void run_in_process(const PlannedRun& r, const std::string& dir, bool resume, int threads,
+                    const std::string& log_path) {
+  LoopOptions lo;
+  lo.dir = dir;
+  lo.resume = resume;
+  lo.threads = threads;
+  if (!resume) {
+    lo.config = r.config;
+    lo.config.threads = threads;
+  }
+  auto file = std::make_shared<std::ofstream>(log_path, std::ios::app);
+  lo.log = [file](const std::string& line) { *file << "[run] " << line << "\n" << std::flush; };
+  try {
+    const LoopResult result = run_loop(lo);
+    *file << "wrote " << result.dir << "/metrics.json and " << result.dir << "/report.html\n";
+  } catch (const std::exception& e) {
+    *file << "curricullm: error: " << e.what() << "\n";
+    throw;
+  }
 }
 
 std::string exit_text(int status) {
@@ -298,6 +324,10 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
   if (o.dir.empty()) throw std::invalid_argument("experiment: --out DIR is required");
   if (o.jobs < 1) throw std::invalid_argument("--jobs must be >= 1");
   if (o.executable.empty()) throw std::invalid_argument("experiment: no curricullm executable");
+  if (o.in_process && (o.jobs != 1 || !o.launcher.empty()))
+    throw std::invalid_argument(
+        "experiment under mpirun runs one run at a time across the job's ranks: --jobs and "
+        "--launcher do not apply");
   std::vector<PlannedRun> runs = plan_runs(o.plan);
   const std::string plan_path = o.dir + "/experiment.json";
   if (file_exists(plan_path) && read_file(plan_path) != plan_json(o.plan, runs))
@@ -343,7 +373,24 @@ ExperimentResult run_experiment(const ExperimentOptions& o) {
   auto log = [&](const std::string& line) {
     if (o.log) o.log(line);
   };
-  while (next < todo.size() || !running.empty()) {
+  if (o.in_process) {
+    for (const auto& [r, resume] : todo) {
+      const std::string log_path = o.dir + "/runs/" + r->name + ".log";
+      log((resume ? "resuming " : "started ") + r->name + " across " +
+          std::to_string(cluster_world_size()) + " ranks (" + std::to_string(threads) +
+          " thread(s) each; log " + log_path + ")");
+      const SteadyClock::time_point t0 = SteadyClock::now();
+      try {
+        run_in_process(*r, o.dir + "/runs/" + r->name, resume, threads, log_path);
+        ++result.completed;
+        log("finished " + r->name + " in " + duration_text(seconds_since(t0)));
+      } catch (const std::exception& e) {
+        result.failed.push_back(r->name + ": " + e.what() + " (see " + log_path + ")");
+        log("FAILED " + result.failed.back());
+      }
+    }
+  }
+  while (!o.in_process && (next < todo.size() || !running.empty())) {
     while (next < todo.size() && static_cast<int>(running.size()) < o.jobs) {
       const auto [r, resume] = todo[next++];
       const std::string dir = o.dir + "/runs/" + r->name;

@@ -75,6 +75,10 @@ struct ExperimentOptions {
   // "none"}: each run then spans that launcher's ranks (curriculum/scale_out.h); its results
   // are the same as without it. The first word is looked up in PATH.
   std::vector<std::string> launcher;
+  // Runs are run_loop calls in this process, one at a time (`mpirun -np R curricullm experiment`:
+  // each run's candidates train across the job's R ranks; the other ranks serve them, see
+  // curriculum/scale_out.h); jobs must be 1 and launcher empty. Results are the same.
+  bool in_process = false;
   bool estimate = true;  // measure a short warm-up and print the estimated wall time
   std::function<void(const std::string&)> log;
 };

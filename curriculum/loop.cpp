@@ -84,7 +84,10 @@ class Loop {
         dir_(std::move(dir)),
         config_(dir_.config()),
         spec_(protocol_env_spec(find_env_spec(config_.env), config_.protocol)),
-        pool_(options.threads >= 0 ? options.threads : config_.threads) {
+        pool_(options.threads >= 0 ? options.threads : config_.threads),
+        ranks_per_candidate_(
+            choose_ranks_per_candidate(options.ranks_per_candidate, cluster_world_size(),
+                                       config_.samples.value_or(1), std::max(1, config_.shards))) {
     if (method_uses_llm(config_.method)) {
       LlmBackendOptions bo;
       bo.model = config_.model;
@@ -467,8 +470,9 @@ class Loop {
     }
     // Under mpirun the candidates train across the ranks; rank 0's share reports live, and its
     // last candidate drives the progress line.
+    const int ranks = cluster_world_size();
     const std::vector<int> local =
-        candidate_split(static_cast<int>(agents.size()), cluster_size(), 0);
+        group_candidates(static_cast<int>(agents.size()), ranks, ranks_per_candidate_, 0);
     const int progress_index = local.empty() ? -1 : local.back();
     const int64_t steps = train_steps_per_candidate(options);
     log("  training " + std::to_string(cands.size()) + " candidate(s) x " +
@@ -476,7 +480,19 @@ class Loop {
         algo_name(*config_.algo) +
         (n > 1 ? ", fine-tuned from subtask " + std::to_string(n - 1) + "'s choice"
                : ", from scratch") +
-        (cluster_size() > 1 ? ", across " + std::to_string(cluster_size()) + " ranks" : "") + ")");
+        (config_.shards > 1 ? ", " + std::to_string(config_.shards) + " shards each" : "") +
+        (ranks > 1 ? ", across " + std::to_string(ranks) + " ranks" +
+                         (ranks_per_candidate_ > 1
+                              ? " (" + std::to_string(ranks_per_candidate_) + " per candidate)"
+                              : "")
+                   : "") +
+        ")");
+    const int idle = std::max(0, ranks / ranks_per_candidate_ - static_cast<int>(cands.size())) *
+                     ranks_per_candidate_;
+    if (idle > 0)
+      log("  " + std::to_string(idle) + " of " + std::to_string(ranks) +
+          " ranks idle: more candidates (--samples) or, on a new run, --shards P with P ranks "
+          "per candidate (shards are part of the configuration: they change the results)");
     LiveTraining live;
     live.subtask = n;
     live.agents = agents;
@@ -504,8 +520,9 @@ class Loop {
       live.csv.assign(agents.size(), header);
       log("  a candidate broke down; training the others again");
     };
-    CandidateTraining t = train_candidates_across_ranks(spec_, pool_, cands, options, config_,
-                                                        n == subtask_count(), callbacks);
+    CandidateTraining t =
+        train_candidates_across_ranks(spec_, pool_, cands, options, config_, n == subtask_count(),
+                                      ranks_per_candidate_, callbacks);
     if (options_.status) options_.status("");
     timing_.train += t.train_s - t.curve_s;
     timing_.eval += t.curve_s;
@@ -744,6 +761,7 @@ class Loop {
   RunConfig config_;
   const EnvSpec spec_;  // the env's, with the goal space the run's protocol offers
   ThreadPool pool_;
+  int ranks_per_candidate_;  // under mpirun (curriculum/scale_out.h); 1 on one rank
   LoopTiming timing_;
   BusyClock llm_clock_, compile_clock_;
   std::unique_ptr<LlmClient> backend_;
@@ -779,6 +797,8 @@ LearnerSpec run_learner_spec(const RunConfig& c) {
     // The official code's HER baseline starts learning after 16000 env steps.
     if (l.sac.her && c.protocol == Protocol::kPaper) l.sac.learning_starts = 16000;
   }
+  // A configuration read from an earlier config.json has no shards: 1.
+  l.ppo.shards = l.sac.shards = std::max(1, c.shards);
   return l;
 }
 

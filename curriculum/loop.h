@@ -73,7 +73,10 @@ struct LoopOptions {
   std::string dir;      // the run directory (created, or continued with resume)
   bool resume = false;  // continue `dir` (its config.json); `config` is then ignored except:
   int threads = -1;     // >= 0: overrides config.threads (results do not depend on it)
-  RunConfig config;     // a fresh run's resolved configuration (resolve_run_config)
+  // Under mpirun: ranks that train one candidate together (0: choose_ranks_per_candidate's
+  // choice). Placement only, as threads: not in config.json.
+  int ranks_per_candidate = 0;
+  RunConfig config;  // a fresh run's resolved configuration (resolve_run_config)
   // --llm openai: how to reach the server, not what the run is (not in config.json; a resume
   // takes them from its own flags).
   int llm_timeout_s = 300;  // per HTTP call

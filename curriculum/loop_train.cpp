@@ -28,10 +28,37 @@ uint64_t splitmix64(uint64_t x) {
 }
 
 std::unique_ptr<Learner> make_learner(const EnvSpec& spec, const LearnerSpec& l, int begin, int end,
-                                      uint64_t seed, ThreadPool& pool) {
+                                      uint64_t seed, ThreadPool& pool,
+                                      const ShardPlacement& placement) {
   if (l.algo == Algo::kPpo)
-    return std::make_unique<PpoLearner>(spec, begin, end, l.ppo, seed, 0, pool);
-  return std::make_unique<SacLearner>(spec, begin, end, l.sac, seed, 0, &pool);
+    return std::make_unique<PpoLearner>(spec, begin, end, l.ppo, seed, 0, pool, placement);
+  return std::make_unique<SacLearner>(spec, begin, end, l.sac, seed, 0, &pool, placement);
+}
+
+// This rank's part of a candidate's envs and shards when the current cluster group trains it
+// data-parallel (cluster_size() ranks, curriculum/scale_out.h); the whole of both otherwise.
+struct RankShare {
+  int ranks = 1, envs = 0;  // envs of each candidate on this rank
+  uint64_t first_env = 0;   // this rank's first env of the candidate's batch
+  ShardPlacement placement;
+};
+
+RankShare rank_share(const CandidateTrainingOptions& options) {
+  RankShare share;
+  share.ranks = cluster_size();
+  share.envs = options.num_envs;
+  if (share.ranks == 1) return share;
+  const int shards =
+      options.learner.algo == Algo::kPpo ? options.learner.ppo.shards : options.learner.sac.shards;
+  if (shards % share.ranks != 0 || options.num_envs % shards != 0)
+    throw std::invalid_argument("train_candidates: " + std::to_string(options.num_envs) +
+                                " envs in " + std::to_string(shards) +
+                                " shards do not split over " + std::to_string(share.ranks) +
+                                " ranks");
+  share.envs = options.num_envs / share.ranks;
+  share.first_env = static_cast<uint64_t>(cluster_rank()) * share.envs;
+  share.placement = {cluster_rank() * (shards / share.ranks), shards / share.ranks};
+  return share;
 }
 
 // The env index named by BatchEnv::step's rejection of a non-finite action, or -1.
@@ -82,6 +109,31 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
                                    const TrainingCallbacks& callbacks) {
   if (options.num_envs < 1) throw std::invalid_argument("num_envs must be >= 1");
   if (options.steps < 1) throw std::invalid_argument("training steps must be >= 1");
+  const RankShare share = rank_share(options);
+  if (share.ranks > 1 && candidates.size() > 1) {
+    // A data-parallel learner must be its batch's only group: one candidate after the other.
+    CandidateTraining out;
+    for (size_t i = 0; i < candidates.size(); ++i) {
+      TrainingCallbacks one;
+      if (callbacks.on_report)
+        one.on_report = [&](int, const GroupMetrics& m) {
+          callbacks.on_report(static_cast<int>(i), m);
+        };
+      one.on_restart = callbacks.on_restart;
+      CandidateTraining t = train_candidates(spec, pool, {candidates[i]}, options, one);
+      out.outcomes.push_back(std::move(t.outcomes[0]));
+      out.setup_s += t.setup_s, out.train_s += t.train_s, out.save_s += t.save_s;
+      out.curve_s += t.curve_s;
+      for (auto [sum, part] : {std::pair{&out.time.physics, t.time.physics},
+                               {&out.time.reward, t.time.reward},
+                               {&out.time.env_other, t.time.env_other},
+                               {&out.time.inference, t.time.inference},
+                               {&out.time.update, t.time.update}})
+        *sum += part;
+      out.attempts += t.attempts - 1;
+    }
+    return out;
+  }
   CandidateTraining out;
   for (const TrainCandidate& c : candidates) {
     CandidateOutcome o;
@@ -89,8 +141,11 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     o.ok = true;
     out.outcomes.push_back(std::move(o));
   }
-  const int n = options.num_envs;
+  const int n = share.envs;  // this rank's envs per candidate
   const int64_t steps = train_steps_per_candidate(options);
+  // Every rank takes its envs' share of the steps (n divides the whole candidate's, rounded up:
+  // the same batch steps as on one rank).
+  const int64_t rank_steps = (steps + share.ranks - 1) / share.ranks;
   for (;;) {
     std::vector<int> active;  // indices into candidates
     for (size_t i = 0; i < candidates.size(); ++i)
@@ -107,12 +162,12 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     for (int g = 0; g < g_count; ++g) {
       const TrainCandidate& c = candidates[active[g]];
       groups.push_back(EnvGroup{n, c.reward, c.goals});
-      const std::vector<RngState> streams = env_stream_states(c.seed, 0, n);
+      const std::vector<RngState> streams = env_stream_states(c.seed, share.first_env, n);
       rngs.insert(rngs.end(), streams.begin(), streams.end());
-      learners.push_back(
-          options.make_learner
-              ? options.make_learner(active[g], g * n, (g + 1) * n, c.seed)
-              : make_learner(spec, options.learner, g * n, (g + 1) * n, c.seed, pool));
+      learners.push_back(options.make_learner
+                             ? options.make_learner(active[g], g * n, (g + 1) * n, c.seed)
+                             : make_learner(spec, options.learner, g * n, (g + 1) * n, c.seed, pool,
+                                            share.placement));
       if (!options.init_checkpoint.empty()) learners.back()->init_from(options.init_checkpoint);
     }
     batch.set_groups(groups);
@@ -120,9 +175,10 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     // SAC reports about every 1000 env steps per group; a denser curve needs denser reports
     // (they change train.csv's rows, never the training). PPO reports after every rollout.
     int report_every = 0;
+    const int all = options.num_envs;  // all ranks' envs: a batch step is `all` env steps
     if (options.learner.algo == Algo::kSac && options.curve.every > 0)
       report_every = static_cast<int>(
-          std::clamp<int64_t>((options.curve.every + n - 1) / n, 1, (1000 + n - 1) / n));
+          std::clamp<int64_t>((options.curve.every + all - 1) / all, 1, (1000 + all - 1) / all));
     GroupTrainer trainer(batch, std::move(learners), report_every);
     for (int g = 0; g < g_count; ++g) {
       CandidateOutcome& o = out.outcomes[active[g]];
@@ -153,7 +209,7 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     steady::time_point t1 = steady::now();
     try {
       if (evaluator && cs.offset == 0) curve_point(0);
-      trainer.train(steps, [&](const GroupMetrics& m) {
+      trainer.train(rank_steps, [&](const GroupMetrics& m) {
         CandidateOutcome& o = out.outcomes[active[m.group]];
         o.rows.push_back(m);
         o.row_times.push_back(unix_time_s());

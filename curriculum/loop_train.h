@@ -12,6 +12,13 @@
 // networks, normaliser and optimiser state (Learner::init_from: the previous subtask's chosen
 // policy; counters, RNG and replay fresh); without, from scratch.
 //
+// Data-parallel (inside a ClusterGroupScope of P > 1 ranks, curriculum/scale_out.h): every rank
+// of the group calls this with the same candidates; each holds num_envs / P envs of each
+// candidate (envs [rank N / P, (rank + 1) N / P) of its batch, on their streams) and shards / P of
+// its learner's shards (LearnerSpec's ppo/sac shards), and the candidates train one after the
+// other (a data-parallel learner is its batch's only group). The results are those of one rank
+// holding all shards (make_learner, when set, is given this rank's envs).
+//
 // A candidate whose training breaks down (its policy emits NaN/Inf actions, which the batch
 // rejects naming the env) is marked failed with the reason; the others are trained again from
 // the start without it (their results do not depend on it, see above).

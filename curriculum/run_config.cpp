@@ -187,6 +187,14 @@ RunConfig resolve_run_config(RunConfig c) {
         "); env '" + c.env + "' is neither");
   }
   if (c.eval_horizon > spec.max_episode_steps) c.eval_horizon = spec.max_episode_steps;
+  if (c.shards == 0) c.shards = 1;
+  if (c.shards < 1 || c.shards > 256)
+    throw std::invalid_argument("--shards must be in [1, 256] (got " + std::to_string(c.shards) +
+                                ")");
+  if (c.num_envs % c.shards != 0)
+    throw std::invalid_argument("--num-envs " + std::to_string(c.num_envs) +
+                                " does not split into " + std::to_string(c.shards) +
+                                " equal shards (--shards)");
   if (c.threads < 0) throw std::invalid_argument("--threads must be >= 0");
   return c;
 }

@@ -32,6 +32,9 @@ struct RunConfig {
   int max_parse_tries = 5;
   int max_repair_rounds = 3;
   int num_envs = 0;  // envs per candidate group (K groups x num_envs envs in one batch)
+  // Data-parallel shards per candidate (PpoConfig::shards / SacConfig::shards): results depend on
+  // it, not on how many ranks hold the shards (curriculum/scale_out.h). 0: not given (1).
+  int shards = 0;
   int64_t steps_per_subtask = 0;  // env steps per candidate (all its envs), non-target subtasks
   int64_t final_steps = 0;        // env steps per candidate of the last (target) subtask
   int eval_episodes = 0;          // evaluation episodes per candidate (one per evaluation env)
@@ -51,7 +54,8 @@ struct RunConfig {
 // steps_per_subtask; eval_episodes 16; eval_horizon the env's episode limit (it also cuts the
 // learning-curve episodes); final_episodes 64; eval_every 0 = 20 curve points over the run's
 // lineage; curve_episodes 16 (0: no curve); max_tasks 5; a replay:PATH is made absolute (resume
-// from any directory). Throws std::invalid_argument (a usage error) naming the flag.
+// from any directory); shards 1 (never chosen from the rank count, so that launching a run
+// under mpirun changes no result). Throws std::invalid_argument (a usage error) naming the flag.
 RunConfig resolve_run_config(RunConfig config);
 // The methods that apply to `spec`'s env, in the order above: curricullm and zeroshot always;
 // human with a built-in reward, human-alive with one with an alive bonus; sac (dense reward) and

@@ -113,6 +113,8 @@ void config_fields(JsonFields& f, RunConfig& c) {
   f.integer("max_parse_tries", c.max_parse_tries, c.max_parse_tries);
   f.integer("max_repair_rounds", c.max_repair_rounds, c.max_repair_rounds);
   f.integer("num_envs", c.num_envs, c.num_envs);
+  // Written only when > 1, so that earlier runs' config.json (no shards) stay what they were.
+  if (f.reading() || c.shards > 1) f.integer("shards", c.shards, 1);
   f.integer("steps_per_subtask", c.steps_per_subtask, c.steps_per_subtask);
   f.integer("final_steps", c.final_steps, c.final_steps);
   f.integer("eval_episodes", c.eval_episodes, c.eval_episodes);

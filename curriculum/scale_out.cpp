@@ -42,7 +42,7 @@ struct ScratchFile {
     std::string name = std::string(dir && *dir ? dir : "/tmp") + "/curricullm_rank_XXXXXX";
     const int fd = mkstemp(name.data());
     if (fd < 0)
-      throw std::runtime_error("rank " + std::to_string(cluster_rank()) +
+      throw std::runtime_error("rank " + std::to_string(cluster_world_rank()) +
                                ": cannot create a temporary file in " + name);
     close(fd);
     path = name;
@@ -58,9 +58,10 @@ struct ScratchFile {
 
 std::string encode_job(const std::vector<TrainCandidate>& candidates,
                        const CandidateTrainingOptions& options, const RunConfig& config,
-                       bool target) {
+                       bool target, int ranks_per_candidate) {
   CheckpointWriter w;
   w.put_string("kind", "train");
+  w.put_value<int32_t>("ranks_per_candidate", ranks_per_candidate);
   w.put_string("config", run_config_json(config));
   w.put_value<uint8_t>("target", target ? 1 : 0);
   w.put_string("init", options.init_checkpoint.empty() ? "" : read_file(options.init_checkpoint));
@@ -201,42 +202,67 @@ std::vector<int> candidate_split(int candidates, int ranks, int rank) {
   return out;
 }
 
+int choose_ranks_per_candidate(int requested, int ranks, int candidates, int shards) {
+  if (requested > 0) {
+    if (ranks % requested != 0)
+      throw std::invalid_argument("--ranks-per-candidate " + std::to_string(requested) +
+                                  " does not divide the job's " + std::to_string(ranks) + " ranks");
+    if (shards % requested != 0)
+      throw std::invalid_argument("--ranks-per-candidate " + std::to_string(requested) +
+                                  " does not divide the run's " + std::to_string(shards) +
+                                  " shards (--shards, config.json \"shards\")");
+    return requested;
+  }
+  for (int p = std::max(1, ranks / std::max(1, candidates)); p > 1; --p)
+    if (ranks % p == 0 && shards % p == 0) return p;
+  return 1;
+}
+
+std::vector<int> group_candidates(int candidates, int ranks, int ranks_per_candidate, int rank) {
+  return candidate_split(candidates, ranks / ranks_per_candidate, rank / ranks_per_candidate);
+}
+
 CandidateTraining train_candidates_across_ranks(const EnvSpec& spec, ThreadPool& pool,
                                                 const std::vector<TrainCandidate>& candidates,
                                                 const CandidateTrainingOptions& options,
                                                 const RunConfig& config, bool target,
+                                                int ranks_per_candidate,
                                                 const TrainingCallbacks& callbacks) {
-  const int ranks = cluster_size();
+  const int ranks = cluster_world_size();
   if (ranks == 1) return train_candidates(spec, pool, candidates, options, callbacks);
+  const int per = ranks_per_candidate, count = static_cast<int>(candidates.size());
   const auto t0 = std::chrono::steady_clock::now();
-  std::string job = encode_job(candidates, options, config, target);
+  std::string job = encode_job(candidates, options, config, target, per);
   broadcast(job);
-  const std::vector<int> mine = candidate_split(static_cast<int>(candidates.size()), ranks, 0);
+  const std::vector<int> mine = group_candidates(count, ranks, per, 0);
   CandidateTraining out;
   for (const TrainCandidate& c : candidates) {
     CandidateOutcome o;
     o.agent = c.agent;
     out.outcomes.push_back(std::move(o));
   }
-  if (!mine.empty()) {
-    std::vector<TrainCandidate> local;
-    for (int i : mine) local.push_back(candidates[i]);
-    TrainingCallbacks mapped;
-    if (callbacks.on_report)
-      mapped.on_report = [&](int index, const GroupMetrics& m) {
-        callbacks.on_report(mine[index], m);
-      };
-    mapped.on_restart = callbacks.on_restart;
-    CandidateTraining t = train_candidates(spec, pool, local, options, mapped);
-    for (size_t j = 0; j < mine.size(); ++j) out.outcomes[mine[j]] = std::move(t.outcomes[j]);
-    out.setup_s = t.setup_s, out.save_s = t.save_s, out.curve_s = t.curve_s;
-    out.time = t.time;
-    out.attempts = t.attempts;
+  {
+    ClusterGroupScope group(per);  // rank 0's group trains its candidates together
+    if (!mine.empty()) {
+      std::vector<TrainCandidate> local;
+      for (int i : mine) local.push_back(candidates[i]);
+      TrainingCallbacks mapped;
+      if (callbacks.on_report)
+        mapped.on_report = [&](int index, const GroupMetrics& m) {
+          callbacks.on_report(mine[index], m);
+        };
+      mapped.on_restart = callbacks.on_restart;
+      CandidateTraining t = train_candidates(spec, pool, local, options, mapped);
+      for (size_t j = 0; j < mine.size(); ++j) out.outcomes[mine[j]] = std::move(t.outcomes[j]);
+      out.setup_s = t.setup_s, out.save_s = t.save_s, out.curve_s = t.curve_s;
+      out.time = t.time;
+      out.attempts = t.attempts;
+    }
   }
+  // Each group's first rank sends its group's outcomes; the others send nothing.
   const std::vector<std::string> results = gather("");
-  for (int r = 1; r < ranks; ++r)
-    decode_outcomes(results[r], r, spec, candidates,
-                    candidate_split(static_cast<int>(candidates.size()), ranks, r), out);
+  for (int r = per; r < ranks; r += per)
+    decode_outcomes(results[r], r, spec, candidates, group_candidates(count, ranks, per, r), out);
   out.train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() -
                 out.setup_s - out.save_s;
   return out;
@@ -262,7 +288,9 @@ void serve_training_jobs(ThreadPool& pool) {
     options.curve.rollouts.horizon = static_cast<int>(curve[3]);
     options.curve.rollouts.seed = r.get_value<uint64_t>("curve.seed");
     const int count = r.get_value<int32_t>("count");
-    const std::vector<int> indices = candidate_split(count, cluster_size(), cluster_rank());
+    const int per = r.get_value<int32_t>("ranks_per_candidate");
+    const std::vector<int> indices =
+        group_candidates(count, cluster_world_size(), per, cluster_world_rank());
     std::vector<RewardKernel> kernels;  // alive while training
     std::vector<std::unique_ptr<ScratchFile>> checkpoints;
     std::vector<TrainCandidate> mine;
@@ -280,7 +308,7 @@ void serve_training_jobs(ThreadPool& pool) {
       } else {
         CompileResult c = compile_reward(spec.schema, t.reward_source, compile);
         if (!c.ok)
-          throw std::runtime_error("rank " + std::to_string(cluster_rank()) + ": candidate " +
+          throw std::runtime_error("rank " + std::to_string(cluster_world_rank()) + ": candidate " +
                                    std::to_string(t.agent) +
                                    "'s reward does not compile here: " + c.diagnostics);
         kernels.push_back(c.kernel);
@@ -293,13 +321,17 @@ void serve_training_jobs(ThreadPool& pool) {
       mine.push_back(std::move(t));
     }
     CandidateTraining trained;
-    if (!mine.empty()) trained = train_candidates(spec, pool, mine, options);
-    gather(encode_outcomes(trained, mine));
+    {
+      ClusterGroupScope group(per);
+      if (!mine.empty()) trained = train_candidates(spec, pool, mine, options);
+    }
+    // Only a group's first rank holds the checkpoints (a data-parallel save writes there).
+    gather(cluster_world_rank() % per == 0 ? encode_outcomes(trained, mine) : "");
   }
 }
 
 void end_training_jobs() {
-  if (cluster_size() == 1 || !cluster_root()) return;
+  if (cluster_world_size() == 1 || cluster_world_rank() != 0) return;
   CheckpointWriter w;
   w.put_string("kind", "end");
   std::string job = w.bytes();

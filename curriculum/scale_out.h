@@ -7,10 +7,19 @@
 // rows, learning-curve points, failures) and the checkpoints, and writes them where a one-rank
 // run writes them.
 //
-// Split: rank r trains candidates [r K / R, (r + 1) K / R) (rank 0 the fewest, as it also runs
-// the loop). A candidate's training is a function of its seed, reward, goals and initial policy
-// alone (loop_train.h), so a run gives the same run directory (metrics.json bit for bit) on any
-// number of ranks and threads, and `--resume` continues on any number of ranks.
+// Split: the R ranks form G = R / P groups of P consecutive ranks (P = --ranks-per-candidate);
+// group g trains candidates [g K / G, (g + 1) K / G) (rank 0's group the fewest, as rank 0 also
+// runs the loop). With P = 1 each rank trains its candidates alone (candidates across ranks);
+// with P > 1 the group trains each of its candidates data-parallel (loop_train.h: every rank
+// steps N / P of the candidate's envs and holds S / P of its S shards, config.json "shards"),
+// one candidate after the other. A candidate's training is a function of its seed, reward, goals,
+// initial policy and shard count alone, so a run gives the same run directory (metrics.json bit
+// for bit) on any number of ranks and threads and any P, and `--resume` continues on any number
+// of ranks. Auto choice (no --ranks-per-candidate): P = 1 when the K candidates fill the ranks,
+// else the largest P <= R / K that divides R and S. S is the run's configuration (--shards,
+// default 1; `run --ranks-per-candidate P` without --shards sets S = P), never the rank count,
+// so that launching a run under mpirun changes no result; the loop logs how many ranks idle
+// and what --shards would use them.
 //
 // Other ranks own no files: they compile rewards without the disk cache, and the initial policy
 // and their trained checkpoints pass through private temporary files (TMPDIR) that are deleted
@@ -29,15 +38,22 @@ namespace curricullm {
 
 // Indices of the candidates rank `rank` of `ranks` trains: [rank K / R, (rank + 1) K / R).
 std::vector<int> candidate_split(int candidates, int ranks, int rank);
+// The candidates world rank `rank`'s group trains (groups of P consecutive ranks).
+std::vector<int> group_candidates(int candidates, int ranks, int ranks_per_candidate, int rank);
+// P for a run of `candidates` candidates and `shards` shards on `ranks` ranks: `requested` (> 0,
+// checked: std::invalid_argument naming --ranks-per-candidate when it does not divide the ranks
+// or the shards) or the auto choice above.
+int choose_ranks_per_candidate(int requested, int ranks, int candidates, int shards);
 
-// Rank 0 of a job of R > 1 ranks: trains `candidates` across the ranks (every candidate needs
-// reward_source or builtin_reward). With one rank: train_candidates itself. `config` is the
-// run's resolved configuration and `target` whether this is the target task (the budget).
-// Callbacks see rank 0's own candidates live; the others' rows arrive at the end.
+// Rank 0 of a job of R > 1 ranks: trains `candidates` across the ranks, P per candidate (every
+// candidate needs reward_source or builtin_reward). With one rank: train_candidates itself.
+// `config` is the run's resolved configuration and `target` whether this is the target task (the
+// budget). Callbacks see rank 0's own candidates live; the others' rows arrive at the end.
 CandidateTraining train_candidates_across_ranks(const EnvSpec& spec, ThreadPool& pool,
                                                 const std::vector<TrainCandidate>& candidates,
                                                 const CandidateTrainingOptions& options,
                                                 const RunConfig& config, bool target,
+                                                int ranks_per_candidate,
                                                 const TrainingCallbacks& callbacks = {});
 
 // Ranks > 0: trains the jobs rank 0 sends until it ends them (end_training_jobs).

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <exception>
 #include <stdexcept>
 
 #include "core/cluster.h"
@@ -14,6 +16,32 @@ using steady = std::chrono::steady_clock;
 
 double since(steady::time_point t) {
   return std::chrono::duration<double>(steady::now() - t).count();
+}
+
+// A failed batch step as bytes, to be thrown again on the other ranks: the kind, then a
+// RewardKernelFault's fields or the message.
+std::string encode_failure(std::exception_ptr failure) {
+  try {
+    std::rethrow_exception(failure);
+  } catch (const RewardKernelFault& f) {
+    return "F" + std::to_string(f.group) + " " + std::to_string(f.begin) + " " +
+           std::to_string(f.end) + " " + std::to_string(f.signal);
+  } catch (const std::invalid_argument& e) {
+    return std::string("I") + e.what();
+  } catch (const std::exception& e) {
+    return std::string("R") + e.what();
+  }
+}
+
+[[noreturn]] void throw_failure(const std::string& bytes) {
+  const std::string text = bytes.substr(1);
+  if (bytes[0] == 'F') {
+    int group = 0, begin = 0, end = 0, signal = 0;
+    std::sscanf(text.c_str(), "%d %d %d %d", &group, &begin, &end, &signal);
+    throw RewardKernelFault(group, begin, end, signal);
+  }
+  if (bytes[0] == 'I') throw std::invalid_argument(text);
+  throw std::runtime_error(text);
 }
 
 }  // namespace
@@ -111,6 +139,30 @@ void GroupTrainer::run_phase(int phase) {
   });
 }
 
+// The failure is of this rank's envs (a reward kernel fault, an action the batch rejects), but
+// all ranks must leave together, or the others would wait in the next collective for ever: one
+// allreduce per step says whether any rank failed, and the lowest failing rank's failure is
+// thrown on every rank (the same type and message).
+void GroupTrainer::step_batch() {
+  if (learners_[0]->data_parallel_ranks() == 1) {
+    batch_.step(actions_);
+    return;
+  }
+  std::exception_ptr failure;
+  try {
+    batch_.step(actions_);
+  } catch (const std::exception&) {
+    failure = std::current_exception();
+  }
+  const int ranks = cluster_size();
+  const int lowest = ranks - static_cast<int>(allreduce_max(failure ? ranks - cluster_rank() : 0));
+  if (lowest == ranks) return;
+  std::string bytes = cluster_rank() == lowest ? encode_failure(failure) : "";
+  broadcast(bytes, lowest);
+  if (failure && cluster_rank() == lowest) std::rethrow_exception(failure);
+  throw_failure(bytes);
+}
+
 // A data-parallel learner's ranks each saw their own envs' episodes: every rank gets the sums
 // over all ranks (folded in rank order), so every rank reports the same numbers.
 void GroupTrainer::combine_across_ranks(Accumulator& a) {
@@ -181,7 +233,7 @@ void GroupTrainer::train(int64_t steps_per_group, const MetricsCallback& callbac
     double infer = since(t0);
     StageSeconds before = batch_.stage_seconds();
     steady::time_point t1 = steady::now();
-    batch_.step(actions_);
+    step_batch();
     double env_wall = since(t1);
     const StageSeconds& after = batch_.stage_seconds();
     double phys = after.physics - before.physics, rew = after.reward - before.reward;

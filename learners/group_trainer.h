@@ -17,7 +17,9 @@
 // time is split by the batch's per-stage thread-seconds). The callback returns false to stop.
 // Data-parallel learners (Learner::data_parallel_ranks() > 1, the batch's only group): each
 // rank steps its own envs; reports sum the episodes of all ranks (every rank gets the same
-// GroupMetrics) and steps_per_s counts all ranks' envs.
+// GroupMetrics) and steps_per_s counts all ranks' envs. A batch step that fails on one rank
+// (a reward kernel fault, a rejected action) throws the same failure on every rank (one small
+// allreduce per step decides), so no rank is left waiting in a collective.
 // Allocation: the learners' act/observe/update and the trainer's phases allocate nothing after
 // warm-up (reports reuse their buffers); BatchEnv::step itself is core's (see core/batch_env.h).
 #pragma once
@@ -88,6 +90,7 @@ class GroupTrainer {
 
  private:
   void run_phase(int phase);
+  void step_batch();
   void report(const MetricsCallback& callback, double wall, bool& keep_going);
 
   BatchEnv& batch_;

@@ -138,7 +138,8 @@ TrainSummary run_training(const TrainOptions& o) {
   TrainSummary summary;
   std::string previous;
   auto start = std::chrono::steady_clock::now();
-  trainer.train(per_group / split.ranks, [&](const GroupMetrics& m) {
+  // Each rank its envs' share, rounded up: the batch steps of one rank (n divides by the ranks).
+  trainer.train((per_group + split.ranks - 1) / split.ranks, [&](const GroupMetrics& m) {
     if (root) append_line_durable(csv, train_csv_row(m, unix_time_s()));
     summary.last = m;
     summary.reports = m.iteration;

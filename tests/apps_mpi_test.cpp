@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -111,6 +112,77 @@ TEST(MpiTrain, TwoRanksGiveTheCheckpointOfOneRankWithTwoShards) {
       << "fine-tuned policy.ckpt differs";
 }
 
+// Two hosts, as far as this machine can have them: two network namespaces joined by a veth pair
+// (10.231.N.1 and .2), mpirun started in the first with a hostfile of both addresses and an rsh
+// agent that starts the second host's daemon (orted) in the second namespace instead of over
+// ssh. The ranks share no loopback and no shared memory: the daemons and the ranks talk over
+// TCP between the namespaces, as on two hosts. The checkpoint is the one-rank --shards 2 one.
+// Needs root and `ip` (iproute2); skipped, saying why, where namespaces cannot be made.
+TEST(MpiTrain, TwoRanksInTwoNetworkNamespacesGiveTheOneRankCheckpoint) {
+  SKIP_WITHOUT_MPI();
+  const std::string tag = std::to_string(getpid() % 100000), net = std::to_string(getpid() % 250);
+  const std::string a = "cla" + tag, b = "clb" + tag, dir = fresh_dir("netns");
+  std::filesystem::create_directories(dir);
+  if (geteuid() != 0 || run_command("ip netns add " + a + " 2>&1").code != 0)
+    GTEST_SKIP() << "network namespaces cannot be made here (needs root and iproute2): skipped";
+  const std::string host_a = "10.231." + net + ".1", host_b = "10.231." + net + ".2";
+  {
+    std::ofstream agent(dir + "/agent");
+    agent << "#!/bin/sh\nhost=$1; shift\n"
+          << "case $host in " << host_b << ") ns=" << b << ";; *) ns=" << a << ";; esac\n"
+          << "exec ip netns exec $ns sh -c \"$*\"\n";
+    std::ofstream hosts(dir + "/hosts");
+    hosts << host_a << " slots=1\n" << host_b << " slots=1\n";
+  }
+  std::filesystem::permissions(dir + "/agent", std::filesystem::perms::owner_all);
+  const std::string setup =
+      "ip netns add " + b + " && ip link add va" + tag + " type veth peer name vb" + tag +
+      " && ip link set va" + tag + " netns " + a + " && ip link set vb" + tag + " netns " + b +
+      " && ip -n " + a + " addr add " + host_a + "/24 dev va" + tag + " && ip -n " + b +
+      " addr add " + host_b + "/24 dev vb" + tag + " && ip -n " + a + " link set va" + tag +
+      " up && ip -n " + b + " link set vb" + tag + " up && ip -n " + a +
+      " link set lo up && ip -n " + b + " link set lo up";
+  const std::string flags = " --env ant --human --num-envs 32 --steps 3072 --seed 3 ";
+  const std::string subnet = "10.231." + net + ".0/24";
+  CommandResult two =
+      run_command("(" + setup + ") 2>&1 && timeout 120 ip netns exec " + a +
+                  " mpirun --allow-run-as-root --hostfile " + dir + "/hosts --mca plm_rsh_agent " +
+                  dir + "/agent --mca btl tcp,self --mca btl_tcp_if_include " + subnet +
+                  " --mca oob_tcp_if_include " + subnet + " -np 2 " + kBinary + " train" + flags +
+                  "--threads 1 --out " + dir + "/two 2>&1; echo \"exit $?\"; ip netns del " + a +
+                  "; ip netns del " + b);
+  EXPECT_NE(two.out.find("exit 0\n"), std::string::npos) << two.out;
+  CommandResult one =
+      run_curricullm("train" + flags + "--threads 2 --shards 2 --out " + dir + "/one");
+  ASSERT_EQ(one.code, 0) << one.out;
+  const std::string ckpt = slurp(dir + "/one/policy.ckpt");
+  ASSERT_FALSE(ckpt.empty());
+  EXPECT_TRUE(ckpt == slurp(dir + "/two/policy.ckpt")) << "policy.ckpt differs";
+}
+
+// bench scale's analytic split of the communication is what core/cluster.h counted: per PPO
+// iteration 20 gradient allreduces, 47 gathers and 24 step agreements (times are not checked).
+TEST(MpiBench, ScaleCountsTheCollectivesItsModelAssumes) {
+  SKIP_WITHOUT_MPI();
+  CommandResult r = mpirun(2,
+                           "bench scale --env pendulum --num-envs 16 --iterations 1 --repeats 1 "
+                           "--json",
+                           " --bind-to none");
+  ASSERT_EQ(r.code, 0) << r.out;
+  auto number = [&](const std::string& key) {
+    const size_t at = r.out.find("\"" + key + "\": ");
+    if (at == std::string::npos) return int64_t{-1};
+    return static_cast<int64_t>(std::stoll(r.out.substr(at + key.size() + 4)));
+  };
+  EXPECT_EQ(number("gradient_allreduces_per_iteration"), 20) << r.out;
+  EXPECT_EQ(number("gathers_per_iteration"), 47) << r.out;
+  EXPECT_EQ(number("step_agreements_per_iteration"), 24) << r.out;
+  EXPECT_EQ(number("collectives_per_iteration"), 20 + 47 + 24) << r.out;
+  EXPECT_EQ(number("bytes_per_iteration"),
+            number("gradient_bytes_per_iteration") + number("gather_bytes_per_iteration") + 24 * 8)
+      << r.out;
+}
+
 // Data-parallel SAC with HER (each rank its own replay of its envs) = 1 rank with 2 shards.
 TEST(MpiTrain, TwoRanksOfHerSacGiveTheCheckpointOfOneRankWithTwoShards) {
   SKIP_WITHOUT_MPI();
@@ -159,7 +231,7 @@ TEST(MpiTrain, SplitsThatDoNotFitAndOneRankVerbsAreRefused) {
   CommandResult verb = mpirun(2, "envs");
   EXPECT_EQ(verb.code, 2) << verb.out;
   EXPECT_NE(verb.out.find("curricullm: this verb runs on one rank; under mpirun with 2 ranks "
-                          "only run, train and bench scale run"),
+                          "only run, train, experiment and bench scale run"),
             std::string::npos)
       << verb.out;
 }
@@ -251,7 +323,8 @@ TEST(MpiRun, SacCandidatesAcrossTwoRanksGiveTheOneRankRunDirectory) {
     EXPECT_TRUE(slurp(one + "/" + f) == slurp(two + "/" + f)) << f << " differs";
 }
 
-// `experiment --launcher "mpirun ... -np 2"` runs every run across 2 ranks: the same results.
+// `experiment --launcher "mpirun ... -np 2"` runs every run across 2 ranks, and so does
+// `mpirun -np 2 curricullm experiment`: the same results.
 TEST(MpiExperiment, ALauncherSpreadsEveryRunAndChangesNoResult) {
   SKIP_WITHOUT_MPI();
   const std::string root = geteuid() == 0 ? " --allow-run-as-root" : "";
@@ -274,6 +347,142 @@ TEST(MpiExperiment, ALauncherSpreadsEveryRunAndChangesNoResult) {
   EXPECT_NE(slurp(two + "/runs/curricullm__seed1.log").find(", across 2 ranks)"),
             std::string::npos);
   EXPECT_EQ(slurp(one + "/runs/curricullm__seed1.log").find("across"), std::string::npos);
+
+  // `mpirun -np 2 curricullm experiment`: rank 0 runs each run in its own process, one at a
+  // time, its candidates across both ranks; the same results again, and results.json too.
+  const std::string three = fresh_dir("exp_three");
+  CommandResult c = mpirun(2, "experiment" + flags + "--out " + three);
+  ASSERT_EQ(c.code, 0) << c.out;
+  EXPECT_NE(c.out.find("started curricullm__seed1 across 2 ranks"), std::string::npos) << c.out;
+  for (const char* run : {"curricullm__seed1", "sac__seed1"})
+    EXPECT_EQ(slurp(one + "/runs/" + run + "/metrics.json"),
+              slurp(three + "/runs/" + run + "/metrics.json"))
+        << run;
+  EXPECT_NE(slurp(three + "/runs/curricullm__seed1.log").find(", across 2 ranks)"),
+            std::string::npos);
+  auto without_times = [](const std::string& csv) {  // results.csv less its wall_s rows
+    std::string out, line;
+    std::istringstream in(csv);
+    while (std::getline(in, line))
+      if (line.find(",wall_s,") == std::string::npos) out += line + "\n";
+    return out;
+  };
+  const std::string results = without_times(slurp(one + "/results.csv"));
+  EXPECT_GT(results.size(), 1000u);
+  EXPECT_EQ(results, without_times(slurp(three + "/results.csv")));
+  // Re-running it finds every run finished.
+  CommandResult again = mpirun(2, "experiment" + flags + "--out " + three);
+  ASSERT_EQ(again.code, 0) << again.out;
+  EXPECT_NE(again.out.find("2 runs, 2 already finished, 0 completed now, 0 failed"),
+            std::string::npos)
+      << again.out;
+  CommandResult jobs = mpirun(2, "experiment" + flags + "--jobs 2 --out " + fresh_dir("exp_jobs"));
+  EXPECT_EQ(jobs.code, 2) << jobs.out;
+  EXPECT_NE(jobs.out.find("curricullm: experiment under mpirun runs one run at a time across the "
+                          "job's ranks: --jobs and --launcher do not apply\n"),
+            std::string::npos)
+      << jobs.out;
+}
+
+// Data-parallel candidates: with --ranks-per-candidate 2 the two ranks train each of the K = 3
+// candidates together (2 shards, one per rank), one candidate after the other; the run directory
+// is the one-rank run's with --shards 2, file for file. A one-candidate SAC baseline (K = 1 <
+// R = 2) takes both ranks by itself when its shards allow it.
+TEST(MpiRun, DataParallelCandidatesGiveTheOneRankRunDirectoryOfTheSameShards) {
+  SKIP_WITHOUT_MPI();
+  const std::string one = fresh_dir("dp_one"), two = fresh_dir("dp_two");
+  CommandResult a = run_curricullm("run" + kSmallRun + "--shards 2 --threads 2 --out " + one);
+  ASSERT_EQ(a.code, 0) << a.out;
+  CommandResult b =
+      mpirun(2, "run" + kSmallRun + "--ranks-per-candidate 2 --threads 1 --out " + two);
+  ASSERT_EQ(b.code, 0) << b.out;
+  EXPECT_NE(b.out.find("2 shards each, across 2 ranks (2 per candidate))"), std::string::npos)
+      << b.out;
+  EXPECT_NE(slurp(two + "/config.json").find("\"shards\": 2,"), std::string::npos);
+  const std::vector<std::string> files = learned_files(one);
+  EXPECT_EQ(files, learned_files(two));
+  EXPECT_GE(files.size(), 20u);
+  for (const std::string& f : files)
+    EXPECT_TRUE(slurp(one + "/" + f) == slurp(two + "/" + f)) << f << " differs";
+  for (const char* c : {"subtask_1/candidate_1", "subtask_1/candidate_3", "subtask_2/candidate_2"})
+    EXPECT_EQ(learning_columns(slurp(one + "/" + c + "/train.csv"), 1, 14),
+              learning_columns(slurp(two + "/" + c + "/train.csv"), 1, 14))
+        << c;
+  // Two shards are not one: the plain run learns other numbers.
+  const std::string plain = fresh_dir("dp_plain");
+  ASSERT_EQ(run_curricullm("run" + kSmallRun + "--threads 2 --out " + plain).code, 0);
+  EXPECT_FALSE(slurp(plain + "/subtask_1/candidate_1/policy.ckpt") ==
+               slurp(one + "/subtask_1/candidate_1/policy.ckpt"));
+
+  const std::string sac =
+      " --env point-reach --method sac --num-envs 4 --final-steps 1200 --eval-episodes 2 "
+      "--final-episodes 4 --curve-episodes 2 --seed 2 --shards 2 ";
+  const std::string sac_one = fresh_dir("dp_sac_one"), sac_two = fresh_dir("dp_sac_two");
+  ASSERT_EQ(run_curricullm("run" + sac + "--threads 1 --out " + sac_one).code, 0);
+  CommandResult d = mpirun(2, "run" + sac + "--threads 1 --out " + sac_two);
+  ASSERT_EQ(d.code, 0) << d.out;
+  EXPECT_NE(d.out.find("across 2 ranks (2 per candidate))"), std::string::npos) << d.out;
+  for (const char* f : {"metrics.json", "subtask_1/candidate_1/policy.ckpt", "curve.csv"}) {
+    const std::string want = slurp(sac_one + "/" + f);
+    ASSERT_FALSE(want.empty()) << f;
+    EXPECT_TRUE(want == slurp(sac_two + "/" + f)) << f << " differs";
+  }
+}
+
+TEST(MpiRun, RanksPerCandidateThatDoNotFitAreRefusedAndIdleRanksAreNamed) {
+  SKIP_WITHOUT_MPI();
+  CommandResult three =
+      mpirun(2, "run" + kSmallRun + "--ranks-per-candidate 3 --out " + fresh_dir("rpc_three"));
+  EXPECT_EQ(three.code, 2) << three.out;
+  EXPECT_NE(three.out.find("curricullm: --ranks-per-candidate 3 does not divide the job's 2 "
+                           "ranks\n"),
+            std::string::npos)
+      << three.out;
+  CommandResult shards = mpirun(
+      2, "run" + kSmallRun + "--shards 1 --ranks-per-candidate 2 --out " + fresh_dir("rpc_shards"));
+  EXPECT_EQ(shards.code, 2) << shards.out;
+  EXPECT_NE(shards.out.find("curricullm: --ranks-per-candidate 2 does not divide the run's 1 "
+                            "shards (--shards, config.json \"shards\")\n"),
+            std::string::npos)
+      << shards.out;
+  CommandResult split =
+      run_curricullm("run" + kSmallRun + "--shards 3 --out " + fresh_dir("rpc_split"));
+  EXPECT_EQ(split.code, 2) << split.out;
+  EXPECT_EQ(split.out, "curricullm: --num-envs 8 does not split into 3 equal shards (--shards)\n");
+  // One candidate and one shard on two ranks: rank 1 idles, and the log says what would use it.
+  const std::string human = fresh_dir("rpc_idle");
+  CommandResult idle = mpirun(2,
+                              "run --env pendulum --method human --num-envs 8 --final-steps 256 "
+                              "--eval-episodes 2 --final-episodes 2 --curve-episodes 0 "
+                              "--threads 1 --out " +
+                                  human);
+  ASSERT_EQ(idle.code, 0) << idle.out;
+  EXPECT_NE(idle.out.find("1 of 2 ranks idle: more candidates (--samples) or, on a new run, "
+                          "--shards P with P ranks per candidate"),
+            std::string::npos)
+      << idle.out;
+  // --resume takes --ranks-per-candidate (placement), and checks it against config.json.
+  CommandResult resume = mpirun(2, "run --resume " + human + " --ranks-per-candidate 2");
+  EXPECT_EQ(resume.code, 2) << resume.out;
+  EXPECT_NE(resume.out.find("--ranks-per-candidate 2 does not divide the run's 1 shards"),
+            std::string::npos)
+      << resume.out;
+}
+
+// A reward kernel that faults on one rank's envs of a data-parallel learner: both ranks leave
+// training with that failure (the same type and message), nobody waits for ever.
+TEST(MpiTrain, AFailureOnOneRanksEnvsStopsEveryRankWithIt) {
+  SKIP_WITHOUT_MPI();
+  const std::string root = geteuid() == 0 ? " --allow-run-as-root" : "";
+  CommandResult r = run_command("timeout 120 mpirun --oversubscribe" + root + " -np 2 " +
+                                std::string(CURRICULLM_BINARY_DIR) +
+                                "/tests/mpi_fault_probe 2>&1; echo \"exit $?\"");
+  const std::string fault =
+      ": RewardKernelFault: reward kernel of env group 0 stopped with SIGFPE (arithmetic fault, "
+      "e.g. integer division by zero) on envs [0, 8)\n";
+  EXPECT_NE(r.out.find("rank 0" + fault), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("rank 1" + fault), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("exit 0\n"), std::string::npos) << r.out;
 }
 
 // A rank killed during training ends the job naming it; `--resume` on one rank finishes the run

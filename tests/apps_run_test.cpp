@@ -324,10 +324,10 @@ TEST(RunCli, UsageErrors) {
             std::string::npos);
   r = run("run --resume " + baseline() + " --seed 3");
   EXPECT_EQ(r.code, 2);
-  EXPECT_EQ(r.out,
-            "curricullm: --resume takes the configuration from " + baseline() +
-                "/config.json; --seed cannot be given with it (only --threads, --llm-timeout "
-                "and --llm-tries)\n");
+  EXPECT_EQ(r.out, "curricullm: --resume takes the configuration from " + baseline() +
+                       "/config.json; --seed cannot be given with it (only --threads, "
+                       "--ranks-per-candidate, --llm-timeout "
+                       "and --llm-tries)\n");
   r = run("run --method human");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "curricullm: run: --env is required (or --resume DIR)\n");

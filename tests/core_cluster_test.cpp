@@ -73,5 +73,26 @@ TEST(Cluster, OneRankCollectivesAreTheIdentity) {
   cluster_abort(3);  // one rank: returns
 }
 
+// One rank: a group of 1 is the identity too; other group sizes do not divide 1 rank; scopes do
+// not nest; the world stays the whole job's.
+TEST(Cluster, GroupScopesOnOneRank) {
+  {
+    ClusterGroupScope group(1);
+    EXPECT_EQ(cluster_rank(), 0);
+    EXPECT_EQ(cluster_size(), 1);
+    EXPECT_EQ(cluster_world_size(), 1);
+    EXPECT_EQ(allreduce_max(1.5), 1.5);
+    EXPECT_THROW(ClusterGroupScope nested(1), std::logic_error);
+  }
+  try {
+    ClusterGroupScope group(2);
+    ADD_FAILURE() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "ClusterGroupScope: 2 ranks per group do not divide the job's 1 ranks");
+  }
+  ClusterGroupScope again(1);  // the failed one left no scope behind
+  EXPECT_EQ(cluster_world_rank(), 0);
+}
+
 }  // namespace
 }  // namespace curricullm

@@ -381,6 +381,62 @@ TEST(CandidateSplit, ContiguousSharesWithTheFewestOnRankZero) {
     }
 }
 
+// Groups of P consecutive ranks: group g = rank / P trains candidate_split(K, R / P, g); every
+// rank of a group the same candidates. P: the requested one when it divides the ranks and the
+// shards, else (auto) 1 when the K candidates fill the ranks, or the largest P <= R / K that
+// divides R and S.
+TEST(CandidateSplit, GroupsOfRanksPerCandidate) {
+  using V = std::vector<int>;
+  EXPECT_EQ(group_candidates(3, 4, 2, 0), V({0}));
+  EXPECT_EQ(group_candidates(3, 4, 2, 1), V({0}));
+  EXPECT_EQ(group_candidates(3, 4, 2, 2), V({1, 2}));
+  EXPECT_EQ(group_candidates(3, 4, 2, 3), V({1, 2}));
+  EXPECT_EQ(group_candidates(3, 2, 1, 1), candidate_split(3, 2, 1));
+  EXPECT_EQ(choose_ranks_per_candidate(0, 2, 3, 2), 1);  // K >= R: candidates across ranks
+  EXPECT_EQ(choose_ranks_per_candidate(0, 2, 1, 2), 2);
+  EXPECT_EQ(choose_ranks_per_candidate(0, 2, 1, 1), 1);  // one shard cannot be split
+  EXPECT_EQ(choose_ranks_per_candidate(0, 8, 3, 4), 2);  // 8 / 3 = 2
+  EXPECT_EQ(choose_ranks_per_candidate(0, 6, 1, 4), 2);  // 6 and 4: 2 divides both
+  EXPECT_EQ(choose_ranks_per_candidate(0, 1, 1, 4), 1);
+  EXPECT_EQ(choose_ranks_per_candidate(4, 8, 3, 4), 4);  // requested (two ranks idle)
+  auto error = [](int requested, int ranks, int shards) {
+    try {
+      choose_ranks_per_candidate(requested, ranks, 3, shards);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  EXPECT_EQ(error(3, 4, 3), "--ranks-per-candidate 3 does not divide the job's 4 ranks");
+  EXPECT_EQ(error(2, 4, 3),
+            "--ranks-per-candidate 2 does not divide the run's 3 shards (--shards, config.json "
+            "\"shards\")");
+}
+
+// --shards is part of the configuration: resolved to 1 when not given (whatever the rank
+// count), checked against the envs, and written to config.json only when > 1.
+TEST(RunConfigResolve, ShardsDefaultToOneSplitTheEnvsAndAreKeptWhenGiven) {
+  RunConfig c = unset("pendulum");
+  c.num_envs = 8;
+  RunConfig plain = resolve_run_config(c);
+  EXPECT_EQ(plain.shards, 1);
+  EXPECT_EQ(run_config_json(plain).find("shards"), std::string::npos);
+  EXPECT_EQ(run_learner_spec(plain).ppo.shards, 1);
+  c.shards = 4;
+  RunConfig four = resolve_run_config(c);
+  EXPECT_NE(run_config_json(four).find("\"shards\": 4,"), std::string::npos);
+  EXPECT_EQ(parse_run_config(run_config_json(four), "config.json").shards, 4);
+  EXPECT_EQ(parse_run_config(run_config_json(plain), "config.json").shards, 1);
+  EXPECT_EQ(run_learner_spec(four).ppo.shards, 4);
+  c.shards = 3;
+  try {
+    resolve_run_config(c);
+    ADD_FAILURE() << "accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "--num-envs 8 does not split into 3 equal shards (--shards)");
+  }
+}
+
 TEST(TrainCandidates, ACandidateTrainsTheSameWithOthersOrAlone) {
   const EnvSpec& spec = find_env_spec("pendulum");
   RewardKernel reward = builtin_reward_kernel(spec.human_reward);
