@@ -98,19 +98,29 @@ TEST(BuiltinDesigner, ManipulationReachesThenMovesTheObject) {
   for (const BuiltinStage& s : plan) EXPECT_EQ(s.goals.hi, spec.target_ranges().hi);
   BuiltinOptions o{0, 5};
   std::string reach = builtin_task_code_reply(spec, o, 1, 1, false);
-  EXPECT_NE(reach.find("float reach = -distance(s.end_effector_position, s.block_position);"),
+  // The pushing point: 5 cm behind the object on the line from the goal through it.
+  const std::string point =
+      "pushing_point_distance(s.end_effector_position[0], s.end_effector_position[1], "
+      "s.end_effector_position[2], s.block_position[0], s.block_position[1], s.block_position[2], "
+      "s.goal_position[0], s.goal_position[1])";
+  EXPECT_NE(reach.find("float pushing_point_distance(float ex, float ey, float ez, float ox, "
+                       "float oy, float oz,\n                             float gx, float gy) {\n"
+                       "  float dx = gx - ox;\n  float dy = gy - oy;\n"
+                       "  float d = sqrtf(dx * dx + dy * dy) + 1e-6f;\n"
+                       "  float px = ox - 0.05f * dx / d;\n  float py = oy - 0.05f * dy / d;\n"
+                       "  return sqrtf(square(ex - px) + square(ey - py) + square(ez - oz));\n}"),
             std::string::npos)
       << reach;
-  EXPECT_NE(reach.find("float contact = distance(s.end_effector_position, s.block_position) < "
-                       "0.05f ? 1.0f : 0.0f;"),
-            std::string::npos)
+  EXPECT_NE(reach.find("float reach = -" + point + ";"), std::string::npos) << reach;
+  EXPECT_NE(reach.find("float ready = " + point + " < 0.02f ? 1.0f : 0.0f;"), std::string::npos)
       << reach;
-  EXPECT_EQ(reach.find("goal_position"), std::string::npos) << reach;
+  EXPECT_EQ(reach.find("float push ="), std::string::npos) << reach;
   std::string move = builtin_task_code_reply(spec, o, 2, 1, false);
-  for (const char* term : {"float push = -distance(s.block_position, s.goal_position);",
-                           "float success = distance(s.block_position, s.goal_position) < 0.05f "
-                           "? 1.0f : 0.0f;",
-                           "float reach = -distance(s.end_effector_position, s.block_position);"})
+  for (const std::string& term :
+       {std::string("float push = -distance(s.block_position, s.goal_position);"),
+        std::string("float success = distance(s.block_position, s.goal_position) < 0.05f ? 1.0f : "
+                    "0.0f;"),
+        "float reach = -" + point + ";"})
     EXPECT_NE(move.find(term), std::string::npos) << term << "\n" << move;
   EXPECT_EQ(builtin_curriculum_plan(spec, 2)[0].task.name, "Move the object toward the goal");
 }
