@@ -5,7 +5,6 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <span>
 #include <stdexcept>
 
 #include "core/cluster.h"
@@ -22,17 +21,8 @@ namespace curricullm {
 namespace {
 
 // Jobs and results travel as checkpoint-format containers (learners/checkpoint.h): named,
-// sized, checksummed fields.
-template <class T>
-void put_vector(CheckpointWriter& w, const std::string& name, const std::vector<T>& v) {
-  w.put(name, std::span<const T>(v.data(), v.size()));
-}
-template <class T>
-std::vector<T> get_vector(const CheckpointReader& r, const std::string& name) {
-  std::vector<T> v(r.count<T>(name));
-  r.get(name, std::span<T>(v));
-  return v;
-}
+// sized, checksummed fields. Each record is one field list (CheckpointFields) that both the
+// sender and the receiver walk.
 
 // A private temporary file holding `bytes` (or empty), deleted by the destructor.
 struct ScratchFile {
@@ -56,77 +46,145 @@ struct ScratchFile {
   ScratchFile& operator=(const ScratchFile&) = delete;
 };
 
-std::string encode_job(const std::vector<TrainCandidate>& candidates,
-                       const CandidateTrainingOptions& options, const RunConfig& config,
-                       bool target, int ranks_per_candidate) {
-  CheckpointWriter w;
-  w.put_string("kind", "train");
-  w.put_value<int32_t>("ranks_per_candidate", ranks_per_candidate);
-  w.put_string("config", run_config_json(config));
-  w.put_value<uint8_t>("target", target ? 1 : 0);
-  w.put_string("init", options.init_checkpoint.empty() ? "" : read_file(options.init_checkpoint));
-  const CurveSettings& c = options.curve;
-  put_vector<int64_t>(w, "curve", {c.every, c.offset, c.rollouts.episodes, c.rollouts.horizon});
-  w.put_value<uint64_t>("curve.seed", c.rollouts.seed);
-  w.put_value<int32_t>("count", static_cast<int32_t>(candidates.size()));
-  for (size_t i = 0; i < candidates.size(); ++i) {
-    const TrainCandidate& t = candidates[i];
+// What rank 0 sends the other ranks at each subtask's training ("end": the run is over).
+struct JobCandidate {
+  int32_t agent = 0;
+  uint64_t seed = 0;
+  std::string source, builtin;  // TrainCandidate::reward_source / builtin_reward
+  std::vector<float> lo, hi;    // goal ranges
+};
+struct TrainingJob {
+  std::string kind = "train";
+  int32_t ranks_per_candidate = 1;
+  std::string config;  // config.json text
+  uint8_t target = 0;
+  std::string init;  // the initial policy's bytes ("" = from scratch)
+  std::vector<int64_t> curve = std::vector<int64_t>(4);  // every, offset, episodes, horizon
+  uint64_t curve_seed = 0;
+  std::vector<JobCandidate> candidates;
+};
+
+void job_fields(CheckpointFields& f, TrainingJob& job) {
+  f.text("kind", job.kind);
+  if (job.kind == "end") return;
+  f.value("ranks_per_candidate", job.ranks_per_candidate);
+  f.text("config", job.config);
+  f.value("target", job.target);
+  f.text("init", job.init);
+  f.sized_vector("curve", job.curve);
+  if (job.curve.size() != 4)
+    f.fail("field 'curve' has " + std::to_string(job.curve.size()) + " values");
+  f.value("curve.seed", job.curve_seed);
+  int32_t count = static_cast<int32_t>(job.candidates.size());
+  f.value("count", count);
+  if (count < 0) f.fail("field 'count' is negative");
+  job.candidates.resize(static_cast<size_t>(count));
+  for (int32_t i = 0; i < count; ++i) {
     const std::string p = "c" + std::to_string(i) + ".";
-    if (t.reward_source.empty() && t.builtin_reward.empty())
-      throw std::logic_error("train_candidates_across_ranks: candidate " + std::to_string(t.agent) +
-                             " has no reward source");
-    w.put_value<int32_t>(p + "agent", t.agent);
-    w.put_value<uint64_t>(p + "seed", t.seed);
-    w.put_string(p + "source", t.reward_source);
-    w.put_string(p + "builtin", t.builtin_reward);
-    put_vector(w, p + "lo", t.goals.lo);
-    put_vector(w, p + "hi", t.goals.hi);
+    JobCandidate& c = job.candidates[i];
+    f.value(p + "agent", c.agent);
+    f.value(p + "seed", c.seed);
+    f.text(p + "source", c.source);
+    f.text(p + "builtin", c.builtin);
+    f.sized_vector(p + "lo", c.lo);
+    f.sized_vector(p + "hi", c.hi);
   }
-  return w.bytes();
 }
 
-// Row layout of an encoded GroupMetrics.
-constexpr int kRowFixed = 13;
+// One train.csv row, flat: the fixed values, then the metrics and the losses.
+constexpr size_t kRowFixed = 13;
+void flatten_row(const GroupMetrics& m, std::vector<double>& out) {
+  const TimeSplit& t = m.time;
+  for (double v :
+       {static_cast<double>(m.iteration), static_cast<double>(m.env_steps),
+        static_cast<double>(m.episodes), m.mean_return, m.mean_length, m.success_rate,
+        m.mean_step_reward, m.steps_per_s, t.physics, t.reward, t.env_other, t.inference, t.update})
+    out.push_back(v);
+  out.insert(out.end(), m.mean_metrics.begin(), m.mean_metrics.end());
+  out.insert(out.end(), m.losses.begin(), m.losses.end());
+}
+GroupMetrics unflatten_row(const double* v, size_t metrics, size_t losses, const EnvSpec& spec) {
+  GroupMetrics m;
+  m.iteration = static_cast<int64_t>(v[0]);
+  m.env_steps = static_cast<int64_t>(v[1]);
+  m.episodes = static_cast<int>(v[2]);
+  m.mean_return = v[3], m.mean_length = v[4], m.success_rate = v[5];
+  m.mean_step_reward = v[6], m.steps_per_s = v[7];
+  m.time = TimeSplit{v[8], v[9], v[10], v[11], v[12]};
+  m.metric_names = spec.metric_names;
+  m.mean_metrics.assign(v + kRowFixed, v + kRowFixed + metrics);
+  m.losses.assign(v + kRowFixed + metrics, v + kRowFixed + metrics + losses);
+  return m;
+}
 
-std::string encode_outcomes(const CandidateTraining& t, const std::vector<TrainCandidate>& mine) {
-  CheckpointWriter w;
-  w.put_value<int32_t>("count", static_cast<int32_t>(t.outcomes.size()));
-  for (size_t i = 0; i < t.outcomes.size(); ++i) {
-    const CandidateOutcome& o = t.outcomes[i];
-    const std::string p = "o" + std::to_string(i) + ".";
-    w.put_value<int32_t>(p + "agent", o.agent);
-    w.put_value<uint8_t>(p + "ok", o.ok ? 1 : 0);
-    w.put_string(p + "failure", o.failure);
-    std::string losses;
-    for (const std::string& l : o.losses) losses += l + "\n";
-    w.put_string(p + "losses", losses);
-    w.put_value<int64_t>(p + "env_steps", o.env_steps);
-    std::vector<double> rows;
-    for (const GroupMetrics& m : o.rows) {
-      const TimeSplit& s = m.time;
-      for (double v : {static_cast<double>(m.iteration), static_cast<double>(m.env_steps),
-                       static_cast<double>(m.episodes), m.mean_return, m.mean_length,
-                       m.success_rate, m.mean_step_reward, m.steps_per_s, s.physics, s.reward,
-                       s.env_other, s.inference, s.update})
-        rows.push_back(v);
-      rows.insert(rows.end(), m.mean_metrics.begin(), m.mean_metrics.end());
-      rows.insert(rows.end(), m.losses.begin(), m.losses.end());
-    }
-    put_vector(w, p + "rows", rows);
-    put_vector(w, p + "row_times", o.row_times);
-    std::vector<double> curve;
-    for (const CurvePoint& c : o.curve) {
-      for (double v : {static_cast<double>(c.step), c.success_rate, c.mean_return, c.mean_length})
-        curve.push_back(v);
-      curve.insert(curve.end(), c.metrics.begin(), c.metrics.end());
-    }
-    put_vector(w, p + "curve", curve);
-    w.put_string(p + "ckpt", o.ok ? read_file(mine[i].checkpoint) : "");
+// One candidate's outcome ("o<i>." fields) and its checkpoint's bytes.
+void outcome_fields(CheckpointFields& f, const std::string& p, const EnvSpec& spec,
+                    CandidateOutcome& o, std::string& checkpoint) {
+  f.value(p + "agent", o.agent);
+  uint8_t ok = o.ok ? 1 : 0;
+  f.value(p + "ok", ok);
+  o.ok = ok != 0;
+  f.text(p + "failure", o.failure);
+  std::string losses;
+  for (const std::string& l : o.losses) losses += l + "\n";
+  f.text(p + "losses", losses);
+  o.losses.clear();
+  for (size_t a = 0; a < losses.size();) {
+    const size_t e = losses.find('\n', a);
+    o.losses.push_back(losses.substr(a, e - a));
+    a = e + 1;
   }
-  put_vector<double>(w, "times",
-                     {t.setup_s, t.train_s, t.save_s, t.curve_s, t.time.physics, t.time.reward,
-                      t.time.env_other, t.time.inference, t.time.update});
-  w.put_value<int32_t>("attempts", t.attempts);
+  f.value(p + "env_steps", o.env_steps);
+  const size_t metrics = spec.metric_names.size();
+  const size_t stride = kRowFixed + metrics + o.losses.size();
+  std::vector<double> rows;
+  for (const GroupMetrics& m : o.rows) flatten_row(m, rows);
+  f.sized_vector(p + "rows", rows);
+  if (rows.size() % stride != 0) f.fail("field '" + p + "rows' is not whole rows");
+  o.rows.clear();
+  for (size_t a = 0; a < rows.size(); a += stride)
+    o.rows.push_back(unflatten_row(rows.data() + a, metrics, o.losses.size(), spec));
+  f.sized_vector(p + "row_times", o.row_times);
+  const size_t point = 4 + metrics;
+  std::vector<double> curve;
+  for (const CurvePoint& c : o.curve) {
+    for (double v : {static_cast<double>(c.step), c.success_rate, c.mean_return, c.mean_length})
+      curve.push_back(v);
+    curve.insert(curve.end(), c.metrics.begin(), c.metrics.end());
+  }
+  f.sized_vector(p + "curve", curve);
+  if (curve.size() % point != 0) f.fail("field '" + p + "curve' is not whole points");
+  o.curve.clear();
+  for (size_t a = 0; a < curve.size(); a += point) {
+    const double* v = curve.data() + a;
+    o.curve.push_back(
+        {static_cast<int64_t>(v[0]), v[1], v[2], v[3], std::vector<double>(v + 4, v + point)});
+  }
+  f.text(p + "ckpt", checkpoint);
+}
+
+// A group's outcomes, in the order of its candidates, and its training's totals.
+void outcomes_fields(CheckpointFields& f, const EnvSpec& spec, CandidateTraining& t,
+                     std::vector<std::string>& checkpoints) {
+  int32_t count = static_cast<int32_t>(t.outcomes.size());
+  f.value("count", count);
+  if (count < 0) f.fail("field 'count' is negative");
+  t.outcomes.resize(static_cast<size_t>(count));
+  checkpoints.resize(static_cast<size_t>(count));
+  for (int32_t i = 0; i < count; ++i)
+    outcome_fields(f, "o" + std::to_string(i) + ".", spec, t.outcomes[i], checkpoints[i]);
+  f.value("save_s", t.save_s);
+  f.value("attempts", t.attempts);
+}
+
+std::string encode_outcomes(const EnvSpec& spec, CandidateTraining t,
+                            const std::vector<TrainCandidate>& mine) {
+  std::vector<std::string> checkpoints;
+  for (size_t i = 0; i < t.outcomes.size(); ++i)
+    checkpoints.push_back(t.outcomes[i].ok ? read_file(mine[i].checkpoint) : "");
+  CheckpointWriter w;
+  CheckpointFields f(w);
+  outcomes_fields(f, spec, t, checkpoints);
   return w.bytes();
 }
 
@@ -136,60 +194,44 @@ void decode_outcomes(const std::string& bytes, int rank, const EnvSpec& spec,
                      const std::vector<TrainCandidate>& candidates, const std::vector<int>& indices,
                      CandidateTraining& out) {
   CheckpointReader r("results of rank " + std::to_string(rank), bytes);
-  const int count = r.get_value<int32_t>("count");
-  if (count != static_cast<int>(indices.size()))
-    r.fail(std::to_string(count) + " outcomes for " + std::to_string(indices.size()) +
+  CheckpointFields f(r);
+  CandidateTraining t;
+  std::vector<std::string> checkpoints;
+  outcomes_fields(f, spec, t, checkpoints);
+  if (t.outcomes.size() != indices.size())
+    f.fail(std::to_string(t.outcomes.size()) + " outcomes for " + std::to_string(indices.size()) +
            " candidates");
-  const size_t metrics = spec.metric_names.size();
-  for (int i = 0; i < count; ++i) {
-    const std::string p = "o" + std::to_string(i) + ".";
-    CandidateOutcome& o = out.outcomes[indices[i]];
-    o.agent = r.get_value<int32_t>(p + "agent");
-    o.ok = r.get_value<uint8_t>(p + "ok") != 0;
-    o.failure = r.get_string(p + "failure");
-    o.losses.clear();
-    const std::string losses = r.get_string(p + "losses");
-    for (size_t a = 0; a < losses.size();) {
-      const size_t e = losses.find('\n', a);
-      o.losses.push_back(losses.substr(a, e - a));
-      a = e + 1;
-    }
-    o.env_steps = r.get_value<int64_t>(p + "env_steps");
-    const std::vector<double> rows = get_vector<double>(r, p + "rows");
-    const size_t stride = kRowFixed + metrics + o.losses.size();
-    if (rows.size() % stride != 0) r.fail("field '" + p + "rows' is not whole rows");
-    o.rows.clear();
-    for (size_t a = 0; a < rows.size(); a += stride) {
-      const double* v = rows.data() + a;
-      GroupMetrics m;
-      m.group = 0;
-      m.iteration = static_cast<int64_t>(v[0]);
-      m.env_steps = static_cast<int64_t>(v[1]);
-      m.episodes = static_cast<int>(v[2]);
-      m.mean_return = v[3], m.mean_length = v[4], m.success_rate = v[5];
-      m.mean_step_reward = v[6], m.steps_per_s = v[7];
-      m.time = TimeSplit{v[8], v[9], v[10], v[11], v[12]};
-      m.metric_names = spec.metric_names;
-      m.mean_metrics.assign(v + kRowFixed, v + kRowFixed + metrics);
-      m.losses.assign(v + kRowFixed + metrics, v + stride);
-      o.rows.push_back(std::move(m));
-    }
-    o.row_times = get_vector<double>(r, p + "row_times");
-    const std::vector<double> curve = get_vector<double>(r, p + "curve");
-    const size_t cstride = 4 + metrics;
-    if (curve.size() % cstride != 0) r.fail("field '" + p + "curve' is not whole points");
-    o.curve.clear();
-    for (size_t a = 0; a < curve.size(); a += cstride) {
-      const double* v = curve.data() + a;
-      o.curve.push_back(
-          {static_cast<int64_t>(v[0]), v[1], v[2], v[3], std::vector<double>(v + 4, v + cstride)});
-    }
-    if (o.ok) write_file_atomic(candidates[indices[i]].checkpoint, r.get_string(p + "ckpt"));
+  for (size_t i = 0; i < indices.size(); ++i) {
+    for (GroupMetrics& m : t.outcomes[i].rows) m.group = 0;
+    if (t.outcomes[i].ok) write_file_atomic(candidates[indices[i]].checkpoint, checkpoints[i]);
+    out.outcomes[indices[i]] = std::move(t.outcomes[i]);
   }
-  const std::vector<double> times = get_vector<double>(r, "times");
-  if (times.size() != 9) r.fail("field 'times' has " + std::to_string(times.size()) + " values");
-  out.save_s += times[2];
-  out.attempts += r.get_value<int32_t>("attempts") - 1;
+  out.save_s += t.save_s;
+  out.attempts += t.attempts - 1;
+}
+
+std::string encode_job(const std::vector<TrainCandidate>& candidates,
+                       const CandidateTrainingOptions& options, const RunConfig& config,
+                       bool target, int ranks_per_candidate) {
+  TrainingJob job;
+  job.ranks_per_candidate = ranks_per_candidate;
+  job.config = run_config_json(config);
+  job.target = target ? 1 : 0;
+  job.init = options.init_checkpoint.empty() ? "" : read_file(options.init_checkpoint);
+  const CurveSettings& c = options.curve;
+  job.curve = {c.every, c.offset, c.rollouts.episodes, c.rollouts.horizon};
+  job.curve_seed = c.rollouts.seed;
+  for (const TrainCandidate& t : candidates) {
+    if (t.reward_source.empty() && t.builtin_reward.empty())
+      throw std::logic_error("train_candidates_across_ranks: candidate " + std::to_string(t.agent) +
+                             " has no reward source");
+    job.candidates.push_back(
+        {t.agent, t.seed, t.reward_source, t.builtin_reward, t.goals.lo, t.goals.hi});
+  }
+  CheckpointWriter w;
+  CheckpointFields f(w);
+  job_fields(f, job);
+  return w.bytes();
 }
 
 }  // namespace
@@ -270,52 +312,51 @@ CandidateTraining train_candidates_across_ranks(const EnvSpec& spec, ThreadPool&
 
 void serve_training_jobs(ThreadPool& pool) {
   for (;;) {
-    std::string job;
-    broadcast(job);
-    CheckpointReader r("training job from rank 0", job);
-    if (r.get_string("kind") == "end") return;
-    const RunConfig config = parse_run_config(r.get_string("config"), "rank 0's config.json");
+    std::string bytes;
+    broadcast(bytes);
+    CheckpointReader r("training job from rank 0", bytes);
+    CheckpointFields f(r);
+    TrainingJob job;
+    job_fields(f, job);
+    if (job.kind == "end") return;
+    const RunConfig config = parse_run_config(job.config, "rank 0's config.json");
     const EnvSpec& spec = find_env_spec(config.env);
-    ScratchFile init(r.get_string("init"));
-    const bool has_init = !r.get_string("init").empty();
-    CandidateTrainingOptions options = subtask_training_options(
-        config, r.get_value<uint8_t>("target") != 0, has_init ? init.path : "");
-    const std::vector<int64_t> curve = get_vector<int64_t>(r, "curve");
-    if (curve.size() != 4) r.fail("field 'curve' has " + std::to_string(curve.size()) + " values");
-    options.curve.every = curve[0];
-    options.curve.offset = curve[1];
-    options.curve.rollouts.episodes = static_cast<int>(curve[2]);
-    options.curve.rollouts.horizon = static_cast<int>(curve[3]);
-    options.curve.rollouts.seed = r.get_value<uint64_t>("curve.seed");
-    const int count = r.get_value<int32_t>("count");
-    const int per = r.get_value<int32_t>("ranks_per_candidate");
-    const std::vector<int> indices =
-        group_candidates(count, cluster_world_size(), per, cluster_world_rank());
+    ScratchFile init(job.init);
+    CandidateTrainingOptions options =
+        subtask_training_options(config, job.target != 0, job.init.empty() ? "" : init.path);
+    options.curve.every = job.curve[0];
+    options.curve.offset = job.curve[1];
+    options.curve.rollouts.episodes = static_cast<int>(job.curve[2]);
+    options.curve.rollouts.horizon = static_cast<int>(job.curve[3]);
+    options.curve.rollouts.seed = job.curve_seed;
+    const int per = job.ranks_per_candidate;
+    const std::vector<int> indices = group_candidates(
+        static_cast<int>(job.candidates.size()), cluster_world_size(), per, cluster_world_rank());
     std::vector<RewardKernel> kernels;  // alive while training
     std::vector<std::unique_ptr<ScratchFile>> checkpoints;
     std::vector<TrainCandidate> mine;
     CompileOptions compile;
     compile.use_cache = false;  // no files on this rank
     for (int i : indices) {
-      const std::string p = "c" + std::to_string(i) + ".";
+      const JobCandidate& c = job.candidates[i];
       TrainCandidate t;
-      t.agent = r.get_value<int32_t>(p + "agent");
-      t.seed = r.get_value<uint64_t>(p + "seed");
-      t.builtin_reward = r.get_string(p + "builtin");
-      t.reward_source = r.get_string(p + "source");
+      t.agent = c.agent;
+      t.seed = c.seed;
+      t.builtin_reward = c.builtin;
+      t.reward_source = c.source;
       if (!t.builtin_reward.empty()) {
         kernels.push_back(builtin_reward_kernel(t.builtin_reward));
       } else {
-        CompileResult c = compile_reward(spec.schema, t.reward_source, compile);
-        if (!c.ok)
+        CompileResult compiled = compile_reward(spec.schema, t.reward_source, compile);
+        if (!compiled.ok)
           throw std::runtime_error("rank " + std::to_string(cluster_world_rank()) + ": candidate " +
                                    std::to_string(t.agent) +
-                                   "'s reward does not compile here: " + c.diagnostics);
-        kernels.push_back(c.kernel);
+                                   "'s reward does not compile here: " + compiled.diagnostics);
+        kernels.push_back(compiled.kernel);
       }
       t.reward = kernels.back().fn();
-      t.goals.lo = get_vector<float>(r, p + "lo");
-      t.goals.hi = get_vector<float>(r, p + "hi");
+      t.goals.lo = c.lo;
+      t.goals.hi = c.hi;
       checkpoints.push_back(std::make_unique<ScratchFile>());
       t.checkpoint = checkpoints.back()->path;
       mine.push_back(std::move(t));
@@ -326,16 +367,19 @@ void serve_training_jobs(ThreadPool& pool) {
       if (!mine.empty()) trained = train_candidates(spec, pool, mine, options);
     }
     // Only a group's first rank holds the checkpoints (a data-parallel save writes there).
-    gather(cluster_world_rank() % per == 0 ? encode_outcomes(trained, mine) : "");
+    gather(cluster_world_rank() % per == 0 ? encode_outcomes(spec, std::move(trained), mine) : "");
   }
 }
 
 void end_training_jobs() {
   if (cluster_world_size() == 1 || cluster_world_rank() != 0) return;
+  TrainingJob job;
+  job.kind = "end";
   CheckpointWriter w;
-  w.put_string("kind", "end");
-  std::string job = w.bytes();
-  broadcast(job);
+  CheckpointFields f(w);
+  job_fields(f, job);
+  std::string bytes = w.bytes();
+  broadcast(bytes);
 }
 
 }  // namespace curricullm

@@ -11,13 +11,20 @@
 
 namespace curricullm {
 
-void persist(CheckpointFields& f, const std::string& name, Rng& rng) {
+std::array<uint64_t, 4> rng_words(const Rng& rng) {
   const RngState& st = rng.state();
-  uint64_t v[4] = {st.seed, st.stream, st.counter, st.index};
-  f.array(name, std::span<uint64_t>(v, 4));
-  if (!f.loading()) return;
+  return {st.seed, st.stream, st.counter, st.index};
+}
+
+Rng rng_from_words(const uint64_t* v, const CheckpointFields& f, const std::string& name) {
   if (v[3] > 4) f.fail("field '" + name + "' is not an Rng state");
-  rng = Rng(RngState{v[0], v[1], v[2], static_cast<uint32_t>(v[3])});
+  return Rng(RngState{v[0], v[1], v[2], static_cast<uint32_t>(v[3])});
+}
+
+void persist(CheckpointFields& f, const std::string& name, Rng& rng) {
+  std::array<uint64_t, 4> v = rng_words(rng);
+  f.array(name, std::span<uint64_t>(v));
+  if (f.loading()) rng = rng_from_words(v.data(), f, name);
 }
 
 void write_learner_header(CheckpointWriter& w, Algo algo, const EnvSpec& spec) {

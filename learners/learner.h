@@ -13,6 +13,7 @@
 // Allocation: act(), observe() and update() allocate nothing after construction.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
@@ -209,5 +210,9 @@ std::string read_checkpoint_bytes_everywhere(const std::string& path);
 // An Rng's state as four explicit integers (no struct padding in the file); loading fails on
 // a state no Rng can have.
 void persist(CheckpointFields& f, const std::string& name, Rng& rng);
+// An Rng's state as the 4 words `persist` stores, and back (f.fail naming `name` when the words
+// are not an Rng state): for fields that hold several streams (PPO's shard streams).
+std::array<uint64_t, 4> rng_words(const Rng& rng);
+Rng rng_from_words(const uint64_t* words, const CheckpointFields& f, const std::string& name);
 
 }  // namespace curricullm

@@ -600,20 +600,16 @@ void PpoLearner::persist_shard_rngs(CheckpointFields& f) {
   if (!f.loading()) {
     std::vector<std::string> mine;
     for (int j = 0; j < layout_.local; ++j) {
-      const RngState& st = shard_rng(j).state();
-      const uint64_t v[4] = {st.seed, st.stream, st.counter, st.index};
-      mine.emplace_back(reinterpret_cast<const char*>(v), sizeof v);
+      const std::array<uint64_t, 4> v = rng_words(shard_rng(j));
+      mine.emplace_back(reinterpret_cast<const char*>(v.data()), sizeof v);
     }
     const std::vector<std::string> every = gather_shard_bytes(layout_, mine);
     for (size_t g = 0; g < every.size(); ++g) std::memcpy(all.data() + 4 * g, every[g].data(), 32);
   }
   f.vector("ppo.shard_rngs", all);
   if (!f.loading()) return;
-  for (int j = 0; j < layout_.local; ++j) {
-    const uint64_t* v = all.data() + 4 * (layout_.first + j);
-    if (v[3] > 4) f.fail("field 'ppo.shard_rngs' is not a list of Rng states");
-    shard_rng(j) = Rng(RngState{v[0], v[1], v[2], static_cast<uint32_t>(v[3])});
-  }
+  for (int j = 0; j < layout_.local; ++j)
+    shard_rng(j) = rng_from_words(all.data() + 4 * (layout_.first + j), f, "ppo.shard_rngs");
 }
 
 void PpoLearner::save(const std::string& path) const {
