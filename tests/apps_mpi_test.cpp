@@ -77,6 +77,12 @@ std::string learning_columns(const std::string& csv, int first, int last) {
     if (!why.empty()) GTEST_SKIP() << why << ": skipped"; \
   } while (0)
 
+// A usage error: exit 2 and `text` in the output.
+void expect_refused(const CommandResult& r, const std::string& text) {
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find(text), std::string::npos) << "wanted: " << text << "\ngot: " << r.out;
+}
+
 TEST(MpiTrain, TwoRanksGiveTheCheckpointOfOneRankWithTwoShards) {
   SKIP_WITHOUT_MPI();
   const std::string one = fresh_dir("one"), two = fresh_dir("two");
@@ -208,11 +214,9 @@ TEST(MpiTrain, SplitsThatDoNotFitAndOneRankVerbsAreRefused) {
                              "train --env pendulum --human --num-envs 30 --shards 3 "
                              "--steps 100 --out " +
                                  fresh_dir("odd"));
-  EXPECT_EQ(odd.code, 2) << odd.out;
-  EXPECT_NE(odd.out.find("curricullm: train: --shards 3 does not split over 2 ranks (give a "
-                         "multiple of the rank count)"),
-            std::string::npos)
-      << odd.out;
+  expect_refused(odd,
+                 "curricullm: train: --shards 3 does not split over 2 ranks (give a "
+                 "multiple of the rank count)");
   EXPECT_NE(odd.out.find("curricullm: rank 0 of 2 failed (exit 2); ending the job"),
             std::string::npos)
       << odd.out;
@@ -220,20 +224,14 @@ TEST(MpiTrain, SplitsThatDoNotFitAndOneRankVerbsAreRefused) {
                               "train --env pendulum --human --num-envs 30 --shards 4 "
                               "--steps 100 --out " +
                                   fresh_dir("envs"));
-  EXPECT_NE(envs.out.find("curricullm: train: --num-envs 30 does not split into 4 equal shards"),
-            std::string::npos)
-      << envs.out;
+  expect_refused(envs, "curricullm: train: --num-envs 30 does not split into 4 equal shards");
   CommandResult sac =
       mpirun(2, "train --env pendulum --human --algo sac --steps 100 --out " + fresh_dir("sac"));
-  EXPECT_NE(sac.out.find("curricullm: train: --num-envs 1 does not split into 2 equal shards"),
-            std::string::npos)
-      << sac.out;
+  expect_refused(sac, "curricullm: train: --num-envs 1 does not split into 2 equal shards");
   CommandResult verb = mpirun(2, "envs");
-  EXPECT_EQ(verb.code, 2) << verb.out;
-  EXPECT_NE(verb.out.find("curricullm: this verb runs on one rank; under mpirun with 2 ranks "
-                          "only run, train, experiment and bench scale run"),
-            std::string::npos)
-      << verb.out;
+  expect_refused(verb,
+                 "curricullm: this verb runs on one rank; under mpirun with 2 ranks "
+                 "only run, train, experiment and bench scale run");
 }
 
 // mpirun ends the job when a rank dies and names it; nothing hangs.
@@ -377,11 +375,9 @@ TEST(MpiExperiment, ALauncherSpreadsEveryRunAndChangesNoResult) {
             std::string::npos)
       << again.out;
   CommandResult jobs = mpirun(2, "experiment" + flags + "--jobs 2 --out " + fresh_dir("exp_jobs"));
-  EXPECT_EQ(jobs.code, 2) << jobs.out;
-  EXPECT_NE(jobs.out.find("curricullm: experiment under mpirun runs one run at a time across the "
-                          "job's ranks: --jobs and --launcher do not apply\n"),
-            std::string::npos)
-      << jobs.out;
+  expect_refused(jobs,
+                 "curricullm: experiment under mpirun runs one run at a time across the "
+                 "job's ranks: --jobs and --launcher do not apply\n");
 }
 
 // Data-parallel candidates: with --ranks-per-candidate 2 the two ranks train each of the K = 3
@@ -433,18 +429,14 @@ TEST(MpiRun, RanksPerCandidateThatDoNotFitAreRefusedAndIdleRanksAreNamed) {
   SKIP_WITHOUT_MPI();
   CommandResult three =
       mpirun(2, "run" + kSmallRun + "--ranks-per-candidate 3 --out " + fresh_dir("rpc_three"));
-  EXPECT_EQ(three.code, 2) << three.out;
-  EXPECT_NE(three.out.find("curricullm: --ranks-per-candidate 3 does not divide the job's 2 "
-                           "ranks\n"),
-            std::string::npos)
-      << three.out;
+  expect_refused(three,
+                 "curricullm: --ranks-per-candidate 3 does not divide the job's 2 "
+                 "ranks\n");
   CommandResult shards = mpirun(
       2, "run" + kSmallRun + "--shards 1 --ranks-per-candidate 2 --out " + fresh_dir("rpc_shards"));
-  EXPECT_EQ(shards.code, 2) << shards.out;
-  EXPECT_NE(shards.out.find("curricullm: --ranks-per-candidate 2 does not divide the run's 1 "
-                            "shards (--shards, config.json \"shards\")\n"),
-            std::string::npos)
-      << shards.out;
+  expect_refused(shards,
+                 "curricullm: --ranks-per-candidate 2 does not divide the run's 1 "
+                 "shards (--shards, config.json \"shards\")\n");
   CommandResult split =
       run_curricullm("run" + kSmallRun + "--shards 3 --out " + fresh_dir("rpc_split"));
   EXPECT_EQ(split.code, 2) << split.out;
@@ -463,10 +455,7 @@ TEST(MpiRun, RanksPerCandidateThatDoNotFitAreRefusedAndIdleRanksAreNamed) {
       << idle.out;
   // --resume takes --ranks-per-candidate (placement), and checks it against config.json.
   CommandResult resume = mpirun(2, "run --resume " + human + " --ranks-per-candidate 2");
-  EXPECT_EQ(resume.code, 2) << resume.out;
-  EXPECT_NE(resume.out.find("--ranks-per-candidate 2 does not divide the run's 1 shards"),
-            std::string::npos)
-      << resume.out;
+  expect_refused(resume, "--ranks-per-candidate 2 does not divide the run's 1 shards");
 }
 
 // A reward kernel that faults on one rank's envs of a data-parallel learner: both ranks leave
