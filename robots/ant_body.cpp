@@ -76,7 +76,7 @@ float AntBody::total_mass() {
          4 * capsule_mass_x(kRadius, kLongLength, kDensity).mass;
 }
 
-AntBody::AntBody(BulletWorld& world) : world_(world) {
+AntBody::AntBody(BulletWorld& world, JointRows rows) : world_(world) {
   SharedShapes& s = shapes();
   MassProperties base = base_mass();
   MassProperties hip = capsule_mass_x(kRadius, kShortLength, kDensity);
@@ -114,12 +114,12 @@ AntBody::AntBody(BulletWorld& world) : world_(world) {
   }
   world_.add_robot(body_, colliders);
   for (int l = 0; l < 4; ++l) {
-    world_.add_constraint(new btMultiBodyJointLimitConstraint(body_, 2 * l, -30 * kDeg, 30 * kDeg));
-    world_.add_constraint(new btMultiBodyJointLimitConstraint(
-        body_, 2 * l + 1, kLegs[l].ankle_lo * kDeg, kLegs[l].ankle_hi * kDeg));
+    world_.add_constraint(make_joint_limit(body_, 2 * l, -30 * kDeg, 30 * kDeg, rows));
+    world_.add_constraint(make_joint_limit(body_, 2 * l + 1, kLegs[l].ankle_lo * kDeg,
+                                           kLegs[l].ankle_hi * kDeg, rows));
   }
   for (int j = 0; j < kAntJoints; ++j) {
-    drives_[j] = new JointDrive(body_, j);
+    drives_[j] = new JointDrive(body_, j, rows);
     world_.add_constraint(drives_[j]);
   }
 }

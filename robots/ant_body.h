@@ -44,8 +44,8 @@ struct AntState {            // raw (unnormalised) state read back after a step
 
 class AntBody {
  public:
-  // Builds the ant into `world` (which must outlive it).
-  explicit AntBody(BulletWorld& world);
+  // Builds the ant into `world` (which must outlive it); `rows`: see JointRows.
+  explicit AntBody(BulletWorld& world, JointRows rows = JointRows::kOneBody);
   // Gymnasium reset: torso at (x, y, 0.75), qpos += U(-noise, noise), qvel = noise * N(0, 1).
   void reset(Rng& rng, float x, float y, float noise);
   // Applies ctrl (action order, in [-1, 1]) for kAntFrameSkip physics steps.

@@ -4,23 +4,91 @@
 
 namespace curricullm {
 
-JointDrive::JointDrive(btMultiBody* body, int link)
+JointDrive::JointDrive(btMultiBody* body, int link, JointRows rows)
     : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, 1, true,
-                            MULTIBODY_CONSTRAINT_1DOF_JOINT_MOTOR) {
+                            MULTIBODY_CONSTRAINT_1DOF_JOINT_MOTOR),
+      rows_(rows) {
   m_maxAppliedImpulse = BT_LARGE_FLOAT;
+}
+
+namespace {
+
+int island_of(const btMultiBody* body, int link) {
+  const btMultiBodyLinkCollider* own =
+      link < 0 ? body->getBaseCollider() : body->getLink(link).m_collider;
+  if (own) return own->getIslandTag();
+  if (body->getBaseCollider()) return body->getBaseCollider()->getIslandTag();
+  for (int i = 0; i < body->getNumLinks(); ++i)
+    if (body->getLink(i).m_collider) return body->getLink(i).m_collider->getIslandTag();
+  return -1;
+}
+
+btVector3 joint_axis_world(const btMultiBody* body, int link) {
+  const btMultibodyLink& l = body->getLink(link);
+  return quatRotate(l.m_cachedWorldTransform.getRotation(), l.m_axes[0].m_topVec);
+}
+
+}  // namespace
+
+btScalar fill_joint_row(btMultiBodySolverConstraint& row, btMultiBodyJacobianData& data,
+                        btMultiBody* body, int link, btScalar sign, btScalar lower, btScalar upper,
+                        btMultiBodyConstraint* owner, int owner_row) {
+  const int ndof = body->getNumDofs() + 6;
+  row.m_multiBodyA = body;
+  row.m_linkA = link;
+  row.m_solverBodyIdA = -1;
+  row.m_multiBodyB = nullptr;
+  row.m_linkB = -1;
+  row.m_solverBodyIdB = -1;
+  row.m_orgConstraint = owner;
+  row.m_orgDofIndex = owner_row;
+  row.m_originalContactPoint = nullptr;
+  // The solver keeps one delta-velocity block per multibody, found through its companion id.
+  row.m_deltaVelAindex = body->getCompanionId();
+  if (row.m_deltaVelAindex < 0) {
+    row.m_deltaVelAindex = data.m_deltaVelocities.size();
+    body->setCompanionId(row.m_deltaVelAindex);
+    data.m_deltaVelocities.resize(data.m_deltaVelocities.size() + ndof);
+  }
+  row.m_jacAindex = data.m_jacobians.size();
+  data.m_jacobians.resize(data.m_jacobians.size() + ndof);
+  data.m_deltaVelocitiesUnitImpulse.resize(data.m_deltaVelocitiesUnitImpulse.size() + ndof);
+  btScalar* jac = &data.m_jacobians[row.m_jacAindex];
+  for (int i = 0; i < ndof; ++i) jac[i] = 0;
+  jac[6 + body->getLink(link).m_dofOffset] = sign;
+  btScalar* response = &data.m_deltaVelocitiesUnitImpulse[row.m_jacAindex];
+  body->calcAccelerationDeltasMultiDof(jac, response, data.scratch_r, data.scratch_v);
+  // Sums over all dofs in Bullet's order, so that the row is Bullet's to the bit.
+  btScalar denominator = 0, velocity = 0;
+  for (int i = 0; i < ndof; ++i) denominator += jac[i] * response[i];
+  for (int i = 0; i < ndof; ++i) velocity += body->getVelocityVector()[i] * jac[i];
+  row.m_jacDiagABInv = denominator > SIMD_EPSILON ? 1 / denominator : 0;
+  btVector3 axis = sign * joint_axis_world(body, link);
+  row.m_contactNormal1.setZero();
+  row.m_contactNormal2.setZero();
+  row.m_relpos1CrossNormal = axis;
+  row.m_relpos2CrossNormal = -axis;
+  row.m_angularComponentA.setZero();
+  row.m_angularComponentB.setZero();
+  row.m_friction = 0;
+  row.m_appliedImpulse = 0;
+  row.m_appliedPushImpulse = 0;
+  row.m_rhs = 0;
+  row.m_rhsPenetration = 0;
+  row.m_cfm = 0;
+  row.m_lowerLimit = lower;
+  row.m_upperLimit = upper;
+  return velocity;
 }
 
 void JointDrive::finalizeMultiDof() {
   allocateJacobiansMultiDof();
-  jacobianA(0)[6 + m_bodyA->getLink(m_linkA).m_dofOffset] = 1;
+  jacobianA(0)[6 + m_bodyA->getLink(m_linkA).m_dofOffset] = 1;  // for kBulletTwoBody only
   m_numDofsFinalized = m_jacSizeBoth;
 }
 
 int JointDrive::getIslandIdA() const {
-  if (m_bodyA->getBaseCollider()) return m_bodyA->getBaseCollider()->getIslandTag();
-  for (int i = 0; i < m_bodyA->getNumLinks(); ++i)
-    if (m_bodyA->getLink(i).m_collider) return m_bodyA->getLink(i).m_collider->getIslandTag();
-  return -1;
+  return island_of(m_bodyA, m_linkA);
 }
 
 int JointDrive::getIslandIdB() const {
@@ -32,10 +100,23 @@ void JointDrive::createConstraintRows(btMultiBodyConstraintArray& rows,
                                       const btContactSolverInfo& info) {
   if (m_numDofsFinalized != m_jacSizeBoth) finalizeMultiDof();
   btMultiBodySolverConstraint& row = rows.expandNonInitializing();
-  const btVector3 zero(0, 0, 0);
-  btScalar velocity =
-      fillMultiBodyConstraint(row, data, jacobianA(0), jacobianB(0), zero, zero, zero, zero, 0,
-                              info, -m_maxAppliedImpulse, m_maxAppliedImpulse, true, 1, false, 0);
+  btScalar velocity;
+  if (rows_ == JointRows::kOneBody) {
+    velocity = fill_joint_row(row, data, m_bodyA, m_linkA, 1, -m_maxAppliedImpulse,
+                              m_maxAppliedImpulse, this, 0);
+  } else {
+    const btVector3 zero(0, 0, 0);
+    velocity =
+        fillMultiBodyConstraint(row, data, jacobianA(0), jacobianB(0), zero, zero, zero, zero, 0,
+                                info, -m_maxAppliedImpulse, m_maxAppliedImpulse, true, 1, false, 0);
+    row.m_orgConstraint = this;
+    row.m_orgDofIndex = 0;
+    btVector3 axis = joint_axis_world(m_bodyA, m_linkA);
+    row.m_contactNormal1.setZero();
+    row.m_contactNormal2.setZero();
+    row.m_relpos1CrossNormal = axis;
+    row.m_relpos2CrossNormal = -axis;
+  }
   // Soften the row:  J v' + c lambda = v_target  (Bullet's PGS uses rhs - lambda * cfm).
   btScalar inverse_mass = row.m_jacDiagABInv > 0 ? 1 / row.m_jacDiagABInv : 0;
   btScalar inv = 1 / (inverse_mass + compliance_);
@@ -43,14 +124,50 @@ void JointDrive::createConstraintRows(btMultiBodyConstraintArray& rows,
   row.m_rhs = (target_velocity_ - velocity) * inv;
   row.m_rhsPenetration = 0;
   row.m_cfm = compliance_ * inv;
-  row.m_orgConstraint = this;
-  row.m_orgDofIndex = 0;
-  const btMultibodyLink& link = m_bodyA->getLink(m_linkA);
-  btVector3 axis = quatRotate(link.m_cachedWorldTransform.getRotation(), link.m_axes[0].m_topVec);
-  row.m_contactNormal1.setZero();
-  row.m_contactNormal2.setZero();
-  row.m_relpos1CrossNormal = axis;
-  row.m_relpos2CrossNormal = -axis;
+}
+
+JointLimit::JointLimit(btMultiBody* body, int link, btScalar lower, btScalar upper)
+    : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, 2, true,
+                            MULTIBODY_CONSTRAINT_LIMIT),
+      lower_(lower),
+      upper_(upper) {}
+
+void JointLimit::finalizeMultiDof() {
+  allocateJacobiansMultiDof();
+  m_numDofsFinalized = m_jacSizeBoth;
+}
+
+int JointLimit::getIslandIdA() const {
+  return island_of(m_bodyA, m_linkA);
+}
+
+int JointLimit::getIslandIdB() const {
+  return getIslandIdA();
+}
+
+void JointLimit::createConstraintRows(btMultiBodyConstraintArray& rows,
+                                      btMultiBodyJacobianData& data,
+                                      const btContactSolverInfo& info) {
+  if (m_numDofsFinalized != m_jacSizeBoth) finalizeMultiDof();
+  btScalar q = m_bodyA->getJointPos(m_linkA);
+  for (int bound = 0; bound < 2; ++bound) {
+    // Distance inside the range: q - lower for the lower bound, upper - q for the upper one.
+    btScalar inside = bound == 0 ? q - lower_ : upper_ - q;
+    if (inside > 0) continue;
+    btMultiBodySolverConstraint& row = rows.expandNonInitializing();
+    btScalar velocity = fill_joint_row(row, data, m_bodyA, m_linkA, bound == 0 ? 1 : -1, 0,
+                                       m_maxAppliedImpulse, this, bound);
+    // Baumgarte: drive the velocity into the range at erp of the depth per step.
+    btScalar positional = -inside * info.m_erp / info.m_timeStep;
+    row.m_rhs = positional * row.m_jacDiagABInv + -velocity * row.m_jacDiagABInv;
+  }
+}
+
+btMultiBodyConstraint* make_joint_limit(btMultiBody* body, int link, btScalar lower, btScalar upper,
+                                        JointRows rows) {
+  if (rows == JointRows::kBulletTwoBody)
+    return new btMultiBodyJointLimitConstraint(body, link, lower, upper);
+  return new JointLimit(body, link, lower, upper);
 }
 
 btScalar JointDrive::applied_torque(btScalar dt) {

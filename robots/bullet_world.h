@@ -13,6 +13,14 @@
 // which is the backward-Euler step of  A dv/dt = tau - d v - (load)  with the joint rigidly
 // coupled to the rotor: exactly MuJoCo's armature + damping, integrated implicitly. PD position
 // control uses the same row with A + dt kd + dt^2 kp in place of A + dt d (see pd_drive()).
+//
+// Joint rows here act on one body. Bullet's own joint constraints (btMultiBodyJointLimitConstraint,
+// btMultiBodyJointMotor) name the multibody as both body A and body B, one side with a zero
+// Jacobian, so every row costs two articulated-body responses (calcAccelerationDeltasMultiDof, the
+// largest item in the Ant's profile) and two PGS updates, one of them of zeros. fill_joint_row()
+// builds the row with the A side only; the impulses and velocities are the same to the last bit
+// (adding the zero side's terms changes nothing), which the robot tests check against Bullet's
+// rows.
 #pragma once
 
 #include <BulletDynamics/Featherstone/btMultiBody.h>
@@ -31,9 +39,13 @@ namespace curricullm {
 // Collision filter groups: robot parts collide only with the static scene, never each other.
 enum : int { kGroupStatic = 1, kGroupRobot = 2 };
 
+// Which rows the joint constraints build: one-body rows (the default) or Bullet's own layout with
+// the body on both sides, kept so that tests and `bench env` can show both move a robot the same.
+enum class JointRows { kOneBody, kBulletTwoBody };
+
 class JointDrive : public btMultiBodyConstraint {
  public:
-  JointDrive(btMultiBody* body, int link);
+  JointDrive(btMultiBody* body, int link, JointRows rows = JointRows::kOneBody);
   // Sets this substep's row: target velocity, compliance (1/effective inertia), impulse bound.
   void set(btScalar target_velocity, btScalar compliance, btScalar max_impulse) {
     target_velocity_ = target_velocity, compliance_ = compliance, m_maxAppliedImpulse = max_impulse;
@@ -50,7 +62,37 @@ class JointDrive : public btMultiBodyConstraint {
 
  private:
   btScalar target_velocity_ = 0, compliance_ = 0;
+  JointRows rows_;
 };
+
+// One solver row on joint `link`'s velocity alone: Jacobian `sign` * e_dof, impulse bounds [lower,
+// upper], no velocity target or softening yet (rhs and cfm are 0). Returns J v, the joint's
+// velocity times `sign`. The row's applied impulse is written back to `owner`'s row `owner_row`.
+btScalar fill_joint_row(btMultiBodySolverConstraint& row, btMultiBodyJacobianData& data,
+                        btMultiBody* body, int link, btScalar sign, btScalar lower, btScalar upper,
+                        btMultiBodyConstraint* owner, int owner_row);
+
+// A hinge's position limits [lower, upper] (radians): a row for a bound only while the joint is at
+// or past it, pushing back with Baumgarte factor erp (the world's m_erp) and bounded by
+// getMaxAppliedImpulse() (Bullet's default 100) per substep, as btMultiBodyJointLimitConstraint,
+// with one-body rows (see the header comment).
+class JointLimit : public btMultiBodyConstraint {
+ public:
+  JointLimit(btMultiBody* body, int link, btScalar lower, btScalar upper);
+  void finalizeMultiDof() override;
+  int getIslandIdA() const override;
+  int getIslandIdB() const override;
+  void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
+                            const btContactSolverInfo& info) override;
+  void debugDraw(btIDebugDraw*) override {}
+
+ private:
+  btScalar lower_, upper_;
+};
+
+// A JointLimit, or with JointRows::kBulletTwoBody Bullet's btMultiBodyJointLimitConstraint.
+btMultiBodyConstraint* make_joint_limit(btMultiBody* body, int link, btScalar lower, btScalar upper,
+                                        JointRows rows = JointRows::kOneBody);
 
 // Motor with a virtual rotor (armature A, damping d) under torque tau: see the header comment.
 inline void armature_drive(JointDrive& drive, btScalar v, btScalar tau, btScalar armature,

@@ -135,8 +135,7 @@ HumanoidEnv::HumanoidEnv(int num_envs, std::shared_ptr<const RobotModel> model,
     e->body = model_->build(e->world, kFriction);
     for (int k = 0; k < kHumanoidJoints; ++k) {
       const RobotJoint& joint = model_->joints()[joint_link_[k]];
-      e->world.add_constraint(
-          new btMultiBodyJointLimitConstraint(e->body, joint_link_[k], joint.lower, joint.upper));
+      e->world.add_constraint(make_joint_limit(e->body, joint_link_[k], joint.lower, joint.upper));
     }
     for (int k = 0; k < kHumanoidJoints; ++k) {
       e->motors[k] = new SwitchableDrive(e->body, joint_link_[k]);

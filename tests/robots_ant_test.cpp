@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include "core/batch_env.h"
@@ -43,6 +44,53 @@ TEST(Ant, ZeroActionSettlesInsideHealthyRange) {
     for (int j = 0; j < 8; ++j) speed += std::fabs(batch.state().at(joint_vel + j, i) / vel_scale);
     EXPECT_LT(speed, 0.1f) << "joint speeds still sum to " << speed << " rad/s in env " << i;
   }
+}
+
+// Bit-for-bit equality of two states (memcmp: a float that differs in its last bit differs).
+bool same_bits(const AntState& a, const AntState& b) {
+  auto eq = [](const auto& x, const auto& y) { return std::memcmp(&x, &y, sizeof(x)) == 0; };
+  return eq(a.position, b.position) && eq(a.orientation, b.orientation) &&
+         eq(a.lin_vel_world, b.lin_vel_world) && eq(a.ang_vel_world, b.ang_vel_world) &&
+         eq(a.joint_pos, b.joint_pos) && eq(a.joint_vel, b.joint_vel);
+}
+
+TEST(AntBody, OneBodyJointRowsMoveTheAntAsBulletsOwnRows) {
+  // The drives and limits build their rows with the body on one side only (robots/bullet_world.h);
+  // under random torques, with falls, contacts and limit hits, the ant must follow Bullet's own
+  // two-sided rows to the last bit.
+  BulletWorld one_world(kAntErp), two_world(kAntErp);
+  one_world.add_static(&shared_floor_shape(), btTransform::getIdentity(), 1);
+  two_world.add_static(&shared_floor_shape(), btTransform::getIdentity(), 1);
+  AntBody one(one_world, JointRows::kOneBody), two(two_world, JointRows::kBulletTwoBody);
+  Rng reset_one(1, 0), reset_two(1, 0), actions(7, 0);
+  one.reset(reset_one, 0, 0, 0.1f);
+  two.reset(reset_two, 0, 0, 0.1f);
+  int resets = 0, steps_at_a_limit = 0, steps_with_contacts = 0;
+  for (int step = 0; step < 3000; ++step) {
+    float action[kAntJoints];
+    for (float& a : action) a = actions.uniform(-1, 1);
+    one.step(action);
+    two.step(action);
+    AntState a = one.read(), b = two.read();
+    ASSERT_TRUE(same_bits(a, b)) << "step " << step << ": z " << a.position.z() << " vs "
+                                 << b.position.z();
+    if (std::fabs(std::fabs(a.joint_pos[1]) - float(30 * M_PI / 180)) < 0.01f) ++steps_at_a_limit;
+    btDispatcher* dispatcher = one_world.world().getDispatcher();
+    for (int m = 0; m < dispatcher->getNumManifolds(); ++m)
+      if (dispatcher->getManifoldByIndexInternal(m)->getNumContacts() > 0) {
+        ++steps_with_contacts;
+        break;
+      }
+    if (a.position.z() < kAntHealthyZMin || a.projected_gravity.z() > 0) {
+      one.reset(reset_one, 0, 0, 0.1f);
+      two.reset(reset_two, 0, 0, 0.1f);
+      ++resets;
+    }
+  }
+  // The comparison covered what the rows are for.
+  EXPECT_GE(resets, 2);
+  EXPECT_GT(steps_at_a_limit, 100);
+  EXPECT_GT(steps_with_contacts, 1000);
 }
 
 TEST(Ant, PositiveHipTorqueTurnsTheHipPositive) {
