@@ -1,5 +1,7 @@
 // Google Benchmark suite: Ant env stepping at N in {1, 64, 1024, 4096} x threads {1, 2}, with the
 // raw sequential Bullet loop at the same N as the baseline (report: items_per_second = env steps).
+// BM_AntJointRows is the A/B of the joint rows (robots/bullet_world.h): one ant under random
+// torques with one-body rows (0) and with Bullet's own two-sided rows (1), the same motion.
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -7,6 +9,7 @@
 
 #include "core/batch_env.h"
 #include "kernels/reward_kernel.h"
+#include "robots/ant_body.h"
 #include "robots/registry.h"
 
 namespace {
@@ -43,6 +46,27 @@ void BM_AntRawLoop(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * n);
 }
 
+void BM_AntJointRows(benchmark::State& state) {
+  JointRows rows = state.range(0) == 0 ? JointRows::kOneBody : JointRows::kBulletTwoBody;
+  BulletWorld world(kAntErp);
+  world.add_static(&shared_floor_shape(), btTransform::getIdentity(), 1);
+  AntBody ant(world, rows);
+  Rng resets(1, 0);
+  ant.reset(resets, 0, 0, 0.1f);
+  std::vector<float> actions = random_actions(4096, kAntJoints, 3);
+  size_t next = 0;
+  for (auto _ : state) {
+    ant.step(actions.data() + next * kAntJoints);
+    next = (next + 1) % 4096;
+    AntState s = ant.read();
+    if (s.position.z() < kAntHealthyZMin || s.projected_gravity.z() > 0)
+      ant.reset(resets, 0, 0, 0.1f);
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.SetLabel(rows == JointRows::kOneBody ? "one-body rows" : "Bullet's two-body rows");
+}
+
+BENCHMARK(BM_AntJointRows)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_AntBatch)
     ->ArgsProduct({{1, 64, 1024, 4096}, {1, 2}})
     ->Unit(benchmark::kMillisecond)
