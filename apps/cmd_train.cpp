@@ -116,7 +116,7 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   if (cluster_root()) check_train_out_dir(f.out, f.overwrite);
   o.shards = f.shards;
   try {
-    data_parallel_split(f.shards, o.num_envs > 0 ? o.num_envs : (f.algo == Algo::kPpo ? 64 : 1));
+    rank_share("train", f.shards, o.num_envs > 0 ? o.num_envs : (f.algo == Algo::kPpo ? 64 : 1));
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }

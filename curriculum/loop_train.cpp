@@ -37,28 +37,11 @@ std::unique_ptr<Learner> make_learner(const EnvSpec& spec, const LearnerSpec& l,
 
 // This rank's part of a candidate's envs and shards when the current cluster group trains it
 // data-parallel (cluster_size() ranks, curriculum/scale_out.h); the whole of both otherwise.
-struct RankShare {
-  int ranks = 1, envs = 0;  // envs of each candidate on this rank
-  uint64_t first_env = 0;   // this rank's first env of the candidate's batch
-  ShardPlacement placement;
-};
-
-RankShare rank_share(const CandidateTrainingOptions& options) {
-  RankShare share;
-  share.ranks = cluster_size();
-  share.envs = options.num_envs;
-  if (share.ranks == 1) return share;
+// This rank's envs and shards of each candidate's data-parallel learner (learners/learner.h).
+RankShare candidate_share(const CandidateTrainingOptions& options) {
   const int shards =
       options.learner.algo == Algo::kPpo ? options.learner.ppo.shards : options.learner.sac.shards;
-  if (shards % share.ranks != 0 || options.num_envs % shards != 0)
-    throw std::invalid_argument("train_candidates: " + std::to_string(options.num_envs) +
-                                " envs in " + std::to_string(shards) +
-                                " shards do not split over " + std::to_string(share.ranks) +
-                                " ranks");
-  share.envs = options.num_envs / share.ranks;
-  share.first_env = static_cast<uint64_t>(cluster_rank()) * share.envs;
-  share.placement = {cluster_rank() * (shards / share.ranks), shards / share.ranks};
-  return share;
+  return rank_share("train_candidates", shards, options.num_envs);
 }
 
 // The env index named by BatchEnv::step's rejection of a non-finite action, or -1.
@@ -109,7 +92,7 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
                                    const TrainingCallbacks& callbacks) {
   if (options.num_envs < 1) throw std::invalid_argument("num_envs must be >= 1");
   if (options.steps < 1) throw std::invalid_argument("training steps must be >= 1");
-  const RankShare share = rank_share(options);
+  const RankShare share = candidate_share(options);
   if (share.ranks > 1 && candidates.size() > 1) {
     // A data-parallel learner must be its batch's only group: one candidate after the other.
     CandidateTraining out;
@@ -124,12 +107,7 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
       out.outcomes.push_back(std::move(t.outcomes[0]));
       out.setup_s += t.setup_s, out.train_s += t.train_s, out.save_s += t.save_s;
       out.curve_s += t.curve_s;
-      for (auto [sum, part] : {std::pair{&out.time.physics, t.time.physics},
-                               {&out.time.reward, t.time.reward},
-                               {&out.time.env_other, t.time.env_other},
-                               {&out.time.inference, t.time.inference},
-                               {&out.time.update, t.time.update}})
-        *sum += part;
+      out.time += t.time;
       out.attempts += t.attempts - 1;
     }
     return out;

@@ -251,13 +251,8 @@ void GroupTrainer::train(int64_t steps_per_group, const MetricsCallback& callbac
     steady::time_point t3 = steady::now();
     run_phase(2);
     step_time.update = since(t3);
-    for (TimeSplit* t : {&interval_time_, &total_time_}) {
-      t->physics += step_time.physics;
-      t->reward += step_time.reward;
-      t->env_other += step_time.env_other;
-      t->inference += step_time.inference;
-      t->update += step_time.update;
-    }
+    interval_time_ += step_time;
+    total_time_ += step_time;
     ++batch_steps_;
     ++interval_steps_;
     if (batch_steps_ % report_every_ == 0) {

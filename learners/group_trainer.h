@@ -39,6 +39,11 @@ namespace curricullm {
 struct TimeSplit {  // wall seconds
   double physics = 0, reward = 0, env_other = 0, inference = 0, update = 0;
   double total() const { return physics + reward + env_other + inference + update; }
+  TimeSplit& operator+=(const TimeSplit& o) {
+    physics += o.physics, reward += o.reward, env_other += o.env_other;
+    inference += o.inference, update += o.update;
+    return *this;
+  }
 };
 
 struct GroupMetrics {

@@ -72,6 +72,26 @@ ShardLayout make_shard_layout(const std::string& who, int shards, const ShardPla
   return l;
 }
 
+RankShare rank_share(const std::string& who, int shards, int num_envs) {
+  RankShare share;
+  share.ranks = cluster_size();
+  share.shards = shards > 0 ? shards : share.ranks;
+  if (share.shards % share.ranks != 0)
+    throw std::invalid_argument(who + ": --shards " + std::to_string(share.shards) +
+                                " does not split over " + std::to_string(share.ranks) +
+                                " ranks (give a multiple of the rank count)");
+  if (num_envs % share.shards != 0)
+    throw std::invalid_argument(who + ": --num-envs " + std::to_string(num_envs) +
+                                " does not split into " + std::to_string(share.shards) +
+                                " equal shards");
+  share.envs = num_envs / share.ranks;
+  if (share.ranks == 1) return share;  // all shards, placement {0, 0}
+  share.first_env = static_cast<uint64_t>(cluster_rank()) * share.envs;
+  const int per_rank = share.shards / share.ranks;
+  share.placement = {cluster_rank() * per_rank, per_rank};
+  return share;
+}
+
 std::vector<RngState> env_stream_states(uint64_t seed, uint64_t first_env, int count) {
   std::vector<RngState> states(static_cast<size_t>(count));
   for (int j = 0; j < count; ++j) states[j] = RngState{seed, first_env + j, 0, 4};

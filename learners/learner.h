@@ -100,6 +100,20 @@ struct ShardPlacement {
   int local_shards = 0;  // 0: all S shards (one process)
 };
 
+// This rank's part of a data-parallel learner of `num_envs` envs in `shards` shards (0: one per
+// rank) over the job's ranks (core/cluster.h): rank r steps envs [r N / R, (r + 1) N / R) on
+// their own streams (env_stream_states) and holds shards [r S / R, (r + 1) S / R). One rank:
+// everything. The one place that splits a learner over ranks (`train`, `run`'s candidates).
+struct RankShare {
+  int ranks = 1, shards = 1;
+  int envs = 0;              // this rank's envs
+  uint64_t first_env = 0;    // their first index in the whole batch
+  ShardPlacement placement;  // this rank's shards
+};
+// Throws std::invalid_argument "<who>: --shards 3 does not split over 2 ranks (give a multiple
+// of the rank count)" or "<who>: --num-envs 30 does not split into 4 equal shards".
+RankShare rank_share(const std::string& who, int shards, int num_envs);
+
 // The shard layout of a data-parallel learner (see PpoLearner's header comment for what is
 // per shard and what crosses shards).
 struct ShardLayout {

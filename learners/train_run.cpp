@@ -71,21 +71,6 @@ std::string train_csv_row(const GroupMetrics& m, double wall_time) {
   return r;
 }
 
-DataParallelSplit data_parallel_split(int shards, int num_envs) {
-  DataParallelSplit split;
-  split.ranks = cluster_size();
-  split.shards = shards > 0 ? shards : split.ranks;
-  if (split.shards % split.ranks != 0)
-    throw std::invalid_argument("train: --shards " + std::to_string(split.shards) +
-                                " does not split over " + std::to_string(split.ranks) +
-                                " ranks (give a multiple of the rank count)");
-  if (num_envs % split.shards != 0)
-    throw std::invalid_argument("train: --num-envs " + std::to_string(num_envs) +
-                                " does not split into " + std::to_string(split.shards) +
-                                " equal shards");
-  return split;
-}
-
 TrainSummary run_training(const TrainOptions& o) {
   const EnvSpec& spec = find_env_spec(o.env);
   if (!o.reward) throw std::invalid_argument("train: no reward kernel given");
@@ -94,18 +79,16 @@ TrainSummary run_training(const TrainOptions& o) {
   if (o.out_dir.empty()) throw std::invalid_argument("--out: an output directory is required");
   const bool ppo = o.learner.algo == Algo::kPpo;
   const int n = o.num_envs > 0 ? o.num_envs : (ppo ? 64 : 1);
-  const DataParallelSplit split = data_parallel_split(o.shards, n);
+  const RankShare split = rank_share("train", o.shards, n);
   ThreadPool pool(o.threads);
-  const int local = n / split.ranks;
+  const int local = split.envs;
   BatchEnv batch(make_env(o.env, local, EnvOptions{"", o.env_task}), pool, BatchConfig{o.seed, 64});
   batch.set_groups({EnvGroup{local, o.reward.fn(), o.goals}});
   if (split.ranks > 1) {
     // This rank's envs are [rank * local, (rank + 1) * local) of the whole batch: their streams.
-    batch.set_rng_states(
-        env_stream_states(o.seed, static_cast<uint64_t>(cluster_rank()) * local, local));
+    batch.set_rng_states(env_stream_states(o.seed, split.first_env, local));
   }
-  const int per_rank = split.shards / split.ranks;
-  const ShardPlacement placement{cluster_rank() * per_rank, per_rank};
+  const ShardPlacement placement = split.placement;
   std::vector<std::unique_ptr<Learner>> learners;
   if (ppo) {
     PpoConfig config = o.learner.ppo;

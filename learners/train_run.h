@@ -59,17 +59,11 @@ struct TrainSummary {
 
 // Under `mpirun -np R` (core/cluster.h) a PPO training is data-parallel: rank r steps envs
 // [r N / R, (r + 1) N / R) (their own env streams) and holds shards [r S / R, (r + 1) S / R)
-// of the learner (PPO: learners/ppo.h, SAC: sac.h), S = TrainOptions::shards or R. Only rank 0
-// writes files. The learning is a function of S alone: R ranks give bitwise the checkpoint
-// that one rank gives with `--shards S` (train.csv's episode columns can differ in the last
-// digit: the ranks' episode sums are added in another order).
-struct DataParallelSplit {
-  int ranks = 1, shards = 1;
-};
-// Throws std::invalid_argument when the job's ranks cannot split `shards` (0: the rank count)
-// or these envs.
-DataParallelSplit data_parallel_split(int shards, int num_envs);
-
+// of the learner (PPO: learners/ppo.h, SAC: sac.h), S = TrainOptions::shards or R (the split
+// is learners/learner.h's rank_share). Only rank 0 writes files. The learning is a function of S
+// alone: R ranks give bitwise the checkpoint that one rank gives with `--shards S` (train.csv's
+// episode columns can differ in the last digit: the ranks' episode sums are added in another
+// order).
 TrainSummary run_training(const TrainOptions& options);
 
 }  // namespace curricullm
