@@ -56,8 +56,8 @@ bool same_bits(const AntState& a, const AntState& b) {
 
 TEST(AntBody, OneBodyJointRowsMoveTheAntAsBulletsOwnRows) {
   // The drives and limits build their rows with the body on one side only (robots/bullet_world.h);
-  // under random torques, with falls, contacts and limit hits, the ant must follow Bullet's own
-  // two-sided rows to the last bit.
+  // under random torques, with falls and resets, contacts and limit hits, the ant must follow
+  // Bullet's own two-sided rows to the last bit.
   BulletWorld one_world(kAntErp), two_world(kAntErp);
   one_world.add_static(&shared_floor_shape(), btTransform::getIdentity(), 1);
   two_world.add_static(&shared_floor_shape(), btTransform::getIdentity(), 1);
@@ -81,14 +81,14 @@ TEST(AntBody, OneBodyJointRowsMoveTheAntAsBulletsOwnRows) {
         ++steps_with_contacts;
         break;
       }
-    if (a.position.z() < kAntHealthyZMin || a.projected_gravity.z() > 0) {
+    if (a.position.z() < kAntHealthyZMin || a.projected_gravity.z() > 0 || step % 600 == 599) {
       one.reset(reset_one, 0, 0, 0.1f);
       two.reset(reset_two, 0, 0, 0.1f);
       ++resets;
     }
   }
   // The comparison covered what the rows are for.
-  EXPECT_GE(resets, 2);
+  EXPECT_GE(resets, 5);
   EXPECT_GT(steps_at_a_limit, 100);
   EXPECT_GT(steps_with_contacts, 1000);
 }
