@@ -40,7 +40,7 @@ namespace curricullm {
 enum : int { kGroupStatic = 1, kGroupRobot = 2 };
 
 // Which rows the joint constraints build: one-body rows (the default) or Bullet's own layout with
-// the body on both sides, kept so that tests and `bench env` can show both move a robot the same.
+// the body on both sides, kept so that tests and bench/bench_env.cpp can compare the two.
 enum class JointRows { kOneBody, kBulletTwoBody };
 
 class JointDrive : public btMultiBodyConstraint {
