@@ -1,12 +1,13 @@
 #include "robots/bullet_world.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace curricullm {
 
 JointDrive::JointDrive(btMultiBody* body, int link, JointRows rows)
-    : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, 1, true,
-                            MULTIBODY_CONSTRAINT_1DOF_JOINT_MOTOR),
+    : JointConstraint(body, body, link, body->getLink(link).m_parent, 1, true,
+                      MULTIBODY_CONSTRAINT_1DOF_JOINT_MOTOR),
       rows_(rows) {
   m_maxAppliedImpulse = BT_LARGE_FLOAT;
 }
@@ -32,8 +33,9 @@ btVector3 joint_axis_world(const btMultiBody* body, int link) {
 
 btScalar fill_joint_row(btMultiBodySolverConstraint& row, btMultiBodyJacobianData& data,
                         btMultiBody* body, int link, btScalar sign, btScalar lower, btScalar upper,
-                        btMultiBodyConstraint* owner, int owner_row) {
+                        btMultiBodyConstraint* owner, int owner_row, JointResponses* shared) {
   const int ndof = body->getNumDofs() + 6;
+  const int dof = 6 + body->getLink(link).m_dofOffset;
   row.m_multiBodyA = body;
   row.m_linkA = link;
   row.m_solverBodyIdA = -1;
@@ -55,9 +57,21 @@ btScalar fill_joint_row(btMultiBodySolverConstraint& row, btMultiBodyJacobianDat
   data.m_deltaVelocitiesUnitImpulse.resize(data.m_deltaVelocitiesUnitImpulse.size() + ndof);
   btScalar* jac = &data.m_jacobians[row.m_jacAindex];
   for (int i = 0; i < ndof; ++i) jac[i] = 0;
-  jac[6 + body->getLink(link).m_dofOffset] = sign;
+  jac[dof] = sign;
   btScalar* response = &data.m_deltaVelocitiesUnitImpulse[row.m_jacAindex];
-  body->calcAccelerationDeltasMultiDof(jac, response, data.scratch_r, data.scratch_v);
+  if (shared && static_cast<int>(shared->row.size()) < ndof) {
+    shared->row.resize(ndof, -1);
+    shared->sign.resize(ndof, 0);
+  }
+  if (shared && shared->row[dof] >= 0) {
+    // The sweep is linear in the Jacobian: -J gives exactly the negated response.
+    const btScalar* earlier = &data.m_deltaVelocitiesUnitImpulse[shared->row[dof]];
+    const bool same = shared->sign[dof] == sign;
+    for (int i = 0; i < ndof; ++i) response[i] = same ? earlier[i] : -earlier[i];
+  } else {
+    body->calcAccelerationDeltasMultiDof(jac, response, data.scratch_r, data.scratch_v);
+    if (shared) shared->row[dof] = row.m_jacAindex, shared->sign[dof] = sign;
+  }
   // Sums over all dofs in Bullet's order, so that the row is Bullet's to the bit.
   btScalar denominator = 0, velocity = 0;
   for (int i = 0; i < ndof; ++i) denominator += jac[i] * response[i];
@@ -87,11 +101,11 @@ void JointDrive::finalizeMultiDof() {
   m_numDofsFinalized = m_jacSizeBoth;
 }
 
-int JointDrive::getIslandIdA() const {
+int JointConstraint::getIslandIdA() const {
   return island_of(m_bodyA, m_linkA);
 }
 
-int JointDrive::getIslandIdB() const {
+int JointConstraint::getIslandIdB() const {
   return getIslandIdA();
 }
 
@@ -103,7 +117,7 @@ void JointDrive::createConstraintRows(btMultiBodyConstraintArray& rows,
   btScalar velocity;
   if (rows_ == JointRows::kOneBody) {
     velocity = fill_joint_row(row, data, m_bodyA, m_linkA, 1, -m_maxAppliedImpulse,
-                              m_maxAppliedImpulse, this, 0);
+                              m_maxAppliedImpulse, this, 0, responses_);
   } else {
     const btVector3 zero(0, 0, 0);
     velocity =
@@ -127,22 +141,14 @@ void JointDrive::createConstraintRows(btMultiBodyConstraintArray& rows,
 }
 
 JointLimit::JointLimit(btMultiBody* body, int link, btScalar lower, btScalar upper)
-    : btMultiBodyConstraint(body, body, link, body->getLink(link).m_parent, 2, true,
-                            MULTIBODY_CONSTRAINT_LIMIT),
+    : JointConstraint(body, body, link, body->getLink(link).m_parent, 2, true,
+                      MULTIBODY_CONSTRAINT_LIMIT),
       lower_(lower),
       upper_(upper) {}
 
 void JointLimit::finalizeMultiDof() {
   allocateJacobiansMultiDof();
   m_numDofsFinalized = m_jacSizeBoth;
-}
-
-int JointLimit::getIslandIdA() const {
-  return island_of(m_bodyA, m_linkA);
-}
-
-int JointLimit::getIslandIdB() const {
-  return getIslandIdA();
 }
 
 void JointLimit::createConstraintRows(btMultiBodyConstraintArray& rows,
@@ -156,7 +162,7 @@ void JointLimit::createConstraintRows(btMultiBodyConstraintArray& rows,
     if (inside > 0) continue;
     btMultiBodySolverConstraint& row = rows.expandNonInitializing();
     btScalar velocity = fill_joint_row(row, data, m_bodyA, m_linkA, bound == 0 ? 1 : -1, 0,
-                                       m_maxAppliedImpulse, this, bound);
+                                       m_maxAppliedImpulse, this, bound, responses_);
     // Baumgarte: drive the velocity into the range at erp of the depth per step.
     btScalar positional = -inside * info.m_erp / info.m_timeStep;
     row.m_rhs = positional * row.m_jacDiagABInv + -velocity * row.m_jacDiagABInv;
@@ -228,8 +234,14 @@ void BulletWorld::add_robot(btMultiBody* body, std::vector<btMultiBodyLinkCollid
 }
 
 void BulletWorld::add_constraint(btMultiBodyConstraint* c) {
+  if (auto* joint = dynamic_cast<JointConstraint*>(c)) joint->share_responses(&responses_);
   world_->addMultiBodyConstraint(c);
   constraints_.push_back(c);
+}
+
+void BulletWorld::step(btScalar dt) {
+  std::fill(responses_.row.begin(), responses_.row.end(), -1);  // a new solver setup
+  world_->stepSimulation(dt, 0, dt);
 }
 
 void BulletWorld::clear_contacts() {

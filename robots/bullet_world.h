@@ -20,7 +20,9 @@
 // largest item in the Ant's profile) and two PGS updates, one of them of zeros. fill_joint_row()
 // builds the row with the A side only; the impulses and velocities are the same to the last bit
 // (adding the zero side's terms changes nothing), which the robot tests check against Bullet's
-// rows.
+// rows. A joint's drive and limit rows have the same Jacobian up to sign, so within a substep
+// they share one response (JointResponses): the second row copies the first's (negated), which
+// is what the articulated-body sweep would compute again.
 #pragma once
 
 #include <BulletDynamics/Featherstone/btMultiBody.h>
@@ -43,7 +45,30 @@ enum : int { kGroupStatic = 1, kGroupRobot = 2 };
 // the body on both sides, kept so that tests and bench/bench_env.cpp can compare the two.
 enum class JointRows { kOneBody, kBulletTwoBody };
 
-class JointDrive : public btMultiBodyConstraint {
+// The unit-impulse responses built so far in this substep's solver setup, per dof of the world's
+// robot: row[dof] is the index of a row's response in btMultiBodyJacobianData's
+// m_deltaVelocitiesUnitImpulse (-1: none yet), sign[dof] the sign of that row's Jacobian.
+// BulletWorld::step clears it; rows of other substeps are gone.
+struct JointResponses {
+  std::vector<int> row;
+  std::vector<btScalar> sign;
+};
+
+// Base of the project's joint constraints: one-body rows that share the world's JointResponses
+// once BulletWorld::add_constraint has handed it over (without it each row computes its own).
+class JointConstraint : public btMultiBodyConstraint {
+ public:
+  using btMultiBodyConstraint::btMultiBodyConstraint;
+  void share_responses(JointResponses* responses) { responses_ = responses; }
+  int getIslandIdA() const override;
+  int getIslandIdB() const override;
+  void debugDraw(btIDebugDraw*) override {}
+
+ protected:
+  JointResponses* responses_ = nullptr;
+};
+
+class JointDrive : public JointConstraint {
  public:
   JointDrive(btMultiBody* body, int link, JointRows rows = JointRows::kOneBody);
   // Sets this substep's row: target velocity, compliance (1/effective inertia), impulse bound.
@@ -54,11 +79,8 @@ class JointDrive : public btMultiBodyConstraint {
   btScalar applied_torque(btScalar dt);
 
   void finalizeMultiDof() override;
-  int getIslandIdA() const override;
-  int getIslandIdB() const override;
   void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
                             const btContactSolverInfo& info) override;
-  void debugDraw(btIDebugDraw*) override {}
 
  private:
   btScalar target_velocity_ = 0, compliance_ = 0;
@@ -68,23 +90,21 @@ class JointDrive : public btMultiBodyConstraint {
 // One solver row on joint `link`'s velocity alone: Jacobian `sign` * e_dof, impulse bounds [lower,
 // upper], no velocity target or softening yet (rhs and cfm are 0). Returns J v, the joint's
 // velocity times `sign`. The row's applied impulse is written back to `owner`'s row `owner_row`.
+// With `shared`, a response to this dof built earlier in the substep is reused (and recorded).
 btScalar fill_joint_row(btMultiBodySolverConstraint& row, btMultiBodyJacobianData& data,
                         btMultiBody* body, int link, btScalar sign, btScalar lower, btScalar upper,
-                        btMultiBodyConstraint* owner, int owner_row);
+                        btMultiBodyConstraint* owner, int owner_row, JointResponses* shared);
 
 // A hinge's position limits [lower, upper] (radians): a row for a bound only while the joint is at
 // or past it, pushing back with Baumgarte factor erp (the world's m_erp) and bounded by
 // getMaxAppliedImpulse() (Bullet's default 100) per substep, as btMultiBodyJointLimitConstraint,
 // with one-body rows (see the header comment).
-class JointLimit : public btMultiBodyConstraint {
+class JointLimit : public JointConstraint {
  public:
   JointLimit(btMultiBody* body, int link, btScalar lower, btScalar upper);
   void finalizeMultiDof() override;
-  int getIslandIdA() const override;
-  int getIslandIdB() const override;
   void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
                             const btContactSolverInfo& info) override;
-  void debugDraw(btIDebugDraw*) override {}
 
  private:
   btScalar lower_, upper_;
@@ -124,7 +144,7 @@ class BulletWorld {
   void add_robot(btMultiBody* body, std::vector<btMultiBodyLinkCollider*> colliders);
   void add_constraint(btMultiBodyConstraint* c);
   // One physics step of exactly dt seconds.
-  void step(btScalar dt) { world_->stepSimulation(dt, 0, dt); }
+  void step(btScalar dt);
   // Drops cached contact manifolds (warm-start data) so a reset episode does not depend on the
   // previous one.
   void clear_contacts();
@@ -139,6 +159,7 @@ class BulletWorld {
   std::vector<btMultiBody*> bodies_;
   std::vector<btMultiBodyLinkCollider*> colliders_;
   std::vector<btMultiBodyConstraint*> constraints_;
+  JointResponses responses_;
 };
 
 // The ground plane z = 0, one immutable shape shared by every world of every env.
