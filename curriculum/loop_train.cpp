@@ -36,8 +36,8 @@ std::unique_ptr<Learner> make_learner(const EnvSpec& spec, const LearnerSpec& l,
 }
 
 // This rank's part of a candidate's envs and shards when the current cluster group trains it
-// data-parallel (cluster_size() ranks, curriculum/scale_out.h); the whole of both otherwise.
-// This rank's envs and shards of each candidate's data-parallel learner (learners/learner.h).
+// data-parallel (cluster_size() ranks, curriculum/scale_out.h); the whole of both otherwise
+// (learners/learner.h's rank_share).
 RankShare candidate_share(const CandidateTrainingOptions& options) {
   const int shards =
       options.learner.algo == Algo::kPpo ? options.learner.ppo.shards : options.learner.sac.shards;
