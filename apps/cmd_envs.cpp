@@ -55,8 +55,9 @@ std::string scales_text(const Variable& v) {
 
 // Columns sized to the env's longest name, unit and scale, so every row lines up.
 void print_env_text(const EnvSpec& s) {
-  std::printf("%s  (obs %d, actions %d, %d steps of %.3f s)\n", s.name.c_str(), s.obs_dim(),
-              s.action_dim, s.max_episode_steps, s.control_dt);
+  std::printf("%s  (obs %d, actions %d in [%g, %g], %d steps of %.3f s)\n", s.name.c_str(),
+              s.obs_dim(), s.action_dim, -static_cast<double>(s.action_bound),
+              static_cast<double>(s.action_bound), s.max_episode_steps, s.control_dt);
   int name_w = 4, unit_w = 4, scale_w = 5;
   for (const Variable& v : s.schema.variables()) {
     name_w = std::max(name_w, static_cast<int>(v.name.size()));
@@ -82,6 +83,7 @@ void print_envs(bool json) {
     if (json) {
       JsonLine j;
       j.add("name", s.name).add("obs_dim", s.obs_dim()).add("action_dim", s.action_dim);
+      j.add("action_bound", static_cast<double>(s.action_bound));
       j.add("max_episode_steps", s.max_episode_steps)
           .add("control_dt", static_cast<double>(s.control_dt));
       j.add_raw("schema", schema_json(s.schema, rescaled_schema(s.schema, s.paper_scales)));

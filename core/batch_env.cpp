@@ -125,13 +125,14 @@ void BatchEnv::step(std::span<const float> actions) {
     throw std::invalid_argument("BatchEnv::step: expected " + std::to_string(num_envs_) + " x " +
                                 std::to_string(a_dim) + " = " + std::to_string(expected) +
                                 " actions, got " + std::to_string(actions.size()));
+  const float bound = spec().action_bound;
   for (size_t k = 0; k < expected; ++k) {
     float a = actions[k];
     if (!std::isfinite(a))
       throw std::invalid_argument("BatchEnv::step: action " + std::to_string(k % a_dim) +
                                   " of env " + std::to_string(k / a_dim) + " is " +
                                   (std::isnan(a) ? "NaN" : "infinite"));
-    clamped_actions_[k] = std::clamp(a, -1.0f, 1.0f);
+    clamped_actions_[k] = std::clamp(a, -bound, bound);
   }
   const int block = config_.block_size;
   pool_.parallel_for(num_envs_, block, [&](int64_t begin, int64_t end) {

@@ -97,7 +97,8 @@ class BatchEnv {
 
   // Starts a fresh episode in every env and writes obs and state.
   void reset();
-  // One step. `actions` is (N x A) row-major; values are clamped to [-1, 1]; a wrong size or a
+  // One step. `actions` is (N x A) row-major; values are clamped to
+  // [-spec().action_bound, spec().action_bound]; a wrong size or a
   // NaN/Inf entry throws std::invalid_argument naming it (nothing is stepped).
   void step(std::span<const float> actions);
 

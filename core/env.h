@@ -71,10 +71,14 @@ struct EnvSpec {
   std::string initial_state;      // how episodes start (prompts' initial-state note)
   Schema schema;                  // reward-visible variables (normalised in the columns)
   ObsLayout obs;                  // the policy observation, field by field
-  int action_dim = 0;             // actions are in [-1, 1]^action_dim
-  int max_episode_steps = 0;      // truncation (kCauseTimeout) after this many steps
-  float control_dt = 0;           // seconds per env step
-  int physics_substeps = 1;       // physics steps per env step
+  int action_dim = 0;             // actions are in [-action_bound, action_bound]^action_dim
+  // BatchEnv clamps every action component to +-action_bound. 1 for envs whose actuators take
+  // a normalised command (Gymnasium's ctrlrange); larger where the reference setup passes the
+  // policy's sample unclipped (humanoid-velocity: Isaac Lab's rsl_rl runner).
+  float action_bound = 1.0f;
+  int max_episode_steps = 0;  // truncation (kCauseTimeout) after this many steps
+  float control_dt = 0;       // seconds per env step
+  int physics_substeps = 1;   // physics steps per env step
   std::vector<GoalDimension> goal_space;
   // Names of causes kFirstEnvCause, kFirstEnvCause + 1, ... (e.g. "unhealthy").
   std::vector<std::string> termination_causes;
@@ -159,7 +163,8 @@ class EnvInstances {
   virtual int num_envs() const = 0;
   // Starts a new episode in env `env`: initial state and command/goal drawn from `rng`/`goals`.
   virtual void reset(int env, Rng& rng, const GoalRanges& goals) = 0;
-  // Advances env `env` by one control step; `action` has spec().action_dim values in [-1, 1].
+  // Advances env `env` by one control step; `action` has spec().action_dim values in
+  // [-spec().action_bound, spec().action_bound].
   virtual void step(int env, const float* action, Rng& rng, const GoalRanges& goals) = 0;
   // Writes the schema variables of env `env` (its current state) into `row`.
   virtual void write_state(int env, StateRow& row) = 0;

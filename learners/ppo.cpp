@@ -56,7 +56,7 @@ void ppo_loss_terms(const PpoConfig& cfg, const PpoLossInput& in, float weight, 
     inv_var[k] = 1.0f / (sigma[k] * sigma[k]);
     log_std_sum += in.log_std[k];
   }
-  const float eps = cfg.clip;
+  const float eps = cfg.clip, bound = in.action_bound;
   for (int j = 0; j < in.count; ++j) {
     const float* a = in.actions + static_cast<size_t>(j) * a_dim;
     const float* mu = in.mu + static_cast<size_t>(j) * a_dim;
@@ -81,8 +81,8 @@ void ppo_loss_terms(const PpoConfig& cfg, const PpoLossInput& in, float weight, 
     for (int k = 0; k < a_dim; ++k) {
       float d = a[k] - mu[k];
       float g_bounds = 0.0f;
-      if (cfg.bounds_loss_coef > 0.0f && (mu[k] > 1.0f || mu[k] < -1.0f)) {
-        const float excess = mu[k] > 1.0f ? mu[k] - 1.0f : mu[k] + 1.0f;
+      if (cfg.bounds_loss_coef > 0.0f && (mu[k] > bound || mu[k] < -bound)) {
+        const float excess = mu[k] > bound ? mu[k] - bound : mu[k] + bound;
         sums.bounds += cfg.bounds_loss_coef * excess * excess;
         g_bounds = 2.0f * cfg.bounds_loss_coef * excess * weight;
       }
@@ -317,6 +317,7 @@ void PpoLearner::update_slice(int s, int slices, const uint32_t* indices, int m,
     const float* v = mlp_forward(critic_, params + critic_offset_, sl.obs.data(), c, sl.critic_ws);
     PpoLossInput in;
     in.action_dim = action_dim_;
+    in.action_bound = spec_.action_bound;
     in.count = c;
     in.mu = mu;
     in.log_std = params + log_std_offset_;

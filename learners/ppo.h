@@ -9,7 +9,7 @@
 // Choices where rsl_rl differs or is silent (written down here): observations go through a
 // running normaliser (on by default; stats frozen during an update); on a timeout the reward
 // gets gamma * V(final obs) (rsl_rl uses V of the step's own obs); actions are stored unclamped
-// (the batch clamps to [-1, 1]), so log-probs are those of the sampled Gaussian.
+// (the batch clamps to the env's action_bound), so log-probs are those of the sampled Gaussian.
 //
 // Rollout storage (S = T x n samples, sample s = t * n + i for env begin + i at step t; all
 // column-major, one column per sample, written in place at act/observe time):
@@ -64,10 +64,10 @@ struct PpoConfig {
   bool clipped_value_loss = true;
   float value_coef = 1.0f;
   float entropy_coef = 0.005f;
-  // rl_games' bounds loss: coef * sum_k (max(0, mu_k - 1)^2 + max(0, -1 - mu_k)^2) per sample.
-  // The batch clamps actions to [-1, 1], so a mean past the bound gives the same action whatever
-  // the noise: no gradient can then shrink the noise and the policy becomes bang-bang. The term
-  // pulls means back inside the action range (0 turns it off).
+  // rl_games' bounds loss: coef * sum_k (max(0, mu_k - b)^2 + max(0, -b - mu_k)^2) per sample,
+  // b = the env's action_bound. The batch clamps actions to [-b, b], so a mean past the bound gives
+  // the same action whatever the noise: no gradient can then shrink the noise and the policy
+  // becomes bang-bang. The term pulls means back inside the action range (0 turns it off).
   float bounds_loss_coef = 0.01f;
   float learning_rate = 1e-3f;
   bool adaptive_lr = true;
@@ -99,6 +99,7 @@ std::vector<std::string> ppo_option_names();
 // Loss terms on c samples (columns), the pieces the update differentiates (exposed for tests).
 struct PpoLossInput {
   int action_dim = 0, count = 0;
+  float action_bound = 1.0f;          // EnvSpec::action_bound (the bounds loss's edge)
   const float* mu = nullptr;          // (A x c) new policy mean
   const float* log_std = nullptr;     // (A)     new log-std
   const float* value = nullptr;       // (c)     new value

@@ -11,9 +11,10 @@
 //   LL_HR, LR_HR, LL_HAA, LR_HAA, LL_HFE, LR_HFE, LL_KFE, LR_KFE, LL_FFE, LR_FFE, LL_FAA, LR_FAA
 // so hip_pos_deviation = joints 0-5 and knee_pos_deviation = joints 6-7.
 //
-// Actuation (facts 7.2): q* = q_default + 0.5 a, a in [-1, 1]^12, and per joint group Isaac
-// Lab's actuator: PD torque kp (q* - q) - kd v clipped to +-effort, minus joint friction
-// fs tanh(v / 0.1) + fd v, driving a joint with rotor inertia (armature) A. btMultiBody has no
+// Actuation (facts 7.2): q* = q_default + 0.5 a with a unclipped as in Isaac Lab (EnvSpec::
+// action_bound = 100, past where any PD saturates; see humanoid_spec.cpp), and per joint group
+// Isaac Lab's actuator: PD torque kp (q* - q) - kd v clipped to +-effort, minus joint friction fs
+// tanh(v / 0.1) + fd v, driving a joint with rotor inertia (armature) A. btMultiBody has no
 // armature, and explicit torques at these gains need one (and the friction's tanh, of slope
 // fs / 0.1 = 10 N m s/rad at the 0.1 kg ankle, would diverge explicitly), so each joint gets two
 // implicit JointDrive rows solved with the contacts:

@@ -69,6 +69,12 @@ EnvSpec make_spec() {
        {kHumanoidObsJointVel, {"joint_vel", 12, "joint velocities (rad/s)"}},
        {kHumanoidObsActions, {"actions", 12, "the previous action"}}});
   s.action_dim = 12;
+  // Isaac Lab's rsl_rl runner passes the policy's Gaussian sample unclipped (only the PD torque
+  // is clipped, at the effort limit). Clipping at +-1 would cap the ankles' PD (kp 1 N m/rad,
+  // scale 0.5) at 0.5 N m, under their 1 N m static friction: ankles that cannot push. The bound
+  // only keeps the previous-action observation finite-sized; every joint's PD saturates well
+  // inside it (the ankle flexion's 20 N m at |a| = 40).
+  s.action_bound = 100.0f;
   s.max_episode_steps = 1000;  // 20 s
   s.control_dt = 0.02f;        // dt 0.005 x decimation 4
   s.physics_substeps = 4;

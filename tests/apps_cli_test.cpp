@@ -61,6 +61,13 @@ TEST(Cli, EnvsListsTheAntSchema) {
       r.out.find("\n  torques            8  N m             x0.00666667 applied joint torques"),
       std::string::npos)
       << r.out;
+  EXPECT_NE(r.out.find("ant  (obs 29, actions 8 in [-1, 1], 1000 steps of 0.050 s)\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("humanoid-velocity  (obs 45, actions 12 in [-100, 100], 1000 steps of "
+                       "0.020 s)\n"),
+            std::string::npos)
+      << r.out;
   EXPECT_NE(r.out.find("\n  goal space: lin_vel_x target [-1, 1], outer bounds [-1, 1] m/s\n"),
             std::string::npos);
   EXPECT_NE(
@@ -70,6 +77,12 @@ TEST(Cli, EnvsListsTheAntSchema) {
   EXPECT_EQ(j.code, 0);
   std::string line = last_line(j.out);
   EXPECT_EQ(line.rfind("{\"envs\": [{\"name\": \"ant\"", 0), 0u) << line;
+  EXPECT_NE(
+      line.find("\"name\": \"ant\", \"obs_dim\": 29, \"action_dim\": 8, \"action_bound\": 1,"),
+      std::string::npos);
+  EXPECT_NE(line.find("\"name\": \"humanoid-velocity\", \"obs_dim\": 45, \"action_dim\": 12, "
+                      "\"action_bound\": 100,"),
+            std::string::npos);
   EXPECT_NE(line.find("{\"name\": \"torques\", \"width\": 8, \"unit\": \"N m\""),
             std::string::npos);
   // --protocol paper's scales beside each env's own (EnvSpec::paper_scales).

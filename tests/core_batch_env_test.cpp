@@ -81,6 +81,32 @@ TEST(BatchEnv, WritesNormalisedStateAndObs) {
   }
 }
 
+// Records the action it is given; its spec's action_bound is 2.5.
+class ActionRecorder : public EnvInstances {
+ public:
+  ActionRecorder() : spec_(walker_spec()) { spec_.action_bound = 2.5f; }
+  const EnvSpec& spec() const override { return spec_; }
+  int num_envs() const override { return 3; }
+  void reset(int, Rng&, const GoalRanges&) override {}
+  void step(int i, const float* a, Rng&, const GoalRanges&) override { seen_[i] = a[0]; }
+  void write_state(int, StateRow&) override {}
+  void write_obs(int, float* obs) override { obs[0] = obs[1] = 0; }
+  EnvStatus status(int) override { return EnvStatus{}; }
+  EnvSpec spec_;
+  float seen_[3] = {};
+};
+
+TEST(BatchEnv, ClampsActionsToTheEnvsOwnBound) {
+  ThreadPool pool(1);
+  BatchEnv batch(std::make_unique<ActionRecorder>(), pool, BatchConfig{3, 1});
+  batch.reset();
+  batch.step(std::vector<float>{-7.0f, 2.0f, 40.0f});
+  auto& r = static_cast<ActionRecorder&>(batch.instances());
+  EXPECT_EQ(r.seen_[0], -2.5f);
+  EXPECT_EQ(r.seen_[1], 2.0f);
+  EXPECT_EQ(r.seen_[2], 2.5f);
+}
+
 TEST(BatchEnv, AutoResetTouchesExactlyFinishedEnvs) {
   ThreadPool pool(2);
   BatchEnv batch(std::make_unique<Walker>(6), pool, BatchConfig{5, 4});

@@ -125,6 +125,34 @@ TEST(Humanoid, PdDrivesAJointTowardItsTargetWithinItsEffort) {
   for (int k : {0, 1, 4, 5}) EXPECT_LT(std::fabs(s10.q[k] - kHumanoidDefaultPose[k]), 0.05f) << k;
 }
 
+TEST(Humanoid, AnkleActionsPastOneOvercomeTheAnklesStaticFriction) {
+  // The ankles' PD (kp 1 N m/rad, scale 0.5) at |a| = 1 gives 0.5 N m, under their 1 N m
+  // static friction: the ankle creeps at the friction's tanh slope. Isaac Lab passes actions
+  // unclipped, so the batch must too (EnvSpec::action_bound), or the ankles cannot push.
+  EXPECT_EQ(humanoid_velocity_spec().action_bound, 100.0f);
+  ThreadPool pool(1);
+  HumanoidConfig config;
+  config.reset_noise = 0;
+  auto batch = humanoid_batch(2, pool, 5, 2, config);
+  batch->reset();
+  for (int i = 0; i < 2; ++i)  // in the air: no contact, gravity moves every part alike
+    env_of(*batch).place_base(i, btQuaternion::getIdentity(), btVector3(3.0f * i, 0, 2));
+  std::vector<float> actions(2 * kJoints, 0.0f);
+  actions[8] = 1.0f;            // env 0, LL_FFE: 0.5 N m
+  actions[kJoints + 8] = 6.0f;  // env 1, LL_FFE: 3 N m
+  const float start0 = env_of(*batch).state(0).q[8], start1 = env_of(*batch).state(1).q[8];
+  batch->step(actions);
+  // The actuator's output: the PD minus friction (at most 0.5 N m at a = 1, about 2 at a = 6).
+  EXPECT_LT(env_of(*batch).state(0).torque[8], 0.5f);
+  EXPECT_GT(env_of(*batch).state(1).torque[8], 1.5f);
+  for (int s = 1; s < 5; ++s) batch->step(actions);  // 0.1 s in all
+  const float moved0 = env_of(*batch).state(0).q[8] - start0;
+  const float moved1 = env_of(*batch).state(1).q[8] - start1;
+  EXPECT_GT(moved0, 0.0f);
+  EXPECT_LT(moved0, 0.02f);
+  EXPECT_GT(moved1, 0.5f);
+}
+
 TEST(Humanoid, KnockedOverRobotTerminatesByTorsoContact) {
   ThreadPool pool(1);
   auto batch = humanoid_batch(2, pool, 1, 2);
