@@ -28,6 +28,9 @@ void add_bench_env(CLI::App& bench) {
       ->check(kAtLeastZero);
   cmd->add_option("--block-size", config->block_size, "Envs per task")->check(kAtLeastOne);
   cmd->add_option("--seed", config->seed, "Seed of the random actions")->check(seed_number());
+  cmd->add_option("--actions", config->actions,
+                  "uniform (default): U(-1, 1); policy: N(0, 1), clamped (an untrained PPO policy)")
+      ->check(CLI::IsMember({"uniform", "policy"}));
   cmd->add_option("--vs", *vs, "Peer to compare against (mujoco)")
       ->check(CLI::IsMember({"mujoco"}));
   cmd->add_option("--robot-urdf", config->robot_urdf,
@@ -60,6 +63,7 @@ void add_bench_learner(CLI::App& bench) {
   cmd->add_option("--steps-per-env", config->steps_per_env, "PPO: rollout length")
       ->check(kAtLeastOne);
   cmd->add_option("--repeats", config->repeats, "PPO: timed updates")->check(kAtLeastOne);
+  cmd->add_flag("--bf16", config->bf16, "PPO: also time the update with bf16 products (AMX)");
   cmd->add_option("--gradient-steps", config->sac_gradient_steps, "SAC: timed gradient steps")
       ->check(kAtLeastOne);
   cmd->add_option("--max-solve-steps", config->max_solve_steps, "SAC: pendulum step budget")

@@ -1,6 +1,7 @@
 // Google Benchmark suite: learner building blocks (report: items_per_second = samples).
-//   BM_MlpForwardBackward/{width}/{batch}: one fused forward + backward of a [45, w, w, w, 12]
-//     ELU MLP (the PPO actor's shape) on `batch` samples, single thread;
+//   BM_MlpForwardBackward/{width}/{batch}/{bf16}: one fused forward + backward of a
+//     [45, w, w, w, 12] ELU MLP (the PPO actor's shape) on `batch` samples, single thread, with
+//     float32 Eigen GEMMs (bf16 = 0) or bfloat16 products on AMX (1; Mlp::set_bf16);
 //   BM_Sgemm/{width}/{batch}: the GEMMs of that pass alone (the baseline of the line above);
 //   BM_PpoUpdate/{envs}: a full PPO update (humanoid recipe) on a synthetic rollout;
 //   BM_SacGradientStep/{preset}: one SAC gradient step on pendulum (0 = pendulum, 1 = sb3).
@@ -12,6 +13,7 @@
 
 #include "core/batch_env.h"
 #include "kernels/reward_kernel.h"
+#include "learners/matmul_bf16.h"
 #include "learners/mlp.h"
 #include "learners/ppo.h"
 #include "learners/sac.h"
@@ -26,6 +28,13 @@ using namespace curricullm;
 void BM_MlpForwardBackward(benchmark::State& state) {
   int w = static_cast<int>(state.range(0)), b = static_cast<int>(state.range(1));
   Mlp mlp({45, w, w, w, 12}, Activation::kElu);
+  if (state.range(2)) {
+    if (!amx_bf16_available()) {
+      state.SkipWithError(amx_bf16_unavailable_reason().c_str());
+      return;
+    }
+    mlp.set_bf16(true);
+  }
   Rng rng(1, 0);
   FloatBuffer params(mlp.num_params()), grads(mlp.num_params(), 0.0f);
   mlp.init(params.data(), rng);
@@ -105,7 +114,7 @@ void BM_SacGradientStep(benchmark::State& state) {
       sac.gradient_step_flops() * 1e-9 * state.iterations(), benchmark::Counter::kIsRate);
 }
 
-BENCHMARK(BM_MlpForwardBackward)->ArgsProduct({{64, 128, 256}, {256, 512, 1024}});
+BENCHMARK(BM_MlpForwardBackward)->ArgsProduct({{64, 128, 256}, {256, 512, 1024}, {0, 1}});
 BENCHMARK(BM_Sgemm)->ArgsProduct({{64, 128, 256}, {256, 512, 1024}});
 BENCHMARK(BM_PpoUpdate)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SacGradientStep)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);

@@ -36,12 +36,12 @@ size_t heap_in_use() {
 // A ring of seeded random action buffers shared by every measurement.
 struct ActionRing {
   std::vector<std::vector<float>> buffers;
-  ActionRing(int num_envs, int action_dim, uint64_t seed) {
+  ActionRing(int num_envs, int action_dim, uint64_t seed, bool gaussian) {
     Rng rng(seed, 0xac7105);
     buffers.resize(8);
     for (auto& b : buffers) {
       b.resize(static_cast<size_t>(num_envs) * action_dim);
-      for (float& a : b) a = rng.uniform(-1, 1);
+      for (float& a : b) a = gaussian ? rng.normal() : rng.uniform(-1, 1);
     }
   }
   const std::vector<float>& at(int step) const { return buffers[step % buffers.size()]; }
@@ -103,9 +103,13 @@ EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
   const EnvSpec& spec = find_env_spec(c.env);
   EnvBenchResult r;
   r.env = c.env;
+  r.actions = c.actions;
   r.num_envs = c.num_envs;
   r.substeps = spec.physics_substeps;
-  ActionRing actions(c.num_envs, spec.action_dim, c.seed);
+  if (c.actions != "uniform" && c.actions != "policy")
+    throw std::invalid_argument("bench env: --actions must be uniform or policy, got '" +
+                                c.actions + "'");
+  ActionRing actions(c.num_envs, spec.action_dim, c.seed, c.actions == "policy");
 
   // The three loops run interleaved in rounds (raw, batch on 1 thread, batch on T threads, then
   // again) and each rate is the median over rounds, so a slow spell of a shared machine hits all
@@ -161,7 +165,7 @@ EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
 
 std::string EnvBenchResult::json() const {
   JsonLine j;
-  j.add("env", env).add("num_envs", num_envs).add("threads", threads);
+  j.add("env", env).add("num_envs", num_envs).add("threads", threads).add("actions", actions);
   j.add("env_steps_per_s", env_steps_per_s).add("physics_steps_per_s", physics_steps_per_s);
   j.add("env_steps_per_s_1thread", env_steps_per_s_1thread);
   j.add("raw_physics_steps_per_s", raw_physics_steps_per_s);

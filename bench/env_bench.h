@@ -20,10 +20,14 @@ struct EnvBenchConfig {
   bool vs_mujoco = false;
   uint64_t seed = 1;
   std::string robot_urdf;  // humanoid-velocity: robot from this URDF (EnvOptions::robot_urdf)
+  // The actions stepped: "uniform" (U(-1, 1) per component) or "policy" (N(0, 1) per component,
+  // clamped by the batch: what an untrained PPO policy with init noise std 1 sends, the
+  // workload of early training; more saturated torques than uniform).
+  std::string actions = "uniform";
 };
 
 struct EnvBenchResult {
-  std::string env;
+  std::string env, actions;
   int num_envs = 0, threads = 0, substeps = 1;
   double env_steps_per_s = 0;      // batch, T threads
   double physics_steps_per_s = 0;  // env_steps_per_s * substeps

@@ -144,18 +144,33 @@ LearnerBenchResult bench_ppo(const LearnerBenchConfig& c) {
   cfg.steps_per_env = c.steps_per_env;
   const EnvSpec& spec = humanoid_velocity_spec();
   PpoLearner ppo(spec, 0, c.num_envs, cfg, c.seed, 0, pool);
-  ppo.fill_synthetic_rollout(c.seed);
-  ppo.update();  // warm-up
-  double best = 1e30, best_cpu = 1e30;
-  for (int r = 0; r < std::max(1, c.repeats); ++r) {
-    ppo.fill_synthetic_rollout(c.seed + r + 1);
-    auto t0 = clock_type::now();
-    double c0 = process_cpu_seconds();
-    ppo.update();
-    best = std::min(best, seconds_since(t0));
-    best_cpu = std::min(best_cpu, process_cpu_seconds() - c0);
-  }
+  // Best wall and CPU seconds of `repeats` updates after a warm-up, on the same rollouts.
+  auto time_updates = [&](PpoLearner& learner, double& wall, double& cpu) {
+    learner.fill_synthetic_rollout(c.seed);
+    learner.update();  // warm-up
+    wall = cpu = 1e30;
+    for (int r = 0; r < std::max(1, c.repeats); ++r) {
+      learner.fill_synthetic_rollout(c.seed + r + 1);
+      auto t0 = clock_type::now();
+      double c0 = process_cpu_seconds();
+      learner.update();
+      wall = std::min(wall, seconds_since(t0));
+      cpu = std::min(cpu, process_cpu_seconds() - c0);
+    }
+  };
+  double best = 0, best_cpu = 0;
+  time_updates(ppo, best, best_cpu);
   LearnerBenchResult res;
+  if (c.bf16) {
+    PpoConfig fast = cfg;
+    fast.bf16 = true;
+    PpoLearner ppo_bf16(spec, 0, c.num_envs, fast, c.seed, 0, pool);
+    double wall = 0, cpu = 0;
+    time_updates(ppo_bf16, wall, cpu);
+    res.has_bf16 = true;
+    res.bf16_samples_per_s = ppo_bf16.last_update_samples() / wall;
+    res.bf16_speedup = best / wall;
+  }
   res.algo = Algo::kPpo;
   res.threads = pool.threads();
   res.update_threads = pool.threads();
@@ -284,6 +299,7 @@ std::string LearnerBenchResult::json() const {
   j.add("gemm_all_threads_gflops", gemm_all_threads_gflops);
   j.add("gflops_per_cpu_s", gflops_per_cpu_s).add("gemm_gflops_per_cpu_s", gemm_gflops_per_cpu_s);
   j.add("ratio_vs_gemm_cpu", ratio_vs_gemm_cpu);
+  if (has_bf16) j.add("bf16_samples_per_s", bf16_samples_per_s).add("bf16_speedup", bf16_speedup);
   if (has_solve) {
     j.add("pendulum_solve_s", pendulum_solve_s);
     j.add("pendulum_solve_steps", pendulum_solve_steps);
@@ -305,6 +321,9 @@ std::string LearnerBenchResult::text() const {
     << "\n"
     << "  per busy CPU second (contention-free): update " << gflops_per_cpu_s << ", sgemm "
     << gemm_gflops_per_cpu_s << " GFLOP/s; ratio " << ratio_vs_gemm_cpu << "\n";
+  if (has_bf16)
+    s << "  bf16 products (AMX): " << bf16_samples_per_s << " samples/s, " << bf16_speedup
+      << " x the float32 update\n";
   if (has_solve) {
     if (pendulum_solve_steps >= 0)
       s << "  pendulum solved (mean return >= -200 over 10 episodes; median of "

@@ -5,9 +5,11 @@
 # includes Eigen must see the same value, so it is PUBLIC.
 add_library(curricullm_learners STATIC
   algo.cpp mlp.cpp checkpoint.cpp learner.cpp ppo.cpp sac.cpp replay.cpp group_trainer.cpp train_run.cpp
-  pendulum_solve.cpp)
+  pendulum_solve.cpp matmul_bf16.cpp)
 target_link_libraries(curricullm_learners PUBLIC curricullm_kernels curricullm_robots curricullm_core Eigen3::Eigen)
 target_compile_definitions(curricullm_learners PUBLIC EIGEN_DONT_PARALLELIZE EIGEN_STACK_ALLOCATION_LIMIT=1048576)
 target_compile_options(curricullm_learners PRIVATE -O3 -Wno-restrict)
 # GCC 12 reports false positives inside its AVX-512 intrinsics headers when Eigen is inlined.
 target_compile_options(curricullm_learners PUBLIC -Wno-maybe-uninitialized)
+# The AMX kernel alone is built for AMX; it runs only where amx_bf16_available() says so.
+set_source_files_properties(matmul_bf16.cpp PROPERTIES COMPILE_OPTIONS "-mamx-tile;-mamx-bf16;-mavx512f;-mavx512bw")

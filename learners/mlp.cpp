@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "learners/matmul_bf16.h"
+
 namespace curricullm {
 
 namespace {
@@ -102,6 +104,12 @@ Mlp::Mlp(std::vector<int> sizes, Activation activation)
   num_params_ = off;
 }
 
+void Mlp::set_bf16(bool on) {
+  if (on && !amx_bf16_available())
+    throw std::invalid_argument("bf16 matrix products: " + amx_bf16_unavailable_reason());
+  bf16_ = on;
+}
+
 int Mlp::max_width() const {
   return *std::max_element(sizes_.begin(), sizes_.end());
 }
@@ -159,13 +167,14 @@ const float* mlp_forward(const Mlp& mlp, const float* params, const float* x, in
   const int layers = mlp.num_layers();
   for (int l = 0; l < layers; ++l) {
     const int i = mlp.layer_in(l), o = mlp.layer_out(l);
-    ConstMatMap w(params + mlp.weight_offset(l), o, i);
-    ConstMatMap xin(in, i, batch);
-    MatMap z(ws.out[l].data(), o, batch);
-    z.noalias() = w * xin;
-    bias_activation(z.data(), params + mlp.bias_offset(l), o, batch, l + 1 < layers,
-                    mlp.activation());
-    in = z.data();
+    const float* w = params + mlp.weight_offset(l);
+    float* z = ws.out[l].data();
+    if (mlp.bf16())
+      matmul_bf16(o, batch, i, w, 1, o, in, 1, i, z, o, false);
+    else
+      MatMap(z, o, batch).noalias() = ConstMatMap(w, o, i) * ConstMatMap(in, i, batch);
+    bias_activation(z, params + mlp.bias_offset(l), o, batch, l + 1 < layers, mlp.activation());
+    in = z;
   }
   return in;
 }
@@ -185,20 +194,27 @@ void mlp_backward(const Mlp& mlp, const float* params, const float* x, const flo
     } else if (db) {
       bias_grad(dz, db, o, batch);
     }
-    ConstMatMap dzm(dz, o, batch);
     const float* xin = l == 0 ? x : ws.out[l - 1].data();
-    if (grads) {
-      MatMap dw(grads + mlp.weight_offset(l), o, i);
-      dw.noalias() += dzm * ConstMatMap(xin, i, batch).transpose();
+    const float* w = params + mlp.weight_offset(l);
+    if (grads) {  // dW += dZ X^T
+      float* dw = grads + mlp.weight_offset(l);
+      if (mlp.bf16())
+        matmul_bf16(o, i, batch, dz, 1, o, xin, i, 1, dw, o, true);
+      else
+        MatMap(dw, o, i).noalias() +=
+            ConstMatMap(dz, o, batch) * ConstMatMap(xin, i, batch).transpose();
     }
-    ConstMatMap w(params + mlp.weight_offset(l), o, i);
-    if (l > 0) {
-      float* next = (dz == ws.grad_a.data()) ? ws.grad_b.data() : ws.grad_a.data();
-      MatMap(next, i, batch).noalias() = w.transpose() * dzm;
-      dy = next;
-    } else if (dx) {
-      MatMap(dx, i, batch).noalias() = w.transpose() * dzm;
-    }
+    float* input_grad = nullptr;  // dX = W^T dZ
+    if (l > 0)
+      input_grad = dy = (dz == ws.grad_a.data()) ? ws.grad_b.data() : ws.grad_a.data();
+    else
+      input_grad = dx;
+    if (!input_grad) continue;
+    if (mlp.bf16())
+      matmul_bf16(i, batch, o, w, o, 1, dz, 1, o, input_grad, i, false);
+    else
+      MatMap(input_grad, i, batch).noalias() =
+          ConstMatMap(w, o, i).transpose() * ConstMatMap(dz, o, batch);
   }
 }
 

@@ -1,5 +1,6 @@
-// Mlp: float32 multi-layer perceptrons on Eigen with fused forward and backward passes, plus the
-// Adam optimiser and global gradient-norm clipping over flat parameter blocks.
+// Mlp: float32 multi-layer perceptrons on Eigen (optionally bfloat16 products on AMX, set_bf16)
+// with fused forward and backward passes, plus the Adam optimiser and global gradient-norm clipping
+// over flat parameter blocks.
 //
 // Layout. Samples are columns: a batch of B inputs is an (in x B) column-major matrix, which is
 // exactly a row-major (B x in) array of rows, i.e. a BatchEnv's obs buffer as it is. An Mlp does
@@ -54,6 +55,12 @@ class Mlp {
   int max_width() const;
   const std::vector<int>& sizes() const { return sizes_; }
   Activation activation() const { return activation_; }
+  // bfloat16 products on AMX tiles (learners/matmul_bf16.h) instead of Eigen's float32 GEMMs,
+  // for every forward and backward of this network. A training-speed setting, not part of the
+  // architecture: describe() and checkpoints do not record it. Throws std::invalid_argument
+  // with the reason where the CPU cannot do it.
+  void set_bf16(bool on);
+  bool bf16() const { return bf16_; }
   size_t num_params() const { return num_params_; }
   size_t weight_offset(int l) const { return weight_offsets_[l]; }
   size_t bias_offset(int l) const { return weight_offsets_[l] + size_t(sizes_[l]) * sizes_[l + 1]; }
@@ -70,6 +77,7 @@ class Mlp {
  private:
   std::vector<int> sizes_;
   Activation activation_ = Activation::kElu;
+  bool bf16_ = false;
   std::vector<size_t> weight_offsets_;
   size_t num_params_ = 0;
 };

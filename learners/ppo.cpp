@@ -148,6 +148,8 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
                                 std::to_string(config_.minibatches) + " minibatches");
   actor_ = Mlp(with_ends(obs_dim_, config_.actor_hidden, action_dim_), config_.activation);
   critic_ = Mlp(with_ends(obs_dim_, config_.critic_hidden, 1), config_.activation);
+  actor_.set_bf16(config_.bf16);
+  critic_.set_bf16(config_.bf16);
   critic_offset_ = actor_.num_params();
   log_std_offset_ = critic_offset_ + critic_.num_params();
   num_params_ = log_std_offset_ + action_dim_;
@@ -671,6 +673,7 @@ const std::vector<PpoOption>& ppo_options() {
       {"normalize_obs", nullptr, nullptr, &PpoConfig::normalize_obs},
       {"bootstrap_timeouts", nullptr, nullptr, &PpoConfig::bootstrap_timeouts},
       {"reward_scale", &PpoConfig::reward_scale},
+      {"bf16", nullptr, nullptr, &PpoConfig::bf16},
   };
   return options;
 }

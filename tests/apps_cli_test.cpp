@@ -110,8 +110,14 @@ TEST(Cli, BenchEnvJsonHasEveryKey) {
   for (const char* k :
        {"\"env\": \"ant\"", "\"num_envs\": 8", "\"threads\": 2", "\"env_steps_per_s\"",
         "\"physics_steps_per_s\"", "\"raw_physics_steps_per_s\"", "\"overhead\"", "\"scaling\"",
-        "\"bytes_per_env\""})
+        "\"bytes_per_env\"", "\"threads\": 2, \"actions\": \"uniform\""})
     EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
+  CommandResult policy = run("bench env --env ant --num-envs 8 --steps 5 --actions policy --json");
+  ASSERT_EQ(policy.code, 0) << policy.out;
+  EXPECT_NE(last_line(policy.out).find("\"actions\": \"policy\""), std::string::npos);
+  CommandResult bad = run("bench env --env ant --num-envs 8 --steps 5 --actions gaussian");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("--actions"), std::string::npos) << bad.out;
 }
 
 TEST(Cli, UsageErrorsExitTwoWithAMessage) {

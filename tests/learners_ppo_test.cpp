@@ -229,7 +229,7 @@ TEST(PpoOptions, SetByNameWithErrorsThatNameTheOption) {
   EXPECT_FALSE(c.adaptive_lr);
   EXPECT_EQ(c.epochs, 8);
   EXPECT_EQ(c.reward_scale, 0.02f);
-  EXPECT_EQ(ppo_option_names().size(), 18u);
+  EXPECT_EQ(ppo_option_names().size(), 19u);
   auto error = [&](const std::string& assignment) {
     try {
       set_ppo_option(c, assignment);

@@ -1,0 +1,273 @@
+#include "learners/matmul_bf16.h"
+
+#include <cpuid.h>
+#include <immintrin.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdint>
+#include <cstring>
+#include <stdexcept>
+#include <vector>
+
+namespace curricullm {
+
+namespace {
+
+constexpr long kArchReqXcompPerm = 0x1023;  // arch_prctl: ask for an extended state component
+constexpr long kXfeatureXtiledata = 18;     // the AMX tile data state component
+constexpr int kTile = 16;                   // rows of a tile; float32 columns of a C tile
+constexpr int kTileK = 32;                  // bf16 values along K in an A tile row
+constexpr int kBlock = 2 * kTile;           // C is computed in 32 x 32 blocks of 4 tiles
+
+std::string probe_amx() {
+  unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
+  if (!__get_cpuid_count(7, 0, &eax, &ebx, &ecx, &edx))
+    return "this CPU does not report its extended features (cpuid leaf 7)";
+  const bool tile = (edx >> 24) & 1, bf16 = (edx >> 22) & 1;
+  if (!tile || !bf16)
+    return "this CPU has no AMX-BF16 (Intel Xeon 4th generation and later have it)";
+  if (syscall(SYS_arch_prctl, kArchReqXcompPerm, kXfeatureXtiledata) != 0)
+    return "the kernel refused AMX tile data to this process (arch_prctl ARCH_REQ_XCOMP_PERM: " +
+           std::string(std::strerror(errno)) + ")";
+  return "";
+}
+
+const std::string& probe_result() {
+  static const std::string reason = probe_amx();
+  return reason;
+}
+
+// Round to nearest even, as the tile unit's own conversion (inputs are finite). The vector form
+// below is the same integer arithmetic, so every packing path gives the same bits.
+inline uint16_t to_bf16(float x) {
+  uint32_t u;
+  std::memcpy(&u, &x, sizeof u);
+  u += 0x7fffu + ((u >> 16) & 1u);
+  return static_cast<uint16_t>(u >> 16);
+}
+inline __m256i to_bf16(__m512 x) {
+  const __m512i u = _mm512_castps_si512(x);
+  const __m512i lsb = _mm512_and_si512(_mm512_srli_epi32(u, 16), _mm512_set1_epi32(1));
+  const __m512i rounded = _mm512_add_epi32(u, _mm512_add_epi32(lsb, _mm512_set1_epi32(0x7fff)));
+  return _mm512_cvtepi32_epi16(_mm512_srli_epi32(rounded, 16));
+}
+// Lanes [from, from + 16) that lie below `end`.
+inline __mmask16 lanes_below(int from, int end) {
+  const int left = end - from;
+  return left >= 16 ? __mmask16(0xffff) : left <= 0 ? __mmask16(0) : __mmask16((1u << left) - 1);
+}
+
+int round_up(int v, int to) {
+  return (v + to - 1) / to * to;
+}
+
+// The palette-1 tile configuration: 8 tiles of 16 rows x 64 bytes.
+struct alignas(64) TileConfig {
+  uint8_t palette = 1, start_row = 0;
+  uint8_t reserved[14] = {};
+  uint16_t colsb[16] = {};
+  uint8_t rows[16] = {};
+};
+
+struct Scratch {
+  std::vector<uint16_t> a;  // (mp x kp) row-major: the AMX "A" operand
+  std::vector<uint16_t> b;  // (kp / 2 x np x 2): the AMX "B" operand in pair-interleaved form
+};
+
+// In place: r[i] holds row i of a 16 x 16 block; afterwards r[j] holds its column j.
+inline void transpose16(__m512 r[16]) {
+  __m512 t[16], u[16];
+  for (int i = 0; i < 16; i += 2) {
+    t[i] = _mm512_unpacklo_ps(r[i], r[i + 1]);
+    t[i + 1] = _mm512_unpackhi_ps(r[i], r[i + 1]);
+  }
+  auto lo = [](__m512 a, __m512 b) {
+    return _mm512_castpd_ps(_mm512_unpacklo_pd(_mm512_castps_pd(a), _mm512_castps_pd(b)));
+  };
+  auto hi = [](__m512 a, __m512 b) {
+    return _mm512_castpd_ps(_mm512_unpackhi_pd(_mm512_castps_pd(a), _mm512_castps_pd(b)));
+  };
+  for (int i = 0; i < 16; i += 4) {
+    u[i] = lo(t[i], t[i + 2]);
+    u[i + 1] = hi(t[i], t[i + 2]);
+    u[i + 2] = lo(t[i + 1], t[i + 3]);
+    u[i + 3] = hi(t[i + 1], t[i + 3]);
+  }
+  for (int i = 0; i < 4; ++i) {
+    t[i] = _mm512_shuffle_f32x4(u[i], u[i + 4], 0x88);
+    t[i + 4] = _mm512_shuffle_f32x4(u[i], u[i + 4], 0xdd);
+    t[i + 8] = _mm512_shuffle_f32x4(u[i + 8], u[i + 12], 0x88);
+    t[i + 12] = _mm512_shuffle_f32x4(u[i + 8], u[i + 12], 0xdd);
+  }
+  for (int i = 0; i < 8; ++i) {
+    r[i] = _mm512_shuffle_f32x4(t[i], t[i + 8], 0x88);
+    r[i + 8] = _mm512_shuffle_f32x4(t[i], t[i + 8], 0xdd);
+  }
+}
+
+// Ar (mp x kp, row-major bf16) with Ar(i, j) = src[j * rs + i * cs] for i < rows, j < k; zeros
+// elsewhere.
+void pack_rows(const float* src, int rs, int cs, int rows, int k, int mp, int kp, uint16_t* out) {
+  if (rs != 1 && cs == 1) {  // a transposed operand (dW's X^T): 16 x 16 blocks in registers
+    for (int i0 = 0; i0 < mp; i0 += 16) {
+      if (i0 >= rows) {
+        std::memset(out + static_cast<size_t>(i0) * kp, 0, sizeof(uint16_t) * 16 * kp);
+        continue;
+      }
+      const __mmask16 live = lanes_below(i0, rows);
+      for (int j0 = 0; j0 < kp; j0 += 16) {
+        __m512 block[16];
+        for (int jj = 0; jj < 16; ++jj)
+          block[jj] = j0 + jj < k ? _mm512_maskz_loadu_ps(
+                                        live, src + static_cast<size_t>(j0 + jj) * rs + i0)
+                                  : _mm512_setzero_ps();
+        transpose16(block);
+        for (int ii = 0; ii < 16; ++ii)
+          _mm256_storeu_si256(
+              reinterpret_cast<__m256i*>(out + static_cast<size_t>(i0 + ii) * kp + j0),
+              to_bf16(block[ii]));
+      }
+    }
+    return;
+  }
+  const __m512i lane = _mm512_set_epi32(15, 14, 13, 12, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1, 0);
+  for (int i = 0; i < mp; ++i) {
+    uint16_t* row = out + static_cast<size_t>(i) * kp;
+    if (i >= rows) {
+      std::memset(row, 0, sizeof(uint16_t) * kp);
+      continue;
+    }
+    const float* base = src + static_cast<size_t>(i) * cs;
+    for (int j = 0; j < kp; j += 16) {
+      const __mmask16 live = lanes_below(j, k);
+      __m512 x;
+      if (rs == 1) {
+        x = _mm512_maskz_loadu_ps(live, base + j);
+      } else {  // neither stride is 1 (no MLP product): gather down the column
+        const __m512i index =
+            _mm512_mullo_epi32(_mm512_add_epi32(lane, _mm512_set1_epi32(j)), _mm512_set1_epi32(rs));
+        x = _mm512_mask_i32gather_ps(_mm512_setzero_ps(), live, index, base, 4);
+      }
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(row + j), to_bf16(x));
+    }
+  }
+}
+
+// Br in pair-interleaved form: out[(j / 2) * 2 np + 2 r + (j & 1)] = src[r * rs + j * cs] for
+// r < cols, j < k; zeros elsewhere.
+void pack_pairs(const float* src, int rs, int cs, int cols, int k, int np, int kp, uint16_t* out) {
+  if (rs != 1) {  // a transposed operand (small: a weight matrix): scalar
+    std::memset(out, 0, sizeof(uint16_t) * static_cast<size_t>(kp) * np);
+    for (int j = 0; j < k; ++j) {
+      uint16_t* pair_row = out + static_cast<size_t>(j / 2) * 2 * np + (j & 1);
+      const float* col = src + static_cast<size_t>(j) * cs;
+      for (int r = 0; r < cols; ++r) pair_row[2 * r] = to_bf16(col[static_cast<size_t>(r) * rs]);
+    }
+    return;
+  }
+  // [lo0, hi0, lo1, hi1, ...] from [lo0..lo15, hi0..hi15].
+  alignas(64) static const uint16_t kInterleave[32] = {0,  16, 1,  17, 2,  18, 3,  19, 4,  20, 5,
+                                                       21, 6,  22, 7,  23, 8,  24, 9,  25, 10, 26,
+                                                       11, 27, 12, 28, 13, 29, 14, 30, 15, 31};
+  const __m512i interleave = _mm512_load_si512(kInterleave);
+  for (int p = 0; p < kp / 2; ++p) {
+    uint16_t* pair_row = out + static_cast<size_t>(p) * 2 * np;
+    const int j0 = 2 * p, j1 = 2 * p + 1;
+    if (j0 >= k) {
+      std::memset(pair_row, 0, sizeof(uint16_t) * 2 * np);
+      continue;
+    }
+    const float* row0 = src + static_cast<size_t>(j0) * cs;
+    const float* row1 = j1 < k ? src + static_cast<size_t>(j1) * cs : nullptr;
+    for (int r = 0; r < np; r += 16) {
+      const __mmask16 live = lanes_below(r, cols);
+      const __m256i lo = to_bf16(_mm512_maskz_loadu_ps(live, row0 + r));
+      const __m256i hi =
+          row1 ? to_bf16(_mm512_maskz_loadu_ps(live, row1 + r)) : _mm256_setzero_si256();
+      const __m512i both = _mm512_inserti64x4(_mm512_castsi256_si512(lo), hi, 1);
+      _mm512_storeu_si512(pair_row + 2 * r, _mm512_permutexvar_epi16(interleave, both));
+    }
+  }
+}
+
+}  // namespace
+
+bool amx_bf16_available() {
+  return probe_result().empty();
+}
+const std::string& amx_bf16_unavailable_reason() {
+  return probe_result();
+}
+
+// The tile unit computes Cr (M x N, row-major) = Ar (M x K) Br (K x N). With Cr = C^T, i.e.
+// Cr(i, j) = C(j, i) at c[j + i * ldc], that is Ar = op(B)^T (M = n) and Br = op(A)^T (N = m).
+// Blocks of Cr that lie inside C are loaded and stored in place; edge blocks go through a
+// 32 x 32 buffer.
+void matmul_bf16(int m, int n, int k, const float* a, int a_rs, int a_cs, const float* b, int b_rs,
+                 int b_cs, float* c, int ldc, bool accumulate) {
+  if (!amx_bf16_available())
+    throw std::logic_error("matmul_bf16: " + amx_bf16_unavailable_reason());
+  const int mp = round_up(n, kBlock), np = round_up(m, kBlock), kp = round_up(k, kTileK);
+  thread_local Scratch s;
+  s.a.resize(static_cast<size_t>(mp) * kp);
+  s.b.resize(static_cast<size_t>(kp) * np);
+  pack_rows(b, b_rs, b_cs, n, k, mp, kp, s.a.data());
+  pack_pairs(a, a_rs, a_cs, m, k, np, kp, s.b.data());
+  TileConfig config;
+  for (int t = 0; t < 8; ++t) config.rows[t] = kTile, config.colsb[t] = 64;
+  _tile_loadconfig(&config);
+  const size_t a_stride = sizeof(uint16_t) * kp, b_stride = sizeof(uint16_t) * 2 * np;
+  alignas(64) float edge[kBlock * kBlock];
+  for (int i = 0; i < mp; i += kBlock)
+    for (int j = 0; j < np; j += kBlock) {
+      const bool inside = i + kBlock <= n && j + kBlock <= m;
+      const int rows = std::min(kBlock, n - i), cols = std::min(kBlock, m - j);
+      float* out = inside ? c + static_cast<size_t>(i) * ldc + j : edge;
+      const size_t out_stride = sizeof(float) * (inside ? static_cast<size_t>(ldc) : kBlock);
+      const size_t out_half = static_cast<size_t>(kTile) * (inside ? ldc : kBlock);
+      if (!inside) {
+        std::memset(edge, 0, sizeof edge);
+        if (accumulate)
+          for (int r = 0; r < rows; ++r)
+            std::memcpy(edge + r * kBlock, c + static_cast<size_t>(i + r) * ldc + j,
+                        sizeof(float) * cols);
+      }
+      if (accumulate || !inside) {
+        _tile_loadd(0, out, out_stride);
+        _tile_loadd(1, out + kTile, out_stride);
+        _tile_loadd(2, out + out_half, out_stride);
+        _tile_loadd(3, out + out_half + kTile, out_stride);
+      } else {
+        _tile_zero(0);
+        _tile_zero(1);
+        _tile_zero(2);
+        _tile_zero(3);
+      }
+      for (int q = 0; q < kp; q += kTileK) {
+        const uint16_t* a0 = s.a.data() + static_cast<size_t>(i) * kp + q;
+        const uint16_t* b0 = s.b.data() + static_cast<size_t>(q / 2) * 2 * np + 2 * j;
+        _tile_loadd(4, a0, a_stride);
+        _tile_loadd(5, a0 + static_cast<size_t>(kTile) * kp, a_stride);
+        _tile_loadd(6, b0, b_stride);
+        _tile_loadd(7, b0 + 2 * kTile, b_stride);
+        _tile_dpbf16ps(0, 4, 6);
+        _tile_dpbf16ps(1, 4, 7);
+        _tile_dpbf16ps(2, 5, 6);
+        _tile_dpbf16ps(3, 5, 7);
+      }
+      _tile_stored(0, out, out_stride);
+      _tile_stored(1, out + kTile, out_stride);
+      _tile_stored(2, out + out_half, out_stride);
+      _tile_stored(3, out + out_half + kTile, out_stride);
+      if (!inside)
+        for (int r = 0; r < rows; ++r)
+          std::memcpy(c + static_cast<size_t>(i + r) * ldc + j, edge + r * kBlock,
+                      sizeof(float) * cols);
+    }
+  _tile_release();
+}
+
+}  // namespace curricullm

@@ -1,0 +1,187 @@
+// bfloat16 products on AMX (learners/matmul_bf16.h): accuracy against a double reference for
+// every operand layout the MLPs use, determinism under column splits, the Mlp and PPO paths, and
+// the error where the CPU has no AMX.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "core/batch_env.h"
+#include "kernels/reward_kernel.h"
+#include "learners/group_trainer.h"
+#include "learners/matmul_bf16.h"
+#include "learners/mlp.h"
+#include "learners/ppo.h"
+#include "robots/registry.h"
+
+namespace curricullm {
+namespace {
+
+struct Operands {
+  int m, n, k;
+  std::vector<float> a, b;  // op(A) as (m x k) and op(B) as (k x n), both column-major
+};
+
+Operands random_operands(int m, int n, int k, uint64_t seed) {
+  Rng rng(seed, 0);
+  Operands o{m, n, k, std::vector<float>(static_cast<size_t>(m) * k),
+             std::vector<float>(static_cast<size_t>(k) * n)};
+  for (float& v : o.a) v = rng.normal();
+  for (float& v : o.b) v = rng.normal();
+  return o;
+}
+
+// Every entry within 2^-7 of sum_j |a_rj b_jc| of the exact product (bf16 rounding of both
+// inputs: relative 2^-9 each), plus `start` when accumulating.
+void expect_close_to_exact(const Operands& o, const std::vector<float>& c, float start) {
+  for (int col = 0; col < o.n; ++col)
+    for (int r = 0; r < o.m; ++r) {
+      double exact = start, scale = 0;
+      for (int j = 0; j < o.k; ++j) {
+        const double p = static_cast<double>(o.a[r + static_cast<size_t>(j) * o.m]) *
+                         o.b[j + static_cast<size_t>(col) * o.k];
+        exact += p, scale += std::fabs(p);
+      }
+      ASSERT_NEAR(c[r + static_cast<size_t>(col) * o.m], exact, scale / 128 + 1e-6)
+          << "entry (" << r << ", " << col << ") of " << o.m << " x " << o.n << " x " << o.k;
+    }
+}
+
+TEST(MatmulBf16, EveryLayoutIsTheProductToBfloat16Precision) {
+  if (!amx_bf16_available()) {
+    EXPECT_FALSE(amx_bf16_unavailable_reason().empty());
+    EXPECT_THROW(matmul_bf16(1, 1, 1, nullptr, 1, 1, nullptr, 1, 1, nullptr, 1, false),
+                 std::logic_error);
+    return;
+  }
+  EXPECT_EQ(amx_bf16_unavailable_reason(), "");
+  // Shapes of the MLPs (29/45 inputs, 128 hidden, 1/8/12 outputs, odd batch chunks) and edges.
+  const int shapes[][3] = {{128, 40, 29}, {12, 37, 128}, {1, 64, 128}, {128, 45, 300},
+                           {45, 33, 128}, {1, 1, 1},     {33, 17, 65}};
+  uint64_t seed = 1;
+  for (const auto& s : shapes) {
+    Operands o = random_operands(s[0], s[1], s[2], seed++);
+    const int m = o.m, n = o.n, k = o.k;
+    // The same op(A), op(B) stored plain and transposed: A as stored (m x k) or as its
+    // transpose (k x m); B likewise.
+    std::vector<float> at(o.a.size()), bt(o.b.size());
+    for (int r = 0; r < m; ++r)
+      for (int j = 0; j < k; ++j) at[j + static_cast<size_t>(r) * k] = o.a[r + size_t(j) * m];
+    for (int j = 0; j < k; ++j)
+      for (int c = 0; c < n; ++c) bt[c + static_cast<size_t>(j) * n] = o.b[j + size_t(c) * k];
+    std::vector<float> reference;
+    for (int layout = 0; layout < 4; ++layout) {
+      const bool ta = layout & 1, tb = layout & 2;
+      std::vector<float> c(static_cast<size_t>(m) * n, 7.0f);
+      matmul_bf16(m, n, k, ta ? at.data() : o.a.data(), ta ? k : 1, ta ? 1 : m,
+                  tb ? bt.data() : o.b.data(), tb ? n : 1, tb ? 1 : k, c.data(), m, false);
+      expect_close_to_exact(o, c, 0.0f);
+      if (layout == 0) reference = c;
+      // The layout changes only where the operands are read from: the same bits.
+      ASSERT_EQ(std::memcmp(c.data(), reference.data(), sizeof(float) * c.size()), 0)
+          << "layout " << layout;
+    }
+    // Neither stride 1 (the gather path): every other entry of a twice-as-large array.
+    std::vector<float> sparse_b(2 * o.b.size());
+    for (size_t e = 0; e < o.b.size(); ++e) sparse_b[2 * e] = o.b[e];
+    std::vector<float> c(static_cast<size_t>(m) * n);
+    matmul_bf16(m, n, k, o.a.data(), 1, m, sparse_b.data(), 2, 2 * k, c.data(), m, false);
+    ASSERT_EQ(std::memcmp(c.data(), reference.data(), sizeof(float) * c.size()), 0) << "strided";
+    std::vector<float> acc(static_cast<size_t>(m) * n, 0.5f);
+    matmul_bf16(m, n, k, o.a.data(), 1, m, o.b.data(), 1, k, acc.data(), m, true);
+    expect_close_to_exact(o, acc, 0.5f);
+  }
+}
+
+TEST(MatmulBf16, ColumnsDoNotDependOnHowTheBatchIsSplit) {
+  if (!amx_bf16_available()) GTEST_SKIP() << amx_bf16_unavailable_reason();
+  Operands o = random_operands(128, 100, 45, 9);
+  std::vector<float> whole(128 * 100), parts(128 * 100);
+  matmul_bf16(128, 100, 45, o.a.data(), 1, 128, o.b.data(), 1, 45, whole.data(), 128, false);
+  matmul_bf16(128, 37, 45, o.a.data(), 1, 128, o.b.data(), 1, 45, parts.data(), 128, false);
+  matmul_bf16(128, 63, 45, o.a.data(), 1, 128, o.b.data() + 37 * 45, 1, 45, parts.data() + 37 * 128,
+              128, false);
+  EXPECT_EQ(std::memcmp(whole.data(), parts.data(), sizeof(float) * whole.size()), 0);
+}
+
+TEST(MatmulBf16, MlpForwardAndBackwardFollowTheFloat32Network) {
+  Mlp plain({45, 128, 128, 12}, Activation::kElu), fast = plain;
+  if (!amx_bf16_available()) {
+    try {
+      fast.set_bf16(true);
+      FAIL() << "set_bf16 accepted a CPU without AMX";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + amx_bf16_unavailable_reason());
+    }
+    return;
+  }
+  fast.set_bf16(true);
+  EXPECT_TRUE(fast.bf16());
+  EXPECT_EQ(fast.describe(), plain.describe());  // a speed setting, not the architecture
+  Rng rng(3, 0);
+  FloatBuffer params(plain.num_params());
+  plain.init(params.data(), rng);
+  const int batch = 200;
+  std::vector<float> x(45 * batch), dout(12 * batch);
+  for (float& v : x) v = rng.normal();
+  for (float& v : dout) v = rng.uniform(-1, 1);
+  MlpWorkspace ws_plain, ws_fast;
+  ws_plain.resize(plain, batch), ws_fast.resize(fast, batch);
+  const float* y_plain = mlp_forward(plain, params.data(), x.data(), batch, ws_plain);
+  const float* y_fast = mlp_forward(fast, params.data(), x.data(), batch, ws_fast);
+  double diff = 0, norm = 0;
+  for (int k = 0; k < 12 * batch; ++k)
+    diff += std::pow(y_fast[k] - y_plain[k], 2), norm += std::pow(y_plain[k], 2);
+  EXPECT_LT(std::sqrt(diff / norm), 1e-2);
+  EXPECT_GT(diff, 0.0);  // it did take the other path
+  FloatBuffer g_plain(plain.num_params(), 0.0f), g_fast(plain.num_params(), 0.0f);
+  std::vector<float> dx_plain(45 * batch), dx_fast(45 * batch);
+  mlp_backward(plain, params.data(), x.data(), dout.data(), batch, ws_plain, g_plain.data(),
+               dx_plain.data());
+  mlp_backward(fast, params.data(), x.data(), dout.data(), batch, ws_fast, g_fast.data(),
+               dx_fast.data());
+  auto relative = [](const float* a, const float* b, size_t n) {
+    double d = 0, s = 0;
+    for (size_t k = 0; k < n; ++k) d += std::pow(a[k] - b[k], 2), s += std::pow(b[k], 2);
+    return std::sqrt(d / s);
+  };
+  EXPECT_LT(relative(g_fast.data(), g_plain.data(), g_plain.size()), 2e-2);
+  EXPECT_LT(relative(dx_fast.data(), dx_plain.data(), dx_plain.size()), 2e-2);
+}
+
+// With bf16 products in the rollout and in the update alike, the first minibatch still sees
+// the rollout's own policy exactly, the run is the same for any thread count, and it learns.
+TEST(MatmulBf16, PpoKeepsRatioOneIsDeterministicAndLearnsPendulum) {
+  if (!amx_bf16_available()) GTEST_SKIP() << amx_bf16_unavailable_reason();
+  auto run = [](int threads, std::vector<double>* rewards) {
+    ThreadPool pool(threads);
+    BatchEnv batch(make_env("pendulum", 64), pool, BatchConfig{5, 16});
+    batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+    PpoConfig cfg;
+    cfg.actor_hidden = cfg.critic_hidden = {64, 64};
+    cfg.steps_per_env = 50;
+    cfg.entropy_coef = 0.0f;
+    cfg.bf16 = true;
+    GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 3));
+    auto& ppo = static_cast<PpoLearner&>(trainer.learner(0));
+    trainer.train(64 * 50 * (rewards ? 60 : 3), [&](const GroupMetrics& m) {
+      EXPECT_EQ(ppo.first_minibatch_max_abs_log_ratio(), 0.0);
+      EXPECT_EQ(ppo.first_minibatch_kl(), 0.0);
+      if (rewards) rewards->push_back(m.mean_step_reward);
+      return true;
+    });
+    return ppo.params();
+  };
+  FloatBuffer one = run(1, nullptr), two = run(2, nullptr);
+  ASSERT_EQ(one.size(), two.size());
+  EXPECT_EQ(std::memcmp(one.data(), two.data(), sizeof(float) * one.size()), 0);
+  std::vector<double> r;
+  run(2, &r);
+  ASSERT_EQ(r.size(), 60u);
+  const double first = (r[0] + r[1] + r[2]) / 3, last = (r[57] + r[58] + r[59]) / 3;
+  EXPECT_GT(last, first + 1.0) << "first " << first << " last " << last;
+}
+
+}  // namespace
+}  // namespace curricullm
