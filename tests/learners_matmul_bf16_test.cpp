@@ -14,6 +14,7 @@
 #include "learners/mlp.h"
 #include "learners/ppo.h"
 #include "robots/registry.h"
+#include "tests/support/pendulum_ppo.h"
 
 namespace curricullm {
 namespace {
@@ -95,7 +96,11 @@ TEST(MatmulBf16, EveryLayoutIsTheProductToBfloat16Precision) {
 }
 
 TEST(MatmulBf16, ColumnsDoNotDependOnHowTheBatchIsSplit) {
-  if (!amx_bf16_available()) GTEST_SKIP() << amx_bf16_unavailable_reason();
+  if (!amx_bf16_available()) {  // then the product refuses to run
+    EXPECT_THROW(matmul_bf16(1, 1, 1, nullptr, 1, 1, nullptr, 1, 1, nullptr, 1, false),
+                 std::logic_error);
+    return;
+  }
   Operands o = random_operands(128, 100, 45, 9);
   std::vector<float> whole(128 * 100), parts(128 * 100);
   matmul_bf16(128, 100, 45, o.a.data(), 1, 128, o.b.data(), 1, 45, whole.data(), 128, false);
@@ -153,19 +158,30 @@ TEST(MatmulBf16, MlpForwardAndBackwardFollowTheFloat32Network) {
 // With bf16 products in the rollout and in the update alike, the first minibatch still sees
 // the rollout's own policy exactly, the run is the same for any thread count, and it learns.
 TEST(MatmulBf16, PpoKeepsRatioOneIsDeterministicAndLearnsPendulum) {
-  if (!amx_bf16_available()) GTEST_SKIP() << amx_bf16_unavailable_reason();
+  using namespace test_support;
+  if (!amx_bf16_available()) {  // then the learner refuses the option, saying why
+    ThreadPool pool(1);
+    BatchEnv batch(make_env("pendulum", 4), pool, BatchConfig{5, 4});
+    PpoConfig cfg = pendulum_ppo_config();
+    cfg.bf16 = true;
+    try {
+      make_group_learners(batch, {Algo::kPpo, cfg, {}}, 3);
+      FAIL() << "bf16 accepted without AMX";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + amx_bf16_unavailable_reason());
+    }
+    return;
+  }
   auto run = [](int threads, std::vector<double>* rewards) {
     ThreadPool pool(threads);
-    BatchEnv batch(make_env("pendulum", 64), pool, BatchConfig{5, 16});
+    BatchEnv batch(make_env("pendulum", kPendulumEnvs), pool, BatchConfig{5, 16});
     batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
-    PpoConfig cfg;
-    cfg.actor_hidden = cfg.critic_hidden = {64, 64};
-    cfg.steps_per_env = 50;
-    cfg.entropy_coef = 0.0f;
+    PpoConfig cfg = pendulum_ppo_config();
     cfg.bf16 = true;
     GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 3));
     auto& ppo = static_cast<PpoLearner&>(trainer.learner(0));
-    trainer.train(64 * 50 * (rewards ? 60 : 3), [&](const GroupMetrics& m) {
+    const int updates = rewards ? kPendulumUpdates : 3;
+    trainer.train(int64_t{kPendulumEnvs} * cfg.steps_per_env * updates, [&](const GroupMetrics& m) {
       EXPECT_EQ(ppo.first_minibatch_max_abs_log_ratio(), 0.0);
       EXPECT_EQ(ppo.first_minibatch_kl(), 0.0);
       if (rewards) rewards->push_back(m.mean_step_reward);
@@ -178,9 +194,7 @@ TEST(MatmulBf16, PpoKeepsRatioOneIsDeterministicAndLearnsPendulum) {
   EXPECT_EQ(std::memcmp(one.data(), two.data(), sizeof(float) * one.size()), 0);
   std::vector<double> r;
   run(2, &r);
-  ASSERT_EQ(r.size(), 60u);
-  const double first = (r[0] + r[1] + r[2]) / 3, last = (r[57] + r[58] + r[59]) / 3;
-  EXPECT_GT(last, first + 1.0) << "first " << first << " last " << last;
+  expect_learned(r);
 }
 
 }  // namespace

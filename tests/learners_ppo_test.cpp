@@ -13,6 +13,7 @@
 #include "learners/group_trainer.h"
 #include "learners/ppo.h"
 #include "robots/registry.h"
+#include "tests/support/pendulum_ppo.h"
 #include "tests/support/same_bits.h"
 
 namespace curricullm {
@@ -257,25 +258,21 @@ TEST(PpoLearner, BitwiseIdenticalForAnyThreadCount) {
 }
 
 TEST(PpoLearner, ImprovesPendulumReturn) {
+  using namespace test_support;
   ThreadPool pool(2);
-  BatchEnv batch(make_env("pendulum", 64), pool, BatchConfig{5, 16});
+  BatchEnv batch(make_env("pendulum", kPendulumEnvs), pool, BatchConfig{5, 16});
   batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
-  PpoConfig cfg;
-  cfg.actor_hidden = cfg.critic_hidden = {64, 64};
-  cfg.steps_per_env = 50;
-  cfg.entropy_coef = 0.0f;
+  PpoConfig cfg = pendulum_ppo_config();
   GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, cfg, {}}, 3));
   std::vector<double> step_reward;
-  trainer.train(64 * 50 * 60, [&](const GroupMetrics& m) {
-    step_reward.push_back(m.mean_step_reward);
-    EXPECT_EQ(m.losses.size(), 8u);
-    EXPECT_GT(m.losses[4], 0.0);  // learning rate
-    return true;
-  });
-  ASSERT_EQ(step_reward.size(), 60u);
-  double first = (step_reward[0] + step_reward[1] + step_reward[2]) / 3;
-  double last = (step_reward[57] + step_reward[58] + step_reward[59]) / 3;
-  EXPECT_GT(last, first + 1.0) << "first " << first << " last " << last;
+  trainer.train(int64_t{kPendulumEnvs} * cfg.steps_per_env * kPendulumUpdates,
+                [&](const GroupMetrics& m) {
+                  step_reward.push_back(m.mean_step_reward);
+                  EXPECT_EQ(m.losses.size(), 8u);
+                  EXPECT_GT(m.losses[4], 0.0);  // learning rate
+                  return true;
+                });
+  expect_learned(step_reward);
 }
 
 // The first minibatch of every update compares the network with the rollout it produced
