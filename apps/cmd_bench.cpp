@@ -4,11 +4,13 @@
 
 #include "apps/commands.h"
 #include "apps/flags.h"
+#include "apps/input_files.h"
 #include "bench/env_bench.h"
 #include "bench/learner_bench.h"
 #include "bench/loop_bench.h"
 #include "bench/scale_bench.h"
 #include "core/cluster.h"
+#include "learners/learner.h"
 #include "robots/registry.h"
 #include "robots/urdf.h"
 
@@ -28,19 +30,32 @@ void add_bench_env(CLI::App& bench) {
       ->check(kAtLeastZero);
   cmd->add_option("--block-size", config->block_size, "Envs per task")->check(kAtLeastOne);
   cmd->add_option("--seed", config->seed, "Seed of the random actions")->check(seed_number());
-  cmd->add_option("--actions", config->actions,
-                  "uniform (default): U(-1, 1); policy: N(0, 1), clamped (an untrained PPO policy)")
-      ->check(CLI::IsMember({"uniform", "policy"}));
+  // The random sources only: a policy comes with --policy.
+  static const std::vector<std::string> random_sources(action_source_names().begin(),
+                                                       action_source_names().begin() + 2);
+  CLI::Option* actions = add_choice<ActionSource>(
+      cmd, "--actions", config->actions, random_sources,
+      "uniform (default): U(-1, 1); gaussian: N(0, 1), clamped (an untrained PPO policy)");
+  auto policy_path = std::make_shared<std::string>();
+  auto policy = std::make_shared<Policy>();
+  cmd->add_option("--policy", *policy_path,
+                  "Step under this checkpoint's deterministic policy (its inference not timed): "
+                  "the states a trained policy drives the robots into")
+      ->excludes(actions);
   cmd->add_option("--vs", *vs, "Peer to compare against (mujoco)")
       ->check(CLI::IsMember({"mujoco"}));
   cmd->add_option("--robot-urdf", config->robot_urdf,
                   "humanoid-velocity: load the robot from this URDF instead of the built-in model");
   cmd->add_flag("--json", *json, "One JSON object on the last line");
-  cmd->callback([config, json, vs] {
+  cmd->callback([config, json, vs, policy_path, policy] {
     usage_checked([&] {
-      find_env_spec(config->env);
+      const EnvSpec& spec = find_env_spec(config->env);
       check_env_options(config->env, {config->robot_urdf, ""});
       if (!config->robot_urdf.empty()) load_urdf(config->robot_urdf);
+      if (policy_path->empty()) return;
+      *policy = load_input_policy("--policy", *policy_path, spec, std::nullopt);
+      config->actions = ActionSource::kPolicy;
+      config->policy = policy.get();
     });
     config->vs_mujoco = *vs == "mujoco";
     EnvBenchResult r = run_env_bench(*config);
@@ -63,7 +78,7 @@ void add_bench_learner(CLI::App& bench) {
   cmd->add_option("--steps-per-env", config->steps_per_env, "PPO: rollout length")
       ->check(kAtLeastOne);
   cmd->add_option("--repeats", config->repeats, "PPO: timed updates")->check(kAtLeastOne);
-  cmd->add_flag("--bf16", config->bf16, "PPO: also time the update with bf16 products (AMX)");
+  cmd->add_flag("--bf16", config->bf16, "Also time the update with bf16 products (AMX)");
   cmd->add_option("--gradient-steps", config->sac_gradient_steps, "SAC: timed gradient steps")
       ->check(kAtLeastOne);
   cmd->add_option("--max-solve-steps", config->max_solve_steps, "SAC: pendulum step budget")

@@ -137,6 +137,9 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_option("--ppo", c.ppo_options,
                   "PPO runs: a hyperparameter as name=value, repeatable (the SAC baselines "
                   "ignore it)");
+  cmd->add_option("--sac", c.sac_options,
+                  "SAC runs: a hyperparameter as name=value, repeatable, after the preset (PPO "
+                  "runs ignore it)");
   cmd->add_option_function<int>(
          "--samples", [&c](int k) { c.samples = k; }, "K candidates per subtask (LLM methods)")
       ->check(whole_number(1, 16));

@@ -229,6 +229,10 @@ void add_run_command(CLI::App& app) {
                   "PPO runs: a hyperparameter as name=value, repeatable (e.g. --ppo "
                   "reward_scale=0.02); names: the fields of learners/ppo.h's PpoConfig; kept in "
                   "config.json");
+  cmd->add_option("--sac", c.sac_options,
+                  "SAC runs: a hyperparameter as name=value, repeatable, applied after the preset "
+                  "(e.g. --sac bf16=1); names: the fields of learners/sac.h's SacConfig; kept in "
+                  "config.json");
   cmd->add_option_function<int>(
          "--samples", [&c](int k) { c.samples = k; },
          "K task codes (candidates) per subtask (default 3)")

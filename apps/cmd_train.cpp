@@ -21,6 +21,7 @@
 #include "core/json_line.h"
 #include "kernels/reward_kernel.h"
 #include "learners/ppo.h"
+#include "learners/sac.h"
 #include "learners/train_run.h"
 #include "robots/registry.h"
 
@@ -36,6 +37,7 @@ struct TrainFlags {
   int64_t steps = 0;
   int num_envs = 0, threads = 0, shards = 0;
   std::vector<std::string> ppo_options;  // PPO: name=value overrides of PpoConfig
+  std::vector<std::string> sac_options;  // SAC: name=value overrides of SacConfig (after --preset)
   uint64_t seed = 0;
 };
 
@@ -92,12 +94,13 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   if (o.learner.algo == Algo::kSac) o.learner.sac = SacConfig::preset(f.preset);
   if (o.learner.algo != Algo::kPpo && !f.ppo_options.empty())
     throw UsageError("train: --ppo applies to --algo ppo only");
-  for (const std::string& option : f.ppo_options) {
-    try {
-      set_ppo_option(o.learner.ppo, option);
-    } catch (const std::invalid_argument& e) {
-      throw UsageError(e.what());
-    }
+  if (o.learner.algo != Algo::kSac && !f.sac_options.empty())
+    throw UsageError("train: --sac applies to --algo sac only");
+  try {
+    for (const std::string& option : f.ppo_options) set_ppo_option(o.learner.ppo, option);
+    for (const std::string& option : f.sac_options) set_sac_option(o.learner.sac, option);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
   }
   if (f.her) {
     if (o.learner.algo != Algo::kSac) throw UsageError("train: --her needs --algo sac");
@@ -179,6 +182,10 @@ void add_train_command(CLI::App& app) {
   cmd->add_option("--ppo", f->ppo_options,
                   "PPO hyperparameter as name=value, repeatable (e.g. --ppo learning_rate=3e-4 "
                   "--ppo adaptive_lr=0); names: the fields of learners/ppo.h's PpoConfig");
+  cmd->add_option("--sac", f->sac_options,
+                  "SAC hyperparameter as name=value, repeatable, applied after --preset (e.g. "
+                  "--sac bf16=1 --sac batch_size=512); names: the fields of learners/sac.h's "
+                  "SacConfig");
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");
   cmd->add_option("--init", f->init, "Fine-tune from this learner checkpoint");
   cmd->add_option("--steps", f->steps, "Env steps (all envs)")->required()->check(kAtLeastOne);

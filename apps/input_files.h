@@ -1,7 +1,7 @@
-// Files a user names on the command line (`eval --policy`, `train --reward/--goal/--init`,
-// `kernel check|bench FILE`, `run --llm replay:PATH`): every verb checks them the same way before
-// any work starts, so the same kind of problem gets the same exit code (2) and the same shape of
-// message in every verb:
+// Files a user names on the command line (`eval --policy`, `bench env --policy`, `train
+// --reward/--goal/--init`, `kernel check|bench FILE`, `run --llm replay:PATH`): every verb checks
+// them the same way before any work starts, so the same kind of problem gets the same exit code (2)
+// and the same shape of message in every verb:
 //   "<flag> <path>: <reason>"
 // e.g. "--policy runs/x: is a directory, not a file", "--init p.ckpt: was trained on 'ant', not
 // 'pendulum'", "reward file /dev/zero: not a regular file". Reasons for the file itself: "no such

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <functional>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -16,6 +15,7 @@
 #include "core/batch_env.h"
 #include "core/json_line.h"
 #include "kernels/reward_kernel.h"
+#include "learners/learner.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -45,6 +45,27 @@ struct ActionRing {
     }
   }
   const std::vector<float>& at(int step) const { return buffers[step % buffers.size()]; }
+};
+
+// Where one batch's actions come from: the ring, or the policy on the batch's own observations
+// (into `buffer`; the policy's inference is outside the timed step).
+class BatchActions {
+ public:
+  BatchActions(const ActionRing& ring, const Policy* policy, int num_envs) : ring_(ring) {
+    if (!policy) return;
+    runner_ = std::make_unique<PolicyRunner>(*policy, num_envs);
+    buffer_.assign(static_cast<size_t>(num_envs) * policy->action_dim, 0.0f);
+  }
+  const std::vector<float>& at(const BatchEnv& batch, int step) {
+    if (!runner_) return ring_.at(step);
+    runner_->act(batch.obs(), batch.num_envs(), batch.spec().obs_dim(), buffer_.data());
+    return buffer_;
+  }
+
+ private:
+  const ActionRing& ring_;
+  std::unique_ptr<PolicyRunner> runner_;
+  std::vector<float> buffer_;
 };
 
 std::unique_ptr<BatchEnv> make_batch(const EnvBenchConfig& c, ThreadPool& pool) {
@@ -95,6 +116,15 @@ double median(std::vector<double> v) {
 
 }  // namespace
 
+const std::vector<std::string>& action_source_names() {
+  static const std::vector<std::string> names = {"uniform", "gaussian", "policy"};
+  return names;
+}
+
+const std::string& action_source_name(ActionSource source) {
+  return action_source_names()[static_cast<size_t>(source)];
+}
+
 EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
   if (c.num_envs <= 0)
     throw std::invalid_argument("--num-envs must be >= 1 (got " + std::to_string(c.num_envs) + ")");
@@ -103,13 +133,12 @@ EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
   const EnvSpec& spec = find_env_spec(c.env);
   EnvBenchResult r;
   r.env = c.env;
-  r.actions = c.actions;
   r.num_envs = c.num_envs;
   r.substeps = spec.physics_substeps;
-  if (c.actions != "uniform" && c.actions != "policy")
-    throw std::invalid_argument("bench env: --actions must be uniform or policy, got '" +
-                                c.actions + "'");
-  ActionRing actions(c.num_envs, spec.action_dim, c.seed, c.actions == "policy");
+  if ((c.actions == ActionSource::kPolicy) != (c.policy != nullptr))
+    throw std::invalid_argument("bench env: a policy is needed exactly for --policy actions");
+  r.actions = action_source_name(c.actions);
+  ActionRing ring(c.num_envs, spec.action_dim, c.seed, c.actions == ActionSource::kGaussian);
 
   // The three loops run interleaved in rounds (raw, batch on 1 thread, batch on T threads, then
   // again) and each rate is the median over rounds, so a slow spell of a shared machine hits all
@@ -121,22 +150,35 @@ EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
   std::unique_ptr<BatchEnv> batch_one = make_batch(c, one);
   r.bytes_per_env = static_cast<double>(heap_in_use() - before) / c.num_envs;
   std::unique_ptr<BatchEnv> batch_many = make_batch(c, many);
-  raw.step(actions.at(0));  // warm-up
-  batch_one->step(actions.at(0));
-  batch_many->step(actions.at(0));
+  BatchActions one_actions(ring, c.policy, c.num_envs), many_actions(ring, c.policy, c.num_envs);
+  // The actions the 1-thread batch took in the current round, which the raw loop replays.
+  std::vector<std::vector<float>> taken;
+  auto step_batch = [&](BatchEnv& batch, BatchActions& source, int s, bool record) {
+    const std::vector<float>& a = source.at(batch, s);
+    if (record) taken.push_back(a);
+    auto start = clock_type::now();
+    batch.step(a);
+    return elapsed(start);
+  };
+  step_batch(*batch_one, one_actions, 0, true);  // warm-up
+  raw.step(taken[0]);
+  step_batch(*batch_many, many_actions, 0, false);
   const int rounds = std::min(5, c.steps);
   std::vector<double> raw_rate, one_rate, many_rate;
   int step = 1;
   for (int round = 0; round < rounds; ++round) {
-    int n = c.steps / rounds + (round < c.steps % rounds ? 1 : 0);
-    auto timed = [&](const std::function<void(const std::vector<float>&)>& f) {
-      auto start = clock_type::now();
-      for (int s = 0; s < n; ++s) f(actions.at(step + s));
-      return static_cast<double>(c.num_envs) * n / elapsed(start);
-    };
-    raw_rate.push_back(timed([&](const std::vector<float>& a) { raw.step(a); }));
-    one_rate.push_back(timed([&](const std::vector<float>& a) { batch_one->step(a); }));
-    many_rate.push_back(timed([&](const std::vector<float>& a) { batch_many->step(a); }));
+    const int n = c.steps / rounds + (round < c.steps % rounds ? 1 : 0);
+    const double envs = static_cast<double>(c.num_envs) * n;
+    double seconds = 0;
+    taken.clear();
+    for (int s = 0; s < n; ++s) seconds += step_batch(*batch_one, one_actions, step + s, true);
+    one_rate.push_back(envs / seconds);
+    auto start = clock_type::now();
+    for (int s = 0; s < n; ++s) raw.step(taken[s]);
+    raw_rate.push_back(envs / elapsed(start));
+    seconds = 0;
+    for (int s = 0; s < n; ++s) seconds += step_batch(*batch_many, many_actions, step + s, false);
+    many_rate.push_back(envs / seconds);
     step += n;
   }
   r.raw_physics_steps_per_s = median(raw_rate) * r.substeps;

@@ -4,12 +4,29 @@
 // with no batch layer (env step, plus the env's own termination test and reset so the physics
 // workload matches); (2) BatchEnv (with the env's human reward kernel) on 1 thread; (3) BatchEnv
 // on T threads; optionally (4) an equivalent MuJoCo model (RK4 and Euler) on the same pool.
-// All use the same random actions (a fixed ring of seeded action buffers).
+// The actions (ActionSource): the same random actions for all (a fixed ring of seeded action
+// buffers), or a trained policy's: then each batch runs the policy on its own observations
+// (deterministic mean actions, as evaluation; inference is not timed: the rates are the env's),
+// the raw loop replays the actions the 1-thread batch took in the same round (it steps the same
+// worlds from the same seeds, so it sees the same states), and the rates are those of the state
+// distribution the policy drives the robots into, which for a trained gait can cost more
+// physics (more contacts) than random actions.
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace curricullm {
+
+struct Policy;
+
+// uniform: U(-1, 1) per component. gaussian: N(0, 1) per component, clamped by the batch (what
+// an untrained PPO policy with init noise std 1 sends: early training's workload, more saturated
+// torques than uniform). policy: EnvBenchConfig::policy's actions.
+enum class ActionSource { kUniform, kGaussian, kPolicy };
+// The names, in enum order ("uniform", "gaussian", "policy").
+const std::vector<std::string>& action_source_names();
+const std::string& action_source_name(ActionSource source);
 
 struct EnvBenchConfig {
   std::string env = "ant";
@@ -20,14 +37,13 @@ struct EnvBenchConfig {
   bool vs_mujoco = false;
   uint64_t seed = 1;
   std::string robot_urdf;  // humanoid-velocity: robot from this URDF (EnvOptions::robot_urdf)
-  // The actions stepped: "uniform" (U(-1, 1) per component) or "policy" (N(0, 1) per component,
-  // clamped by the batch: what an untrained PPO policy with init noise std 1 sends, the
-  // workload of early training; more saturated torques than uniform).
-  std::string actions = "uniform";
+  ActionSource actions = ActionSource::kUniform;
+  // With ActionSource::kPolicy: the policy (checked against the env by the caller; not owned).
+  const Policy* policy = nullptr;
 };
 
 struct EnvBenchResult {
-  std::string env, actions;
+  std::string env, actions;  // actions: action_source_name of the config's
   int num_envs = 0, threads = 0, substeps = 1;
   double env_steps_per_s = 0;      // batch, T threads
   double physics_steps_per_s = 0;  // env_steps_per_s * substeps

@@ -200,27 +200,42 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
   ThreadPool all(c.threads);
   // The update runs the two critics' passes as two tasks when the pool has 2+ threads.
   SacLearner sac(spec, 0, 1, cfg, c.seed, 0, &all);
-  // Fill the replay with random pendulum transitions.
   ThreadPool one(1);
-  BatchEnv batch(make_env("pendulum", 1), one, BatchConfig{c.seed, 64});
-  batch.set_reward(builtin_reward_kernel(spec.human_reward).fn());
-  batch.reset();
-  std::vector<float> actions(1);
-  for (int s = 0; s < std::max<int64_t>(2000, cfg.batch_size); ++s) {
-    sac.act(batch, actions.data());
-    batch.step(actions);
-    sac.observe(batch);
-  }
-  for (int s = 0; s < 50; ++s) sac.gradient_step();  // warm-up
-  double secs = 1e30, cpu = 1e30;
-  for (int r = 0; r < 3; ++r) {
-    auto t0 = clock_type::now();
-    double c0 = process_cpu_seconds();
-    for (int s = 0; s < c.sac_gradient_steps; ++s) sac.gradient_step();
-    secs = std::min(secs, seconds_since(t0));
-    cpu = std::min(cpu, process_cpu_seconds() - c0);
-  }
+  // Best wall and CPU seconds of 3 blocks of gradient steps, on a replay filled with random
+  // pendulum transitions.
+  auto time_steps = [&](SacLearner& learner, double& wall, double& cpu) {
+    BatchEnv batch(make_env("pendulum", 1), one, BatchConfig{c.seed, 64});
+    batch.set_reward(builtin_reward_kernel(spec.human_reward).fn());
+    batch.reset();
+    std::vector<float> actions(1);
+    for (int s = 0; s < std::max<int64_t>(2000, cfg.batch_size); ++s) {
+      learner.act(batch, actions.data());
+      batch.step(actions);
+      learner.observe(batch);
+    }
+    for (int s = 0; s < 50; ++s) learner.gradient_step();  // warm-up
+    wall = cpu = 1e30;
+    for (int r = 0; r < 3; ++r) {
+      auto t0 = clock_type::now();
+      double c0 = process_cpu_seconds();
+      for (int s = 0; s < c.sac_gradient_steps; ++s) learner.gradient_step();
+      wall = std::min(wall, seconds_since(t0));
+      cpu = std::min(cpu, process_cpu_seconds() - c0);
+    }
+  };
+  double secs = 0, cpu = 0;
+  time_steps(sac, secs, cpu);
   LearnerBenchResult res;
+  if (c.bf16) {
+    SacConfig fast = cfg;
+    fast.bf16 = true;
+    SacLearner sac_bf16(spec, 0, 1, fast, c.seed, 0, &all);
+    double wall = 0, wall_cpu = 0;
+    time_steps(sac_bf16, wall, wall_cpu);
+    res.has_bf16 = true;
+    res.bf16_samples_per_s = static_cast<double>(cfg.batch_size) * c.sac_gradient_steps / wall;
+    res.bf16_speedup = secs / wall;
+  }
   res.algo = Algo::kSac;
   res.preset = c.preset;
   res.threads = all.threads();

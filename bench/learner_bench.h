@@ -10,8 +10,8 @@
 // the better of the full-width products and the chunk-width products the update really runs,
 // timed in blocks as long as one update (a loaded machine slows both alike). The *_per_cpu_s
 // numbers divide by process CPU time instead of wall time.
-// With bf16 (PPO): the same updates again with bfloat16 products on AMX (PpoConfig::bf16),
-// reported as bf16_samples_per_s and bf16_speedup over the float32 update of the same run.
+// With bf16: the same PPO updates or SAC gradient steps again with bfloat16 products on AMX
+// (PpoConfig::bf16, SacConfig::bf16): bf16_samples_per_s and bf16_speedup over float32.
 // SAC: gradient steps on a filled replay (single-threaded, as SAC runs), the same baseline at the
 // batch size, and the Pendulum-v1 solve measured like RLtools: evaluate every 1000 env steps
 // (10 episodes, deterministic policy, evaluation inside the wall clock); pendulum_solve_s and
@@ -40,7 +40,7 @@ struct LearnerBenchConfig {
   uint64_t seed = 1;
   bool solve = true;    // SAC: also run the pendulum solve ...
   int solve_seeds = 5;  // ... with seeds seed .. seed + solve_seeds - 1 (medians reported)
-  bool bf16 = false;    // PPO: also time the update with bf16 products (PpoConfig::bf16)
+  bool bf16 = false;    // also time the update with bf16 products (PpoConfig/SacConfig::bf16)
 };
 
 struct LearnerBenchResult {
@@ -52,7 +52,7 @@ struct LearnerBenchResult {
   double ratio_vs_gemm = 0;
   // The same per busy CPU second (process CPU time): what the ratio is without other load.
   double gflops_per_cpu_s = 0, gemm_gflops_per_cpu_s = 0, ratio_vs_gemm_cpu = 0;
-  // PPO with bf16: the same updates with bf16 products; speedup = float32 wall / bf16 wall.
+  // With bf16: the same updates with bf16 products; speedup = float32 wall / bf16 wall.
   bool has_bf16 = false;
   double bf16_samples_per_s = 0, bf16_speedup = 0;
   bool has_solve = false;

@@ -115,6 +115,7 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
   if (c.algo) add("--algo", algo_name(*c.algo));
   if (!c.sac_preset.empty()) add("--sac-preset", c.sac_preset);
   for (const std::string& option : c.ppo_options) add("--ppo", option);
+  for (const std::string& option : c.sac_options) add("--sac", option);
   add("--num-envs", std::to_string(c.num_envs));
   add("--steps-per-subtask", std::to_string(c.steps_per_subtask));
   add("--final-steps", std::to_string(c.final_steps));
@@ -266,7 +267,9 @@ RunConfig budget_config(const std::string& env, Method method, const std::string
   if (method_uses_llm(method)) c.samples = b.samples;
   override_if_set(c.model, overrides.model);
   override_if_set(c.sac_preset, overrides.sac_preset);
-  if (ppo) c.ppo_options = overrides.ppo_options;  // the SAC baselines of an experiment ignore them
+  // The SAC baselines of a PPO experiment ignore --ppo, and its PPO runs ignore --sac.
+  if (ppo) c.ppo_options = overrides.ppo_options;
+  if (!ppo) c.sac_options = overrides.sac_options;
   c.temperature = overrides.temperature;
   if (method_uses_llm(method) && overrides.samples) c.samples = overrides.samples;
   override_if_set(c.num_envs, overrides.num_envs);

@@ -39,6 +39,7 @@
 #include "kernels/builtin_kernels.h"
 #include "kernels/reward_kernel.h"
 #include "learners/ppo.h"
+#include "learners/sac.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -796,6 +797,7 @@ LearnerSpec run_learner_spec(const RunConfig& c) {
     l.sac.her = c.method == Method::kHer;
     // The official code's HER baseline starts learning after 16000 env steps.
     if (l.sac.her && c.protocol == Protocol::kPaper) l.sac.learning_starts = 16000;
+    for (const std::string& option : c.sac_options) set_sac_option(l.sac, option);
   }
   // A configuration read from an earlier config.json has no shards: 1.
   l.ppo.shards = l.sac.shards = std::max(1, c.shards);

@@ -10,6 +10,7 @@
 #include "curriculum/text_util.h"
 #include "kernels/builtin_kernels.h"
 #include "learners/ppo.h"
+#include "learners/sac.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -116,8 +117,13 @@ RunConfig resolve_run_config(RunConfig c) {
   if (c.algo != Algo::kPpo && !c.ppo_options.empty())
     throw std::invalid_argument("--ppo applies to PPO runs only (this run trains " +
                                 algo_name(*c.algo) + ")");
+  if (c.algo != Algo::kSac && !c.sac_options.empty())
+    throw std::invalid_argument("--sac applies to SAC runs only (this run trains " +
+                                algo_name(*c.algo) + ")");
   PpoConfig checked;
   for (const std::string& option : c.ppo_options) set_ppo_option(checked, option);
+  SacConfig checked_sac;
+  for (const std::string& option : c.sac_options) set_sac_option(checked_sac, option);
   const bool llm = method_uses_llm(c.method);
   if (!llm) {
     if (c.samples > 1)

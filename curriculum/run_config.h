@@ -27,6 +27,9 @@ struct RunConfig {
   std::string sac_preset;    // SAC runs: robotics (default) | sb3 (SB3's defaults, the paper's)
   // PPO runs: "name=value" overrides of learners/ppo.h's PpoConfig (set_ppo_option), in order.
   std::vector<std::string> ppo_options;
+  // SAC runs: "name=value" overrides of learners/sac.h's SacConfig (set_sac_option), applied in
+  // order after the preset.
+  std::vector<std::string> sac_options;
   std::optional<int> samples;  // K task codes per subtask; not given: resolve_run_config
   int max_tasks = 5;
   int max_parse_tries = 5;

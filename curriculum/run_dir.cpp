@@ -105,6 +105,7 @@ void config_fields(JsonFields& f, RunConfig& c) {
   if (f.reading() || !c.sac_preset.empty())
     f.text("sac_preset", c.sac_preset, c.algo == Algo::kSac ? "sb3" : "");
   if (f.reading() || !c.ppo_options.empty()) f.texts("ppo", c.ppo_options);
+  if (f.reading() || !c.sac_options.empty()) f.texts("sac", c.sac_options);
   // 0 is an unresolved configuration's "not given".
   int samples = c.samples.value_or(0);
   f.integer("samples", samples, 3);

@@ -4,7 +4,7 @@
 # with chunks of <= 1024 samples no forward/backward allocates. Every translation unit that
 # includes Eigen must see the same value, so it is PUBLIC.
 add_library(curricullm_learners STATIC
-  algo.cpp mlp.cpp checkpoint.cpp learner.cpp ppo.cpp sac.cpp replay.cpp group_trainer.cpp train_run.cpp
+  algo.cpp config_options.cpp mlp.cpp checkpoint.cpp learner.cpp ppo.cpp sac.cpp replay.cpp group_trainer.cpp train_run.cpp
   pendulum_solve.cpp matmul_bf16.cpp)
 target_link_libraries(curricullm_learners PUBLIC curricullm_kernels curricullm_robots curricullm_core Eigen3::Eigen)
 target_compile_definitions(curricullm_learners PUBLIC EIGEN_DONT_PARALLELIZE EIGEN_STACK_ALLOCATION_LIMIT=1048576)

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "learners/config_options.h"
+
 namespace curricullm {
 
 namespace {
@@ -645,35 +647,27 @@ void PpoLearner::init_from(const std::string& path) {
 
 namespace {
 
-// One row per settable field: its name and where it lives (exactly one pointer is set).
-struct PpoOption {
-  const char* name;
-  float PpoConfig::*real = nullptr;
-  int PpoConfig::*integer = nullptr;
-  bool PpoConfig::*flag = nullptr;
-};
-
-const std::vector<PpoOption>& ppo_options() {
-  static const std::vector<PpoOption> options = {
+const std::vector<ConfigOption<PpoConfig>>& ppo_options() {
+  static const std::vector<ConfigOption<PpoConfig>> options = {
       {"init_noise_std", &PpoConfig::init_noise_std},
       {"steps_per_env", nullptr, &PpoConfig::steps_per_env},
       {"epochs", nullptr, &PpoConfig::epochs},
       {"minibatches", nullptr, &PpoConfig::minibatches},
       {"clip", &PpoConfig::clip},
-      {"clipped_value_loss", nullptr, nullptr, &PpoConfig::clipped_value_loss},
+      {"clipped_value_loss", nullptr, nullptr, nullptr, &PpoConfig::clipped_value_loss},
       {"value_coef", &PpoConfig::value_coef},
       {"entropy_coef", &PpoConfig::entropy_coef},
       {"bounds_loss_coef", &PpoConfig::bounds_loss_coef},
       {"learning_rate", &PpoConfig::learning_rate},
-      {"adaptive_lr", nullptr, nullptr, &PpoConfig::adaptive_lr},
+      {"adaptive_lr", nullptr, nullptr, nullptr, &PpoConfig::adaptive_lr},
       {"desired_kl", &PpoConfig::desired_kl},
       {"gamma", &PpoConfig::gamma},
       {"lambda", &PpoConfig::lambda},
       {"max_grad_norm", &PpoConfig::max_grad_norm},
-      {"normalize_obs", nullptr, nullptr, &PpoConfig::normalize_obs},
-      {"bootstrap_timeouts", nullptr, nullptr, &PpoConfig::bootstrap_timeouts},
+      {"normalize_obs", nullptr, nullptr, nullptr, &PpoConfig::normalize_obs},
+      {"bootstrap_timeouts", nullptr, nullptr, nullptr, &PpoConfig::bootstrap_timeouts},
       {"reward_scale", &PpoConfig::reward_scale},
-      {"bf16", nullptr, nullptr, &PpoConfig::bf16},
+      {"bf16", nullptr, nullptr, nullptr, &PpoConfig::bf16},
   };
   return options;
 }
@@ -681,45 +675,11 @@ const std::vector<PpoOption>& ppo_options() {
 }  // namespace
 
 std::vector<std::string> ppo_option_names() {
-  std::vector<std::string> names;
-  for (const PpoOption& o : ppo_options()) names.push_back(o.name);
-  return names;
+  return option_names(ppo_options());
 }
 
 void set_ppo_option(PpoConfig& config, const std::string& assignment) {
-  const std::string where = "--ppo '" + assignment + "': ";
-  const size_t eq = assignment.find('=');
-  if (eq == std::string::npos) throw std::invalid_argument(where + "expected name=value");
-  const std::string name = assignment.substr(0, eq), value = assignment.substr(eq + 1);
-  const auto& options = ppo_options();
-  auto it = std::find_if(options.begin(), options.end(),
-                         [&](const PpoOption& o) { return name == o.name; });
-  if (it == options.end()) {
-    std::string known;
-    for (const std::string& n : ppo_option_names()) known += (known.empty() ? "" : ", ") + n;
-    throw std::invalid_argument(where + "unknown option '" + name + "' (known: " + known + ")");
-  }
-  if (it->flag) {
-    if (value == "1" || value == "true") {
-      config.*(it->flag) = true;
-    } else if (value == "0" || value == "false") {
-      config.*(it->flag) = false;
-    } else {
-      throw std::invalid_argument(where + "'" + value + "' is not 0, 1, true or false");
-    }
-    return;
-  }
-  char* end = nullptr;
-  const double number = std::strtod(value.c_str(), &end);
-  if (value.empty() || *end != '\0' || !std::isfinite(number))
-    throw std::invalid_argument(where + "'" + value + "' is not a number");
-  if (it->real) {
-    config.*(it->real) = static_cast<float>(number);
-    return;
-  }
-  if (number != std::floor(number) || number < 1 || number > 1e6)
-    throw std::invalid_argument(where + "'" + value + "' is not an integer from 1 to 1000000");
-  config.*(it->integer) = static_cast<int>(number);
+  set_option(config, ppo_options(), "--ppo", assignment);
 }
 
 }  // namespace curricullm

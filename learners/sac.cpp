@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "learners/config_options.h"
+
 namespace curricullm {
 
 namespace {
@@ -84,6 +86,37 @@ SacConfig SacConfig::preset(const std::string& name) {
   if (name == "pendulum") return pendulum();
   if (name == "robotics") return robotics();
   throw std::invalid_argument("unknown SAC preset '" + name + "' (known: sb3, pendulum, robotics)");
+}
+
+namespace {
+
+const std::vector<ConfigOption<SacConfig>>& sac_options() {
+  static const std::vector<ConfigOption<SacConfig>> options = {
+      {"learning_rate", &SacConfig::learning_rate},
+      {"batch_size", nullptr, &SacConfig::batch_size},
+      {"buffer_size", nullptr, nullptr, &SacConfig::buffer_size},
+      {"learning_starts", nullptr, nullptr, &SacConfig::learning_starts},
+      {"tau", &SacConfig::tau},
+      {"gamma", &SacConfig::gamma},
+      {"utd_ratio", &SacConfig::utd_ratio},
+      {"target_update_interval", nullptr, &SacConfig::target_update_interval},
+      {"init_ent_coef", &SacConfig::init_ent_coef},
+      {"auto_entropy", nullptr, nullptr, nullptr, &SacConfig::auto_entropy},
+      {"normalize_obs", nullptr, nullptr, nullptr, &SacConfig::normalize_obs},
+      {"her_k", nullptr, &SacConfig::her_k},
+      {"bf16", nullptr, nullptr, nullptr, &SacConfig::bf16},
+  };
+  return options;
+}
+
+}  // namespace
+
+std::vector<std::string> sac_option_names() {
+  return option_names(sac_options());
+}
+
+void set_sac_option(SacConfig& config, const std::string& assignment) {
+  set_option(config, sac_options(), "--sac", assignment);
 }
 
 void squashed_gaussian(int a_dim, int batch, const float* out, const float* eps, float* u, float* a,
@@ -169,6 +202,8 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
   const int o = obs_dim_, a = action_dim_, b = config_.batch_size, n = num_envs();
   actor_ = Mlp(with_ends(o, config_.actor_hidden, 2 * a), config_.activation);
   critic_ = Mlp(with_ends(o + a, config_.critic_hidden, 1), config_.activation);
+  actor_.set_bf16(config_.bf16);
+  critic_.set_bf16(config_.bf16);
   q_params_ = critic_.num_params();
   actor_params_.assign(actor_.num_params(), 0.0f);
   critic_params_.assign(2 * q_params_, 0.0f);

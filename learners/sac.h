@@ -11,6 +11,10 @@
 // the updated critics -> Polyak.
 // UTD: `utd_ratio` gradient steps per env transition (fractions accumulate), so SB3 with n envs
 // and train_freq 1 / gradient_steps 1 is utd_ratio = 1/n.
+// Action range: the squashed Gaussian acts in [-1, 1] whatever EnvSpec::action_bound says (SB3
+// rescales tanh to the env's finite Box; a bound above 1 is PPO's room for an unclipped Gaussian,
+// as humanoid-velocity's 100, not a range SAC should spread its tanh over), so on such an env
+// SAC's actions stay within [-1, 1].
 // HER (`her`): the replay samples "future" goals with k = her_k (needs EnvSpec::goal).
 // Observation normalisation is off by default (as SB3); when on, the replay stores raw obs and
 // batches are normalised at sample time with the current statistics.
@@ -60,6 +64,9 @@ struct SacConfig {
   bool her = false;
   int her_k = 4;
   int shards = 1;  // data-parallel shards (see the header comment); batch_size must split
+  // bfloat16 matrix products on AMX (Mlp::set_bf16) for the actor and both critics (and the
+  // target critics), in acting and in every gradient step; refused where the CPU has no AMX.
+  bool bf16 = false;
 
   static SacConfig sb3() { return SacConfig{}; }
   static SacConfig pendulum();
@@ -81,6 +88,13 @@ void squashed_gaussian_backward(int action_dim, int batch, const float* out, con
 // Soft TD target y = r + (1 - terminated) gamma (min(q1, q2) - alpha log_prob_next).
 void sac_target(int batch, const float* rewards, const float* terminated, const float* q1,
                 const float* q2, const float* next_log_prob, float alpha, float gamma, float* y);
+
+// Sets one SacConfig field from "name=value" (a command line's --sac; learners/config_options.h
+// gives the parsing and the error texts, e.g. "--sac 'tau=x': 'x' is not a number"). Applied
+// after the preset, so it overrides the preset's value.
+void set_sac_option(SacConfig& config, const std::string& assignment);
+// The names set_sac_option knows, in SacConfig's order.
+std::vector<std::string> sac_option_names();
 
 class SacLearner : public Learner {
  public:

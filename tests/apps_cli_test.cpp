@@ -112,12 +112,30 @@ TEST(Cli, BenchEnvJsonHasEveryKey) {
         "\"physics_steps_per_s\"", "\"raw_physics_steps_per_s\"", "\"overhead\"", "\"scaling\"",
         "\"bytes_per_env\"", "\"threads\": 2, \"actions\": \"uniform\""})
     EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
-  CommandResult policy = run("bench env --env ant --num-envs 8 --steps 5 --actions policy --json");
-  ASSERT_EQ(policy.code, 0) << policy.out;
-  EXPECT_NE(last_line(policy.out).find("\"actions\": \"policy\""), std::string::npos);
-  CommandResult bad = run("bench env --env ant --num-envs 8 --steps 5 --actions gaussian");
+  CommandResult gaussian =
+      run("bench env --env ant --num-envs 8 --steps 5 --actions gaussian --json");
+  ASSERT_EQ(gaussian.code, 0) << gaussian.out;
+  EXPECT_NE(last_line(gaussian.out).find("\"actions\": \"gaussian\""), std::string::npos);
+  // "policy" comes with a checkpoint only (--policy), never as a random source.
+  CommandResult bad = run("bench env --env ant --num-envs 8 --steps 5 --actions policy");
   EXPECT_EQ(bad.code, 2);
-  EXPECT_NE(bad.out.find("--actions"), std::string::npos) << bad.out;
+  EXPECT_EQ(bad.out.rfind("--actions: policy not in {uniform,gaussian}", 0), 0u) << bad.out;
+  const std::string dir = std::filesystem::temp_directory_path().string() + "/curricullm_bench_pi";
+  std::filesystem::remove_all(dir);
+  ASSERT_EQ(run("train --env ant --human --num-envs 4 --steps 96 --out " + dir).code, 0);
+  const std::string with_policy =
+      "bench env --env ant --num-envs 8 --steps 5 --policy " + dir + "/policy.ckpt";
+  CommandResult stepped = run(with_policy + " --json");
+  ASSERT_EQ(stepped.code, 0) << stepped.out;
+  EXPECT_NE(last_line(stepped.out).find("\"actions\": \"policy\""), std::string::npos);
+  CommandResult both = run(with_policy + " --actions gaussian");
+  EXPECT_EQ(both.code, 2);
+  EXPECT_EQ(both.out.rfind("--actions excludes --policy", 0), 0u) << both.out;
+  CommandResult other_env =
+      run("bench env --env fetch-push --num-envs 8 --steps 5 --policy " + dir + "/policy.ckpt");
+  EXPECT_EQ(other_env.code, 2);
+  EXPECT_EQ(other_env.out, "curricullm: --policy " + dir +
+                               "/policy.ckpt: was trained on 'ant', not 'fetch-push'\n");
 }
 
 TEST(Cli, UsageErrorsExitTwoWithAMessage) {
@@ -130,6 +148,15 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   CommandResult bad_flag = run("envs --bogus");
   EXPECT_EQ(bad_flag.code, 2);
   EXPECT_NE(bad_flag.out.find("--bogus"), std::string::npos) << bad_flag.out;
+  // A learner's name=value settings: the flag, the setting and what is wrong with it.
+  const std::string train = "train --env pendulum --human --out /tmp/curricullm_flags --steps 10";
+  CommandResult sac_on_ppo = run(train + " --sac bf16=1");
+  EXPECT_EQ(sac_on_ppo.code, 2);
+  EXPECT_EQ(sac_on_ppo.out, "curricullm: train: --sac applies to --algo sac only\n");
+  CommandResult bad_sac = run(train + " --algo sac --sac tau=x");
+  EXPECT_EQ(bad_sac.code, 2);
+  EXPECT_EQ(bad_sac.out, "curricullm: --sac 'tau=x': 'x' is not a number\n");
+  EXPECT_FALSE(std::filesystem::exists("/tmp/curricullm_flags/train.csv"));
 }
 
 // Numeric flags are read strictly in every verb: a whole number or a finite real, within its
@@ -149,6 +176,7 @@ TEST(Cli, AnInputFileProblemReadsTheSameInEveryVerb) {
   };
   const std::vector<Verb> verbs = {
       {"--policy", "eval --env ant --policy {}"},
+      {"--policy", "bench env --env ant --num-envs 4 --steps 2 --policy {}"},
       {"--reward", "train --env ant --reward {} --steps 10 --out " + out},
       {"--init", "train --env ant --human --init {} --steps 10 --out " + out},
       {"--goal", "train --env ant --human --goal {} --steps 10 --out " + out},

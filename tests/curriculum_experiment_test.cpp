@@ -94,6 +94,12 @@ TEST(ExperimentBudget, SmallBudgetsGiveBaselinesTheCurriculumsLineage) {
   EXPECT_EQ(budget_config("ant", *parse_method("human"), "small", ppo).ppo_options,
             ppo.ppo_options);
   EXPECT_TRUE(budget_config("fetch-push", *parse_method("her"), "small", ppo).ppo_options.empty());
+  // --sac likewise reaches its SAC runs only.
+  RunConfig sac = no_overrides();
+  sac.sac_options = {"bf16=1"};
+  EXPECT_EQ(budget_config("fetch-push", *parse_method("her"), "small", sac).sac_options,
+            sac.sac_options);
+  EXPECT_TRUE(budget_config("ant", *parse_method("human"), "small", sac).sac_options.empty());
   ExperimentPlan plan;
   plan.env = "fetch-push";
   plan.methods = {Method::kSac, Method::kSac};

@@ -292,6 +292,31 @@ TEST(RunConfigResolve, PpoOptionsReachTheLearnerAndConfigJson) {
   expect_usage_error(unknown, "--ppo 'epochs=0': '0' is not an integer from 1 to 1000000");
 }
 
+TEST(RunConfigResolve, SacOptionsOverrideThePresetAndReachConfigJson) {
+  RunConfig c = unset("fetch-push", "her");
+  c.sac_options = {"batch_size=512", "learning_starts=0", "tau=0.01"};
+  c = resolve_run_config(c);
+  LearnerSpec l = run_learner_spec(c);
+  EXPECT_EQ(l.sac.batch_size, 512);
+  EXPECT_EQ(l.sac.learning_starts, 0);
+  EXPECT_EQ(l.sac.tau, 0.01f);
+  EXPECT_EQ(l.sac.actor_hidden, SacConfig::robotics().actor_hidden);  // the rest is the preset's
+  EXPECT_TRUE(l.sac.her);
+  const std::string json = run_config_json(c);
+  EXPECT_EQ(parse_run_config(json, "config.json").sac_options, c.sac_options);
+  EXPECT_EQ(run_config_json(resolve_run_config(unset("fetch-push", "her"))).find("\"sac\": ["),
+            std::string::npos);
+  RunConfig ppo = unset("ant");
+  ppo.sac_options = {"bf16=1"};
+  expect_usage_error(ppo, "--sac applies to SAC runs only (this run trains ppo)");
+  RunConfig unknown = unset("fetch-push", "sac");
+  unknown.sac_options = {"lr=1"};
+  expect_usage_error(unknown,
+                     "--sac 'lr=1': unknown option 'lr' (known: learning_rate, batch_size, "
+                     "buffer_size, learning_starts, tau, gamma, utd_ratio, target_update_interval, "
+                     "init_ent_coef, auto_entropy, normalize_obs, her_k, bf16)");
+}
+
 TEST(LoopSeeds, DerivedSeedsAreDeterministicAndDistinct) {
   EXPECT_EQ(derive_seed(1, kSeedTrain, 2, 3), derive_seed(1, kSeedTrain, 2, 3));
   std::vector<uint64_t> seen;

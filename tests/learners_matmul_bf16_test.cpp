@@ -12,9 +12,13 @@
 #include "learners/group_trainer.h"
 #include "learners/matmul_bf16.h"
 #include "learners/mlp.h"
+#include "learners/pendulum_solve.h"
 #include "learners/ppo.h"
+#include "robots/pendulum.h"
 #include "robots/registry.h"
 #include "tests/support/pendulum_ppo.h"
+#include "tests/support/point_reach_sac.h"
+#include "tests/support/same_bits.h"
 
 namespace curricullm {
 namespace {
@@ -195,6 +199,30 @@ TEST(MatmulBf16, PpoKeepsRatioOneIsDeterministicAndLearnsPendulum) {
   std::vector<double> r;
   run(2, &r);
   expect_learned(r);
+}
+
+// SAC with bf16 products (acting, both critics, the targets, every gradient step): the same bits
+// on 1 and 2 threads (the critics' passes run as two tasks), not float32's, and it still solves
+// Pendulum-v1 within the float32 test's 20k env steps.
+TEST(MatmulBf16, SacIsDeterministicAndSolvesPendulum) {
+  SacConfig cfg = SacConfig::pendulum();
+  cfg.bf16 = true;
+  if (!amx_bf16_available()) {
+    try {
+      SacLearner sac(pendulum_spec(), 0, 1, cfg, 1, 0);
+      FAIL() << "bf16 accepted without AMX";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + amx_bf16_unavailable_reason());
+    }
+    return;
+  }
+  test_support::expect_same_bits_and_not(test_support::point_reach_sac(1, 1, true),
+                                         test_support::point_reach_sac(1, 2, true),
+                                         test_support::point_reach_sac(1, 1, false));
+  PendulumSolve s = solve_pendulum(cfg, 1, 20000);
+  ASSERT_TRUE(s.solved) << "last mean return "
+                        << (s.evals.empty() ? 0.0 : s.evals.back().mean_return);
+  EXPECT_LT(s.evals.front().mean_return, -500.0);
 }
 
 }  // namespace

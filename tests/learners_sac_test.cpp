@@ -11,6 +11,7 @@
 #include "learners/pendulum_solve.h"
 #include "learners/sac.h"
 #include "robots/registry.h"
+#include "tests/support/point_reach_sac.h"
 #include "tests/support/same_bits.h"
 
 namespace curricullm {
@@ -64,6 +65,39 @@ TEST(SacTarget, SoftBellmanTarget) {
   EXPECT_FLOAT_EQ(y[1], -2.0f);  // terminated: no bootstrap
 }
 
+TEST(SacOptions, SetTheirFieldAndNameWhatIsWrong) {
+  SacConfig c = SacConfig::robotics();
+  set_sac_option(c, "bf16=true");
+  set_sac_option(c, "buffer_size=2000000");
+  set_sac_option(c, "learning_starts=0");
+  set_sac_option(c, "utd_ratio=0.5");
+  set_sac_option(c, "her_k=8");
+  EXPECT_TRUE(c.bf16);
+  EXPECT_EQ(c.buffer_size, 2000000);
+  EXPECT_EQ(c.learning_starts, 0);
+  EXPECT_EQ(c.utd_ratio, 0.5f);
+  EXPECT_EQ(c.her_k, 8);
+  EXPECT_EQ(c.learning_rate, SacConfig::robotics().learning_rate);
+  EXPECT_EQ(sac_option_names().size(), 13u);
+  auto error = [](const std::string& assignment) {
+    SacConfig config;
+    try {
+      set_sac_option(config, assignment);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error("tau"), "--sac 'tau': expected name=value");
+  EXPECT_EQ(error("tau=x"), "--sac 'tau=x': 'x' is not a number");
+  EXPECT_EQ(error("batch_size=0"), "--sac 'batch_size=0': '0' is not an integer from 1 to 1000000");
+  EXPECT_EQ(error("learning_starts=-1"),
+            "--sac 'learning_starts=-1': '-1' is not an integer from 0 to 1000000000000");
+  EXPECT_EQ(error("bf16=2"), "--sac 'bf16=2': '2' is not 0, 1, true or false");
+  EXPECT_EQ(error("her=1").rfind("--sac 'her=1': unknown option 'her' (known: learning_rate, ", 0),
+            0u);
+}
+
 TEST(SacPresets, KnownNamesOnly) {
   EXPECT_EQ(SacConfig::preset("sb3").batch_size, 256);
   EXPECT_EQ(SacConfig::preset("sb3").actor_hidden, (std::vector<int>{256, 256}));
@@ -83,25 +117,8 @@ TEST(SacLearner, SolvesPendulumWithin20kSteps) {
   EXPECT_LT(s.evals.front().mean_return, -500.0);
 }
 
-// HER SAC on point-reach with `shards` shards (robotics preset: normaliser on): all the
-// learner's numbers after 120 batch steps of 8 envs.
 std::vector<float> sharded_sac(int shards, int threads) {
-  ThreadPool pool(threads);
-  BatchEnv batch(make_env("point-reach", 8), pool, BatchConfig{3, 4});
-  batch.set_reward(builtin_reward_kernel("point_reach_sparse").fn());
-  SacConfig c = SacConfig::robotics();
-  c.learning_starts = 64;
-  c.her = true;
-  c.shards = shards;
-  GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kSac, {}, c}, 5));
-  trainer.train(8 * 120);
-  const auto& sac = static_cast<const SacLearner&>(trainer.learner(0));
-  EXPECT_GT(sac.gradient_steps(), 100);
-  std::vector<float> all(sac.actor_params().begin(), sac.actor_params().end());
-  all.insert(all.end(), sac.critic_params().begin(), sac.critic_params().end());
-  all.insert(all.end(), sac.target_params().begin(), sac.target_params().end());
-  all.push_back(sac.ent_coef());
-  return all;
+  return test_support::point_reach_sac(shards, threads);
 }
 
 // The two critics' passes run as two tasks on a 2-thread pool: the learner is bit for bit the

@@ -1,6 +1,6 @@
 // Test helper for the data-parallel learners' decomposition tests: two runs that must agree bit
 // for bit (other thread counts) and a third that must not (the plain learner). Header-only
-// (gtest assertions), shared by learners_ppo_test and learners_sac_test.
+// (gtest assertions), shared by learners_ppo_test, learners_sac_test and learners_matmul_bf16_test.
 #pragma once
 
 #include <gtest/gtest.h>
