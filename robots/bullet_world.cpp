@@ -95,10 +95,14 @@ btScalar fill_joint_row(btMultiBodySolverConstraint& row, btMultiBodyJacobianDat
   return velocity;
 }
 
-void JointDrive::finalizeMultiDof() {
+void JointConstraint::finalizeMultiDof() {
   allocateJacobiansMultiDof();
-  jacobianA(0)[6 + m_bodyA->getLink(m_linkA).m_dofOffset] = 1;  // for kBulletTwoBody only
   m_numDofsFinalized = m_jacSizeBoth;
+}
+
+void JointDrive::finalizeMultiDof() {
+  JointConstraint::finalizeMultiDof();
+  jacobianA(0)[6 + m_bodyA->getLink(m_linkA).m_dofOffset] = 1;  // for kBulletTwoBody only
 }
 
 int JointConstraint::getIslandIdA() const {
@@ -145,11 +149,6 @@ JointLimit::JointLimit(btMultiBody* body, int link, btScalar lower, btScalar upp
                       MULTIBODY_CONSTRAINT_LIMIT),
       lower_(lower),
       upper_(upper) {}
-
-void JointLimit::finalizeMultiDof() {
-  allocateJacobiansMultiDof();
-  m_numDofsFinalized = m_jacSizeBoth;
-}
 
 void JointLimit::createConstraintRows(btMultiBodyConstraintArray& rows,
                                       btMultiBodyJacobianData& data,

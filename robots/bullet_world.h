@@ -60,6 +60,8 @@ class JointConstraint : public btMultiBodyConstraint {
  public:
   using btMultiBodyConstraint::btMultiBodyConstraint;
   void share_responses(JointResponses* responses) { responses_ = responses; }
+  // Allocates the (unused by one-body rows) Jacobian storage Bullet expects and marks it done.
+  void finalizeMultiDof() override;
   int getIslandIdA() const override;
   int getIslandIdB() const override;
   void debugDraw(btIDebugDraw*) override {}
@@ -102,7 +104,6 @@ btScalar fill_joint_row(btMultiBodySolverConstraint& row, btMultiBodyJacobianDat
 class JointLimit : public JointConstraint {
  public:
   JointLimit(btMultiBody* body, int link, btScalar lower, btScalar upper);
-  void finalizeMultiDof() override;
   void createConstraintRows(btMultiBodyConstraintArray& rows, btMultiBodyJacobianData& data,
                             const btContactSolverInfo& info) override;
 
