@@ -77,37 +77,6 @@ std::unique_ptr<BatchEnv> make_batch(const EnvBenchConfig& c, ThreadPool& pool) 
   return batch;
 }
 
-// The raw baseline: the same worlds in a plain sequential loop with no batch layer: the env's
-// own step, and its own termination test and reset so that the physics workload stays the same
-// as the batch's (fallen robots are reset in both). No blocks, no SoA columns, no reward kernel,
-// no observations, no episode statistics.
-class RawLoop {
- public:
-  explicit RawLoop(const EnvBenchConfig& c)
-      : envs_(make_env(c.env, c.num_envs, {c.robot_urdf, ""})),
-        goals_(envs_->spec().target_ranges()),
-        lengths_(c.num_envs, 0) {
-    for (int i = 0; i < c.num_envs; ++i) rngs_.emplace_back(c.seed, static_cast<uint64_t>(i));
-    for (int i = 0; i < c.num_envs; ++i) envs_->reset(i, rngs_[i], goals_);
-  }
-  void step(const std::vector<float>& a) {
-    const EnvSpec& spec = envs_->spec();
-    for (int i = 0; i < envs_->num_envs(); ++i) {
-      envs_->step(i, a.data() + static_cast<size_t>(i) * spec.action_dim, rngs_[i], goals_);
-      if (envs_->status(i).cause != kCauseRunning || ++lengths_[i] >= spec.max_episode_steps) {
-        envs_->reset(i, rngs_[i], goals_);
-        lengths_[i] = 0;
-      }
-    }
-  }
-
- private:
-  std::unique_ptr<EnvInstances> envs_;
-  GoalRanges goals_;
-  std::vector<Rng> rngs_;
-  std::vector<int> lengths_;
-};
-
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   size_t n = v.size();
@@ -123,6 +92,35 @@ const std::vector<std::string>& action_source_names() {
 
 const std::string& action_source_name(ActionSource source) {
   return action_source_names()[static_cast<size_t>(source)];
+}
+
+RawEnvLoop::RawEnvLoop(const EnvBenchConfig& c)
+    : envs_(make_env(c.env, c.num_envs, {c.robot_urdf, ""})),
+      goals_(envs_->spec().target_ranges()),
+      lengths_(c.num_envs, 0) {
+  for (int i = 0; i < c.num_envs; ++i) rngs_.emplace_back(c.seed, static_cast<uint64_t>(i));
+  for (int i = 0; i < c.num_envs; ++i) envs_->reset(i, rngs_[i], goals_);
+}
+
+RawEnvLoop::~RawEnvLoop() = default;
+
+void RawEnvLoop::step(const std::vector<float>& a) {
+  const EnvSpec& spec = envs_->spec();
+  // The batch's clamp, so that both step the same torques.
+  clamped_.resize(a.size());
+  for (size_t k = 0; k < a.size(); ++k)
+    clamped_[k] = std::clamp(a[k], -spec.action_bound, spec.action_bound);
+  for (int i = 0; i < envs_->num_envs(); ++i) {
+    envs_->step(i, clamped_.data() + static_cast<size_t>(i) * spec.action_dim, rngs_[i], goals_);
+    if (envs_->status(i).cause != kCauseRunning || ++lengths_[i] >= spec.max_episode_steps) {
+      envs_->reset(i, rngs_[i], goals_);
+      lengths_[i] = 0;
+    }
+  }
+}
+
+void RawEnvLoop::write_obs(int env, float* obs) {
+  envs_->write_obs(env, obs);
 }
 
 EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
@@ -143,7 +141,7 @@ EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
   // The three loops run interleaved in rounds (raw, batch on 1 thread, batch on T threads, then
   // again) and each rate is the median over rounds, so a slow spell of a shared machine hits all
   // three alike instead of biasing the ratios.
-  RawLoop raw(c);
+  RawEnvLoop raw(c);
   ThreadPool one(1), many(c.threads);
   r.threads = many.threads();
   size_t before = heap_in_use();

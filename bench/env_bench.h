@@ -13,8 +13,11 @@
 // physics (more contacts) than random actions.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <vector>
+
+#include "core/env.h"
 
 namespace curricullm {
 
@@ -60,5 +63,28 @@ struct EnvBenchResult {
 };
 
 EnvBenchResult run_env_bench(const EnvBenchConfig& config);
+
+// The raw baseline: the same worlds in a plain sequential loop with no batch layer: the actions
+// clamped to the env's bound as the batch clamps them, the env's own step, and its own
+// termination test and reset (terminated, or max_episode_steps reached),
+// from the batch's seeds, so that the physics workload is the batch's (fallen robots are reset
+// in both) and, given the same actions, so are the states. No blocks, no SoA columns, no reward
+// kernel, no observations, no episode statistics.
+class RawEnvLoop {
+ public:
+  explicit RawEnvLoop(const EnvBenchConfig& config);
+  ~RawEnvLoop();
+  // One env step of every env: (num_envs x action_dim) actions, row-major.
+  void step(const std::vector<float>& actions);
+  // Env `env`'s observation (obs_dim floats), as the env writes it.
+  void write_obs(int env, float* obs);
+
+ private:
+  std::unique_ptr<EnvInstances> envs_;
+  GoalRanges goals_;
+  std::vector<Rng> rngs_;
+  std::vector<int> lengths_;
+  std::vector<float> clamped_;  // the step's actions clamped to the env's bound, as the batch's
+};
 
 }  // namespace curricullm
