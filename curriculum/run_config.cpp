@@ -122,8 +122,11 @@ RunConfig resolve_run_config(RunConfig c) {
                                 algo_name(*c.algo) + ")");
   PpoConfig checked;
   for (const std::string& option : c.ppo_options) set_ppo_option(checked, option);
-  SacConfig checked_sac;
-  for (const std::string& option : c.sac_options) set_sac_option(checked_sac, option);
+  if (c.algo == Algo::kSac) {
+    SacConfig checked_sac = SacConfig::preset(c.sac_preset);
+    for (const std::string& option : c.sac_options) set_sac_option(checked_sac, option);
+    check_sac_config(checked_sac);
+  }
   const bool llm = method_uses_llm(c.method);
   if (!llm) {
     if (c.samples > 1)

@@ -1,10 +1,10 @@
 // Named "name=value" settings of a learner configuration (the command line's --ppo and --sac).
 //
-// A ConfigOptions<Config> table has one row per settable field: its name and a member pointer
-// of one of four kinds (float, int, int64_t, bool; exactly one set per row). set_option parses a
-// value by the row's kind and names the flag, the assignment and what was wrong when it throws
-// std::invalid_argument: "--ppo 'lr=1': unknown option 'lr' (known: ...)", "--sac 'tau=x': 'x'
-// is not a number". Ranges: int fields take 1 to 1000000, int64_t fields 0 to 10^12, bools
+// A table of ConfigOption<Config> rows has one row per settable field: its name and a member
+// pointer of one of four kinds (float, int, int64_t, bool; exactly one set per row). set_option
+// parses a value by the row's kind and names the flag, the assignment and what was wrong when it
+// throws std::invalid_argument: "--ppo 'lr=1': unknown option 'lr' (known: ...)", "--sac 'tau=x':
+// 'x' is not a number". Ranges: int fields take 1 to 1000000, int64_t fields 0 to 10^12, bools
 // 0/1/true/false, floats any finite number.
 #pragma once
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "learners/config_options.h"
@@ -115,6 +116,23 @@ std::vector<std::string> sac_option_names() {
   return option_names(sac_options());
 }
 
+void check_sac_config(const SacConfig& c) {
+  auto fail = [](const std::string& field, const std::string& rule, double value) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%g", value);
+    throw std::invalid_argument("SAC: " + field + " must be " + rule + ", got " + text);
+  };
+  if (c.batch_size < 1) fail("batch_size", ">= 1", c.batch_size);
+  if (c.buffer_size < 1) fail("buffer_size", ">= 1", static_cast<double>(c.buffer_size));
+  if (c.target_update_interval < 1)
+    fail("target_update_interval", ">= 1", c.target_update_interval);
+  if (!(c.utd_ratio >= 0)) fail("utd_ratio", ">= 0", c.utd_ratio);
+  if (!(c.learning_rate > 0)) fail("learning_rate", "> 0", c.learning_rate);
+  if (!(c.tau > 0 && c.tau <= 1)) fail("tau", "in (0, 1]", c.tau);
+  if (!(c.gamma >= 0 && c.gamma <= 1)) fail("gamma", "in [0, 1]", c.gamma);
+  if (!(c.init_ent_coef > 0)) fail("init_ent_coef", "> 0", c.init_ent_coef);
+}
+
 void set_sac_option(SacConfig& config, const std::string& assignment) {
   set_option(config, sac_options(), "--sac", assignment);
 }
@@ -187,10 +205,7 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
       action_dim_(spec.action_dim),
       rng_(seed, kLearnerStreamBase + static_cast<uint64_t>(group)) {
   if (end <= begin) throw std::invalid_argument("SacLearner: empty env range");
-  if (config_.batch_size < 1 || config_.buffer_size < 1 || config_.utd_ratio < 0 ||
-      config_.target_update_interval < 1)
-    throw std::invalid_argument(
-        "SacLearner: batch_size, buffer_size, target_update_interval must be >= 1, utd >= 0");
+  check_sac_config(config_);
   if (config_.her) her_ = her_relabelling(spec, config_.her_k);  // throws for non-goal envs
   layout_ = make_shard_layout("SacLearner", config_.shards, placement, num_envs());
   if (config_.batch_size % layout_.shards != 0)

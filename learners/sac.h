@@ -95,6 +95,9 @@ void sac_target(int batch, const float* rewards, const float* terminated, const 
 void set_sac_option(SacConfig& config, const std::string& assignment);
 // The names set_sac_option knows, in SacConfig's order.
 std::vector<std::string> sac_option_names();
+// Throws std::invalid_argument naming the first field out of its range ("SAC: tau must be in
+// (0, 1], got 2"); SacLearner checks its config with it, and `run` before it starts.
+void check_sac_config(const SacConfig& config);
 
 class SacLearner : public Learner {
  public:

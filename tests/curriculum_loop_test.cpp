@@ -309,6 +309,9 @@ TEST(RunConfigResolve, SacOptionsOverrideThePresetAndReachConfigJson) {
   RunConfig ppo = unset("ant");
   ppo.sac_options = {"bf16=1"};
   expect_usage_error(ppo, "--sac applies to SAC runs only (this run trains ppo)");
+  RunConfig zero = unset("fetch-push", "sac");
+  zero.sac_options = {"init_ent_coef=0"};
+  expect_usage_error(zero, "SAC: init_ent_coef must be > 0, got 0");
   RunConfig unknown = unset("fetch-push", "sac");
   unknown.sac_options = {"lr=1"};
   expect_usage_error(unknown,

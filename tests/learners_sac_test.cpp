@@ -10,6 +10,7 @@
 #include "learners/group_trainer.h"
 #include "learners/pendulum_solve.h"
 #include "learners/sac.h"
+#include "robots/pendulum.h"
 #include "robots/registry.h"
 #include "tests/support/point_reach_sac.h"
 #include "tests/support/same_bits.h"
@@ -96,6 +97,27 @@ TEST(SacOptions, SetTheirFieldAndNameWhatIsWrong) {
   EXPECT_EQ(error("bf16=2"), "--sac 'bf16=2': '2' is not 0, 1, true or false");
   EXPECT_EQ(error("her=1").rfind("--sac 'her=1': unknown option 'her' (known: learning_rate, ", 0),
             0u);
+  // Values that parse but would break the learner (the log of a zero coefficient, a target
+  // network that never moves or overshoots) are refused by name.
+  auto range_error = [](const std::string& assignment) {
+    SacConfig config = SacConfig::robotics();
+    set_sac_option(config, assignment);
+    try {
+      check_sac_config(config);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(range_error("init_ent_coef=0"), "SAC: init_ent_coef must be > 0, got 0");
+  EXPECT_EQ(range_error("tau=2"), "SAC: tau must be in (0, 1], got 2");
+  EXPECT_EQ(range_error("gamma=-0.5"), "SAC: gamma must be in [0, 1], got -0.5");
+  EXPECT_EQ(range_error("learning_rate=0"), "SAC: learning_rate must be > 0, got 0");
+  EXPECT_EQ(range_error("utd_ratio=-1"), "SAC: utd_ratio must be >= 0, got -1");
+  EXPECT_EQ(range_error("tau=1"), "no error");
+  SacConfig frozen = SacConfig::robotics();
+  frozen.tau = 0;
+  EXPECT_THROW(SacLearner(pendulum_spec(), 0, 1, frozen, 1, 0), std::invalid_argument);
 }
 
 TEST(SacPresets, KnownNamesOnly) {
