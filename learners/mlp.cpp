@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "learners/matmul_bf16.h"
@@ -228,12 +229,21 @@ void adam_step(float* params, const float* grads, size_t n, float lr, const Adam
   const float b1 = c.beta1, b2 = c.beta2, one_b1 = 1.0f - c.beta1, one_b2 = 1.0f - c.beta2;
   float* m = s.m.data();
   float* v = s.v.data();
+  // Moments that decay into the subnormal range (a parameter whose gradient stays 0, as a dead
+  // ReLU unit's) are flushed to 0: subnormal operands cost ~30 x per step here (microcode
+  // assists; measured 600 vs 20 us for 52k parameters), and they would reach 0 anyway (m within
+  // ~150 steps). Subnormal values only: the step of every other parameter is unchanged.
+  const float tiny = std::numeric_limits<float>::min();
   for (size_t k = 0; k < n; ++k) {
     float g = grads[k];
-    m[k] = b1 * m[k] + one_b1 * g;
-    v[k] = b2 * v[k] + one_b2 * g * g;
-    float denom = std::sqrt(v[k]) * inv_bc2_sqrt + c.eps;
-    params[k] -= step_size * m[k] / denom;
+    float mk = b1 * m[k] + one_b1 * g;
+    float vk = b2 * v[k] + one_b2 * g * g;
+    mk = std::fabs(mk) < tiny ? 0.0f : mk;
+    vk = vk < tiny ? 0.0f : vk;
+    m[k] = mk;
+    v[k] = vk;
+    float denom = std::sqrt(vk) * inv_bc2_sqrt + c.eps;
+    params[k] -= step_size * mk / denom;
   }
 }
 

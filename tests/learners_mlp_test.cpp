@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "learners/mlp.h"
@@ -124,6 +125,35 @@ TEST(Adam, MatchesPyTorchFirstTwoSteps) {
   double expected = 0.9 - 0.1 / (1 - 0.81) * m / (std::sqrt(v) / std::sqrt(1 - 0.998001) + 1e-8);
   EXPECT_NEAR(p, expected, 1e-6);
   EXPECT_EQ(s.step, 2);
+}
+
+// A moment that decays into the subnormal range becomes exactly 0 (its parameter then stops
+// moving), while a parameter with a live gradient in the same block takes PyTorch's step bit for
+// bit (float arithmetic as adam_step's).
+TEST(Adam, FlushesSubnormalMomentsToZeroAndLeavesTheRest) {
+  const float tiny = std::numeric_limits<float>::min();
+  float p[2] = {1.0f, 1.0f}, g[2] = {0.0f, 0.5f};
+  AdamState s;
+  s.resize(2);
+  s.m[0] = 4 * tiny, s.v[0] = 4 * tiny;  // decays by 0.9 (m) and 0.999 (v) per step
+  s.step = 10;
+  float m1 = 0.0f, v1 = 0.0f, p1 = 1.0f;
+  for (int step = 11; step <= 30; ++step) {
+    adam_step(p, g, 2, 1e-3f, AdamConfig{}, s);
+    EXPECT_TRUE(s.m[0] == 0.0f || s.m[0] >= tiny) << step;
+    EXPECT_TRUE(s.v[0] == 0.0f || s.v[0] >= tiny) << step;
+    m1 = 0.9f * m1 + 0.1f * g[1];
+    v1 = 0.999f * v1 + 0.001f * g[1] * g[1];
+    const float size = static_cast<float>(1e-3 / (1.0 - std::pow(0.9, step)));
+    const float inv = static_cast<float>(1.0 / std::sqrt(1.0 - std::pow(0.999, step)));
+    p1 -= size * m1 / (std::sqrt(v1) * inv + 1e-8f);
+    EXPECT_EQ(p[1], p1) << step;
+  }
+  EXPECT_EQ(s.m[0], 0.0f);  // 4 x 0.9^k fell below 1 within the 20 steps
+  float v0 = 4 * tiny;  // v decays slower and stays normal: plain Adam arithmetic
+  for (int k = 0; k < 20; ++k) v0 = 0.999f * v0 + 0.001f * 0.0f * 0.0f;
+  EXPECT_GT(v0, tiny);
+  EXPECT_EQ(s.v[0], v0);
 }
 
 TEST(GradClip, ScalesToMaxNormOnlyWhenAbove) {
