@@ -159,7 +159,30 @@ void pack_rows(const float* src, int rs, int cs, int rows, int k, int mp, int kp
 // Br in pair-interleaved form: out[(j / 2) * 2 np + 2 r + (j & 1)] = src[r * rs + j * cs] for
 // r < cols, j < k; zeros elsewhere.
 void pack_pairs(const float* src, int rs, int cs, int cols, int k, int np, int kp, uint16_t* out) {
-  if (rs != 1) {  // a transposed operand (small: a weight matrix): scalar
+  if (rs != 1 && cs == 1) {  // a transposed operand (dX's W^T): 16 x 16 dword blocks
+    // Row r of the source holds j contiguously, so 32 of its j's are 16 bf16 pairs, i.e. 16
+    // dwords; pair row p of the output takes dword p of 16 consecutive r's: a 16 x 16 transpose.
+    for (int r0 = 0; r0 < np; r0 += 16)
+      for (int j0 = 0; j0 < kp; j0 += 32) {
+        __m512 block[16];
+        for (int rr = 0; rr < 16; ++rr) {
+          if (r0 + rr >= cols) {
+            block[rr] = _mm512_setzero_ps();
+            continue;
+          }
+          const float* row = src + static_cast<size_t>(r0 + rr) * rs + j0;
+          const __m256i first = to_bf16(_mm512_maskz_loadu_ps(lanes_below(j0, k), row));
+          const __m256i next = to_bf16(_mm512_maskz_loadu_ps(lanes_below(j0 + 16, k), row + 16));
+          block[rr] =
+              _mm512_castsi512_ps(_mm512_inserti64x4(_mm512_castsi256_si512(first), next, 1));
+        }
+        transpose16(block);
+        for (int pp = 0; pp < 16; ++pp)
+          _mm512_storeu_ps(out + static_cast<size_t>(j0 / 2 + pp) * 2 * np + 2 * r0, block[pp]);
+      }
+    return;
+  }
+  if (rs != 1) {  // neither stride is 1 (no MLP product): scalar
     std::memset(out, 0, sizeof(uint16_t) * static_cast<size_t>(kp) * np);
     for (int j = 0; j < k; ++j) {
       uint16_t* pair_row = out + static_cast<size_t>(j / 2) * 2 * np + (j & 1);
