@@ -15,6 +15,7 @@
 #include "robots/registry.h"
 #include "tests/support/pendulum_ppo.h"
 #include "tests/support/same_bits.h"
+#include "tests/support/thrown_text.h"
 
 namespace curricullm {
 namespace {
@@ -232,12 +233,7 @@ TEST(PpoOptions, SetByNameWithErrorsThatNameTheOption) {
   EXPECT_EQ(c.reward_scale, 0.02f);
   EXPECT_EQ(ppo_option_names().size(), 19u);
   auto error = [&](const std::string& assignment) {
-    try {
-      set_ppo_option(c, assignment);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("(accepted)");
+    return test_support::thrown_text([&] { set_ppo_option(c, assignment); });
   };
   EXPECT_EQ(error("epochs"), "--ppo 'epochs': expected name=value");
   EXPECT_EQ(error("clip=x"), "--ppo 'clip=x': 'x' is not a number");

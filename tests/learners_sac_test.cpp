@@ -14,6 +14,7 @@
 #include "robots/registry.h"
 #include "tests/support/point_reach_sac.h"
 #include "tests/support/same_bits.h"
+#include "tests/support/thrown_text.h"
 
 namespace curricullm {
 namespace {
@@ -80,14 +81,13 @@ TEST(SacOptions, SetTheirFieldAndNameWhatIsWrong) {
   EXPECT_EQ(c.her_k, 8);
   EXPECT_EQ(c.learning_rate, SacConfig::robotics().learning_rate);
   EXPECT_EQ(sac_option_names().size(), 13u);
-  auto error = [](const std::string& assignment) {
-    SacConfig config;
-    try {
+  // Parsing, then (check) the ranges of check_sac_config.
+  auto error = [](const std::string& assignment, bool check = false) {
+    SacConfig config = SacConfig::robotics();
+    return test_support::thrown_text([&] {
       set_sac_option(config, assignment);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+      if (check) check_sac_config(config);
+    });
   };
   EXPECT_EQ(error("tau"), "--sac 'tau': expected name=value");
   EXPECT_EQ(error("tau=x"), "--sac 'tau=x': 'x' is not a number");
@@ -99,22 +99,12 @@ TEST(SacOptions, SetTheirFieldAndNameWhatIsWrong) {
             0u);
   // Values that parse but would break the learner (the log of a zero coefficient, a target
   // network that never moves or overshoots) are refused by name.
-  auto range_error = [](const std::string& assignment) {
-    SacConfig config = SacConfig::robotics();
-    set_sac_option(config, assignment);
-    try {
-      check_sac_config(config);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
-  EXPECT_EQ(range_error("init_ent_coef=0"), "SAC: init_ent_coef must be > 0, got 0");
-  EXPECT_EQ(range_error("tau=2"), "SAC: tau must be in (0, 1], got 2");
-  EXPECT_EQ(range_error("gamma=-0.5"), "SAC: gamma must be in [0, 1], got -0.5");
-  EXPECT_EQ(range_error("learning_rate=0"), "SAC: learning_rate must be > 0, got 0");
-  EXPECT_EQ(range_error("utd_ratio=-1"), "SAC: utd_ratio must be >= 0, got -1");
-  EXPECT_EQ(range_error("tau=1"), "no error");
+  EXPECT_EQ(error("init_ent_coef=0", true), "SAC: init_ent_coef must be > 0, got 0");
+  EXPECT_EQ(error("tau=2", true), "SAC: tau must be in (0, 1], got 2");
+  EXPECT_EQ(error("gamma=-0.5", true), "SAC: gamma must be in [0, 1], got -0.5");
+  EXPECT_EQ(error("learning_rate=0", true), "SAC: learning_rate must be > 0, got 0");
+  EXPECT_EQ(error("utd_ratio=-1", true), "SAC: utd_ratio must be >= 0, got -1");
+  EXPECT_EQ(error("tau=1", true), "(accepted)");
   SacConfig frozen = SacConfig::robotics();
   frozen.tau = 0;
   EXPECT_THROW(SacLearner(pendulum_spec(), 0, 1, frozen, 1, 0), std::invalid_argument);
