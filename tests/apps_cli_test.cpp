@@ -156,6 +156,9 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   CommandResult bad_sac = run(train + " --algo sac --sac tau=x");
   EXPECT_EQ(bad_sac.code, 2);
   EXPECT_EQ(bad_sac.out, "curricullm: --sac 'tau=x': 'x' is not a number\n");
+  CommandResult out_of_range = run(train + " --algo sac --sac tau=2");
+  EXPECT_EQ(out_of_range.code, 2);
+  EXPECT_EQ(out_of_range.out, "curricullm: SAC: tau must be in (0, 1], got 2\n");
   EXPECT_FALSE(std::filesystem::exists("/tmp/curricullm_flags/train.csv"));
 }
 
