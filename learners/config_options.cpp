@@ -1,7 +1,9 @@
 #include "learners/config_options.h"
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <stdexcept>
 
 namespace curricullm {
@@ -50,6 +52,22 @@ int64_t parse_integer_value(const ParsedAssignment& a, int64_t lowest, int64_t h
     throw std::invalid_argument(a.where + "'" + a.value + "' is not an integer from " +
                                 std::to_string(lowest) + " to " + std::to_string(highest));
   return static_cast<int64_t>(number);
+}
+
+void fail_option_range(const std::string& prefix, const char* name, double lowest, double highest,
+                       bool lowest_open, double value) {
+  auto number = [](double v) {
+    char text[64];
+    std::snprintf(text, sizeof text, "%g", v);
+    return std::string(text);
+  };
+  std::string rule;
+  if (highest == std::numeric_limits<double>::infinity())
+    rule = (lowest_open ? "> " : ">= ") + number(lowest);
+  else
+    rule = std::string("in ") + (lowest_open ? "(" : "[") + number(lowest) + ", " +
+           number(highest) + "]";
+  throw std::invalid_argument(prefix + ": " + name + " must be " + rule + ", got " + number(value));
 }
 
 }  // namespace curricullm

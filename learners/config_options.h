@@ -6,9 +6,13 @@
 // throws std::invalid_argument: "--ppo 'lr=1': unknown option 'lr' (known: ...)", "--sac 'tau=x':
 // 'x' is not a number". Ranges: int fields take 1 to 1000000, int64_t fields 0 to 10^12, bools
 // 0/1/true/false, floats any finite number.
+// A row may also give the field's valid range (`range`): check_option_ranges then refuses a
+// config whose value lies outside it, naming the field ("SAC: tau must be in (0, 1], got 2"),
+// whatever set the value (a preset, code, an option).
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -21,7 +25,20 @@ struct ConfigOption {
   int Config::*integer = nullptr;
   int64_t Config::*count = nullptr;
   bool Config::*flag = nullptr;
+  struct Range {
+    double lowest = -std::numeric_limits<double>::infinity();
+    double highest = std::numeric_limits<double>::infinity();
+    bool lowest_open = false;  // lowest itself is out of range
+  } range = {};
 };
+
+// Throws std::invalid_argument "<prefix>: <name> must be <rule>, got <value>" when `value` lies
+// outside `range` (NaN always does); the rule reads ">= 1", "> 0", "in (0, 1]", "in [0, 1]".
+template <class Range>
+void check_option_range(const std::string& prefix, const char* name, const Range& range,
+                        double value);
+void fail_option_range(const std::string& prefix, const char* name, double lowest, double highest,
+                       bool lowest_open, double value);
 
 // The parts of an assignment that do not depend on the config type.
 struct ParsedAssignment {
@@ -54,6 +71,24 @@ void set_option(Config& config, const std::vector<ConfigOption<Config>>& options
     if (o.integer) config.*(o.integer) = static_cast<int>(parse_integer_value(a, 1, 1000000));
     if (o.count) config.*(o.count) = parse_integer_value(a, 0, 1000000000000);
     return;
+  }
+}
+
+template <class Range>
+void check_option_range(const std::string& prefix, const char* name, const Range& r, double value) {
+  const bool above = r.lowest_open ? value > r.lowest : value >= r.lowest;
+  if (!(above && value <= r.highest))
+    fail_option_range(prefix, name, r.lowest, r.highest, r.lowest_open, value);
+}
+
+template <class Config>
+void check_option_ranges(const Config& config, const std::vector<ConfigOption<Config>>& options,
+                         const std::string& prefix) {
+  for (const ConfigOption<Config>& o : options) {
+    if (o.real) check_option_range(prefix, o.name, o.range, config.*(o.real));
+    if (o.integer) check_option_range(prefix, o.name, o.range, config.*(o.integer));
+    if (o.count)
+      check_option_range(prefix, o.name, o.range, static_cast<double>(config.*(o.count)));
   }
 }
 

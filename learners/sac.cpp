@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
+#include <limits>
 #include <stdexcept>
 
 #include "learners/config_options.h"
@@ -91,17 +91,20 @@ SacConfig SacConfig::preset(const std::string& name) {
 
 namespace {
 
+constexpr double kNoLimit = std::numeric_limits<double>::infinity();
+
+// With each field's valid range (check_sac_config).
 const std::vector<ConfigOption<SacConfig>>& sac_options() {
   static const std::vector<ConfigOption<SacConfig>> options = {
-      {"learning_rate", &SacConfig::learning_rate},
-      {"batch_size", nullptr, &SacConfig::batch_size},
-      {"buffer_size", nullptr, nullptr, &SacConfig::buffer_size},
-      {"learning_starts", nullptr, nullptr, &SacConfig::learning_starts},
-      {"tau", &SacConfig::tau},
-      {"gamma", &SacConfig::gamma},
-      {"utd_ratio", &SacConfig::utd_ratio},
-      {"target_update_interval", nullptr, &SacConfig::target_update_interval},
-      {"init_ent_coef", &SacConfig::init_ent_coef},
+      {"learning_rate", &SacConfig::learning_rate, {}, {}, {}, {0, kNoLimit, true}},
+      {"batch_size", nullptr, &SacConfig::batch_size, {}, {}, {1}},
+      {"buffer_size", nullptr, nullptr, &SacConfig::buffer_size, {}, {1}},
+      {"learning_starts", nullptr, nullptr, &SacConfig::learning_starts, {}, {0}},
+      {"tau", &SacConfig::tau, {}, {}, {}, {0, 1, true}},
+      {"gamma", &SacConfig::gamma, {}, {}, {}, {0, 1}},
+      {"utd_ratio", &SacConfig::utd_ratio, {}, {}, {}, {0}},
+      {"target_update_interval", nullptr, &SacConfig::target_update_interval, {}, {}, {1}},
+      {"init_ent_coef", &SacConfig::init_ent_coef, {}, {}, {}, {0, kNoLimit, true}},
       {"auto_entropy", nullptr, nullptr, nullptr, &SacConfig::auto_entropy},
       {"normalize_obs", nullptr, nullptr, nullptr, &SacConfig::normalize_obs},
       {"her_k", nullptr, &SacConfig::her_k},
@@ -117,20 +120,7 @@ std::vector<std::string> sac_option_names() {
 }
 
 void check_sac_config(const SacConfig& c) {
-  auto fail = [](const std::string& field, const std::string& rule, double value) {
-    char text[64];
-    std::snprintf(text, sizeof text, "%g", value);
-    throw std::invalid_argument("SAC: " + field + " must be " + rule + ", got " + text);
-  };
-  if (c.batch_size < 1) fail("batch_size", ">= 1", c.batch_size);
-  if (c.buffer_size < 1) fail("buffer_size", ">= 1", static_cast<double>(c.buffer_size));
-  if (c.target_update_interval < 1)
-    fail("target_update_interval", ">= 1", c.target_update_interval);
-  if (!(c.utd_ratio >= 0)) fail("utd_ratio", ">= 0", c.utd_ratio);
-  if (!(c.learning_rate > 0)) fail("learning_rate", "> 0", c.learning_rate);
-  if (!(c.tau > 0 && c.tau <= 1)) fail("tau", "in (0, 1]", c.tau);
-  if (!(c.gamma >= 0 && c.gamma <= 1)) fail("gamma", "in [0, 1]", c.gamma);
-  if (!(c.init_ent_coef > 0)) fail("init_ent_coef", "> 0", c.init_ent_coef);
+  check_option_ranges(c, sac_options(), "SAC");
 }
 
 void set_sac_option(SacConfig& config, const std::string& assignment) {
