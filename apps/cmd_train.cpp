@@ -100,6 +100,7 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
     for (const std::string& option : f.ppo_options) set_ppo_option(o.learner.ppo, option);
     for (const std::string& option : f.sac_options) set_sac_option(o.learner.sac, option);
     if (o.learner.algo == Algo::kSac) check_sac_config(o.learner.sac);
+    if (o.learner.algo == Algo::kPpo) check_ppo_config(o.learner.ppo);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }

@@ -122,6 +122,7 @@ RunConfig resolve_run_config(RunConfig c) {
                                 algo_name(*c.algo) + ")");
   PpoConfig checked;
   for (const std::string& option : c.ppo_options) set_ppo_option(checked, option);
+  check_ppo_config(checked);
   if (c.algo == Algo::kSac) {
     SacConfig checked_sac = SacConfig::preset(c.sac_preset);
     for (const std::string& option : c.sac_options) set_sac_option(checked_sac, option);

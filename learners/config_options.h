@@ -18,6 +18,9 @@
 
 namespace curricullm {
 
+// A range's open upper end.
+inline constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+
 template <class Config>
 struct ConfigOption {
   const char* name;

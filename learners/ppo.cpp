@@ -137,10 +137,9 @@ PpoLearner::PpoLearner(const EnvSpec& spec, int begin, int end, const PpoConfig&
       lr_(config.learning_rate),
       rng_(seed, kLearnerStreamBase + static_cast<uint64_t>(group)) {
   if (end <= begin) throw std::invalid_argument("PpoLearner: empty env range");
-  if (config_.steps_per_env < 1 || config_.epochs < 1 || config_.minibatches < 1 ||
-      config_.chunk < 1 || config_.slices < 1)
-    throw std::invalid_argument(
-        "PpoLearner: steps_per_env, epochs, minibatches, chunk and slices must be >= 1");
+  check_ppo_config(config_);
+  if (config_.chunk < 1 || config_.slices < 1)
+    throw std::invalid_argument("PpoLearner: chunk and slices must be >= 1");
   const int n = num_envs(), t = config_.steps_per_env;
   const size_t s = static_cast<size_t>(n) * t;
   layout_ = make_shard_layout("PpoLearner", config_.shards, placement, n);
@@ -647,26 +646,28 @@ void PpoLearner::init_from(const std::string& path) {
 
 namespace {
 
+// With each field's valid range (check_ppo_config). A zero desired_kl or max_grad_norm turns
+// the adaptive learning rate or the gradient clipping off; zero coefficients drop their term.
 const std::vector<ConfigOption<PpoConfig>>& ppo_options() {
   static const std::vector<ConfigOption<PpoConfig>> options = {
-      {"init_noise_std", &PpoConfig::init_noise_std},
-      {"steps_per_env", nullptr, &PpoConfig::steps_per_env},
-      {"epochs", nullptr, &PpoConfig::epochs},
-      {"minibatches", nullptr, &PpoConfig::minibatches},
-      {"clip", &PpoConfig::clip},
+      {"init_noise_std", &PpoConfig::init_noise_std, {}, {}, {}, {0, kUnbounded, true}},
+      {"steps_per_env", nullptr, &PpoConfig::steps_per_env, {}, {}, {1}},
+      {"epochs", nullptr, &PpoConfig::epochs, {}, {}, {1}},
+      {"minibatches", nullptr, &PpoConfig::minibatches, {}, {}, {1}},
+      {"clip", &PpoConfig::clip, {}, {}, {}, {0, kUnbounded, true}},
       {"clipped_value_loss", nullptr, nullptr, nullptr, &PpoConfig::clipped_value_loss},
-      {"value_coef", &PpoConfig::value_coef},
-      {"entropy_coef", &PpoConfig::entropy_coef},
-      {"bounds_loss_coef", &PpoConfig::bounds_loss_coef},
-      {"learning_rate", &PpoConfig::learning_rate},
+      {"value_coef", &PpoConfig::value_coef, {}, {}, {}, {0}},
+      {"entropy_coef", &PpoConfig::entropy_coef, {}, {}, {}, {0}},
+      {"bounds_loss_coef", &PpoConfig::bounds_loss_coef, {}, {}, {}, {0}},
+      {"learning_rate", &PpoConfig::learning_rate, {}, {}, {}, {0, kUnbounded, true}},
       {"adaptive_lr", nullptr, nullptr, nullptr, &PpoConfig::adaptive_lr},
-      {"desired_kl", &PpoConfig::desired_kl},
-      {"gamma", &PpoConfig::gamma},
-      {"lambda", &PpoConfig::lambda},
-      {"max_grad_norm", &PpoConfig::max_grad_norm},
+      {"desired_kl", &PpoConfig::desired_kl, {}, {}, {}, {0}},
+      {"gamma", &PpoConfig::gamma, {}, {}, {}, {0, 1}},
+      {"lambda", &PpoConfig::lambda, {}, {}, {}, {0, 1}},
+      {"max_grad_norm", &PpoConfig::max_grad_norm, {}, {}, {}, {0}},
       {"normalize_obs", nullptr, nullptr, nullptr, &PpoConfig::normalize_obs},
       {"bootstrap_timeouts", nullptr, nullptr, nullptr, &PpoConfig::bootstrap_timeouts},
-      {"reward_scale", &PpoConfig::reward_scale},
+      {"reward_scale", &PpoConfig::reward_scale, {}, {}, {}, {0, kUnbounded, true}},
       {"bf16", nullptr, nullptr, nullptr, &PpoConfig::bf16},
   };
   return options;
@@ -676,6 +677,10 @@ const std::vector<ConfigOption<PpoConfig>>& ppo_options() {
 
 std::vector<std::string> ppo_option_names() {
   return option_names(ppo_options());
+}
+
+void check_ppo_config(const PpoConfig& config) {
+  check_option_ranges(config, ppo_options(), "PPO");
 }
 
 void set_ppo_option(PpoConfig& config, const std::string& assignment) {

@@ -98,6 +98,10 @@ struct PpoConfig {
 void set_ppo_option(PpoConfig& config, const std::string& assignment);
 // The names set_ppo_option knows, in PpoConfig's order.
 std::vector<std::string> ppo_option_names();
+// Throws std::invalid_argument naming the first field out of its range ("PPO: gamma must be in
+// [0, 1], got 1.5"); PpoLearner checks its config with it, and `run` and `train` before they
+// start.
+void check_ppo_config(const PpoConfig& config);
 
 // Loss terms on c samples (columns), the pieces the update differentiates (exposed for tests).
 struct PpoLossInput {

@@ -91,12 +91,10 @@ SacConfig SacConfig::preset(const std::string& name) {
 
 namespace {
 
-constexpr double kNoLimit = std::numeric_limits<double>::infinity();
-
 // With each field's valid range (check_sac_config).
 const std::vector<ConfigOption<SacConfig>>& sac_options() {
   static const std::vector<ConfigOption<SacConfig>> options = {
-      {"learning_rate", &SacConfig::learning_rate, {}, {}, {}, {0, kNoLimit, true}},
+      {"learning_rate", &SacConfig::learning_rate, {}, {}, {}, {0, kUnbounded, true}},
       {"batch_size", nullptr, &SacConfig::batch_size, {}, {}, {1}},
       {"buffer_size", nullptr, nullptr, &SacConfig::buffer_size, {}, {1}},
       {"learning_starts", nullptr, nullptr, &SacConfig::learning_starts, {}, {0}},
@@ -104,7 +102,7 @@ const std::vector<ConfigOption<SacConfig>>& sac_options() {
       {"gamma", &SacConfig::gamma, {}, {}, {}, {0, 1}},
       {"utd_ratio", &SacConfig::utd_ratio, {}, {}, {}, {0}},
       {"target_update_interval", nullptr, &SacConfig::target_update_interval, {}, {}, {1}},
-      {"init_ent_coef", &SacConfig::init_ent_coef, {}, {}, {}, {0, kNoLimit, true}},
+      {"init_ent_coef", &SacConfig::init_ent_coef, {}, {}, {}, {0, kUnbounded, true}},
       {"auto_entropy", nullptr, nullptr, nullptr, &SacConfig::auto_entropy},
       {"normalize_obs", nullptr, nullptr, nullptr, &SacConfig::normalize_obs},
       {"her_k", nullptr, &SacConfig::her_k},

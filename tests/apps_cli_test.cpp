@@ -159,6 +159,9 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   CommandResult out_of_range = run(train + " --algo sac --sac tau=2");
   EXPECT_EQ(out_of_range.code, 2);
   EXPECT_EQ(out_of_range.out, "curricullm: SAC: tau must be in (0, 1], got 2\n");
+  CommandResult ppo_out_of_range = run(train + " --ppo gamma=2");
+  EXPECT_EQ(ppo_out_of_range.code, 2);
+  EXPECT_EQ(ppo_out_of_range.out, "curricullm: PPO: gamma must be in [0, 1], got 2\n");
   EXPECT_FALSE(std::filesystem::exists("/tmp/curricullm_flags/train.csv"));
 }
 

@@ -312,6 +312,9 @@ TEST(RunConfigResolve, SacOptionsOverrideThePresetAndReachConfigJson) {
   RunConfig zero = unset("fetch-push", "sac");
   zero.sac_options = {"init_ent_coef=0"};
   expect_usage_error(zero, "SAC: init_ent_coef must be > 0, got 0");
+  RunConfig ppo_zero = unset("ant");
+  ppo_zero.ppo_options = {"reward_scale=0"};
+  expect_usage_error(ppo_zero, "PPO: reward_scale must be > 0, got 0");
   RunConfig unknown = unset("fetch-push", "sac");
   unknown.sac_options = {"lr=1"};
   expect_usage_error(unknown,

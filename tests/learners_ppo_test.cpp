@@ -247,6 +247,33 @@ TEST(PpoOptions, SetByNameWithErrorsThatNameTheOption) {
   EXPECT_EQ(c.epochs, 8);  // a refused option changes nothing
 }
 
+// Values that parse but would break the update (a negative discount, a zero step size, a
+// reward scaled away) are refused by name, however they were set; the edges stay accepted.
+TEST(PpoOptions, CheckNamesTheFieldOutOfRange) {
+  auto error = [](const std::string& assignment) {
+    PpoConfig config;
+    return test_support::thrown_text([&] {
+      set_ppo_option(config, assignment);
+      check_ppo_config(config);
+    });
+  };
+  EXPECT_EQ(error("gamma=1.5"), "PPO: gamma must be in [0, 1], got 1.5");
+  EXPECT_EQ(error("lambda=-0.1"), "PPO: lambda must be in [0, 1], got -0.1");
+  EXPECT_EQ(error("learning_rate=0"), "PPO: learning_rate must be > 0, got 0");
+  EXPECT_EQ(error("clip=0"), "PPO: clip must be > 0, got 0");
+  EXPECT_EQ(error("init_noise_std=-1"), "PPO: init_noise_std must be > 0, got -1");
+  EXPECT_EQ(error("reward_scale=0"), "PPO: reward_scale must be > 0, got 0");
+  EXPECT_EQ(error("entropy_coef=-0.01"), "PPO: entropy_coef must be >= 0, got -0.01");
+  EXPECT_EQ(error("max_grad_norm=-1"), "PPO: max_grad_norm must be >= 0, got -1");
+  for (const char* edge : {"gamma=1", "lambda=0", "max_grad_norm=0", "desired_kl=0", "value_coef=0",
+                           "bounds_loss_coef=0"})
+    EXPECT_EQ(error(edge), "(accepted)") << edge;
+  PpoConfig frozen;
+  frozen.epochs = 0;  // set in code, not by an option
+  EXPECT_EQ(test_support::thrown_text([&] { check_ppo_config(frozen); }),
+            "PPO: epochs must be >= 1, got 0");
+}
+
 TEST(PpoLearner, BitwiseIdenticalForAnyThreadCount) {
   FloatBuffer one = params_after_iteration(1), two = params_after_iteration(2);
   ASSERT_EQ(one.size(), two.size());
