@@ -43,9 +43,9 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET bullet)
 # Optional: Bullet's static libraries built from Debian's own 3.24 source package with -O3
-# -march=native (scripts/build-bullet-native prints the flag). The headers stay the system's
-# (the same source, so declarations and layouts are identical); only the objects differ. The
-# default is the packaged build (RelWithDebInfo, shared, Debian's hardening flags).
+# -march=native and the project's armature patch (scripts/build-bullet-native prints the flag).
+# The headers come with them (the patch adds a field to btMultibodyLink): <lib dir>/../include.
+# The default is the packaged build (RelWithDebInfo, shared, Debian's hardening flags).
 set(CURRICULLM_BULLET_LIB_DIR "" CACHE PATH
     "Directory with libBulletDynamics.a, libBulletCollision.a, libLinearMath.a to link instead of the system's Bullet")
 if(CURRICULLM_BULLET_LIB_DIR)
@@ -54,8 +54,13 @@ if(CURRICULLM_BULLET_LIB_DIR)
       message(FATAL_ERROR "CURRICULLM_BULLET_LIB_DIR=${CURRICULLM_BULLET_LIB_DIR} has no lib${lib}.a")
     endif()
   endforeach()
+  get_filename_component(bullet_headers "${CURRICULLM_BULLET_LIB_DIR}/../include" ABSOLUTE)
+  if(NOT EXISTS "${bullet_headers}/BulletDynamics/Featherstone/btMultiBodyLink.h")
+    message(FATAL_ERROR "CURRICULLM_BULLET_LIB_DIR=${CURRICULLM_BULLET_LIB_DIR}: no Bullet headers "
+                        "in ${bullet_headers} (scripts/build-bullet-native installs them)")
+  endif()
   add_library(curricullm_bullet INTERFACE)
-  target_include_directories(curricullm_bullet SYSTEM INTERFACE ${BULLET_INCLUDE_DIRS})
+  target_include_directories(curricullm_bullet SYSTEM INTERFACE "${bullet_headers}")
   target_link_libraries(curricullm_bullet INTERFACE
     "${CURRICULLM_BULLET_LIB_DIR}/libBulletDynamics.a"
     "${CURRICULLM_BULLET_LIB_DIR}/libBulletCollision.a"

@@ -30,9 +30,10 @@ void add_bench_env(CLI::App& bench) {
       ->check(kAtLeastZero);
   cmd->add_option("--block-size", config->block_size, "Envs per task")->check(kAtLeastOne);
   cmd->add_option("--seed", config->seed, "Seed of the random actions")->check(seed_number());
-  // The random sources only: a policy comes with --policy.
-  static const std::vector<std::string> random_sources(action_source_names().begin(),
-                                                       action_source_names().begin() + 2);
+  // The random sources only (those before kPolicy in the enum): a policy comes with --policy.
+  static const std::vector<std::string> random_sources(
+      action_source_names().begin(),
+      action_source_names().begin() + static_cast<int>(ActionSource::kPolicy));
   CLI::Option* actions = add_choice<ActionSource>(
       cmd, "--actions", config->actions, random_sources,
       "uniform (default): U(-1, 1); gaussian: N(0, 1), clamped (an untrained PPO policy)");

@@ -1,7 +1,8 @@
 // Google Benchmark suite: Ant env stepping at N in {1, 64, 1024, 4096} x threads {1, 2}, with the
 // raw sequential Bullet loop at the same N as the baseline (report: items_per_second = env steps).
 // BM_AntJointRows is the A/B of the joint rows (robots/bullet_world.h): one ant under random
-// torques with one-body rows (0) and with Bullet's own two-sided rows (1), the same motion.
+// torques with one-body rows (0), Bullet's own two-sided rows (1; the same motion) and, in a
+// build on the armature-patched Bullet, no drive rows (2: the armature in the joint inertia).
 #include <benchmark/benchmark.h>
 
 #include <memory>
@@ -47,7 +48,7 @@ void BM_AntRawLoop(benchmark::State& state) {
 }
 
 void BM_AntJointRows(benchmark::State& state) {
-  JointRows rows = state.range(0) == 0 ? JointRows::kOneBody : JointRows::kBulletTwoBody;
+  const JointRows rows = static_cast<JointRows>(state.range(0));
   BulletWorld world(kAntErp);
   world.add_static(&shared_floor_shape(), btTransform::getIdentity(), 1);
   AntBody ant(world, rows);
@@ -63,10 +64,13 @@ void BM_AntJointRows(benchmark::State& state) {
       ant.reset(resets, 0, 0, 0.1f);
   }
   state.SetItemsProcessed(state.iterations());
-  state.SetLabel(rows == JointRows::kOneBody ? "one-body rows" : "Bullet's two-body rows");
+  const char* labels[] = {"one-body rows", "Bullet's two-body rows", "armature, no drive rows"};
+  state.SetLabel(labels[state.range(0)]);
 }
 
-BENCHMARK(BM_AntJointRows)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_AntJointRows)
+    ->DenseRange(0, kBulletHasArmature ? 2 : 1)
+    ->Unit(benchmark::kMicrosecond);
 BENCHMARK(BM_AntBatch)
     ->ArgsProduct({{1, 64, 1024, 4096}, {1, 2}})
     ->Unit(benchmark::kMillisecond)

@@ -26,6 +26,7 @@ struct Policy;
 // uniform: U(-1, 1) per component. gaussian: N(0, 1) per component, clamped by the batch (what
 // an untrained PPO policy with init noise std 1 sends: early training's workload, more saturated
 // torques than uniform). policy: EnvBenchConfig::policy's actions.
+// kPolicy stays last: `bench env --actions` offers the sources before it.
 enum class ActionSource { kUniform, kGaussian, kPolicy };
 // The names, in enum order ("uniform", "gaussian", "policy").
 const std::vector<std::string>& action_source_names();

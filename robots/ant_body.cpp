@@ -101,6 +101,12 @@ AntBody::AntBody(BulletWorld& world, JointRows rows) : world_(world) {
                          ankle_axis, btVector3(kShortLength / 2, 0, 0),
                          btVector3(kLongLength / 2, 0, 0), true);
   }
+  const bool armature = rows == JointRows::kArmature;
+  if (armature) {
+    for (int j = 0; j < kAntJoints; ++j)
+      set_joint_armature(body_, j, kArmature + kAntPhysicsDt * kDamping);
+    rows = JointRows::kOneBody;  // for the limits
+  }
   body_->finalizeMultiDof();
   std::vector<btMultiBodyLinkCollider*> colliders;
   auto* base_collider = make_collider(body_, -1, &s.base);
@@ -118,6 +124,7 @@ AntBody::AntBody(BulletWorld& world, JointRows rows) : world_(world) {
     world_.add_constraint(make_joint_limit(body_, 2 * l + 1, kLegs[l].ankle_lo * kDeg,
                                            kLegs[l].ankle_hi * kDeg, rows));
   }
+  if (armature) return;
   for (int j = 0; j < kAntJoints; ++j) {
     drives_[j] = new JointDrive(body_, j, rows);
     world_.add_constraint(drives_[j]);
@@ -164,9 +171,13 @@ void AntBody::set_pose(const btQuaternion& orientation, float z) {
 void AntBody::step(const float* action) {
   for (int a = 0; a < kAntJoints; ++a) torque_[kActionToJoint[a]] = kAntGear * action[a];
   for (int sub = 0; sub < kAntFrameSkip; ++sub) {
-    for (int j = 0; j < kAntJoints; ++j)
-      armature_drive(*drives_[j], body_->getJointVel(j), torque_[j], kArmature, kDamping,
-                     kAntPhysicsDt);
+    for (int j = 0; j < kAntJoints; ++j) {
+      if (drives_[j])
+        armature_drive(*drives_[j], body_->getJointVel(j), torque_[j], kArmature, kDamping,
+                       kAntPhysicsDt);
+      else  // the armature (set at construction) holds A + dt d
+        body_->addJointTorque(j, torque_[j] - kDamping * body_->getJointVel(j));
+    }
     world_.step(kAntPhysicsDt);
   }
 }

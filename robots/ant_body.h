@@ -3,8 +3,10 @@
 // Torso sphere (r 0.25) and four rigid leg-root capsules form the floating base; each leg adds a
 // hip link (hinge about z) and an ankle link (hinge about the in-plane axis perpendicular to the
 // leg). Capsules have radius 0.08, density 5 (total mass 0.9109 kg). Actuation: motor torque
-// 150 * ctrl through JointDrive with MuJoCo's armature 1 and damping 1 (implicit). Joint limits as
-// in the XML; no self-collision; friction 1 against the static scene.
+// 150 * ctrl with MuJoCo's armature 1 and damping 1 (implicit): through JointDrive rows, or with
+// a Bullet that has the armature patch (JointRows::kArmature, the default there) in the joints'
+// inertia itself. Joint limits as in the XML; no self-collision; friction 1 against the static
+// scene.
 //
 // Joint order everywhere in this project (obs, schema, torques): hip_1, ankle_1, hip_2, ankle_2,
 // hip_3, ankle_3, hip_4, ankle_4 (qpos order). The *action* order is Gymnasium's: hip_4, ankle_4,
@@ -44,8 +46,9 @@ struct AntState {            // raw (unnormalised) state read back after a step
 
 class AntBody {
  public:
-  // Builds the ant into `world` (which must outlive it); `rows`: see JointRows.
-  explicit AntBody(BulletWorld& world, JointRows rows = JointRows::kOneBody);
+  // Builds the ant into `world` (which must outlive it); `rows`: see JointRows (kArmature throws
+  // std::invalid_argument where Bullet lacks the patch).
+  explicit AntBody(BulletWorld& world, JointRows rows = kDefaultAntJointRows);
   // Gymnasium reset: torso at (x, y, 0.75), qpos += U(-noise, noise), qvel = noise * N(0, 1).
   void reset(Rng& rng, float x, float y, float noise);
   // Applies ctrl (action order, in [-1, 1]) for kAntFrameSkip physics steps.
@@ -59,7 +62,7 @@ class AntBody {
  private:
   BulletWorld& world_;
   btMultiBody* body_ = nullptr;
-  std::array<JointDrive*, kAntJoints> drives_{};
+  std::array<JointDrive*, kAntJoints> drives_{};  // null with JointRows::kArmature
   std::array<float, kAntJoints> torque_{};
 };
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace curricullm {
 
@@ -119,7 +120,7 @@ void JointDrive::createConstraintRows(btMultiBodyConstraintArray& rows,
   if (m_numDofsFinalized != m_jacSizeBoth) finalizeMultiDof();
   btMultiBodySolverConstraint& row = rows.expandNonInitializing();
   btScalar velocity;
-  if (rows_ == JointRows::kOneBody) {
+  if (rows_ != JointRows::kBulletTwoBody) {
     velocity = fill_joint_row(row, data, m_bodyA, m_linkA, 1, -m_maxAppliedImpulse,
                               m_maxAppliedImpulse, this, 0, responses_);
   } else {
@@ -173,6 +174,17 @@ btMultiBodyConstraint* make_joint_limit(btMultiBody* body, int link, btScalar lo
   if (rows == JointRows::kBulletTwoBody)
     return new btMultiBodyJointLimitConstraint(body, link, lower, upper);
   return new JointLimit(body, link, lower, upper);
+}
+
+void set_joint_armature(btMultiBody* body, int link, btScalar armature) {
+#ifdef BT_MULTIBODYLINK_HAS_ARMATURE
+  body->getLink(link).m_jointArmature = armature;
+#else
+  (void)body, (void)link, (void)armature;
+  throw std::invalid_argument(
+      "joint armature: this Bullet has no armature (Debian's package; scripts/build-bullet-native "
+      "builds one with scripts/bullet-armature.patch)");
+#endif
 }
 
 btScalar JointDrive::applied_torque(btScalar dt) {

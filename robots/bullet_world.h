@@ -43,7 +43,26 @@ enum : int { kGroupStatic = 1, kGroupRobot = 2 };
 
 // Which rows the joint constraints build: one-body rows (the default) or Bullet's own layout with
 // the body on both sides, kept so that tests and bench/bench_env.cpp can compare the two.
-enum class JointRows { kOneBody, kBulletTwoBody };
+// kArmature (a robot's choice, AntBody): one-body limit rows, and no drive rows at all: the rotor's
+// armature and damping enter the articulated-body algorithm's joint term instead (see
+// kBulletHasArmature), as in MuJoCo.
+enum class JointRows { kOneBody, kBulletTwoBody, kArmature };
+
+// True when this build's Bullet carries the project's patch (scripts/bullet-armature.patch,
+// applied by scripts/build-bullet-native): btMultibodyLink::m_jointArmature, added to the joint's
+// diagonal of the joint-space inertia wherever Bullet forms it (forward dynamics and every
+// constraint row's response). Debian's packaged Bullet has no such field.
+#ifdef BT_MULTIBODYLINK_HAS_ARMATURE
+inline constexpr bool kBulletHasArmature = true;
+#else
+inline constexpr bool kBulletHasArmature = false;
+#endif
+// kArmature where the patch is there, else kOneBody: what the Ant uses by default.
+inline constexpr JointRows kDefaultAntJointRows =
+    kBulletHasArmature ? JointRows::kArmature : JointRows::kOneBody;
+// Sets a 1-dof link's armature (kg m^2). Throws std::invalid_argument naming the patch when this
+// Bullet lacks it.
+void set_joint_armature(btMultiBody* body, int link, btScalar armature);
 
 // The unit-impulse responses built so far in this substep's solver setup, per dof of the world's
 // robot: row[dof] is the index of a row's response in btMultiBodyJacobianData's
@@ -116,6 +135,9 @@ btMultiBodyConstraint* make_joint_limit(btMultiBody* body, int link, btScalar lo
                                         JointRows rows = JointRows::kOneBody);
 
 // Motor with a virtual rotor (armature A, damping d) under torque tau: see the header comment.
+// With JointRows::kArmature the same rotor is the link's armature A + dt d and the joint torque
+// tau - d v (the backward-Euler damping folded into the inertia): the same equations of motion,
+// solved exactly by the articulated-body sweep instead of by PGS iterations shared with contacts.
 inline void armature_drive(JointDrive& drive, btScalar v, btScalar tau, btScalar armature,
                            btScalar damping, btScalar dt) {
   btScalar effective = armature + dt * damping;

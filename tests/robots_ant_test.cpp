@@ -1,14 +1,17 @@
 // The `ant` env on Bullet: sanity of the physics and of the env contract.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <vector>
 
 #include "core/batch_env.h"
 #include "kernels/reward_kernel.h"
 #include "robots/ant_env.h"
 #include "robots/registry.h"
+#include "tests/support/thrown_text.h"
 
 namespace curricullm {
 namespace {
@@ -33,16 +36,28 @@ TEST(Ant, ZeroActionSettlesInsideHealthyRange) {
   int height = schema.column_of("base_height"), lin_vel = schema.column_of("base_lin_vel");
   int joint_pos = schema.column_of("joint_pos"), joint_vel = schema.column_of("joint_vel");
   float vel_scale = schema.variables()[schema.find("joint_vel")].scale(0);
+  // With the drive rows (10 PGS iterations) the ankles give way on landing and the ant rests as
+  // MuJoCo's does. The armature model (the same equations solved exactly, kArmature) is carried
+  // onto steeper legs by the rotors' momentum at landing, where friction holds them: as MuJoCo's
+  // 0.55 m at 1 s, but it sinks toward the 30 deg pose far more slowly (0.60 m at 10 s).
+  const bool armature = kDefaultAntJointRows == JointRows::kArmature;
   for (int i = 0; i < 4; ++i) {
     float z = batch.state().at(height, i);
     EXPECT_GT(z, 0.30f) << i;
-    EXPECT_LT(z, 0.45f) << i;
+    EXPECT_LT(z, armature ? 0.65f : 0.45f) << i;
     for (int k = 0; k < 3; ++k) EXPECT_LT(std::fabs(batch.state().at(lin_vel + k, i)), 0.02f);
-    for (int j = 1; j < 8; j += 2)  // ankles near their 30 deg limit
-      EXPECT_NEAR(std::fabs(batch.state().at(joint_pos + j, i)), 30 * M_PI / 180, 0.1) << j;
+    for (int j = 1; j < 8; j += 2) {  // ankles near their 30 deg limit, or inside [30, 70] deg
+      float ankle = std::fabs(batch.state().at(joint_pos + j, i));
+      if (armature)
+        EXPECT_TRUE(ankle > 29 * M_PI / 180 && ankle < 71 * M_PI / 180) << j << ": " << ankle;
+      else
+        EXPECT_NEAR(ankle, 30 * M_PI / 180, 0.1) << j;
+    }
     float speed = 0;
     for (int j = 0; j < 8; ++j) speed += std::fabs(batch.state().at(joint_vel + j, i) / vel_scale);
-    EXPECT_LT(speed, 0.1f) << "joint speeds still sum to " << speed << " rad/s in env " << i;
+    // (the armature model is still sinking, as MuJoCo's is at 10 s: 0.13-0.24 rad/s in all)
+    EXPECT_LT(speed, armature ? 0.3f : 0.1f)
+        << "joint speeds still sum to " << speed << " rad/s in env " << i;
   }
 }
 
@@ -204,6 +219,52 @@ TEST(Ant, HumanRewardPrefersTracking) {
   EXPECT_FLOAT_EQ(reward[0], 1.0f + 0.5f + 0.25f);
   EXPECT_LT(reward[1], reward[0] - 0.9f);
 }
+
+#ifdef BT_MULTIBODYLINK_HAS_ARMATURE
+// The armature model (JointRows::kArmature) solves the drive rows' own equations exactly: under
+// the same random torques, through the drop, landing and limit hits of the first second, it follows
+// the drive rows solved with 3000 PGS iterations (their converged motion) closely, while the drive
+// rows at the world's 10 iterations drift from it by radians. Measured on 4 seeds: max |dq| over
+// the 8 joints and 20 env steps 0.09-0.15 rad against 0.95-1.12 rad.
+TEST(AntBody, ArmatureMovesTheAntAsTheConvergedDriveRows) {
+  for (int seed = 1; seed <= 4; ++seed) {
+    const int iterations[3] = {10, 3000, 10};
+    const JointRows rows[3] = {JointRows::kArmature, JointRows::kOneBody, JointRows::kOneBody};
+    std::vector<std::unique_ptr<BulletWorld>> worlds;
+    std::vector<std::unique_ptr<AntBody>> ants;
+    for (int k = 0; k < 3; ++k) {
+      worlds.push_back(std::make_unique<BulletWorld>(kAntErp));
+      worlds[k]->add_static(&shared_floor_shape(), btTransform::getIdentity(), 1);
+      worlds[k]->world().getSolverInfo().m_numIterations = iterations[k];
+      ants.push_back(std::make_unique<AntBody>(*worlds[k], rows[k]));
+      Rng reset(seed, 0);
+      ants[k]->reset(reset, 0, 0, 0.1f);
+    }
+    Rng actions(seed, 9);
+    float armature_error = 0, rows_error = 0;  // max |dq| against the converged rows
+    for (int step = 0; step < 20; ++step) {
+      float action[kAntJoints];
+      for (float& a : action) a = actions.uniform(-1, 1);
+      AntState s[3];
+      for (int k = 0; k < 3; ++k) ants[k]->step(action), s[k] = ants[k]->read();
+      for (int j = 0; j < kAntJoints; ++j) {
+        armature_error = std::max(armature_error, std::fabs(s[0].joint_pos[j] - s[1].joint_pos[j]));
+        rows_error = std::max(rows_error, std::fabs(s[2].joint_pos[j] - s[1].joint_pos[j]));
+      }
+    }
+    EXPECT_LT(armature_error, 0.2f) << "seed " << seed;
+    EXPECT_GT(rows_error, 4 * armature_error) << "seed " << seed;
+  }
+}
+#else
+TEST(AntBody, ArmatureNeedsThePatchedBullet) {
+  BulletWorld world(kAntErp);
+  EXPECT_EQ(test_support::thrown_text([&] { AntBody ant(world, JointRows::kArmature); }),
+            "joint armature: this Bullet has no armature (Debian's package; "
+            "scripts/build-bullet-native builds one with scripts/bullet-armature.patch)");
+  EXPECT_EQ(kDefaultAntJointRows, JointRows::kOneBody);
+}
+#endif
 
 }  // namespace
 }  // namespace curricullm
