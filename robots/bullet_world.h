@@ -13,6 +13,10 @@
 // which is the backward-Euler step of  A dv/dt = tau - d v - (load)  with the joint rigidly
 // coupled to the rotor: exactly MuJoCo's armature + damping, integrated implicitly. PD position
 // control uses the same row with A + dt kd + dt^2 kp in place of A + dt d (see pd_drive()).
+// On a Bullet with the project's armature patch the Ant needs no drive rows (JointRows::kArmature):
+// the rotor's A + dt d joins the joint's inertia in the articulated-body sweep, which solves the
+// same equations exactly, while PGS at the worlds' 10 iterations does not converge on the rows
+// (the 1 kg m^2 rotor against 0.001-0.005 kg m^2 links; robots_ant_test measures both).
 //
 // Joint rows here act on one body. Bullet's own joint constraints (btMultiBodyJointLimitConstraint,
 // btMultiBodyJointMotor) name the multibody as both body A and body B, one side with a zero
