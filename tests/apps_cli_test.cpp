@@ -150,18 +150,17 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   EXPECT_NE(bad_flag.out.find("--bogus"), std::string::npos) << bad_flag.out;
   // A learner's name=value settings: the flag, the setting and what is wrong with it.
   const std::string train = "train --env pendulum --human --out /tmp/curricullm_flags --steps 10";
-  CommandResult sac_on_ppo = run(train + " --sac bf16=1");
-  EXPECT_EQ(sac_on_ppo.code, 2);
-  EXPECT_EQ(sac_on_ppo.out, "curricullm: train: --sac applies to --algo sac only\n");
-  CommandResult bad_sac = run(train + " --algo sac --sac tau=x");
-  EXPECT_EQ(bad_sac.code, 2);
-  EXPECT_EQ(bad_sac.out, "curricullm: --sac 'tau=x': 'x' is not a number\n");
-  CommandResult out_of_range = run(train + " --algo sac --sac tau=2");
-  EXPECT_EQ(out_of_range.code, 2);
-  EXPECT_EQ(out_of_range.out, "curricullm: SAC: tau must be in (0, 1], got 2\n");
-  CommandResult ppo_out_of_range = run(train + " --ppo gamma=2");
-  EXPECT_EQ(ppo_out_of_range.code, 2);
-  EXPECT_EQ(ppo_out_of_range.out, "curricullm: PPO: gamma must be in [0, 1], got 2\n");
+  const std::pair<const char*, const char*> refused[] = {
+      {" --sac bf16=1", "curricullm: train: --sac applies to --algo sac only\n"},
+      {" --algo sac --sac tau=x", "curricullm: --sac 'tau=x': 'x' is not a number\n"},
+      {" --algo sac --sac tau=2", "curricullm: SAC: tau must be in (0, 1], got 2\n"},
+      {" --ppo gamma=2", "curricullm: PPO: gamma must be in [0, 1], got 2\n"},
+  };
+  for (const auto& [flags, text] : refused) {
+    CommandResult r = run(train + flags);
+    EXPECT_EQ(r.code, 2) << flags;
+    EXPECT_EQ(r.out, text) << flags;
+  }
   EXPECT_FALSE(std::filesystem::exists("/tmp/curricullm_flags/train.csv"));
 }
 
