@@ -58,12 +58,14 @@ void load_state(std::ostringstream& out, const Schema& schema, const std::string
 // thread count. Every env therefore runs through the same vector code: whole chunks in place,
 // the last partial chunk on a copy padded with its final row (a real state, so no new faults)
 // whose padding rewards are dropped. One out-of-line row loop serves both, so the reward is
-// compiled (and vectorised) once.
+// compiled (and vectorised) once. The loop is `flatten`ed: a reward too long for the inliner's
+// cost threshold (a 30-line snippet already) would otherwise stay a call per env, and a loop
+// with a call in it is not vectorised.
 std::string kernel_loop_source(const Schema& schema, const std::string& symbol) {
   const int columns = schema.num_columns();
   const std::string rows = kernel_rows_symbol(symbol);
   std::ostringstream out;
-  out << "extern \"C\" {\nstatic __attribute__((noinline)) void " << rows
+  out << "extern \"C\" {\nstatic __attribute__((noinline, flatten)) void " << rows
       << "(const float* const* __restrict columns, long begin, long end,\n"
       << "    float* __restrict reward) {\n";
   for (int c = 0; c < columns; ++c)

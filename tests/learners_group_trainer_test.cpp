@@ -92,9 +92,12 @@ TEST(GroupTrainer, PerGroupCheckpointsAndFineTuning) {
 }
 
 // PPO (the humanoid recipe's defaults) on ant with a fixed forward command of 0.5 m/s:
-// 32 envs x 24 steps x 30 iterations = 23k env steps. The training episodes' mean reward per
-// step and their tracking error improve over the initial (std 1.0) policy. Beating a policy
-// that stands still (tracking error 0.5 m/s) takes far more steps: see the README's ant run.
+// 32 envs x 24 steps x 60 iterations = 46k env steps. The training episodes' mean reward per
+// step and their tracking error improve over the initial (std 1.0) policy (the first thing the
+// policy learns is to keep its joints off their stops, which the reward penalises: from the
+// armature build's -3.1 at the first iteration; tracking follows later, so 30 iterations no
+// longer showed it). Beating a policy that stands still (tracking error 0.5 m/s) takes far more
+// steps: see the README's ant run.
 TEST(GroupTrainer, PpoImprovesAntTrainingReturnAndTracking) {
   ThreadPool pool(2);
   BatchEnv batch(make_env("ant", 32), pool, BatchConfig{1, 16});
@@ -103,22 +106,22 @@ TEST(GroupTrainer, PpoImprovesAntTrainingReturnAndTracking) {
   GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, PpoConfig{}, {}}, 1));
   std::vector<double> step_reward, tracking_sum, episodes;
   const int tracking = metric_index(batch.spec(), "tracking_error");
-  trainer.train(32 * 24 * 30, [&](const GroupMetrics& m) {
+  trainer.train(32 * 24 * 60, [&](const GroupMetrics& m) {
     step_reward.push_back(m.mean_step_reward);
     tracking_sum.push_back(m.mean_metrics[tracking] * m.episodes);
     episodes.push_back(m.episodes);
     return true;
   });
-  ASSERT_EQ(step_reward.size(), 30u);
+  ASSERT_EQ(step_reward.size(), 60u);
   auto window = [](const std::vector<double>& v, size_t a, size_t b) {
     double s = 0;
     for (size_t k = a; k < b; ++k) s += v[k];
     return s;
   };
   double first_reward = window(step_reward, 0, 8) / 8,
-         last_reward = window(step_reward, 22, 30) / 8;
-  double first_track = window(tracking_sum, 0, 10) / window(episodes, 0, 10);
-  double last_track = window(tracking_sum, 20, 30) / window(episodes, 20, 30);
+         last_reward = window(step_reward, 52, 60) / 8;
+  double first_track = window(tracking_sum, 0, 15) / window(episodes, 0, 15);
+  double last_track = window(tracking_sum, 45, 60) / window(episodes, 45, 60);
   EXPECT_GT(last_reward, first_reward + 0.3) << first_reward << " -> " << last_reward;
   EXPECT_LT(last_track, first_track - 0.1) << first_track << " -> " << last_track;
 }

@@ -207,10 +207,12 @@ TEST(Ant, HumanRewardPrefersTracking) {
   ColumnStore cols(schema.num_columns(), 2);
   int cmd = schema.column_of("command"), vel = schema.column_of("base_lin_vel");
   int alive = schema.column_of("is_alive"), grav = schema.column_of("projected_gravity");
+  int joints = schema.column_of("joint_pos");
   for (int i = 0; i < 2; ++i) {
     cols.at(cmd, i) = 0.8f;
     cols.at(alive, i) = 1.0f;
     cols.at(grav + 2, i) = -1.0f;
+    for (int leg = 0; leg < 4; ++leg) cols.at(joints + 2 * leg + 1, i) = 0.8727f;  // mid-range
   }
   cols.at(vel, 0) = 0.8f;
   cols.at(vel, 1) = 0.0f;
@@ -218,6 +220,32 @@ TEST(Ant, HumanRewardPrefersTracking) {
   builtin_reward_kernel("ant_human")(cols, 0, 2, reward);
   EXPECT_FLOAT_EQ(reward[0], 1.0f + 0.5f + 0.25f);
   EXPECT_LT(reward[1], reward[0] - 0.9f);
+}
+
+// The soft joint limits: 5 per rad past 90 % of a joint's half range, hips about 0 (+-30 deg),
+// ankles about +-50 deg (their 30-70 deg stops on either side), nothing inside.
+TEST(Ant, HumanRewardPenalisesJointsPastTheirSoftLimits) {
+  const Schema& schema = ant_spec().schema;
+  ColumnStore cols(schema.num_columns(), 4);
+  int joints = schema.column_of("joint_pos"), alive = schema.column_of("is_alive");
+  int grav = schema.column_of("projected_gravity");
+  const float ankle_mid = 0.8727f;
+  for (int i = 0; i < 4; ++i) {
+    cols.at(alive, i) = 1.0f;
+    cols.at(grav + 2, i) = -1.0f;
+    for (int leg = 0; leg < 4; ++leg)
+      cols.at(joints + 2 * leg + 1, i) = leg % 3 == 0 ? ankle_mid : -ankle_mid;
+  }
+  cols.at(joints + 1, 1) = 1.2217f;   // ankle 1 on its 70 deg stop: 0.0349 rad past 0.9 x 20 deg
+  cols.at(joints + 4, 2) = -0.5236f;  // hip 3 on its -30 deg stop: 0.0524 rad past 27 deg
+  cols.at(joints + 7, 3) = 0.6f;      // ankle 4 at 34 deg: inside
+  float reward[4];
+  builtin_reward_kernel("ant_human")(cols, 0, 4, reward);
+  // Command 0 and velocity 0: both tracking terms are 1.
+  EXPECT_FLOAT_EQ(reward[0], 1.75f);
+  EXPECT_NEAR(reward[1], 1.75f - 5 * (1.2217f - ankle_mid - 0.9f * 0.3491f), 1e-5f);
+  EXPECT_NEAR(reward[2], 1.75f - 5 * (0.5236f - 0.9f * 0.5236f), 1e-5f);
+  EXPECT_FLOAT_EQ(reward[3], 1.75f);
 }
 
 #ifdef BT_MULTIBODYLINK_HAS_ARMATURE
