@@ -106,22 +106,25 @@ TEST(GroupTrainer, PpoImprovesAntTrainingReturnAndTracking) {
   GroupTrainer trainer(batch, make_group_learners(batch, {Algo::kPpo, PpoConfig{}, {}}, 1));
   std::vector<double> step_reward, tracking_sum, episodes;
   const int tracking = metric_index(batch.spec(), "tracking_error");
-  trainer.train(32 * 24 * 60, [&](const GroupMetrics& m) {
+  constexpr size_t kIterations = 60;
+  trainer.train(32 * 24 * kIterations, [&](const GroupMetrics& m) {
     step_reward.push_back(m.mean_step_reward);
     tracking_sum.push_back(m.mean_metrics[tracking] * m.episodes);
     episodes.push_back(m.episodes);
     return true;
   });
-  ASSERT_EQ(step_reward.size(), 60u);
+  ASSERT_EQ(step_reward.size(), kIterations);
   auto window = [](const std::vector<double>& v, size_t a, size_t b) {
     double s = 0;
     for (size_t k = a; k < b; ++k) s += v[k];
     return s;
   };
   double first_reward = window(step_reward, 0, 8) / 8,
-         last_reward = window(step_reward, 52, 60) / 8;
-  double first_track = window(tracking_sum, 0, 15) / window(episodes, 0, 15);
-  double last_track = window(tracking_sum, 45, 60) / window(episodes, 45, 60);
+         last_reward = window(step_reward, kIterations - 8, kIterations) / 8;
+  const size_t quarter = kIterations / 4;
+  double first_track = window(tracking_sum, 0, quarter) / window(episodes, 0, quarter);
+  double last_track = window(tracking_sum, kIterations - quarter, kIterations) /
+                      window(episodes, kIterations - quarter, kIterations);
   EXPECT_GT(last_reward, first_reward + 0.3) << first_reward << " -> " << last_reward;
   EXPECT_LT(last_track, first_track - 0.1) << first_track << " -> " << last_track;
 }
