@@ -79,7 +79,8 @@ void add_bench_learner(CLI::App& bench) {
   cmd->add_option("--steps-per-env", config->steps_per_env, "PPO: rollout length")
       ->check(kAtLeastOne);
   cmd->add_option("--repeats", config->repeats, "PPO: timed updates")->check(kAtLeastOne);
-  cmd->add_flag("--bf16", config->bf16, "Also time the update with bf16 products (AMX)");
+  cmd->add_flag("--bf16", config->bf16,
+                "Also time the update with bf16 products (AMX or AVX512-BF16)");
   cmd->add_option("--gradient-steps", config->sac_gradient_steps, "SAC: timed gradient steps")
       ->check(kAtLeastOne);
   cmd->add_option("--max-solve-steps", config->max_solve_steps, "SAC: pendulum step budget")

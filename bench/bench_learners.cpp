@@ -1,7 +1,8 @@
 // Google Benchmark suite: learner building blocks (report: items_per_second = samples).
 //   BM_MlpForwardBackward/{width}/{batch}/{bf16}: one fused forward + backward of a
 //     [45, w, w, w, 12] ELU MLP (the PPO actor's shape) on `batch` samples, single thread, with
-//     float32 Eigen GEMMs (bf16 = 0) or bfloat16 products on AMX (1; Mlp::set_bf16);
+//     float32 Eigen GEMMs (bf16 = 0) or bfloat16 products (1; Mlp::set_bf16,
+//     AMX or AVX512-BF16: the label names it);
 //   BM_Sgemm/{width}/{batch}: the GEMMs of that pass alone (the baseline of the line above);
 //   BM_PpoUpdate/{envs}: a full PPO update (humanoid recipe) on a synthetic rollout;
 //   BM_SacGradientStep/{preset}: one SAC gradient step on pendulum (0 = pendulum, 1 = sb3).
@@ -29,11 +30,12 @@ void BM_MlpForwardBackward(benchmark::State& state) {
   int w = static_cast<int>(state.range(0)), b = static_cast<int>(state.range(1));
   Mlp mlp({45, w, w, w, 12}, Activation::kElu);
   if (state.range(2)) {
-    if (!amx_bf16_available()) {
-      state.SkipWithError(amx_bf16_unavailable_reason().c_str());
+    if (!bf16_available()) {
+      state.SkipWithError(bf16_unavailable_reason().c_str());
       return;
     }
     mlp.set_bf16(true);
+    state.SetLabel(bf16_kernel_name(bf16_kernel()));
   }
   Rng rng(1, 0);
   FloatBuffer params(mlp.num_params()), grads(mlp.num_params(), 0.0f);

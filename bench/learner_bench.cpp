@@ -15,6 +15,7 @@
 #include "core/json_line.h"
 #include "kernels/reward_kernel.h"
 #include "learners/group_trainer.h"
+#include "learners/matmul_bf16.h"
 #include "learners/ppo.h"
 #include "robots/humanoid_spec.h"
 #include "robots/pendulum.h"
@@ -168,6 +169,7 @@ LearnerBenchResult bench_ppo(const LearnerBenchConfig& c) {
     double wall = 0, cpu = 0;
     time_updates(ppo_bf16, wall, cpu);
     res.has_bf16 = true;
+    res.bf16_kernel = bf16_kernel_name(bf16_kernel());
     res.bf16_samples_per_s = ppo_bf16.last_update_samples() / wall;
     res.bf16_speedup = best / wall;
   }
@@ -233,6 +235,7 @@ LearnerBenchResult bench_sac(const LearnerBenchConfig& c) {
     double wall = 0, wall_cpu = 0;
     time_steps(sac_bf16, wall, wall_cpu);
     res.has_bf16 = true;
+    res.bf16_kernel = bf16_kernel_name(bf16_kernel());
     res.bf16_samples_per_s = static_cast<double>(cfg.batch_size) * c.sac_gradient_steps / wall;
     res.bf16_speedup = secs / wall;
   }
@@ -314,7 +317,10 @@ std::string LearnerBenchResult::json() const {
   j.add("gemm_all_threads_gflops", gemm_all_threads_gflops);
   j.add("gflops_per_cpu_s", gflops_per_cpu_s).add("gemm_gflops_per_cpu_s", gemm_gflops_per_cpu_s);
   j.add("ratio_vs_gemm_cpu", ratio_vs_gemm_cpu);
-  if (has_bf16) j.add("bf16_samples_per_s", bf16_samples_per_s).add("bf16_speedup", bf16_speedup);
+  if (has_bf16)
+    j.add("bf16_kernel", bf16_kernel)
+        .add("bf16_samples_per_s", bf16_samples_per_s)
+        .add("bf16_speedup", bf16_speedup);
   if (has_solve) {
     j.add("pendulum_solve_s", pendulum_solve_s);
     j.add("pendulum_solve_steps", pendulum_solve_steps);
@@ -337,8 +343,8 @@ std::string LearnerBenchResult::text() const {
     << "  per busy CPU second (contention-free): update " << gflops_per_cpu_s << ", sgemm "
     << gemm_gflops_per_cpu_s << " GFLOP/s; ratio " << ratio_vs_gemm_cpu << "\n";
   if (has_bf16)
-    s << "  bf16 products (AMX): " << bf16_samples_per_s << " samples/s, " << bf16_speedup
-      << " x the float32 update\n";
+    s << "  bf16 products (" << bf16_kernel << "): " << bf16_samples_per_s << " samples/s, "
+      << bf16_speedup << " x the float32 update\n";
   if (has_solve) {
     if (pendulum_solve_steps >= 0)
       s << "  pendulum solved (mean return >= -200 over 10 episodes; median of "

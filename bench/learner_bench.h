@@ -10,7 +10,8 @@
 // the better of the full-width products and the chunk-width products the update really runs,
 // timed in blocks as long as one update (a loaded machine slows both alike). The *_per_cpu_s
 // numbers divide by process CPU time instead of wall time.
-// With bf16: the same PPO updates or SAC gradient steps again with bfloat16 products on AMX
+// With bf16: the same PPO updates or SAC gradient steps again with bfloat16 products (AMX or
+// AVX512-BF16, named by bf16_kernel)
 // (PpoConfig::bf16, SacConfig::bf16): bf16_samples_per_s and bf16_speedup over float32.
 // SAC: gradient steps on a filled replay (single-threaded, as SAC runs), the same baseline at the
 // batch size, and the Pendulum-v1 solve measured like RLtools: evaluate every 1000 env steps
@@ -55,6 +56,7 @@ struct LearnerBenchResult {
   // With bf16: the same updates with bf16 products; speedup = float32 wall / bf16 wall.
   bool has_bf16 = false;
   double bf16_samples_per_s = 0, bf16_speedup = 0;
+  std::string bf16_kernel;  // "amx" or "avx512-bf16" (matmul_bf16.h)
   bool has_solve = false;
   double pendulum_solve_s = -1;
   int64_t pendulum_solve_steps = -1;

@@ -11,5 +11,6 @@ target_compile_definitions(curricullm_learners PUBLIC EIGEN_DONT_PARALLELIZE EIG
 target_compile_options(curricullm_learners PRIVATE -O3 -Wno-restrict)
 # GCC 12 reports false positives inside its AVX-512 intrinsics headers when Eigen is inlined.
 target_compile_options(curricullm_learners PUBLIC -Wno-maybe-uninitialized)
-# The AMX kernel alone is built for AMX; it runs only where amx_bf16_available() says so.
-set_source_files_properties(matmul_bf16.cpp PROPERTIES COMPILE_OPTIONS "-mamx-tile;-mamx-bf16;-mavx512f;-mavx512bw")
+# The bf16 kernels alone are built for AMX and AVX512-BF16; each runs only where
+# bf16_kernel_available() says so.
+set_source_files_properties(matmul_bf16.cpp PROPERTIES COMPILE_OPTIONS "-mamx-tile;-mamx-bf16;-mavx512f;-mavx512bw;-mavx512bf16")

@@ -35,9 +35,18 @@ std::string probe_amx() {
   return "";
 }
 
-const std::string& probe_result() {
-  static const std::string reason = probe_amx();
-  return reason;
+// __builtin_cpu_supports also checks that the OS saves the zmm state (XCR0).
+std::string probe_avx512() {
+  if (!__builtin_cpu_supports("avx512f") || !__builtin_cpu_supports("avx512bw") ||
+      !__builtin_cpu_supports("avx512bf16"))
+    return "this CPU has no AVX512-BF16 (AMD Zen 4 and later, Intel Cooper Lake and Xeon 4th "
+           "generation and later have it)";
+  return "";
+}
+
+const std::string& probe_result(Bf16Kernel kernel) {
+  static const std::string amx = probe_amx(), avx512 = probe_avx512();
+  return kernel == Bf16Kernel::kAmx ? amx : avx512;
 }
 
 // Round to nearest even, as the tile unit's own conversion (inputs are finite). The vector form
@@ -216,29 +225,12 @@ void pack_pairs(const float* src, int rs, int cs, int cols, int k, int np, int k
   }
 }
 
-}  // namespace
-
-bool amx_bf16_available() {
-  return probe_result().empty();
-}
-const std::string& amx_bf16_unavailable_reason() {
-  return probe_result();
-}
-
 // The tile unit computes Cr (M x N, row-major) = Ar (M x K) Br (K x N). With Cr = C^T, i.e.
 // Cr(i, j) = C(j, i) at c[j + i * ldc], that is Ar = op(B)^T (M = n) and Br = op(A)^T (N = m).
 // Blocks of Cr that lie inside C are loaded and stored in place; edge blocks go through a
 // 32 x 32 buffer.
-void matmul_bf16(int m, int n, int k, const float* a, int a_rs, int a_cs, const float* b, int b_rs,
-                 int b_cs, float* c, int ldc, bool accumulate) {
-  if (!amx_bf16_available())
-    throw std::logic_error("matmul_bf16: " + amx_bf16_unavailable_reason());
-  const int mp = round_up(n, kBlock), np = round_up(m, kBlock), kp = round_up(k, kTileK);
-  thread_local Scratch s;
-  s.a.resize(static_cast<size_t>(mp) * kp);
-  s.b.resize(static_cast<size_t>(kp) * np);
-  pack_rows(b, b_rs, b_cs, n, k, mp, kp, s.a.data());
-  pack_pairs(a, a_rs, a_cs, m, k, np, kp, s.b.data());
+void amx_product(int m, int n, int k, const Scratch& s, int mp, int np, int kp, float* c, int ldc,
+                 bool accumulate) {
   TileConfig config;
   for (int t = 0; t < 8; ++t) config.rows[t] = kTile, config.colsb[t] = 64;
   _tile_loadconfig(&config);
@@ -291,6 +283,96 @@ void matmul_bf16(int m, int n, int k, const float* a, int a_rs, int a_cs, const 
                       sizeof(float) * cols);
     }
   _tile_release();
+}
+
+// The same product on AVX512-BF16 registers: a block of 8 rows x 32 columns of Cr in 16
+// accumulators, one pair of K per step (vdpbf16ps: lane c += a0 b0c + a1 b1c, products exact,
+// float32 sums). Cr row i is a column of C, contiguous over j, so blocks load and store C in
+// place (masked at the edges). Pairs past k are zeros in both packs and are not visited.
+// noinline: inlined into matmul_bf16, GCC 12 keeps the accumulators on the stack (2.3 x slower).
+__attribute__((noinline)) void avx512_block(const Scratch& s, int np, int kp, int pairs, int i0,
+                                            int j0, int rows, int cols, float* c, int ldc,
+                                            bool accumulate) {
+  const __mmask16 live[2] = {lanes_below(0, cols), lanes_below(16, cols)};
+  float* out = c + static_cast<size_t>(i0) * ldc + j0;
+  __m512 acc[8][2];
+  for (int r = 0; r < 8; ++r)
+    for (int v = 0; v < 2; ++v)  // rows past `rows` (and a fresh product) start at zero
+      acc[r][v] = _mm512_maskz_loadu_ps(accumulate && r < rows ? live[v] : __mmask16(0),
+                                        out + static_cast<size_t>(r) * ldc + 16 * v);
+  const int32_t* a_pairs =
+      reinterpret_cast<const int32_t*>(s.a.data() + static_cast<size_t>(i0) * kp);
+  const int a_row = kp / 2;  // pairs per row of the A pack
+  const uint16_t* b_row = s.b.data() + 2 * j0;
+  for (int p = 0; p < pairs; ++p, b_row += 2 * np) {
+    const __m512bh b0 = (__m512bh)_mm512_loadu_si512(b_row);
+    const __m512bh b1 = (__m512bh)_mm512_loadu_si512(b_row + 32);
+    for (int r = 0; r < 8; ++r) {
+      const __m512bh a = (__m512bh)_mm512_set1_epi32(a_pairs[r * a_row + p]);
+      acc[r][0] = _mm512_dpbf16_ps(acc[r][0], a, b0);
+      acc[r][1] = _mm512_dpbf16_ps(acc[r][1], a, b1);
+    }
+  }
+  for (int r = 0; r < rows; ++r)
+    for (int v = 0; v < 2; ++v)
+      _mm512_mask_storeu_ps(out + static_cast<size_t>(r) * ldc + 16 * v, live[v], acc[r][v]);
+}
+
+void avx512_product(int m, int n, int k, const Scratch& s, int np, int kp, float* c, int ldc,
+                    bool accumulate) {
+  const int pairs = (k + 1) / 2;
+  for (int j0 = 0; j0 < m; j0 += 32)
+    for (int i0 = 0; i0 < n; i0 += 8)
+      avx512_block(s, np, kp, pairs, i0, j0, std::min(8, n - i0), std::min(32, m - j0), c, ldc,
+                   accumulate);
+}
+
+}  // namespace
+
+bool bf16_kernel_available(Bf16Kernel kernel) {
+  return probe_result(kernel).empty();
+}
+const std::string& bf16_kernel_unavailable_reason(Bf16Kernel kernel) {
+  return probe_result(kernel);
+}
+const char* bf16_kernel_name(Bf16Kernel kernel) {
+  return kernel == Bf16Kernel::kAmx ? "amx" : "avx512-bf16";
+}
+bool bf16_available() {
+  return bf16_kernel_available(Bf16Kernel::kAmx) || bf16_kernel_available(Bf16Kernel::kAvx512);
+}
+const std::string& bf16_unavailable_reason() {
+  static const std::string reason =
+      bf16_available() ? std::string()
+                       : "this CPU has neither AMX-BF16 (Intel Xeon 4th generation and later) nor "
+                         "AVX512-BF16 (AMD Zen 4 and later, Intel Cooper Lake)";
+  return reason;
+}
+Bf16Kernel bf16_kernel() {
+  if (!bf16_available()) throw std::logic_error("matmul_bf16: " + bf16_unavailable_reason());
+  return bf16_kernel_available(Bf16Kernel::kAmx) ? Bf16Kernel::kAmx : Bf16Kernel::kAvx512;
+}
+
+void matmul_bf16(int m, int n, int k, const float* a, int a_rs, int a_cs, const float* b, int b_rs,
+                 int b_cs, float* c, int ldc, bool accumulate) {
+  matmul_bf16(bf16_kernel(), m, n, k, a, a_rs, a_cs, b, b_rs, b_cs, c, ldc, accumulate);
+}
+
+void matmul_bf16(Bf16Kernel kernel, int m, int n, int k, const float* a, int a_rs, int a_cs,
+                 const float* b, int b_rs, int b_cs, float* c, int ldc, bool accumulate) {
+  if (!bf16_kernel_available(kernel))
+    throw std::logic_error(std::string("matmul_bf16 (") + bf16_kernel_name(kernel) +
+                           "): " + bf16_kernel_unavailable_reason(kernel));
+  const int mp = round_up(n, kBlock), np = round_up(m, kBlock), kp = round_up(k, kTileK);
+  thread_local Scratch s;
+  s.a.resize(static_cast<size_t>(mp) * kp);
+  s.b.resize(static_cast<size_t>(kp) * np);
+  pack_rows(b, b_rs, b_cs, n, k, mp, kp, s.a.data());
+  pack_pairs(a, a_rs, a_cs, m, k, np, kp, s.b.data());
+  if (kernel == Bf16Kernel::kAmx)
+    amx_product(m, n, k, s, mp, np, kp, c, ldc, accumulate);
+  else
+    avx512_product(m, n, k, s, np, kp, c, ldc, accumulate);
 }
 
 }  // namespace curricullm

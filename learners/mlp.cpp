@@ -106,8 +106,8 @@ Mlp::Mlp(std::vector<int> sizes, Activation activation)
 }
 
 void Mlp::set_bf16(bool on) {
-  if (on && !amx_bf16_available())
-    throw std::invalid_argument("bf16 matrix products: " + amx_bf16_unavailable_reason());
+  if (on && !bf16_available())
+    throw std::invalid_argument("bf16 matrix products: " + bf16_unavailable_reason());
   bf16_ = on;
 }
 

@@ -1,4 +1,4 @@
-// Mlp: float32 multi-layer perceptrons on Eigen (optionally bfloat16 products on AMX, set_bf16)
+// Mlp: float32 multi-layer perceptrons on Eigen (optionally bfloat16 products, set_bf16)
 // with fused forward and backward passes, plus the Adam optimiser and global gradient-norm clipping
 // over flat parameter blocks.
 //
@@ -55,7 +55,7 @@ class Mlp {
   int max_width() const;
   const std::vector<int>& sizes() const { return sizes_; }
   Activation activation() const { return activation_; }
-  // bfloat16 products on AMX tiles (learners/matmul_bf16.h) instead of Eigen's float32 GEMMs,
+  // bfloat16 products (AMX tiles or AVX512-BF16, learners/matmul_bf16.h) instead of Eigen's GEMMs,
   // for every forward and backward of this network. A training-speed setting, not part of the
   // architecture: describe() and checkpoints do not record it. Throws std::invalid_argument
   // with the reason where the CPU cannot do it.

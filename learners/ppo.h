@@ -82,8 +82,9 @@ struct PpoConfig {
   // clipped value loss moves a value at most `clip` per update, an absolute amount, so the
   // recipe depends on the rewards' scale, not only on their ratios.
   float reward_scale = 1.0f;
-  // bfloat16 matrix products on AMX (Mlp::set_bf16) for the actor and the critic, in the rollout
-  // and in the update alike (so ratio 1 still holds on the rollout). Off: float32 Eigen GEMMs.
+  // bfloat16 matrix products (AMX or AVX512-BF16, Mlp::set_bf16) for the actor and the critic, in
+  // the rollout and in the update alike (so ratio 1 still holds on the rollout). Off: float32 Eigen
+  // GEMMs.
   bool bf16 = false;
   int chunk = 512;  // samples per forward/backward call
   int slices = 8;   // parallel slices per minibatch (fixed: determinism)

@@ -64,8 +64,9 @@ struct SacConfig {
   bool her = false;
   int her_k = 4;
   int shards = 1;  // data-parallel shards (see the header comment); batch_size must split
-  // bfloat16 matrix products on AMX (Mlp::set_bf16) for the actor and both critics (and the
-  // target critics), in acting and in every gradient step; refused where the CPU has no AMX.
+  // bfloat16 matrix products (AMX or AVX512-BF16, Mlp::set_bf16) for the actor and both critics
+  // (and the target critics), in acting and in every gradient step; refused where the CPU has
+  // neither.
   bool bf16 = false;
 
   static SacConfig sb3() { return SacConfig{}; }

@@ -1,6 +1,7 @@
-// bfloat16 products on AMX (learners/matmul_bf16.h): accuracy against a double reference for
-// every operand layout the MLPs use, determinism under column splits, the Mlp and PPO paths, and
-// the error where the CPU has no AMX.
+// bfloat16 products (learners/matmul_bf16.h), each kernel (AMX, AVX512-BF16) where it runs:
+// accuracy against a double reference for every operand layout the MLPs use, determinism under
+// column splits; the Mlp, PPO and SAC paths on the default kernel; and the errors where a kernel,
+// or both, cannot run.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -53,17 +54,36 @@ void expect_close_to_exact(const Operands& o, const std::vector<float>& c, float
     }
 }
 
-TEST(MatmulBf16, EveryLayoutIsTheProductToBfloat16Precision) {
-  if (!amx_bf16_available()) {
-    EXPECT_FALSE(amx_bf16_unavailable_reason().empty());
-    EXPECT_THROW(matmul_bf16(1, 1, 1, nullptr, 1, 1, nullptr, 1, 1, nullptr, 1, false),
-                 std::logic_error);
-    return;
+class MatmulBf16Kernel : public testing::TestWithParam<Bf16Kernel> {
+ protected:
+  // False (after checking the refusal's text) where this process cannot run the kernel.
+  bool runs_here() {
+    const Bf16Kernel kernel = GetParam();
+    if (bf16_kernel_available(kernel)) {
+      EXPECT_EQ(bf16_kernel_unavailable_reason(kernel), "");
+      return true;
+    }
+    EXPECT_FALSE(bf16_kernel_unavailable_reason(kernel).empty());
+    try {
+      float x = 1;
+      matmul_bf16(kernel, 1, 1, 1, &x, 1, 1, &x, 1, 1, &x, 1, false);
+      ADD_FAILURE() << "matmul_bf16 ran on an unavailable kernel";
+    } catch (const std::logic_error& e) {
+      EXPECT_EQ(std::string(e.what()), std::string("matmul_bf16 (") + bf16_kernel_name(kernel) +
+                                           "): " + bf16_kernel_unavailable_reason(kernel));
+    }
+    return false;
   }
-  EXPECT_EQ(amx_bf16_unavailable_reason(), "");
-  // Shapes of the MLPs (29/45 inputs, 128 hidden, 1/8/12 outputs, odd batch chunks) and edges.
+};
+
+TEST_P(MatmulBf16Kernel, EveryLayoutIsTheProductToBfloat16Precision) {
+  if (!runs_here()) return;
+  const Bf16Kernel kernel = GetParam();
+  // Shapes of the MLPs (29/45 inputs, 128 hidden, 1/8/12 outputs, odd batch chunks, a weight
+  // gradient over a 512-sample chunk) and edges.
   const int shapes[][3] = {{128, 40, 29}, {12, 37, 128}, {1, 64, 128}, {128, 45, 300},
-                           {45, 33, 128}, {1, 1, 1},     {33, 17, 65}};
+                           {45, 33, 128}, {1, 1, 1},     {33, 17, 65}, {128, 128, 512},
+                           {8, 100, 128}, {70, 9, 3}};
   uint64_t seed = 1;
   for (const auto& s : shapes) {
     Operands o = random_operands(s[0], s[1], s[2], seed++);
@@ -79,7 +99,7 @@ TEST(MatmulBf16, EveryLayoutIsTheProductToBfloat16Precision) {
     for (int layout = 0; layout < 4; ++layout) {
       const bool ta = layout & 1, tb = layout & 2;
       std::vector<float> c(static_cast<size_t>(m) * n, 7.0f);
-      matmul_bf16(m, n, k, ta ? at.data() : o.a.data(), ta ? k : 1, ta ? 1 : m,
+      matmul_bf16(kernel, m, n, k, ta ? at.data() : o.a.data(), ta ? k : 1, ta ? 1 : m,
                   tb ? bt.data() : o.b.data(), tb ? n : 1, tb ? 1 : k, c.data(), m, false);
       expect_close_to_exact(o, c, 0.0f);
       if (layout == 0) reference = c;
@@ -91,37 +111,76 @@ TEST(MatmulBf16, EveryLayoutIsTheProductToBfloat16Precision) {
     std::vector<float> sparse_b(2 * o.b.size());
     for (size_t e = 0; e < o.b.size(); ++e) sparse_b[2 * e] = o.b[e];
     std::vector<float> c(static_cast<size_t>(m) * n);
-    matmul_bf16(m, n, k, o.a.data(), 1, m, sparse_b.data(), 2, 2 * k, c.data(), m, false);
+    matmul_bf16(kernel, m, n, k, o.a.data(), 1, m, sparse_b.data(), 2, 2 * k, c.data(), m, false);
     ASSERT_EQ(std::memcmp(c.data(), reference.data(), sizeof(float) * c.size()), 0) << "strided";
+    // C inside a larger array (ldc > m): the rows between stay as they were.
+    const int ldc = m + 3;
+    std::vector<float> wide(static_cast<size_t>(ldc) * n, -2.0f);
+    matmul_bf16(kernel, m, n, k, o.a.data(), 1, m, o.b.data(), 1, k, wide.data(), ldc, false);
+    for (int col = 0; col < n; ++col)
+      for (int r = 0; r < ldc; ++r) {
+        const float got = wide[r + static_cast<size_t>(col) * ldc];
+        if (r < m)
+          ASSERT_EQ(got, reference[r + static_cast<size_t>(col) * m]) << r << ", " << col;
+        else
+          ASSERT_EQ(got, -2.0f) << "padding row " << r << " of column " << col;
+      }
     std::vector<float> acc(static_cast<size_t>(m) * n, 0.5f);
-    matmul_bf16(m, n, k, o.a.data(), 1, m, o.b.data(), 1, k, acc.data(), m, true);
+    matmul_bf16(kernel, m, n, k, o.a.data(), 1, m, o.b.data(), 1, k, acc.data(), m, true);
     expect_close_to_exact(o, acc, 0.5f);
   }
 }
 
-TEST(MatmulBf16, ColumnsDoNotDependOnHowTheBatchIsSplit) {
-  if (!amx_bf16_available()) {  // then the product refuses to run
-    EXPECT_THROW(matmul_bf16(1, 1, 1, nullptr, 1, 1, nullptr, 1, 1, nullptr, 1, false),
-                 std::logic_error);
-    return;
-  }
+TEST_P(MatmulBf16Kernel, ColumnsDoNotDependOnHowTheBatchIsSplit) {
+  if (!runs_here()) return;
+  const Bf16Kernel kernel = GetParam();
   Operands o = random_operands(128, 100, 45, 9);
   std::vector<float> whole(128 * 100), parts(128 * 100);
-  matmul_bf16(128, 100, 45, o.a.data(), 1, 128, o.b.data(), 1, 45, whole.data(), 128, false);
-  matmul_bf16(128, 37, 45, o.a.data(), 1, 128, o.b.data(), 1, 45, parts.data(), 128, false);
-  matmul_bf16(128, 63, 45, o.a.data(), 1, 128, o.b.data() + 37 * 45, 1, 45, parts.data() + 37 * 128,
-              128, false);
+  matmul_bf16(kernel, 128, 100, 45, o.a.data(), 1, 128, o.b.data(), 1, 45, whole.data(), 128,
+              false);
+  matmul_bf16(kernel, 128, 37, 45, o.a.data(), 1, 128, o.b.data(), 1, 45, parts.data(), 128, false);
+  matmul_bf16(kernel, 128, 63, 45, o.a.data(), 1, 128, o.b.data() + 37 * 45, 1, 45,
+              parts.data() + 37 * 128, 128, false);
   EXPECT_EQ(std::memcmp(whole.data(), parts.data(), sizeof(float) * whole.size()), 0);
+}
+
+INSTANTIATE_TEST_SUITE_P(Kernels, MatmulBf16Kernel,
+                         testing::Values(Bf16Kernel::kAmx, Bf16Kernel::kAvx512),
+                         [](const testing::TestParamInfo<Bf16Kernel>& info) {
+                           return std::string(info.param == Bf16Kernel::kAmx ? "Amx" : "Avx512");
+                         });
+
+// The default kernel is AMX where it runs, else AVX512-BF16; with neither, the reason names both.
+TEST(MatmulBf16, TheDefaultKernelIsAmxFirstAndTheReasonNamesBoth) {
+  const bool amx = bf16_kernel_available(Bf16Kernel::kAmx),
+             avx512 = bf16_kernel_available(Bf16Kernel::kAvx512);
+  EXPECT_EQ(bf16_available(), amx || avx512);
+  EXPECT_STREQ(bf16_kernel_name(Bf16Kernel::kAmx), "amx");
+  EXPECT_STREQ(bf16_kernel_name(Bf16Kernel::kAvx512), "avx512-bf16");
+  if (amx || avx512) {
+    EXPECT_EQ(bf16_unavailable_reason(), "");
+    EXPECT_EQ(bf16_kernel(), amx ? Bf16Kernel::kAmx : Bf16Kernel::kAvx512);
+    return;
+  }
+  EXPECT_EQ(bf16_unavailable_reason(),
+            "this CPU has neither AMX-BF16 (Intel Xeon 4th generation and later) nor AVX512-BF16 "
+            "(AMD Zen 4 and later, Intel Cooper Lake)");
+  try {
+    bf16_kernel();
+    FAIL() << "bf16_kernel() returned without a kernel";
+  } catch (const std::logic_error& e) {
+    EXPECT_EQ(std::string(e.what()), "matmul_bf16: " + bf16_unavailable_reason());
+  }
 }
 
 TEST(MatmulBf16, MlpForwardAndBackwardFollowTheFloat32Network) {
   Mlp plain({45, 128, 128, 12}, Activation::kElu), fast = plain;
-  if (!amx_bf16_available()) {
+  if (!bf16_available()) {
     try {
       fast.set_bf16(true);
-      FAIL() << "set_bf16 accepted a CPU without AMX";
+      FAIL() << "set_bf16 accepted a CPU without bf16 products";
     } catch (const std::invalid_argument& e) {
-      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + amx_bf16_unavailable_reason());
+      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + bf16_unavailable_reason());
     }
     return;
   }
@@ -163,16 +222,16 @@ TEST(MatmulBf16, MlpForwardAndBackwardFollowTheFloat32Network) {
 // the rollout's own policy exactly, the run is the same for any thread count, and it learns.
 TEST(MatmulBf16, PpoKeepsRatioOneIsDeterministicAndLearnsPendulum) {
   using namespace test_support;
-  if (!amx_bf16_available()) {  // then the learner refuses the option, saying why
+  if (!bf16_available()) {  // then the learner refuses the option, saying why
     ThreadPool pool(1);
     BatchEnv batch(make_env("pendulum", 4), pool, BatchConfig{5, 4});
     PpoConfig cfg = pendulum_ppo_config();
     cfg.bf16 = true;
     try {
       make_group_learners(batch, {Algo::kPpo, cfg, {}}, 3);
-      FAIL() << "bf16 accepted without AMX";
+      FAIL() << "bf16 accepted without bf16 products";
     } catch (const std::invalid_argument& e) {
-      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + amx_bf16_unavailable_reason());
+      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + bf16_unavailable_reason());
     }
     return;
   }
@@ -207,12 +266,12 @@ TEST(MatmulBf16, PpoKeepsRatioOneIsDeterministicAndLearnsPendulum) {
 TEST(MatmulBf16, SacIsDeterministicAndSolvesPendulum) {
   SacConfig cfg = SacConfig::pendulum();
   cfg.bf16 = true;
-  if (!amx_bf16_available()) {
+  if (!bf16_available()) {
     try {
       SacLearner sac(pendulum_spec(), 0, 1, cfg, 1, 0);
-      FAIL() << "bf16 accepted without AMX";
+      FAIL() << "bf16 accepted without bf16 products";
     } catch (const std::invalid_argument& e) {
-      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + amx_bf16_unavailable_reason());
+      EXPECT_EQ(std::string(e.what()), "bf16 matrix products: " + bf16_unavailable_reason());
     }
     return;
   }
