@@ -1,5 +1,6 @@
 #include "robots/ant_body.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace curricullm {
@@ -22,6 +23,22 @@ const Leg kLegs[4] = {{+1, +1, 30, 70, btVector3(-1, 1, 0)},
                       {-1, +1, -70, -30, btVector3(1, 1, 0)},
                       {-1, -1, -70, -30, btVector3(-1, 1, 0)},
                       {+1, -1, 30, 70, btVector3(1, 1, 0)}};
+
+}  // namespace
+
+AntJointRange ant_joint_range(int joint) {
+  const Leg& leg = kLegs[joint / 2];
+  if (joint % 2 == 0) return {static_cast<float>(-30 * kDeg), static_cast<float>(30 * kDeg)};
+  return {static_cast<float>(leg.ankle_lo * kDeg), static_cast<float>(leg.ankle_hi * kDeg)};
+}
+
+float ant_joint_past_soft_limit(int joint, float q, float soft) {
+  const AntJointRange r = ant_joint_range(joint);
+  const float middle = 0.5f * (r.lo + r.hi), half = 0.5f * (r.hi - r.lo);
+  return std::max(std::fabs(q - middle) - soft * half, 0.0f);
+}
+
+namespace {
 
 struct SharedShapes {
   btSphereShape torso{kTorsoRadius};

@@ -33,6 +33,16 @@ constexpr float kAntHealthyZMin = 0.2f, kAntHealthyZMax = 1.0f;
 // action index -> joint index (qpos order)
 constexpr std::array<int, kAntJoints> kActionToJoint = {6, 7, 0, 1, 2, 3, 4, 5};
 
+// Joint j's limits (qpos order, radians), as the XML's: hips [-30, 30] deg, ankles [30, 70] deg
+// on legs 1 and 4 and [-70, -30] deg on legs 2 and 3.
+struct AntJointRange {
+  float lo, hi;
+};
+AntJointRange ant_joint_range(int joint);
+// legged_gym's soft joint limits: how far q is past `soft` (0.9) of the joint's half range,
+// measured from the range's middle; 0 inside.
+float ant_joint_past_soft_limit(int joint, float q, float soft = 0.9f);
+
 struct AntState {            // raw (unnormalised) state read back after a step
   btVector3 position;        // torso, world
   btQuaternion orientation;  // torso -> world

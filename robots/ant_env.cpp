@@ -22,6 +22,7 @@ enum AntVariable {
   kJointVel,
   kTorques,
   kIsAlive,
+  kJointPastLimits,
   kNumAntVariables
 };
 
@@ -105,6 +106,14 @@ EnvSpec make_ant_spec() {
             "",
             {1.0f},
             "1 while the ant is healthy (torso height 0.2-1.0 m and not upside down), else 0"}},
+          {kJointPastLimits,
+           {"joint_past_limits",
+            8,
+            "rad",
+            {1.0f},
+            "how far each joint is past 90% of its range (hips -30..30 deg, ankles 30..70 deg "
+            "on legs 1 and 4 and -70..-30 deg on legs 2 and 3), measured from the range's "
+            "middle; 0 inside; same order as joint_pos"}},
       });
   s.obs = indexed_obs_layout(
       "ant", kNumAntObsFields,
@@ -201,6 +210,8 @@ void AntEnv::write_state(int env, StateRow& row) {
   row.set(kJointVel, s.joint_vel.data());
   row.set(kTorques, s.torque.data());
   row.set(kIsAlive, healthy(s) ? 1.0f : 0.0f);
+  for (int j = 0; j < kAntJoints; ++j)
+    row.set(kJointPastLimits, j, ant_joint_past_soft_limit(j, s.joint_pos[j]));
 }
 
 void AntEnv::write_obs(int env, float* obs) {

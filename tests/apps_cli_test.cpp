@@ -54,8 +54,9 @@ TEST(Cli, OnlyTheChecksOfFlagsAndInputsAreUsageErrors) {
 TEST(Cli, EnvsListsTheAntSchema) {
   CommandResult r = run("envs");
   EXPECT_EQ(r.code, 0);
-  for (const char* v : {"command", "base_lin_vel", "base_ang_vel", "projected_gravity",
-                        "base_height", "joint_pos", "joint_vel", "torques", "is_alive"})
+  for (const char* v :
+       {"command", "base_lin_vel", "base_ang_vel", "projected_gravity", "base_height", "joint_pos",
+        "joint_vel", "torques", "is_alive", "joint_past_limits"})
     EXPECT_NE(r.out.find(v), std::string::npos) << v;
   EXPECT_NE(
       r.out.find("\n  torques            8  N m             x0.00666667 applied joint torques"),

@@ -252,7 +252,8 @@ TEST(BuiltinDesigner, RewardsUseTheRecognisedVariables) {
   for (const char* term : {"track(s.command[0], s.base_lin_vel[0], sigma)",
                            "track(s.command[2], s.base_ang_vel[2], sigma)", "s.is_alive",
                            "square(s.projected_gravity[0]) + square(s.projected_gravity[1])",
-                           "sum_sq(s.torques) * 0.125f", "square(s.base_lin_vel[2])"})
+                           "sum_sq(s.torques) * 0.125f", "square(s.base_lin_vel[2])",
+                           "sum_abs(s.joint_past_limits)"})
     EXPECT_NE(ant.find(term), std::string::npos) << term << "\n" << ant;
   std::string humanoid =
       builtin_task_code_reply(find_env_spec("humanoid-velocity"), o, 2, 1, false);
