@@ -248,6 +248,40 @@ TEST(Ant, HumanRewardPenalisesJointsPastTheirSoftLimits) {
   EXPECT_FLOAT_EQ(reward[3], 1.75f);
 }
 
+// joint_past_limits: how far each joint is past 90 % of its range from the range's middle, 0
+// inside; the env writes it for every joint after every step.
+TEST(Ant, JointPastLimitsIsTheDistancePastTheSoftLimits) {
+  const float deg = static_cast<float>(M_PI / 180);
+  const float hip_soft = 0.9f * 30 * deg, ankle_middle = 50 * deg, ankle_soft = 0.9f * 20 * deg;
+  EXPECT_FLOAT_EQ(ant_joint_past_soft_limit(0, 0.2f), 0.0f);
+  EXPECT_NEAR(ant_joint_past_soft_limit(0, 30 * deg), 30 * deg - hip_soft, 1e-6f);
+  EXPECT_NEAR(ant_joint_past_soft_limit(2, -0.6f), 0.6f - hip_soft, 1e-6f);
+  EXPECT_NEAR(ant_joint_past_soft_limit(1, 70 * deg), 20 * deg - ankle_soft, 1e-6f);
+  EXPECT_NEAR(ant_joint_past_soft_limit(1, 0.4f), ankle_middle - 0.4f - ankle_soft, 1e-6f);
+  EXPECT_FLOAT_EQ(ant_joint_past_soft_limit(3, -50 * deg), 0.0f);  // leg 2: [-70, -30] deg
+  EXPECT_NEAR(ant_joint_past_soft_limit(3, 0.1f), 0.1f + ankle_middle - ankle_soft, 1e-6f);
+  EXPECT_FLOAT_EQ(ant_joint_past_soft_limit(7, 50 * deg), 0.0f);  // leg 4: [30, 70] deg
+  ThreadPool pool(1);
+  BatchEnv batch(make_env("ant", 4), pool, BatchConfig{5, 4});
+  batch.reset();
+  const Schema& schema = ant_spec().schema;
+  const int joint_pos = schema.column_of("joint_pos"), past = schema.column_of("joint_past_limits");
+  Rng rng(2, 0);
+  std::vector<float> actions(4 * 8);
+  int outside = 0;
+  for (int s = 0; s < 40; ++s) {
+    for (float& a : actions) a = rng.uniform(-1, 1);
+    batch.step(actions);
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 8; ++j) {
+        const float expected = ant_joint_past_soft_limit(j, batch.state().at(joint_pos + j, i));
+        ASSERT_EQ(batch.state().at(past + j, i), expected) << "step " << s << " env " << i;
+        outside += expected > 0;
+      }
+  }
+  EXPECT_GT(outside, 0);  // random torques do push joints onto their stops
+}
+
 #ifdef BT_MULTIBODYLINK_HAS_ARMATURE
 // The armature model (JointRows::kArmature) solves the drive rows' own equations exactly: under
 // the same random torques, through the drop, landing and limit hits of the first second, it follows
