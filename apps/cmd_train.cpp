@@ -20,6 +20,7 @@
 #include "core/io.h"
 #include "core/json_line.h"
 #include "kernels/reward_kernel.h"
+#include "learners/matmul_bf16.h"
 #include "learners/ppo.h"
 #include "learners/sac.h"
 #include "learners/train_run.h"
@@ -163,6 +164,9 @@ void run_train(const TrainFlags& f) {
     j.add("time_physics_s", s.time.physics).add("time_reward_s", s.time.reward);
     j.add("time_env_other_s", s.time.env_other).add("time_inference_s", s.time.inference);
     j.add("time_update_s", s.time.update);
+    // bf16 runs' bits depend on the kernel (learners/matmul_bf16.h): say which one ran.
+    const bool bf16 = f.algo == Algo::kPpo ? o->learner.ppo.bf16 : o->learner.sac.bf16;
+    if (bf16) j.add("bf16_kernel", bf16_kernel_name(bf16_kernel()));
     j.add("checkpoint", s.checkpoint);
     std::printf("%s\n", j.str().c_str());
   }

@@ -10,8 +10,8 @@
 // Determinism: for a given kernel the order of every sum is fixed by the shapes alone, and column
 // c of C depends only on column c of op(B): same inputs, same bits, and a batch split by columns
 // gives the same columns as one call. The two kernels sum in different orders (AMX 32 values of
-// K per tile step, AVX512-BF16 one pair per step), so a run's bits depend on which one ran; every
-// run records it (bf16_kernel_name).
+// K per tile step, AVX512-BF16 one pair per step), so a run's bits depend on which one ran
+// (`train --json` and `bench learner --bf16 --json` name it: bf16_kernel).
 //
 // Layout: column-major, as Eigen's: C (m x n), entry (r, c) at c[r + c * ldc];
 // op(A) (m x k), entry (r, j) at a[r * a_rs + j * a_cs]; op(B) (k x n), entry (j, c) at

@@ -8,6 +8,7 @@
 #include <sstream>
 #include <string>
 
+#include "learners/matmul_bf16.h"
 #include "tests/support/cli_runner.h"
 
 namespace {
@@ -48,6 +49,7 @@ TEST(TrainCli, SacOnPendulumWritesCsvCheckpointsAndJson) {
   for (const char* k : {"\"env\": \"pendulum\"", "\"algo\": \"sac\"", "\"env_steps\": 2000",
                         "\"time_physics_s\"", "\"time_update_s\"", "\"checkpoint\""})
     EXPECT_NE(line.find(k), std::string::npos) << k << " in " << line;
+  EXPECT_EQ(line.find("bf16_kernel"), std::string::npos) << line;  // float32: no kernel named
   // Fine-tuning from it.
   std::string tuned = fresh_dir("sac_tuned");
   CommandResult t =
@@ -215,6 +217,28 @@ TEST(BenchLearnerCli, JsonHasTheIssueKeys) {
         "\"ratio_vs_gemm\"", "\"pendulum_solve_s\"", "\"pendulum_solve_steps\""})
     EXPECT_NE(sl.find(k), std::string::npos) << k << " in " << sl;
   EXPECT_EQ(run("bench learner --algo a2c").code, 2);
+}
+
+// A bf16 run names the kernel its bits come from (learners/matmul_bf16.h), or says why none runs.
+TEST(TrainCli, Bf16RunsNameTheirKernel) {
+  std::string out = fresh_dir("sac_bf16");
+  CommandResult r =
+      run("train --env pendulum --human --algo sac --preset pendulum --steps 300 --seed 3 --sac "
+          "bf16=1 --out " +
+          out + " --json");
+  if (!curricullm::bf16_available()) {
+    EXPECT_NE(r.code, 0);
+    EXPECT_NE(r.out.find("bf16 matrix products: " + curricullm::bf16_unavailable_reason()),
+              std::string::npos)
+        << r.out;
+    return;
+  }
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string line = last_line(r.out);
+  EXPECT_NE(line.find(std::string("\"bf16_kernel\": \"") +
+                      curricullm::bf16_kernel_name(curricullm::bf16_kernel()) + "\""),
+            std::string::npos)
+      << line;
 }
 
 }  // namespace
