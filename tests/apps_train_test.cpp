@@ -27,12 +27,15 @@ std::string fresh_dir(const std::string& name) {
   return d;
 }
 
+// `train` of SAC on pendulum (seed 3) into `out`, with --json and `extra` flags.
+CommandResult train_pendulum_sac(const std::string& out, int steps, const std::string& extra) {
+  return run("train --env pendulum --human --algo sac --preset pendulum --steps " +
+             std::to_string(steps) + " --seed 3" + extra + " --out " + out + " --json");
+}
+
 TEST(TrainCli, SacOnPendulumWritesCsvCheckpointsAndJson) {
   std::string out = fresh_dir("sac");
-  CommandResult r =
-      run("train --env pendulum --human --algo sac --preset pendulum --steps 2000 "
-          "--seed 3 --out " +
-          out + " --json");
+  CommandResult r = train_pendulum_sac(out, 2000, "");
   ASSERT_EQ(r.code, 0) << r.out;
   std::string csv = slurp(out + "/train.csv");
   EXPECT_EQ(csv.rfind("step,mean_return,episode_length,success_rate,episodes,critic_loss,"
@@ -222,10 +225,7 @@ TEST(BenchLearnerCli, JsonHasTheIssueKeys) {
 // A bf16 run names the kernel its bits come from (learners/matmul_bf16.h), or says why none runs.
 TEST(TrainCli, Bf16RunsNameTheirKernel) {
   std::string out = fresh_dir("sac_bf16");
-  CommandResult r =
-      run("train --env pendulum --human --algo sac --preset pendulum --steps 300 --seed 3 --sac "
-          "bf16=1 --out " +
-          out + " --json");
+  CommandResult r = train_pendulum_sac(out, 300, " --sac bf16=1");
   if (!curricullm::bf16_available()) {
     EXPECT_NE(r.code, 0);
     EXPECT_NE(r.out.find("bf16 matrix products: " + curricullm::bf16_unavailable_reason()),
