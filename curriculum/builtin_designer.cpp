@@ -374,8 +374,8 @@ std::vector<Term> reward_terms(const EnvSpec& spec, bool minimal, bool* uses_tra
     terms.push_back({"height", "square(s.base_height_diff)", -1.0, TermKind::kStability});
   // legged_gym's soft joint limits: without it the ant learns to stand on its ankle stops and
   // barely moves (README, the ant's human reward).
-  if (find_var(s, "joint_past_limits"))
-    terms.push_back({"joint_limits", "sum_abs(s.joint_past_limits)", -5.0, TermKind::kStability});
+  if (const Variable* v = find_var(s, "joint_past_limits"))
+    terms.push_back({"joint_limits", "sum_abs(s." + v->name + ")", -5.0, TermKind::kStability});
   if (find_var(s, "base_lin_vel", 3) && !tracks(goals, "base_lin_vel", 2))
     terms.push_back({"bounce", "square(s.base_lin_vel[2])", -1.0, TermKind::kStability});
   if (find_var(s, "base_ang_vel", 2) && !tracks(goals, "base_ang_vel", 0) &&
