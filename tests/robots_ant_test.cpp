@@ -318,6 +318,43 @@ TEST(AntBody, ArmatureMovesTheAntAsTheConvergedDriveRows) {
     EXPECT_GT(rows_error, 4 * armature_error) << "seed " << seed;
   }
 }
+// PROBE
+// Without a floor (free fall: no contacts; the ankles start outside their ranges, so limit rows
+// act) and with small torques, the drive rows' motion still depends on how far PGS runs: the rotor
+// (1 kg m^2) against links of 0.001-0.005 kg m^2 makes their system so ill-conditioned that 1000
+// iterations are still visibly off 3000. The armature model has no iterations to depend on and is
+// the limit they approach, so "today's" 10-iteration trajectory is a truncation of the model, not
+// the model.
+TEST(AntBody, DriveRowsInFreeFallApproachTheArmatureModelOnlyWithIterations) {
+  for (int seed = 1; seed <= 4; ++seed) {
+    const int iterations[4] = {10, 3000, 10, 1000};
+    const JointRows rows[4] = {JointRows::kArmature, JointRows::kOneBody, JointRows::kOneBody,
+                               JointRows::kOneBody};
+    std::vector<std::unique_ptr<BulletWorld>> worlds;
+    std::vector<std::unique_ptr<AntBody>> ants;
+    for (int k = 0; k < 4; ++k) {
+      worlds.push_back(std::make_unique<BulletWorld>(kAntErp));
+      worlds[k]->world().getSolverInfo().m_numIterations = iterations[k];
+      ants.push_back(std::make_unique<AntBody>(*worlds[k], rows[k]));
+      Rng reset(seed, 0);
+      ants[k]->reset(reset, 0, 0, 0.1f);
+    }
+    Rng actions(seed, 9);
+    float error[4] = {0, 0, 0, 0};           // max |dq| against the rows at 3000 iterations
+    for (int step = 0; step < 20; ++step) {  // 1 s, falling 5 m
+      float action[kAntJoints];
+      for (float& a : action) a = 0.05f * actions.uniform(-1, 1);
+      AntState s[4];
+      for (int k = 0; k < 4; ++k) ants[k]->step(action), s[k] = ants[k]->read();
+      for (int k = 0; k < 4; ++k)
+        for (int j = 0; j < kAntJoints; ++j)
+          error[k] = std::max(error[k], std::fabs(s[k].joint_pos[j] - s[1].joint_pos[j]));
+    }
+    EXPECT_LT(error[0], 0.005f) << "seed " << seed;
+    EXPECT_GT(error[2], 0.08f) << "seed " << seed;
+    EXPECT_GT(error[3], 10 * error[0]) << "seed " << seed;
+  }
+}
 #else
 TEST(AntBody, ArmatureNeedsThePatchedBullet) {
   BulletWorld world(kAntErp);
