@@ -19,6 +19,7 @@
 #include "core/cluster.h"
 #include "core/io.h"
 #include "core/json_line.h"
+#include "curriculum/parsers.h"
 #include "kernels/reward_kernel.h"
 #include "learners/matmul_bf16.h"
 #include "learners/ppo.h"
@@ -72,7 +73,8 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   o.env = f.env;
   if (f.human) {
     o.reward = builtin_reward_kernel(spec.human_reward);
-    o.env_task = spec.human_task;  // as `run --method human`
+    o.env_task = spec.human_task;  // as `run --method human`, and on its ranges
+    if (f.goal_file.empty() && !spec.human_goals.lo.empty()) o.goals = spec.human_goals;
   } else {
     // The snippet goes through the same sandboxed JIT (and probe) as LLM-written rewards.
     // Under mpirun rank 0 reads the inputs and sends them; other ranks open no files.
@@ -140,6 +142,13 @@ void run_train(const TrainFlags& f) {
   TrainSummary s = run_training(*o);
   if (!cluster_root()) return;  // rank 0 writes and prints
   if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
+  // The ranges it trained on, in --goal's format (a replay: train --goal DIR/goals.txt).
+  const EnvSpec& spec = find_env_spec(f.env);
+  const bool goals = !spec.goal_space.empty();
+  if (goals)
+    write_file_atomic(
+        f.out + "/goals.txt",
+        format_goal_block(spec, o->goals.lo.empty() ? spec.target_ranges() : o->goals));
   const GroupMetrics& m = s.last;
   std::printf(
       "trained %s on %s: %lld env steps in %.2f s (%.0f steps/s); last report: return "
@@ -153,7 +162,8 @@ void run_train(const TrainFlags& f) {
       "inference %.1f%%, update %.1f%%\n",
       pct(s.time.physics), pct(s.time.reward), pct(s.time.env_other), pct(s.time.inference),
       pct(s.time.update));
-  std::printf("wrote %s/train.csv and %s\n", f.out.c_str(), s.checkpoint.c_str());
+  std::printf("wrote %s/train.csv%s and %s\n", f.out.c_str(),
+              goals ? (", " + f.out + "/goals.txt").c_str() : "", s.checkpoint.c_str());
   if (f.json) {
     JsonLine j;
     j.add("env", f.env).add("algo", algo_name(f.algo)).add("her", f.her);

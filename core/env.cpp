@@ -36,6 +36,10 @@ GoalRanges EnvSpec::target_ranges() const {
   return r;
 }
 
+GoalRanges EnvSpec::human_ranges() const {
+  return human_goals.lo.empty() ? target_ranges() : human_goals;
+}
+
 GoalRanges EnvSpec::outer_ranges() const {
   GoalRanges r;
   for (const GoalDimension& g : goal_space) r.lo.push_back(g.outer_lo), r.hi.push_back(g.outer_hi);

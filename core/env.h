@@ -85,6 +85,10 @@ struct EnvSpec {
   std::string human_reward;  // name of the built-in human-designed reward kernel (method human)
   // The env task (EnvOptions::task) method human trains on: "" = the env's own.
   std::string human_task;
+  // The goal/command ranges method human trains on where its reference task draws others than
+  // the target's (humanoid-velocity: the official velocity task's +-1 m/s); empty: the target's.
+  // Evaluation always uses the target ranges.
+  GoalRanges human_goals;
   // A second human baseline with an alive bonus where the paper has that row too (humanoid
   // Table I, method human-alive; it trains on the env's own task); "" = none.
   std::string human_alive_reward;
@@ -98,6 +102,7 @@ struct EnvSpec {
 
   int obs_dim() const { return obs.dim(); }
   GoalRanges target_ranges() const;
+  GoalRanges human_ranges() const;  // human_goals, or target_ranges() where it is empty
   GoalRanges outer_ranges() const;
   std::string cause_name(int cause) const;
 };

@@ -297,7 +297,8 @@ class Loop {
       d.sample = 1;
       d.ok = true;
       d.code.reward_source = std::string(find_builtin_kernel(name)->source);
-      d.code.goals = spec_.target_ranges();
+      d.code.goals =
+          config_.method == Method::kHuman ? spec_.human_ranges() : spec_.target_ranges();
       d.code.goal_given.assign(spec_.goal_space.size(), false);
       d.diagnostics = "built-in reward '" + name + "' (compiled ahead of time; no JIT, no LLM)\n";
       dir_.write_candidate_design(n, d, spec_, true);  // compile.log = the note above

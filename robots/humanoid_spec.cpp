@@ -94,6 +94,10 @@ EnvSpec make_spec() {
                     {v[kHumanoidBaseAngVel].name, {1.0f, 1.0f, 0.3f}}};
   s.human_reward = "humanoid_human";
   s.human_task = "velocity";  // HumanoidTask::kVelocity (facts 7.8b)
+  // The official velocity task draws vx, vy in [-1, 1] (facts 7.8b; Table I evaluates +-2). Its
+  // tracking term exp(-|error|^2 / 0.25) is flat beyond about 1 m/s of error, so on the +-2
+  // target ranges most commands give no tracking gradient to a policy that stands.
+  s.human_goals = {{-1, -1, -pi}, {1, 1, pi}};
   s.human_alive_reward = "humanoid_human_alive";
   s.metric_names = indexed_metric_names(
       s.name, kNumHumanoidMetrics,

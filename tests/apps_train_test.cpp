@@ -101,6 +101,30 @@ TEST(TrainCli, PpoOnPointReachWithAGoalFile) {
   // 16 envs x 24 steps = 384 per iteration; 1000 rounds up to 3 iterations.
   EXPECT_NE(csv.find("\n1152,"), std::string::npos) << csv;
   EXPECT_NE(r.out.find("policy inference"), std::string::npos) << r.out;
+  EXPECT_EQ(slurp(out + "/goals.txt"), "goal_x: [0.2, 0.4]\ngoal_y: [-0.1, 0.1]\n");
+}
+
+// --human trains what `run --method human` trains: on humanoid-velocity the official velocity
+// task's +-1 m/s commands (EnvSpec::human_goals), not the +-2 target; goals.txt says so.
+TEST(TrainCli, HumanOnTheHumanoidTrainsOnTheOfficialCommandRanges) {
+  std::string out = fresh_dir("humanoid_human");
+  CommandResult r =
+      run("train --env humanoid-velocity --human --algo ppo --num-envs 4 --steps 96 --threads 1 "
+          "--out " +
+          out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  const std::string goals = slurp(out + "/goals.txt");
+  EXPECT_EQ(goals.substr(0, goals.find("heading")), "lin_vel_x: [-1, 1]\nlin_vel_y: [-1, 1]\n");
+  EXPECT_EQ(goals.substr(goals.find("heading")).substr(0, 15), "heading: [-3.14");
+  EXPECT_NE(r.out.find(out + "/goals.txt"), std::string::npos) << r.out;
+  // A --goal file replaces them.
+  std::ofstream(out + "/wide.txt") << "lin_vel_x: [-2, 2]\n";
+  r =
+      run("train --env humanoid-velocity --human --algo ppo --num-envs 4 --steps 96 --threads 1 "
+          "--overwrite --goal " +
+          out + "/wide.txt --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(slurp(out + "/goals.txt").substr(0, 38), "lin_vel_x: [-2, 2]\nlin_vel_y: [-2, 2]\n");
 }
 
 TEST(TrainCli, UsageAndInputErrors) {

@@ -14,6 +14,7 @@
 #include "curriculum/json_util.h"
 #include "curriculum/loop.h"
 #include "curriculum/loop_train.h"
+#include "curriculum/run_dir.h"
 #include "curriculum/transcript.h"
 #include "robots/registry.h"
 
@@ -175,7 +176,8 @@ TEST(PaperZeroshot, GymSamplesAreAllResultsWithoutAPick) {
 }
 
 // The humanoid's two Table I human rows: each trains its own built-in reward (and `human` the
-// official velocity task: EnvSpec::human_task), one candidate, no LLM.
+// official velocity task, EnvSpec::human_task, on its +-1 m/s commands, EnvSpec::human_goals),
+// one candidate, no LLM.
 TEST(HumanBaselines, TheHumanoidHasThePlainAndTheAliveBonusRow) {
   for (const char* method : {"human", "human-alive"}) {
     SCOPED_TRACE(method);
@@ -190,6 +192,13 @@ TEST(HumanBaselines, TheHumanoidHasThePlainAndTheAliveBonusRow) {
     rapidjson::Document m;
     json_parse(m, read_file(dir + "/metrics.json"), "metrics.json");
     EXPECT_STREQ(m["method"].GetString(), method);
+    const GoalRanges trained =
+        RunDir::open(dir).read_candidate_task_code(1, 1, find_env_spec("humanoid-velocity")).goals;
+    const float speed = std::string(method) == "human" ? 1.0f : 2.0f;
+    EXPECT_EQ(trained.lo, (std::vector<float>{-speed, -speed, static_cast<float>(-M_PI)}));
+    EXPECT_EQ(trained.hi, (std::vector<float>{speed, speed, static_cast<float>(M_PI)}));
+    // The target task is the same for both: the curve and the final evaluation's episodes.
+    EXPECT_EQ(m["final"]["episodes"].GetInt(), c.final_episodes);
   }
 }
 

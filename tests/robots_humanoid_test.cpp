@@ -415,6 +415,12 @@ TEST(Humanoid, HumanRewardIsTheOfficialBaseTerms) {
   EXPECT_NEAR(reward_alive, 1.0 + shared - 1e-5 * torque_sq, 2e-5);
   EXPECT_EQ(humanoid_velocity_spec().human_reward, "humanoid_human");
   EXPECT_EQ(humanoid_velocity_spec().human_task, "velocity");
+  // ... on the official task's command ranges (facts 7.8b); other envs train on their targets.
+  const GoalRanges human = humanoid_velocity_spec().human_ranges();
+  EXPECT_EQ(human.lo, (std::vector<float>{-1, -1, -kPi}));
+  EXPECT_EQ(human.hi, (std::vector<float>{1, 1, kPi}));
+  EXPECT_EQ(humanoid_velocity_spec().target_ranges().hi, (std::vector<float>{2, 2, kPi}));
+  EXPECT_EQ(find_env_spec("ant").human_ranges().hi, find_env_spec("ant").target_ranges().hi);
   EXPECT_EQ(humanoid_velocity_spec().human_alive_reward, "humanoid_human_alive");
 }
 
