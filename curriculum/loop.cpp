@@ -240,10 +240,18 @@ class Loop {
       subtasks = *r.value;
       timing_.prompt_parse += seconds_since(t0) - (llm_clock_.seconds() - llm0);
     } else {
-      subtasks.push_back(
-          {"Original task", spec_.target_task,
-           "The " + method_name(config_.method) + " baseline trains on the target task only.",
-           true});
+      std::string reason =
+          "The " + method_name(config_.method) + " baseline trains on the target task only";
+      if (config_.method == Method::kHuman && !spec_.human_goals.lo.empty()) {
+        std::string ranges;
+        for (size_t g = 0; g < spec_.goal_space.size(); ++g)
+          ranges += (g ? ", " : "") + spec_.goal_space[g].name + " [" +
+                    format_number(spec_.human_goals.lo[g]) + ", " +
+                    format_number(spec_.human_goals.hi[g]) + "]";
+        reason += ", on its reference task's command ranges (" + ranges +
+                  "), and is evaluated on the target's";
+      }
+      subtasks.push_back({"Original task", spec_.target_task, reason + ".", true});
     }
     dir_.write_curriculum(subtasks);
     std::string names;

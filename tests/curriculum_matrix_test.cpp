@@ -197,6 +197,14 @@ TEST(HumanBaselines, TheHumanoidHasThePlainAndTheAliveBonusRow) {
     const float speed = std::string(method) == "human" ? 1.0f : 2.0f;
     EXPECT_EQ(trained.lo, (std::vector<float>{-speed, -speed, static_cast<float>(-M_PI)}));
     EXPECT_EQ(trained.hi, (std::vector<float>{speed, speed, static_cast<float>(M_PI)}));
+    rapidjson::Document curriculum;
+    json_parse(curriculum, read_file(dir + "/curriculum.json"), "curriculum.json");
+    EXPECT_EQ(std::string(curriculum["subtasks"][0]["reason"].GetString()),
+              std::string(method) == "human"
+                  ? "The human baseline trains on the target task only, on its reference task's "
+                    "command ranges (lin_vel_x [-1, 1], lin_vel_y [-1, 1], heading [-3.1415927, "
+                    "3.1415927]), and is evaluated on the target's."
+                  : "The human-alive baseline trains on the target task only.");
     // The target task is the same for both: the curve and the final evaluation's episodes.
     EXPECT_EQ(m["final"]["episodes"].GetInt(), c.final_episodes);
   }
