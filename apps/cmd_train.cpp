@@ -74,7 +74,7 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   if (f.human) {
     o.reward = builtin_reward_kernel(spec.human_reward);
     o.env_task = spec.human_task;  // as `run --method human`, and on its ranges
-    if (f.goal_file.empty() && !spec.human_goals.lo.empty()) o.goals = spec.human_goals;
+    if (f.goal_file.empty()) o.goals = spec.human_ranges();
   } else {
     // The snippet goes through the same sandboxed JIT (and probe) as LLM-written rewards.
     // Under mpirun rank 0 reads the inputs and sends them; other ranks open no files.

@@ -242,12 +242,12 @@ class Loop {
     } else {
       std::string reason =
           "The " + method_name(config_.method) + " baseline trains on the target task only";
-      if (config_.method == Method::kHuman && !spec_.human_goals.lo.empty()) {
-        std::string ranges;
-        for (size_t g = 0; g < spec_.goal_space.size(); ++g)
-          ranges += (g ? ", " : "") + spec_.goal_space[g].name + " [" +
-                    format_number(spec_.human_goals.lo[g]) + ", " +
-                    format_number(spec_.human_goals.hi[g]) + "]";
+      const GoalRanges trained = baseline_goals(), target = spec_.target_ranges();
+      if (trained.lo != target.lo || trained.hi != target.hi) {
+        std::string ranges = format_goal_block(spec_, trained);  // a line per dimension
+        ranges.pop_back();
+        for (size_t at = ranges.find('\n'); at != std::string::npos; at = ranges.find('\n', at))
+          ranges.replace(at, 1, "; ");
         reason += ", on its reference task's command ranges (" + ranges +
                   "), and is evaluated on the target's";
       }
@@ -297,6 +297,11 @@ class Loop {
   }
 
   GoalRanges goals(int n, int k) { return dir_.read_candidate_task_code(n, k, spec_).goals; }
+  // What a built-in baseline trains on: the human baseline its reference task's ranges
+  // (EnvSpec::human_goals), every other one the target's.
+  GoalRanges baseline_goals() const {
+    return config_.method == Method::kHuman ? spec_.human_ranges() : spec_.target_ranges();
+  }
 
   void design(int n) {
     if (builtin_candidate()) {
@@ -305,8 +310,7 @@ class Loop {
       d.sample = 1;
       d.ok = true;
       d.code.reward_source = std::string(find_builtin_kernel(name)->source);
-      d.code.goals =
-          config_.method == Method::kHuman ? spec_.human_ranges() : spec_.target_ranges();
+      d.code.goals = baseline_goals();
       d.code.goal_given.assign(spec_.goal_space.size(), false);
       d.diagnostics = "built-in reward '" + name + "' (compiled ahead of time; no JIT, no LLM)\n";
       dir_.write_candidate_design(n, d, spec_, true);  // compile.log = the note above

@@ -202,7 +202,7 @@ TEST(HumanBaselines, TheHumanoidHasThePlainAndTheAliveBonusRow) {
     EXPECT_EQ(std::string(curriculum["subtasks"][0]["reason"].GetString()),
               std::string(method) == "human"
                   ? "The human baseline trains on the target task only, on its reference task's "
-                    "command ranges (lin_vel_x [-1, 1], lin_vel_y [-1, 1], heading [-3.1415927, "
+                    "command ranges (lin_vel_x: [-1, 1]; lin_vel_y: [-1, 1]; heading: [-3.1415927, "
                     "3.1415927]), and is evaluated on the target's."
                   : "The human-alive baseline trains on the target task only.");
     // The target task is the same for both: the curve and the final evaluation's episodes.

@@ -318,7 +318,6 @@ TEST(AntBody, ArmatureMovesTheAntAsTheConvergedDriveRows) {
     EXPECT_GT(rows_error, 4 * armature_error) << "seed " << seed;
   }
 }
-// PROBE
 // Without a floor (free fall: no contacts; the ankles start outside their ranges, so limit rows
 // act) and with small torques, the drive rows' motion still depends on how far PGS runs: the rotor
 // (1 kg m^2) against links of 0.001-0.005 kg m^2 makes their system so ill-conditioned that 1000
