@@ -1,6 +1,9 @@
 // `curricullm train`: one task code, no LLM. Flags in, learners/train_run.h does the work.
 // --reward FILE.cpp compiles the snippet with the sandboxed JIT (diagnostics name FILE, exit 1);
 // --human uses the env's built-in reward. The snippet is copied to OUT/reward.cpp.
+// Before training OUT gets train.json (the flags), reward.cpp and goals.txt, so that
+// `train --resume OUT` can continue a killed training from OUT alone (its newest ckpt_<step>,
+// learners/train_run.h); a resume takes no flags but --threads and --json.
 // `mpirun -np R curricullm train ...` trains PPO data-parallel over the R ranks
 // (learners/train_run.h) and SAC likewise: rank 0 reads the inputs, writes every file and prints.
 #include <unistd.h>
@@ -9,7 +12,10 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <regex>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "apps/commands.h"
@@ -19,6 +25,7 @@
 #include "core/cluster.h"
 #include "core/io.h"
 #include "core/json_line.h"
+#include "curriculum/json_util.h"
 #include "curriculum/parsers.h"
 #include "kernels/reward_kernel.h"
 #include "learners/matmul_bf16.h"
@@ -32,7 +39,7 @@ namespace curricullm {
 namespace {
 
 struct TrainFlags {
-  std::string env, reward_file, goal_file, init, out, preset = "sb3";
+  std::string env, reward_file, goal_file, init, out, preset = "sb3", resume;
   Algo algo = Algo::kPpo;
   bool overwrite = false;
   bool human = false, her = false, json = false;
@@ -59,6 +66,84 @@ void check_train_out_dir(const std::string& out, bool overwrite) {
     throw UsageError("--out " + out + " already holds an earlier training (" + names +
                      "); give --overwrite to replace it, or another directory");
   }
+}
+
+// OUT/train.json: the flags that make the training (what `train --resume OUT` trains on; the
+// reward snippet and the goal file are OUT/reward.cpp and OUT/goals.txt, copied at the start).
+void train_flag_fields(JsonFields& f, TrainFlags& t, std::string& algo, bool& goal_file) {
+  f.text("env", t.env, "");
+  f.boolean("human", t.human, false);
+  f.boolean("goal_file", goal_file, false);
+  f.text("algo", algo, "ppo");
+  f.text("preset", t.preset, "sb3");
+  f.texts("ppo", t.ppo_options);
+  f.texts("sac", t.sac_options);
+  f.boolean("her", t.her, false);
+  f.text("init", t.init, "");
+  f.integer("steps", t.steps, 0);
+  f.integer("num_envs", t.num_envs, 0);
+  f.unsigned_integer("seed", t.seed, 0);
+  f.integer("shards", t.shards, 0);
+}
+
+std::string train_json(TrainFlags t) {
+  rapidjson::StringBuffer buffer;
+  rapidjson::PrettyWriter<rapidjson::StringBuffer> w(buffer);
+  w.StartObject();
+  JsonFields f(w);
+  std::string algo = algo_name(t.algo);
+  bool goal_file = !t.goal_file.empty();
+  train_flag_fields(f, t, algo, goal_file);
+  w.EndObject();
+  return std::string(buffer.GetString()) + "\n";
+}
+
+// The flags of the training in `dir` (its train.json), with its copied inputs, for a resume.
+TrainFlags read_train_flags(const std::string& dir, const TrainFlags& given) {
+  const std::string path = dir + "/train.json";
+  if (!file_exists(path))
+    throw UsageError("--resume " + dir +
+                     ": no train.json (not a training directory of this "
+                     "version of curricullm train)");
+  rapidjson::Document doc;
+  json_parse(doc, read_file(path), path);
+  if (!doc.IsObject()) throw UsageError(path + ": not a JSON object");
+  TrainFlags t;
+  std::string algo;
+  bool goal_file = false;
+  JsonFields f(doc, path);
+  train_flag_fields(f, t, algo, goal_file);
+  if (algo != "ppo" && algo != "sac")
+    throw UsageError(path + ": \"algo\" is '" + algo + "', not ppo or sac");
+  t.algo = algo == "ppo" ? Algo::kPpo : Algo::kSac;
+  if (!t.human) t.reward_file = dir + "/reward.cpp";
+  if (goal_file) t.goal_file = dir + "/goals.txt";
+  t.init.clear();  // the checkpoint holds the whole learner
+  t.out = dir;
+  t.resume = dir;
+  t.threads = given.threads;
+  t.json = given.json;
+  return t;
+}
+
+// The periodic checkpoint a resume of `dir` continues from (its `latest`), and its step.
+std::pair<std::string, int64_t> resume_point(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path latest = fs::read_symlink(fs::path(dir) / "latest", ec);
+  if (ec)
+    throw UsageError("--resume " + dir +
+                     ": no checkpoint to resume from yet (the first is written after 10 % of "
+                     "the steps); train it again with --overwrite");
+  const std::string name = latest.filename().string();
+  if (name == "policy.ckpt")
+    throw UsageError("--resume " + dir + ": the training is finished (latest -> policy.ckpt)");
+  static const std::regex re(R"(ckpt_(\d+)\.ckpt)");
+  std::smatch m;
+  if (!std::regex_match(name, m, re) || !file_exists(dir + "/" + name))
+    throw UsageError("--resume " + dir + ": latest -> " + name +
+                     " is not a checkpoint of this training");
+  return {dir + "/" + name, std::stoll(m[1].str())};
 }
 
 // The flags and inputs as TrainOptions (usage errors throw), with the snippet's text in
@@ -121,7 +206,12 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   o.seed = f.seed;
   o.threads = f.threads;
   o.out_dir = f.out;
-  if (cluster_root()) check_train_out_dir(f.out, f.overwrite);
+  if (!f.resume.empty()) {
+    std::tie(o.resume_checkpoint, o.resume_step) = resume_point(f.resume);
+    if (cluster_root()) load_input_policy("--resume", o.resume_checkpoint, spec, o.learner.algo);
+  } else if (cluster_root()) {
+    check_train_out_dir(f.out, f.overwrite);
+  }
   o.shards = f.shards;
   try {
     rank_share("train", f.shards, o.num_envs > 0 ? o.num_envs : (f.algo == Algo::kPpo ? 64 : 1));
@@ -132,23 +222,41 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   return o;
 }
 
-void run_train(const TrainFlags& f) {
+void run_train(const TrainFlags& given, const CLI::App& cmd) {
+  if (!given.resume.empty())
+    for (const char* flag :
+         {"--env", "--reward", "--human", "--goal", "--algo", "--preset", "--ppo", "--sac", "--her",
+          "--init", "--steps", "--num-envs", "--seed", "--shards", "--out", "--overwrite"})
+      if (cmd.count(flag))
+        throw UsageError("--resume takes the configuration from " + given.resume + "/train.json; " +
+                         flag + " cannot be given with it (only --threads and --json)");
+  const TrainFlags f = given.resume.empty() ? given : read_train_flags(given.resume, given);
+  if (f.env.empty()) throw UsageError("train: --env is required (or --resume DIR)");
+  if (f.steps < 1) throw UsageError("train: --steps is required (or --resume DIR)");
+  if (f.out.empty()) throw UsageError("train: --out is required (or --resume DIR)");
   std::string source;
   std::optional<TrainOptions> o = usage_checked([&] { return prepare_training(f, source); });
   if (!o) {
     command_exit_code() = 1;  // the work: the reward does not compile
     return;
   }
-  TrainSummary s = run_training(*o);
-  if (!cluster_root()) return;  // rank 0 writes and prints
-  if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
-  // The ranges it trained on, in --goal's format (a replay: train --goal DIR/goals.txt).
   const EnvSpec& spec = find_env_spec(f.env);
   const bool goals = !spec.goal_space.empty();
-  if (goals)
-    write_file_atomic(
-        f.out + "/goals.txt",
-        format_goal_block(spec, o->goals.lo.empty() ? spec.target_ranges() : o->goals));
+  if (cluster_root() && f.resume.empty()) {
+    // The inputs first, so that a killed training can be resumed from its directory alone.
+    make_directories(f.out);
+    write_file_atomic(f.out + "/train.json", train_json(f));
+    if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
+    // The ranges it trains on, in --goal's format (a replay: train --goal DIR/goals.txt).
+    if (goals)
+      write_file_atomic(
+          f.out + "/goals.txt",
+          format_goal_block(spec, o->goals.lo.empty() ? spec.target_ranges() : o->goals));
+  }
+  if (const char* kill = std::getenv("CURRICULLM_TEST_KILL_AT_REPORT"))
+    o->kill_at_report = std::atoll(kill);
+  TrainSummary s = run_training(*o);
+  if (!cluster_root()) return;  // rank 0 writes and prints
   const GroupMetrics& m = s.last;
   std::printf(
       "trained %s on %s: %lld env steps in %.2f s (%.0f steps/s); last report: return "
@@ -187,7 +295,7 @@ void run_train(const TrainFlags& f) {
 void add_train_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("train", "Train one policy on one task code (no LLM)");
   auto f = std::make_shared<TrainFlags>();
-  cmd->add_option("--env", f->env, "Env name")->required();
+  cmd->add_option("--env", f->env, "Env name (required unless --resume)");
   cmd->add_option("--reward", f->reward_file,
                   "Reward snippet (reward_curriculum), compiled by the JIT");
   cmd->add_flag("--human", f->human, "Use the env's built-in (human-designed) reward");
@@ -204,7 +312,7 @@ void add_train_command(CLI::App& app) {
                   "SacConfig");
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");
   cmd->add_option("--init", f->init, "Fine-tune from this learner checkpoint");
-  cmd->add_option("--steps", f->steps, "Env steps (all envs)")->required()->check(kAtLeastOne);
+  cmd->add_option("--steps", f->steps, "Env steps (all envs)")->check(kAtLeastOne);
   cmd->add_option("--num-envs", f->num_envs, "Envs (default: 64 for PPO, 1 for SAC)")
       ->check(kEnvCount);
   cmd->add_option("--seed", f->seed, "Seed")->check(seed_number());
@@ -213,11 +321,15 @@ void add_train_command(CLI::App& app) {
                   "Data-parallel shards of the learner (default: the mpirun rank count, 1 alone); "
                   "one rank with --shards S learns bitwise what S ranks learn")
       ->check(whole_number(1, 256));
-  cmd->add_option("--out", f->out, "Output directory")->required();
+  cmd->add_option("--out", f->out, "Output directory");
+  cmd->add_option("--resume", f->resume,
+                  "Continue the interrupted training in this directory from its newest "
+                  "checkpoint (its train.json has the flags; only --threads and --json may be "
+                  "given)");
   cmd->add_flag("--overwrite", f->overwrite,
                 "Replace an earlier training's train.csv / policy.ckpt in --out");
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
-  cmd->callback([f] { run_train(*f); });
+  cmd->callback([f, cmd] { run_train(*f, *cmd); });
 }
 
 }  // namespace curricullm

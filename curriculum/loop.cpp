@@ -475,7 +475,7 @@ class Loop {
       cands.push_back({k, kernels.back().fn(), goals(n, k),
                        derive_seed(config_.seed, kSeedTrain, static_cast<uint64_t>(n),
                                    static_cast<uint64_t>(k)),
-                       dir_.candidate_file(n, k, "policy.ckpt"), "", ""});
+                       dir_.candidate_file(n, k, "policy.ckpt"), "", "", dir_.candidate_dir(n, k)});
       // What another rank needs to make the same kernel (curriculum/scale_out.h).
       if (builtin_candidate())
         cands.back().builtin_reward = builtin_method_reward(spec_, config_.method);
@@ -489,6 +489,10 @@ class Loop {
         group_candidates(static_cast<int>(agents.size()), ranks, ranks_per_candidate_, 0);
     const int progress_index = local.empty() ? -1 : local.back();
     const int64_t steps = train_steps_per_candidate(options);
+    // A resume point every 10 % of the subtask (loop_train.h): a killed run's --resume goes on
+    // from the newest one instead of training the subtask again from its start. Not under
+    // mpirun, where only rank 0 has the run directory.
+    options.resume_every = ranks > 1 ? 0 : std::max<int64_t>(1, steps / 10);
     log("  training " + std::to_string(cands.size()) + " candidate(s) x " +
         std::to_string(options.num_envs) + " envs, " + std::to_string(steps) + " steps each (" +
         algo_name(*config_.algo) +
@@ -529,6 +533,20 @@ class Loop {
         }
       }
       if (index == 0) kill_point("train:" + std::to_string(n) + ":" + std::to_string(m.iteration));
+    };
+    bool resume_logged = false;
+    callbacks.on_resume = [&](int index, const CandidateOutcome& restored) {
+      header = train_csv_header(spec_, restored.losses) + "\n";
+      if (live.csv.empty()) live.csv.assign(agents.size(), header);
+      live.csv[index] = header;
+      for (size_t r = 0; r < restored.rows.size(); ++r)
+        live.csv[index] += train_csv_row(restored.rows[r], restored.row_times[r]) + "\n";
+      if (!resume_logged && !restored.rows.empty()) {
+        resume_logged = true;
+        log("  resuming at step " + std::to_string(restored.rows.back().env_steps) + " of " +
+            std::to_string(steps) +
+            " (the candidates' resume points; their envs start new episodes)");
+      }
     };
     callbacks.on_restart = [&] {
       live.csv.assign(agents.size(), header);

@@ -4,11 +4,15 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <initializer_list>
+#include <iterator>
 #include <memory>
 #include <regex>
 #include <stdexcept>
 
 #include "core/clock.h"
+#include "core/io.h"
 #include "core/text.h"
 #include "learners/ppo.h"
 #include "learners/sac.h"
@@ -64,6 +68,90 @@ void drop(CandidateTraining& out, int index, const std::string& reason,
   if (callbacks.on_restart) callbacks.on_restart();
 }
 
+// One train.csv row, flat: the fixed values, then the metrics and the losses.
+constexpr size_t kRowFixed = 13;
+void flatten_row(const GroupMetrics& m, std::vector<double>& out) {
+  const TimeSplit& t = m.time;
+  for (double v :
+       {static_cast<double>(m.iteration), static_cast<double>(m.env_steps),
+        static_cast<double>(m.episodes), m.mean_return, m.mean_length, m.success_rate,
+        m.mean_step_reward, m.steps_per_s, t.physics, t.reward, t.env_other, t.inference, t.update})
+    out.push_back(v);
+  out.insert(out.end(), m.mean_metrics.begin(), m.mean_metrics.end());
+  out.insert(out.end(), m.losses.begin(), m.losses.end());
+}
+GroupMetrics unflatten_row(const double* v, size_t metrics, size_t losses, const EnvSpec& spec) {
+  GroupMetrics m;
+  m.iteration = static_cast<int64_t>(v[0]);
+  m.env_steps = static_cast<int64_t>(v[1]);
+  m.episodes = static_cast<int>(v[2]);
+  m.mean_return = v[3], m.mean_length = v[4], m.success_rate = v[5];
+  m.mean_step_reward = v[6], m.steps_per_s = v[7];
+  m.time = TimeSplit{v[8], v[9], v[10], v[11], v[12]};
+  m.metric_names = spec.metric_names;
+  m.mean_metrics.assign(v + kRowFixed, v + kRowFixed + metrics);
+  m.losses.assign(v + kRowFixed + metrics, v + kRowFixed + metrics + losses);
+  return m;
+}
+
+// Resume points (loop_train.h): resume_<step>.ckpt + resume_<step>.rows in a candidate's dir.
+std::string resume_file(const std::string& dir, int64_t step, const char* ext) {
+  return dir + "/resume_" + std::to_string(step) + ext;
+}
+
+// The steps at which `dir` holds both files of a resume point.
+std::vector<int64_t> resume_steps(const std::string& dir) {
+  namespace fs = std::filesystem;
+  static const std::regex re(R"(resume_(\d+)\.rows)");
+  std::vector<int64_t> out;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    std::smatch m;
+    const std::string name = e.path().filename().string();
+    if (!std::regex_match(name, m, re)) continue;
+    const int64_t step = std::stoll(m[1].str());
+    if (fs::exists(resume_file(dir, step, ".ckpt"))) out.push_back(step);
+  }
+  return out;
+}
+
+// Removes every resume_* file of `dir` but those of the steps `keep`.
+void remove_resume_points(const std::string& dir, std::initializer_list<int64_t> keep) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  std::vector<fs::path> doomed;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    bool kept = false;
+    for (int64_t step : keep) kept |= name.rfind("resume_" + std::to_string(step) + ".", 0) == 0;
+    if (name.rfind("resume_", 0) == 0 && !kept) doomed.push_back(e.path());
+  }
+  for (const fs::path& f : doomed) fs::remove(f, ec);
+}
+
+// The newest step below `steps` at which every candidate of `active` has a resume point; 0 when
+// there is none (or a candidate keeps no resume points).
+int64_t common_resume_step(const std::vector<TrainCandidate>& candidates,
+                           const std::vector<int>& active, int64_t steps) {
+  std::vector<int64_t> common;
+  for (size_t a = 0; a < active.size(); ++a) {
+    const std::string& dir = candidates[active[a]].resume_dir;
+    if (dir.empty()) return 0;
+    std::vector<int64_t> mine = resume_steps(dir);
+    std::sort(mine.begin(), mine.end());
+    if (a == 0) {
+      common = mine;
+    } else {
+      std::vector<int64_t> both;
+      std::set_intersection(common.begin(), common.end(), mine.begin(), mine.end(),
+                            std::back_inserter(both));
+      common = both;
+    }
+  }
+  while (!common.empty() && common.back() >= steps) common.pop_back();
+  return common.empty() ? 0 : common.back();
+}
+
 }  // namespace
 
 int balanced_block_size(int num_envs, int threads) {
@@ -84,6 +172,50 @@ int64_t train_steps_per_candidate(const CandidateTrainingOptions& o) {
   if (o.learner.algo != Algo::kPpo) return o.steps;
   const int64_t rollout = static_cast<int64_t>(o.num_envs) * o.learner.ppo.steps_per_env;
   return (o.steps + rollout - 1) / rollout * rollout;
+}
+
+void candidate_outcome_fields(CheckpointFields& f, const std::string& p, const EnvSpec& spec,
+                              CandidateOutcome& o) {
+  f.value(p + "agent", o.agent);
+  uint8_t ok = o.ok ? 1 : 0;
+  f.value(p + "ok", ok);
+  o.ok = ok != 0;
+  f.text(p + "failure", o.failure);
+  std::string losses;
+  for (const std::string& l : o.losses) losses += l + "\n";
+  f.text(p + "losses", losses);
+  o.losses.clear();
+  for (size_t a = 0; a < losses.size();) {
+    const size_t e = losses.find('\n', a);
+    o.losses.push_back(losses.substr(a, e - a));
+    a = e + 1;
+  }
+  f.value(p + "env_steps", o.env_steps);
+  const size_t metrics = spec.metric_names.size();
+  const size_t stride = kRowFixed + metrics + o.losses.size();
+  std::vector<double> rows;
+  for (const GroupMetrics& m : o.rows) flatten_row(m, rows);
+  f.sized_vector(p + "rows", rows);
+  if (rows.size() % stride != 0) f.fail("field '" + p + "rows' is not whole rows");
+  o.rows.clear();
+  for (size_t a = 0; a < rows.size(); a += stride)
+    o.rows.push_back(unflatten_row(rows.data() + a, metrics, o.losses.size(), spec));
+  f.sized_vector(p + "row_times", o.row_times);
+  const size_t point = 4 + metrics;
+  std::vector<double> curve;
+  for (const CurvePoint& c : o.curve) {
+    for (double v : {static_cast<double>(c.step), c.success_rate, c.mean_return, c.mean_length})
+      curve.push_back(v);
+    curve.insert(curve.end(), c.metrics.begin(), c.metrics.end());
+  }
+  f.sized_vector(p + "curve", curve);
+  if (curve.size() % point != 0) f.fail("field '" + p + "curve' is not whole points");
+  o.curve.clear();
+  for (size_t a = 0; a < curve.size(); a += point) {
+    const double* v = curve.data() + a;
+    o.curve.push_back(
+        {static_cast<int64_t>(v[0]), v[1], v[2], v[3], std::vector<double>(v + 4, v + point)});
+  }
 }
 
 CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
@@ -124,6 +256,7 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
   // Every rank takes its envs' share of the steps (n divides the whole candidate's, rounded up:
   // the same batch steps as on one rank).
   const int64_t rank_steps = (steps + share.ranks - 1) / share.ranks;
+  int64_t origin = -1;  // the resume point of the first attempt (0: none), see below
   for (;;) {
     std::vector<int> active;  // indices into candidates
     for (size_t i = 0; i < candidates.size(); ++i)
@@ -131,6 +264,14 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     if (active.empty()) return out;
     steady::time_point t0 = steady::now();
     const int g_count = static_cast<int>(active.size());
+    // Resume points: one rank only (a data-parallel learner's envs are spread over the ranks).
+    // After a breakdown the others start again from where this call started (`origin`, whose
+    // files are kept), not from a point of the broken attempt: what they learn must not depend
+    // on the broken candidate.
+    const bool keep_resume_points = options.resume_every > 0 && share.ranks == 1;
+    if (origin < 0) origin = keep_resume_points ? common_resume_step(candidates, active, steps) : 0;
+    const int64_t resumed = origin;
+    out.resumed_from = resumed;
     BatchEnv batch(
         make_env(spec.name, g_count * n, EnvOptions{"", options.env_task}), pool,
         BatchConfig{candidates[0].seed, balanced_block_size(g_count * n, pool.threads())});
@@ -140,7 +281,12 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     for (int g = 0; g < g_count; ++g) {
       const TrainCandidate& c = candidates[active[g]];
       groups.push_back(EnvGroup{n, c.reward, c.goals});
-      const std::vector<RngState> streams = env_stream_states(c.seed, share.first_env, n);
+      // A resumed training's envs start new episodes on streams of their own.
+      const std::vector<RngState> streams =
+          resumed > 0
+              ? env_stream_states(
+                    derive_seed(c.seed, kSeedResume, static_cast<uint64_t>(resumed), 0), 0, n)
+              : env_stream_states(c.seed, share.first_env, n);
       rngs.insert(rngs.end(), streams.begin(), streams.end());
       learners.push_back(options.make_learner
                              ? options.make_learner(active[g], g * n, (g + 1) * n, c.seed)
@@ -165,12 +311,52 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
       o.curve.clear();
       o.losses = trainer.learner(g).loss_names();
     }
+    if (resumed > 0) {
+      for (int g = 0; g < g_count; ++g) {
+        const std::string& dir = candidates[active[g]].resume_dir;
+        const std::string ckpt = resume_file(dir, resumed, ".ckpt");
+        const std::string rows = resume_file(dir, resumed, ".rows");
+        CandidateOutcome& o = out.outcomes[active[g]];
+        try {
+          trainer.load(g, ckpt);
+          CheckpointReader r(rows);
+          CheckpointFields f(r);
+          CandidateOutcome restored;
+          candidate_outcome_fields(f, "", spec, restored);
+          o.rows = std::move(restored.rows);
+          o.row_times = std::move(restored.row_times);
+          o.curve = std::move(restored.curve);
+        } catch (const CheckpointError& e) {
+          throw std::runtime_error(std::string(e.what()) +
+                                   " (a resume point of an interrupted training: delete " + dir +
+                                   "/resume_* to train this candidate from its start)");
+        }
+        if (callbacks.on_resume) callbacks.on_resume(active[g], o);
+      }
+    }
+    int64_t next_resume =
+        keep_resume_points ? (resumed / options.resume_every + 1) * options.resume_every : 0;
+    auto save_resume_points = [&](int64_t step) {
+      steady::time_point ts = steady::now();
+      for (int g = 0; g < g_count; ++g) {
+        const TrainCandidate& c = candidates[active[g]];
+        if (c.resume_dir.empty()) continue;
+        trainer.save(g, resume_file(c.resume_dir, step, ".ckpt"));
+        CandidateOutcome o = out.outcomes[active[g]];
+        CheckpointWriter w;
+        CheckpointFields f(w);
+        candidate_outcome_fields(f, "", spec, o);
+        w.save(resume_file(c.resume_dir, step, ".rows"));
+        remove_resume_points(c.resume_dir, {step, origin});
+      }
+      out.save_s += seconds_since(ts);
+    };
     const CurveSettings& cs = options.curve;
     std::unique_ptr<TargetEvaluator> evaluator;
     if (cs.every > 0)
       evaluator = std::make_unique<TargetEvaluator>(spec, pool, g_count, cs.rollouts);
     int64_t next_point =
-        cs.every > 0 ? (cs.offset / std::max<int64_t>(1, cs.every) + 1) * cs.every : 0;
+        cs.every > 0 ? ((cs.offset + resumed) / std::max<int64_t>(1, cs.every) + 1) * cs.every : 0;
     auto curve_point = [&](int64_t step) {
       steady::time_point tc = steady::now();
       std::vector<Policy> policies;
@@ -186,8 +372,8 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     out.setup_s += seconds_since(t0);
     steady::time_point t1 = steady::now();
     try {
-      if (evaluator && cs.offset == 0) curve_point(0);
-      trainer.train(rank_steps, [&](const GroupMetrics& m) {
+      if (evaluator && cs.offset == 0 && resumed == 0) curve_point(0);
+      trainer.train(rank_steps - resumed, [&](const GroupMetrics& m) {
         CandidateOutcome& o = out.outcomes[active[m.group]];
         o.rows.push_back(m);
         o.row_times.push_back(unix_time_s());
@@ -195,6 +381,11 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
         if (evaluator && m.group + 1 == g_count && cs.offset + m.env_steps >= next_point) {
           curve_point(m.env_steps);
           while (next_point <= cs.offset + m.env_steps) next_point += cs.every;
+        }
+        if (keep_resume_points && m.group + 1 == g_count && m.env_steps >= next_resume &&
+            m.env_steps < steps) {
+          save_resume_points(m.env_steps);
+          while (next_resume <= m.env_steps) next_resume += options.resume_every;
         }
         return true;
       });
@@ -224,6 +415,8 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
       o.env_steps = trainer.learner(g).env_steps();
       trainer.save(g, candidates[active[g]].checkpoint);
     }
+    for (const TrainCandidate& c : candidates)
+      if (!c.resume_dir.empty()) remove_resume_points(c.resume_dir, {});
     out.save_s += seconds_since(t2);
     return out;
   }

@@ -19,6 +19,21 @@
 // other (a data-parallel learner is its batch's only group). The results are those of one rank
 // holding all shards (make_learner, when set, is given this rank's envs).
 //
+// Resume points (mid-training checkpoints, a killed run's way back into a long subtask): with
+// CandidateTrainingOptions::resume_every > 0 and a candidate's resume_dir set, every
+// resume_every env steps (at the first report at or after each multiple, never at the end) each
+// candidate writes resume_<step>.ckpt (its learner's full state: networks, Adam, normaliser,
+// RNG, counters, SAC's replay) and then resume_<step>.rows (its train.csv rows, their times and
+// its curve points so far) into its resume_dir, and removes its older ones but the one this call
+// started from. train_candidates starts from the newest step at which every candidate has both
+// files; when a candidate breaks down the others start again from that same point (not from one
+// the broken attempt wrote), so that what they learn does not depend on it; all are removed once
+// the candidates are saved. A resumed training is not bitwise the uninterrupted one: the
+// learners continue exactly, but the envs (whose Bullet worlds and contact caches are not saved)
+// begin new episodes, on streams derived from (the candidate's seed, the step); it is a function
+// of the resume point, so resuming twice from the same files gives the same result. One rank
+// only: a data-parallel candidate (ranks > 1) writes no resume points.
+//
 // A candidate whose training breaks down (its policy emits NaN/Inf actions, which the batch
 // rejects naming the env) is marked failed with the reason; the others are trained again from
 // the start without it (their results do not depend on it, see above).
@@ -34,6 +49,7 @@
 #include "core/env.h"
 #include "core/thread_pool.h"
 #include "curriculum/run_eval.h"
+#include "learners/checkpoint.h"
 #include "learners/group_trainer.h"
 #include "learners/train_run.h"
 
@@ -46,7 +62,13 @@ int balanced_block_size(int num_envs, int threads);
 // Deterministic seed mixing (SplitMix64 over the parts): distinct parts give unrelated seeds.
 uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c);
 // Purposes (first part) of the seeds the loop derives.
-enum SeedPurpose : uint64_t { kSeedTrain = 1, kSeedEval = 2, kSeedFinal = 3, kSeedCurve = 4 };
+enum SeedPurpose : uint64_t {
+  kSeedTrain = 1,
+  kSeedEval = 2,
+  kSeedFinal = 3,
+  kSeedCurve = 4,
+  kSeedResume = 5
+};
 
 struct TrainCandidate {
   int agent = 0;  // 1-based candidate number k
@@ -57,6 +79,7 @@ struct TrainCandidate {
   // What `reward` was made from, for another rank to make it again (curriculum/scale_out.h):
   // the snippet the JIT compiled, or the name of a built-in kernel.
   std::string reward_source, builtin_reward;
+  std::string resume_dir;  // where its resume points go (see above); "" = none
 };
 
 // Learning curves: the target task evaluated during training (run_eval.h's TargetEvaluator, a
@@ -82,6 +105,7 @@ struct CandidateTrainingOptions {
   std::string init_checkpoint;  // "" = from scratch
   std::string env_task;         // EnvOptions::task the candidates train on ("" = the env's own)
   CurveSettings curve;
+  int64_t resume_every = 0;  // env steps per candidate between resume points; 0 = none
   // Builds the learner of candidates[index] over envs [begin, end) (default: PPO or SAC from
   // `learner`, seeded with the candidate's seed). A seam for other learners and for tests.
   std::function<std::unique_ptr<Learner>(int index, int begin, int end, uint64_t seed)>
@@ -110,6 +134,7 @@ struct CandidateTraining {
   double curve_s = 0;                      // learning-curve evaluations (inside train_s)
   TimeSplit time;                          // the trainer's split of train_s
   int attempts = 1;                        // > 1 when a candidate broke down and was removed
+  int64_t resumed_from = 0;                // env steps per candidate of the resume point used
 };
 
 // Live reports (`index` into `candidates`). `on_restart` is called when a broken-down candidate
@@ -117,6 +142,9 @@ struct CandidateTraining {
 struct TrainingCallbacks {
   std::function<void(int index, const GroupMetrics& metrics)> on_report;
   std::function<void()> on_restart;
+  // Training continues from a resume point: `restored` holds the candidate's rows and curve so
+  // far (called for every candidate, before any new report).
+  std::function<void(int index, const CandidateOutcome& restored)> on_resume;
 };
 
 // Trains, then saves every ok candidate's learner to its `checkpoint`. Throws what the learners
@@ -125,6 +153,12 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
                                    const std::vector<TrainCandidate>& candidates,
                                    const CandidateTrainingOptions& options,
                                    const TrainingCallbacks& callbacks = {});
+
+// A candidate's outcome as checkpoint fields under `prefix` (agent, ok, failure, losses,
+// env_steps, rows, row_times, curve): what a resume point keeps beside its learner, and what
+// crosses ranks (curriculum/scale_out.h). Loading fails naming the field that is malformed.
+void candidate_outcome_fields(CheckpointFields& f, const std::string& prefix, const EnvSpec& spec,
+                              CandidateOutcome& o);
 
 // train.csv is learners/train_run.h's train_csv_header / train_csv_row; curve.csv's numbers are
 // written the same way (format_g6).

@@ -91,75 +91,10 @@ void job_fields(CheckpointFields& f, TrainingJob& job) {
   }
 }
 
-// One train.csv row, flat: the fixed values, then the metrics and the losses.
-constexpr size_t kRowFixed = 13;
-void flatten_row(const GroupMetrics& m, std::vector<double>& out) {
-  const TimeSplit& t = m.time;
-  for (double v :
-       {static_cast<double>(m.iteration), static_cast<double>(m.env_steps),
-        static_cast<double>(m.episodes), m.mean_return, m.mean_length, m.success_rate,
-        m.mean_step_reward, m.steps_per_s, t.physics, t.reward, t.env_other, t.inference, t.update})
-    out.push_back(v);
-  out.insert(out.end(), m.mean_metrics.begin(), m.mean_metrics.end());
-  out.insert(out.end(), m.losses.begin(), m.losses.end());
-}
-GroupMetrics unflatten_row(const double* v, size_t metrics, size_t losses, const EnvSpec& spec) {
-  GroupMetrics m;
-  m.iteration = static_cast<int64_t>(v[0]);
-  m.env_steps = static_cast<int64_t>(v[1]);
-  m.episodes = static_cast<int>(v[2]);
-  m.mean_return = v[3], m.mean_length = v[4], m.success_rate = v[5];
-  m.mean_step_reward = v[6], m.steps_per_s = v[7];
-  m.time = TimeSplit{v[8], v[9], v[10], v[11], v[12]};
-  m.metric_names = spec.metric_names;
-  m.mean_metrics.assign(v + kRowFixed, v + kRowFixed + metrics);
-  m.losses.assign(v + kRowFixed + metrics, v + kRowFixed + metrics + losses);
-  return m;
-}
-
 // One candidate's outcome ("o<i>." fields) and its checkpoint's bytes.
 void outcome_fields(CheckpointFields& f, const std::string& p, const EnvSpec& spec,
                     CandidateOutcome& o, std::string& checkpoint) {
-  f.value(p + "agent", o.agent);
-  uint8_t ok = o.ok ? 1 : 0;
-  f.value(p + "ok", ok);
-  o.ok = ok != 0;
-  f.text(p + "failure", o.failure);
-  std::string losses;
-  for (const std::string& l : o.losses) losses += l + "\n";
-  f.text(p + "losses", losses);
-  o.losses.clear();
-  for (size_t a = 0; a < losses.size();) {
-    const size_t e = losses.find('\n', a);
-    o.losses.push_back(losses.substr(a, e - a));
-    a = e + 1;
-  }
-  f.value(p + "env_steps", o.env_steps);
-  const size_t metrics = spec.metric_names.size();
-  const size_t stride = kRowFixed + metrics + o.losses.size();
-  std::vector<double> rows;
-  for (const GroupMetrics& m : o.rows) flatten_row(m, rows);
-  f.sized_vector(p + "rows", rows);
-  if (rows.size() % stride != 0) f.fail("field '" + p + "rows' is not whole rows");
-  o.rows.clear();
-  for (size_t a = 0; a < rows.size(); a += stride)
-    o.rows.push_back(unflatten_row(rows.data() + a, metrics, o.losses.size(), spec));
-  f.sized_vector(p + "row_times", o.row_times);
-  const size_t point = 4 + metrics;
-  std::vector<double> curve;
-  for (const CurvePoint& c : o.curve) {
-    for (double v : {static_cast<double>(c.step), c.success_rate, c.mean_return, c.mean_length})
-      curve.push_back(v);
-    curve.insert(curve.end(), c.metrics.begin(), c.metrics.end());
-  }
-  f.sized_vector(p + "curve", curve);
-  if (curve.size() % point != 0) f.fail("field '" + p + "curve' is not whole points");
-  o.curve.clear();
-  for (size_t a = 0; a < curve.size(); a += point) {
-    const double* v = curve.data() + a;
-    o.curve.push_back(
-        {static_cast<int64_t>(v[0]), v[1], v[2], v[3], std::vector<double>(v + 4, v + point)});
-  }
+  candidate_outcome_fields(f, p, spec, o);
   f.text(p + "ckpt", checkpoint);
 }
 

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -46,6 +47,30 @@ void print_progress(const GroupMetrics& m, int64_t total) {
   std::fflush(stderr);
 }
 
+// SplitMix64 of the seed and the resume step: the resumed envs' streams.
+uint64_t resume_seed(uint64_t seed, int64_t step) {
+  uint64_t x = seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(step + 1));
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// train.csv's header and its rows up to env step `step` (a resume drops the rows after the
+// checkpoint it continues from).
+std::string csv_up_to(const std::string& path, int64_t step) {
+  std::istringstream in(read_file(path));
+  std::string out, line;
+  if (!std::getline(in, line))
+    throw std::runtime_error(path + ": empty (no header): cannot resume");
+  out = line + "\n";
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    if (std::stoll(line.substr(0, line.find(','))) > step) break;
+    out += line + "\n";
+  }
+  return out;
+}
+
 }  // namespace
 
 std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>& loss_names) {
@@ -82,9 +107,13 @@ TrainSummary run_training(const TrainOptions& o) {
   const RankShare split = rank_share("train", o.shards, n);
   ThreadPool pool(o.threads);
   const int local = split.envs;
+  const bool resume = !o.resume_checkpoint.empty();
   BatchEnv batch(make_env(o.env, local, EnvOptions{"", o.env_task}), pool, BatchConfig{o.seed, 64});
   batch.set_groups({EnvGroup{local, o.reward.fn(), o.goals}});
-  if (split.ranks > 1) {
+  if (resume) {
+    batch.set_rng_states(
+        env_stream_states(resume_seed(o.seed, o.resume_step), split.first_env, local));
+  } else if (split.ranks > 1) {
     // This rank's envs are [rank * local, (rank + 1) * local) of the whole batch: their streams.
     batch.set_rng_states(env_stream_states(o.seed, split.first_env, local));
   }
@@ -103,12 +132,18 @@ TrainSummary run_training(const TrainOptions& o) {
   }
   GroupTrainer trainer(batch, std::move(learners));
   Learner& learner = trainer.learner(0);
-  if (!o.init_checkpoint.empty()) learner.init_from(o.init_checkpoint);
+  if (resume) {
+    learner.load(o.resume_checkpoint);  // collective when data-parallel
+  } else if (!o.init_checkpoint.empty()) {
+    learner.init_from(o.init_checkpoint);
+  }
 
   const bool root = cluster_root();  // the only rank that writes files
   if (root) make_directories(o.out_dir);
   const std::string csv = o.out_dir + "/train.csv";
-  if (root) write_file_atomic(csv, train_csv_header(spec, learner.loss_names()) + "\n");
+  if (root)
+    write_file_atomic(csv, resume ? csv_up_to(csv, o.resume_step)
+                                  : train_csv_header(spec, learner.loss_names()) + "\n");
   int64_t per_group = o.steps;
   if (ppo) {
     int64_t iteration = static_cast<int64_t>(n) * o.learner.ppo.steps_per_env;
@@ -119,15 +154,25 @@ TrainSummary run_training(const TrainOptions& o) {
   int every = o.checkpoint_every > 0 ? o.checkpoint_every
                                      : static_cast<int>(std::max<int64_t>(1, reports_total / 10));
   TrainSummary summary;
-  std::string previous;
+  // A resume continues the run's report count (the checkpoints stay where they would have been).
+  const int64_t reports_before =
+      resume ? o.resume_step / (static_cast<int64_t>(trainer.report_every()) * n) : 0;
+  std::string previous =
+      resume ? std::filesystem::path(o.resume_checkpoint).filename().string() : "";
   auto start = std::chrono::steady_clock::now();
   // Each rank its envs' share, rounded up: the batch steps of one rank (n divides by the ranks).
-  trainer.train((per_group + split.ranks - 1) / split.ranks, [&](const GroupMetrics& m) {
+  const int64_t remaining = per_group - (resume ? o.resume_step : 0);
+  trainer.train((remaining + split.ranks - 1) / split.ranks, [&](const GroupMetrics& m) {
     if (root) append_line_durable(csv, train_csv_row(m, unix_time_s()));
     summary.last = m;
-    summary.reports = m.iteration;
+    const int64_t report = reports_before + m.iteration;
+    summary.reports = report;
     if (o.progress && root) print_progress(m, per_group);
-    if (m.iteration % every == 0 && m.env_steps < per_group) {
+    if (report == o.kill_at_report) {
+      std::fprintf(stderr, "test hook: kill -9 at report %lld\n", static_cast<long long>(report));
+      std::raise(SIGKILL);
+    }
+    if (report % every == 0 && m.env_steps < per_group) {
       std::string name = "ckpt_" + std::to_string(m.env_steps) + ".ckpt";
       learner.save(o.out_dir + "/" + name);  // collective when data-parallel
       if (root) {

@@ -10,7 +10,7 @@
 //                same file, written by the same train_csv_header / train_csv_row
 //   ckpt_<step>.ckpt  periodic full learner checkpoints (the newest one is kept)
 //   policy.ckpt  the final full learner checkpoint (written atomically, core/io.h)
-//   latest       symlink to the newest checkpoint (policy.ckpt at the end)
+//   latest       symlink to the newest checkpoint (policy.ckpt at the end): what a resume reads
 // PPO runs are rounded up to whole iterations (N envs x steps_per_env steps each).
 #pragma once
 
@@ -40,6 +40,16 @@ struct TrainOptions {
   std::string out_dir;
   int checkpoint_every = 0;  // reports between periodic checkpoints (0: about 10 per run)
   bool progress = false;     // rewrite a progress line on stderr
+  // Resume (`train --resume`): continue from this periodic checkpoint of out_dir, taken at
+  // resume_step env steps; train.csv keeps its rows up to that step. The learner continues
+  // exactly (Learner::load); the envs start new episodes on streams of (seed, resume_step), since
+  // their Bullet worlds are not saved: not bitwise the uninterrupted run, but a function of the
+  // checkpoint (the same for any thread count).
+  std::string resume_checkpoint;
+  int64_t resume_step = 0;
+  // Test hook: raise SIGKILL in this report (1-based, counted from the run's start), after its
+  // train.csv row and before its checkpoint (0 = never).
+  int64_t kill_at_report = 0;
 };
 
 // train.csv, the one format of every training run (`train`, and every candidate of `run`):

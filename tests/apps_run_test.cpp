@@ -198,6 +198,114 @@ TEST(RunCli, KillNineMidTrainingOfSubtask2ThenResume) {
   }
 }
 
+// The columns of a train.csv row that the learning determines (step .. the learner's losses),
+// without the timing columns and wall_time.
+std::vector<std::string> learning_columns(const std::string& csv) {
+  std::vector<std::string> rows;
+  std::istringstream in(csv);
+  for (std::string line; std::getline(in, line);) {
+    const size_t timing = line.find(",steps_per_s");
+    if (timing != std::string::npos) {  // the header
+      rows.push_back(line.substr(0, timing));
+      continue;
+    }
+    // steps_per_s, the five time_*_s and wall_time: the last 7 cells.
+    size_t cut = line.size();
+    for (int i = 0; i < 7; ++i) cut = line.rfind(',', cut - 1);
+    rows.push_back(line.substr(0, cut));
+  }
+  return rows;
+}
+
+std::vector<std::string> resume_files(const std::string& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.path().filename().string().rfind("resume_", 0) == 0)
+      out.push_back(fs::relative(e.path(), dir).string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+// A long subtask killed mid-training goes on from its last resume point (every 10 % of it):
+// the rows before it are the uninterrupted run's, the rest is trained again from the saved
+// learners on new episodes, the same for any thread count.
+TEST(RunCli, KillNineMidTrainingResumesFromTheLastResumePoint) {
+  const std::string flags =
+      "run --env ant --samples 2 --num-envs 16 --steps-per-subtask 3840 --final-steps 768 "
+      "--eval-episodes 2 --eval-horizon 50 --final-episodes 4 --seed 1 --threads 1";
+  const std::string whole = fresh_dir("resume_point_whole");
+  ASSERT_EQ(run(flags + " --out " + whole).code, 0);
+  EXPECT_TRUE(resume_files(whole).empty());
+  const std::string d = fresh_dir("resume_point"), copy = fresh_dir("resume_point_copy");
+  // Killed in the report of rollout 6 of 10, before that report's resume point is written.
+  CommandResult killed = run(flags + " --out " + d, "CURRICULLM_TEST_KILL_AT=train:1:6");
+  ASSERT_EQ(killed.code, 128 + SIGKILL) << killed.out;
+  const std::vector<std::string> points = {
+      "subtask_1/candidate_1/resume_1920.ckpt", "subtask_1/candidate_1/resume_1920.rows",
+      "subtask_1/candidate_2/resume_1920.ckpt", "subtask_1/candidate_2/resume_1920.rows"};
+  EXPECT_EQ(resume_files(d), points);
+  fs::copy(d, copy, fs::copy_options::recursive);
+  CommandResult resumed = run("run --resume " + d + " --threads 1");
+  ASSERT_EQ(resumed.code, 0) << resumed.out;
+  EXPECT_NE(resumed.out.find("[run]   resuming at step 1920 of 3840 (the candidates' resume "
+                             "points; their envs start new episodes)\n"),
+            std::string::npos)
+      << resumed.out;
+  EXPECT_TRUE(resume_files(d).empty());
+  ASSERT_EQ(run("run --resume " + copy + " --threads 2").code, 0);
+  for (int k = 1; k <= 2; ++k) {
+    const std::string c = "/subtask_1/candidate_" + std::to_string(k);
+    const std::vector<std::string> got = learning_columns(slurp(d + c + "/train.csv"));
+    const std::vector<std::string> want = learning_columns(slurp(whole + c + "/train.csv"));
+    ASSERT_EQ(got.size(), 11u);  // header + 10 rollouts
+    ASSERT_EQ(want.size(), 11u);
+    for (int r = 1; r <= 10; ++r)
+      EXPECT_EQ(got[r].substr(0, got[r].find(',')), std::to_string(384 * r));
+    // Rollouts 1-5 come from the resume point: the uninterrupted run's rows.
+    EXPECT_EQ(std::vector<std::string>(got.begin(), got.begin() + 6),
+              std::vector<std::string>(want.begin(), want.begin() + 6));
+    EXPECT_NE(got[6], want[6]);  // new episodes from step 1920 on
+    // The curve's points up to the resume point are the uninterrupted run's too.
+    std::istringstream a(slurp(d + c + "/curve.csv")), b(slurp(whole + c + "/curve.csv"));
+    std::string x, y;
+    std::getline(a, x), std::getline(b, y);  // headers
+    int before = 0;
+    while (std::getline(a, x) && std::getline(b, y) && std::stoll(x) <= 1920) {
+      EXPECT_EQ(x, y);
+      ++before;
+    }
+    EXPECT_EQ(before, 4);  // lineage steps 0, 768, 1536 and 1920
+    // Resuming is a function of the resume point: 1 and 2 threads give the same learner.
+    EXPECT_EQ(slurp(d + c + "/policy.ckpt"), slurp(copy + c + "/policy.ckpt"));
+    EXPECT_EQ(got, learning_columns(slurp(copy + c + "/train.csv")));
+  }
+  EXPECT_EQ(slurp(d + "/metrics.json"), slurp(copy + "/metrics.json"));
+}
+
+// A damaged resume point stops the resume naming the file and what to do; nothing is removed.
+TEST(RunCli, ATruncatedResumePointIsNamed) {
+  const std::string d = fresh_dir("resume_point_truncated");
+  CommandResult killed = run(
+      "run --env ant --method human --num-envs 16 --final-steps 3840 --final-episodes 4 --seed 1 "
+      "--threads 1 --out " +
+          d,
+      "CURRICULLM_TEST_KILL_AT=train:1:6");
+  ASSERT_EQ(killed.code, 128 + SIGKILL) << killed.out;
+  const std::string rows = d + "/subtask_1/candidate_1/resume_1920.rows";
+  ASSERT_TRUE(fs::exists(rows));
+  fs::resize_file(rows, 100);
+  CommandResult r = run("run --resume " + d + " --threads 1");
+  EXPECT_EQ(r.code, 1) << r.out;
+  const std::string want = "curricullm: error: " + rows + ": truncated (100 bytes, expected ";
+  ASSERT_NE(r.out.find(want), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find(") (a resume point of an interrupted training: delete " + d +
+                       "/subtask_1/candidate_1/resume_* to train this candidate from its start)\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_TRUE(fs::exists(rows));
+  EXPECT_TRUE(fs::exists(d + "/subtask_1/candidate_1/resume_1920.ckpt"));
+}
+
 TEST(RunCli, KillNineAfterTheCurriculumAndAfterADesignThenResume) {
   kill_at_then_resume("curriculum", "curriculum");
   kill_at_then_resume("design:3", "design");

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "learners/matmul_bf16.h"
 #include "tests/support/cli_runner.h"
@@ -193,6 +194,118 @@ std::string json_field(const std::string& line, const std::string& key) {
   if (at == std::string::npos) return "<missing " + key + ">";
   at += key.size() + 4;
   return line.substr(at, line.find_first_of(",}", at) - at);
+}
+
+// The learning columns of train.csv's lines (all but steps_per_s, the time_*_s and wall_time).
+std::vector<std::string> learning_rows(const std::string& csv) {
+  std::vector<std::string> rows;
+  std::istringstream in(csv);
+  for (std::string line; std::getline(in, line);) {
+    size_t cut = line.size();
+    for (int i = 0; i < 7; ++i) cut = line.rfind(',', cut - 1);
+    rows.push_back(line.substr(0, cut));
+  }
+  return rows;
+}
+
+// A killed training goes on from its newest periodic checkpoint with the flags of its
+// train.json: the rows before it are the uninterrupted run's, the rows after the checkpoint that
+// the killed process had written are dropped, and resuming twice (any thread count) gives the
+// same learner.
+TEST(TrainCli, ResumeContinuesFromTheNewestCheckpoint) {
+  const std::string flags =
+      "train --env ant --human --num-envs 16 --steps 3840 --seed 1 --threads 1";
+  const std::string whole = fresh_dir("resume_whole"), d = fresh_dir("resume"),
+                    copy = fresh_dir("resume_copy");
+  ASSERT_EQ(run(flags + " --out " + whole).code, 0);
+  // Report 6 of 10 writes its row, then dies before its checkpoint: ckpt_1920 (report 5) is the
+  // newest.
+  CommandResult killed = curricullm::testing::run_curricullm(flags + " --out " + d,
+                                                             "CURRICULLM_TEST_KILL_AT_REPORT=6");
+  ASSERT_EQ(killed.code, 128 + 9) << killed.out;
+  EXPECT_NE(killed.out.find("test hook: kill -9 at report 6\n"), std::string::npos) << killed.out;
+  EXPECT_EQ(std::filesystem::read_symlink(d + "/latest").string(), "ckpt_1920.ckpt");
+  EXPECT_EQ(learning_rows(slurp(d + "/train.csv")).size(), 7u);  // header + 6 rows
+  EXPECT_EQ(
+      slurp(d + "/train.json"),
+      "{\n    \"env\": \"ant\",\n    \"human\": true,\n    \"goal_file\": false,\n"
+      "    \"algo\": \"ppo\",\n    \"preset\": \"sb3\",\n    \"ppo\": [],\n    \"sac\": [],\n"
+      "    \"her\": false,\n    \"init\": \"\",\n    \"steps\": 3840,\n    \"num_envs\": 16,\n"
+      "    \"seed\": 1,\n    \"shards\": 0\n}\n");
+  std::filesystem::copy(
+      d, copy,
+      std::filesystem::copy_options::recursive | std::filesystem::copy_options::copy_symlinks);
+  CommandResult resumed = run("train --resume " + d + " --threads 1 --json");
+  ASSERT_EQ(resumed.code, 0) << resumed.out;
+  EXPECT_EQ(json_field(last_line(resumed.out), "env_steps"), "3840");
+  EXPECT_EQ(std::filesystem::read_symlink(d + "/latest").string(), "policy.ckpt");
+  EXPECT_FALSE(std::filesystem::exists(d + "/ckpt_1920.ckpt"));
+  ASSERT_EQ(run("train --resume " + copy + " --threads 2").code, 0);
+  const std::vector<std::string> got = learning_rows(slurp(d + "/train.csv"));
+  const std::vector<std::string> want = learning_rows(slurp(whole + "/train.csv"));
+  ASSERT_EQ(got.size(), 11u);
+  ASSERT_EQ(want.size(), 11u);
+  EXPECT_EQ(std::vector<std::string>(got.begin(), got.begin() + 6),
+            std::vector<std::string>(want.begin(), want.begin() + 6));
+  for (int r = 6; r <= 10; ++r)
+    EXPECT_EQ(got[r].substr(0, got[r].find(',')), std::to_string(384 * r));
+  EXPECT_NE(got[6], want[6]);  // new episodes from step 1920 on
+  EXPECT_EQ(got, learning_rows(slurp(copy + "/train.csv")));
+  EXPECT_EQ(slurp(d + "/policy.ckpt"), slurp(copy + "/policy.ckpt"));
+
+  // A finished training, flags beside --resume, and a directory without a checkpoint.
+  CommandResult done = run("train --resume " + d);
+  EXPECT_EQ(done.code, 2);
+  EXPECT_EQ(done.out,
+            "curricullm: --resume " + d + ": the training is finished (latest -> policy.ckpt)\n");
+  CommandResult flag = run("train --resume " + copy + " --steps 100");
+  EXPECT_EQ(flag.code, 2);
+  EXPECT_EQ(flag.out, "curricullm: --resume takes the configuration from " + copy +
+                          "/train.json; --steps cannot be given with it (only --threads and "
+                          "--json)\n");
+  const std::string early = fresh_dir("resume_early");
+  ASSERT_EQ(curricullm::testing::run_curricullm(flags + " --out " + early,
+                                                "CURRICULLM_TEST_KILL_AT_REPORT=1")
+                .code,
+            128 + 9);
+  CommandResult none = run("train --resume " + early);
+  EXPECT_EQ(none.code, 2);
+  EXPECT_EQ(none.out, "curricullm: --resume " + early +
+                          ": no checkpoint to resume from yet (the first is written after 10 % of "
+                          "the steps); train it again with --overwrite\n");
+  CommandResult missing = run("train --resume " + fresh_dir("resume_nothing"));
+  EXPECT_EQ(missing.code, 2);
+  EXPECT_NE(missing.out.find("no train.json (not a training directory"), std::string::npos)
+      << missing.out;
+  EXPECT_EQ(run("train --human --steps 10 --out " + early).out,
+            "curricullm: train: --env is required (or --resume DIR)\n");
+}
+
+// SAC resumes with its replay buffer (the checkpoint's) and its entropy coefficient; a --reward
+// snippet comes from the directory's copy (the original file may be gone).
+TEST(TrainCli, SacResumeKeepsTheRowsBeforeItsCheckpoint) {
+  const std::string whole = fresh_dir("sac_resume_whole"), d = fresh_dir("sac_resume");
+  ASSERT_EQ(train_pendulum_sac(whole, 3000, " --threads 1").code, 0);
+  // The built-in reward's source: the JIT's kernel is the AOT one's bitwise twin.
+  const std::string snippet = fresh_dir("sac_resume_reward.cpp");
+  std::filesystem::copy_file(
+      std::string(CURRICULLM_SOURCE_DIR) + "/kernels/builtin/pendulum_gym.cpp", snippet);
+  CommandResult killed = curricullm::testing::run_curricullm(
+      "train --env pendulum --reward " + snippet +
+          " --algo sac --preset pendulum --steps 3000 --seed 3 --threads 1 --out " + d,
+      "CURRICULLM_TEST_KILL_AT_REPORT=3");
+  std::filesystem::remove(snippet);
+  ASSERT_EQ(killed.code, 128 + 9) << killed.out;
+  EXPECT_EQ(std::filesystem::read_symlink(d + "/latest").string(), "ckpt_2000.ckpt");
+  CommandResult resumed = run("train --resume " + d + " --json");
+  ASSERT_EQ(resumed.code, 0) << resumed.out;
+  EXPECT_EQ(json_field(last_line(resumed.out), "env_steps"), "3000");
+  const std::vector<std::string> got = learning_rows(slurp(d + "/train.csv"));
+  const std::vector<std::string> want = learning_rows(slurp(whole + "/train.csv"));
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_EQ(std::vector<std::string>(got.begin(), got.begin() + 3),
+            std::vector<std::string>(want.begin(), want.begin() + 3));
+  EXPECT_EQ(got[3].substr(0, 5), "3000,");
 }
 
 // --reward goes through the JIT; the built-in pendulum reward's source compiled there is the

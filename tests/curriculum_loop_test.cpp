@@ -475,11 +475,11 @@ TEST(TrainCandidates, ACandidateTrainsTheSameWithOthersOrAlone) {
   CandidateTrainingOptions o = pendulum_options();
   ThreadPool pool(2);
   std::vector<TrainCandidate> both = {
-      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/a1.ckpt", "", ""},
-      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/a2.ckpt", "", ""}};
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/a1.ckpt", "", "", ""},
+      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/a2.ckpt", "", "", ""}};
   int reports = 0;
   CandidateTraining t =
-      train_candidates(spec, pool, both, o, {[&](int, const GroupMetrics&) { ++reports; }, {}});
+      train_candidates(spec, pool, both, o, {[&](int, const GroupMetrics&) { ++reports; }, {}, {}});
   ASSERT_EQ(t.outcomes.size(), 2u);
   EXPECT_TRUE(t.outcomes[0].ok && t.outcomes[1].ok);
   EXPECT_EQ(reports, 4);  // 2 candidates x 2 rollouts
@@ -536,8 +536,8 @@ TEST(TrainCandidates, ACandidateThatBreaksDownFailsAndTheOthersAreUnaffected) {
   CandidateTrainingOptions o = pendulum_options();
   ThreadPool pool(2);
   std::vector<TrainCandidate> cands = {
-      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt", "", ""},
-      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt", "", ""}};
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt", "", "", ""},
+      {2, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt", "", "", ""}};
   CandidateTrainingOptions diverging = o;
   diverging.make_learner = [&](int index, int begin, int end, uint64_t seed) {
     std::unique_ptr<Learner> ppo =
@@ -546,7 +546,8 @@ TEST(TrainCandidates, ACandidateThatBreaksDownFailsAndTheOthersAreUnaffected) {
     return std::unique_ptr<Learner>(std::make_unique<DivergingLearner>(std::move(ppo)));
   };
   int restarts = 0;
-  CandidateTraining t = train_candidates(spec, pool, cands, diverging, {{}, [&] { ++restarts; }});
+  CandidateTraining t =
+      train_candidates(spec, pool, cands, diverging, {{}, [&] { ++restarts; }, {}});
   ASSERT_EQ(t.outcomes.size(), 2u);
   EXPECT_FALSE(t.outcomes[0].ok);
   EXPECT_EQ(t.outcomes[0].failure, "training broke down: BatchEnv::step: action 0 of env 0 is NaN");
@@ -558,6 +559,119 @@ TEST(TrainCandidates, ACandidateThatBreaksDownFailsAndTheOthersAreUnaffected) {
   alone[0].checkpoint = dir + "/alone.ckpt";
   train_candidates(spec, pool, alone, o);
   EXPECT_EQ(read_file(dir + "/2.ckpt"), read_file(dir + "/alone.ckpt"));
+}
+
+// A PPO learner that stops the training (as a kill would) in its act() after `updates` updates.
+class StoppingPpo : public PpoLearner {
+ public:
+  StoppingPpo(const EnvSpec& spec, int begin, int end, const PpoConfig& config, uint64_t seed,
+              ThreadPool& pool, int64_t updates)
+      : PpoLearner(spec, begin, end, config, seed, 0, pool), stop_after_(updates) {}
+  void act(const BatchEnv& batch, float* actions) override {
+    if (updates() >= stop_after_) throw std::runtime_error("stopped");
+    PpoLearner::act(batch, actions);
+  }
+
+ private:
+  int64_t stop_after_;
+};
+
+// A PPO learner whose actions turn NaN once it has made `updates` updates.
+class DivergingPpo : public PpoLearner {
+ public:
+  DivergingPpo(const EnvSpec& spec, int begin, int end, const PpoConfig& config, uint64_t seed,
+               ThreadPool& pool, int64_t updates)
+      : PpoLearner(spec, begin, end, config, seed, 0, pool), diverge_after_(updates) {}
+  void act(const BatchEnv& batch, float* actions) override {
+    PpoLearner::act(batch, actions);
+    if (updates() >= diverge_after_)
+      actions[static_cast<size_t>(begin()) * batch.action_dim()] = std::nanf("");
+  }
+
+ private:
+  int64_t diverge_after_;
+};
+
+// Resume points (loop_train.h): an interrupted training leaves each candidate's newest one; a
+// later call goes on from it, and a candidate that breaks down after the resume sends the others
+// back to that same point (never to one of the broken attempt), so they learn what they learn
+// alone.
+TEST(TrainCandidates, ResumePointsSurviveAStopAndABreakdownRestartsFromTheSamePoint) {
+  namespace fs = std::filesystem;
+  const EnvSpec& spec = find_env_spec("pendulum");
+  RewardKernel reward = builtin_reward_kernel(spec.human_reward);
+  const std::string dir = temp_dir("train_resume_points");
+  CandidateTrainingOptions o = pendulum_options();
+  o.steps = 8 * 24 * 4;     // four rollouts
+  o.resume_every = 8 * 24;  // a resume point after each but the last
+  ThreadPool pool(2);
+  auto candidate = [&](int k, const std::string& where) {
+    fs::create_directories(dir + "/" + where + std::to_string(k));
+    return TrainCandidate{k,
+                          reward.fn(),
+                          {},
+                          derive_seed(7, kSeedTrain, 1, static_cast<uint64_t>(k)),
+                          dir + "/" + where + std::to_string(k) + "/policy.ckpt",
+                          "",
+                          "",
+                          dir + "/" + where + std::to_string(k)};
+  };
+  auto resume_file_count = [&](const std::string& where) {
+    int count = 0;
+    for (const auto& e : fs::directory_iterator(dir + "/" + where))
+      count += e.path().filename().string().rfind("resume_", 0) == 0 ? 1 : 0;
+    return count;
+  };
+  std::vector<TrainCandidate> first = {candidate(1, "a"), candidate(2, "a")};
+  CandidateTrainingOptions stopping = o;
+  stopping.make_learner = [&](int, int begin, int end, uint64_t seed) {
+    return std::unique_ptr<Learner>(
+        std::make_unique<StoppingPpo>(spec, begin, end, o.learner.ppo, seed, pool, 1));
+  };
+  EXPECT_THROW(train_candidates(spec, pool, first, stopping), std::runtime_error);
+  for (int k = 1; k <= 2; ++k) {
+    std::vector<std::string> files;
+    for (const auto& e : fs::directory_iterator(dir + "/a" + std::to_string(k)))
+      files.push_back(e.path().filename().string());
+    std::sort(files.begin(), files.end());
+    EXPECT_EQ(files, std::vector<std::string>({"resume_192.ckpt", "resume_192.rows"}));
+  }
+  fs::copy(dir + "/a2", dir + "/b2");
+  fs::copy(dir + "/a1", dir + "/c1");
+  fs::copy(dir + "/a2", dir + "/c2");
+  // Candidate 2 alone from its resume point.
+  CandidateTraining alone = train_candidates(spec, pool, {candidate(2, "b")}, o);
+  EXPECT_EQ(alone.resumed_from, 192);
+  ASSERT_TRUE(alone.outcomes[0].ok);
+  ASSERT_EQ(alone.outcomes[0].rows.size(), 4u);  // 1 restored, 3 trained
+  EXPECT_EQ(alone.outcomes[0].rows[0].env_steps, 192);
+  EXPECT_EQ(alone.outcomes[0].env_steps, 768);
+  EXPECT_EQ(resume_file_count("b2"), 0);
+  // Both again, candidate 1 diverging in the last rollout, after the resume points at 384 and
+  // 576 were written: candidate 2 starts again from 192, not 576.
+  CandidateTrainingOptions diverging = o;
+  diverging.make_learner = [&](int index, int begin, int end, uint64_t seed) {
+    if (index != 0)
+      return std::unique_ptr<Learner>(
+          std::make_unique<PpoLearner>(spec, begin, end, o.learner.ppo, seed, 0, pool));
+    return std::unique_ptr<Learner>(
+        std::make_unique<DivergingPpo>(spec, begin, end, o.learner.ppo, seed, pool, 3));
+  };
+  int resumes = 0;
+  CandidateTraining t =
+      train_candidates(spec, pool, {candidate(1, "c"), candidate(2, "c")}, diverging,
+                       {{}, {}, [&](int, const CandidateOutcome& restored) {
+                          EXPECT_EQ(restored.rows.size(), 1u);
+                          ++resumes;
+                        }});
+  EXPECT_EQ(t.attempts, 2);
+  EXPECT_FALSE(t.outcomes[0].ok);
+  ASSERT_TRUE(t.outcomes[1].ok);
+  EXPECT_EQ(t.resumed_from, 192);
+  EXPECT_EQ(resumes, 3);  // both, then candidate 2 again
+  EXPECT_EQ(read_file(dir + "/c2/policy.ckpt"), read_file(dir + "/b2/policy.ckpt"));
+  EXPECT_TRUE(fs::is_empty(dir + "/c1"));
+  EXPECT_EQ(resume_file_count("c2"), 0);
 }
 
 // The hard case for the sandbox: a reward whose integer divisor is zero only in a narrow band of
@@ -586,10 +700,10 @@ TEST(TrainCandidates, ACandidateWhoseRewardFaultsFailsAndTheOthersAreUnaffected)
   o.steps = 8 * 24 * 8;
   ThreadPool pool(2);
   std::vector<TrainCandidate> cands = {
-      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt", "", ""},
-      {2, faulty.kernel.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt", "", ""}};
+      {1, reward.fn(), {}, derive_seed(7, kSeedTrain, 1, 1), dir + "/1.ckpt", "", "", ""},
+      {2, faulty.kernel.fn(), {}, derive_seed(7, kSeedTrain, 1, 2), dir + "/2.ckpt", "", "", ""}};
   int restarts = 0;
-  CandidateTraining t = train_candidates(spec, pool, cands, o, {{}, [&] { ++restarts; }});
+  CandidateTraining t = train_candidates(spec, pool, cands, o, {{}, [&] { ++restarts; }, {}});
   ASSERT_EQ(t.outcomes.size(), 2u);
   EXPECT_TRUE(t.outcomes[0].ok);
   EXPECT_FALSE(t.outcomes[1].ok);
@@ -652,7 +766,7 @@ Policy tiny_ant_policy(const std::string& name, const RewardKernel& reward, Thre
   c.num_envs = 4;
   c.steps_per_subtask = 96;
   c = resolve_run_config(c);
-  train_candidates(spec, pool, {{1, reward.fn(), {}, 11, dir + "/p.ckpt", "", ""}},
+  train_candidates(spec, pool, {{1, reward.fn(), {}, 11, dir + "/p.ckpt", "", "", ""}},
                    subtask_training_options(c, false, ""));
   return load_policy(dir + "/p.ckpt");
 }
