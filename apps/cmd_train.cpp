@@ -258,11 +258,14 @@ void run_train(const TrainFlags& given, const CLI::App& cmd) {
   TrainSummary s = run_training(*o);
   if (!cluster_root()) return;  // rank 0 writes and prints
   const GroupMetrics& m = s.last;
+  // The rate of this process's steps (a resume's earlier steps took no time here).
+  const double steps_per_s = s.wall_s > 0 ? (s.env_steps - s.resumed_from) / s.wall_s : 0.0;
   std::printf(
-      "trained %s on %s: %lld env steps in %.2f s (%.0f steps/s); last report: return "
+      "trained %s on %s: %lld env steps%s in %.2f s (%.0f steps/s); last report: return "
       "%.2f, length %.1f, success %.2f\n",
-      algo_name(f.algo).c_str(), f.env.c_str(), static_cast<long long>(s.env_steps), s.wall_s,
-      s.wall_s > 0 ? s.env_steps / s.wall_s : 0.0, m.mean_return, m.mean_length, m.success_rate);
+      algo_name(f.algo).c_str(), f.env.c_str(), static_cast<long long>(s.env_steps),
+      s.resumed_from > 0 ? (" (resumed at " + std::to_string(s.resumed_from) + ")").c_str() : "",
+      s.wall_s, steps_per_s, m.mean_return, m.mean_length, m.success_rate);
   double t = s.time.total();
   auto pct = [&](double x) { return t > 0 ? 100.0 * x / t : 0.0; };
   std::printf(
@@ -276,7 +279,8 @@ void run_train(const TrainFlags& given, const CLI::App& cmd) {
     JsonLine j;
     j.add("env", f.env).add("algo", algo_name(f.algo)).add("her", f.her);
     j.add("env_steps", s.env_steps).add("wall_s", s.wall_s);
-    j.add("steps_per_s", s.wall_s > 0 ? s.env_steps / s.wall_s : 0.0);
+    if (s.resumed_from > 0) j.add("resumed_from", s.resumed_from);
+    j.add("steps_per_s", steps_per_s);
     j.add("mean_return", m.mean_return).add("episode_length", m.mean_length);
     j.add("success_rate", m.success_rate);
     j.add("time_physics_s", s.time.physics).add("time_reward_s", s.time.reward);

@@ -572,7 +572,7 @@ class Loop {
           curve += curve_csv_row(pt, options.curve.offset) + "\n";
         write_file_atomic(dir_.candidate_file(n, o.agent, "curve.csv"), curve);
       }
-      timing_.train_env_steps += o.env_steps;
+      timing_.train_env_steps += o.env_steps - t.resumed_from;  // this process's steps
     }
     for (const CandidateOutcome& o : t.outcomes) {
       if (o.ok) {
@@ -584,9 +584,10 @@ class Loop {
     }
     timing_.train_setup += t.setup_s + t.save_s + seconds_since(t0);
     char buf[160];
-    std::snprintf(buf, sizeof buf, "  trained in %.1f s (%.0f env steps/s over all candidates)",
-                  t.train_s,
-                  t.train_s > 0 ? steps * static_cast<double>(cands.size()) / t.train_s : 0.0);
+    std::snprintf(
+        buf, sizeof buf, "  trained in %.1f s (%.0f env steps/s over all candidates)", t.train_s,
+        t.train_s > 0 ? (steps - t.resumed_from) * static_cast<double>(cands.size()) / t.train_s
+                      : 0.0);
     log(buf);
     write_run_events(dir_);
   }

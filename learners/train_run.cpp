@@ -191,6 +191,7 @@ TrainSummary run_training(const TrainOptions& o) {
     if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
   }
   summary.env_steps = learner.env_steps();
+  summary.resumed_from = resume ? o.resume_step : 0;
   summary.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   summary.time = trainer.total_time();
   return summary;

@@ -59,7 +59,8 @@ std::string train_csv_header(const EnvSpec& spec, const std::vector<std::string>
 std::string train_csv_row(const GroupMetrics& m, double wall_time);
 
 struct TrainSummary {
-  int64_t env_steps = 0;
+  int64_t env_steps = 0;     // the learner's, a resumed training's earlier steps included
+  int64_t resumed_from = 0;  // env steps before this process (TrainOptions::resume_step)
   double wall_s = 0;
   int64_t reports = 0;
   GroupMetrics last;  // the last report

@@ -238,6 +238,10 @@ TEST(TrainCli, ResumeContinuesFromTheNewestCheckpoint) {
   CommandResult resumed = run("train --resume " + d + " --threads 1 --json");
   ASSERT_EQ(resumed.code, 0) << resumed.out;
   EXPECT_EQ(json_field(last_line(resumed.out), "env_steps"), "3840");
+  EXPECT_EQ(json_field(last_line(resumed.out), "resumed_from"), "1920");
+  EXPECT_NE(resumed.out.find("trained ppo on ant: 3840 env steps (resumed at 1920) in "),
+            std::string::npos)
+      << resumed.out;
   EXPECT_EQ(std::filesystem::read_symlink(d + "/latest").string(), "policy.ckpt");
   EXPECT_FALSE(std::filesystem::exists(d + "/ckpt_1920.ckpt"));
   ASSERT_EQ(run("train --resume " + copy + " --threads 2").code, 0);
