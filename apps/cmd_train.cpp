@@ -4,6 +4,8 @@
 // Before training OUT gets train.json (the flags), reward.cpp and goals.txt, so that
 // `train --resume OUT` can continue a killed training from OUT alone (its newest ckpt_<step>,
 // learners/train_run.h); a resume takes no flags but --threads and --json.
+// Test hook: CURRICULLM_TEST_KILL_AT_REPORT=N makes the training kill itself with SIGKILL in its
+// N-th report (TrainOptions::kill_at_report), for the resume tests.
 // `mpirun -np R curricullm train ...` trains PPO data-parallel over the R ranks
 // (learners/train_run.h) and SAC likewise: rank 0 reads the inputs, writes every file and prints.
 #include <unistd.h>

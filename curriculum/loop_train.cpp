@@ -12,7 +12,6 @@
 #include <stdexcept>
 
 #include "core/clock.h"
-#include "core/io.h"
 #include "core/text.h"
 #include "learners/ppo.h"
 #include "learners/sac.h"
@@ -347,7 +346,11 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
         CheckpointFields f(w);
         candidate_outcome_fields(f, "", spec, o);
         w.save(resume_file(c.resume_dir, step, ".rows"));
-        remove_resume_points(c.resume_dir, {step, origin});
+      }
+      // Only once every candidate has its new point (a kill in between leaves the older ones).
+      for (int g = 0; g < g_count; ++g) {
+        const TrainCandidate& c = candidates[active[g]];
+        if (!c.resume_dir.empty()) remove_resume_points(c.resume_dir, {step, origin});
       }
       out.save_s += seconds_since(ts);
     };

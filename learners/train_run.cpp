@@ -6,6 +6,7 @@
 #include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <sstream>
@@ -63,9 +64,15 @@ std::string csv_up_to(const std::string& path, int64_t step) {
   if (!std::getline(in, line))
     throw std::runtime_error(path + ": empty (no header): cannot resume");
   out = line + "\n";
-  while (std::getline(in, line)) {
+  for (int number = 2; std::getline(in, line); ++number) {
     if (line.empty()) continue;
-    if (std::stoll(line.substr(0, line.find(','))) > step) break;
+    const std::string first = line.substr(0, line.find(','));
+    char* end = nullptr;
+    const long long row_step = std::strtoll(first.c_str(), &end, 10);
+    if (first.empty() || *end)
+      throw std::runtime_error(path + ":" + std::to_string(number) + ": step '" + first +
+                               "' is not a whole number: cannot resume");
+    if (row_step > step) break;
     out += line + "\n";
   }
   return out;

@@ -188,7 +188,8 @@ void kill_at_then_resume(const std::string& point, const std::string& name) {
 
 TEST(RunCli, KillNineMidTrainingOfSubtask2ThenResume) {
   kill_at_then_resume("train:2:1", "train");
-  // The redone training unit: complete files, the same checkpoints as the uninterrupted run.
+  // Killed in its first report, before its first resume point: the training unit is redone from
+  // its start, with complete files and the same checkpoints as the uninterrupted run.
   const std::string d = fs::temp_directory_path().string() + "/curricullm_apps_run_kill_train";
   for (int k = 1; k <= 2; ++k) {
     const std::string c = "/subtask_2/candidate_" + std::to_string(k);
