@@ -561,35 +561,24 @@ TEST(TrainCandidates, ACandidateThatBreaksDownFailsAndTheOthersAreUnaffected) {
   EXPECT_EQ(read_file(dir + "/2.ckpt"), read_file(dir + "/alone.ckpt"));
 }
 
-// A PPO learner that stops the training (as a kill would) in its act() after `updates` updates.
-class StoppingPpo : public PpoLearner {
+// A PPO learner that, once it has made `updates` updates, stops the training in its act() (as a
+// kill would: kStop) or emits a NaN action (as a diverged policy does: kDiverge).
+class FailingPpo : public PpoLearner {
  public:
-  StoppingPpo(const EnvSpec& spec, int begin, int end, const PpoConfig& config, uint64_t seed,
-              ThreadPool& pool, int64_t updates)
-      : PpoLearner(spec, begin, end, config, seed, 0, pool), stop_after_(updates) {}
+  enum Mode { kStop, kDiverge };
+  FailingPpo(const EnvSpec& spec, int begin, int end, const PpoConfig& config, uint64_t seed,
+             ThreadPool& pool, int64_t updates, Mode mode)
+      : PpoLearner(spec, begin, end, config, seed, 0, pool), after_(updates), mode_(mode) {}
   void act(const BatchEnv& batch, float* actions) override {
-    if (updates() >= stop_after_) throw std::runtime_error("stopped");
+    const bool failing = updates() >= after_;
+    if (failing && mode_ == kStop) throw std::runtime_error("stopped");
     PpoLearner::act(batch, actions);
+    if (failing) actions[static_cast<size_t>(begin()) * batch.action_dim()] = std::nanf("");
   }
 
  private:
-  int64_t stop_after_;
-};
-
-// A PPO learner whose actions turn NaN once it has made `updates` updates.
-class DivergingPpo : public PpoLearner {
- public:
-  DivergingPpo(const EnvSpec& spec, int begin, int end, const PpoConfig& config, uint64_t seed,
-               ThreadPool& pool, int64_t updates)
-      : PpoLearner(spec, begin, end, config, seed, 0, pool), diverge_after_(updates) {}
-  void act(const BatchEnv& batch, float* actions) override {
-    PpoLearner::act(batch, actions);
-    if (updates() >= diverge_after_)
-      actions[static_cast<size_t>(begin()) * batch.action_dim()] = std::nanf("");
-  }
-
- private:
-  int64_t diverge_after_;
+  int64_t after_;
+  Mode mode_;
 };
 
 // Resume points (loop_train.h): an interrupted training leaves each candidate's newest one; a
@@ -625,8 +614,8 @@ TEST(TrainCandidates, ResumePointsSurviveAStopAndABreakdownRestartsFromTheSamePo
   std::vector<TrainCandidate> first = {candidate(1, "a"), candidate(2, "a")};
   CandidateTrainingOptions stopping = o;
   stopping.make_learner = [&](int, int begin, int end, uint64_t seed) {
-    return std::unique_ptr<Learner>(
-        std::make_unique<StoppingPpo>(spec, begin, end, o.learner.ppo, seed, pool, 1));
+    return std::unique_ptr<Learner>(std::make_unique<FailingPpo>(spec, begin, end, o.learner.ppo,
+                                                                 seed, pool, 1, FailingPpo::kStop));
   };
   EXPECT_THROW(train_candidates(spec, pool, first, stopping), std::runtime_error);
   for (int k = 1; k <= 2; ++k) {
@@ -654,8 +643,8 @@ TEST(TrainCandidates, ResumePointsSurviveAStopAndABreakdownRestartsFromTheSamePo
     if (index != 0)
       return std::unique_ptr<Learner>(
           std::make_unique<PpoLearner>(spec, begin, end, o.learner.ppo, seed, 0, pool));
-    return std::unique_ptr<Learner>(
-        std::make_unique<DivergingPpo>(spec, begin, end, o.learner.ppo, seed, pool, 3));
+    return std::unique_ptr<Learner>(std::make_unique<FailingPpo>(
+        spec, begin, end, o.learner.ppo, seed, pool, 3, FailingPpo::kDiverge));
   };
   int resumes = 0;
   CandidateTraining t =
