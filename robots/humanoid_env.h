@@ -129,7 +129,12 @@ struct HumanoidActuator {
 // safety terms as above), yaw-rate command clipped to +-1 rad/s, and the command (lin_vel_x,
 // lin_vel_y, heading) drawn again from the goal ranges every 10 s (at the start of steps 500,
 // 1000, ...: the state of step 500 is rewarded for the old command, the policy sees the new one
-// from step 501's observation on, one step after Isaac Lab's command manager).
+// from step 501's observation on, one step after Isaac Lab's command manager). Not reproduced:
+// the official velocity task's policy observation also holds the base linear velocity (its
+// velocity_env_cfg.py puts base_lin_vel, noise +-0.1, first: 48 values); both tasks here have the
+// curriculum env's 45, so that the human baseline's policy runs on the target task it is
+// evaluated on. Measured on 2026-12-24 (README's results): with it, 20M env steps end at failure
+// 0.30 on the target against 0.38-0.39, tracking error unchanged (1.58 against 1.59).
 enum class HumanoidTask { kCurriculum, kVelocity };
 
 struct HumanoidConfig {
