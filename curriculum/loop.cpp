@@ -576,6 +576,7 @@ class Loop {
     }
     for (const CandidateOutcome& o : t.outcomes) {
       if (o.ok) {
+        if (t.resumed_from > 0) dir_.set_candidate_resumed_from(n, o.agent, t.resumed_from);
         dir_.set_candidate_state(n, o.agent, CandidateState::kTrained);
       } else {
         dir_.set_candidate_state(n, o.agent, CandidateState::kFailed, o.failure);

@@ -447,6 +447,10 @@ std::string render_report(const std::string& dir) {
              (chosen ? " <span class=\"chosen\">(chosen)</span>" : "") + "</summary>\n";
       if (c.state == CandidateState::kFailed)
         out += "<p class=\"failed\">FAILED: " + html_escape(c.reason) + "</p>\n";
+      if (c.resumed_from > 0)
+        out += "<p class=\"muted\">Training resumed at env step " + std::to_string(c.resumed_from) +
+               " from a resume point (its envs started new episodes there; not bitwise an "
+               "uninterrupted run).</p>\n";
       goal_section(out, cdir + "/goal.json");
       std::string reward = read_or_empty(cdir + "/reward.cpp");
       if (!reward.empty()) out += "<h4>Reward code (reward.cpp)</h4>\n" + pre(reward);

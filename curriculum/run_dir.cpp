@@ -173,6 +173,7 @@ void progress_fields(JsonFields& f, RunProgress& p) {
       c.text("state", state, "pending");
       if (c.reading()) cp.state = parse_state(state, c.where());
       if (c.reading() || !cp.reason.empty()) c.text("reason", cp.reason, "");
+      if (c.reading() || cp.resumed_from > 0) c.integer("resumed_from", cp.resumed_from, 0);
     });
   });
   f.boolean("final_done", p.final_done, false);
@@ -417,6 +418,12 @@ void RunDir::set_candidate_state(int n, int k, CandidateState state, const std::
   CandidateProgress& c = candidate_locked(n, k);
   c.state = state;
   c.reason = reason;
+  save_progress_locked();
+}
+
+void RunDir::set_candidate_resumed_from(int n, int k, int64_t step) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  candidate_locked(n, k).resumed_from = step;
   save_progress_locked();
 }
 

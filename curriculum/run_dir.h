@@ -56,7 +56,8 @@ const char* candidate_state_name(CandidateState s);
 
 struct CandidateProgress {
   CandidateState state = CandidateState::kPending;
-  std::string reason;  // for kFailed
+  std::string reason;        // for kFailed
+  int64_t resumed_from = 0;  // env steps of the resume point its training went on from (0: none)
 };
 
 struct SubtaskProgress {
@@ -111,6 +112,9 @@ class RunDir {
   void write_candidate_stats(int n, int k, const CandidateStatistics& stats);  // -> kEvaluated
   CandidateStatistics read_candidate_stats(int n, int k) const;
   void set_candidate_state(int n, int k, CandidateState state, const std::string& reason = "");
+  // Records that candidate (n, k)'s training went on from a resume point at `step`
+  // (curriculum/loop_train.h): progress.json's "resumed_from", shown by the report.
+  void set_candidate_resumed_from(int n, int k, int64_t step);
 
   // decision.json, then progress chosen = decision.agent.
   void write_decision(int n, const Decision& decision);

@@ -253,6 +253,18 @@ TEST(RunCli, KillNineMidTrainingResumesFromTheLastResumePoint) {
             std::string::npos)
       << resumed.out;
   EXPECT_TRUE(resume_files(d).empty());
+  // The run directory says so: progress.json per candidate, and the report.
+  const std::string progress = slurp(d + "/progress.json");
+  size_t count = 0;
+  for (size_t at = progress.find("\"resumed_from\": 1920"); at != std::string::npos;
+       at = progress.find("\"resumed_from\": 1920", at + 1))
+    ++count;
+  EXPECT_EQ(count, 2u) << progress;
+  EXPECT_EQ(slurp(whole + "/progress.json").find("resumed_from"), std::string::npos);
+  EXPECT_NE(slurp(d + "/report.html")
+                .find("Training resumed at env step 1920 from a resume point (its envs started "
+                      "new episodes there; not bitwise an uninterrupted run)."),
+            std::string::npos);
   ASSERT_EQ(run("run --resume " + copy + " --threads 2").code, 0);
   for (int k = 1; k <= 2; ++k) {
     const std::string c = "/subtask_1/candidate_" + std::to_string(k);
