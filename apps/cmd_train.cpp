@@ -225,13 +225,15 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
 }
 
 void run_train(const TrainFlags& given, const CLI::App& cmd) {
+  // Every flag of the command but these takes its value from train.json on a resume.
   if (!given.resume.empty())
-    for (const char* flag :
-         {"--env", "--reward", "--human", "--goal", "--algo", "--preset", "--ppo", "--sac", "--her",
-          "--init", "--steps", "--num-envs", "--seed", "--shards", "--out", "--overwrite"})
-      if (cmd.count(flag))
-        throw UsageError("--resume takes the configuration from " + given.resume + "/train.json; " +
-                         flag + " cannot be given with it (only --threads and --json)");
+    for (const CLI::Option* option : cmd.get_options()) {
+      const std::string flag = option->get_name();
+      if (option->count() == 0 || flag == "--resume" || flag == "--threads" || flag == "--json")
+        continue;
+      throw UsageError("--resume takes the configuration from " + given.resume + "/train.json; " +
+                       flag + " cannot be given with it (only --threads and --json)");
+    }
   const TrainFlags f = given.resume.empty() ? given : read_train_flags(given.resume, given);
   if (f.env.empty()) throw UsageError("train: --env is required (or --resume DIR)");
   if (f.steps < 1) throw UsageError("train: --steps is required (or --resume DIR)");

@@ -16,6 +16,19 @@ namespace curricullm {
 std::array<uint32_t, 4> philox4x32(uint64_t key, uint32_t c0, uint32_t c1, uint32_t c2,
                                    uint32_t c3);
 
+// Deterministic seed mixing (SplitMix64 over the parts): distinct parts give unrelated seeds.
+// Where a run derives the seeds of its parts (candidates, evaluations, resumed envs).
+uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c);
+// Purposes (first part) of the seeds a run derives: its candidates' training, their evaluation,
+// the final evaluation, the learning curve, and the env streams of a resumed training.
+enum SeedPurpose : uint64_t {
+  kSeedTrain = 1,
+  kSeedEval = 2,
+  kSeedFinal = 3,
+  kSeedCurve = 4,
+  kSeedResume = 5
+};
+
 struct RngState {
   uint64_t seed = 0;
   uint64_t stream = 0;

@@ -538,9 +538,7 @@ class Loop {
     callbacks.on_resume = [&](int index, const CandidateOutcome& restored) {
       header = train_csv_header(spec_, restored.losses) + "\n";
       if (live.csv.empty()) live.csv.assign(agents.size(), header);
-      live.csv[index] = header;
-      for (size_t r = 0; r < restored.rows.size(); ++r)
-        live.csv[index] += train_csv_row(restored.rows[r], restored.row_times[r]) + "\n";
+      live.csv[index] = train_csv_text(spec_, restored);
       if (!resume_logged && !restored.rows.empty()) {
         resume_logged = true;
         log("  resuming at step " + std::to_string(restored.rows.back().env_steps) + " of " +
@@ -562,10 +560,7 @@ class Loop {
     for (size_t i = 0; i < t.outcomes.size(); ++i) {
       const CandidateOutcome& o = t.outcomes[i];
       if (!o.ok) continue;
-      std::string csv = train_csv_header(spec_, o.losses) + "\n";
-      for (size_t r = 0; r < o.rows.size(); ++r)
-        csv += train_csv_row(o.rows[r], o.row_times[r]) + "\n";
-      write_file_atomic(dir_.candidate_file(n, o.agent, "train.csv"), csv);
+      write_file_atomic(dir_.candidate_file(n, o.agent, "train.csv"), train_csv_text(spec_, o));
       if (options.curve.every > 0) {
         std::string curve = curve_csv_header(spec_) + "\n";
         for (const CurvePoint& pt : o.curve)

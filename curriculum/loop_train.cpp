@@ -23,13 +23,6 @@ namespace {
 
 using steady = SteadyClock;
 
-uint64_t splitmix64(uint64_t x) {
-  x += 0x9E3779B97F4A7C15ull;
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
-}
-
 std::unique_ptr<Learner> make_learner(const EnvSpec& spec, const LearnerSpec& l, int begin, int end,
                                       uint64_t seed, ThreadPool& pool,
                                       const ShardPlacement& placement) {
@@ -158,13 +151,6 @@ int balanced_block_size(int num_envs, int threads) {
   const int per_thread = (num_envs + t * 64 - 1) / (t * 64);
   const int blocks = t * per_thread;
   return std::max(1, (num_envs + blocks - 1) / blocks);
-}
-
-uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c) {
-  uint64_t h = splitmix64(seed);
-  h = splitmix64(h ^ a);
-  h = splitmix64(h ^ b);
-  return splitmix64(h ^ c);
 }
 
 int64_t train_steps_per_candidate(const CandidateTrainingOptions& o) {
@@ -423,6 +409,12 @@ CandidateTraining train_candidates(const EnvSpec& spec, ThreadPool& pool,
     out.save_s += seconds_since(t2);
     return out;
   }
+}
+
+std::string train_csv_text(const EnvSpec& spec, const CandidateOutcome& o) {
+  std::string csv = train_csv_header(spec, o.losses) + "\n";
+  for (size_t r = 0; r < o.rows.size(); ++r) csv += train_csv_row(o.rows[r], o.row_times[r]) + "\n";
+  return csv;
 }
 
 std::string curve_csv_header(const EnvSpec& spec) {

@@ -47,6 +47,7 @@
 
 #include "core/batch_env.h"
 #include "core/env.h"
+#include "core/rng.h"
 #include "core/thread_pool.h"
 #include "curriculum/run_eval.h"
 #include "learners/checkpoint.h"
@@ -58,17 +59,6 @@ namespace curricullm {
 // Envs per stepping task so that the blocks split evenly over the pool's threads (at most 64
 // envs each): threads x ceil(n / (threads x 64)) blocks. Results do not depend on it (BatchEnv).
 int balanced_block_size(int num_envs, int threads);
-
-// Deterministic seed mixing (SplitMix64 over the parts): distinct parts give unrelated seeds.
-uint64_t derive_seed(uint64_t seed, uint64_t a, uint64_t b, uint64_t c);
-// Purposes (first part) of the seeds the loop derives.
-enum SeedPurpose : uint64_t {
-  kSeedTrain = 1,
-  kSeedEval = 2,
-  kSeedFinal = 3,
-  kSeedCurve = 4,
-  kSeedResume = 5
-};
 
 struct TrainCandidate {
   int agent = 0;  // 1-based candidate number k
@@ -162,6 +152,9 @@ void candidate_outcome_fields(CheckpointFields& f, const std::string& prefix, co
 
 // train.csv is learners/train_run.h's train_csv_header / train_csv_row; curve.csv's numbers are
 // written the same way (format_g6).
+
+// A candidate's train.csv: the header of its losses, then its rows with their times.
+std::string train_csv_text(const EnvSpec& spec, const CandidateOutcome& o);
 
 // curve.csv of one candidate: lineage_step, step, success_rate, mean_return, episode_length and
 // the env's metrics, one row per point (lineage_step = offset + step).

@@ -15,6 +15,7 @@
 #include "core/clock.h"
 #include "core/cluster.h"
 #include "core/io.h"
+#include "core/rng.h"
 #include "core/text.h"
 #include "learners/ppo.h"
 #include "learners/sac.h"
@@ -46,14 +47,6 @@ void print_progress(const GroupMetrics& m, int64_t total) {
                pct(m.time.reward), pct(m.time.env_other), pct(m.time.inference),
                pct(m.time.update));
   std::fflush(stderr);
-}
-
-// SplitMix64 of the seed and the resume step: the resumed envs' streams.
-uint64_t resume_seed(uint64_t seed, int64_t step) {
-  uint64_t x = seed ^ (0x9E3779B97F4A7C15ull * static_cast<uint64_t>(step + 1));
-  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
-  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
-  return x ^ (x >> 31);
 }
 
 // train.csv's header and its rows up to env step `step` (a resume drops the rows after the
@@ -119,7 +112,8 @@ TrainSummary run_training(const TrainOptions& o) {
   batch.set_groups({EnvGroup{local, o.reward.fn(), o.goals}});
   if (resume) {
     batch.set_rng_states(
-        env_stream_states(resume_seed(o.seed, o.resume_step), split.first_env, local));
+        env_stream_states(derive_seed(o.seed, kSeedResume, static_cast<uint64_t>(o.resume_step), 0),
+                          split.first_env, local));
   } else if (split.ranks > 1) {
     // This rank's envs are [rank * local, (rank + 1) * local) of the whole batch: their streams.
     batch.set_rng_states(env_stream_states(o.seed, split.first_env, local));
