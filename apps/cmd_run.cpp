@@ -127,35 +127,19 @@ void run(const RunFlags& f, CLI::App& cmd) {
   }
   LoopOptions o;
   if (!f.resume.empty()) {
-    for (const char* flag : {"--env",
-                             "--method",
-                             "--protocol",
-                             "--llm",
-                             "--model",
-                             "--temperature",
-                             "--algo",
-                             "--sac-preset",
-                             "--ppo",
-                             "--samples",
-                             "--num-envs",
-                             "--shards",
-                             "--steps-per-subtask",
-                             "--final-steps",
-                             "--eval-episodes",
-                             "--eval-horizon",
-                             "--final-episodes",
-                             "--eval-every",
-                             "--curve-episodes",
-                             "--max-tasks",
-                             "--max-parse-tries",
-                             "--max-repair-rounds",
-                             "--seed",
-                             "--out"})
-      if (cmd.count(flag))
-        throw UsageError(std::string("--resume takes the configuration from ") + f.resume +
-                         "/config.json; " + flag +
-                         " cannot be given with it (only --threads, --ranks-per-candidate, "
-                         "--llm-timeout and --llm-tries)");
+    // Every flag but these takes its value from config.json on a resume; walking the command's
+    // own options means a new flag cannot be forgotten here.
+    for (const CLI::Option* option : cmd.get_options()) {
+      const std::string flag = option->get_name();
+      if (option->count() == 0 || flag == "--resume" || flag == "--threads" ||
+          flag == "--ranks-per-candidate" || flag == "--llm-timeout" || flag == "--llm-tries" ||
+          flag == "--json")
+        continue;
+      throw UsageError("--resume takes the configuration from " + f.resume + "/config.json; " +
+                       flag +
+                       " cannot be given with it (only --threads, --ranks-per-candidate, "
+                       "--llm-timeout, --llm-tries and --json)");
+    }
     o.dir = f.resume;
     o.resume = true;
   } else {

@@ -447,8 +447,14 @@ TEST(RunCli, UsageErrors) {
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "curricullm: --resume takes the configuration from " + baseline() +
                        "/config.json; --seed cannot be given with it (only --threads, "
-                       "--ranks-per-candidate, --llm-timeout "
-                       "and --llm-tries)\n");
+                       "--ranks-per-candidate, --llm-timeout, --llm-tries and --json)\n");
+  // --sac was missing from the typed list this check had before walking the options.
+  r = run("run --resume " + baseline() + " --sac lr=0.001");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(r.out, "curricullm: --resume takes the configuration from " + baseline() +
+                       "/config.json; --sac cannot be given with it (only --threads, "
+                       "--ranks-per-candidate, --llm-timeout, --llm-tries and --json)\n");
+  EXPECT_EQ(run("run --resume " + baseline() + " --threads 1 --json --llm-tries 2").code, 0);
   r = run("run --method human");
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.out, "curricullm: run: --env is required (or --resume DIR)\n");
