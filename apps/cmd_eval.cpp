@@ -1,11 +1,14 @@
 // `curricullm eval --env E --policy CKPT`: a saved policy on the target task (target ranges, the
 // env's built-in reward as the return), the same evaluation as a run's metrics.json.
+// `--goal FILE` evaluates on other goal/command ranges (`train --goal`'s format; dimensions not
+// named keep their target range), e.g. one fixed command to see whether a policy follows it.
 #include <cstdio>
 #include <memory>
 
 #include "apps/commands.h"
 #include "apps/flags.h"
 #include "apps/input_files.h"
+#include "core/goal_ranges.h"
 #include "core/io.h"
 #include "core/json_line.h"
 #include "curriculum/run_eval.h"
@@ -18,7 +21,7 @@ namespace {
 // Clearer messages than CLI::PositiveNumber ("Value 0 not in range 1 to 1000000000000").
 
 struct EvalFlags {
-  std::string env, policy;
+  std::string env, policy, goal_file;
   int episodes = 64, horizon = 0, threads = 0;
   uint64_t seed = 0;
   bool json = false;
@@ -27,13 +30,22 @@ struct EvalFlags {
 void run_eval(const EvalFlags& f) {
   const EnvSpec& spec = usage_checked([&]() -> const EnvSpec& { return find_env_spec(f.env); });
   Policy policy = load_input_policy("--policy", f.policy, spec);
+  RolloutSettings settings{f.episodes, f.horizon, f.seed};
+  if (!f.goal_file.empty())  // a goal block is a few lines
+    settings.goals = usage_checked([&] {
+      return parse_goal_ranges(read_input_file("--goal", f.goal_file, 64 * 1024), spec,
+                               f.goal_file);
+    });
   ThreadPool pool(f.threads);
-  FinalMetrics m = evaluate_final(spec, pool, policy, {f.episodes, f.horizon, f.seed}, f.policy);
-  std::printf("%s on %s (target task): %s\n", f.policy.c_str(), f.env.c_str(),
+  FinalMetrics m = evaluate_final(spec, pool, policy, settings, f.policy);
+  const std::string task = f.goal_file.empty() ? "target task" : "goal ranges of " + f.goal_file;
+  std::printf("%s on %s (%s): %s\n", f.policy.c_str(), f.env.c_str(), task.c_str(),
               final_metrics_text(m).c_str());
   if (!f.json) return;
   JsonLine j;
-  j.add("env", f.env).add("policy", f.policy).add("episodes", m.episodes);
+  j.add("env", f.env).add("policy", f.policy);
+  if (!f.goal_file.empty()) j.add("goals", f.goal_file);
+  j.add("episodes", m.episodes);
   j.add("horizon", m.horizon);
   j.add("mean_return", m.episode_return.mean).add("mean_return_std", m.episode_return.std);
   j.add("episode_length", m.episode_length.mean).add("episode_length_std", m.episode_length.std);
@@ -46,8 +58,8 @@ void run_eval(const EvalFlags& f) {
 }  // namespace
 
 void add_eval_command(CLI::App& app) {
-  CLI::App* cmd =
-      app.add_subcommand("eval", "Evaluate a saved policy on the target task (deterministic)");
+  CLI::App* cmd = app.add_subcommand(
+      "eval", "Evaluate a saved policy on the target task or given goal ranges (deterministic)");
   auto f = std::make_shared<EvalFlags>();
   cmd->add_option("--env", f->env, "Env name")->required();
   cmd->add_option("--policy", f->policy, "Learner checkpoint (policy.ckpt)")->required();
@@ -57,6 +69,9 @@ void add_eval_command(CLI::App& app) {
                   "Cut episodes after this many steps (default: the "
                   "env's limit)")
       ->check(kAtLeastOne);
+  cmd->add_option("--goal", f->goal_file,
+                  "Goal/command ranges to evaluate on instead of the target's (`train --goal`'s "
+                  "format: one `name: [lo, hi]` per line)");
   cmd->add_option("--seed", f->seed, "Seed of the evaluation envs")->check(seed_number());
   cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
   cmd->add_flag("--json", f->json, "One JSON object on the last line");

@@ -65,6 +65,10 @@ int rollout_horizon(const EnvSpec& spec, const RolloutSettings& s) {
   return s.horizon > 0 ? std::min(s.horizon, spec.max_episode_steps) : spec.max_episode_steps;
 }
 
+GoalRanges rollout_goals(const EnvSpec& spec, const RolloutSettings& s) {
+  return s.goals.lo.empty() ? spec.target_ranges() : s.goals;
+}
+
 std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, ThreadPool& pool,
                                                      const std::vector<EvalCandidate>& candidates,
                                                      const RolloutSettings& settings) {
@@ -174,7 +178,8 @@ TargetEvaluator::TargetEvaluator(const EnvSpec& spec, ThreadPool& pool, int grou
   if (spec.human_reward.empty())
     throw std::invalid_argument("env '" + spec.name + "' has no built-in reward to evaluate with");
   RewardKernel human = builtin_reward_kernel(spec.human_reward);
-  std::vector<EnvGroup> g(groups, EnvGroup{settings.episodes, human.fn(), spec.target_ranges()});
+  std::vector<EnvGroup> g(groups,
+                          EnvGroup{settings.episodes, human.fn(), rollout_goals(spec, settings)});
   batch_ = rollout_batch(spec, pool, g, settings.episodes, settings.seed);
   rngs_ = batch_->rng_states();
 }
@@ -248,9 +253,9 @@ FinalMetrics evaluate_final_pooled(const EnvSpec& spec, ThreadPool& pool,
   if (each) each->clear();
   // One batch per policy on the same seed: every policy meets the same starts and goals.
   for (const Policy* policy : policies) {
-    std::unique_ptr<BatchEnv> batch =
-        rollout_batch(spec, pool, {EnvGroup{settings.episodes, human.fn(), spec.target_ranges()}},
-                      settings.episodes, settings.seed);
+    std::unique_ptr<BatchEnv> batch = rollout_batch(
+        spec, pool, {EnvGroup{settings.episodes, human.fn(), rollout_goals(spec, settings)}},
+        settings.episodes, settings.seed);
     const std::vector<const Policy*> one{policy};
     EvalResult r = evaluate_policies(*batch, one, eval_options(spec, settings))[0];
     if (each) each->push_back(final_metrics_of(spec, r.episodes, r.metrics, horizon));

@@ -42,6 +42,7 @@ struct RolloutSettings {
   int episodes = 16;  // per candidate (one per env)
   int horizon = 0;    // steps per episode at most; 0 = spec.max_episode_steps
   uint64_t seed = 0;  // env i of every group draws from Rng(seed, i)
+  GoalRanges goals;   // empty: the target ranges (`eval --goal` sets others)
 };
 
 struct EvalCandidate {
@@ -57,6 +58,8 @@ bool env_has_success(const EnvSpec& spec);
 // sizes ...") when `p` cannot drive `spec` (WHERE empty: "the policy").
 void check_policy(const EnvSpec& spec, const Policy& p, const std::string& where);
 int rollout_horizon(const EnvSpec& spec, const RolloutSettings& settings);
+// settings.goals, or the target ranges when it is empty.
+GoalRanges rollout_goals(const EnvSpec& spec, const RolloutSettings& settings);
 
 // --protocol paper's Step-3 statistics, gathered as the official code gathers them: one env per
 // candidate (Rng stream (seed, 0) for every candidate), `steps` consecutive steps with

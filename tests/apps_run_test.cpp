@@ -531,6 +531,37 @@ TEST(EvalCli, EvaluatesASavedPolicyDeterministically) {
   EXPECT_EQ(missing.out, "curricullm: --policy /nonexistent.ckpt: no such file\n");
 }
 
+// --goal: the target's own ranges give the target evaluation; a fixed command gives another.
+TEST(EvalCli, EvaluatesOnGivenGoalRanges) {
+  const std::string policy = baseline() + "/latest", dir = fresh_dir("eval_goal");
+  fs::create_directories(dir);
+  auto write_text = [](const std::string& path, const std::string& text) {
+    std::ofstream(path) << text;
+  };
+  const std::string same = dir + "/same.txt", fixed = dir + "/fixed.txt", bad = dir + "/bad.txt";
+  write_text(same, "lin_vel_x: [-1, 1]\nlin_vel_y: [-1, 1]\n");  // ang_vel_z keeps its target
+  write_text(fixed, "lin_vel_x: [0.5, 0.5]\nlin_vel_y: [0, 0]\nang_vel_z: [0, 0]\n");
+  write_text(bad, "lin_vel_x: [-3, 1]\n");
+  const std::string eval =
+      "eval --env ant --policy " + policy + " --episodes 3 --horizon 40 --json";
+  CommandResult target = run(eval), a = run(eval + " --goal " + same),
+                b = run(eval + " --goal " + fixed);
+  ASSERT_EQ(a.code, 0) << a.out;
+  ASSERT_EQ(b.code, 0) << b.out;
+  EXPECT_NE(a.out.find(policy + " on ant (goal ranges of " + same + "): "), std::string::npos)
+      << a.out;
+  EXPECT_NE(last_line(a.out).find("\"goals\": \"" + same + "\""), std::string::npos);
+  // Everything after the "goals" field is the target evaluation's, byte for byte.
+  auto metrics = [](const std::string& line) { return line.substr(line.find("\"episodes\"")); };
+  EXPECT_EQ(metrics(last_line(a.out)), metrics(last_line(target.out)));
+  EXPECT_NE(metrics(last_line(b.out)), metrics(last_line(target.out)));
+  CommandResult wrong = run(eval + " --goal " + bad);
+  EXPECT_EQ(wrong.code, 2);
+  EXPECT_EQ(wrong.out,
+            "curricullm: " + bad +
+                ":1: goal 'lin_vel_x': range [-3, 1] exceeds the outer bounds [-1, 1]\n");
+}
+
 TEST(ReportCli, WritesASelfContainedPage) {
   std::string d = baseline();
   fs::remove(d + "/report.html");
