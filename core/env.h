@@ -7,6 +7,7 @@
 // one env index at a time and may be called concurrently for *different* indices.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -50,6 +51,11 @@ struct GoalConditioning {
   bool success_inclusive = false;    // true: <= (AntMaze's test), false: < (Fetch's test)
   float sparse_success_reward = 0;   // sparse reward on success ...
   float sparse_failure_reward = -1;  // ... and otherwise (Fetch: 0 / -1, AntMaze: 1 / 0)
+  // Where walls block the straight line between two goals (a maze): the centreline of the free
+  // space as a polyline of (x, y) vertices in the goal's units, along which every open point is
+  // reached from every other (the builtin designer routes its dense reward along it); empty: the
+  // straight line is always open. Only for dim == 2.
+  std::vector<std::array<float, 2>> route;
 
   bool reached(double distance) const {
     return success_inclusive ? distance <= success_distance : distance < success_distance;

@@ -422,10 +422,98 @@ std::vector<Term> manipulation_terms(const EnvSpec& spec, StageKind kind, bool m
   return terms;
 }
 
-// AntMaze: exp(-goal_distance) (kTracking), a success bonus (kAlive), tilt (kStability) and,
-// while exploring, speed (kEffort).
+// The velocity (m/s) of the achieved goal toward the goal, as an expression: along the env's
+// route where walls block the straight line (route_approach, route_helper_code), else straight.
+// "" when the schema has no velocity of the achieved goal.
+std::string approach_expression(const EnvSpec& spec) {
+  const GoalConditioning& g = spec.goal;
+  const Variable* velocity = find_var(spec.schema, "torso_velocity", 2);
+  if (!velocity || g.dim != 2) return "";
+  const std::string p = "s." + spec.schema.variables()[g.achieved_variable].name,
+                    goal = "s." + spec.schema.variables()[g.desired_variable].name,
+                    v = "s." + velocity->name;
+  if (g.route.size() >= 2)
+    return "route_approach(" + p + "[0], " + p + "[1], " + v + "[0], " + v + "[1], " + goal +
+           "[0], " + goal + "[1])";
+  return "(" + v + "[0] * (" + goal + "[0] - " + p + "[0]) + " + v + "[1] * (" + goal + "[1] - " +
+         p + "[1])) / (s.goal_distance + 1e-3f)";
+}
+
+// route_position (arc length along the route of the route point nearest to (x, y)) and
+// route_approach (velocity toward the next route vertex between the torso and the goal, or
+// toward the goal when none lies between), written out for the env's route.
+std::string route_helper_code(const std::vector<std::array<float, 2>>& route) {
+  auto lit = [](double v) { return float_literal(v); };
+  // "(x - 4.0f)" / "(x + 4.0f)"; "x" for a zero offset.
+  auto offset = [&](const char* var, double a) {
+    if (a == 0) return std::string(var);
+    return "(" + std::string(var) + (a < 0 ? " + " : " - ") + lit(std::fabs(a)) + ")";
+  };
+  // "a + t * d" without the terms that are 0.
+  auto along = [&](double a, double d) {
+    if (d == 0) return lit(a);
+    return (a == 0 ? "" : lit(a) + " + ") + "t * " + lit(d);
+  };
+  std::string path;
+  for (const auto& p : route)
+    path += std::string(path.empty() ? "" : " -> ") + "(" + lit(p[0]) + ", " + lit(p[1]) + ")";
+  std::string code =
+      "// Arc length along the maze's centreline\n//   " + path +
+      "\n// of the centreline point nearest to (x, y).\n"
+      "float route_position(float x, float y) {\n"
+      "  float best = 1e30f;\n  float at = 0.0f;\n  float t = 0.0f;\n  float d = 0.0f;\n";
+  std::vector<double> vertex_at = {0.0};
+  for (size_t k = 0; k + 1 < route.size(); ++k) {
+    const double ax = route[k][0], ay = route[k][1], dx = route[k + 1][0] - ax,
+                 dy = route[k + 1][1] - ay, len = std::sqrt(dx * dx + dy * dy);
+    std::string dot;
+    if (dx != 0) dot = offset("x", ax) + " * " + lit(dx);
+    if (dy != 0) dot += (dot.empty() ? "" : " + ") + offset("y", ay) + " * " + lit(dy);
+    code += "  t = clampf((" + dot + ") / " + lit(len * len) + ", 0.0f, 1.0f);\n";
+    code += "  d = square(x - (" + along(ax, dx) + ")) + square(y - (" + along(ay, dy) + "));\n";
+    code +=
+        "  if (d < best) {\n    best = d;\n    at = " + along(vertex_at.back(), len) + ";\n  }\n";
+    vertex_at.push_back(vertex_at.back() + len);
+  }
+  code += "  return at;\n}\n\n";
+  code +=
+      "// Velocity (m/s) of the torso (p, v) toward the next corner of the centreline between it\n"
+      "// and the goal (g), or toward the goal when no corner lies between them.\n"
+      "float route_approach(float px, float py, float vx, float vy, float gx, float gy) {\n"
+      "  float sp = route_position(px, py);\n  float sg = route_position(gx, gy);\n"
+      "  float tx = gx;\n  float ty = gy;\n";
+  // Interior vertices: forward in travel order, backward in reverse.
+  std::string forward, backward;
+  for (size_t k = 1; k + 1 < route.size(); ++k) {
+    const std::string at = lit(vertex_at[k]);
+    forward += std::string(forward.empty() ? "    if" : " else if") + " (sp < " + at + " && sg > " +
+               at + ") {\n      tx = " + lit(route[k][0]) + ";\n      ty = " + lit(route[k][1]) +
+               ";\n    }";
+  }
+  for (size_t k = route.size() - 2; k >= 1; --k) {
+    const std::string at = lit(vertex_at[k]);
+    backward += std::string(backward.empty() ? "    if" : " else if") + " (sp > " + at +
+                " && sg < " + at + ") {\n      tx = " + lit(route[k][0]) +
+                ";\n      ty = " + lit(route[k][1]) + ";\n    }";
+  }
+  if (!forward.empty())
+    code += "  if (sg > sp) {\n" + forward + "\n  } else {\n" + backward + "\n  }\n";
+  code +=
+      "  float dx = tx - px;\n  float dy = ty - py;\n"
+      "  return (vx * dx + vy * dy) / (sqrtf(dx * dx + dy * dy) + 1e-3f);\n}\n\n";
+  return code;
+}
+
+// AntMaze: the velocity toward the goal along the maze's route and exp(-goal_distance)
+// (kTracking), a success bonus (kAlive), tilt (kStability) and, while exploring, speed
+// (kEffort). exp(-goal_distance) alone gives no gradient at the maze's distances (e^-7 = 0.001
+// at the target's 7 m): SAC on it, 5M env steps, ends 7.55 m from goals drawn 7.60 m away.
 std::vector<Term> goal_reaching_terms(const EnvSpec& spec, StageKind kind, bool minimal) {
-  std::vector<Term> terms = {{"progress", "expf(-s.goal_distance)", 1.0, TermKind::kTracking}};
+  std::vector<Term> terms;
+  const std::string approach = approach_expression(spec);
+  if (!approach.empty()) terms.push_back({"approach", approach, 1.0, TermKind::kTracking});
+  terms.push_back(
+      {"progress", "expf(-s.goal_distance)", approach.empty() ? 1.0 : 0.5, TermKind::kTracking});
   terms.push_back(
       {"success",
        "s.goal_distance <= " + float_literal(spec.goal.success_distance) + " ? 1.0f : 0.0f",
@@ -492,6 +580,9 @@ std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& o
         "  float py = oy - 0.05f * dy / d;\n"
         "  return sqrtf(square(ex - px) + square(ey - py) + square(ez - oz));\n"
         "}\n\n";
+  if (family == DesignFamily::kGoalReaching && spec.goal.route.size() >= 2 &&
+      !approach_expression(spec).empty())
+    code += route_helper_code(spec.goal.route);
   if (uses_track)
     code +=
         "float track(float target, float actual, float sigma) {\n"

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 namespace curricullm {
 
@@ -182,6 +183,10 @@ EnvSpec make_antmaze_spec() {
   s.goal.achieved_obs_field = "achieved_goal";
   s.goal.desired_obs_field = "desired_goal";
   s.goal.success_distance = kAntMazeSuccessDistance;
+  // The U's centreline through the open cells' centres: top corridor left to right, down the
+  // right passage, bottom corridor right to left.
+  for (auto [i, j] : {std::pair{1, 1}, {1, 3}, {3, 3}, {3, 1}})
+    s.goal.route.push_back(umaze_cell_centre(i, j));
   s.goal.success_inclusive = true;  // Gymnasium-Robotics AntMaze: d <= 0.45
   s.goal.sparse_success_reward = 1;
   s.goal.sparse_failure_reward = 0;

@@ -3,8 +3,15 @@
 // given a seed; generic over envs.
 #include <gtest/gtest.h>
 
+#include <array>
+#include <cmath>
+#include <regex>
+
+#include "core/columns.h"
 #include "curriculum/builtin_designer.h"
+#include "curriculum/parsers.h"
 #include "curriculum/prompts.h"
+#include "jit/compile.h"
 #include "robots/registry.h"
 #include "tests/support/reward_check.h"
 
@@ -150,6 +157,49 @@ TEST(BuiltinDesigner, GoalReachingGrowsTheGoalDistance) {
   EXPECT_EQ(builtin_task_code_reply(spec, o, 2, 1, false).find("speed"), std::string::npos);
 }
 
+// The rewards' approach term follows the U's centreline: across the inner wall it pays for
+// walking toward the corner, not straight at the goal behind the wall.
+TEST(BuiltinDesigner, GoalReachingApproachFollowsTheMazeRoute) {
+  const EnvSpec& spec = find_env_spec("antmaze-umaze");
+  ASSERT_EQ(spec.goal.route.size(), 4u);
+  EXPECT_EQ(spec.goal.route[1], (std::array<float, 2>{4, 4}));
+  EXPECT_EQ(spec.goal.route[2], (std::array<float, 2>{4, -4}));
+  const std::string reply = builtin_task_code_reply(spec, BuiltinOptions{0, 5}, 4, 1, false);
+  ParseResult<TaskCode> code = parse_task_code(reply, spec);
+  ASSERT_TRUE(code.value) << code.error;
+  CompileResult compiled = compile_reward(spec.schema, code.value->reward_source);
+  ASSERT_TRUE(compiled.ok) << compiled.diagnostics << reply;
+  std::smatch weight;
+  ASSERT_TRUE(
+      std::regex_search(reply, weight, std::regex(R"(const float w_approach = ([0-9.]+)f;)")))
+      << reply;
+  const float w_approach = std::stof(weight[1].str());
+  // Reward of a torso at p moving with velocity v (1 m/s), the goal at g; upright, no success.
+  auto reward = [&](float px, float py, float vx, float vy, float gx, float gy) {
+    const Schema& schema = spec.schema;
+    ColumnStore cols(schema.num_columns(), 1);
+    auto set = [&](const char* name, int k, float value) {
+      cols.at(schema.column_of(name) + k, 0) = value;
+    };
+    set("torso_coordinate", 0, px), set("torso_coordinate", 1, py);
+    set("goal_pos", 0, gx), set("goal_pos", 1, gy);
+    set("goal_distance", 0, std::hypot(gx - px, gy - py));
+    set("torso_orientation", 0, 1.0f);
+    set("torso_velocity", 0, vx), set("torso_velocity", 1, vy);
+    float out = 0;
+    compiled.kernel.fn()(cols.column_pointers(), 0, 1, &out);
+    return out;
+  };
+  // Top corridor, goal straight below behind the wall: +x (to the corner (4, 4)) earns w, -y 0.
+  EXPECT_NEAR(reward(-4, 4, 1, 0, -4, -4) - reward(-4, 4, 0, -1, -4, -4), w_approach, 1e-3);
+  // Right passage, goal in the bottom corridor's far end: -y (to the corner (4, -4)) earns w,
+  // heading straight at the goal (-0.894, -0.447) earns 0.447 w.
+  EXPECT_NEAR(reward(4, 0, 0, -1, -4, -4) - reward(4, 0, -0.894f, -0.447f, -4, -4),
+              (1 - 0.447f) * w_approach, 1e-3);
+  // The same corridor: straight at the goal.
+  EXPECT_NEAR(reward(-4, 4, 1, 0, 2, 4) - reward(-4, 4, 0, -1, 2, 4), w_approach, 1e-3);
+}
+
 // --protocol paper's goal space (protocol_env_spec): Fetch fixed at the target, AntMaze's
 // goal_dist_threshold one of 5, 8 or 15 (no limit), the ant's ang_vel_z fixed at [-1, 1]; the
 // builtin designer keeps to it and the parser enforces it.
@@ -249,11 +299,11 @@ TEST(BuiltinDesigner, TaskCodesParseWithThePlannedRangesForEveryEnv) {
 TEST(BuiltinDesigner, RewardsUseTheRecognisedVariables) {
   BuiltinOptions o{0, 5};
   std::string ant = builtin_task_code_reply(find_env_spec("ant"), o, 2, 1, false);
-  for (const char* term : {"track(s.command[0], s.base_lin_vel[0], sigma)",
-                           "track(s.command[2], s.base_ang_vel[2], sigma)", "s.is_alive",
-                           "square(s.projected_gravity[0]) + square(s.projected_gravity[1])",
-                           "sum_sq(s.torques) * 0.125f", "square(s.base_lin_vel[2])",
-                           "sum_abs(s.joint_past_limits)"})
+  for (const char* term :
+       {"track(s.command[0], s.base_lin_vel[0], sigma)",
+        "track(s.command[2], s.base_ang_vel[2], sigma)", "s.is_alive",
+        "square(s.projected_gravity[0]) + square(s.projected_gravity[1])",
+        "sum_sq(s.torques) * 0.125f", "square(s.base_lin_vel[2])", "sum_abs(s.joint_past_limits)"})
     EXPECT_NE(ant.find(term), std::string::npos) << term << "\n" << ant;
   std::string humanoid =
       builtin_task_code_reply(find_env_spec("humanoid-velocity"), o, 2, 1, false);
