@@ -16,6 +16,10 @@
 // their distance exceeds the episode's threshold (at most kAntMazeMaxTrials pairs; should all
 // fail, the closest pair drawn is used, which the tests show does not happen above 3 m).
 //
+// Route (GoalConditioning::route): the U's centreline through the corner and end cells' centres,
+// (-4, 4) -> (4, 4) -> (4, -4) -> (-4, -4); the builtin designer's dense reward follows it around
+// the inner wall (straight at a goal behind the wall, an ant walks into the wall).
+//
 // Goal space: `goal_dist_threshold` (m): each episode draws its threshold uniformly from the
 // group's [lo, hi], so no episode starts farther than hi from its goal. Unlimited (the official
 // `None`, the target task) is expressed as kAntMazeUnlimitedDistance = 15 m, more than the
