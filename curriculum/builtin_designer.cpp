@@ -580,8 +580,9 @@ std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& o
         "  float py = oy - 0.05f * dy / d;\n"
         "  return sqrtf(square(ex - px) + square(ey - py) + square(ez - oz));\n"
         "}\n\n";
-  if (family == DesignFamily::kGoalReaching && spec.goal.route.size() >= 2 &&
-      !approach_expression(spec).empty())
+  // The helpers go in when a term calls them (approach_expression decides that once).
+  if (std::any_of(terms.begin(), terms.end(),
+                  [](const Term& t) { return t.value.rfind("route_approach(", 0) == 0; }))
     code += route_helper_code(spec.goal.route);
   if (uses_track)
     code +=

@@ -178,11 +178,13 @@ TEST(BuiltinDesigner, GoalReachingApproachFollowsTheMazeRoute) {
   auto reward = [&](float px, float py, float vx, float vy, float gx, float gy) {
     const Schema& schema = spec.schema;
     ColumnStore cols(schema.num_columns(), 1);
-    auto set = [&](const char* name, int k, float value) {
+    auto set = [&](const std::string& name, int k, float value) {
       cols.at(schema.column_of(name) + k, 0) = value;
     };
-    set("torso_coordinate", 0, px), set("torso_coordinate", 1, py);
-    set("goal_pos", 0, gx), set("goal_pos", 1, gy);
+    const std::string& achieved = schema.variables()[spec.goal.achieved_variable].name;
+    const std::string& desired = schema.variables()[spec.goal.desired_variable].name;
+    set(achieved, 0, px), set(achieved, 1, py);
+    set(desired, 0, gx), set(desired, 1, gy);
     set("goal_distance", 0, std::hypot(gx - px, gy - py));
     set("torso_orientation", 0, 1.0f);
     set("torso_velocity", 0, vx), set("torso_velocity", 1, vy);
