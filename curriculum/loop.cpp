@@ -443,12 +443,14 @@ class Loop {
 
   void training_progress(int n, int candidates, int64_t step, int64_t steps, double steps_per_s,
                          int& last_quarter) {
+    // The ETA is the whole run's remaining training (this subtask's and every later one's at K
+    // candidates), not the subtask's: a long run's user plans by it. Evaluations are not in it.
     int64_t remaining = (steps - step) * candidates;
     for (int i = n + 1; i <= subtask_count(); ++i) remaining += subtask_steps(i) * *config_.samples;
     char buf[256];
     std::snprintf(buf, sizeof buf,
-                  "subtask %d/%d training %d candidate(s): %lld/%lld steps each, %.0f steps/s, "
-                  "ETA %s",
+                  "subtask %d/%d training %d candidate(s): %lld/%lld steps each, %.0f env steps/s "
+                  "in all, run's training ETA %s",
                   n, subtask_count(), candidates, static_cast<long long>(step),
                   static_cast<long long>(steps), steps_per_s,
                   duration_text(steps_per_s > 0 ? remaining / steps_per_s : -1).c_str());

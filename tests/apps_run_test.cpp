@@ -489,7 +489,7 @@ TEST(RunCli, OnATerminalProgressIsOneLiveStatusLine) {
       << out;
   EXPECT_NE(out.find("\r\x1b[K[run] subtask 1/1 training 1 candidate(s): 192/192 steps each, "),
             std::string::npos);
-  EXPECT_NE(out.find("ETA "), std::string::npos);
+  EXPECT_NE(out.find(" env steps/s in all, run's training ETA "), std::string::npos) << out;
   EXPECT_EQ(out.find("[run]   subtask 1/1 training"), std::string::npos);  // no log lines
 }
 
