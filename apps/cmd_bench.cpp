@@ -49,8 +49,10 @@ void add_bench_env(CLI::App& bench) {
                   "humanoid-velocity: load the robot from this URDF instead of the built-in model");
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json, vs, policy_path, policy] {
+    config->vs_mujoco = *vs == "mujoco";
     usage_checked([&] {
       const EnvSpec& spec = find_env_spec(config->env);
+      check_mujoco_peer(*config);
       check_env_options(config->env, {config->robot_urdf, ""});
       if (!config->robot_urdf.empty()) load_urdf(config->robot_urdf);
       if (policy_path->empty()) return;
@@ -58,7 +60,6 @@ void add_bench_env(CLI::App& bench) {
       config->actions = ActionSource::kPolicy;
       config->policy = policy.get();
     });
-    config->vs_mujoco = *vs == "mujoco";
     EnvBenchResult r = run_env_bench(*config);
     std::printf("%s", r.text().c_str());
     if (*json) std::printf("%s\n", r.json().c_str());

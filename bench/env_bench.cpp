@@ -123,7 +123,15 @@ void RawEnvLoop::write_obs(int env, float* obs) {
   envs_->write_obs(env, obs);
 }
 
+void check_mujoco_peer(const EnvBenchConfig& c) {
+  if (c.vs_mujoco && c.env != "ant" && c.env != "antmaze-umaze" && c.env != "fetch-push")
+    throw std::invalid_argument(
+        "--vs mujoco is available for --env ant, antmaze-umaze and fetch-push only (got '" + c.env +
+        "')");
+}
+
 EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
+  check_mujoco_peer(c);  // before the timed runs, not after them
   if (c.num_envs <= 0)
     throw std::invalid_argument("--num-envs must be >= 1 (got " + std::to_string(c.num_envs) + ")");
   if (c.steps <= 0)
@@ -187,9 +195,6 @@ EnvBenchResult run_env_bench(const EnvBenchConfig& c) {
   r.scaling = r.env_steps_per_s / r.env_steps_per_s_1thread;
 
   if (c.vs_mujoco) {
-    if (c.env != "ant" && c.env != "antmaze-umaze" && c.env != "fetch-push")
-      throw std::invalid_argument(
-          "--vs mujoco is available for --env ant and fetch-push only (got '" + c.env + "')");
     auto peer = c.env == "fetch-push" ? &run_mujoco_fetch_push : &run_mujoco_ant;
     MujocoBenchResult rk4 = peer(c.num_envs, c.steps, r.threads, c.block_size, "RK4", c.seed);
     if (!rk4.available) throw std::runtime_error(rk4.error);

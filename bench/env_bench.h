@@ -65,6 +65,10 @@ struct EnvBenchResult {
 
 EnvBenchResult run_env_bench(const EnvBenchConfig& config);
 
+// Throws std::invalid_argument when vs_mujoco is set for an env with no MuJoCo peer (the peers:
+// ant, antmaze-umaze (the Ant's model) and fetch-push).
+void check_mujoco_peer(const EnvBenchConfig& config);
+
 // The raw baseline: the same worlds in a plain sequential loop with no batch layer: the actions
 // clamped to the env's bound as the batch clamps them, the env's own step, and its own
 // termination test and reset (terminated, or max_episode_steps reached),

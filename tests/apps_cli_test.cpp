@@ -146,6 +146,12 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   CommandResult zero = run("bench env --env ant --num-envs 0 --steps 2");
   EXPECT_EQ(zero.code, 2);
   EXPECT_NE(zero.out.find("--num-envs"), std::string::npos) << zero.out;
+  CommandResult no_peer =
+      run("bench env --env humanoid-velocity --num-envs 4 --steps 2 --vs mujoco");
+  EXPECT_EQ(no_peer.code, 2);
+  EXPECT_EQ(no_peer.out,
+            "curricullm: --vs mujoco is available for --env ant, antmaze-umaze and fetch-push only "
+            "(got 'humanoid-velocity')\n");
   CommandResult bad_flag = run("envs --bogus");
   EXPECT_EQ(bad_flag.code, 2);
   EXPECT_NE(bad_flag.out.find("--bogus"), std::string::npos) << bad_flag.out;
