@@ -1,7 +1,11 @@
 // `curricullm report DIR`: writes (refreshes) DIR/report.html, a self-contained static page of
-// the run (curriculum/report.h). Safe on a run in progress: it only reads the run's files.
+// the run (curriculum/report.h), or an experiment's results.*; `report A B --out C` combines
+// experiments A and B (methods run as separate experiments) into C/results.*. Safe on runs in
+// progress: it only reads their files.
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "apps/commands.h"
 #include "core/io.h"
@@ -12,20 +16,40 @@ namespace curricullm {
 
 void add_report_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
-      "report", "Write DIR/report.html for a run directory (results.* for an experiment)");
-  auto dir = std::make_shared<std::string>();
-  cmd->add_option("dir", *dir, "Run or experiment directory")->required();
-  cmd->callback([dir] {
-    if (file_exists(*dir + "/experiment.json")) {
-      write_experiment_results(*dir);
-      std::printf("wrote %s/results.json, results.csv and results.html\n", dir->c_str());
+      "report",
+      "Write DIR/report.html for a run directory, results.* for an experiment, or one combined "
+      "results.* of several experiments (--out)");
+  auto dirs = std::make_shared<std::vector<std::string>>();
+  auto out = std::make_shared<std::string>();
+  cmd->add_option("dir", *dirs, "Run or experiment directory (several: experiments to combine)")
+      ->required();
+  cmd->add_option("--out", *out,
+                  "Experiments: write results.json, results.csv and results.html here (needed "
+                  "with several; default: the experiment's own directory)");
+  cmd->callback([dirs, out] {
+    const bool one = dirs->size() == 1;
+    const std::string& first = dirs->front();
+    if (one && !file_exists(first + "/experiment.json")) {
+      if (!file_exists(first + "/config.json"))
+        throw UsageError(first +
+                         " is neither a run directory (no config.json) nor an experiment "
+                         "(no experiment.json)");
+      if (!out->empty())
+        throw UsageError("report: --out applies to experiments (" + first +
+                         " is a run directory; its report.html goes into it)");
+      std::printf("wrote %s\n", write_report(first).c_str());
       return;
     }
-    if (!file_exists(*dir + "/config.json"))
-      throw UsageError(*dir +
-                       " is neither a run directory (no config.json) nor an experiment "
-                       "(no experiment.json)");
-    std::printf("wrote %s\n", write_report(*dir).c_str());
+    for (const std::string& d : *dirs)
+      if (!file_exists(d + "/experiment.json"))
+        throw UsageError("report: " + d +
+                         " is not an experiment (no experiment.json): only experiments combine");
+    if (!one && out->empty())
+      throw UsageError("report: " + std::to_string(dirs->size()) +
+                       " experiments need --out DIR (where their combined results go)");
+    const std::string target = out->empty() ? first : *out;
+    usage_checked([&] { write_experiment_results(*dirs, target); });
+    std::printf("wrote %s/results.json, results.csv and results.html\n", target.c_str());
   });
 }
 

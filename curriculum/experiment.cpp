@@ -462,6 +462,7 @@ namespace {
 
 struct RunData {
   std::string name;
+  std::string link;  // its report.html, relative to the results' directory
   uint64_t seed = 0;
   std::map<std::string, double> final;  // quantity -> this run's mean
   std::map<std::string, RunCurve> curves;
@@ -565,36 +566,82 @@ std::string csv_cell(double v) {
   return fmt(v, "%.9g");
 }
 
-}  // namespace
+struct ExperimentData {
+  std::string env, budget;
+  std::string first_plan;  // the first experiment's experiment.json
+  std::vector<MethodData> methods;
+};
 
-void write_experiment_results(const std::string& dir) {
+// Adds experiment `dir`'s methods and their finished runs to `into` (links relative to `out`).
+// Every experiment must be on into's env, and a method may come from one experiment only (two
+// would mix their seeds and budgets in one band).
+void add_experiment(const std::string& dir, const std::string& out, ExperimentData& into,
+                    std::map<std::string, std::string>& method_source) {
   const std::string plan_path = dir + "/experiment.json";
   rapidjson::Document plan;
   json_parse(plan, read_file(plan_path), plan_path);
   const std::string env = json_get_string(plan, "env", plan_path, "");
   const std::string budget = json_get_string(plan, "budget", plan_path, "");
-  const EnvSpec& spec = find_env_spec(env);
-  std::vector<MethodData> methods;
-  for (const auto& m : json_require(plan, "methods", plan_path).GetArray())
-    methods.push_back({m.GetString(), {}, {}});
+  if (into.first_plan.empty()) {
+    into.env = env;
+    into.first_plan = plan_path;
+  } else if (env != into.env) {
+    throw std::invalid_argument(plan_path + ": env '" + env + "' differs from " + into.first_plan +
+                                "'s '" + into.env + "': only experiments on one env combine");
+  }
+  if (into.budget.empty())
+    into.budget = budget;
+  else if (("," + into.budget + ",").find("," + budget + ",") == std::string::npos)
+    into.budget += "," + budget;
+  const size_t first_new = into.methods.size();
+  for (const auto& m : json_require(plan, "methods", plan_path).GetArray()) {
+    const std::string method = m.GetString();
+    auto [it, inserted] = method_source.emplace(method, plan_path);
+    if (!inserted)
+      throw std::invalid_argument("method '" + method + "' is in both " + it->second + " and " +
+                                  plan_path +
+                                  ": each method of the results comes from one "
+                                  "experiment");
+    into.methods.push_back({method, {}, {}});
+  }
   for (const auto& r : json_require(plan, "runs", plan_path).GetArray()) {
     const std::string name = json_get_string(r, "name", plan_path, "");
     const rapidjson::Value& c = json_require(r, "config", plan_path);
     const std::string method = json_get_string(c, "method", plan_path, "");
     const uint64_t seed = c.HasMember("seed") && c["seed"].IsUint64() ? c["seed"].GetUint64() : 0;
-    for (MethodData& md : methods) {
+    for (size_t i = first_new; i < into.methods.size(); ++i) {
+      MethodData& md = into.methods[i];
       if (md.method != method) continue;
       const std::string rdir = dir + "/runs/" + name;
       bool finished = false;
       if (file_exists(rdir + "/progress.json"))
         finished = parse_run_progress(read_file(rdir + "/progress.json"), rdir + "/progress.json")
                        .final_done;
-      if (finished)
-        md.runs.push_back(read_run(rdir, name, seed));
-      else
+      if (!finished) {
         md.missing.push_back(name);
+        continue;
+      }
+      md.runs.push_back(read_run(rdir, name, seed));
+      md.runs.back().link = std::filesystem::relative(rdir, out).generic_string() + "/report.html";
     }
   }
+}
+
+}  // namespace
+
+void write_experiment_results(const std::string& dir) {
+  write_experiment_results({dir}, dir);
+}
+
+void write_experiment_results(const std::vector<std::string>& dirs, const std::string& out) {
+  if (dirs.empty()) throw std::invalid_argument("write_experiment_results: no experiment");
+  std::filesystem::create_directories(out);
+  ExperimentData data;
+  std::map<std::string, std::string> method_source;  // method -> the experiment.json it is from
+  for (const std::string& d : dirs) add_experiment(d, out, data, method_source);
+  const std::string &env = data.env, &budget = data.budget;
+  const std::vector<MethodData>& methods = data.methods;
+  const EnvSpec& spec = find_env_spec(env);
   const std::vector<std::string> quantities = quantity_order(spec);
 
   // results.json (deterministic: wall-clock times live under "timing" only)
@@ -696,8 +743,8 @@ void write_experiment_results(const std::string& dir) {
     }
   w.EndObject();
   w.EndObject();
-  write_file_atomic(dir + "/results.json", std::string(b.GetString(), b.GetSize()) + "\n");
-  write_file_atomic(dir + "/results.csv", csv);
+  write_file_atomic(out + "/results.json", std::string(b.GetString(), b.GetSize()) + "\n");
+  write_file_atomic(out + "/results.csv", csv);
 
   // results.html
   std::string html =
@@ -760,13 +807,12 @@ void write_experiment_results(const std::string& dir) {
   html += "</table>\n<h2>Runs</h2>\n<ul>\n";
   for (const MethodData& md : methods) {
     for (const RunData& r : md.runs)
-      html += "<li><a href=\"runs/" + html_escape(r.name) + "/report.html\">" +
-              html_escape(r.name) + "</a></li>\n";
+      html += "<li><a href=\"" + html_escape(r.link) + "\">" + html_escape(r.name) + "</a></li>\n";
     for (const std::string& n : md.missing)
       html += "<li class=\"muted\">" + html_escape(n) + " (unfinished)</li>\n";
   }
   html += "</ul>\n</body></html>\n";
-  write_file_atomic(dir + "/results.html", html);
+  write_file_atomic(out + "/results.html", html);
 }
 
 }  // namespace curricullm

@@ -98,6 +98,11 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& options);
 ExperimentResult run_experiment(const ExperimentOptions& options);
 // Aggregates DIR's finished runs into results.json, results.csv and results.html.
 void write_experiment_results(const std::string& dir);
+// The same over several experiments on one env (e.g. the baselines run as a second experiment
+// beside curricullm's), into OUT/results.*: their methods in the order given, each method from
+// one experiment only (std::invalid_argument naming both experiment.json files otherwise, or
+// the one whose env differs). Over one experiment with OUT = its DIR, the single-DIR results.
+void write_experiment_results(const std::vector<std::string>& dirs, const std::string& out);
 
 // --- the aggregation maths (exposed for tests) ---------------------------------------------
 struct RunCurve {

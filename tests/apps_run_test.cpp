@@ -579,6 +579,10 @@ TEST(ReportCli, WritesASelfContainedPage) {
   EXPECT_EQ(bad.out,
             "curricullm: /tmp is neither a run directory (no config.json) nor an experiment (no "
             "experiment.json)\n");
+  CommandResult out = run("report " + d + " --out /tmp/curricullm_report_out");
+  EXPECT_EQ(out.code, 2);
+  EXPECT_EQ(out.out, "curricullm: report: --out applies to experiments (" + d +
+                         " is a run directory; its report.html goes into it)\n");
 }
 
 }  // namespace

@@ -232,5 +232,56 @@ TEST(ExperimentCli, KilledAndRerunEndsWithTheSameResultsAsUninterrupted) {
   EXPECT_EQ(html.find(" src="), std::string::npos);
 }
 
+// Methods run as separate experiments combine into the table one experiment of them all gives:
+// `report A B --out C` equals the joint experiment's results.json (less wall times) exactly.
+TEST(ExperimentCli, ReportCombinesExperimentsIntoTheJointResults) {
+  const std::string joint = temp_dir("joint"), cl = temp_dir("only_cl"), her = temp_dir("only_her"),
+                    out = temp_dir("combined");
+  auto experiment = [](const std::string& methods, const std::string& dir) {
+    std::string cmd = kTinyExperiment;
+    cmd.replace(cmd.find("curricullm,her"), 14, methods);
+    cmd.replace(cmd.find("--seeds 2"), 9, "--seeds 1");
+    CommandResult r = testing::run_curricullm(cmd + "--out " + dir);
+    ASSERT_EQ(r.code, 0) << r.out;
+  };
+  experiment("curricullm,her", joint);
+  experiment("curricullm", cl);
+  experiment("her", her);
+  CommandResult r = testing::run_curricullm("report " + cl + " " + her + " --out " + out);
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(r.out, "wrote " + out + "/results.json, results.csv and results.html\n");
+  EXPECT_TRUE(results_without_timing(out) == results_without_timing(joint));
+  const std::string html = read_file(out + "/results.html");
+  EXPECT_NE(html.find("href=\"../curricullm_experiment_only_her/runs/her__seed1/report.html\""),
+            std::string::npos);
+  EXPECT_NE(html.find("curricullm (1)"), std::string::npos);
+
+  CommandResult twice = testing::run_curricullm("report " + cl + " " + joint + " --out " + out);
+  EXPECT_EQ(twice.code, 2);
+  EXPECT_EQ(twice.out, "curricullm: method 'curricullm' is in both " + cl +
+                           "/experiment.json and " + joint +
+                           "/experiment.json: each method of the results comes from one "
+                           "experiment\n");
+  CommandResult no_out = testing::run_curricullm("report " + cl + " " + her);
+  EXPECT_EQ(no_out.code, 2);
+  EXPECT_EQ(no_out.out,
+            "curricullm: report: 2 experiments need --out DIR (where their combined results go)\n");
+  const std::string ant = temp_dir("other_env");
+  fs::create_directories(ant);
+  std::string plan = read_file(her + "/experiment.json");
+  plan.replace(plan.find("\"point-reach\""), 13, "\"ant\"");
+  write_file_atomic(ant + "/experiment.json", plan);
+  CommandResult env = testing::run_curricullm("report " + cl + " " + ant + " --out " + out);
+  EXPECT_EQ(env.code, 2);
+  EXPECT_EQ(env.out, "curricullm: " + ant + "/experiment.json: env 'ant' differs from " + cl +
+                         "/experiment.json's 'point-reach': only experiments on one env combine\n");
+  CommandResult run_dir =
+      testing::run_curricullm("report " + cl + " " + cl + "/runs/her__seed1 --out " + out);
+  EXPECT_EQ(run_dir.code, 2);
+  EXPECT_EQ(run_dir.out, "curricullm: report: " + cl +
+                             "/runs/her__seed1 is not an experiment (no experiment.json): only "
+                             "experiments combine\n");
+}
+
 }  // namespace
 }  // namespace curricullm
