@@ -31,6 +31,16 @@ struct HttpResult {
   std::string retry_after_ms;  // retry-after-ms header value (Azure, OpenAI)
 };
 
+}  // namespace
+
+bool waiting_report_due(long waited_ms, long every_ms, long& next_ms) {
+  if (waited_ms < next_ms) return false;
+  next_ms = (waited_ms / every_ms + 1) * every_ms;
+  return true;
+}
+
+namespace {
+
 // Reports a call that is still waiting every `every_ms` (curl calls the progress function at
 // least once a second while a transfer is open, so the reports are at most a second late).
 struct WaitingStatus {
@@ -45,10 +55,7 @@ int on_progress(void* user, curl_off_t, curl_off_t, curl_off_t, curl_off_t) {
   long waited = static_cast<long>(std::chrono::duration_cast<std::chrono::milliseconds>(
                                       std::chrono::steady_clock::now() - w->start)
                                       .count());
-  if (waited >= w->next_ms) {
-    w->report(waited);
-    w->next_ms = (waited / w->every_ms + 1) * w->every_ms;
-  }
+  if (waiting_report_due(waited, w->every_ms, w->next_ms)) w->report(waited);
   return 0;
 }
 

@@ -28,6 +28,12 @@
 
 namespace curricullm {
 
+// The waiting-status throttle (exposed for tests): whether a call that has waited `waited_ms`
+// reports now (its next report was due at `next_ms`, first `every_ms`); if so, `next_ms` moves
+// to the next whole interval after `waited_ms`, so a late progress call reports once, not once
+// per interval it missed.
+bool waiting_report_due(long waited_ms, long every_ms, long& next_ms);
+
 struct RetryPolicy {
   int max_attempts = 6;  // HTTP calls per request (first try included; --llm-tries)
   int base_delay_ms = 1000;

@@ -22,7 +22,7 @@ CommandResult run(const std::string& args) {
 }
 
 // Exit codes follow what failed: usage_checked turns the checks' invalid_argument into a usage
-// error (exit 2); the same exception type from the work passes through as a failure (exit 1).
+// error (exit 2) and lets every other exception through (main exits 1 on those).
 TEST(Cli, OnlyTheChecksOfFlagsAndInputsAreUsageErrors) {
   using curricullm::usage_checked;
   using curricullm::UsageError;
@@ -35,9 +35,6 @@ TEST(Cli, OnlyTheChecksOfFlagsAndInputsAreUsageErrors) {
   EXPECT_THROW(usage_checked([] { throw UsageError("bad flag"); }), UsageError);
   EXPECT_THROW(usage_checked([] { throw std::runtime_error("work"); }), std::runtime_error);
   EXPECT_EQ(usage_checked([] { return 7; }), 7);
-  // The work's invalid_argument (e.g. BatchEnv refusing a NaN action) is not a usage error.
-  auto work = [] { throw std::invalid_argument("BatchEnv::step: action 0 of env 0 is nan"); };
-  EXPECT_THROW(work(), std::invalid_argument);
   // Whole commands: a bad env name is a usage error in every verb that takes one.
   for (const char* args : {"bench env --env nope --num-envs 4 --steps 2", "bench loop --env nope",
                            "eval --env nope --policy x.ckpt", "kernel check --env nope x.cpp",
@@ -145,7 +142,9 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   EXPECT_NE(unknown.out.find("unknown env 'nope' (known: ant"), std::string::npos) << unknown.out;
   CommandResult zero = run("bench env --env ant --num-envs 0 --steps 2");
   EXPECT_EQ(zero.code, 2);
-  EXPECT_NE(zero.out.find("--num-envs"), std::string::npos) << zero.out;
+  EXPECT_EQ(
+      zero.out,
+      "--num-envs: 0 is out of range (1 to 1000000)\nRun with --help for more information.\n");
   CommandResult no_peer =
       run("bench env --env humanoid-velocity --num-envs 4 --steps 2 --vs mujoco");
   EXPECT_EQ(no_peer.code, 2);
@@ -154,7 +153,9 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
             "(got 'humanoid-velocity')\n");
   CommandResult bad_flag = run("envs --bogus");
   EXPECT_EQ(bad_flag.code, 2);
-  EXPECT_NE(bad_flag.out.find("--bogus"), std::string::npos) << bad_flag.out;
+  EXPECT_EQ(
+      bad_flag.out,
+      "The following argument was not expected: --bogus\nRun with --help for more information.\n");
   // A learner's name=value settings: the flag, the setting and what is wrong with it.
   const std::string train = "train --env pendulum --human --out /tmp/curricullm_flags --steps 10";
   const std::pair<const char*, const char*> refused[] = {

@@ -180,7 +180,7 @@ TEST(TrainCli, UsageAndInputErrors) {
           "--out " +
           out);
   EXPECT_EQ(missing.code, 2);
-  EXPECT_NE(missing.out.find("/nonexistent.ckpt"), std::string::npos) << missing.out;
+  EXPECT_EQ(missing.out, "curricullm: --init /nonexistent.ckpt: no such file\n");
   std::ofstream(out + "/junk.ckpt") << "junk";
   CommandResult junk =
       run("train --env pendulum --human --steps 10 --init " + out + "/junk.ckpt --out " + out);

@@ -7,6 +7,8 @@
 
 #include <rapidjson/document.h>
 
+#include <vector>
+
 #include "curriculum/openai_client.h"
 #include "curriculum/prompts.h"
 #include "curriculum/repair.h"
@@ -270,9 +272,19 @@ TEST(OpenAiClient, AWaitingCallReportsItsStatus) {
     ASSERT_EQ(line.substr(line.size() - tail.size()), tail) << line;
     int seconds = std::stoi(line.substr(head.size()));
     EXPECT_GT(seconds, last) << line;  // one report per elapsed interval, rising
-    EXPECT_LE(seconds, 3) << line;
     last = seconds;
   }
+}
+
+// Which progress calls report, on made-up times (the loopback test above cannot pin them: curl's
+// progress calls come when the machine gets to them).
+TEST(OpenAiClient, TheWaitingStatusReportsOncePerIntervalReached) {
+  long next = 1000;
+  std::vector<long> reported;
+  for (long waited : {0L, 400L, 999L, 1000L, 1500L, 1999L, 2001L, 4700L, 4800L, 5000L})
+    if (waiting_report_due(waited, 1000, next)) reported.push_back(waited);
+  EXPECT_EQ(reported, (std::vector<long>{1000, 2001, 4700, 5000}));  // 4700: once, not 3 times
+  EXPECT_EQ(next, 6000);
 }
 
 TEST(OpenAiClient, MalformedJsonIsRetriedThenFailsClearly) {

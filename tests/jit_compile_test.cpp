@@ -17,6 +17,7 @@
 
 #include "core/batch_env.h"
 #include "core/columns.h"
+#include "core/io.h"
 #include "core/rng.h"
 #include "jit/compile.h"
 #include "jit/testing.h"
@@ -372,7 +373,11 @@ TEST(JitDiagnostics, UnclosedBraceIsBlamedOnTheSnippet) {
   const char* src = "float reward_curriculum(const State& s) {\n  return 1.0f;\n";
   CompileResult r = compile_reward(humanoid(), src, no_cache());
   EXPECT_FALSE(r.ok);
-  EXPECT_NE(r.diagnostics.find("reward.cpp"), std::string::npos);
+  EXPECT_EQ(r.diagnostics,
+            "reward.cpp:1:41: note: to match this '{'\n"
+            "reward.cpp: error: the kernel loop generated around the snippet does not compile "
+            "(expected unqualified-id): define 'float reward_curriculum(const State& s)' at file "
+            "scope and close every brace, parenthesis and comment\n");
   EXPECT_EQ(r.diagnostics.find("<kernel loop>"), std::string::npos) << r.diagnostics;
   EXPECT_EQ(r.diagnostics.find("columns"), std::string::npos) << r.diagnostics;
 }
@@ -443,13 +448,21 @@ TEST_F(JitCache, KeyCoversSourceSchemaAndProbeSetting) {
 TEST_F(JitCache, CorruptDiskEntryIsRecompiled) {
   const char* src = "float reward_curriculum(const State& s) { return 3.0f; }\n";
   ASSERT_TRUE(compile_reward(humanoid(), src, options_).ok);
-  for (auto& e : std::filesystem::directory_iterator(dir_ + "/jit"))
-    std::ofstream(e.path(), std::ios::trunc) << "garbage";
+  std::vector<std::filesystem::path> entries;
+  for (auto& e : std::filesystem::directory_iterator(dir_ + "/jit")) entries.push_back(e.path());
+  ASSERT_EQ(entries.size(), 1u);
+  std::ofstream(entries[0], std::ios::trunc) << "garbage";
   clear_compile_memory_cache();
   int64_t before = compile_worker_launches();
   CompileResult r = compile_reward(humanoid(), src, options_);
   ASSERT_TRUE(r.ok) << r.diagnostics;
   EXPECT_FALSE(r.cache_hit);
+  EXPECT_EQ(compile_worker_launches(), before + 1);
+  // The recompile rewrote the entry: from memory-less start, the disk serves it again.
+  EXPECT_NE(read_file(entries[0].string()), "garbage");
+  clear_compile_memory_cache();
+  CompileResult again = compile_reward(humanoid(), src, options_);
+  EXPECT_TRUE(again.cache_hit);
   EXPECT_EQ(compile_worker_launches(), before + 1);
 }
 

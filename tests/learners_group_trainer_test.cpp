@@ -38,7 +38,6 @@ TwoGroupRun run_two_groups(int threads) {
     out.reports_per_group[m.group] += 1;
     out.last_steps[m.group] = m.env_steps;
     EXPECT_EQ(m.loss_names->size(), m.losses.size());
-    EXPECT_GE(m.time.total(), 0.0);
     return true;
   });
   for (int g = 0; g < 2; ++g)

@@ -74,10 +74,14 @@ class MatmulBf16Kernel : public testing::TestWithParam<Bf16Kernel> {
     }
     return false;
   }
+  std::string unavailable() const {
+    return std::string(bf16_kernel_name(GetParam())) +
+           " cannot run here (its refusal checked): " + bf16_kernel_unavailable_reason(GetParam());
+  }
 };
 
 TEST_P(MatmulBf16Kernel, EveryLayoutIsTheProductToBfloat16Precision) {
-  if (!runs_here()) return;
+  if (!runs_here()) GTEST_SKIP() << unavailable();
   const Bf16Kernel kernel = GetParam();
   // Shapes of the MLPs (29/45 inputs, 128 hidden, 1/8/12 outputs, odd batch chunks, a weight
   // gradient over a 512-sample chunk) and edges.
@@ -132,7 +136,7 @@ TEST_P(MatmulBf16Kernel, EveryLayoutIsTheProductToBfloat16Precision) {
 }
 
 TEST_P(MatmulBf16Kernel, ColumnsDoNotDependOnHowTheBatchIsSplit) {
-  if (!runs_here()) return;
+  if (!runs_here()) GTEST_SKIP() << unavailable();
   const Bf16Kernel kernel = GetParam();
   Operands o = random_operands(128, 100, 45, 9);
   std::vector<float> whole(128 * 100), parts(128 * 100);
