@@ -58,7 +58,9 @@ ObsLayout indexed_obs_layout(const std::string& env, int count,
 class ObsRow {
  public:
   ObsRow(const ObsLayout& layout, float* obs) : layout_(layout), obs_(obs) {}
-  void set(int field, int component, float value) { obs_[layout_.offset(field) + component] = value; }
+  void set(int field, int component, float value) {
+    obs_[layout_.offset(field) + component] = value;
+  }
   void set(int field, float value) { set(field, 0, value); }
   void set(int field, const float* values) {
     float* out = obs_ + layout_.offset(field);

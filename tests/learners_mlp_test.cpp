@@ -150,7 +150,7 @@ TEST(Adam, FlushesSubnormalMomentsToZeroAndLeavesTheRest) {
     EXPECT_EQ(p[1], p1) << step;
   }
   EXPECT_EQ(s.m[0], 0.0f);  // 4 x 0.9^k fell below 1 within the 20 steps
-  float v0 = 4 * tiny;  // v decays slower and stays normal: plain Adam arithmetic
+  float v0 = 4 * tiny;      // v decays slower and stays normal: plain Adam arithmetic
   for (int k = 0; k < 20; ++k) v0 = 0.999f * v0 + 0.001f * 0.0f * 0.0f;
   EXPECT_GT(v0, tiny);
   EXPECT_EQ(s.v[0], v0);
