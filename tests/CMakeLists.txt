@@ -8,6 +8,10 @@ function(curricullm_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
+# Not a GoogleTest: every tracked C++ source is as clang-format 14 writes it (scripts/check-format).
+add_test(NAME Format.EverySourceIsClangFormatted
+         COMMAND ${CMAKE_SOURCE_DIR}/scripts/check-format)
+
 curricullm_test(core_schema_test curricullm_core)
 curricullm_test(core_rng_test curricullm_core)
 curricullm_test(core_batch_env_test curricullm_core)
