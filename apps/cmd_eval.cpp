@@ -30,7 +30,7 @@ struct EvalFlags {
 void run_eval(const EvalFlags& f) {
   const EnvSpec& spec = usage_checked([&]() -> const EnvSpec& { return find_env_spec(f.env); });
   Policy policy = load_input_policy("--policy", f.policy, spec);
-  RolloutSettings settings{f.episodes, f.horizon, f.seed};
+  RolloutSettings settings{f.episodes, f.horizon, f.seed, {}};
   if (!f.goal_file.empty())  // a goal block is a few lines
     settings.goals = usage_checked([&] {
       return parse_goal_ranges(read_input_file("--goal", f.goal_file, 64 * 1024), spec,

@@ -54,12 +54,22 @@ struct TrainFlags {
 
 // An earlier training's results are never replaced silently, and a run directory (whose
 // `latest` points at its chosen policy) is never trained into.
+// What a training writes into its --out (the ckpt_<step>.ckpt files aside).
+const char* const kTrainFiles[] = {"train.json", "reward.cpp",  "goals.txt",
+                                   "train.csv",  "policy.ckpt", "latest"};
+
 void check_train_out_dir(const std::string& out, bool overwrite) {
   if (file_exists(out + "/config.json") || file_exists(out + "/progress.json"))
     throw UsageError("--out " + out +
                      " is a run directory (it has config.json); train into another directory");
+  if (file_exists(out + "/experiment.json"))
+    throw UsageError("--out " + out +
+                     " is an experiment directory (it has experiment.json); train into another "
+                     "directory");
+  if (std::filesystem::exists(out) && !std::filesystem::is_directory(out))
+    throw UsageError("--out " + out + ": is a file, not a directory");
   std::vector<std::string> found;
-  for (const char* name : {"train.csv", "policy.ckpt", "latest"})
+  for (const char* name : kTrainFiles)
     if (file_exists(out + "/" + name) || std::filesystem::is_symlink(out + "/" + name))
       found.push_back(name);
   if (!found.empty() && !overwrite) {
@@ -68,6 +78,17 @@ void check_train_out_dir(const std::string& out, bool overwrite) {
     throw UsageError("--out " + out + " already holds an earlier training (" + names +
                      "); give --overwrite to replace it, or another directory");
   }
+}
+
+// --overwrite: the earlier training's files go before the new one writes its own, so that the
+// directory never mixes the two (a new train.json beside an old policy.ckpt).
+void remove_earlier_training(const std::string& out) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(out)) return;
+  for (const char* name : kTrainFiles) fs::remove(out + "/" + name);
+  static const std::regex periodic(R"(ckpt_\d+\.ckpt)");
+  for (const fs::directory_entry& e : fs::directory_iterator(out))
+    if (std::regex_match(e.path().filename().string(), periodic)) fs::remove(e.path());
 }
 
 // OUT/train.json: the flags that make the training (what `train --resume OUT` trains on; the
@@ -194,6 +215,16 @@ std::optional<TrainOptions> prepare_training(const TrainFlags& f, std::string& s
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
+  if (o.learner.algo == Algo::kPpo) {  // else the learner refuses it once --out is made
+    const PpoConfig& p = o.learner.ppo;
+    const int64_t envs = f.num_envs > 0 ? f.num_envs : 64;
+    const int64_t samples = envs * p.steps_per_env;
+    if (samples < p.minibatches)
+      throw UsageError("train: a rollout of " + std::to_string(envs) + " envs x " +
+                       std::to_string(p.steps_per_env) + " steps has " + std::to_string(samples) +
+                       " samples, fewer than its " + std::to_string(p.minibatches) +
+                       " minibatches (--ppo minibatches, --num-envs)");
+  }
   if (f.her) {
     if (o.learner.algo != Algo::kSac) throw UsageError("train: --her needs --algo sac");
     if (spec.goal.dim <= 0)
@@ -246,16 +277,21 @@ void run_train(const TrainFlags& given, const CLI::App& cmd) {
   }
   const EnvSpec& spec = find_env_spec(f.env);
   const bool goals = !spec.goal_space.empty();
-  if (cluster_root() && f.resume.empty()) {
-    // The inputs first, so that a killed training can be resumed from its directory alone.
-    make_directories(f.out);
-    write_file_atomic(f.out + "/train.json", train_json(f));
-    if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
-    // The ranges it trains on, in --goal's format (a replay: train --goal DIR/goals.txt).
-    if (goals)
-      write_file_atomic(
-          f.out + "/goals.txt",
-          format_goal_block(spec, o->goals.lo.empty() ? spec.target_ranges() : o->goals));
+  if (f.resume.empty()) {
+    // The inputs before any step, so that a killed training can be resumed from its directory
+    // alone; but only once the learner is built, so that a training that cannot start leaves
+    // --out as it was (an --overwrite's earlier training included).
+    o->on_ready = [&] {
+      if (f.overwrite) remove_earlier_training(f.out);
+      make_directories(f.out);
+      write_file_atomic(f.out + "/train.json", train_json(f));
+      if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
+      // The ranges it trains on, in --goal's format (a replay: train --goal DIR/goals.txt).
+      if (goals)
+        write_file_atomic(
+            f.out + "/goals.txt",
+            format_goal_block(spec, o->goals.lo.empty() ? spec.target_ranges() : o->goals));
+    };
   }
   if (const char* kill = std::getenv("CURRICULLM_TEST_KILL_AT_REPORT"))
     o->kill_at_report = std::atoll(kill);

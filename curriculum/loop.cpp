@@ -404,8 +404,10 @@ class Loop {
     CurveSettings c;
     c.every = curve_every();
     c.offset = lineage_offset(n);
-    c.rollouts = {config_.curve_episodes, config_.eval_horizon,
-                  derive_seed(config_.seed, kSeedCurve, 0, 0)};
+    c.rollouts = {config_.curve_episodes,
+                  config_.eval_horizon,
+                  derive_seed(config_.seed, kSeedCurve, 0, 0),
+                  {}};
     return c;
   }
 
@@ -604,8 +606,10 @@ class Loop {
     }
     for (size_t i = 0; i < agents.size(); ++i)
       eval.push_back({agents[i], &policies[i], kernels[i].fn(), goals(n, agents[i])});
-    RolloutSettings settings{config_.eval_episodes, config_.eval_horizon,
-                             derive_seed(config_.seed, kSeedEval, static_cast<uint64_t>(n), 0)};
+    RolloutSettings settings{config_.eval_episodes,
+                             config_.eval_horizon,
+                             derive_seed(config_.seed, kSeedEval, static_cast<uint64_t>(n), 0),
+                             {}};
     std::vector<CandidateStatistics> stats;
     try {
       stats = protocol() == Protocol::kPaper
@@ -668,7 +672,7 @@ class Loop {
       throw std::runtime_error("subtask " + std::to_string(n) + ": every candidate failed:" + all);
     }
     StatisticsReport report = make_report(spec_, config_.eval_episodes, stats);
-    report.max_episode_steps = rollout_horizon(spec_, {1, config_.eval_horizon, 0});
+    report.max_episode_steps = rollout_horizon(spec_, {1, config_.eval_horizon, 0, {}});
     if (protocol() == Protocol::kPaper) {  // the official code's Step 3 (run_eval.h)
       const bool gym = paper_family(spec_) == "gym";
       report.paper_rollout_steps = paper_rollout_steps(spec_);
@@ -739,8 +743,10 @@ class Loop {
     const int chosen = dir_.read_decision(last).agent;
     const std::string path = dir_.candidate_file(last, chosen, "policy.ckpt");
     steady::time_point t0 = steady::now();
-    RolloutSettings settings{config_.final_episodes, config_.eval_horizon,
-                             derive_seed(config_.seed, kSeedFinal, 0, 0)};
+    RolloutSettings settings{config_.final_episodes,
+                             config_.eval_horizon,
+                             derive_seed(config_.seed, kSeedFinal, 0, 0),
+                             {}};
     std::vector<int> agents = {chosen};
     if (independent_samples()) agents = ok_candidates(last);
     std::vector<Policy> policies;

@@ -140,6 +140,7 @@ TrainSummary run_training(const TrainOptions& o) {
   }
 
   const bool root = cluster_root();  // the only rank that writes files
+  if (root && o.on_ready) o.on_ready();
   if (root) make_directories(o.out_dir);
   const std::string csv = o.out_dir + "/train.csv";
   if (root)

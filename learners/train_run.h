@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,9 @@ struct TrainOptions {
   // checkpoint (the same for any thread count).
   std::string resume_checkpoint;
   int64_t resume_step = 0;
+  // Called on rank 0 once the learner is built (and its --init or resume checkpoint loaded),
+  // before out_dir is written: a caller writes its inputs there only when the training can start.
+  std::function<void()> on_ready;
   // Test hook: raise SIGKILL in this report (1-based, counted from the run's start), after its
   // train.csv row and before its checkpoint (0 = never).
   int64_t kill_at_report = 0;

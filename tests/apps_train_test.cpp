@@ -188,6 +188,59 @@ TEST(TrainCli, UsageAndInputErrors) {
   EXPECT_EQ(junk.out, "curricullm: --init " + out + "/junk.ckpt: not a CurricuLLM checkpoint\n");
 }
 
+// --out holds one training: another directory's files are refused by name, and a training that
+// cannot start (its learner not built) leaves --out as it was, an --overwrite's earlier training
+// included.
+TEST(TrainCli, OutIsRefusedWhenItHoldsOtherFilesAndKeptWhenTheTrainingCannotStart) {
+  namespace fs = std::filesystem;
+  const std::string base = "train --env point-reach --human --steps 200 --num-envs 4 --threads 1";
+  const std::string own = fresh_dir("own_files");
+  fs::create_directories(own);
+  std::ofstream(own + "/reward.cpp") << "// mine\n";
+  CommandResult mine = run(base + " --out " + own);
+  EXPECT_EQ(mine.code, 2);
+  EXPECT_EQ(mine.out, "curricullm: --out " + own +
+                          " already holds an earlier training (reward.cpp); give --overwrite to "
+                          "replace it, or another directory\n");
+  EXPECT_EQ(slurp(own + "/reward.cpp"), "// mine\n");
+  EXPECT_EQ(std::distance(fs::directory_iterator(own), fs::directory_iterator()), 1);
+  std::ofstream(own + "/experiment.json") << "{}\n";
+  CommandResult experiment = run(base + " --overwrite --out " + own);
+  EXPECT_EQ(experiment.code, 2);
+  EXPECT_EQ(experiment.out, "curricullm: --out " + own +
+                                " is an experiment directory (it has experiment.json); train "
+                                "into another directory\n");
+  CommandResult file = run(base + " --out " + own + "/reward.cpp");
+  EXPECT_EQ(file.code, 2);
+  EXPECT_EQ(file.out, "curricullm: --out " + own + "/reward.cpp: is a file, not a directory\n");
+  const std::string none = fresh_dir("minibatches");
+  CommandResult minibatches = run(base + " --ppo minibatches=1000 --out " + none);
+  EXPECT_EQ(minibatches.code, 2);
+  EXPECT_EQ(minibatches.out,
+            "curricullm: train: a rollout of 4 envs x 24 steps has 96 samples, fewer than its "
+            "1000 minibatches (--ppo minibatches, --num-envs)\n");
+  EXPECT_FALSE(fs::exists(none));
+
+  // An earlier training, then an --overwrite that cannot start: its SAC learner (sb3's [256,
+  // 256]) cannot take the --init checkpoint's [128, 128] actor (robotics).
+  const std::string earlier = fresh_dir("earlier");
+  ASSERT_EQ(run(base + " --out " + earlier).code, 0);
+  const std::string train_json = slurp(earlier + "/train.json");
+  const std::string policy = slurp(earlier + "/policy.ckpt");
+  const std::string sac = fresh_dir("robotics_sac");
+  ASSERT_EQ(run(base + " --algo sac --preset robotics --out " + sac).code, 0);
+  CommandResult shapes =
+      run(base + " --algo sac --init " + sac + "/policy.ckpt --overwrite --out " + earlier);
+  EXPECT_EQ(shapes.code, 1) << shapes.out;
+  EXPECT_NE(shapes.out.find("does not match"), std::string::npos) << shapes.out;
+  EXPECT_EQ(slurp(earlier + "/train.json"), train_json);
+  EXPECT_EQ(slurp(earlier + "/policy.ckpt"), policy);
+  // An --overwrite that trains replaces the earlier training whole.
+  ASSERT_EQ(run(base + " --seed 5 --overwrite --out " + earlier).code, 0);
+  EXPECT_NE(slurp(earlier + "/train.json"), train_json);
+  EXPECT_NE(slurp(earlier + "/policy.ckpt"), policy);
+}
+
 // The field of a flat JSON line after "key": (up to the next comma or brace).
 std::string json_field(const std::string& line, const std::string& key) {
   size_t at = line.find("\"" + key + "\": ");
