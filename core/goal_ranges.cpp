@@ -77,14 +77,20 @@ GoalRanges parse_goal_ranges(const std::string& text, const EnvSpec& spec,
     if (given[dim]) fail("goal '" + name + "' is given twice");
     given[dim] = true;
     float lo = 0, hi = 0;
-    char tail = 0;
-    if (std::sscanf(range.c_str(), "[ %f , %f ] %c", &lo, &hi, &tail) != 2 || !std::isfinite(lo) ||
-        !std::isfinite(hi))
+    int end = -1;  // set only once the closing ']' has matched; nothing may follow it
+    if (std::sscanf(range.c_str(), "[ %f , %f ]%n", &lo, &hi, &end) != 2 || end < 0 ||
+        !trim(range.substr(end)).empty() || !std::isfinite(lo) || !std::isfinite(hi))
       fail("expected '[lo, hi]' for " + name + ", got '" + range + "'");
     if (std::string problem = goal_range_problem(spec.goal_space[dim], lo, hi); !problem.empty())
       fail("goal '" + name + "': " + problem);
     r.lo[dim] = lo, r.hi[dim] = hi;
   }
+  // An empty file is a truncated write or the wrong path far more often than a wish for the
+  // target ranges (which a file says by listing them).
+  if (std::find(given.begin(), given.end(), true) == given.end())
+    throw std::invalid_argument(
+        source + ": no 'name: [lo, hi]' line (goal names: " +
+        (spec.goal_space.empty() ? std::string("none") : goal_dimension_names(spec)) + ")");
   return r;
 }
 

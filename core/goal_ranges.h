@@ -31,7 +31,9 @@ std::string unknown_goal_name_message(const EnvSpec& spec, const std::string& na
 // against the env's goal space and goal_range_problem's rules without tolerance; dimensions not
 // named keep their target range. Errors name `source` and the line: "goal.txt:2: unknown goal
 // name 'speed' (allowed: lin_vel_x, ...)", "goal.txt:3: goal 'lin_vel_x': range [-3, 1] exceeds
-// the outer bounds [-1, 1]", "goal.txt:4: goal 'lin_vel_x' is given twice".
+// the outer bounds [-1, 1]", "goal.txt:4: goal 'lin_vel_x' is given twice", "goal.txt:1:
+// expected '[lo, hi]' for lin_vel_x, got '[-1, 1'" (nothing but blanks may follow the ']'), and
+// "goal.txt: no 'name: [lo, hi]' line (goal names: ...)" for a file that names no dimension.
 GoalRanges parse_goal_ranges(const std::string& text, const EnvSpec& spec,
                              const std::string& source);
 

@@ -160,6 +160,23 @@ TEST(TrainCli, UsageAndInputErrors) {
                              "goal_y)"),
             std::string::npos)
       << unknown.out;
+  // A range must be whole: a cut-off line, a third number or junk after a number is refused,
+  // and so is a file that names no goal at all (empty, or comments only).
+  const std::pair<const char*, const char*> malformed[] = {
+      {"goal_x: [-0.5, 0.5", ":1: expected '[lo, hi]' for goal_x, got '[-0.5, 0.5'"},
+      {"# near\ngoal_x: [-0.5, 0.5, 0.7]\n",
+       ":2: expected '[lo, hi]' for goal_x, got '[-0.5, 0.5, 0.7]'"},
+      {"goal_x: [0.1, 0.2xyz]\n", ":1: expected '[lo, hi]' for goal_x, got '[0.1, 0.2xyz]'"},
+      {"", ": no 'name: [lo, hi]' line (goal names: goal_x, goal_y)"},
+      {"# nothing\n\n", ": no 'name: [lo, hi]' line (goal names: goal_x, goal_y)"},
+  };
+  for (const auto& [text, error] : malformed) {
+    std::ofstream(out + "/malformed_goal.txt") << text;
+    CommandResult r = run("train --env point-reach --human --steps 10 --goal " + out +
+                          "/malformed_goal.txt --out " + out);
+    EXPECT_EQ(r.code, 2) << text;
+    EXPECT_EQ(r.out, "curricullm: " + out + "/malformed_goal.txt" + error + "\n") << text;
+  }
   // The same rules as the LLM's goal block (core/goal_ranges.h): a name given twice, lo > hi.
   std::ofstream(out + "/twice_goal.txt") << "goal_x: [0, 0.5]\ngoal_x: [0, 0.2]\n";
   CommandResult twice = run("train --env point-reach --human --steps 10 --goal " + out +
