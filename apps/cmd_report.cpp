@@ -3,7 +3,9 @@
 // experiments A and B (methods run as separate experiments) into C/results.*. Safe on runs in
 // progress: it only reads their files.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -47,6 +49,17 @@ void add_report_command(CLI::App& app) {
     if (!one && out->empty())
       throw UsageError("report: " + std::to_string(dirs->size()) +
                        " experiments need --out DIR (where their combined results go)");
+    namespace fs = std::filesystem;
+    std::set<fs::path> seen;
+    for (const std::string& d : *dirs)
+      if (!seen.insert(fs::weakly_canonical(d)).second)
+        throw UsageError("report: " + d + " is given twice");
+    // Combined results never overwrite an experiment's or a run's own files.
+    if (!one && (seen.count(fs::weakly_canonical(*out)) || file_exists(*out + "/experiment.json") ||
+                 file_exists(*out + "/config.json")))
+      throw UsageError("report: --out " + *out +
+                       " is an experiment or run directory; combined results go into another "
+                       "directory");
     const std::string target = out->empty() ? first : *out;
     usage_checked([&] { write_experiment_results(*dirs, target); });
     std::printf("wrote %s/results.json, results.csv and results.html\n", target.c_str());

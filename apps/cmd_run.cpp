@@ -267,8 +267,11 @@ void add_run_command(CLI::App& app) {
       ->check(kAtLeastZero);
   cmd->add_option("--seed", c.seed, "Seed (designer, envs, learners, evaluation)")
       ->check(seed_number());
+  // An empty --out is an unset shell variable far more often than a wish for the default.
   cmd->add_option("--out", f->out,
-                  "Run directory (default runs/<env>__<method>__<seed>__<UTC time>)");
+                  "Run directory (default runs/<env>__<method>__<seed>__<UTC time>)")
+      ->check(CLI::Validator(
+          [](const std::string& s) { return s.empty() ? std::string("empty path") : ""; }, "DIR"));
   cmd->add_option("--resume", f->resume, "Continue the interrupted run in this directory");
   cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
   cmd->add_flag("--json", f->json, "One JSON object on the last line");

@@ -333,10 +333,26 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
         "--launcher do not apply");
   std::vector<PlannedRun> runs = plan_runs(o.plan);
   const std::string plan_path = o.dir + "/experiment.json";
-  if (file_exists(plan_path) && read_file(plan_path) != plan_json(o.plan, runs))
-    throw std::invalid_argument(
-        o.dir + " holds an experiment planned differently (" + plan_path +
-        "); give the same flags to continue it, or another --out for a new one");
+  namespace fs = std::filesystem;
+  if (file_exists(plan_path)) {
+    const std::string text = read_file(plan_path);
+    rapidjson::Document d;
+    if (const std::string error = json_try_parse(d, text); !error.empty())
+      throw std::invalid_argument(plan_path + ": not valid JSON (" + error +
+                                  "): the experiment's plan is damaged");
+    if (text != plan_json(o.plan, runs))
+      throw std::invalid_argument(
+          o.dir + " holds an experiment planned differently (" + plan_path +
+          "); give the same flags to continue it, or another --out for a new one");
+  } else if (fs::exists(o.dir)) {
+    // Its results.* and runs/ would go into someone else's directory.
+    if (!fs::is_directory(o.dir))
+      throw std::invalid_argument("--out " + o.dir + ": is a file, not a directory");
+    if (!fs::is_empty(o.dir))
+      throw std::invalid_argument("--out " + o.dir +
+                                  " is not empty and holds no experiment (no experiment.json); "
+                                  "give a new or empty directory");
+  }
   return runs;
 }
 

@@ -151,6 +151,9 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   EXPECT_EQ(no_peer.out,
             "curricullm: --vs mujoco is available for --env ant, antmaze-umaze and fetch-push only "
             "(got 'humanoid-velocity')\n");
+  CommandResult empty_out = run("run --env point-reach --out \"\"");  // an unset variable
+  EXPECT_EQ(empty_out.code, 2);
+  EXPECT_EQ(empty_out.out, "--out: empty path\nRun with --help for more information.\n");
   CommandResult bad_flag = run("envs --bogus");
   EXPECT_EQ(bad_flag.code, 2);
   EXPECT_EQ(

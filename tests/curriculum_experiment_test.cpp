@@ -187,6 +187,25 @@ TEST(ExperimentCli, KilledAndRerunEndsWithTheSameResultsAsUninterrupted) {
   CommandResult third = testing::run_curricullm(std::string(kTinyExperiment) + "--out " + b);
   EXPECT_NE(third.out.find("4 already finished, 0 completed now"), std::string::npos) << third.out;
   EXPECT_TRUE(results_without_timing(a) == results_without_timing(b));
+  // A directory that holds something else, or a damaged plan, is refused before anything runs.
+  const std::string other_files = temp_dir("other_files");
+  fs::create_directories(other_files);
+  write_file_atomic(other_files + "/notes.txt", "mine\n");
+  CommandResult foreign =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--plan --out " + other_files);
+  EXPECT_EQ(foreign.code, 2);
+  EXPECT_EQ(foreign.out, "curricullm: --out " + other_files +
+                             " is not empty and holds no experiment (no experiment.json); give a "
+                             "new or empty directory\n");
+  write_file_atomic(other_files + "/experiment.json", "{\"env\": ");
+  CommandResult damaged =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--plan --out " + other_files);
+  EXPECT_EQ(damaged.code, 2);
+  EXPECT_EQ(
+      damaged.out.rfind("curricullm: " + other_files + "/experiment.json: not valid JSON (", 0), 0u)
+      << damaged.out;
+  EXPECT_NE(damaged.out.find("): the experiment's plan is damaged\n"), std::string::npos)
+      << damaged.out;
   // The same directory with other flags is refused.
   CommandResult other =
       testing::run_curricullm(std::string(kTinyExperiment) + "--final-episodes 5 --out " + b);
@@ -262,6 +281,16 @@ TEST(ExperimentCli, ReportCombinesExperimentsIntoTheJointResults) {
                            "/experiment.json and " + joint +
                            "/experiment.json: each method of the results comes from one "
                            "experiment\n");
+  CommandResult again = testing::run_curricullm("report " + cl + " " + cl + "/ --out " + out);
+  EXPECT_EQ(again.code, 2);
+  EXPECT_EQ(again.out, "curricullm: report: " + cl + "/ is given twice\n");
+  for (const std::string& into : {her, joint}) {  // an input, or another experiment
+    CommandResult over = testing::run_curricullm("report " + cl + " " + her + " --out " + into);
+    EXPECT_EQ(over.code, 2);
+    EXPECT_EQ(over.out, "curricullm: report: --out " + into +
+                            " is an experiment or run directory; combined results go into "
+                            "another directory\n");
+  }
   CommandResult no_out = testing::run_curricullm("report " + cl + " " + her);
   EXPECT_EQ(no_out.code, 2);
   EXPECT_EQ(no_out.out,
