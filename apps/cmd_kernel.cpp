@@ -58,8 +58,16 @@ void add_bench(CLI::App& kernel) {
       ->check(real_number(1e-6, 3600));
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, file, num_envs, json] {
-    usage_checked([&] { find_env_spec(config->env); });
+    const Schema& schema =
+        usage_checked([&]() -> const Schema& { return find_env_spec(config->env).schema; });
     config->source = read_reward_file("reward file", *file);
+    // A snippet that does not compile reads as under `kernel check` (the file's name, not the
+    // JIT's reward.cpp); the bench's own compiles then hit the cache.
+    if (CompileResult c = compile_reward(schema, config->source); !c.ok) {
+      std::fprintf(stderr, "%s", with_file_name(c.diagnostics, *file).c_str());
+      command_exit_code() = 1;
+      return;
+    }
     config->source_name = *file;
     config->num_envs = {*num_envs};
     KernelBenchResult r = run_kernel_bench(*config);

@@ -55,11 +55,16 @@ TEST_F(KernelCli, CheckReportsDiagnosticsAtTheUsersFileLineAndColumn) {
                            "  while (r < 1) r += 0.1f;\n"
                            "  return r;\n"
                            "}\n");
+  const std::string want = file +
+                           ":3:3: error: while loops are not allowed; use 'for (int i = <literal>; "
+                           "i < <literal <= 64>; ++i)'\n";
   CommandResult r = run("kernel check --env humanoid-velocity " + file);
   EXPECT_EQ(r.code, 1);
-  EXPECT_EQ(r.out, file +
-                       ":3:3: error: while loops are not allowed; use 'for (int i = <literal>; i < "
-                       "<literal <= 64>; ++i)'\n");
+  EXPECT_EQ(r.out, want);
+  // kernel bench reads the same (it said "curricullm: error: reward.cpp:3:3: ...").
+  CommandResult bench = run("kernel bench --env humanoid-velocity --min-seconds 0.01 " + file);
+  EXPECT_EQ(bench.code, 1);
+  EXPECT_EQ(bench.out, want);
 }
 
 TEST_F(KernelCli, CheckUsageErrorsExitTwo) {
