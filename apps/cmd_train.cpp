@@ -266,6 +266,8 @@ void run_train(const TrainFlags& given, const CLI::App& cmd) {
                        flag + " cannot be given with it (only --threads and --json)");
     }
   const TrainFlags f = given.resume.empty() ? given : read_train_flags(given.resume, given);
+  if (cmd.get_option("--preset")->count() > 0 && f.algo != Algo::kSac)
+    throw UsageError("train: --preset applies to --algo sac only");
   if (f.env.empty()) throw UsageError("train: --env is required (or --resume DIR)");
   if (f.steps < 1) throw UsageError("train: --steps is required (or --resume DIR)");
   if (f.out.empty()) throw UsageError("train: --out is required (or --resume DIR)");

@@ -42,7 +42,10 @@ bool parse_flag_value(const ParsedAssignment& a) {
 }
 
 float parse_real_value(const ParsedAssignment& a) {
-  return static_cast<float>(parse_number(a));
+  const double number = parse_number(a);
+  if (std::fabs(number) > std::numeric_limits<float>::max())  // would become inf
+    throw std::invalid_argument(a.where + "'" + a.value + "' is beyond float's range (±3.4e38)");
+  return static_cast<float>(number);
 }
 
 int64_t parse_integer_value(const ParsedAssignment& a, int64_t lowest, int64_t highest) {

@@ -163,6 +163,7 @@ TEST(Cli, UsageErrorsExitTwoWithAMessage) {
   const std::string train = "train --env pendulum --human --out /tmp/curricullm_flags --steps 10";
   const std::pair<const char*, const char*> refused[] = {
       {" --sac bf16=1", "curricullm: train: --sac applies to --algo sac only\n"},
+      {" --preset robotics", "curricullm: train: --preset applies to --algo sac only\n"},
       {" --algo sac --sac tau=x", "curricullm: --sac 'tau=x': 'x' is not a number\n"},
       {" --algo sac --sac tau=2", "curricullm: SAC: tau must be in (0, 1], got 2\n"},
       {" --ppo gamma=2", "curricullm: PPO: gamma must be in [0, 1], got 2\n"},

@@ -238,6 +238,8 @@ TEST(PpoOptions, SetByNameWithErrorsThatNameTheOption) {
   EXPECT_EQ(error("epochs"), "--ppo 'epochs': expected name=value");
   EXPECT_EQ(error("clip=x"), "--ppo 'clip=x': 'x' is not a number");
   EXPECT_EQ(error("clip=inf"), "--ppo 'clip=inf': 'inf' is not a number");
+  EXPECT_EQ(error("reward_scale=1e39"),
+            "--ppo 'reward_scale=1e39': '1e39' is beyond float's range (±3.4e38)");
   EXPECT_EQ(error("epochs=2.5"), "--ppo 'epochs=2.5': '2.5' is not an integer from 1 to 1000000");
   EXPECT_EQ(error("adaptive_lr=yes"), "--ppo 'adaptive_lr=yes': 'yes' is not 0, 1, true or false");
   EXPECT_EQ(error("lr=1").rfind("--ppo 'lr=1': unknown option 'lr' (known: init_noise_std, "
