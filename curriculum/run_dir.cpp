@@ -280,9 +280,13 @@ RunDir RunDir::create(const std::string& root, const RunConfig& config) {
 
 RunDir RunDir::open(const std::string& root) {
   std::error_code ec;
+  // The directory given is the user's input (std::invalid_argument: a usage error in the CLI);
+  // a damaged file inside it is the run's (std::runtime_error).
   if (!fs::is_directory(root, ec))
-    throw std::runtime_error("cannot resume " + root + ": not a directory");
+    throw std::invalid_argument("cannot resume " + root + ": not a directory");
   std::string config_path = root + "/config.json", progress_path = root + "/progress.json";
+  if (!fs::exists(config_path, ec))
+    throw std::invalid_argument("cannot resume " + root + ": not a run directory (no config.json)");
   RunConfig config = parse_run_config(read_file(config_path), config_path);
   RunProgress progress = parse_run_progress(read_file(progress_path), progress_path);
   // Temp files of a writer killed between write and rename: never complete, safe to remove.

@@ -462,10 +462,8 @@ TEST(RunCli, UsageErrors) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("unknown env 'nope' (known: ant, "), std::string::npos) << r.out;
   r = run("run --resume " + fresh_dir("missing"));
-  EXPECT_EQ(r.code, 1);
-  EXPECT_NE(r.out.find("cannot resume " + fresh_dir("missing") + ": not a directory"),
-            std::string::npos)
-      << r.out;
+  EXPECT_EQ(r.code, 2);  // the directory given is an input, as train --resume's
+  EXPECT_EQ(r.out, "curricullm: cannot resume " + fresh_dir("missing") + ": not a directory\n");
   r = run("run " + kTiny + " --out " + baseline());  // not empty: never overwritten
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("already exists and is not empty (use --resume " + baseline()),

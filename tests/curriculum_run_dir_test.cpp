@@ -382,10 +382,17 @@ TEST(RunDir, ClearErrors) {
   try {
     RunDir::open(missing);
     FAIL();
-  } catch (const std::runtime_error& e) {
+  } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()), "cannot resume " + missing + ": not a directory");
   }
   fs::create_directories(missing);
+  try {
+    RunDir::open(missing);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "cannot resume " + missing + ": not a run directory (no config.json)");
+  }
   write_file_atomic(missing + "/config.json", run_config_json(config()));
   try {
     RunDir::open(missing);
