@@ -39,7 +39,12 @@ void add_report_command(CLI::App& app) {
       if (!out->empty())
         throw UsageError("report: --out applies to experiments (" + first +
                          " is a run directory; its report.html goes into it)");
-      std::printf("wrote %s\n", write_report(first).c_str());
+      std::vector<std::string> damaged;
+      const std::string page = write_report(first, &damaged);
+      for (const std::string& d : damaged)
+        std::fprintf(stderr, "curricullm: report: could not read %s (shown as missing)\n",
+                     d.c_str());
+      std::printf("wrote %s\n", page.c_str());
       return;
     }
     for (const std::string& d : *dirs)

@@ -37,13 +37,24 @@ std::string read_or_empty(const std::string& path) {
   return file_exists(path) ? read_file(path) : std::string();
 }
 
+// The files render_report found but could not read (their sections show them as missing): the
+// writers replace files atomically, so one that does not parse is damaged, not half-written.
+// Set for the duration of one render_report (one thread renders one report).
+thread_local std::vector<std::string>* damaged_files = nullptr;
+
+void note_damaged(const std::string& what) {
+  if (damaged_files) damaged_files->push_back(what);
+}
+
 bool load_json(rapidjson::Document& d, const std::string& path) {
   if (!file_exists(path)) return false;
   try {
     json_parse(d, read_file(path), path);
-  } catch (const std::exception&) {
+  } catch (const std::exception& e) {
+    note_damaged(e.what());
     return false;
   }
+  if (!d.IsObject()) note_damaged(path + ": not a JSON object");
   return d.IsObject();
 }
 
@@ -93,6 +104,7 @@ std::string candidate_curves(const std::string& csv_path,
   try {
     t = parse_csv(read_file(csv_path), csv_path);
   } catch (const std::exception& e) {
+    note_damaged(e.what());
     return "<p class=\"failed\">" + html_escape(e.what()) + "</p>\n";
   }
   const int step = t.column(x_column);
@@ -312,6 +324,7 @@ std::string run_curve_section(const std::string& dir) {
   try {
     t = parse_csv(read_file(path), path);
   } catch (const std::exception& e) {
+    note_damaged(e.what());
     return "<p class=\"failed\">" + html_escape(e.what()) + "</p>\n";
   }
   const int x = t.column("lineage_step");
@@ -482,9 +495,28 @@ std::string render_report(const std::string& dir) {
   return out;
 }
 
-std::string write_report(const std::string& dir) {
-  std::string path = dir + "/report.html";
-  write_file_atomic(path, render_report(dir));
+std::string write_report(const std::string& dir, std::vector<std::string>* damaged) {
+  std::vector<std::string> found;
+  damaged_files = &found;
+  std::string html;
+  try {
+    html = render_report(dir);
+  } catch (...) {
+    damaged_files = nullptr;
+    throw;
+  }
+  damaged_files = nullptr;
+  if (!found.empty()) {  // said first, where a reader looks
+    std::string note =
+        "<div class=\"failed\"><p>Files of this run that could not be read "
+        "(their sections show them as missing):</p><ul>\n";
+    for (const std::string& f : found) note += "<li>" + html_escape(f) + "</li>\n";
+    const size_t body = html.find("<body>");
+    html.insert(body == std::string::npos ? 0 : body + 6, note + "</ul></div>\n");
+  }
+  const std::string path = dir + "/report.html";
+  write_file_atomic(path, html);
+  if (damaged) *damaged = found;
   return path;
 }
 

@@ -20,8 +20,10 @@ namespace curricullm {
 // The page's HTML for run directory `dir`. Throws std::runtime_error when `dir` holds no
 // config.json (not a run directory).
 std::string render_report(const std::string& dir);
-// Writes DIR/report.html atomically; returns its path.
-std::string write_report(const std::string& dir);
+// Writes DIR/report.html atomically; returns its path. Files of the run that exist but do not
+// parse (damaged: the run's writers replace files atomically) are listed at the top of the page
+// and, when `damaged` is given, returned there ("DIR/metrics.json: not valid JSON (...)").
+std::string write_report(const std::string& dir, std::vector<std::string>* damaged = nullptr);
 
 // "<svg ...>" line chart of ys over xs (empty series give a "no data" box).
 std::string svg_line_chart(const std::string& title, const std::vector<double>& xs,

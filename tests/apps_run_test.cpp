@@ -577,6 +577,20 @@ TEST(ReportCli, WritesASelfContainedPage) {
   EXPECT_EQ(bad.out,
             "curricullm: /tmp is neither a run directory (no config.json) nor an experiment (no "
             "experiment.json)\n");
+  // A damaged file (the writers replace files atomically, so one that does not parse is not
+  // half-written) is named on stderr and at the top of the page, not shown as "not finished".
+  const std::string damaged = fresh_dir("damaged_report");
+  fs::copy(d, damaged, fs::copy_options::recursive);
+  std::ofstream(damaged + "/metrics.json", std::ios::trunc);
+  CommandResult warned = run("report " + damaged);
+  EXPECT_EQ(warned.code, 0) << warned.out;
+  EXPECT_EQ(warned.out, "curricullm: report: could not read " + damaged +
+                            "/metrics.json: not valid JSON (The document is empty. at offset 0) "
+                            "(shown as missing)\nwrote " +
+                            damaged + "/report.html\n");
+  EXPECT_NE(slurp(damaged + "/report.html")
+                .find("<li>" + damaged + "/metrics.json: not valid JSON (The document is empty."),
+            std::string::npos);
   CommandResult out = run("report " + d + " --out /tmp/curricullm_report_out");
   EXPECT_EQ(out.code, 2);
   EXPECT_EQ(out.out, "curricullm: report: --out applies to experiments (" + d +
