@@ -66,9 +66,11 @@ TEST(TrainCli, SacOnPendulumWritesCsvCheckpointsAndJson) {
   CommandResult again =
       run("train --env pendulum --human --algo sac --preset pendulum --steps 1000 --out " + out);
   EXPECT_EQ(again.code, 2);
-  EXPECT_EQ(again.out, "curricullm: --out " + out +
-                           " already holds an earlier training (train.csv, policy.ckpt, latest); "
-                           "give --overwrite to replace it, or another directory\n");
+  EXPECT_EQ(again.out,
+            "curricullm: --out " + out +
+                " already holds an earlier training (train.json, train.csv, policy.ckpt, "
+                "latest); "
+                "give --overwrite to replace it, or another directory\n");
   EXPECT_EQ(slurp(out + "/policy.ckpt"), policy);
   CommandResult over = run(
       "train --env pendulum --human --algo sac --preset pendulum --steps 1000 --overwrite --out " +
