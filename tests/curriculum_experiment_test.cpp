@@ -284,12 +284,15 @@ TEST(ExperimentCli, ReportCombinesExperimentsIntoTheJointResults) {
   CommandResult again = testing::run_curricullm("report " + cl + " " + cl + "/ --out " + out);
   EXPECT_EQ(again.code, 2);
   EXPECT_EQ(again.out, "curricullm: report: " + cl + "/ is given twice\n");
-  for (const std::string& into : {her, joint}) {  // an input, or another experiment
-    CommandResult over = testing::run_curricullm("report " + cl + " " + her + " --out " + into);
-    EXPECT_EQ(over.code, 2);
+  // Into an input, or another experiment (also from one experiment): refused.
+  for (const std::string& args : {cl + " " + her + " --out " + her,
+                                  cl + " " + her + " --out " + joint, cl + " --out " + her}) {
+    CommandResult over = testing::run_curricullm("report " + args);
+    EXPECT_EQ(over.code, 2) << args;
+    const std::string into = args.substr(args.rfind(' ') + 1);
     EXPECT_EQ(over.out, "curricullm: report: --out " + into +
-                            " is an experiment or run directory; combined results go into "
-                            "another directory\n");
+                            " is an experiment or run directory; results written with --out go "
+                            "into another directory\n");
   }
   CommandResult no_out = testing::run_curricullm("report " + cl + " " + her);
   EXPECT_EQ(no_out.code, 2);
