@@ -683,14 +683,18 @@ BuiltinDesigner::BuiltinDesigner(const EnvSpec& spec, BuiltinOptions options)
 ChatResponse BuiltinDesigner::complete(const ChatRequest& request) {
   const RequestTag& tag = request.tag;
   const int n = std::max(1, request.n);
+  // The plan's stage this request is about: a target subtask is the plan's last stage (zeroshot's
+  // only subtask is numbered 1 but is the target, not the plan's first, exploratory stage).
+  const int stage =
+      tag.target ? static_cast<int>(builtin_curriculum_plan(spec_, options_.max_tasks).size())
+                 : tag.subtask;
   ChatResponse r;
   if (tag.step == "curriculum") {
     r.choices.assign(n, builtin_curriculum_reply(spec_, options_.max_tasks));
   } else if (tag.step == "taskcode") {
     for (int i = 0; i < n; ++i) {
       int sample = tag.sample > 0 ? tag.sample + i : i + 1;
-      r.choices.push_back(
-          builtin_task_code_reply(spec_, options_, tag.subtask, sample, tag.attempt > 0));
+      r.choices.push_back(builtin_task_code_reply(spec_, options_, stage, sample, tag.attempt > 0));
     }
   } else if (tag.step == "evaluation") {
     // The statistics are in the evaluation prompt's user message (re-asks append more messages).
@@ -704,7 +708,7 @@ ChatResponse BuiltinDesigner::complete(const ChatRequest& request) {
     if (!stats.ok())
       throw LlmError(LlmErrorKind::kUnsupported,
                      "builtin designer: " + describe_request(request) + ": " + stats.error);
-    r.choices.assign(n, builtin_evaluation_reply(*stats.value, tag.subtask));
+    r.choices.assign(n, builtin_evaluation_reply(*stats.value, stage));
   } else {
     throw LlmError(LlmErrorKind::kUnsupported,
                    "builtin designer: unknown step '" + tag.step +

@@ -40,6 +40,11 @@ struct RequestTag {
   int subtask = 0;
   int sample = 0;
   int attempt = 0;
+  // The subtask is the curriculum's last, the target task (Subtask::is_target). The builtin
+  // designer answers it with its plan's last stage whatever the subtask's number: zeroshot's one
+  // subtask is numbered 1 and is the target. Not written to transcript.jsonl (replay matches by
+  // step, subtask, sample and attempt).
+  bool target = false;
 };
 
 struct ChatRequest {

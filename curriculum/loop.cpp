@@ -321,9 +321,9 @@ class Loop {
     steady::time_point t0 = steady::now();
     const double llm0 = llm_clock_.seconds(), compile0 = compile_clock_.seconds();
     std::vector<ChosenTask> history = dir_.history(n, spec_);
-    ChatRequest request =
-        make_request(taskcode_prompt(spec_, curriculum_[n - 1], n, history, protocol()),
-                     config_.model, config_.temperature, *config_.samples, {"taskcode", n, 0, 0});
+    ChatRequest request = make_request(
+        taskcode_prompt(spec_, curriculum_[n - 1], n, history, protocol()), config_.model,
+        config_.temperature, *config_.samples, {"taskcode", n, 0, 0, curriculum_[n - 1].is_target});
     TaskCodeCheck check = [this](const TaskCode& code) {
       BusyScope busy(compile_clock_);
       CompileResult r = compile_reward(spec_.schema, code.reward_source, options_.compile);
@@ -707,7 +707,8 @@ class Loop {
       ChatRequest request =
           make_request(evaluation_prompt(spec_, curriculum_[n - 1], n, dir_.history(n, spec_),
                                          numbered, protocol()),
-                       config_.model, config_.temperature, 1, {"evaluation", n, 0, 0});
+                       config_.model, config_.temperature, 1,
+                       {"evaluation", n, 0, 0, curriculum_[n - 1].is_target});
       ReplyParser<Decision> parse = [selectable, first_number](const std::string& reply) {
         return parse_decision(reply, selectable, first_number);
       };

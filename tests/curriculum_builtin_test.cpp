@@ -269,6 +269,49 @@ TEST(BuiltinDesigner, PaperProtocolGoalSpaceIsOfferedKeptAndEnforced) {
   }
 }
 
+// A request tagged as the target subtask gets the plan's last stage whatever its number: the
+// zeroshot baseline's one subtask is numbered 1, and stage 1 of every family is an easier task
+// (stand still, reach the object, explore at 3 m goals).
+TEST(BuiltinDesigner, TheTargetSubtaskGetsThePlansLastStageWhateverItsNumber) {
+  for (const char* name : {"ant", "humanoid-velocity", "fetch-push", "antmaze-umaze"}) {
+    const EnvSpec& spec = find_env_spec(name);
+    const BuiltinOptions o{3, 5};
+    const auto plan = builtin_curriculum_plan(spec, 5);
+    const int last = static_cast<int>(plan.size());
+    ASSERT_GE(last, 3) << name;
+    BuiltinDesigner designer(spec, o);
+    ChatRequest request;
+    request.n = 2;
+    request.tag = {"taskcode", 1, 0, 0, true};
+    const ChatResponse target = designer.complete(request);
+    ASSERT_EQ(target.choices.size(), 2u) << name;
+    for (int k = 1; k <= 2; ++k) {
+      EXPECT_EQ(target.choices[k - 1], builtin_task_code_reply(spec, o, last, k, false)) << name;
+      auto code = parse_task_code(target.choices[k - 1], spec);
+      ASSERT_TRUE(code.ok()) << name << ": " << code.error;
+      EXPECT_EQ(code.value->goals.lo, spec.target_ranges().lo) << name;
+      EXPECT_EQ(code.value->goals.hi, spec.target_ranges().hi) << name;
+    }
+    const std::string target_source = parse_task_code(target.choices[0], spec).value->reward_source;
+    EXPECT_EQ(target_source.find("// builtin designer (no LLM): task " + std::to_string(last) +
+                                 " \"Original task\", sample 1 (balanced)\n"),
+              0u)
+        << name << "\n"
+        << target_source;
+    // Untagged, subtask 1 is the plan's first stage, whose goal ranges are not the target's.
+    request.tag.target = false;
+    const ChatResponse first = designer.complete(request);
+    EXPECT_EQ(first.choices[0], builtin_task_code_reply(spec, o, 1, 1, false)) << name;
+    auto code = parse_task_code(first.choices[0], spec);
+    ASSERT_TRUE(code.ok()) << name << ": " << code.error;
+    EXPECT_TRUE(code.value->goals.lo != spec.target_ranges().lo ||
+                code.value->goals.hi != spec.target_ranges().hi ||
+                code.value->reward_source !=
+                    parse_task_code(target.choices[0], spec).value->reward_source)
+        << name;
+  }
+}
+
 TEST(BuiltinDesigner, TaskCodesParseWithThePlannedRangesForEveryEnv) {
   std::vector<EnvSpec> specs = {find_env_spec("ant"),
                                 find_env_spec("humanoid-velocity"),

@@ -10,8 +10,10 @@
 #include <string>
 
 #include "core/io.h"
+#include "curriculum/builtin_designer.h"
 #include "curriculum/json_util.h"
 #include "curriculum/loop.h"
+#include "curriculum/parsers.h"
 #include "curriculum/run_events.h"
 #include "curriculum/tfevents.h"
 #include "curriculum/transcript.h"
@@ -355,6 +357,24 @@ TEST(LoopRun, ZeroshotTrainsTheTargetTaskFromScratch) {
   rapidjson::Document m = json_file(dir + "/metrics.json");
   EXPECT_STREQ(m["method"].GetString(), "zeroshot");
   EXPECT_EQ(m["env_steps_chosen_lineage"].GetInt64(), 768);
+  // The builtin designer answers the target subtask with its plan's last stage (the target's
+  // command ranges), not with its first (standing still at zero commands).
+  const EnvSpec& spec = find_env_spec("ant");
+  const auto plan = builtin_curriculum_plan(spec, 5);
+  for (int k = 1; k <= 2; ++k) {
+    auto code = parse_task_code(
+        builtin_task_code_reply(spec, {1, 5}, static_cast<int>(plan.size()), k, false), spec);
+    ASSERT_TRUE(code.ok()) << code.error;
+    const std::string candidate = dir + "/subtask_1/candidate_" + std::to_string(k);
+    EXPECT_EQ(read_file(candidate + "/reward.cpp"), code.value->reward_source) << k;
+    rapidjson::Document file = json_file(candidate + "/goal.json");
+    const rapidjson::Value& goals = file["goals"];
+    ASSERT_EQ(goals.Size(), spec.goal_space.size());
+    for (rapidjson::SizeType g = 0; g < goals.Size(); ++g) {
+      EXPECT_EQ(goals[g]["lo"].GetDouble(), spec.target_ranges().lo[g]) << k << " " << g;
+      EXPECT_EQ(goals[g]["hi"].GetDouble(), spec.target_ranges().hi[g]) << k << " " << g;
+    }
+  }
 }
 
 TEST(LoopRun, HumanTrainsTheBuiltInRewardWithoutAnLlm) {

@@ -714,7 +714,7 @@ TEST(TrainCandidates, ACandidateWhoseRewardFaultsFailsAndTheOthersAreUnaffected)
   try {
     evaluate_candidates(spec, pool,
                         {{1, &policy, reward.fn(), {}}, {2, &policy, faulty.kernel.fn(), {}}},
-                        {64, 0, 3});
+                        {64, 0, 3, {}});
     FAIL();
   } catch (const RewardKernelFault& f) {
     EXPECT_EQ(f.group, 1);
@@ -815,7 +815,7 @@ TEST(EvaluateCandidates, CommonRandomNumbersHorizonAndThreadCount) {
   Policy p = tiny_ant_policy("eval", reward, pool);
   // The same policy, kernel and ranges as agents 1 and 2: identical statistics.
   std::vector<EvalCandidate> two = {{1, &p, reward.fn(), {}}, {2, &p, reward.fn(), {}}};
-  RolloutSettings s{3, 40, 5};
+  RolloutSettings s{3, 40, 5, {}};
   std::vector<CandidateStatistics> st = evaluate_candidates(spec, pool, two, s);
   ASSERT_EQ(st.size(), 2u);
   EXPECT_EQ(st[0].agent, 1);
@@ -840,14 +840,14 @@ TEST(EvaluateCandidates, CommonRandomNumbersHorizonAndThreadCount) {
   EXPECT_EQ(st1[0].metrics[0].second.mean, st[0].metrics[0].second.mean);
   EXPECT_EQ(st1[0].variables[3].components[0].mean, st[0].variables[3].components[0].mean);
   // Final metrics: the JSON reads back exactly.
-  FinalMetrics f = evaluate_final(spec, pool, p, {4, 40, 9});
+  FinalMetrics f = evaluate_final(spec, pool, p, {4, 40, 9, {}});
   EXPECT_EQ(f.episodes, 4);
   EXPECT_EQ(f.horizon, 40);
   FinalMetrics back = parse_final_metrics(final_metrics_json(f), "m.json");
   EXPECT_EQ(final_metrics_json(back), final_metrics_json(f));
   EXPECT_EQ(back.episode_return.mean, f.episode_return.mean);
   try {
-    evaluate_final(find_env_spec("pendulum"), pool, p, {4, 0, 0}, "p.ckpt");
+    evaluate_final(find_env_spec("pendulum"), pool, p, {4, 0, 0, {}}, "p.ckpt");
     FAIL();
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()), "p.ckpt was trained on 'ant', not 'pendulum'");
