@@ -25,10 +25,12 @@ void add_bench_env(CLI::App& bench) {
   auto vs = std::make_shared<std::string>();
   cmd->add_option("--env", config->env, "Env name")->required();
   cmd->add_option("--num-envs", config->num_envs, "Number of envs")->check(kEnvCount);
-  cmd->add_option("--steps", config->steps, "Env steps to time")->check(kAtLeastOne);
+  cmd->add_option("--steps", config->steps, "Env steps to time")
+      ->check(count_range(config->steps, 1));
   cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
-      ->check(kAtLeastZero);
-  cmd->add_option("--block-size", config->block_size, "Envs per task")->check(kAtLeastOne);
+      ->check(count_range(config->threads, 0));
+  cmd->add_option("--block-size", config->block_size, "Envs per task")
+      ->check(count_range(config->block_size, 1));
   cmd->add_option("--seed", config->seed, "Seed of the random actions")->check(seed_number());
   // The random sources only (those before kPolicy in the enum): a policy comes with --policy.
   static const std::vector<std::string> random_sources(
@@ -75,20 +77,21 @@ void add_bench_learner(CLI::App& bench) {
   cmd->add_option("--preset", config->preset, "SAC preset: pendulum (default), sb3 or robotics")
       ->check(CLI::IsMember({"pendulum", "sb3", "robotics"}));
   cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
-      ->check(kAtLeastZero);
+      ->check(count_range(config->threads, 0));
   cmd->add_option("--num-envs", config->num_envs, "PPO: envs in the rollout")->check(kEnvCount);
   cmd->add_option("--steps-per-env", config->steps_per_env, "PPO: rollout length")
-      ->check(kAtLeastOne);
-  cmd->add_option("--repeats", config->repeats, "PPO: timed updates")->check(kAtLeastOne);
+      ->check(count_range(config->steps_per_env, 1));
+  cmd->add_option("--repeats", config->repeats, "PPO: timed updates")
+      ->check(count_range(config->repeats, 1));
   cmd->add_flag("--bf16", config->bf16,
                 "Also time the update with bf16 products (AMX or AVX512-BF16)");
   cmd->add_option("--gradient-steps", config->sac_gradient_steps, "SAC: timed gradient steps")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->sac_gradient_steps, 1));
   cmd->add_option("--max-solve-steps", config->max_solve_steps, "SAC: pendulum step budget")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->max_solve_steps, 1));
   cmd->add_flag("!--no-solve", config->solve, "SAC: skip the pendulum solve");
   cmd->add_option("--solve-seeds", config->solve_seeds, "SAC: pendulum solves (median)")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->solve_seeds, 1));
   cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json] {
@@ -110,20 +113,20 @@ void add_bench_loop(CLI::App& bench) {
   cmd->add_option("--num-envs", config->num_envs, "Envs per candidate (default 64)")
       ->check(kEnvCount);
   cmd->add_option("--iterations", config->iterations, "(a) PPO rollouts per timing")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->iterations, 1));
   cmd->add_option("--repeats", config->repeats, "(a) alternating timings per case")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->repeats, 1));
   cmd->add_flag("!--no-run", config->run, "Skip (b), the small run");
   cmd->add_option("--steps-per-subtask", config->steps_per_subtask, "(b) steps per candidate")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->steps_per_subtask, 1));
   cmd->add_option("--final-steps", config->final_steps, "(b) steps per target candidate")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->final_steps, 1));
   cmd->add_option("--eval-episodes", config->eval_episodes, "(b) episodes per candidate")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->eval_episodes, 1));
   cmd->add_option("--eval-horizon", config->eval_horizon, "(b) evaluation horizon (steps)")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->eval_horizon, 1));
   cmd->add_option("--threads", config->threads, "Threads (default: all cores)")
-      ->check(kAtLeastZero);
+      ->check(count_range(config->threads, 0));
   cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json] {
@@ -145,9 +148,9 @@ void add_bench_scale(CLI::App& bench) {
                   "256)")
       ->check(kEnvCount);
   cmd->add_option("--iterations", config->iterations, "PPO iterations per timing (default 3)")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->iterations, 1));
   cmd->add_option("--repeats", config->repeats, "Alternating timings per layout (default 3)")
-      ->check(kAtLeastOne);
+      ->check(count_range(config->repeats, 1));
   cmd->add_option("--seed", config->seed, "Seed")->check(seed_number());
   cmd->add_flag("--json", *json, "One JSON object on the last line");
   cmd->callback([config, json] {

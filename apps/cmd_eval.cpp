@@ -64,16 +64,17 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--env", f->env, "Env name")->required();
   cmd->add_option("--policy", f->policy, "Learner checkpoint (policy.ckpt)")->required();
   cmd->add_option("--episodes", f->episodes, "Episodes (one per env, default 64)")
-      ->check(kAtLeastOne);
+      ->check(count_range(f->episodes, 1));
   cmd->add_option("--horizon", f->horizon,
                   "Cut episodes after this many steps (default: the "
                   "env's limit)")
-      ->check(kAtLeastOne);
+      ->check(count_range(f->horizon, 1));
   cmd->add_option("--goal", f->goal_file,
                   "Goal/command ranges to evaluate on instead of the target's (`train --goal`'s "
                   "format: one `name: [lo, hi]` per line)");
   cmd->add_option("--seed", f->seed, "Seed of the evaluation envs")->check(seed_number());
-  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
+      ->check(count_range(f->threads, 0));
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   cmd->callback([f] { run_eval(*f); });
 }

@@ -3,6 +3,7 @@
 // does the work. Re-running the same command skips finished runs and resumes the others.
 #include <unistd.h>
 
+#include <algorithm>
 #include <climits>
 #include <cstdio>
 #include <memory>
@@ -34,9 +35,27 @@ std::vector<std::string> split_commas(const std::string& s) {
   std::vector<std::string> out;
   std::stringstream in(s);
   std::string part;
-  while (std::getline(in, part, ','))
-    if (!part.empty()) out.push_back(part);
+  while (std::getline(in, part, ',')) out.push_back(part);
+  if (!s.empty() && s.back() == ',') out.emplace_back();
   return out;
+}
+
+// --methods' text: a list of names without empty items or repeats ("" meant every method, and
+// "sac,,her" or "sac,sac" passed for "sac,her" and "sac").
+CLI::Validator method_list() {
+  return CLI::Validator(
+      [](std::string& text) -> std::string {
+        if (text.empty()) return "empty list (leave --methods out for every method that applies)";
+        std::vector<std::string> seen;
+        for (const std::string& name : split_commas(text)) {
+          if (name.empty()) return "an empty method name in '" + text + "'";
+          if (std::find(seen.begin(), seen.end(), name) != seen.end())
+            return "'" + name + "' is listed twice in '" + text + "'";
+          seen.push_back(name);
+        }
+        return "";
+      },
+      "LIST");
 }
 
 std::string self_executable() {
@@ -109,19 +128,21 @@ void add_experiment_command(CLI::App& app) {
   RunConfig& c = f->overrides;
   cmd->add_option("--env", f->env, "Env name (see `curricullm envs`)")->required();
   cmd->add_option("--methods", f->methods,
-                  "Comma-separated methods (default: every method that applies to the env)");
-  cmd->add_option("--seeds", f->seeds, "Seeds 1..N per method (default 5)")->check(kAtLeastOne);
+                  "Comma-separated methods (default: every method that applies to the env)")
+      ->check(method_list());
+  cmd->add_option("--seeds", f->seeds, "Seeds 1..N per method (default 5)")
+      ->check(count_range(f->seeds, 1));
   cmd->add_option("--budget", f->budget,
                   "small (this machine, default) or paper (METHOD.md; the default with "
                   "--protocol paper)")
       ->check(CLI::IsMember({"small", "paper"}));
   cmd->add_option("--jobs", f->jobs, "Runs at once (default 1); results do not depend on it")
-      ->check(kAtLeastOne);
+      ->check(count_range(f->jobs, 1));
   cmd->add_option("--launcher", f->launcher,
                   "Command words before every run, e.g. \"mpirun -np 4 --bind-to none\": each run "
                   "spans those ranks (candidates across ranks; same results)");
   cmd->add_option("--threads", f->threads, "Threads per run (default: the cores / --jobs)")
-      ->check(kAtLeastZero);
+      ->check(count_range(f->threads, 0));
   cmd->add_option("--out", f->out, "Experiment directory (created, or continued)")->required();
   cmd->add_flag("--plan", f->plan_only, "Print the planned runs and their env steps, run nothing");
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
@@ -146,21 +167,21 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_option("--num-envs", c.num_envs, "Envs per candidate")->check(kEnvCount);
   cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
                   "Env steps per candidate of a subtask")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.steps_per_subtask, 1));
   cmd->add_option("--final-steps", c.final_steps,
                   "Env steps of the target subtask (baselines: their only one; default: as "
                   "many as curricullm's whole lineage)")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.final_steps, 1));
   cmd->add_option("--eval-episodes", c.eval_episodes, "Evaluation episodes per candidate")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.eval_episodes, 1));
   cmd->add_option("--eval-horizon", c.eval_horizon, "Evaluation episodes are cut after this")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.eval_horizon, 1));
   cmd->add_option("--final-episodes", c.final_episodes, "Episodes of the final evaluation")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.final_episodes, 1));
   cmd->add_option("--eval-every", c.eval_every, "Lineage env steps between curve points")
-      ->check(kAtLeastZero);
+      ->check(count_range(c.eval_every, 0));
   cmd->add_option("--curve-episodes", c.curve_episodes, "Episodes per curve point (default 16)")
-      ->check(kAtLeastZero);
+      ->check(count_range(c.curve_episodes, 0));
   cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
       ->check(whole_number(1, 5));
   cmd->callback([f, cmd] {

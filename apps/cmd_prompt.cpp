@@ -106,7 +106,7 @@ void add_prompt_command(CLI::App& app) {
       ->check(CLI::IsMember({"curriculum", "taskcode", "evaluation"}));
   cmd->add_option("--subtask", o->subtask,
                   "Current task = the builtin curriculum's task N; tasks 1..N-1 form the history")
-      ->check(kAtLeastOne);
+      ->check(count_range(o->subtask, 1));
   cmd->add_option("--samples", o->samples, "Agents in the evaluation prompt")
       ->check(whole_number(1, 16));
   cmd->add_option("--max-tasks", o->max_tasks, "At most this many curriculum tasks")

@@ -236,35 +236,35 @@ void add_run_command(CLI::App& app) {
       ->check(whole_number(1, 4096));
   cmd->add_option("--steps-per-subtask", c.steps_per_subtask,
                   "Env steps per candidate of a subtask (default 1M PPO, 500k SAC)")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.steps_per_subtask, 1));
   cmd->add_option("--final-steps", c.final_steps,
                   "Env steps per candidate of the last (target) subtask (default 2 x "
                   "--steps-per-subtask)")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.final_steps, 1));
   cmd->add_option("--eval-episodes", c.eval_episodes,
                   "Evaluation episodes per candidate (default 16)")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.eval_episodes, 1));
   cmd->add_option("--eval-horizon", c.eval_horizon,
                   "Evaluation episodes are cut after this many steps (default: the env's limit)")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.eval_horizon, 1));
   cmd->add_option("--final-episodes", c.final_episodes,
                   "Episodes of the final evaluation on the target task (default 64)")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.final_episodes, 1));
   cmd->add_option("--eval-every", c.eval_every,
                   "Lineage env steps between learning-curve points on the target task (default: "
                   "20 points over the run)")
-      ->check(kAtLeastZero);
+      ->check(count_range(c.eval_every, 0));
   cmd->add_option("--curve-episodes", c.curve_episodes,
                   "Target-task episodes per learning-curve point and candidate (default 16; 0: no "
                   "curve)")
-      ->check(kAtLeastZero);
+      ->check(count_range(c.curve_episodes, 0));
   cmd->add_option("--max-tasks", c.max_tasks, "At most this many curriculum subtasks (1-5)")
       ->check(whole_number(1, 5));
   cmd->add_option("--max-parse-tries", c.max_parse_tries, "Replies tried per ask (default 5)")
-      ->check(kAtLeastOne);
+      ->check(count_range(c.max_parse_tries, 1));
   cmd->add_option("--max-repair-rounds", c.max_repair_rounds,
                   "Compile/probe repair rounds per candidate (default 3)")
-      ->check(kAtLeastZero);
+      ->check(count_range(c.max_repair_rounds, 0));
   cmd->add_option("--seed", c.seed, "Seed (designer, envs, learners, evaluation)")
       ->check(seed_number());
   // An empty --out is an unset shell variable far more often than a wish for the default.
@@ -273,7 +273,8 @@ void add_run_command(CLI::App& app) {
       ->check(CLI::Validator(
           [](const std::string& s) { return s.empty() ? std::string("empty path") : ""; }, "DIR"));
   cmd->add_option("--resume", f->resume, "Continue the interrupted run in this directory");
-  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
+      ->check(count_range(f->threads, 0));
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   cmd->callback([f, cmd] {
     RunFlags flags = *f;

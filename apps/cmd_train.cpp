@@ -358,11 +358,12 @@ void add_train_command(CLI::App& app) {
                   "SacConfig");
   cmd->add_flag("--her", f->her, "Hindsight experience replay (SAC, goal-conditioned envs)");
   cmd->add_option("--init", f->init, "Fine-tune from this learner checkpoint");
-  cmd->add_option("--steps", f->steps, "Env steps (all envs)")->check(kAtLeastOne);
+  cmd->add_option("--steps", f->steps, "Env steps (all envs)")->check(count_range(f->steps, 1));
   cmd->add_option("--num-envs", f->num_envs, "Envs (default: 64 for PPO, 1 for SAC)")
       ->check(kEnvCount);
   cmd->add_option("--seed", f->seed, "Seed")->check(seed_number());
-  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")->check(kAtLeastZero);
+  cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
+      ->check(count_range(f->threads, 0));
   cmd->add_option("--shards", f->shards,
                   "Data-parallel shards of the learner (default: the mpirun rank count, 1 alone); "
                   "one rank with --shards S learns bitwise what S ranks learn")

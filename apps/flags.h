@@ -9,8 +9,12 @@
 
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <cstdint>
+#include <limits>
+#include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/text.h"
@@ -41,8 +45,20 @@ CLI::Option* add_choice(CLI::App* cmd, const std::string& flag, Target& target,
 CLI::Validator seed_number();
 CLI::Validator real_number(double lo, double hi);
 
-inline const CLI::Validator kAtLeastOne = whole_number(1, kMaxCount);
-inline const CLI::Validator kAtLeastZero = whole_number(0, kMaxCount);
+// A count flag stored in `target`: whole numbers from `lo` to kMaxCount or the largest value the
+// target's type holds, whichever is smaller, so that --help's range is the one enforced (an int
+// flag said 1e12 and CLI11 refused 3000000000 with "Could not convert").
+template <class T>
+CLI::Validator count_range(const T&, int64_t lo) {
+  static_assert(std::is_integral_v<T>, "count_range: a whole-number flag");
+  return whole_number(
+      lo, static_cast<int64_t>(std::min<uint64_t>(kMaxCount, std::numeric_limits<T>::max())));
+}
+template <class T>
+CLI::Validator count_range(const std::optional<T>&, int64_t lo) {
+  return count_range(T{}, lo);
+}
+
 inline const CLI::Validator kEnvCount = whole_number(1, kMaxEnvs);
 
 }  // namespace curricullm

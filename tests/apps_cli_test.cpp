@@ -246,9 +246,23 @@ TEST(Cli, NumericFlagsAreStrict) {
       {"run --env ant --temperature 3", "--temperature: 3 is out of range (0 to 2)"},
       {"run --env ant --temperature x", "--temperature: 'x' is not a number"},
       {"eval --env ant --policy x.ckpt --episodes -3",
-       "--episodes: -3 is out of range (1 to 1000000000000)"},
+       "--episodes: -3 is out of range (1 to 2147483647)"},
       {"experiment --env ant --out /tmp/curricullm_flags_e --seeds 0",
-       "--seeds: 0 is out of range (1 to 1000000000000)"},
+       "--seeds: 0 is out of range (1 to 2147483647)"},
+      // An int flag's range is its type's (CLI11 said "Could not convert" beyond it); an int64
+      // one keeps 1e12.
+      {"run --env ant --eval-episodes 3000000000",
+       "--eval-episodes: 3000000000 is out of range (1 to 2147483647)"},
+      {"run --env ant --final-steps 3000000000000",
+       "--final-steps: 3000000000000 is out of range (1 to 1000000000000)"},
+      {"experiment --env ant --out /tmp/curricullm_flags_e --methods ''",
+       "--methods: empty list (leave --methods out for every method that applies)"},
+      {"experiment --env ant --out /tmp/curricullm_flags_e --methods sac,,her",
+       "--methods: an empty method name in 'sac,,her'"},
+      {"experiment --env ant --out /tmp/curricullm_flags_e --methods human,",
+       "--methods: an empty method name in 'human,'"},
+      {"experiment --env ant --out /tmp/curricullm_flags_e --methods human,zeroshot,human",
+       "--methods: 'human' is listed twice in 'human,zeroshot,human'"},
   };
   for (const auto& [args, message] : cases) {
     SCOPED_TRACE(args);
