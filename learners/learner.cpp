@@ -241,6 +241,19 @@ void policy_fields(CheckpointFields& f, Policy& p) {
   }
   f.vector("policy.params", p.params);
   persist(f, "policy.norm", p.normalizer);
+  if (f.loading()) {
+    // A diverged training's weights pass the checksum; refused here by name rather than as a
+    // NaN action deep inside a rollout.
+    auto check_finite = [&f](const char* field, auto begin, auto end) {
+      for (auto it = begin; it != end; ++it)
+        if (!std::isfinite(*it))
+          f.fail(std::string("field '") + field + "' holds a non-finite value at index " +
+                 std::to_string(it - begin) + " (a diverged training?)");
+    };
+    check_finite("policy.params", p.params.begin(), p.params.end());
+    check_finite("policy.norm mean", p.normalizer.mean.begin(), p.normalizer.mean.end());
+    check_finite("policy.norm m2", p.normalizer.m2.begin(), p.normalizer.m2.end());
+  }
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // SAC, replay included); corrupt, truncated, foreign and mismatched files fail naming the file.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -298,6 +299,18 @@ TEST(CheckpointFields, APolicyReadsItsArchitectureFromTheFileAndABadOneIsNamed) 
   two_actions.action_dim = 2;
   EXPECT_EQ(load_error(two_actions),
             "bad.ckpt: policy network [3, 5, 2] relu does not fit obs 3 / actions 2");
+  // A diverged training's weights pass the checksum; they are refused by name, not met as a
+  // NaN action in a rollout.
+  Policy diverged = p;
+  diverged.params[7] = std::nanf("");
+  EXPECT_EQ(load_error(diverged),
+            "bad.ckpt: field 'policy.params' holds a non-finite value at index 7 (a diverged "
+            "training?)");
+  Policy infinite_mean = p;
+  infinite_mean.normalizer.mean[2] = -HUGE_VAL;
+  EXPECT_EQ(load_error(infinite_mean),
+            "bad.ckpt: field 'policy.norm mean' holds a non-finite value at index 2 (a diverged "
+            "training?)");
   std::vector<int32_t> zero_width = {3, 0, 2};
   CheckpointWriter forged;
   forged.put_string("policy.algo", "sac");
