@@ -14,7 +14,6 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
-#include <regex>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -54,9 +53,13 @@ struct TrainFlags {
 
 // An earlier training's results are never replaced silently, and a run directory (whose
 // `latest` points at its chosen policy) is never trained into.
+// The inputs `train` copies into --out (run_training writes the rest).
+constexpr const char* kTrainJsonFile = "train.json";
+constexpr const char* kRewardCopyFile = "reward.cpp";
+constexpr const char* kGoalsCopyFile = "goals.txt";
 // What a training writes into its --out (the ckpt_<step>.ckpt files aside).
-const char* const kTrainFiles[] = {"train.json", "reward.cpp",  "goals.txt",
-                                   "train.csv",  "policy.ckpt", "latest"};
+const char* const kTrainFiles[] = {kTrainJsonFile, kRewardCopyFile,      kGoalsCopyFile,
+                                   kTrainCsvFile,  kFinalCheckpointFile, kLatestLink};
 
 void check_train_out_dir(const std::string& out, bool overwrite) {
   if (file_exists(out + "/config.json") || file_exists(out + "/progress.json"))
@@ -86,9 +89,8 @@ void remove_earlier_training(const std::string& out) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(out)) return;
   for (const char* name : kTrainFiles) fs::remove(out + "/" + name);
-  static const std::regex periodic(R"(ckpt_\d+\.ckpt)");
   for (const fs::directory_entry& e : fs::directory_iterator(out))
-    if (std::regex_match(e.path().filename().string(), periodic)) fs::remove(e.path());
+    if (periodic_checkpoint_step(e.path().filename().string())) fs::remove(e.path());
 }
 
 // OUT/train.json: the flags that make the training (what `train --resume OUT` trains on; the
@@ -123,11 +125,10 @@ std::string train_json(TrainFlags t) {
 
 // The flags of the training in `dir` (its train.json), with its copied inputs, for a resume.
 TrainFlags read_train_flags(const std::string& dir, const TrainFlags& given) {
-  const std::string path = dir + "/train.json";
+  const std::string path = dir + "/" + kTrainJsonFile;
   if (!file_exists(path))
-    throw UsageError("--resume " + dir +
-                     ": no train.json (not a training directory of this "
-                     "version of curricullm train)");
+    throw UsageError("--resume " + dir + ": no " + kTrainJsonFile +
+                     " (not a training directory of this version of curricullm train)");
   rapidjson::Document doc;
   json_parse(doc, read_file(path), path);
   if (!doc.IsObject()) throw UsageError(path + ": not a JSON object");
@@ -139,8 +140,17 @@ TrainFlags read_train_flags(const std::string& dir, const TrainFlags& given) {
   if (algo != "ppo" && algo != "sac")
     throw UsageError(path + ": \"algo\" is '" + algo + "', not ppo or sac");
   t.algo = algo == "ppo" ? Algo::kPpo : Algo::kSac;
-  if (!t.human) t.reward_file = dir + "/reward.cpp";
-  if (goal_file) t.goal_file = dir + "/goals.txt";
+  // The numbers pass the checks their flags pass (0: the flag was not given).
+  auto check = [&path](const char* key, int64_t value, const CLI::Validator& valid) {
+    std::string text = std::to_string(value);
+    if (std::string error = valid(text); !error.empty())
+      throw UsageError(path + ": \"" + key + "\": " + error);
+  };
+  check("steps", t.steps, count_range(t.steps, 1));
+  if (t.num_envs != 0) check("num_envs", t.num_envs, kEnvCount);
+  if (t.shards != 0) check("shards", t.shards, whole_number(1, 256));
+  if (!t.human) t.reward_file = dir + "/" + kRewardCopyFile;
+  if (goal_file) t.goal_file = dir + "/" + kGoalsCopyFile;
   t.init.clear();  // the checkpoint holds the whole learner
   t.out = dir;
   t.resume = dir;
@@ -153,20 +163,20 @@ TrainFlags read_train_flags(const std::string& dir, const TrainFlags& given) {
 std::pair<std::string, int64_t> resume_point(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  const fs::path latest = fs::read_symlink(fs::path(dir) / "latest", ec);
+  const fs::path latest = fs::read_symlink(fs::path(dir) / kLatestLink, ec);
   if (ec)
     throw UsageError("--resume " + dir +
                      ": no checkpoint to resume from yet (the first is written after 10 % of "
                      "the steps); train it again with --overwrite");
   const std::string name = latest.filename().string();
-  if (name == "policy.ckpt")
-    throw UsageError("--resume " + dir + ": the training is finished (latest -> policy.ckpt)");
-  static const std::regex re(R"(ckpt_(\d+)\.ckpt)");
-  std::smatch m;
-  if (!std::regex_match(name, m, re) || !file_exists(dir + "/" + name))
-    throw UsageError("--resume " + dir + ": latest -> " + name +
+  if (name == kFinalCheckpointFile)
+    throw UsageError("--resume " + dir + ": the training is finished (" + kLatestLink + " -> " +
+                     name + ")");
+  const std::optional<int64_t> step = periodic_checkpoint_step(name);
+  if (!step || !file_exists(dir + "/" + name))
+    throw UsageError("--resume " + dir + ": " + kLatestLink + " -> " + name +
                      " is not a checkpoint of this training");
-  return {dir + "/" + name, std::stoll(m[1].str())};
+  return {dir + "/" + name, *step};
 }
 
 // The flags and inputs as TrainOptions (usage errors throw), with the snippet's text in
@@ -286,12 +296,12 @@ void run_train(const TrainFlags& given, const CLI::App& cmd) {
     o->on_ready = [&] {
       if (f.overwrite) remove_earlier_training(f.out);
       make_directories(f.out);
-      write_file_atomic(f.out + "/train.json", train_json(f));
-      if (!source.empty()) write_file_atomic(f.out + "/reward.cpp", source);
+      write_file_atomic(f.out + "/" + kTrainJsonFile, train_json(f));
+      if (!source.empty()) write_file_atomic(f.out + "/" + kRewardCopyFile, source);
       // The ranges it trains on, in --goal's format (a replay: train --goal DIR/goals.txt).
       if (goals)
         write_file_atomic(
-            f.out + "/goals.txt",
+            f.out + "/" + kGoalsCopyFile,
             format_goal_block(spec, o->goals.lo.empty() ? spec.target_ranges() : o->goals));
     };
   }
@@ -315,8 +325,8 @@ void run_train(const TrainFlags& given, const CLI::App& cmd) {
       "inference %.1f%%, update %.1f%%\n",
       pct(s.time.physics), pct(s.time.reward), pct(s.time.env_other), pct(s.time.inference),
       pct(s.time.update));
-  std::printf("wrote %s/train.csv%s and %s\n", f.out.c_str(),
-              goals ? (", " + f.out + "/goals.txt").c_str() : "", s.checkpoint.c_str());
+  std::printf("wrote %s/%s%s and %s\n", f.out.c_str(), kTrainCsvFile,
+              goals ? (", " + f.out + "/" + kGoalsCopyFile).c_str() : "", s.checkpoint.c_str());
   if (f.json) {
     JsonLine j;
     j.add("env", f.env).add("algo", algo_name(f.algo)).add("her", f.her);

@@ -65,13 +65,22 @@ ChatRequest curriculum_request(const EnvSpec& spec, const RunConfig& c) {
 
 // A replay transcript recorded for another env or configuration is refused before the run
 // directory is created: its curriculum request (the first of the run) must be one it recorded.
+// So is one that does not read, for every method that asks an LLM.
 void check_replay_fits(const RunConfig& c) {
-  if (c.method != Method::kCurricullm || c.llm.rfind("replay:", 0) != 0) return;
+  if (!method_uses_llm(c.method) || c.llm.rfind("replay:", 0) != 0) return;
   const std::string path = c.llm.substr(7);
-  ReplayClient replay = ReplayClient::from_file(path);
-  const EnvSpec spec = protocol_env_spec(find_env_spec(c.env), c.protocol);
-  if (std::string why = replay.mismatch(curriculum_request(spec, c)); !why.empty())
-    throw std::invalid_argument(why);
+  std::string why;
+  try {
+    ReplayClient replay = ReplayClient::from_file(path);
+    if (c.method != Method::kCurricullm) return;
+    const EnvSpec spec = protocol_env_spec(find_env_spec(c.env), c.protocol);
+    why = replay.mismatch(curriculum_request(spec, c));
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();  // most start with the file's name and line
+    throw std::invalid_argument("--llm replay:" +
+                                (what.rfind(path, 0) == 0 ? what : path + ": " + what));
+  }
+  if (!why.empty()) throw std::invalid_argument(why);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -852,6 +861,43 @@ CandidateTrainingOptions subtask_training_options(const RunConfig& c, bool targe
   return o;
 }
 
+namespace {
+
+std::string compact_json(const rapidjson::Value& v) {
+  rapidjson::StringBuffer buffer;
+  rapidjson::Writer<rapidjson::StringBuffer> w(buffer);
+  v.Accept(w);
+  return buffer.GetString();
+}
+
+// A resumed run's config.json must hold what `run` writes, a resolved configuration: resolving it
+// again must give it back unchanged. A hand-edited value is refused naming the file and the key
+// before any work; before, final_episodes 0 failed after the training naming `--episodes`, and
+// threads -7 was taken.
+void check_resumed_config(const RunDir& dir) {
+  const std::string path = dir.root() + "/config.json";
+  RunConfig resolved;
+  try {
+    resolved = resolve_run_config(dir.config());
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(path + ": " + e.what());
+  }
+  rapidjson::Document stored, again;
+  json_parse(stored, run_config_json(dir.config()), path);
+  json_parse(again, run_config_json(resolved), path);
+  for (auto m = stored.MemberBegin(); m != stored.MemberEnd(); ++m) {
+    const auto other = again.FindMember(m->name);
+    if (other != again.MemberEnd() && other->value == m->value) continue;
+    throw std::invalid_argument(
+        path + ": \"" + m->name.GetString() + "\" is " + compact_json(m->value) +
+        (other == again.MemberEnd() ? std::string()
+                                    : ", where a run writes " + compact_json(other->value)) +
+        " (the file holds the run's resolved configuration; it cannot be resumed as edited)");
+  }
+}
+
+}  // namespace
+
 LoopResult run_loop(const LoopOptions& options) {
   if (options.dir.empty()) throw std::invalid_argument("run: no run directory given");
   // Usage errors (std::invalid_argument) can only come from the configuration, checked here
@@ -868,6 +914,7 @@ LoopResult run_loop(const LoopOptions& options) {
     if (!file_exists(options.dir + "/config.json")) RunDir::open(options.dir);  // names the error
     RunLock lock(options.dir);
     RunDir dir = RunDir::open(options.dir);
+    check_resumed_config(dir);
     if (options.log) options.log("resuming " + options.dir);
     Loop loop(options, std::move(dir));
     return work(loop, true);

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 
@@ -23,6 +24,17 @@
 
 namespace curricullm {
 
+std::string periodic_checkpoint_name(int64_t env_steps) {
+  return "ckpt_" + std::to_string(env_steps) + ".ckpt";
+}
+
+std::optional<int64_t> periodic_checkpoint_step(const std::string& name) {
+  static const std::regex re(R"(ckpt_(\d{1,18})\.ckpt)");
+  std::smatch m;
+  if (!std::regex_match(name, m, re)) return std::nullopt;
+  return std::stoll(m[1].str());
+}
+
 namespace {
 
 void point_latest(const std::string& dir, const std::string& file) {
@@ -32,8 +44,9 @@ void point_latest(const std::string& dir, const std::string& file) {
   fs::remove(tmp, ec);
   fs::create_symlink(file, tmp, ec);
   if (ec) throw std::runtime_error("cannot create symlink " + tmp.string() + ": " + ec.message());
-  fs::rename(tmp, fs::path(dir) / "latest", ec);
-  if (ec) throw std::runtime_error("cannot update " + dir + "/latest: " + ec.message());
+  fs::rename(tmp, fs::path(dir) / kLatestLink, ec);
+  if (ec)
+    throw std::runtime_error("cannot update " + dir + "/" + kLatestLink + ": " + ec.message());
 }
 
 void print_progress(const GroupMetrics& m, int64_t total) {
@@ -142,7 +155,7 @@ TrainSummary run_training(const TrainOptions& o) {
   const bool root = cluster_root();  // the only rank that writes files
   if (root && o.on_ready) o.on_ready();
   if (root) make_directories(o.out_dir);
-  const std::string csv = o.out_dir + "/train.csv";
+  const std::string csv = o.out_dir + "/" + kTrainCsvFile;
   if (root)
     write_file_atomic(csv, resume ? csv_up_to(csv, o.resume_step)
                                   : train_csv_header(spec, learner.loss_names()) + "\n");
@@ -175,7 +188,7 @@ TrainSummary run_training(const TrainOptions& o) {
       std::raise(SIGKILL);
     }
     if (report % every == 0 && m.env_steps < per_group) {
-      std::string name = "ckpt_" + std::to_string(m.env_steps) + ".ckpt";
+      std::string name = periodic_checkpoint_name(m.env_steps);
       learner.save(o.out_dir + "/" + name);  // collective when data-parallel
       if (root) {
         point_latest(o.out_dir, name);
@@ -186,10 +199,10 @@ TrainSummary run_training(const TrainOptions& o) {
     return true;
   });
   if (o.progress && root) std::fprintf(stderr, "\n");
-  summary.checkpoint = o.out_dir + "/policy.ckpt";
+  summary.checkpoint = o.out_dir + "/" + kFinalCheckpointFile;
   learner.save(summary.checkpoint);
   if (root) {
-    point_latest(o.out_dir, "policy.ckpt");
+    point_latest(o.out_dir, kFinalCheckpointFile);
     if (!previous.empty()) std::filesystem::remove(o.out_dir + "/" + previous);
   }
   summary.env_steps = learner.env_steps();

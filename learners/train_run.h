@@ -16,6 +16,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -25,6 +26,14 @@
 #include "learners/group_trainer.h"
 
 namespace curricullm {
+
+// The names above, for run_training and for what `curricullm train` refuses or removes in --out.
+inline constexpr const char* kTrainCsvFile = "train.csv";
+inline constexpr const char* kFinalCheckpointFile = "policy.ckpt";
+inline constexpr const char* kLatestLink = "latest";
+std::string periodic_checkpoint_name(int64_t env_steps);  // "ckpt_<env_steps>.ckpt"
+// The step of a periodic checkpoint's file name; nullopt for any other name.
+std::optional<int64_t> periodic_checkpoint_step(const std::string& name);
 
 struct TrainOptions {
   std::string env;

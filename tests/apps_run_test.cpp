@@ -461,6 +461,21 @@ TEST(RunCli, UsageErrors) {
   r = run("run --env nope");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("unknown env 'nope' (known: ant, "), std::string::npos) << r.out;
+  // A transcript that does not read is named before the run directory is made, for every method
+  // that asks an LLM (zeroshot's was read only once the directory existed, and exited 1).
+  const std::string transcript = fresh_dir("bad_transcript") + ".jsonl";
+  std::ofstream(transcript) << "{\"step\": \"taskcode\"}\nnot json\n";
+  for (const char* method : {"curricullm", "zeroshot"}) {
+    const std::string d = fresh_dir(std::string("bad_transcript_run_") + method);
+    r = run("run --env ant --method " + std::string(method) + " --llm replay:" + transcript +
+            " --out " + d);
+    EXPECT_EQ(r.code, 2) << method;
+    EXPECT_EQ(r.out, "curricullm: --llm replay:" + transcript +
+                         ":1: no \"responses\" and no "
+                         "\"error\"\n")
+        << method;
+    EXPECT_FALSE(fs::exists(d)) << method;
+  }
   r = run("run --resume " + fresh_dir("missing"));
   EXPECT_EQ(r.code, 2);  // the directory given is an input, as train --resume's
   EXPECT_EQ(r.out, "curricullm: cannot resume " + fresh_dir("missing") + ": not a directory\n");
@@ -469,6 +484,38 @@ TEST(RunCli, UsageErrors) {
   EXPECT_NE(r.out.find("already exists and is not empty (use --resume " + baseline()),
             std::string::npos)
       << r.out;
+}
+
+// A run's config.json holds its resolved configuration; an edited value is refused by name
+// before any work (final_episodes 0 failed after the training, naming --episodes; threads -7 was
+// taken).
+TEST(RunCli, ResumeRefusesAnEditedConfiguration) {
+  const std::string stored = curricullm::testing::slurp(baseline() + "/config.json");
+  const std::pair<std::string, std::string> cases[] = {
+      {"\"final_episodes\": 0",
+       "\"final_episodes\" is 0, where a run writes 64 (the file holds the run's resolved "
+       "configuration; it cannot be resumed as edited)"},
+      {"\"eval_horizon\": 5000",
+       "\"eval_horizon\" is 5000, where a run writes 1000 (the file holds the run's resolved "
+       "configuration; it cannot be resumed as edited)"},
+      {"\"threads\": -7", "--threads must be >= 0"},
+      {"\"samples\": 40", "--samples must be in [1, 16] (got 40)"},
+  };
+  for (const auto& [edit, message] : cases) {
+    SCOPED_TRACE(edit);
+    const std::string d = fresh_dir("edited_config");
+    fs::create_directories(d);
+    fs::copy(baseline(), d, fs::copy_options::recursive);
+    const std::string key = edit.substr(0, edit.find(':') + 1);
+    std::string text = stored;
+    const size_t at = text.find(key);
+    ASSERT_NE(at, std::string::npos) << key;
+    text.replace(at, text.find_first_of(",\n", at) - at, edit);
+    std::ofstream(d + "/config.json", std::ios::trunc) << text;
+    CommandResult r = run("run --resume " + d);
+    EXPECT_EQ(r.code, 2) << r.out;
+    EXPECT_EQ(r.out, "curricullm: " + d + "/config.json: " + message + "\n");
+  }
 }
 
 TEST(RunCli, OnATerminalProgressIsOneLiveStatusLine) {

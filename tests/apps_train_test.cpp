@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "learners/matmul_bf16.h"
@@ -349,6 +350,22 @@ TEST(TrainCli, ResumeContinuesFromTheNewestCheckpoint) {
   EXPECT_EQ(none.out, "curricullm: --resume " + early +
                           ": no checkpoint to resume from yet (the first is written after 10 % of "
                           "the steps); train it again with --overwrite\n");
+  // Its train.json edited: each number is checked as its flag is, naming the file and the key
+  // (a steps of 0 said "--steps is required").
+  const std::string stored = slurp(early + "/train.json");
+  for (const auto& [from, to, message] :
+       {std::tuple<std::string, std::string, std::string>{
+            "\"steps\": 3840", "\"steps\": 0", "\"steps\": 0 is out of range (1 to 1000000000000)"},
+        {"\"num_envs\": 16", "\"num_envs\": -4", "\"num_envs\": -4 is out of range (1 to 1000000)"},
+        {"\"shards\": 0", "\"shards\": 300", "\"shards\": 300 is out of range (1 to 256)"}}) {
+    std::string edited = stored;
+    ASSERT_NE(edited.find(from), std::string::npos) << from;
+    edited.replace(edited.find(from), from.size(), to);
+    std::ofstream(early + "/train.json", std::ios::trunc) << edited;
+    CommandResult bad = run("train --resume " + early);
+    EXPECT_EQ(bad.code, 2) << to;
+    EXPECT_EQ(bad.out, "curricullm: " + early + "/train.json: " + message + "\n");
+  }
   CommandResult missing = run("train --resume " + fresh_dir("resume_nothing"));
   EXPECT_EQ(missing.code, 2);
   EXPECT_NE(missing.out.find("no train.json (not a training directory"), std::string::npos)
