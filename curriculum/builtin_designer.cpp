@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <string_view>
 
 #include "core/rng.h"
 #include "curriculum/prompts.h"
@@ -425,6 +427,10 @@ std::vector<Term> manipulation_terms(const EnvSpec& spec, StageKind kind, bool m
 // The velocity (m/s) of the achieved goal toward the goal, as an expression: along the env's
 // route where walls block the straight line (route_approach, route_helper_code), else straight.
 // "" when the schema has no velocity of the achieved goal.
+// The helper's name, spelled once: the expression calls it, route_helper_code defines it and
+// the snippet includes the helpers when a term's expression starts with it.
+constexpr std::string_view kRouteApproach = "route_approach";
+
 std::string approach_expression(const EnvSpec& spec) {
   const GoalConditioning& g = spec.goal;
   const Variable* velocity = find_var(spec.schema, "torso_velocity", 2);
@@ -433,8 +439,8 @@ std::string approach_expression(const EnvSpec& spec) {
                     goal = "s." + spec.schema.variables()[g.desired_variable].name,
                     v = "s." + velocity->name;
   if (g.route.size() >= 2)
-    return "route_approach(" + p + "[0], " + p + "[1], " + v + "[0], " + v + "[1], " + goal +
-           "[0], " + goal + "[1])";
+    return std::string(kRouteApproach) + "(" + p + "[0], " + p + "[1], " + v + "[0], " + v +
+           "[1], " + goal + "[0], " + goal + "[1])";
   return "(" + v + "[0] * (" + goal + "[0] - " + p + "[0]) + " + v + "[1] * (" + goal + "[1] - " +
          p + "[1])) / (s.goal_distance + 1e-3f)";
 }
@@ -479,7 +485,9 @@ std::string route_helper_code(const std::vector<std::array<float, 2>>& route) {
   code +=
       "// Velocity (m/s) of the torso (p, v) toward the next corner of the centreline between it\n"
       "// and the goal (g), or toward the goal when no corner lies between them.\n"
-      "float route_approach(float px, float py, float vx, float vy, float gx, float gy) {\n"
+      "float " +
+      std::string(kRouteApproach) +
+      "(float px, float py, float vx, float vy, float gx, float gy) {\n"
       "  float sp = route_position(px, py);\n  float sg = route_position(gx, gy);\n"
       "  float tx = gx;\n  float ty = gy;\n";
   // Interior vertices: forward in travel order, backward in reverse.
@@ -581,8 +589,9 @@ std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& o
         "  return sqrtf(square(ex - px) + square(ey - py) + square(ez - oz));\n"
         "}\n\n";
   // The helpers go in when a term calls them (approach_expression decides that once).
-  if (std::any_of(terms.begin(), terms.end(),
-                  [](const Term& t) { return t.value.rfind("route_approach(", 0) == 0; }))
+  if (std::any_of(terms.begin(), terms.end(), [](const Term& t) {
+        return t.value.rfind(std::string(kRouteApproach) + "(", 0) == 0;
+      }))
     code += route_helper_code(spec.goal.route);
   if (uses_track)
     code +=
