@@ -130,8 +130,9 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_option("--methods", f->methods,
                   "Comma-separated methods (default: every method that applies to the env)")
       ->check(method_list());
+  // A plan lists every run; 1000 seeds per method is far beyond any use and keeps it small.
   cmd->add_option("--seeds", f->seeds, "Seeds 1..N per method (default 5)")
-      ->check(count_range(f->seeds, 1));
+      ->check(whole_number(1, 1000));
   cmd->add_option("--budget", f->budget,
                   "small (this machine, default) or paper (METHOD.md; the default with "
                   "--protocol paper)")

@@ -51,8 +51,6 @@ struct TrainFlags {
   uint64_t seed = 0;
 };
 
-// An earlier training's results are never replaced silently, and a run directory (whose
-// `latest` points at its chosen policy) is never trained into.
 // The inputs `train` copies into --out (run_training writes the rest).
 constexpr const char* kTrainJsonFile = "train.json";
 constexpr const char* kRewardCopyFile = "reward.cpp";
@@ -60,6 +58,9 @@ constexpr const char* kGoalsCopyFile = "goals.txt";
 // What a training writes into its --out (the ckpt_<step>.ckpt files aside).
 const char* const kTrainFiles[] = {kTrainJsonFile, kRewardCopyFile,      kGoalsCopyFile,
                                    kTrainCsvFile,  kFinalCheckpointFile, kLatestLink};
+
+// An earlier training's results are never replaced silently, and a run directory (whose
+// `latest` points at its chosen policy) is never trained into.
 
 void check_train_out_dir(const std::string& out, bool overwrite) {
   if (file_exists(out + "/config.json") || file_exists(out + "/progress.json"))

@@ -424,13 +424,13 @@ std::vector<Term> manipulation_terms(const EnvSpec& spec, StageKind kind, bool m
   return terms;
 }
 
-// The velocity (m/s) of the achieved goal toward the goal, as an expression: along the env's
-// route where walls block the straight line (route_approach, route_helper_code), else straight.
-// "" when the schema has no velocity of the achieved goal.
 // The helper's name, spelled once: the expression calls it, route_helper_code defines it and
 // the snippet includes the helpers when a term's expression starts with it.
 constexpr std::string_view kRouteApproach = "route_approach";
 
+// The velocity (m/s) of the achieved goal toward the goal, as an expression: along the env's
+// route where walls block the straight line (route_approach, route_helper_code), else straight.
+// "" when the schema has no velocity of the achieved goal.
 std::string approach_expression(const EnvSpec& spec) {
   const GoalConditioning& g = spec.goal;
   const Variable* velocity = find_var(spec.schema, "torso_velocity", 2);
@@ -624,8 +624,8 @@ std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& o
 // Evaluation
 // ---------------------------------------------------------------------------------------------
 
-std::string builtin_evaluation_reply(const StatisticsReport& stats, int subtask) {
-  const double w_length = subtask == 1 ? 2.0 : 1.0;
+std::string builtin_evaluation_reply(const StatisticsReport& stats, bool first_task) {
+  const double w_length = first_task ? 2.0 : 1.0;
   const double max_len = std::max(1, stats.max_episode_steps);
   const double min_len = stats.max_episode_steps / 10;
   struct Scored {
@@ -717,7 +717,7 @@ ChatResponse BuiltinDesigner::complete(const ChatRequest& request) {
     if (!stats.ok())
       throw LlmError(LlmErrorKind::kUnsupported,
                      "builtin designer: " + describe_request(request) + ": " + stats.error);
-    r.choices.assign(n, builtin_evaluation_reply(*stats.value, stage));
+    r.choices.assign(n, builtin_evaluation_reply(*stats.value, tag.subtask == 1 && !tag.target));
   } else {
     throw LlmError(LlmErrorKind::kUnsupported,
                    "builtin designer: unknown step '" + tag.step +

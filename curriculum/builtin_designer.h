@@ -39,9 +39,9 @@
 // the prompt): for each agent not FAILED, L = mean episode length / max episode length,
 // S = success rate (0 when the env has no success test), E = sum of the means of the env metrics
 // whose name contains "error" and of final_distance (goal envs, m); score = w L + S - E with w = 2
-// on the first subtask (stability) and 1 after. Agents with mean episode length < max/10
-// (min_healthy_episode_length) are not eligible unless no agent is. Highest score wins; ties go to
-// the lower agent number.
+// on the first subtask (stability) and 1 after (and on a target-only run's one subtask). Agents
+// with mean episode length < max/10 (min_healthy_episode_length) are not eligible unless no agent
+// is. Highest score wins; ties go to the lower agent number.
 #pragma once
 
 #include <cstdint>
@@ -104,7 +104,9 @@ std::string builtin_curriculum_reply(const EnvSpec& spec, int max_tasks);
 std::string builtin_task_code_reply(const EnvSpec& spec, const BuiltinOptions& options, int subtask,
                                     int sample, bool minimal);
 // Scores the statistics (see the header comment) and answers "Decision: Agent k\nReason: ...".
-std::string builtin_evaluation_reply(const StatisticsReport& stats, int subtask);
+// `first_task`: the curriculum's first subtask, not the target (w = 2; zeroshot's one subtask is
+// the target, w = 1).
+std::string builtin_evaluation_reply(const StatisticsReport& stats, bool first_task);
 
 class BuiltinDesigner : public LlmClient {
  public:

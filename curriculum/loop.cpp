@@ -726,8 +726,8 @@ class Loop {
       if (r.value) {
         decision = *r.value;
       } else {
-        ParseResult<Decision> rule =
-            parse_decision(builtin_evaluation_reply(report, n), selectable);
+        ParseResult<Decision> rule = parse_decision(
+            builtin_evaluation_reply(report, n == 1 && !curriculum_[n - 1].is_target), selectable);
         if (!rule.ok())
           throw std::runtime_error("subtask " + std::to_string(n) + ": " + rule.error);
         decision = *rule.value;
@@ -871,16 +871,19 @@ std::string compact_json(const rapidjson::Value& v) {
 }
 
 // A resumed run's config.json must hold what `run` writes, a resolved configuration: resolving it
-// again must give it back unchanged. A hand-edited value is refused naming the file and the key
-// before any work; before, final_episodes 0 failed after the training naming `--episodes`, and
-// threads -7 was taken.
+// again must give it back unchanged and pass resolve_run_config's checks (which hold the flags'
+// ranges). A value that fails either is refused naming the file before any work; before,
+// final_episodes 0 failed after the training naming `--episodes`, and threads -7 was taken.
 void check_resumed_config(const RunDir& dir) {
   const std::string path = dir.root() + "/config.json";
   RunConfig resolved;
   try {
     resolved = resolve_run_config(dir.config());
   } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(path + ": " + e.what());
+    throw std::invalid_argument(path +
+                                ": its configuration is refused as `run` would refuse "
+                                "the flag: " +
+                                e.what());
   }
   rapidjson::Document stored, again;
   json_parse(stored, run_config_json(dir.config()), path);

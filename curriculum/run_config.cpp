@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "core/io.h"
+#include "core/text.h"
 #include "curriculum/budgets.h"
 #include "curriculum/prompts.h"
 #include "curriculum/text_util.h"
@@ -168,6 +169,13 @@ RunConfig resolve_run_config(RunConfig c) {
                                   ")");
   };
   positive("--num-envs", c.num_envs);
+  // The flags' ranges (apps/flags.h) for what only a config.json can hold otherwise.
+  if (c.num_envs > 1000000)
+    throw std::invalid_argument("--num-envs must be <= 1000000 (got " + std::to_string(c.num_envs) +
+                                ")");
+  if (!(c.temperature >= 0 && c.temperature <= 2))
+    throw std::invalid_argument("--temperature must be in [0, 2] (got " +
+                                format_number(c.temperature) + ")");
   positive("--steps-per-subtask", c.steps_per_subtask);
   positive("--final-steps", c.final_steps);
   positive("--eval-episodes", c.eval_episodes);

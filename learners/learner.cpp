@@ -251,8 +251,9 @@ void policy_fields(CheckpointFields& f, Policy& p) {
                  std::to_string(it - begin) + " (a diverged training?)");
     };
     check_finite("policy.params", p.params.begin(), p.params.end());
-    check_finite("policy.norm mean", p.normalizer.mean.begin(), p.normalizer.mean.end());
-    check_finite("policy.norm m2", p.normalizer.m2.begin(), p.normalizer.m2.end());
+    check_finite("policy.norm.count", &p.normalizer.count, &p.normalizer.count + 1);
+    check_finite("policy.norm.mean", p.normalizer.mean.begin(), p.normalizer.mean.end());
+    check_finite("policy.norm.m2", p.normalizer.m2.begin(), p.normalizer.m2.end());
   }
 }
 

@@ -248,7 +248,7 @@ TEST(Cli, NumericFlagsAreStrict) {
       {"eval --env ant --policy x.ckpt --episodes -3",
        "--episodes: -3 is out of range (1 to 2147483647)"},
       {"experiment --env ant --out /tmp/curricullm_flags_e --seeds 0",
-       "--seeds: 0 is out of range (1 to 2147483647)"},
+       "--seeds: 0 is out of range (1 to 1000)"},
       // An int flag's range is its type's (CLI11 said "Could not convert" beyond it); an int64
       // one keeps 1e12.
       {"run --env ant --eval-episodes 3000000000",

@@ -491,6 +491,7 @@ TEST(RunCli, UsageErrors) {
 // taken).
 TEST(RunCli, ResumeRefusesAnEditedConfiguration) {
   const std::string stored = curricullm::testing::slurp(baseline() + "/config.json");
+  const std::string kRefused = "its configuration is refused as `run` would refuse the flag: ";
   const std::pair<std::string, std::string> cases[] = {
       {"\"final_episodes\": 0",
        "\"final_episodes\" is 0, where a run writes 64 (the file holds the run's resolved "
@@ -498,8 +499,10 @@ TEST(RunCli, ResumeRefusesAnEditedConfiguration) {
       {"\"eval_horizon\": 5000",
        "\"eval_horizon\" is 5000, where a run writes 1000 (the file holds the run's resolved "
        "configuration; it cannot be resumed as edited)"},
-      {"\"threads\": -7", "--threads must be >= 0"},
-      {"\"samples\": 40", "--samples must be in [1, 16] (got 40)"},
+      {"\"threads\": -7", kRefused + "--threads must be >= 0"},
+      {"\"samples\": 40", kRefused + "--samples must be in [1, 16] (got 40)"},
+      {"\"temperature\": 7.5", kRefused + "--temperature must be in [0, 2] (got 7.5)"},
+      {"\"num_envs\": 5000000", kRefused + "--num-envs must be <= 1000000 (got 5000000)"},
   };
   for (const auto& [edit, message] : cases) {
     SCOPED_TRACE(edit);
@@ -516,6 +519,21 @@ TEST(RunCli, ResumeRefusesAnEditedConfiguration) {
     EXPECT_EQ(r.code, 2) << r.out;
     EXPECT_EQ(r.out, "curricullm: " + d + "/config.json: " + message + "\n");
   }
+  // A run made before eval_every, curve_episodes and protocol were written still resumes (its
+  // finished state is reported again).
+  const std::string old = fresh_dir("older_config");
+  fs::create_directories(old);
+  fs::copy(baseline(), old, fs::copy_options::recursive);
+  std::string text = stored;
+  for (const std::string key : {"\"eval_every\"", "\"curve_episodes\"", "\"protocol\""}) {
+    const size_t at = text.find(key);
+    ASSERT_NE(at, std::string::npos) << key;
+    const size_t line = text.rfind('\n', at);
+    text.erase(line, text.find('\n', at) - line);
+  }
+  std::ofstream(old + "/config.json", std::ios::trunc) << text;
+  CommandResult r = run("run --resume " + old);
+  EXPECT_EQ(r.code, 0) << r.out;
 }
 
 TEST(RunCli, OnATerminalProgressIsOneLiveStatusLine) {

@@ -408,7 +408,7 @@ TEST(BuiltinDesigner, EvaluatorScoresWithTheDocumentedRule) {
     StatisticsReport r = make_report(spec, 8, agents);
     // Round trip through the text, as the designer reads it from the prompt.
     std::string reply =
-        builtin_evaluation_reply(*parse_statistics(format_statistics(r)).value, subtask);
+        builtin_evaluation_reply(*parse_statistics(format_statistics(r)).value, subtask == 1);
     std::vector<bool> ok;
     for (const auto& a : agents) ok.push_back(!a.failed);
     auto d = parse_decision(reply, ok);
@@ -430,7 +430,7 @@ TEST(BuiltinDesigner, EvaluatorScoresWithTheDocumentedRule) {
       2);
   StatisticsReport r = make_report(spec, 8, {agent(1, 1000, 0.4), agent(2, 900, 0.2)});
   EXPECT_EQ(
-      builtin_evaluation_reply(r, 2),
+      builtin_evaluation_reply(r, false),
       "Decision: Agent 2\nReason: Agent 2 has the highest score 0.600 (1 x episode length "
       "0.900 of the maximum + success 0.000 - errors 0.300); Agent 1 0.400. Builtin scoring "
       "rule: w x L + S - E, w = 2 on the first task, else 1 (E: the error metrics and the final "
@@ -464,6 +464,14 @@ TEST(BuiltinDesigner, AnswersRequestsByTagThroughTheClientInterface) {
   auto decision = parse_decision(d.complete(ev).choices[0], {true, true});
   ASSERT_TRUE(decision.ok());
   EXPECT_EQ(decision.value->agent, 2);
+  // Subtask 1 of a curriculum weighs episode length twice (agent 1: 2 - 0.6 beats 1.6 - 0.3);
+  // zeroshot's subtask 1 is the target and weighs it once (agent 2: 0.8 - 0.3 beats 1 - 0.6).
+  StatisticsReport close = make_report(spec, 8, {agent(1, 1000, 0.4), agent(2, 800, 0.2)});
+  ChatRequest first = make_request(evaluation_prompt(spec, task2, 1, {}, close), "m", 1.0, 1,
+                                   {"evaluation", 1, 0, 0});
+  EXPECT_EQ(parse_decision(d.complete(first).choices[0], {true, true}).value->agent, 1);
+  first.tag.target = true;
+  EXPECT_EQ(parse_decision(d.complete(first).choices[0], {true, true}).value->agent, 2);
   ChatRequest bad = cur;
   bad.tag.step = "poem";
   try {

@@ -309,7 +309,17 @@ TEST(CheckpointFields, APolicyReadsItsArchitectureFromTheFileAndABadOneIsNamed) 
   Policy infinite_mean = p;
   infinite_mean.normalizer.mean[2] = -HUGE_VAL;
   EXPECT_EQ(load_error(infinite_mean),
-            "bad.ckpt: field 'policy.norm mean' holds a non-finite value at index 2 (a diverged "
+            "bad.ckpt: field 'policy.norm.mean' holds a non-finite value at index 2 (a diverged "
+            "training?)");
+  Policy nan_m2 = p;
+  nan_m2.normalizer.m2[0] = std::nan("");
+  EXPECT_EQ(load_error(nan_m2),
+            "bad.ckpt: field 'policy.norm.m2' holds a non-finite value at index 0 (a diverged "
+            "training?)");
+  Policy nan_count = p;
+  nan_count.normalizer.count = HUGE_VAL;
+  EXPECT_EQ(load_error(nan_count),
+            "bad.ckpt: field 'policy.norm.count' holds a non-finite value at index 0 (a diverged "
             "training?)");
   std::vector<int32_t> zero_width = {3, 0, 2};
   CheckpointWriter forged;
