@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -323,6 +324,23 @@ std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan) {
   return runs;
 }
 
+// Whether `name` starts a program as posix_spawnp would find it (a path, or a PATH entry).
+bool executable_in_path(const std::string& name) {
+  if (name.find('/') != std::string::npos) return ::access(name.c_str(), X_OK) == 0;
+  const char* path = std::getenv("PATH");
+  std::string dirs = path ? path : "/usr/bin:/bin";
+  for (size_t from = 0; from <= dirs.size();) {
+    size_t to = dirs.find(':', from);
+    if (to == std::string::npos) to = dirs.size();
+    const std::string dir = to > from ? dirs.substr(from, to - from) : ".";
+    const std::string candidate = dir + "/" + name;
+    if (::access(candidate.c_str(), X_OK) == 0 && !std::filesystem::is_directory(candidate))
+      return true;
+    from = to + 1;
+  }
+  return false;
+}
+
 std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
   if (o.dir.empty()) throw std::invalid_argument("experiment: --out DIR is required");
   if (o.jobs < 1) throw std::invalid_argument("--jobs must be >= 1");
@@ -331,6 +349,10 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
     throw std::invalid_argument(
         "experiment under mpirun runs one run at a time across the job's ranks: --jobs and "
         "--launcher do not apply");
+  // Before any run starts (a launcher that does not start failed the first run, exit 1).
+  if (!o.launcher.empty() && !executable_in_path(o.launcher[0]))
+    throw std::invalid_argument("--launcher: '" + o.launcher[0] +
+                                "' is not an executable file or a program in PATH");
   std::vector<PlannedRun> runs = plan_runs(o.plan);
   const std::string plan_path = o.dir + "/experiment.json";
   namespace fs = std::filesystem;

@@ -206,6 +206,17 @@ TEST(ExperimentCli, KilledAndRerunEndsWithTheSameResultsAsUninterrupted) {
       << damaged.out;
   EXPECT_NE(damaged.out.find("): the experiment's plan is damaged\n"), std::string::npos)
       << damaged.out;
+  // A launcher that cannot start is refused before any run (it failed the first run, exit 1).
+  const std::string no_launcher = temp_dir("no_launcher");
+  for (const std::string& launcher :
+       {std::string("curricullm-no-such-launcher -np 2"), std::string("/nonexistent/mpirun")}) {
+    CommandResult bad = testing::run_curricullm(std::string(kTinyExperiment) + "--launcher '" +
+                                                launcher + "' --out " + no_launcher);
+    EXPECT_EQ(bad.code, 2) << launcher;
+    EXPECT_EQ(bad.out, "curricullm: --launcher: '" + launcher.substr(0, launcher.find(' ')) +
+                           "' is not an executable file or a program in PATH\n");
+    EXPECT_FALSE(fs::exists(no_launcher));
+  }
   // The same directory with other flags is refused.
   CommandResult other =
       testing::run_curricullm(std::string(kTinyExperiment) + "--final-episodes 5 --out " + b);
