@@ -98,6 +98,7 @@ const std::vector<ConfigOption<SacConfig>>& sac_options() {
       {"batch_size", nullptr, &SacConfig::batch_size, {}, {}, {1}},
       {"buffer_size", nullptr, nullptr, &SacConfig::buffer_size, {}, {1}},
       {"learning_starts", nullptr, nullptr, &SacConfig::learning_starts, {}, {0}},
+      {"finetune_warmup", nullptr, nullptr, &SacConfig::finetune_warmup, {}, {0}},
       {"tau", &SacConfig::tau, {}, {}, {}, {0, 1, true}},
       {"gamma", &SacConfig::gamma, {}, {}, {}, {0, 1}},
       {"utd_ratio", &SacConfig::utd_ratio, {}, {}, {}, {0}},
@@ -308,7 +309,7 @@ void SacLearner::act_block(const float* obs, int count, Rng& rng, ReplayBuffer& 
   const size_t values = static_cast<size_t>(count) * a;
   replay.prepare_slot();
   std::copy_n(obs, static_cast<size_t>(count) * o, replay.obs_rows());
-  if (env_steps_ < config_.learning_starts) {
+  if (random_actions()) {
     for (size_t k = 0; k < values; ++k) act_a_[k] = rng.uniform(-1.0f, 1.0f);
   } else {
     normalizer_.normalize(obs, count, o, act_in_.data());
@@ -357,8 +358,7 @@ void SacLearner::observe(const BatchEnv& batch) {
   if (shards_.empty()) {
     observe_block(batch, begin_, n, replay_, done_.data());
     env_steps_ += n;
-    bool ready =
-        env_steps_ > config_.learning_starts && (!config_.her || replay_.finished_episodes() > 0);
+    bool ready = env_steps_ > warmup_steps() && (!config_.her || replay_.finished_episodes() > 0);
     if (ready) update_credit_ += static_cast<double>(config_.utd_ratio) * n;
     return;
   }
@@ -367,7 +367,7 @@ void SacLearner::observe(const BatchEnv& batch) {
     observe_block(batch, begin_ + j * se, se, shards_[j]->replay, done_.data() + j * se);
   const int64_t all = layout_.total_envs();  // every rank's envs
   env_steps_ += all;
-  bool ready = env_steps_ > config_.learning_starts && (!config_.her || her_ready());
+  bool ready = env_steps_ > warmup_steps() && (!config_.her || her_ready());
   if (ready) update_credit_ += static_cast<double>(config_.utd_ratio) * all;
 }
 
@@ -718,6 +718,7 @@ void SacLearner::init_from(const std::string& path) {
       path, Algo::kSac, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, false); },
       layout_.collective);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
+  policy_warmup_ = config_.finetune_warmup > 0;
 }
 
 }  // namespace curricullm

@@ -52,6 +52,10 @@ struct SacConfig {
   int batch_size = 256;
   int64_t buffer_size = 1000000;
   int64_t learning_starts = 100;
+  // A fine-tune (init_from): env steps of the loaded policy's own actions collected before the
+  // updates start, in place of learning_starts' uniform random ones (its replay buffer starts
+  // empty). 0: a fine-tune warms up as a fresh learner does.
+  int64_t finetune_warmup = 0;
   float tau = 0.005f;
   float gamma = 0.99f;
   float utd_ratio = 1.0f;
@@ -192,6 +196,14 @@ class SacLearner : public Learner {
   std::vector<int64_t> fixed_actor_, fixed_critic_;
   FloatBuffer shard_grads_;
   bool her_ready_ = false;
+  // init_from with finetune_warmup > 0. Not in checkpoints: a resume point lies at 10 % of a
+  // candidate's steps, past any warm-up a fine-tune would sensibly have.
+  bool policy_warmup_ = false;
+  // Env steps before the updates start, and whether the actions are still uniform random.
+  int64_t warmup_steps() const {
+    return policy_warmup_ ? config_.finetune_warmup : config_.learning_starts;
+  }
+  bool random_actions() const { return !policy_warmup_ && env_steps_ < config_.learning_starts; }
 };
 
 }  // namespace curricullm

@@ -129,6 +129,41 @@ TEST(Checkpoint, SacFineTuneCarriesOptimisersAndEntropyCoefficient) {
   EXPECT_EQ(tuned.gradient_steps(), 0);
 }
 
+// finetune_warmup: a fine-tune's first actions are its loaded policy's samples, not uniform
+// noise, and its updates wait for that many env steps.
+TEST(Checkpoint, SacFineTuneWarmsUpWithItsOwnPolicy) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  Env a(1, 4);
+  SacLearner trained(spec, 0, 1, small_sac(), 5, 0);
+  a.drive(trained, 200);
+  const std::string path = temp_path("sac_warmup.ckpt");
+  trained.save(path);
+  auto first_actions = [&](SacConfig c) {
+    SacLearner l(spec, 0, 4, c, 6, 0);
+    l.init_from(path);
+    Env e(4, 9);
+    l.act(e.batch, e.actions.data());
+    return e.actions;
+  };
+  SacConfig warm = small_sac(), from_policy = small_sac();
+  warm.finetune_warmup = 40;
+  from_policy.learning_starts = 0;  // the policy acts from the first step
+  EXPECT_EQ(first_actions(warm), first_actions(from_policy));
+  EXPECT_NE(first_actions(small_sac()), first_actions(from_policy));  // uniform before 50 steps
+  SacLearner tuned(spec, 0, 4, warm, 6, 0);
+  tuned.init_from(path);
+  Env e(4, 9);
+  e.drive(tuned, 10);  // 40 env steps: not yet past the warm-up
+  EXPECT_EQ(tuned.gradient_steps(), 0);
+  e.drive(tuned, 1);
+  EXPECT_GT(tuned.gradient_steps(), 0);
+  // A fresh learner ignores it.
+  SacLearner fresh(spec, 0, 4, warm, 6, 0);
+  Env f(4, 9);
+  f.drive(fresh, 11);  // 44 steps < learning_starts 50
+  EXPECT_EQ(fresh.gradient_steps(), 0);
+}
+
 TEST(Checkpoint, PolicyOnlyLoadAndFineTuneInit) {
   const EnvSpec& spec = find_env_spec("pendulum");
   Env e(8, 1);
