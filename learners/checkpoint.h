@@ -98,6 +98,8 @@ class CheckpointFields {
   explicit CheckpointFields(CheckpointWriter& w) : writer_(&w) {}
   explicit CheckpointFields(const CheckpointReader& r) : reader_(&r) {}
   bool loading() const { return reader_ != nullptr; }
+  // Whether a field is in the file being read (true when writing): for fields newer files add.
+  bool has(const std::string& name) const { return !reader_ || reader_->has(name); }
   // Throws CheckpointError; when loading, the message starts with the file's name
   // ("policy.ckpt: ...").
   [[noreturn]] void fail(const std::string& what) const;

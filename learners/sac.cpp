@@ -99,6 +99,7 @@ const std::vector<ConfigOption<SacConfig>>& sac_options() {
       {"buffer_size", nullptr, nullptr, &SacConfig::buffer_size, {}, {1}},
       {"learning_starts", nullptr, nullptr, &SacConfig::learning_starts, {}, {0}},
       {"finetune_warmup", nullptr, nullptr, &SacConfig::finetune_warmup, {}, {0}},
+      {"finetune_learning_rate", &SacConfig::finetune_learning_rate, {}, {}, {}, {0}},
       {"tau", &SacConfig::tau, {}, {}, {}, {0, 1, true}},
       {"gamma", &SacConfig::gamma, {}, {}, {}, {0, 1}},
       {"utd_ratio", &SacConfig::utd_ratio, {}, {}, {}, {0}},
@@ -415,7 +416,7 @@ void SacLearner::gradient_step() {
     return;
   }
   const int b = config_.batch_size, o = obs_dim_, a = action_dim_;
-  const float lr = config_.learning_rate, inv_b = 1.0f / static_cast<float>(b);
+  const float lr = learning_rate(), inv_b = 1.0f / static_cast<float>(b);
   sample_batch();
   for (float& e : eps_) e = rng_.normal();
   for (float& e : eps_next_) e = rng_.normal();
@@ -493,7 +494,7 @@ void SacLearner::gradient_step() {
 double SacLearner::entropy_step(double mean) {
   const double loss = -log_alpha_ * mean;
   float g = static_cast<float>(-mean);
-  adam_step(&log_alpha_, &g, 1, config_.learning_rate, AdamConfig{}, alpha_adam_);
+  adam_step(&log_alpha_, &g, 1, learning_rate(), AdamConfig{}, alpha_adam_);
   return loss;
 }
 
@@ -541,7 +542,7 @@ void SacLearner::finish_gradient_step(double critic_loss, double actor_loss, flo
 void SacLearner::gradient_step_sharded() {
   const int o = obs_dim_, a = action_dim_, bs = config_.batch_size / layout_.shards;
   const int local = layout_.local;
-  const float lr = config_.learning_rate, inv_b = 1.0f / static_cast<float>(config_.batch_size);
+  const float lr = learning_rate(), inv_b = 1.0f / static_cast<float>(config_.batch_size);
   shard_values_.assign(local, 0.0);
   for (int j = 0; j < local; ++j) {
     Shard& sh = *shards_[j];
@@ -691,6 +692,14 @@ void SacLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
   f.value("sac.updates", updates_);
   f.value("sac.gradient_steps", gradient_steps_);
   f.value("sac.update_credit", update_credit_);
+  // Whether it is a fine-tune (its warm-up and learning rate); absent from checkpoints written
+  // before the field existed, which are fresh learners' or fine-tunes without those options.
+  if (!f.loading() || f.has("sac.fine_tune")) {
+    uint8_t fine_tune = (fine_tuned_ ? 1 : 0) | (policy_warmup_ ? 2 : 0);
+    f.value("sac.fine_tune", fine_tune);
+    fine_tuned_ = (fine_tune & 1) != 0;
+    policy_warmup_ = (fine_tune & 2) != 0;
+  }
   if (shards_.empty())
     replay_.persist(f, "sac.replay");
   else
@@ -719,6 +728,7 @@ void SacLearner::init_from(const std::string& path) {
       layout_.collective);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
   policy_warmup_ = config_.finetune_warmup > 0;
+  fine_tuned_ = true;
 }
 
 }  // namespace curricullm

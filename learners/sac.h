@@ -56,6 +56,9 @@ struct SacConfig {
   // updates start, in place of learning_starts' uniform random ones (its replay buffer starts
   // empty). 0: a fine-tune warms up as a fresh learner does.
   int64_t finetune_warmup = 0;
+  // A fine-tune's learning rate for the actor, the critics and the entropy coefficient; 0: the
+  // learning_rate (a fine-tune starts from a trained policy whose critic already fits its task).
+  float finetune_learning_rate = 0.0f;
   float tau = 0.005f;
   float gamma = 0.99f;
   float utd_ratio = 1.0f;
@@ -196,9 +199,14 @@ class SacLearner : public Learner {
   std::vector<int64_t> fixed_actor_, fixed_critic_;
   FloatBuffer shard_grads_;
   bool her_ready_ = false;
-  // init_from with finetune_warmup > 0. Not in checkpoints: a resume point lies at 10 % of a
-  // candidate's steps, past any warm-up a fine-tune would sensibly have.
+  // init_from was called (with finetune_warmup > 0); kept in exact checkpoints ("sac.fine_tune")
+  // so that a resumed fine-tune goes on with its learning rate.
   bool policy_warmup_ = false;
+  bool fine_tuned_ = false;
+  float learning_rate() const {
+    return fine_tuned_ && config_.finetune_learning_rate > 0 ? config_.finetune_learning_rate
+                                                             : config_.learning_rate;
+  }
   // Env steps before the updates start, and whether the actions are still uniform random.
   int64_t warmup_steps() const {
     return policy_warmup_ ? config_.finetune_warmup : config_.learning_starts;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -162,6 +163,39 @@ TEST(Checkpoint, SacFineTuneWarmsUpWithItsOwnPolicy) {
   Env f(4, 9);
   f.drive(fresh, 11);  // 44 steps < learning_starts 50
   EXPECT_EQ(fresh.gradient_steps(), 0);
+}
+
+// finetune_learning_rate: a fine-tune learns as a learner whose learning_rate it is, and keeps it
+// across an exact resume (the checkpoint says it is a fine-tune).
+TEST(Checkpoint, SacFineTuneLearningRateIsKeptAcrossAResume) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  Env a(1, 4);
+  SacLearner trained(spec, 0, 1, small_sac(), 5, 0);
+  a.drive(trained, 200);
+  const std::string path = temp_path("sac_finetune_lr.ckpt");
+  trained.save(path);
+  SacConfig slow = small_sac(), plain = small_sac();
+  slow.finetune_learning_rate = 1e-4f;
+  plain.learning_rate = 1e-4f;
+  auto tuned_params = [&](const SacConfig& c, bool resume_midway) {
+    auto l = std::make_unique<SacLearner>(spec, 0, 1, c, 6, 0);
+    l->init_from(path);
+    Env e(1, 9);
+    e.drive(*l, 60);
+    if (resume_midway) {
+      const std::string mid = temp_path("sac_finetune_lr_mid.ckpt");
+      l->save(mid);
+      l = std::make_unique<SacLearner>(spec, 0, 1, c, 6, 0);
+      l->load(mid);
+    }
+    e.drive(*l, 40);
+    EXPECT_GT(l->gradient_steps(), 0);
+    return l->actor_params();
+  };
+  const FloatBuffer want = tuned_params(plain, false);
+  EXPECT_EQ(tuned_params(slow, false), want);
+  EXPECT_EQ(tuned_params(slow, true), want);
+  EXPECT_NE(tuned_params(small_sac(), false), want);
 }
 
 TEST(Checkpoint, PolicyOnlyLoadAndFineTuneInit) {

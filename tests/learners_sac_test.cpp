@@ -82,7 +82,7 @@ TEST(SacOptions, SetTheirFieldAndNameWhatIsWrong) {
   EXPECT_EQ(c.utd_ratio, 0.5f);
   EXPECT_EQ(c.her_k, 8);
   EXPECT_EQ(c.learning_rate, SacConfig::robotics().learning_rate);
-  EXPECT_EQ(sac_option_names().size(), 14u);
+  EXPECT_EQ(sac_option_names().size(), 15u);
   // Parsing, then (check) the ranges of check_sac_config.
   auto error = [](const std::string& assignment, bool check = false) {
     SacConfig config = SacConfig::robotics();
