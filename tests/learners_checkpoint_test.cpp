@@ -130,15 +130,21 @@ TEST(Checkpoint, SacFineTuneCarriesOptimisersAndEntropyCoefficient) {
   EXPECT_EQ(tuned.gradient_steps(), 0);
 }
 
+// A pendulum SAC learner trained 200 steps, saved as `name`: what the fine-tune tests load.
+std::string trained_sac_checkpoint(const std::string& name) {
+  Env a(1, 4);
+  SacLearner trained(find_env_spec("pendulum"), 0, 1, small_sac(), 5, 0);
+  a.drive(trained, 200);
+  const std::string path = temp_path(name);
+  trained.save(path);
+  return path;
+}
+
 // finetune_warmup: a fine-tune's first actions are its loaded policy's samples, not uniform
 // noise, and its updates wait for that many env steps.
 TEST(Checkpoint, SacFineTuneWarmsUpWithItsOwnPolicy) {
   const EnvSpec& spec = find_env_spec("pendulum");
-  Env a(1, 4);
-  SacLearner trained(spec, 0, 1, small_sac(), 5, 0);
-  a.drive(trained, 200);
-  const std::string path = temp_path("sac_warmup.ckpt");
-  trained.save(path);
+  const std::string path = trained_sac_checkpoint("sac_warmup.ckpt");
   auto first_actions = [&](SacConfig c) {
     SacLearner l(spec, 0, 4, c, 6, 0);
     l.init_from(path);
@@ -169,11 +175,7 @@ TEST(Checkpoint, SacFineTuneWarmsUpWithItsOwnPolicy) {
 // across an exact resume (the checkpoint says it is a fine-tune).
 TEST(Checkpoint, SacFineTuneLearningRateIsKeptAcrossAResume) {
   const EnvSpec& spec = find_env_spec("pendulum");
-  Env a(1, 4);
-  SacLearner trained(spec, 0, 1, small_sac(), 5, 0);
-  a.drive(trained, 200);
-  const std::string path = temp_path("sac_finetune_lr.ckpt");
-  trained.save(path);
+  const std::string path = trained_sac_checkpoint("sac_finetune_lr.ckpt");
   SacConfig slow = small_sac(), plain = small_sac();
   slow.finetune_learning_rate = 1e-4f;
   plain.learning_rate = 1e-4f;
