@@ -270,4 +270,11 @@ void JsonFields::texts(const char* key, std::vector<std::string>& v) {
   }
 }
 
+std::string json_compact(const rapidjson::Value& value) {
+  rapidjson::StringBuffer buffer;
+  rapidjson::Writer<rapidjson::StringBuffer> w(buffer);
+  value.Accept(w);
+  return std::string(buffer.GetString(), buffer.GetSize());
+}
+
 }  // namespace curricullm

@@ -39,6 +39,8 @@ const rapidjson::Value& json_require(const rapidjson::Value& object, const char*
 void json_parse(rapidjson::Document& doc, const std::string& text, const std::string& where);
 // The same without throwing: "" or "<reason> at offset N"; `doc` is unchanged on an error.
 std::string json_try_parse(rapidjson::Document& doc, const std::string& text);
+// A value as compact JSON text (no whitespace), e.g. for an error message.
+std::string json_compact(const rapidjson::Value& value);
 
 // One field list for a JSON record's writer and reader (as learners/checkpoint.h's
 // CheckpointFields): a record's fields function names each key once, with the value a file

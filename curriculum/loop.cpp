@@ -863,13 +863,6 @@ CandidateTrainingOptions subtask_training_options(const RunConfig& c, bool targe
 
 namespace {
 
-std::string compact_json(const rapidjson::Value& v) {
-  rapidjson::StringBuffer buffer;
-  rapidjson::Writer<rapidjson::StringBuffer> w(buffer);
-  v.Accept(w);
-  return buffer.GetString();
-}
-
 // A resumed run's config.json must hold what `run` writes, a resolved configuration: resolving it
 // again must give it back unchanged and pass resolve_run_config's checks (which hold the flags'
 // ranges). A value that fails either is refused naming the file before any work; before,
@@ -892,9 +885,9 @@ void check_resumed_config(const RunDir& dir) {
     const auto other = again.FindMember(m->name);
     if (other != again.MemberEnd() && other->value == m->value) continue;
     throw std::invalid_argument(
-        path + ": \"" + m->name.GetString() + "\" is " + compact_json(m->value) +
+        path + ": \"" + m->name.GetString() + "\" is " + json_compact(m->value) +
         (other == again.MemberEnd() ? std::string()
-                                    : ", where a run writes " + compact_json(other->value)) +
+                                    : ", where a run writes " + json_compact(other->value)) +
         " (the file holds the run's resolved configuration; it cannot be resumed as edited)");
   }
 }

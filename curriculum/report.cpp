@@ -66,10 +66,7 @@ std::string json_scalar_text(const rapidjson::Value& v) {
   if (v.IsNumber()) return fmt(v.GetDouble());
   if (v.IsArray() && v.Size() == 2 && v[0].IsNumber() && v[1].IsNumber())
     return fmt(v[0].GetDouble()) + " \xC2\xB1 " + fmt(v[1].GetDouble());
-  rapidjson::StringBuffer b;
-  rapidjson::Writer<rapidjson::StringBuffer> w(b);
-  v.Accept(w);
-  return std::string(b.GetString(), b.GetSize());
+  return json_compact(v);
 }
 
 // Two-column table of an object's members; nested objects become "key.sub" rows.

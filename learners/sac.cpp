@@ -695,10 +695,9 @@ void SacLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {
   // Whether it is a fine-tune (its warm-up and learning rate); absent from checkpoints written
   // before the field existed, which are fresh learners' or fine-tunes without those options.
   if (!f.loading() || f.has("sac.fine_tune")) {
-    uint8_t fine_tune = (fine_tuned_ ? 1 : 0) | (policy_warmup_ ? 2 : 0);
+    uint8_t fine_tune = fine_tuned_ ? 1 : 0;
     f.value("sac.fine_tune", fine_tune);
-    fine_tuned_ = (fine_tune & 1) != 0;
-    policy_warmup_ = (fine_tune & 2) != 0;
+    fine_tuned_ = fine_tune != 0;
   }
   if (shards_.empty())
     replay_.persist(f, "sac.replay");
@@ -727,7 +726,6 @@ void SacLearner::init_from(const std::string& path) {
       path, Algo::kSac, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, false); },
       layout_.collective);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
-  policy_warmup_ = config_.finetune_warmup > 0;
   fine_tuned_ = true;
 }
 

@@ -199,19 +199,19 @@ class SacLearner : public Learner {
   std::vector<int64_t> fixed_actor_, fixed_critic_;
   FloatBuffer shard_grads_;
   bool her_ready_ = false;
-  // init_from was called (with finetune_warmup > 0); kept in exact checkpoints ("sac.fine_tune")
-  // so that a resumed fine-tune goes on with its learning rate.
-  bool policy_warmup_ = false;
+  // init_from was called; kept in exact checkpoints ("sac.fine_tune") so that a resumed fine-tune
+  // goes on with its warm-up and learning rate.
   bool fine_tuned_ = false;
+  bool policy_warmup() const { return fine_tuned_ && config_.finetune_warmup > 0; }
   float learning_rate() const {
     return fine_tuned_ && config_.finetune_learning_rate > 0 ? config_.finetune_learning_rate
                                                              : config_.learning_rate;
   }
   // Env steps before the updates start, and whether the actions are still uniform random.
   int64_t warmup_steps() const {
-    return policy_warmup_ ? config_.finetune_warmup : config_.learning_starts;
+    return policy_warmup() ? config_.finetune_warmup : config_.learning_starts;
   }
-  bool random_actions() const { return !policy_warmup_ && env_steps_ < config_.learning_starts; }
+  bool random_actions() const { return !policy_warmup() && env_steps_ < config_.learning_starts; }
 };
 
 }  // namespace curricullm
