@@ -509,9 +509,12 @@ struct RunData {
 };
 
 struct MethodData {
-  std::string method;
+  std::string method;  // as shown: "<method>" or "<method> [label]"
   std::vector<RunData> runs;
   std::vector<std::string> missing;
+  // The first planned run's configuration less seed and created: (key, compact JSON value).
+  std::vector<std::pair<std::string, std::string>> configuration;
+  std::string experiment;  // the experiment directory it is from
 
   // Quantity q of every run that has it (final metrics / curves).
   std::vector<double> final_values(const std::string& q) const {
@@ -610,11 +613,27 @@ struct ExperimentData {
   std::vector<MethodData> methods;
 };
 
-// Adds experiment `dir`'s methods and their finished runs to `into` (links relative to `out`).
-// Every experiment must be on into's env, and a method may come from one experiment only (two
-// would mix their seeds and budgets in one band).
-void add_experiment(const std::string& dir, const std::string& out, ExperimentData& into,
+std::vector<std::pair<std::string, std::string>> shown_configuration(
+    const rapidjson::Value& config) {
+  std::vector<std::pair<std::string, std::string>> c;
+  if (!config.IsObject()) return c;
+  for (const auto& m : config.GetObject()) {
+    const std::string key = m.name.GetString();
+    if (key != "seed" && key != "created") c.emplace_back(key, json_compact(m.value));
+  }
+  return c;
+}
+
+// Adds experiment `input.dir`'s methods and their finished runs to `into` (links relative to
+// `out`). Every experiment must be on into's env, and a method may come from one experiment only
+// (two would mix their seeds and budgets in one band) unless a label tells them apart.
+void add_experiment(const ExperimentInput& input, const std::string& out, ExperimentData& into,
                     std::map<std::string, std::string>& method_source) {
+  const std::string& dir = input.dir;
+  // A labelled experiment's methods and runs: "<name> [label]".
+  auto shown = [&](const std::string& name) {
+    return input.label.empty() ? name : name + " [" + input.label + "]";
+  };
   const std::string plan_path = dir + "/experiment.json";
   rapidjson::Document plan;
   json_parse(plan, read_file(plan_path), plan_path);
@@ -633,33 +652,36 @@ void add_experiment(const std::string& dir, const std::string& out, ExperimentDa
     into.budget += "," + budget;
   const size_t first_new = into.methods.size();
   for (const auto& m : json_require(plan, "methods", plan_path).GetArray()) {
-    const std::string method = m.GetString();
+    const std::string method = shown(m.GetString());
     auto [it, inserted] = method_source.emplace(method, plan_path);
     if (!inserted)
       throw std::invalid_argument("method '" + method + "' is in both " + it->second + " and " +
                                   plan_path +
                                   ": each method of the results comes from one "
-                                  "experiment");
-    into.methods.push_back({method, {}, {}});
+                                  "experiment (label one of them to show both: --label " +
+                                  dir + "=NAME)");
+    into.methods.push_back(
+        {method, {}, {}, {}, std::filesystem::relative(dir, out).generic_string()});
   }
   for (const auto& r : json_require(plan, "runs", plan_path).GetArray()) {
     const std::string name = json_get_string(r, "name", plan_path, "");
     const rapidjson::Value& c = json_require(r, "config", plan_path);
-    const std::string method = json_get_string(c, "method", plan_path, "");
+    const std::string method = shown(json_get_string(c, "method", plan_path, ""));
     const uint64_t seed = c.HasMember("seed") && c["seed"].IsUint64() ? c["seed"].GetUint64() : 0;
     for (size_t i = first_new; i < into.methods.size(); ++i) {
       MethodData& md = into.methods[i];
       if (md.method != method) continue;
+      if (md.configuration.empty()) md.configuration = shown_configuration(c);
       const std::string rdir = dir + "/runs/" + name;
       bool finished = false;
       if (file_exists(rdir + "/progress.json"))
         finished = parse_run_progress(read_file(rdir + "/progress.json"), rdir + "/progress.json")
                        .final_done;
       if (!finished) {
-        md.missing.push_back(name);
+        md.missing.push_back(shown(name));
         continue;
       }
-      md.runs.push_back(read_run(rdir, name, seed));
+      md.runs.push_back(read_run(rdir, shown(name), seed));
       md.runs.back().link = std::filesystem::relative(rdir, out).generic_string() + "/report.html";
     }
   }
@@ -667,16 +689,54 @@ void add_experiment(const std::string& dir, const std::string& out, ExperimentDa
 
 }  // namespace
 
-void write_experiment_results(const std::string& dir) {
-  write_experiment_results({dir}, dir);
+// The methods' configurations (their first runs' config.json; a method's runs differ in the seed
+// only): what every method shares once, then per method what is not shared.
+std::string configurations_section(const std::vector<MethodData>& methods) {
+  std::map<std::string, std::map<std::string, int>> counts;  // key -> value -> methods
+  for (const MethodData& md : methods)
+    for (const auto& [key, value] : md.configuration) ++counts[key][value];
+  auto shared = [&](const std::string& key) {
+    const auto& values = counts.at(key);
+    return values.size() == 1 && values.begin()->second == static_cast<int>(methods.size());
+  };
+  auto listed = [&](const MethodData& md, bool want_shared) {
+    std::string text;
+    for (const auto& [key, value] : md.configuration)
+      if (shared(key) == want_shared) text += (text.empty() ? "" : ", ") + key + " " + value;
+    return text;
+  };
+  std::string html =
+      "<h2>Configurations</h2>\n<p>Every method: <code>" +
+      html_escape(methods.empty() ? std::string() : listed(methods.front(), true)) +
+      "</code></p>\n<table><tr><th>method</th><th>experiment</th><th>its own settings</th></tr>\n";
+  for (const MethodData& md : methods)
+    html += "<tr><td>" + html_escape(md.method) + "</td><td>" + html_escape(md.experiment) +
+            "</td><td><code>" + html_escape(listed(md, false)) + "</code></td></tr>\n";
+  return html + "</table>\n";
 }
 
-void write_experiment_results(const std::vector<std::string>& dirs, const std::string& out) {
-  if (dirs.empty()) throw std::invalid_argument("write_experiment_results: no experiment");
+void check_experiment_label(const std::string& label) {
+  if (label.empty()) throw std::invalid_argument("the label is empty");
+  for (const char ch : label)
+    if (ch == ',' || ch == '"' || ch == '[' || ch == ']' || static_cast<unsigned char>(ch) < 32 ||
+        ch == 127)
+      throw std::invalid_argument("the label '" + label +
+                                  "' holds a comma, a quote, a bracket or a control character");
+}
+
+void write_experiment_results(const std::string& dir) {
+  write_experiment_results({ExperimentInput{dir, ""}}, dir);
+}
+
+void write_experiment_results(const std::vector<ExperimentInput>& experiments,
+                              const std::string& out) {
+  if (experiments.empty()) throw std::invalid_argument("write_experiment_results: no experiment");
+  for (const ExperimentInput& e : experiments)
+    if (!e.label.empty()) check_experiment_label(e.label);
   std::filesystem::create_directories(out);
   ExperimentData data;
   std::map<std::string, std::string> method_source;  // method -> the experiment.json it is from
-  for (const std::string& d : dirs) add_experiment(d, out, data, method_source);
+  for (const ExperimentInput& e : experiments) add_experiment(e, out, data, method_source);
   const std::string &env = data.env, &budget = data.budget;
   const std::vector<MethodData>& methods = data.methods;
   const EnvSpec& spec = find_env_spec(env);
@@ -702,6 +762,13 @@ void write_experiment_results(const std::vector<std::string>& dirs, const std::s
     w.StartArray();
     for (const std::string& n : md.missing) w.String(n.c_str());
     w.EndArray();
+    w.Key("configuration");
+    w.StartObject();
+    for (const auto& [key, value] : md.configuration) {
+      w.Key(key.c_str());
+      w.RawValue(value.c_str(), value.size(), rapidjson::kObjectType);
+    }
+    w.EndObject();
     w.Key("final");
     w.StartObject();
     for (const std::string& q : quantities) {
@@ -842,7 +909,8 @@ void write_experiment_results(const std::vector<std::string>& dirs, const std::s
             (wall.empty() ? std::string("&ndash;") : duration_text(mean_std_over_runs(wall).mean)) +
             "</td></tr>\n";
   }
-  html += "</table>\n<h2>Runs</h2>\n<ul>\n";
+  html += "</table>\n" + configurations_section(methods);
+  html += "<h2>Runs</h2>\n<ul>\n";
   for (const MethodData& md : methods) {
     for (const RunData& r : md.runs)
       html += "<li><a href=\"" + html_escape(r.link) + "\">" + html_escape(r.name) + "</a></li>\n";

@@ -6,7 +6,7 @@
 //   DIR/runs/<method>__seed<s>.log   what that run printed
 //   DIR/results.json            per method: the learning curve as mean +- std over seeds at each
 //                               x, the final metrics as mean +- std over seeds, env steps and
-//                               wall time per run
+//                               wall time per run, the runs' configuration
 //   DIR/results.csv             the same numbers in long form
 //                               (method,kind,quantity,x,runs,mean,std)
 //   DIR/results.html            self-contained page: one figure per quantity with a band per
@@ -98,11 +98,24 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& options);
 ExperimentResult run_experiment(const ExperimentOptions& options);
 // Aggregates DIR's finished runs into results.json, results.csv and results.html.
 void write_experiment_results(const std::string& dir);
+// One experiment of a combined report. A non-empty label names its methods "<method> [label]"
+// in the results, so that two experiments of one method (e.g. curricullm with other fine-tune
+// options) show as two series; a label holds no ',', '"', '[', ']' or control character
+// (results.csv stays plain).
+struct ExperimentInput {
+  std::string dir;
+  std::string label;
+};
 // The same over several experiments on one env (e.g. the baselines run as a second experiment
-// beside curricullm's), into OUT/results.*: their methods in the order given, each method from
-// one experiment only (std::invalid_argument naming both experiment.json files otherwise, or
-// the one whose env differs). Over one experiment with OUT = its DIR, the single-DIR results.
-void write_experiment_results(const std::vector<std::string>& dirs, const std::string& out);
+// beside curricullm's), into OUT/results.*: their methods in the order given, each (labelled)
+// method from one experiment only (std::invalid_argument naming both experiment.json files
+// otherwise, or the one whose env differs). Over one experiment with OUT = its DIR, the
+// single-DIR results. Each method's entry also records its runs' configuration (the first run's
+// config.json values less seed and created), and results.html lists them.
+void write_experiment_results(const std::vector<ExperimentInput>& experiments,
+                              const std::string& out);
+// Throws std::invalid_argument naming the label when it is empty or holds a refused character.
+void check_experiment_label(const std::string& label);
 
 // --- the aggregation maths (exposed for tests) ---------------------------------------------
 struct RunCurve {

@@ -291,7 +291,59 @@ TEST(ExperimentCli, ReportCombinesExperimentsIntoTheJointResults) {
   EXPECT_EQ(twice.out, "curricullm: method 'curricullm' is in both " + cl +
                            "/experiment.json and " + joint +
                            "/experiment.json: each method of the results comes from one "
-                           "experiment\n");
+                           "experiment (label one of them to show both: --label " +
+                           joint + "=NAME)\n");
+  // Labelled, one method from two experiments shows as two series; the same configuration and
+  // seed give the same numbers under both names. --label takes one value (joint stays a DIR).
+  const std::string both = temp_dir("labelled");
+  CommandResult labelled = testing::run_curricullm("report " + cl + " --label " + joint +
+                                                   "=again " + joint + " --out " + both);
+  ASSERT_EQ(labelled.code, 0) << labelled.out;
+  rapidjson::Document l = results_without_timing(both);
+  ASSERT_EQ(l["methods"].Size(), 3u);
+  const rapidjson::Value &plain = l["methods"][0], &relabelled = l["methods"][1];
+  EXPECT_STREQ(plain["method"].GetString(), "curricullm");
+  EXPECT_STREQ(relabelled["method"].GetString(), "curricullm [again]");
+  EXPECT_STREQ(l["methods"][2]["method"].GetString(), "her [again]");
+  EXPECT_STREQ(relabelled["per_run"][0]["name"].GetString(), "curricullm__seed1 [again]");
+  EXPECT_EQ(relabelled["final"]["success_rate"]["mean"].GetDouble(),
+            plain["final"]["success_rate"]["mean"].GetDouble());
+  EXPECT_TRUE(relabelled["configuration"] == plain["configuration"]);
+  EXPECT_STREQ(plain["configuration"]["method"].GetString(), "curricullm");
+  EXPECT_EQ(plain["configuration"]["steps_per_subtask"].GetInt(), 400);
+  EXPECT_FALSE(plain["configuration"].HasMember("seed"));
+  EXPECT_NE(read_file(both + "/results.csv").find("\ncurricullm [again],final,success_rate,,1,"),
+            std::string::npos);
+  const std::string labelled_html = read_file(both + "/results.html");
+  for (const std::string& s :
+       {std::string("<p>Every method: <code>env &quot;point-reach&quot;, "),
+        std::string("<tr><td>her [again]</td><td>../curricullm_experiment_joint</td><td><code>"
+                    "method &quot;her&quot;, llm &quot;none&quot;, samples 1</code>"),
+        std::string(">curricullm__seed1 [again]</a>")})
+    EXPECT_NE(labelled_html.find(s), std::string::npos) << s;
+  const std::pair<std::string, std::string> bad_labels[] = {
+      {"--label " + joint,
+       "report: --label '" + joint + "': give DIR=NAME (DIR one of the experiments)"},
+      {"--label " + her + "=x",
+       "report: --label '" + her + "=x': " + her + " is not one of the experiments given"},
+      {"--label " + joint + "=a,b", "report: --label '" + joint +
+                                        "=a,b': the label 'a,b' holds a comma, a quote, a "
+                                        "bracket or a control character"},
+      {"--label " + joint + "=", "report: --label '" + joint + "=': the label is empty"},
+      {"--label " + joint + "=x --label " + joint + "/=y",
+       "report: --label: " + joint + "/ is labelled twice"},
+  };
+  for (const auto& [flags, error] : bad_labels) {
+    CommandResult bad =
+        testing::run_curricullm("report " + cl + " " + joint + " " + flags + " --out " + both);
+    EXPECT_EQ(bad.code, 2) << flags;
+    EXPECT_EQ(bad.out, "curricullm: " + error + "\n") << flags;
+  }
+  CommandResult run_label =
+      testing::run_curricullm("report " + cl + "/runs/curricullm__seed1 --label " + cl + "=x");
+  EXPECT_EQ(run_label.code, 2);
+  EXPECT_EQ(run_label.out, "curricullm: report: --label applies to experiments (" + cl +
+                               "/runs/curricullm__seed1 is a run directory)\n");
   CommandResult again = testing::run_curricullm("report " + cl + " " + cl + "/ --out " + out);
   EXPECT_EQ(again.code, 2);
   EXPECT_EQ(again.out, "curricullm: report: " + cl + "/ is given twice\n");
