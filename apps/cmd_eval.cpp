@@ -2,6 +2,9 @@
 // env's built-in reward as the return), the same evaluation as a run's metrics.json.
 // `--goal FILE` evaluates on other goal/command ranges (`train --goal`'s format; dimensions not
 // named keep their target range), e.g. one fixed command to see whether a policy follows it.
+// Actions are the policy's mean (SB3's deterministic=True, what a run's metrics.json reports);
+// `--sample-actions` draws them from the policy's distribution instead (deterministic=False),
+// seeded by --seed, e.g. to see whether a SAC policy's training success needs its noise.
 #include <cstdio>
 #include <memory>
 
@@ -24,13 +27,15 @@ struct EvalFlags {
   std::string env, policy, goal_file;
   int episodes = 64, horizon = 0, threads = 0;
   uint64_t seed = 0;
-  bool json = false;
+  bool json = false, sample_actions = false;
 };
 
 void run_eval(const EvalFlags& f) {
   const EnvSpec& spec = usage_checked([&]() -> const EnvSpec& { return find_env_spec(f.env); });
   Policy policy = load_input_policy("--policy", f.policy, spec);
-  RolloutSettings settings{f.episodes, f.horizon, f.seed, {}};
+  RolloutSettings settings{f.episodes, f.horizon, f.seed, {}, f.sample_actions};
+  if (f.sample_actions && !policy.can_sample())
+    throw UsageError("--sample-actions: " + f.policy + ": " + kPolicyCannotSample);
   if (!f.goal_file.empty())  // a goal block is a few lines
     settings.goals = usage_checked([&] {
       return parse_goal_ranges(read_input_file("--goal", f.goal_file, 64 * 1024), spec,
@@ -39,12 +44,13 @@ void run_eval(const EvalFlags& f) {
   ThreadPool pool(f.threads);
   FinalMetrics m = evaluate_final(spec, pool, policy, settings, f.policy);
   const std::string task = f.goal_file.empty() ? "target task" : "goal ranges of " + f.goal_file;
-  std::printf("%s on %s (%s): %s\n", f.policy.c_str(), f.env.c_str(), task.c_str(),
-              final_metrics_text(m).c_str());
+  std::printf("%s on %s (%s, %s actions): %s\n", f.policy.c_str(), f.env.c_str(), task.c_str(),
+              f.sample_actions ? "sampled" : "mean", final_metrics_text(m).c_str());
   if (!f.json) return;
   JsonLine j;
   j.add("env", f.env).add("policy", f.policy);
   if (!f.goal_file.empty()) j.add("goals", f.goal_file);
+  j.add("actions", f.sample_actions ? "sampled" : "mean");
   j.add("episodes", m.episodes);
   j.add("horizon", m.horizon);
   j.add("mean_return", m.episode_return.mean).add("mean_return_std", m.episode_return.std);
@@ -59,7 +65,9 @@ void run_eval(const EvalFlags& f) {
 
 void add_eval_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
-      "eval", "Evaluate a saved policy on the target task or given goal ranges (deterministic)");
+      "eval",
+      "Evaluate a saved policy on the target task or given goal ranges (mean actions unless "
+      "--sample-actions)");
   auto f = std::make_shared<EvalFlags>();
   cmd->add_option("--env", f->env, "Env name")->required();
   cmd->add_option("--policy", f->policy, "Learner checkpoint (policy.ckpt)")->required();
@@ -75,6 +83,9 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--seed", f->seed, "Seed of the evaluation envs")->check(seed_number());
   cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
       ->check(count_range(f->threads, 0));
+  cmd->add_flag("--sample-actions", f->sample_actions,
+                "Draw actions from the policy's distribution (seeded by --seed) instead of "
+                "acting by its mean");
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   cmd->callback([f] { run_eval(*f); });
 }

@@ -36,6 +36,8 @@ EvalOptions eval_options(const EnvSpec& spec, const RolloutSettings& s) {
   EvalOptions o;
   o.episodes_per_env = 1;
   o.max_steps = rollout_horizon(spec, s);
+  o.sample_actions = s.sample_actions;
+  o.noise_seed = s.seed;
   return o;
 }
 

@@ -43,6 +43,9 @@ struct RolloutSettings {
   int horizon = 0;    // steps per episode at most; 0 = spec.max_episode_steps
   uint64_t seed = 0;  // env i of every group draws from Rng(seed, i)
   GoalRanges goals;   // empty: the target ranges (`eval --goal` sets others)
+  // Actions sampled from the policy instead of its mean (`eval --sample-actions`), their noise
+  // from Rng(seed, kEvalNoiseStreamBase + env); the loop's evaluations keep the mean.
+  bool sample_actions = false;
 };
 
 struct EvalCandidate {

@@ -241,6 +241,14 @@ void policy_fields(CheckpointFields& f, Policy& p) {
   }
   f.vector("policy.params", p.params);
   persist(f, "policy.norm", p.normalizer);
+  // Optional (PPO's log-std): written when the policy has one, read when the file has it.
+  if (f.loading() ? f.has("policy.log_std") : !p.log_std.empty()) {
+    if (f.loading()) {
+      if (p.algo != Algo::kPpo) f.fail("a " + kind + " policy holds no policy.log_std");
+      p.log_std.assign(p.action_dim, 0.0f);
+    }
+    f.vector("policy.log_std", p.log_std);
+  }
   if (f.loading()) {
     // A diverged training's weights pass the checksum; refused here by name rather than as a
     // NaN action deep inside a rollout.
@@ -254,6 +262,7 @@ void policy_fields(CheckpointFields& f, Policy& p) {
     check_finite("policy.norm.count", &p.normalizer.count, &p.normalizer.count + 1);
     check_finite("policy.norm.mean", p.normalizer.mean.begin(), p.normalizer.mean.end());
     check_finite("policy.norm.m2", p.normalizer.m2.begin(), p.normalizer.m2.end());
+    check_finite("policy.log_std", p.log_std.begin(), p.log_std.end());
   }
 }
 
@@ -272,7 +281,7 @@ Policy Policy::load(const CheckpointReader& r) {
 }
 
 Policy make_policy(Algo algo, const EnvSpec& spec, const Mlp& actor, const float* params,
-                   const ObsNormalizer& normalizer) {
+                   const ObsNormalizer& normalizer, const float* log_std) {
   Policy p;
   p.algo = algo;
   p.env = spec.name;
@@ -281,6 +290,7 @@ Policy make_policy(Algo algo, const EnvSpec& spec, const Mlp& actor, const float
   p.actor = actor;
   p.params.assign(params, params + actor.num_params());
   p.normalizer = normalizer;
+  if (log_std) p.log_std.assign(log_std, log_std + spec.action_dim);
   return p;
 }
 
@@ -312,6 +322,31 @@ void PolicyRunner::act(const float* obs, int n, int stride, float* actions) {
   (void)o_dim;
 }
 
+void PolicyRunner::sample(const float* obs, int n, int stride, Rng* rngs, float* actions) {
+  if (!policy_.can_sample()) throw std::invalid_argument(kPolicyCannotSample);
+  const int a_dim = policy_.action_dim, out_dim = policy_.actor.out_dim();
+  const bool sac = policy_.algo == Algo::kSac;
+  for (int start = 0; start < n; start += ws_.max_batch) {
+    int c = std::min(ws_.max_batch, n - start);
+    policy_.normalizer.normalize(obs + static_cast<size_t>(start) * stride, c, stride,
+                                 input_.data());
+    const float* out = mlp_forward(policy_.actor, policy_.params.data(), input_.data(), c, ws_);
+    for (int j = 0; j < c; ++j) {
+      const float* row = out + static_cast<size_t>(j) * out_dim;
+      float* a = actions + static_cast<size_t>(start + j) * a_dim;
+      Rng& rng = rngs[start + j];
+      for (int k = 0; k < a_dim; ++k) {
+        if (sac) {
+          const float log_std = std::clamp(row[a_dim + k], kSacLogStdMin, kSacLogStdMax);
+          a[k] = std::tanh(row[k] + std::exp(log_std) * rng.normal());
+        } else {
+          a[k] = row[k] + std::exp(policy_.log_std[k]) * rng.normal();
+        }
+      }
+    }
+  }
+}
+
 std::vector<EvalResult> evaluate_policies(BatchEnv& batch, std::span<const Policy* const> policies,
                                           const EvalOptions& options,
                                           const std::function<void(const BatchEnv&)>& on_step) {
@@ -327,8 +362,15 @@ std::vector<EvalResult> evaluate_policies(BatchEnv& batch, std::span<const Polic
   const int n = batch.num_envs(), a_dim = spec.action_dim, o_dim = spec.obs_dim();
   const size_t m = spec.metric_names.size();
   std::vector<std::unique_ptr<PolicyRunner>> runners;
-  for (int g = 0; g < groups; ++g)
+  for (int g = 0; g < groups; ++g) {
     runners.push_back(std::make_unique<PolicyRunner>(*policies[g], batch.group(g).num_envs));
+    if (options.sample_actions && !policies[g]->can_sample())
+      throw std::invalid_argument(kPolicyCannotSample);
+  }
+  std::vector<Rng> noise;
+  if (options.sample_actions)
+    for (int i = 0; i < n; ++i)
+      noise.emplace_back(options.noise_seed, kEvalNoiseStreamBase + static_cast<uint64_t>(i));
   std::vector<EvalResult> results(groups);
   std::vector<int> recorded(n, 0);
   std::vector<float> actions(static_cast<size_t>(n) * a_dim, 0.0f);
@@ -345,8 +387,12 @@ std::vector<EvalResult> evaluate_policies(BatchEnv& batch, std::span<const Polic
     if (all || (options.max_steps > 0 && step >= options.max_steps)) break;
     for (int g = 0; g < groups; ++g) {
       int b = batch.group_begin(g);
-      runners[g]->act(batch.obs() + static_cast<size_t>(b) * o_dim, batch.group(g).num_envs, o_dim,
-                      actions.data() + static_cast<size_t>(b) * a_dim);
+      const float* obs = batch.obs() + static_cast<size_t>(b) * o_dim;
+      float* out = actions.data() + static_cast<size_t>(b) * a_dim;
+      if (options.sample_actions)
+        runners[g]->sample(obs, batch.group(g).num_envs, o_dim, noise.data() + b, out);
+      else
+        runners[g]->act(obs, batch.group(g).num_envs, o_dim, out);
     }
     batch.step(actions);
     if (on_step) on_step(batch);

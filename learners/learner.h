@@ -34,9 +34,15 @@ namespace curricullm {
 // Rng stream ids of learners start here (env streams are 0 .. num_envs - 1).
 constexpr uint64_t kLearnerStreamBase = 1ull << 40;
 
-// A deterministic policy: normaliser + actor network + how its output becomes an action.
-//   Algo::kPpo: action = output (the Gaussian mean), rows 0..A-1
-//   Algo::kSac: action = tanh(output rows 0..A-1) (the squashed Gaussian's mean)
+// SAC's log-std clamp (SB3's LOG_STD_MIN / LOG_STD_MAX), in acting, updates and sampled
+// evaluation.
+constexpr float kSacLogStdMin = -20.0f, kSacLogStdMax = 2.0f;
+
+// A policy: normaliser + actor network + how its output becomes an action.
+//   Algo::kPpo: action = output (the Gaussian mean), rows 0..A-1; sampled: mean + exp(log_std) z
+//   Algo::kSac: action = tanh(output rows 0..A-1) (the squashed Gaussian's mean); sampled:
+//               tanh(mean + exp(clamp(output rows A..2A-1, -20, 2)) z), as SAC acts
+// (z ~ N(0, 1) per action dimension).
 struct Policy {
   Algo algo = Algo::kPpo;
   std::string env;  // EnvSpec::name it was trained on
@@ -44,17 +50,26 @@ struct Policy {
   Mlp actor;
   FloatBuffer params;  // actor.num_params()
   ObsNormalizer normalizer;
+  // PPO: the state-independent log-std (A), field "policy.log_std" (absent from checkpoints
+  // written before 2026-12-24: such a policy acts by its mean only). SAC: empty (the actor's
+  // output holds it).
+  FloatBuffer log_std;
+  bool can_sample() const { return algo == Algo::kSac || !log_std.empty(); }
 
   void save(CheckpointWriter& w) const;  // fields "policy.*"
   // Reads the "policy.*" fields of a learner checkpoint.
   static Policy load(const CheckpointReader& r);
 };
+// Why a policy that cannot sample (!Policy::can_sample()) is refused a sampled evaluation.
+constexpr const char* kPolicyCannotSample =
+    "this PPO policy holds no log-std (its checkpoint was written before 2026-12-24): it acts by "
+    "its mean only, so it cannot be evaluated with sampled actions";
 // Reads the policy (and its normaliser) from a learner checkpoint file.
 Policy load_policy(const std::string& path);
 // A learner's current policy for `spec`: a copy of the actor's first actor.num_params()
-// parameters from `params` and of the normaliser.
+// parameters from `params`, of the normaliser and (PPO) of the action_dim log-stds at log_std.
 Policy make_policy(Algo algo, const EnvSpec& spec, const Mlp& actor, const float* params,
-                   const ObsNormalizer& normalizer);
+                   const ObsNormalizer& normalizer, const float* log_std = nullptr);
 
 // Runs a Policy on batches of observations; owns the scratch (one forward per call).
 class PolicyRunner {
@@ -62,6 +77,10 @@ class PolicyRunner {
   PolicyRunner(const Policy& policy, int max_batch);
   // obs: n rows of obs_dim floats, `stride` floats apart; writes n rows of action_dim floats.
   void act(const float* obs, int n, int stride, float* actions);
+  // The same with actions sampled from the policy's distribution, row j's noise from rngs[j]
+  // (action_dim normal draws per row, in action order). Throws std::invalid_argument when the
+  // policy cannot sample (Policy::can_sample).
+  void sample(const float* obs, int n, int stride, Rng* rngs, float* actions);
 
  private:
   const Policy& policy_;
@@ -69,11 +88,17 @@ class PolicyRunner {
   FloatBuffer input_;
 };
 
-// Deterministic evaluation rollouts (mean actions).
+// Rng stream ids of sampled evaluation actions: env i of an evaluation batch draws its action
+// noise from Rng(noise_seed, kEvalNoiseStreamBase + i), apart from every env and learner stream.
+constexpr uint64_t kEvalNoiseStreamBase = 1ull << 41;
+
+// Evaluation rollouts: deterministic (mean actions) unless `sample_actions`.
 struct EvalOptions {
-  int episodes_per_env = 1;  // completed episodes to record per env
-  int max_steps = 0;         // > 0: stop after this many batch steps, recording unfinished
-                             // episodes (>= 1 step) with their partial return and metrics
+  int episodes_per_env = 1;     // completed episodes to record per env
+  int max_steps = 0;            // > 0: stop after this many batch steps, recording unfinished
+                                // episodes (>= 1 step) with their partial return and metrics
+  bool sample_actions = false;  // actions drawn from the policy (SB3's deterministic=False)
+  uint64_t noise_seed = 0;      // their noise: see kEvalNoiseStreamBase
 };
 struct EvalResult {
   std::vector<EpisodeRecord> episodes;

@@ -577,7 +577,8 @@ void PpoLearner::fill_synthetic_rollout(uint64_t seed) {
 }
 
 Policy PpoLearner::policy() const {
-  return make_policy(Algo::kPpo, spec_, actor_, params_.data(), normalizer_);
+  return make_policy(Algo::kPpo, spec_, actor_, params_.data(), normalizer_,
+                     params_.data() + log_std_offset_);
 }
 
 void PpoLearner::checkpoint_fields(CheckpointFields& f, bool exact_resume) {

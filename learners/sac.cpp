@@ -25,7 +25,7 @@ void for_both_critics(ThreadPool* pool, F&& f) {
   });
 }
 
-constexpr float kLogStdMin = -20.0f, kLogStdMax = 2.0f, kSquashEps = 1e-6f;
+constexpr float kSquashEps = 1e-6f;
 constexpr float kHalfLog2Pi = 0.91893853320467274f;
 
 std::vector<int> with_ends(int in, const std::vector<int>& hidden, int out) {
@@ -134,7 +134,7 @@ void squashed_gaussian(int a_dim, int batch, const float* out, const float* eps,
     float lp = 0.0f;
     for (int k = 0; k < a_dim; ++k) {
       size_t idx = static_cast<size_t>(j) * a_dim + k;
-      float log_std = std::clamp(col[a_dim + k], kLogStdMin, kLogStdMax);
+      float log_std = std::clamp(col[a_dim + k], kSacLogStdMin, kSacLogStdMax);
       float e = eps[idx];
       float uu = col[k] + std::exp(log_std) * e;
       float aa = std::tanh(uu);
@@ -155,8 +155,8 @@ void squashed_gaussian_backward(int a_dim, int batch, const float* out, const fl
     for (int k = 0; k < a_dim; ++k) {
       size_t idx = static_cast<size_t>(j) * a_dim + k;
       float raw = col[a_dim + k];
-      bool clamped = raw < kLogStdMin || raw > kLogStdMax;
-      float s = std::exp(std::clamp(raw, kLogStdMin, kLogStdMax));
+      bool clamped = raw < kSacLogStdMin || raw > kSacLogStdMax;
+      float s = std::exp(std::clamp(raw, kSacLogStdMin, kSacLogStdMax));
       float aa = a[idx], one = 1.0f - aa * aa;
       float h = 2.0f * aa * one / (one + kSquashEps);  // d(-log(1 - a^2 + eps))/du
       float ga = d_action[idx], se = s * eps[idx];

@@ -594,6 +594,27 @@ TEST(EvalCli, EvaluatesASavedPolicyDeterministically) {
   EXPECT_EQ(missing.out, "curricullm: --policy /nonexistent.ckpt: no such file\n");
 }
 
+// --sample-actions: the policy's distribution, seeded by --seed, the same for any thread count.
+TEST(EvalCli, SampledActionsAreSeededAndIndependentOfThreads) {
+  const std::string policy = baseline() + "/latest";
+  const std::string eval =
+      "eval --env ant --policy " + policy + " --episodes 3 --horizon 40 --json";
+  CommandResult mean = run(eval + " --seed 4"), a = run(eval + " --seed 4 --sample-actions"),
+                b = run(eval + " --seed 4 --sample-actions --threads 1"),
+                other = run(eval + " --seed 5 --sample-actions");
+  ASSERT_EQ(a.code, 0) << a.out;
+  EXPECT_EQ(a.out, b.out);
+  EXPECT_NE(a.out.find(policy + " on ant (target task, sampled actions): "), std::string::npos)
+      << a.out;
+  EXPECT_NE(mean.out.find(policy + " on ant (target task, mean actions): "), std::string::npos)
+      << mean.out;
+  EXPECT_NE(last_line(a.out).find("\"actions\": \"sampled\""), std::string::npos);
+  EXPECT_NE(last_line(mean.out).find("\"actions\": \"mean\""), std::string::npos);
+  auto metrics = [](const std::string& line) { return line.substr(line.find("\"episodes\"")); };
+  EXPECT_NE(metrics(last_line(a.out)), metrics(last_line(mean.out)));
+  EXPECT_NE(metrics(last_line(a.out)), metrics(last_line(other.out)));
+}
+
 // --goal: the target's own ranges give the target evaluation; a fixed command gives another.
 TEST(EvalCli, EvaluatesOnGivenGoalRanges) {
   const std::string policy = baseline() + "/latest", dir = fresh_dir("eval_goal");
@@ -611,7 +632,8 @@ TEST(EvalCli, EvaluatesOnGivenGoalRanges) {
                 b = run(eval + " --goal " + fixed);
   ASSERT_EQ(a.code, 0) << a.out;
   ASSERT_EQ(b.code, 0) << b.out;
-  EXPECT_NE(a.out.find(policy + " on ant (goal ranges of " + same + "): "), std::string::npos)
+  EXPECT_NE(a.out.find(policy + " on ant (goal ranges of " + same + ", mean actions): "),
+            std::string::npos)
       << a.out;
   EXPECT_NE(last_line(a.out).find("\"goals\": \"" + same + "\""), std::string::npos);
   // Everything after the "goals" field is the target evaluation's, byte for byte.

@@ -235,6 +235,88 @@ std::string error_of(const std::function<void()>& f) {
   return "(no error)";
 }
 
+// Sampled actions (eval --sample-actions) are the learners' own distributions: PPO's mean plus
+// its state-independent std (now part of the policy file), SAC's tanh-squashed Gaussian with the
+// log-std clamp; noise from the Rng given per row. A PPO file without the log-std acts by its
+// mean only and says so; a SAC file may not carry one.
+TEST(Checkpoint, PoliciesSampleAsTheirLearnersAct) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  ThreadPool pool(1);
+  float obs[3] = {0.5f, -0.2f, 1.0f};
+  auto sampled = [&](const Policy& p, float& z) {
+    Rng rng(5, 7), copy = rng;
+    z = copy.normal();
+    float a = 0;
+    PolicyRunner(p, 1).sample(obs, 1, 3, &rng, &a);
+    return a;
+  };
+  auto mean_of = [&](const Policy& p) {
+    float a = 0;
+    PolicyRunner(p, 1).act(obs, 1, 3, &a);
+    return a;
+  };
+  {
+    Env e(8, 1);
+    PpoLearner l(spec, 0, 8, small_ppo(), 2, 0, pool);
+    e.drive(l, 16);
+    const std::string path = temp_path("ppo_sampling.ckpt");
+    l.save(path);
+    const Policy p = load_policy(path);
+    ASSERT_EQ(p.log_std.size(), 1u);
+    EXPECT_EQ(p.log_std[0], l.params()[l.log_std_offset()]);
+    float z = 0;
+    const float a = sampled(p, z);
+    EXPECT_FLOAT_EQ(a, mean_of(p) + std::exp(p.log_std[0]) * z);
+    EXPECT_NE(a, mean_of(p));
+    Policy old = l.policy();
+    old.log_std.clear();
+    CheckpointWriter w;
+    old.save(w);
+    const std::string old_path = temp_path("ppo_without_log_std.ckpt");
+    w.save(old_path);
+    const Policy loaded = load_policy(old_path);
+    EXPECT_FALSE(loaded.can_sample());
+    EXPECT_EQ(mean_of(loaded), mean_of(p));
+    EXPECT_EQ(error_of([&] { sampled(loaded, z); }), kPolicyCannotSample);
+    EXPECT_EQ(std::string(kPolicyCannotSample),
+              "this PPO policy holds no log-std (its checkpoint was written before 2026-12-24): "
+              "it acts by its mean only, so it cannot be evaluated with sampled actions");
+    BatchEnv batch(make_env("pendulum", 2), pool, BatchConfig{3, 8});
+    batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
+    EvalOptions o;
+    o.sample_actions = true;
+    EXPECT_EQ(error_of([&] { evaluate_policy(batch, loaded, o); }), kPolicyCannotSample);
+  }
+  {
+    Env e(1, 2);
+    SacLearner l(spec, 0, 1, small_sac(), 4, 0);
+    e.drive(l, 80);
+    const std::string path = temp_path("sac_sampling.ckpt");
+    l.save(path);
+    const Policy p = load_policy(path);
+    EXPECT_TRUE(p.log_std.empty());
+    EXPECT_TRUE(p.can_sample());
+    float input[3];
+    p.normalizer.normalize(obs, 1, 3, input);
+    MlpWorkspace ws;
+    ws.resize(p.actor, 1);
+    const float* out = mlp_forward(p.actor, p.params.data(), input, 1, ws);
+    const float mean = out[0], log_std = std::clamp(out[1], -20.0f, 2.0f);
+    float z = 0;
+    const float a = sampled(p, z);
+    EXPECT_FLOAT_EQ(a, std::tanh(mean + std::exp(log_std) * z));
+    EXPECT_NE(a, mean_of(p));
+    EXPECT_FLOAT_EQ(mean_of(p), std::tanh(mean));
+    Policy with = p;
+    with.log_std.assign(1, 0.0f);
+    CheckpointWriter w;
+    with.save(w);
+    const std::string bad = temp_path("sac_with_log_std.ckpt");
+    w.save(bad);
+    EXPECT_EQ(error_of([&] { load_policy(bad); }), bad + ": a sac policy holds no policy.log_std");
+  }
+}
+
 TEST(Checkpoint, CorruptTruncatedForeignAndMismatchedFilesFailNamingTheFile) {
   const EnvSpec& spec = find_env_spec("pendulum");
   ThreadPool pool(1);
