@@ -305,25 +305,15 @@ PolicyRunner::PolicyRunner(const Policy& policy, int max_batch) : policy_(policy
 }
 
 void PolicyRunner::act(const float* obs, int n, int stride, float* actions) {
-  const int o_dim = policy_.obs_dim, a_dim = policy_.action_dim;
-  const int out_dim = policy_.actor.out_dim();
-  const bool squash = policy_.algo == Algo::kSac;
-  for (int start = 0; start < n; start += ws_.max_batch) {
-    int c = std::min(ws_.max_batch, n - start);
-    policy_.normalizer.normalize(obs + static_cast<size_t>(start) * stride, c, stride,
-                                 input_.data());
-    const float* out = mlp_forward(policy_.actor, policy_.params.data(), input_.data(), c, ws_);
-    for (int j = 0; j < c; ++j)
-      for (int k = 0; k < a_dim; ++k) {
-        float m = out[static_cast<size_t>(j) * out_dim + k];
-        actions[static_cast<size_t>(start + j) * a_dim + k] = squash ? std::tanh(m) : m;
-      }
-  }
-  (void)o_dim;
+  run(obs, n, stride, nullptr, actions);
 }
 
 void PolicyRunner::sample(const float* obs, int n, int stride, Rng* rngs, float* actions) {
   if (!policy_.can_sample()) throw std::invalid_argument(kPolicyCannotSample);
+  run(obs, n, stride, rngs, actions);
+}
+
+void PolicyRunner::run(const float* obs, int n, int stride, Rng* rngs, float* actions) {
   const int a_dim = policy_.action_dim, out_dim = policy_.actor.out_dim();
   const bool sac = policy_.algo == Algo::kSac;
   for (int start = 0; start < n; start += ws_.max_batch) {
@@ -334,14 +324,14 @@ void PolicyRunner::sample(const float* obs, int n, int stride, Rng* rngs, float*
     for (int j = 0; j < c; ++j) {
       const float* row = out + static_cast<size_t>(j) * out_dim;
       float* a = actions + static_cast<size_t>(start + j) * a_dim;
-      Rng& rng = rngs[start + j];
       for (int k = 0; k < a_dim; ++k) {
-        if (sac) {
-          const float log_std = std::clamp(row[a_dim + k], kSacLogStdMin, kSacLogStdMax);
-          a[k] = std::tanh(row[k] + std::exp(log_std) * rng.normal());
-        } else {
-          a[k] = row[k] + std::exp(policy_.log_std[k]) * rng.normal();
+        float u = row[k];
+        if (rngs) {
+          const float log_std =
+              sac ? std::clamp(row[a_dim + k], kSacLogStdMin, kSacLogStdMax) : policy_.log_std[k];
+          u += std::exp(log_std) * rngs[start + j].normal();
         }
+        a[k] = sac ? std::tanh(u) : u;
       }
     }
   }

@@ -83,6 +83,8 @@ class PolicyRunner {
   void sample(const float* obs, int n, int stride, Rng* rngs, float* actions);
 
  private:
+  void run(const float* obs, int n, int stride, Rng* rngs, float* actions);  // rngs null: mean
+
   const Policy& policy_;
   MlpWorkspace ws_;
   FloatBuffer input_;
