@@ -277,6 +277,17 @@ Policy Policy::load(const CheckpointReader& r) {
   Policy p;
   CheckpointFields f(r);
   policy_fields(f, p);
+  // A PPO learner file from before policy.log_std: its parameters end with the log-std
+  // (actor, critic, log-std: PpoLearner's layout).
+  if (p.algo == Algo::kPpo && p.log_std.empty() && r.has("ppo.params")) {
+    FloatBuffer all(r.count<float>("ppo.params"));
+    r.get("ppo.params", std::span<float>(all));
+    if (all.size() >= p.params.size() + static_cast<size_t>(p.action_dim)) {
+      p.log_std.assign(all.end() - p.action_dim, all.end());
+      for (float v : p.log_std)
+        if (!std::isfinite(v)) f.fail("field 'ppo.params' holds a non-finite log-std");
+    }
+  }
   return p;
 }
 

@@ -50,9 +50,10 @@ struct Policy {
   Mlp actor;
   FloatBuffer params;  // actor.num_params()
   ObsNormalizer normalizer;
-  // PPO: the state-independent log-std (A), field "policy.log_std" (absent from checkpoints
-  // written before 2026-12-24: such a policy acts by its mean only). SAC: empty (the actor's
-  // output holds it).
+  // PPO: the state-independent log-std (A), field "policy.log_std"; a learner file written
+  // before that field existed gives the last A values of its "ppo.params" instead, a PPO file
+  // with neither (a bare policy file) acts by its mean only. SAC: empty (the actor's output
+  // holds it).
   FloatBuffer log_std;
   bool can_sample() const { return algo == Algo::kSac || !log_std.empty(); }
 
@@ -62,8 +63,8 @@ struct Policy {
 };
 // Why a policy that cannot sample (!Policy::can_sample()) is refused a sampled evaluation.
 constexpr const char* kPolicyCannotSample =
-    "this PPO policy holds no log-std (its checkpoint was written before 2026-12-24): it acts by "
-    "its mean only, so it cannot be evaluated with sampled actions";
+    "this PPO policy holds no log-std (its file has neither policy.log_std nor ppo.params): it "
+    "acts by its mean only, so it cannot be evaluated with sampled actions";
 // Reads the policy (and its normaliser) from a learner checkpoint file.
 Policy load_policy(const std::string& path);
 // A learner's current policy for `spec`: a copy of the actor's first actor.num_params()

@@ -279,8 +279,19 @@ TEST(Checkpoint, PoliciesSampleAsTheirLearnersAct) {
     EXPECT_EQ(mean_of(loaded), mean_of(p));
     EXPECT_EQ(error_of([&] { sampled(loaded, z); }), kPolicyCannotSample);
     EXPECT_EQ(std::string(kPolicyCannotSample),
-              "this PPO policy holds no log-std (its checkpoint was written before 2026-12-24): "
-              "it acts by its mean only, so it cannot be evaluated with sampled actions");
+              "this PPO policy holds no log-std (its file has neither policy.log_std nor "
+              "ppo.params): it acts by its mean only, so it cannot be evaluated with sampled "
+              "actions");
+    // A learner file from before policy.log_std: the log-std is the end of its ppo.params.
+    CheckpointWriter with_params;
+    old.save(with_params);
+    with_params.put("ppo.params", std::span<const float>(l.params().data(), l.params().size()));
+    const std::string learner_path = temp_path("ppo_learner_without_log_std.ckpt");
+    with_params.save(learner_path);
+    const Policy from_params = load_policy(learner_path);
+    ASSERT_TRUE(from_params.can_sample());
+    EXPECT_EQ(from_params.log_std, p.log_std);
+    EXPECT_EQ(sampled(from_params, z), a);
     BatchEnv batch(make_env("pendulum", 2), pool, BatchConfig{3, 8});
     batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
     EvalOptions o;
