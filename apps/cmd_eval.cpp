@@ -80,7 +80,9 @@ void add_eval_command(CLI::App& app) {
   cmd->add_option("--goal", f->goal_file,
                   "Goal/command ranges to evaluate on instead of the target's (`train --goal`'s "
                   "format: one `name: [lo, hi]` per line)");
-  cmd->add_option("--seed", f->seed, "Seed of the evaluation envs")->check(seed_number());
+  cmd->add_option("--seed", f->seed,
+                  "Seed of the evaluation envs (and of the action noise with --sample-actions)")
+      ->check(seed_number());
   cmd->add_option("--threads", f->threads, "Threads (default: all cores)")
       ->check(count_range(f->threads, 0));
   cmd->add_flag("--sample-actions", f->sample_actions,

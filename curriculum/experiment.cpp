@@ -619,7 +619,9 @@ std::vector<std::pair<std::string, std::string>> shown_configuration(
   if (!config.IsObject()) return c;
   for (const auto& m : config.GetObject()) {
     const std::string key = m.name.GetString();
-    if (key != "seed" && key != "created") c.emplace_back(key, json_compact(m.value));
+    // A run's results depend on neither its threads nor when it was made.
+    if (key != "seed" && key != "created" && key != "threads")
+      c.emplace_back(key, json_compact(m.value));
   }
   return c;
 }
@@ -655,11 +657,13 @@ void add_experiment(const ExperimentInput& input, const std::string& out, Experi
     const std::string method = shown(m.GetString());
     auto [it, inserted] = method_source.emplace(method, plan_path);
     if (!inserted)
-      throw std::invalid_argument("method '" + method + "' is in both " + it->second + " and " +
-                                  plan_path +
-                                  ": each method of the results comes from one "
-                                  "experiment (label one of them to show both: --label " +
-                                  dir + "=NAME)");
+      throw std::invalid_argument(
+          "method '" + method + "' is in both " + it->second + " and " + plan_path +
+          ": each method of the results comes from one "
+          "experiment (" +
+          (input.label.empty() ? "label one of them to show both: --label " + dir + "=NAME"
+                               : "give " + dir + " another label") +
+          ")");
     into.methods.push_back(
         {method, {}, {}, {}, std::filesystem::relative(dir, out).generic_string()});
   }

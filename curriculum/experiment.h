@@ -11,7 +11,8 @@
 //                               (method,kind,quantity,x,runs,mean,std)
 //   DIR/results.html            self-contained page: one figure per quantity with a band per
 //                               method (success rate vs env steps as the paper's Fig. 5), the
-//                               final-metrics table (as Table I), links to every run's report
+//                               final-metrics table (as Table I), the methods' configurations,
+//                               links to every run's report
 //
 // Running: each run is a child process (`curricullm run`, or `run --resume` when its directory
 // exists and is unfinished; finished runs are skipped), at most `jobs` at once, each with
@@ -110,8 +111,9 @@ struct ExperimentInput {
 // beside curricullm's), into OUT/results.*: their methods in the order given, each (labelled)
 // method from one experiment only (std::invalid_argument naming both experiment.json files
 // otherwise, or the one whose env differs). Over one experiment with OUT = its DIR, the
-// single-DIR results. Each method's entry also records its runs' configuration (the first run's
-// config.json values less seed and created), and results.html lists them.
+// single-DIR results. Each method's entry also records its runs' configuration (its first
+// planned run's "config" in experiment.json, as the run's config.json holds it, less seed,
+// created and threads), and results.html lists them.
 void write_experiment_results(const std::vector<ExperimentInput>& experiments,
                               const std::string& out);
 // Throws std::invalid_argument naming the label when it is empty or holds a refused character.

@@ -44,7 +44,8 @@ struct RolloutSettings {
   uint64_t seed = 0;  // env i of every group draws from Rng(seed, i)
   GoalRanges goals;   // empty: the target ranges (`eval --goal` sets others)
   // Actions sampled from the policy instead of its mean (`eval --sample-actions`), their noise
-  // from Rng(seed, kEvalNoiseStreamBase + env); the loop's evaluations keep the mean.
+  // from Rng(seed, kEvalNoiseStreamBase + env index within its group); the loop's evaluations
+  // (candidate statistics, curves, final metrics) keep the mean.
   bool sample_actions = false;
 };
 
@@ -82,7 +83,8 @@ std::vector<CandidateStatistics> evaluate_candidates(const EnvSpec& spec, Thread
 
 // Target-task evaluation of K policies at once, repeated during training (learning curves): its
 // own batch of K groups x `episodes` envs on the target ranges with the env's human reward as the
-// return, one episode per env cut at the horizon, deterministic actions. Every call restarts
+// return, one episode per env cut at the horizon, the settings' actions (the loop's: the mean).
+// Every call restarts
 // every env from the same Rng stream state (seed, env index within its group), so successive
 // points of a curve and different candidates see the same initial states and goals (common
 // random numbers). It never touches a training batch or learner.

@@ -277,12 +277,13 @@ Policy Policy::load(const CheckpointReader& r) {
   Policy p;
   CheckpointFields f(r);
   policy_fields(f, p);
-  // A PPO learner file from before policy.log_std: its parameters end with the log-std
-  // (actor, critic, log-std: PpoLearner's layout).
+  // A PPO learner file from before policy.log_std: its parameters are PpoLearner's layout
+  // (actor, critic, log-std), taken only when they begin with this policy's actor.
   if (p.algo == Algo::kPpo && p.log_std.empty() && r.has("ppo.params")) {
     FloatBuffer all(r.count<float>("ppo.params"));
     r.get("ppo.params", std::span<float>(all));
-    if (all.size() >= p.params.size() + static_cast<size_t>(p.action_dim)) {
+    const size_t actor = p.params.size(), a_dim = static_cast<size_t>(p.action_dim);
+    if (all.size() >= actor + a_dim && std::equal(p.params.begin(), p.params.end(), all.begin())) {
       p.log_std.assign(all.end() - p.action_dim, all.end());
       for (float v : p.log_std)
         if (!std::isfinite(v)) f.fail("field 'ppo.params' holds a non-finite log-std");
@@ -368,10 +369,12 @@ std::vector<EvalResult> evaluate_policies(BatchEnv& batch, std::span<const Polic
     if (options.sample_actions && !policies[g]->can_sample())
       throw std::invalid_argument(kPolicyCannotSample);
   }
-  std::vector<Rng> noise;
+  std::vector<Rng> noise;  // per env, keyed by its index within its group (as its env stream)
   if (options.sample_actions)
     for (int i = 0; i < n; ++i)
-      noise.emplace_back(options.noise_seed, kEvalNoiseStreamBase + static_cast<uint64_t>(i));
+      noise.emplace_back(
+          options.noise_seed,
+          kEvalNoiseStreamBase + static_cast<uint64_t>(i - batch.group_begin(batch.group_of(i))));
   std::vector<EvalResult> results(groups);
   std::vector<int> recorded(n, 0);
   std::vector<float> actions(static_cast<size_t>(n) * a_dim, 0.0f);

@@ -1,5 +1,6 @@
 // Learner: the interface every RL algorithm here implements (PpoLearner, SacLearner), and the
-// deterministic Policy used for evaluation and fine-tuning.
+// Policy used for evaluation (its mean action, or sampled: PolicyRunner::sample) and
+// fine-tuning.
 //
 // A learner owns one contiguous range [begin, end) of a BatchEnv's envs (one env group of the
 // CurricuLLM loop): it reads those rows of obs / reward / terminated / truncated / final_obs and
@@ -63,8 +64,8 @@ struct Policy {
 };
 // Why a policy that cannot sample (!Policy::can_sample()) is refused a sampled evaluation.
 constexpr const char* kPolicyCannotSample =
-    "this PPO policy holds no log-std (its file has neither policy.log_std nor ppo.params): it "
-    "acts by its mean only, so it cannot be evaluated with sampled actions";
+    "this PPO policy holds no log-std (its file has no policy.log_std, nor a ppo.params that "
+    "holds its actor): it acts by its mean only, so it cannot be evaluated with sampled actions";
 // Reads the policy (and its normaliser) from a learner checkpoint file.
 Policy load_policy(const std::string& path);
 // A learner's current policy for `spec`: a copy of the actor's first actor.num_params()
@@ -91,8 +92,10 @@ class PolicyRunner {
   FloatBuffer input_;
 };
 
-// Rng stream ids of sampled evaluation actions: env i of an evaluation batch draws its action
-// noise from Rng(noise_seed, kEvalNoiseStreamBase + i), apart from every env and learner stream.
+// Rng stream ids of sampled evaluation actions: the i-th env of each group of an evaluation batch
+// draws its action noise from Rng(noise_seed, kEvalNoiseStreamBase + i), apart from every env
+// and learner stream, so that groups (candidates) meet the same noise as they meet the same
+// starts.
 constexpr uint64_t kEvalNoiseStreamBase = 1ull << 41;
 
 // Evaluation rollouts: deterministic (mean actions) unless `sample_actions`.

@@ -599,11 +599,12 @@ TEST(EvalCli, SampledActionsAreSeededAndIndependentOfThreads) {
   const std::string policy = baseline() + "/latest";
   const std::string eval =
       "eval --env ant --policy " + policy + " --episodes 3 --horizon 40 --json";
-  CommandResult mean = run(eval + " --seed 4"), a = run(eval + " --seed 4 --sample-actions"),
-                b = run(eval + " --seed 4 --sample-actions --threads 1"),
+  CommandResult mean = run(eval + " --seed 4"),
+                a = run(eval + " --seed 4 --sample-actions --threads 1"),
+                b = run(eval + " --seed 4 --sample-actions --threads 2"),
                 other = run(eval + " --seed 5 --sample-actions");
   ASSERT_EQ(a.code, 0) << a.out;
-  EXPECT_EQ(a.out, b.out);
+  EXPECT_EQ(last_line(a.out), last_line(b.out));
   EXPECT_NE(a.out.find(policy + " on ant (target task, sampled actions): "), std::string::npos)
       << a.out;
   EXPECT_NE(mean.out.find(policy + " on ant (target task, mean actions): "), std::string::npos)

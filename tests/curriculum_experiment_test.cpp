@@ -332,6 +332,10 @@ TEST(ExperimentCli, ReportCombinesExperimentsIntoTheJointResults) {
       {"--label " + joint + "=", "report: --label '" + joint + "=': the label is empty"},
       {"--label " + joint + "=x --label " + joint + "/=y",
        "report: --label: " + joint + "/ is labelled twice"},
+      {"--label " + cl + "=x --label " + joint + "=x",
+       "method 'curricullm [x]' is in both " + cl + "/experiment.json and " + joint +
+           "/experiment.json: each method of the results comes from one experiment (give " + joint +
+           " another label)"},
   };
   for (const auto& [flags, error] : bad_labels) {
     CommandResult bad =

@@ -279,9 +279,9 @@ TEST(Checkpoint, PoliciesSampleAsTheirLearnersAct) {
     EXPECT_EQ(mean_of(loaded), mean_of(p));
     EXPECT_EQ(error_of([&] { sampled(loaded, z); }), kPolicyCannotSample);
     EXPECT_EQ(std::string(kPolicyCannotSample),
-              "this PPO policy holds no log-std (its file has neither policy.log_std nor "
-              "ppo.params): it acts by its mean only, so it cannot be evaluated with sampled "
-              "actions");
+              "this PPO policy holds no log-std (its file has no policy.log_std, nor a ppo.params "
+              "that holds its actor): it acts by its mean only, so it cannot be evaluated with "
+              "sampled actions");
     // A learner file from before policy.log_std: the log-std is the end of its ppo.params.
     CheckpointWriter with_params;
     old.save(with_params);
@@ -292,6 +292,15 @@ TEST(Checkpoint, PoliciesSampleAsTheirLearnersAct) {
     ASSERT_TRUE(from_params.can_sample());
     EXPECT_EQ(from_params.log_std, p.log_std);
     EXPECT_EQ(sampled(from_params, z), a);
+    // Parameters that do not begin with the policy's actor are not taken for its log-std.
+    FloatBuffer foreign = l.params();
+    foreign[0] += 1.0f;
+    CheckpointWriter with_foreign;
+    old.save(with_foreign);
+    with_foreign.put("ppo.params", std::span<const float>(foreign.data(), foreign.size()));
+    const std::string foreign_path = temp_path("ppo_foreign_params.ckpt");
+    with_foreign.save(foreign_path);
+    EXPECT_FALSE(load_policy(foreign_path).can_sample());
     BatchEnv batch(make_env("pendulum", 2), pool, BatchConfig{3, 8});
     batch.set_reward(builtin_reward_kernel("pendulum_gym").fn());
     EvalOptions o;
