@@ -27,6 +27,7 @@
 #include "curriculum/json_util.h"
 #include "curriculum/loop.h"
 #include "curriculum/report.h"
+#include "curriculum/run_dir.h"
 #include "kernels/reward_kernel.h"
 #include "learners/group_trainer.h"
 #include "robots/registry.h"
@@ -613,15 +614,15 @@ struct ExperimentData {
   std::vector<MethodData> methods;
 };
 
+// A method's configuration as results.* show it: its first run's config.json less what its
+// runs differ in.
 std::vector<std::pair<std::string, std::string>> shown_configuration(
     const rapidjson::Value& config) {
   std::vector<std::pair<std::string, std::string>> c;
   if (!config.IsObject()) return c;
   for (const auto& m : config.GetObject()) {
     const std::string key = m.name.GetString();
-    // A run's results depend on neither its threads nor when it was made.
-    if (key != "seed" && key != "created" && key != "threads")
-      c.emplace_back(key, json_compact(m.value));
+    if (!run_config_key_is_per_run(key)) c.emplace_back(key, json_compact(m.value));
   }
   return c;
 }

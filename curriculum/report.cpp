@@ -11,6 +11,7 @@
 #include "curriculum/json_util.h"
 #include "curriculum/loop_train.h"
 #include "curriculum/run_dir.h"
+#include "curriculum/run_eval.h"
 #include "robots/registry.h"
 
 namespace curricullm {
@@ -92,9 +93,11 @@ std::string pre(const std::string& text) {
   return "<pre>" + html_escape(text) + "</pre>\n";
 }
 
-// `episode_metrics`: the env's per-episode metric columns (besides mean_return, ...).
+// `episode_metrics`: the env's per-episode metric columns (besides mean_return, ...);
+// `has_success`: whether the env has a success test (without one, success_rate is a column of
+// zeros that would read as a policy that never succeeds, so it is not drawn).
 std::string candidate_curves(const std::string& csv_path,
-                             const std::vector<std::string>& episode_metrics,
+                             const std::vector<std::string>& episode_metrics, bool has_success,
                              const std::string& x_column = "step") {
   if (!file_exists(csv_path)) return "<p class=\"muted\">no train.csv</p>\n";
   CsvTable t;
@@ -113,7 +116,8 @@ std::string candidate_curves(const std::string& csv_path,
   for (size_t c = 0; c < t.header.size(); ++c) {
     const std::string& name = t.header[c];
     if (name == "step" || name == "lineage_step" || name == "episodes" || name == "wall_time" ||
-        name == "steps_per_s" || name.rfind("time_", 0) == 0)
+        name == "steps_per_s" || name.rfind("time_", 0) == 0 ||
+        (name == "success_rate" && !has_success))
       continue;
     std::vector<double> px, ys;
     const bool per_episode =
@@ -136,10 +140,13 @@ void stats_section(std::string& out, const std::string& path) {
     out += "<p class=\"muted\">no stats.json</p>\n";
     return;
   }
+  // Without a success test (has_success false) the file's success_rate is a placeholder 0.
+  auto has = d.FindMember("has_success");
+  const bool has_success = has == d.MemberEnd() || !has->value.IsBool() || has->value.GetBool();
   out += "<table>\n";
   for (const auto& m : d.GetObject()) {
     std::string key = m.name.GetString();
-    if (key == "variables" || key == "agent") continue;
+    if (key == "variables" || key == "agent" || (key == "success_rate" && !has_success)) continue;
     if (m.value.IsObject()) {
       for (const auto& sub : m.value.GetObject())
         out += "<tr><th>" + html_escape(key + " " + sub.name.GetString()) + "</th><td>" +
@@ -312,7 +319,7 @@ std::string svg_series_chart(const std::string& title, const std::string& x_labe
   return out + "</svg>";
 }
 
-std::string run_curve_section(const std::string& dir) {
+std::string run_curve_section(const std::string& dir, bool has_success) {
   const std::string path = dir + "/curve.csv";
   if (!file_exists(path))
     return "<p class=\"muted\">no curve.csv yet (written after each decision; "
@@ -326,12 +333,15 @@ std::string run_curve_section(const std::string& dir) {
   }
   const int x = t.column("lineage_step");
   if (x < 0 || t.rows.empty()) return "<p class=\"muted\">curve.csv has no points</p>\n";
+  std::vector<size_t> shown;  // columns of the table; charts for those after the first four
+  for (size_t c = 0; c < t.header.size(); ++c)
+    if (has_success || t.header[c] != "success_rate") shown.push_back(c);
   std::string out =
       "<p>The target task (target ranges, the env's own success test and metrics, return = its "
       "built-in reward) evaluated during training with deterministic actions on the same env "
       "streams at every point; x = env steps of the chosen lineage (the steps of every "
       "candidate are in the table).</p>\n<div>";
-  for (size_t c = 0; c < t.header.size(); ++c) {
+  for (size_t c : shown) {
     const std::string& h = t.header[c];
     if (h == "lineage_step" || h == "all_candidates_step" || h == "subtask" || h == "candidate")
       continue;
@@ -341,11 +351,11 @@ std::string run_curve_section(const std::string& dir) {
     out += svg_series_chart(h, "env steps (chosen lineage)", {s}, 340, 200);
   }
   out += "</div>\n<details><summary>Curve points</summary><table>\n<tr>";
-  for (const std::string& h : t.header) out += "<th>" + html_escape(h) + "</th>";
+  for (size_t c : shown) out += "<th>" + html_escape(t.header[c]) + "</th>";
   out += "</tr>\n";
   for (const auto& r : t.rows) {
     out += "<tr>";
-    for (double v : r) out += "<td>" + fmt(v) + "</td>";
+    for (size_t c : shown) out += "<td>" + fmt(r[c]) + "</td>";
     out += "</tr>\n";
   }
   return out + "</table></details>\n";
@@ -357,8 +367,11 @@ std::string render_report(const std::string& dir) {
     throw std::runtime_error(dir + " is not a run directory (no config.json)");
   RunConfig config = parse_run_config(read_file(config_path), config_path);
   std::vector<std::string> metric_names;
+  bool has_success = true;  // an env this build does not know: show every column
   try {
-    metric_names = find_env_spec(config.env).metric_names;
+    const EnvSpec& spec = find_env_spec(config.env);
+    metric_names = spec.metric_names;
+    has_success = env_has_success(spec);
   } catch (const std::exception&) {
   }
   RunProgress progress;
@@ -406,7 +419,8 @@ std::string render_report(const std::string& dir) {
     out += "<p class=\"muted\">not finished: no metrics.json yet</p>\n";
   }
 
-  out += "<h2 id=\"curve\">Learning curve (target task)</h2>\n" + run_curve_section(dir);
+  out +=
+      "<h2 id=\"curve\">Learning curve (target task)</h2>\n" + run_curve_section(dir, has_success);
 
   out += "<h2 id=\"curriculum\">Curriculum</h2>\n";
   rapidjson::Document curriculum;
@@ -470,10 +484,10 @@ std::string render_report(const std::string& dir) {
                                                            "cleanly)</p>\n")
                                              : pre(log));
       out += "<h4>Training curves (train.csv)</h4>\n" +
-             candidate_curves(cdir + "/train.csv", metric_names);
+             candidate_curves(cdir + "/train.csv", metric_names, has_success);
       if (file_exists(cdir + "/curve.csv"))
         out += "<h4>Target-task curve (curve.csv)</h4>\n" +
-               candidate_curves(cdir + "/curve.csv", metric_names, "lineage_step");
+               candidate_curves(cdir + "/curve.csv", metric_names, has_success, "lineage_step");
       out += "<h4>Evaluation statistics (stats.json)</h4>\n";
       stats_section(out, cdir + "/stats.json");
       out += "</details>\n";

@@ -40,8 +40,9 @@ std::string svg_series_chart(const std::string& title, const std::string& x_labe
                              const std::vector<ChartSeries>& series, int width = 460,
                              int height = 280);
 // The run's learning curve section (DIR/curve.csv): one chart per column against the lineage's
-// env steps, and the points as a table.
-std::string run_curve_section(const std::string& dir);
+// env steps, and the points as a table; the success_rate column only when `has_success` (the
+// env has a success test; without one the column holds zeros).
+std::string run_curve_section(const std::string& dir, bool has_success);
 // &, <, >, " escaped.
 std::string html_escape(const std::string& text);
 

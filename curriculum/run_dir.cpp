@@ -82,6 +82,11 @@ T parse_record(const std::string& json, const std::string& where, Fields fields,
 
 // config.json's fields in file order: the one list run_config_json and parse_run_config use.
 // Fallbacks are what runs made before a key existed did.
+// config.json's keys that differ between the runs of one method of an experiment.
+constexpr const char* kThreadsKey = "threads";
+constexpr const char* kSeedKey = "seed";
+constexpr const char* kCreatedKey = "created";
+
 void config_fields(JsonFields& f, RunConfig& c) {
   f.text("env", c.env, "");
   if (f.reading() && c.env.empty()) throw std::runtime_error(f.where() + ": missing \"env\"");
@@ -123,12 +128,16 @@ void config_fields(JsonFields& f, RunConfig& c) {
   f.integer("final_episodes", c.final_episodes, c.final_episodes);
   f.integer("eval_every", c.eval_every, c.eval_every);
   f.integer("curve_episodes", c.curve_episodes, 0);  // runs before learning curves had none
-  f.integer("threads", c.threads, c.threads);
-  f.unsigned_integer("seed", c.seed, c.seed);
-  f.text("created", c.created, "");
+  f.integer(kThreadsKey, c.threads, c.threads);
+  f.unsigned_integer(kSeedKey, c.seed, c.seed);
+  f.text(kCreatedKey, c.created, "");
 }
 
 }  // namespace
+
+bool run_config_key_is_per_run(const std::string& key) {
+  return key == kThreadsKey || key == kSeedKey || key == kCreatedKey;
+}
 
 std::string run_config_json(const RunConfig& c) {
   return record_json(c, config_fields);

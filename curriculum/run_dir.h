@@ -41,6 +41,9 @@ namespace curricullm {
 // config.json: RunConfig (run_config.h) as the run directory stores it.
 std::string run_config_json(const RunConfig& config);
 RunConfig parse_run_config(const std::string& json, const std::string& where);
+// Whether config.json's `key` is one the runs of one experiment method differ in: its seed, its
+// creation time and its thread count (results depend on none of them but the seed).
+bool run_config_key_is_per_run(const std::string& key);
 // "<env>__<method>__<seed>__<YYYYmmdd-HHMMSS>" (UTC) for `runs/`.
 std::string default_run_name(const RunConfig& config, int64_t unix_seconds);
 

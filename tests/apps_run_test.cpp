@@ -408,7 +408,10 @@ TEST(RunCli, PaperProtocolRunsEndToEnd) {
                        "budget for env 'point-reach'"),
             std::string::npos)
       << r.out;
-  EXPECT_NE(slurp(d + "/report.html").find("; protocol paper; "), std::string::npos);
+  const std::string report = slurp(d + "/report.html");
+  EXPECT_NE(report.find("; protocol paper; "), std::string::npos);
+  // A goal env has a success test: its success rate is charted (the curve's and train.csv's).
+  EXPECT_NE(report.find(">success_rate</text>"), std::string::npos);
   const std::string transcript = slurp(d + "/transcript.jsonl");
   EXPECT_NE(transcript.find("as maximising, minimising or setting one of the listed state"),
             std::string::npos);

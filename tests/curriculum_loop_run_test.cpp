@@ -195,6 +195,9 @@ TEST(LoopRun, BuiltinRunWritesEveryFileOfTheRunDirectory) {
   EXPECT_EQ(html.find("<script"), std::string::npos);
   EXPECT_EQ(html.find(" src="), std::string::npos);
   EXPECT_EQ(html.find("<link"), std::string::npos);
+  // The ant has no success test: its success_rate columns and fields hold zeros and are neither
+  // charted nor tabled (they would read as a policy that never succeeds).
+  EXPECT_EQ(html.find("success_rate"), std::string::npos);
 
   // Resuming the finished run redoes nothing and keeps the metrics.
   const std::string metrics = read_file(dir + "/metrics.json");
