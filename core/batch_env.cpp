@@ -26,9 +26,11 @@ BatchEnv::BatchEnv(std::unique_ptr<EnvInstances> envs, ThreadPool& pool, BatchCo
   rngs_.reserve(num_envs_);
   for (int i = 0; i < num_envs_; ++i) rngs_.emplace_back(config_.seed, static_cast<uint64_t>(i));
   state_ = ColumnStore(s.schema.num_columns(), num_envs_);
+  final_state_ = ColumnStore(s.schema.num_columns(), num_envs_);
   obs_.assign(static_cast<size_t>(num_envs_) * s.obs_dim(), 0.0f);
   final_obs_ = obs_;
   reward_.assign(num_envs_, 0.0f);
+  reward_bonus_.assign(num_envs_, 0.0f);
   clamped_actions_.assign(static_cast<size_t>(num_envs_) * s.action_dim, 0.0f);
   terminated_.assign(num_envs_, 0);
   truncated_.assign(num_envs_, 0);
@@ -199,6 +201,7 @@ void BatchEnv::step_block(int begin, int end, const float* actions, StageSeconds
   auto t3 = clock::now();
   for (int i = begin; i < end; ++i) {
     const EnvStatus& st = status[i - begin];
+    reward_bonus_[i] = st.reward_bonus;
     float r = reward_[i] + st.reward_bonus;
     if (!std::isfinite(r)) r = 0.0f, ++nonfinite;
     reward_[i] = r;
@@ -220,6 +223,7 @@ void BatchEnv::step_block(int begin, int end, const float* actions, StageSeconds
       if (!s.metric_names.empty())
         envs_->episode_metrics(
             i, last_metrics_.data() + static_cast<size_t>(i) * s.metric_names.size());
+      for (int c = 0; c < state_.num_columns(); ++c) final_state_.at(c, i) = state_.at(c, i);
       ++finished;
       reset_env(i);
     }

@@ -20,6 +20,9 @@
 //                 truncated     (N)      1 if it hit max_episode_steps (and did not terminate)
 //                 success       (N)      1 if the success test held at this step
 //                 final_obs     (N x O)  last obs of the finished episode (valid where done)
+//                 final_state   (C x N)  state columns of that last step, before the auto-reset
+//                                        rewrote them (valid where done; the reward's input)
+//                 reward_bonus  (N)      the env's fixed bonus within this step's reward
 //                 episode_return(N)      running undiscounted return of the current episode
 //                 episode_length(N)      steps taken in the current episode
 //                 last_episode  (N)      record of each env's most recently finished episode
@@ -110,6 +113,8 @@ class BatchEnv {
   const uint8_t* success() const { return success_.data(); }
   bool done(int env) const { return terminated_[env] || truncated_[env]; }
   const ColumnStore& state() const { return state_; }
+  const ColumnStore& final_state() const { return final_state_; }
+  const float* reward_bonus() const { return reward_bonus_.data(); }
   const float* episode_return() const { return episode_return_.data(); }
   const int* episode_length() const { return episode_length_.data(); }
   const EpisodeRecord& last_episode(int env) const { return last_episode_[env]; }
@@ -146,8 +151,8 @@ class BatchEnv {
   GoalRanges target_goals_;
 
   std::vector<Rng> rngs_;
-  ColumnStore state_;
-  std::vector<float> obs_, final_obs_, reward_, clamped_actions_;
+  ColumnStore state_, final_state_;
+  std::vector<float> obs_, final_obs_, reward_, reward_bonus_, clamped_actions_;
   std::vector<uint8_t> terminated_, truncated_, success_, ever_success_;
   std::vector<float> episode_return_;
   std::vector<int> episode_length_;

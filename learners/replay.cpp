@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
+
+#include "core/kernel_guard.h"
 
 namespace curricullm {
 
@@ -127,6 +130,36 @@ void ReplayBuffer::sample_her(int batch, const HerRelabelling& her, Rng& rng,
   }
 }
 
+void ReplayBuffer::init_states(int columns) {
+  const int64_t rows = slots_ * num_envs_;
+  if (rows > INT32_MAX)
+    throw std::invalid_argument("ReplayBuffer: " + std::to_string(rows) +
+                                " rows are too many to keep their env states");
+  states_ = ColumnStore(columns, static_cast<int>(rows));
+  bonus_.assign(static_cast<size_t>(rows), 0.0f);
+}
+
+void ReplayBuffer::store_state(int i, const ColumnStore& src, int src_row, float bonus) {
+  const int row = static_cast<int>(pos_ * num_envs_ + i);
+  for (int c = 0; c < states_.num_columns(); ++c) states_.at(c, row) = src.at(c, src_row);
+  bonus_[row] = bonus;
+}
+
+int ReplayBuffer::relabel(RewardKernelFn reward) {
+  const int64_t rows = size();
+  if (reward) {
+    if (int signal = call_guarded(reward, states_.column_pointers(), 0, rows, rewards_.data()))
+      return signal;
+  } else {
+    std::fill(rewards_.begin(), rewards_.begin() + rows, 0.0f);
+  }
+  for (int64_t r = 0; r < rows; ++r) {
+    const float v = rewards_[r] + bonus_[r];
+    rewards_[r] = std::isfinite(v) ? v : 0.0f;
+  }
+  return 0;
+}
+
 void ReplayBuffer::persist(CheckpointFields& f, const std::string& p) {
   int64_t slots = slots_;
   f.value(p + ".slots", slots);
@@ -148,6 +181,19 @@ void ReplayBuffer::persist(CheckpointFields& f, const std::string& p) {
   f.array(p + ".ep_start", std::span<int32_t>(ep_start_.data(), rows));
   f.array(p + ".ep_length", std::span<int32_t>(ep_length_.data(), rows));
   f.vector(p + ".current_start", current_start_);
+  if (!has_states()) return;
+  if (!f.has(p + ".state_columns"))
+    f.fail(
+        "its replay buffer holds no env states (it was written without --sac "
+        "finetune_replay=1), so its rewards cannot be recomputed for another task code");
+  int32_t columns = states_.num_columns();
+  f.value(p + ".state_columns", columns);
+  if (columns != states_.num_columns())
+    f.fail("replay buffer states have " + std::to_string(columns) + " columns, this env " +
+           std::to_string(states_.num_columns()));
+  for (int c = 0; c < columns; ++c)
+    f.array(p + ".states." + std::to_string(c), std::span<float>(states_.column(c), rows));
+  f.array(p + ".bonus", std::span<float>(bonus_.data(), rows));
 }
 
 }  // namespace curricullm

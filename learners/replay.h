@@ -11,11 +11,18 @@
 //   ep_length  (rows)      that episode's length once it has ended; 0 while it runs or after
 //                          any of its rows has been overwritten (such rows are never relabelled)
 // Writing a slot that holds part of an old episode first invalidates that whole episode.
+// With init_states (a fine-tune's carried replay, SacConfig::finetune_replay), also:
+//   states     (C x rows) the env's state columns after the step (before an auto-reset), SoA as
+//                         BatchEnv::state(): what a reward kernel reads, so relabel() can
+//                         recompute every stored reward for another task code
+//   bonus      (rows)      the env's fixed bonus within the stored reward
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
+#include "core/batch_env.h"
+#include "core/columns.h"
 #include "core/env.h"
 #include "core/rng.h"
 #include "learners/checkpoint.h"
@@ -63,6 +70,17 @@ class ReplayBuffer {
   }
   void commit(const float* rewards, const uint8_t* terminated, const uint8_t* done);
 
+  // Keeps each transition's state columns and reward bonus (see the header comment); call after
+  // init. `columns`: the env schema's column count.
+  void init_states(int columns);
+  bool has_states() const { return states_.num_columns() > 0; }
+  // Observe time, before commit: env i's state row `src_row` of `src` and its bonus.
+  void store_state(int i, const ColumnStore& src, int src_row, float bonus);
+  // Every stored reward recomputed as reward(states) + bonus (non-finite -> 0, as BatchEnv
+  // does); nullptr: the bonus alone. Returns 0, or the signal that stopped the kernel (the
+  // rewards are then unspecified). Needs init_states.
+  int relabel(RewardKernelFn reward);
+
   // Uniform over stored transitions.
   void sample(int batch, Rng& rng, SampledBatch& out) const;
   // HER "future" (Andrychowicz et al.; SB3's HerReplayBuffer): transitions of finished episodes
@@ -73,11 +91,14 @@ class ReplayBuffer {
   void sample_her(int batch, const HerRelabelling& her, Rng& rng, SampledBatch& out) const;
 
   // Checkpoint fields "<prefix>.*" (CheckpointFields: one list for save and load); only the
-  // filled slots are stored. Loading fails unless the file's slots per env are this buffer's.
+  // filled slots are stored. Loading fails unless the file's slots per env are this buffer's,
+  // and, for a buffer with states, unless the file holds them for the same column count.
   void persist(CheckpointFields& f, const std::string& prefix);
 
   // Direct access for tests.
   int64_t pos() const { return pos_; }
+  float reward(int64_t row) const { return rewards_[row]; }
+  const ColumnStore& states() const { return states_; }
   const float* next_obs_row(int64_t row) const {
     return next_obs_.data() + static_cast<size_t>(row) * obs_dim_;
   }
@@ -93,6 +114,8 @@ class ReplayBuffer {
   bool full_ = false;
   FloatBuffer obs_, next_obs_, actions_, rewards_, terminated_;
   std::vector<int32_t> ep_start_, ep_length_, current_start_;
+  ColumnStore states_;  // (C x rows) when has_states()
+  FloatBuffer bonus_;   // (rows) when has_states()
 };
 
 }  // namespace curricullm

@@ -100,6 +100,7 @@ const std::vector<ConfigOption<SacConfig>>& sac_options() {
       {"learning_starts", nullptr, nullptr, &SacConfig::learning_starts, {}, {0}},
       {"finetune_warmup", nullptr, nullptr, &SacConfig::finetune_warmup, {}, {0}},
       {"finetune_learning_rate", &SacConfig::finetune_learning_rate, {}, {}, {}, {0}},
+      {"finetune_replay", nullptr, nullptr, nullptr, &SacConfig::finetune_replay},
       {"tau", &SacConfig::tau, {}, {}, {}, {0, 1, true}},
       {"gamma", &SacConfig::gamma, {}, {}, {}, {0, 1}},
       {"utd_ratio", &SacConfig::utd_ratio, {}, {}, {}, {0}},
@@ -197,6 +198,10 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
   if (end <= begin) throw std::invalid_argument("SacLearner: empty env range");
   check_sac_config(config_);
   if (config_.her) her_ = her_relabelling(spec, config_.her_k);  // throws for non-goal envs
+  if (config_.finetune_replay && (config_.her || config_.shards > 1))
+    throw std::invalid_argument(
+        "SAC option finetune_replay=1 needs shards=1 and no HER (the carried replay is one "
+        "buffer whose rewards its task code recomputes; HER's rewards are the env's own)");
   layout_ = make_shard_layout("SacLearner", config_.shards, placement, num_envs());
   if (config_.batch_size % layout_.shards != 0)
     throw std::invalid_argument("SacLearner: batch_size " + std::to_string(config_.batch_size) +
@@ -226,6 +231,7 @@ SacLearner::SacLearner(const EnvSpec& spec, int begin, int end, const SacConfig&
   const int se = layout_.shard_envs;
   if (layout_.shards == 1) {
     replay_.init(o, a, n, std::max<int64_t>(config_.buffer_size, n));
+    if (config_.finetune_replay) replay_.init_states(spec.schema.num_columns());
   } else {
     const int bs = b / layout_.shards;
     for (int j = 0; j < layout_.local; ++j) {
@@ -350,12 +356,21 @@ void SacLearner::observe_block(const BatchEnv& batch, int first, int count, Repl
     done[i] = batch.done(env) ? 1 : 0;
     const float* src = (done[i] ? batch.final_obs() : batch.obs()) + static_cast<size_t>(env) * o;
     std::copy_n(src, o, next + static_cast<size_t>(i) * o);
+    if (replay.has_states())
+      replay.store_state(i, done[i] ? batch.final_state() : batch.state(), env,
+                         batch.reward_bonus()[env]);
   }
   replay.commit(batch.reward() + first, batch.terminated() + first, done);
 }
 
 void SacLearner::observe(const BatchEnv& batch) {
   const int n = num_envs();
+  if (relabel_pending_) {
+    const int group = batch.group_of(begin_);
+    if (int signal = replay_.relabel(batch.group(group).reward))
+      throw RewardKernelFault(group, begin_, end_, signal);
+    relabel_pending_ = false;
+  }
   if (shards_.empty()) {
     observe_block(batch, begin_, n, replay_, done_.data());
     env_steps_ += n;
@@ -723,10 +738,15 @@ void SacLearner::load(const std::string& path) {
 
 void SacLearner::init_from(const std::string& path) {
   load_learner_checkpoint(
-      path, Algo::kSac, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, false); },
+      path, Algo::kSac, spec_,
+      [this](CheckpointFields& f) {
+        checkpoint_fields(f, false);
+        if (config_.finetune_replay) replay_.persist(f, "sac.replay");
+      },
       layout_.collective);
   normalizer_.enabled = normalizer_.enabled || config_.normalize_obs;
   fine_tuned_ = true;
+  relabel_pending_ = config_.finetune_replay;
 }
 
 }  // namespace curricullm

@@ -59,6 +59,13 @@ struct SacConfig {
   // A fine-tune's learning rate for the actor, the critics and the entropy coefficient; 0: the
   // learning_rate (a fine-tune starts from a trained policy whose critic already fits its task).
   float finetune_learning_rate = 0.0f;
+  // A fine-tune starts with the checkpoint's replay buffer instead of an empty one, every stored
+  // reward recomputed by its own task code (the reward kernel of its envs' group) from the env
+  // states kept with each transition; its policy acts from the first step and the updates start
+  // after finetune_warmup env steps (0: at once). Every learner of such a run keeps those states
+  // (C floats more per transition) so that its checkpoint can seed one; a checkpoint without
+  // them is refused. Needs shards = 1 and no HER.
+  bool finetune_replay = false;
   float tau = 0.005f;
   float gamma = 0.99f;
   float utd_ratio = 1.0f;
@@ -202,7 +209,12 @@ class SacLearner : public Learner {
   // init_from was called; kept in exact checkpoints ("sac.fine_tune") so that a resumed fine-tune
   // goes on with its warm-up and learning rate.
   bool fine_tuned_ = false;
-  bool policy_warmup() const { return fine_tuned_ && config_.finetune_warmup > 0; }
+  bool policy_warmup() const {
+    return fine_tuned_ && (config_.finetune_warmup > 0 || config_.finetune_replay);
+  }
+  // init_from carried a replay whose rewards are its old task code's: the first observe
+  // recomputes them with the batch's reward kernel for this learner's envs.
+  bool relabel_pending_ = false;
   float learning_rate() const {
     return fine_tuned_ && config_.finetune_learning_rate > 0 ? config_.finetune_learning_rate
                                                              : config_.learning_rate;

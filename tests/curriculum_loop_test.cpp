@@ -319,8 +319,8 @@ TEST(RunConfigResolve, SacOptionsOverrideThePresetAndReachConfigJson) {
   unknown.sac_options = {"lr=1"};
   expect_usage_error(unknown,
                      "--sac 'lr=1': unknown option 'lr' (known: learning_rate, batch_size, "
-                     "buffer_size, learning_starts, finetune_warmup, finetune_learning_rate, tau, "
-                     "gamma, utd_ratio, "
+                     "buffer_size, learning_starts, finetune_warmup, finetune_learning_rate, "
+                     "finetune_replay, tau, gamma, utd_ratio, "
                      "target_update_interval, "
                      "init_ent_coef, auto_entropy, normalize_obs, her_k, bf16)");
 }

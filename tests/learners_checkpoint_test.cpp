@@ -337,6 +337,74 @@ TEST(Checkpoint, PoliciesSampleAsTheirLearnersAct) {
   }
 }
 
+// finetune_replay: the fine-tune starts with the checkpoint's replay, every reward recomputed
+// by its own task code from the states kept with each transition (the pre-reset state where an
+// episode ended), acts with its policy from the first step and updates at once.
+TEST(Checkpoint, SacFineTuneCarriesTheReplayWithItsRewardsRecomputed) {
+  const EnvSpec& spec = find_env_spec("pendulum");
+  SacConfig carry = small_sac();
+  carry.finetune_replay = true;
+  Env a(2, 4);
+  SacLearner trained(spec, 0, 2, carry, 5, 0);
+  a.drive(trained, 250);  // past the pendulum's 200-step episodes: one reset per env
+  ASSERT_TRUE(trained.replay().has_states());
+  ASSERT_EQ(trained.replay().finished_episodes(), 2);
+  const std::string path = temp_path("sac_carry.ckpt");
+  trained.save(path);
+  const int64_t rows = trained.replay().size();
+  ASSERT_EQ(rows, 500);
+
+  // The same task code: every stored reward comes back bit for bit, the episodes' last steps
+  // (rows 398, 399) included; the policy acts from the first step and updates start at once.
+  SacLearner same(spec, 0, 2, carry, 6, 0);
+  same.init_from(path);
+  Env b(2, 9);
+  b.drive(same, 1);
+  EXPECT_EQ(same.replay().size(), rows + 2);
+  for (int64_t r = 0; r < rows; ++r)
+    ASSERT_EQ(same.replay().reward(r), trained.replay().reward(r)) << r;
+  EXPECT_EQ(same.gradient_steps(), 2);  // utd_ratio 1: one per transition of its 2 envs
+  SacConfig policy_acts = small_sac();
+  policy_acts.learning_starts = 0;
+  SacLearner reference(spec, 0, 2, policy_acts, 6, 0);
+  reference.init_from(path);
+  Env c(2, 9), d(2, 9);
+  SacLearner fresh_carry(spec, 0, 2, carry, 6, 0);
+  fresh_carry.init_from(path);
+  fresh_carry.act(c.batch, c.actions.data());
+  reference.act(d.batch, d.actions.data());
+  EXPECT_EQ(c.actions, d.actions);
+
+  // Another task code (here: none, so only the env's bonus, 0 on the pendulum) relabels them all.
+  SacLearner other(spec, 0, 2, carry, 6, 0);
+  other.init_from(path);
+  Env e(2, 9);
+  e.batch.set_reward(nullptr);
+  e.drive(other, 1);
+  for (int64_t r = 0; r < rows; ++r) ASSERT_EQ(other.replay().reward(r), 0.0f) << r;
+  bool nonzero = false;
+  for (int64_t r = 0; r < rows; ++r) nonzero = nonzero || trained.replay().reward(r) != 0.0f;
+  EXPECT_TRUE(nonzero);
+
+  // A checkpoint without states (a run without the option) is refused by name; so are HER and
+  // shards, and a learner without the option keeps SB3's empty buffer.
+  const std::string plain = trained_sac_checkpoint("sac_plain_for_carry.ckpt");
+  SacLearner refused(spec, 0, 1, carry, 6, 0);  // the plain file's one env
+  EXPECT_EQ(error_of([&] { refused.init_from(plain); }),
+            plain +
+                ": its replay buffer holds no env states (it was written without --sac "
+                "finetune_replay=1), so its rewards cannot be recomputed for another task "
+                "code");
+  SacLearner empty(spec, 0, 2, small_sac(), 6, 0);
+  empty.init_from(path);
+  EXPECT_EQ(empty.replay().size(), 0);
+  SacConfig sharded = carry;
+  sharded.shards = 2;
+  EXPECT_EQ(error_of([&] { SacLearner(spec, 0, 2, sharded, 6, 0); }),
+            "SAC option finetune_replay=1 needs shards=1 and no HER (the carried replay is one "
+            "buffer whose rewards its task code recomputes; HER's rewards are the env's own)");
+}
+
 TEST(Checkpoint, CorruptTruncatedForeignAndMismatchedFilesFailNamingTheFile) {
   const EnvSpec& spec = find_env_spec("pendulum");
   ThreadPool pool(1);

@@ -75,14 +75,16 @@ TEST(SacOptions, SetTheirFieldAndNameWhatIsWrong) {
   set_sac_option(c, "utd_ratio=0.5");
   set_sac_option(c, "her_k=8");
   set_sac_option(c, "finetune_warmup=10000");
+  set_sac_option(c, "finetune_replay=1");
   EXPECT_TRUE(c.bf16);
+  EXPECT_TRUE(c.finetune_replay);
   EXPECT_EQ(c.finetune_warmup, 10000);
   EXPECT_EQ(c.buffer_size, 2000000);
   EXPECT_EQ(c.learning_starts, 0);
   EXPECT_EQ(c.utd_ratio, 0.5f);
   EXPECT_EQ(c.her_k, 8);
   EXPECT_EQ(c.learning_rate, SacConfig::robotics().learning_rate);
-  EXPECT_EQ(sac_option_names().size(), 15u);
+  EXPECT_EQ(sac_option_names().size(), 16u);
   // Parsing, then (check) the ranges of check_sac_config.
   auto error = [](const std::string& assignment, bool check = false) {
     SacConfig config = SacConfig::robotics();
