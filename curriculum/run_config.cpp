@@ -214,6 +214,14 @@ RunConfig resolve_run_config(RunConfig c) {
                                 " does not split into " + std::to_string(c.shards) +
                                 " equal shards (--shards)");
   if (c.threads < 0) throw std::invalid_argument("--threads must be >= 0");
+  if (c.algo == Algo::kSac && (c.method == Method::kHer || c.shards > 1)) {
+    SacConfig sac = SacConfig::preset(c.sac_preset);
+    for (const std::string& option : c.sac_options) set_sac_option(sac, option);
+    if (sac.finetune_replay)
+      throw std::invalid_argument(
+          "--sac finetune_replay=1 needs shards=1 and no HER (this run " +
+          std::string(c.method == Method::kHer ? "is --method her" : "has --shards > 1") + ")");
+  }
   return c;
 }
 

@@ -80,13 +80,13 @@ T parse_record(const std::string& json, const std::string& where, Fields fields,
   return value;
 }
 
-// config.json's fields in file order: the one list run_config_json and parse_run_config use.
-// Fallbacks are what runs made before a key existed did.
 // config.json's keys that differ between the runs of one method of an experiment.
 constexpr const char* kThreadsKey = "threads";
 constexpr const char* kSeedKey = "seed";
 constexpr const char* kCreatedKey = "created";
 
+// config.json's fields in file order: the one list run_config_json and parse_run_config use.
+// Fallbacks are what runs made before a key existed did.
 void config_fields(JsonFields& f, RunConfig& c) {
   f.text("env", c.env, "");
   if (f.reading() && c.env.empty()) throw std::runtime_error(f.where() + ": missing \"env\"");

@@ -165,7 +165,7 @@ void ReplayBuffer::persist(CheckpointFields& f, const std::string& p) {
   f.value(p + ".slots", slots);
   if (slots != slots_)
     f.fail("replay buffer has " + std::to_string(slots) + " slots per env, this learner " +
-           std::to_string(slots_));
+           std::to_string(slots_) + " (its buffer_size / num_envs must be the writer's)");
   f.value(p + ".pos", pos_);
   uint8_t full = full_ ? 1 : 0;
   f.value(p + ".full", full);
@@ -185,7 +185,7 @@ void ReplayBuffer::persist(CheckpointFields& f, const std::string& p) {
   if (!f.has(p + ".state_columns"))
     f.fail(
         "its replay buffer holds no env states (it was written without --sac "
-        "finetune_replay=1), so its rewards cannot be recomputed for another task code");
+        "finetune_replay=1, which keeps them to recompute its rewards for another task code)");
   int32_t columns = states_.num_columns();
   f.value(p + ".state_columns", columns);
   if (columns != states_.num_columns())

@@ -11,7 +11,8 @@
 //   ep_length  (rows)      that episode's length once it has ended; 0 while it runs or after
 //                          any of its rows has been overwritten (such rows are never relabelled)
 // Writing a slot that holds part of an old episode first invalidates that whole episode.
-// With init_states (a fine-tune's carried replay, SacConfig::finetune_replay), also:
+// With init_states (every learner of a SacConfig::finetune_replay run, so that its checkpoint
+// can seed a fine-tune's carried replay), also (C + 1 floats more per transition):
 //   states     (C x rows) the env's state columns after the step (before an auto-reset), SoA as
 //                         BatchEnv::state(): what a reward kernel reads, so relabel() can
 //                         recompute every stored reward for another task code

@@ -734,6 +734,7 @@ void SacLearner::load(const std::string& path) {
   load_learner_checkpoint(
       path, Algo::kSac, spec_, [this](CheckpointFields& f) { checkpoint_fields(f, true); },
       layout_.collective);
+  relabel_pending_ = false;  // an exact checkpoint's replay holds its own task code's rewards
 }
 
 void SacLearner::init_from(const std::string& path) {

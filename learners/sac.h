@@ -53,8 +53,9 @@ struct SacConfig {
   int64_t buffer_size = 1000000;
   int64_t learning_starts = 100;
   // A fine-tune (init_from): env steps of the loaded policy's own actions collected before the
-  // updates start, in place of learning_starts' uniform random ones (its replay buffer starts
-  // empty). 0: a fine-tune warms up as a fresh learner does.
+  // updates start, in place of learning_starts' uniform random ones (into an empty replay
+  // buffer, or the carried one with finetune_replay). 0: a fine-tune warms up as a fresh learner
+  // does (with finetune_replay: its policy acts and the updates start at once).
   int64_t finetune_warmup = 0;
   // A fine-tune's learning rate for the actor, the critics and the entropy coefficient; 0: the
   // learning_rate (a fine-tune starts from a trained policy whose critic already fits its task).
@@ -63,7 +64,7 @@ struct SacConfig {
   // reward recomputed by its own task code (the reward kernel of its envs' group) from the env
   // states kept with each transition; its policy acts from the first step and the updates start
   // after finetune_warmup env steps (0: at once). Every learner of such a run keeps those states
-  // (C floats more per transition) so that its checkpoint can seed one; a checkpoint without
+  // (C + 1 floats more per transition) so that its checkpoint can seed one; a checkpoint without
   // them is refused. Needs shards = 1 and no HER.
   bool finetune_replay = false;
   float tau = 0.005f;

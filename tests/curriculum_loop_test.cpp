@@ -315,6 +315,16 @@ TEST(RunConfigResolve, SacOptionsOverrideThePresetAndReachConfigJson) {
   RunConfig ppo_zero = unset("ant");
   ppo_zero.ppo_options = {"reward_scale=0"};
   expect_usage_error(ppo_zero, "PPO: reward_scale must be > 0, got 0");
+  RunConfig her_carry = unset("fetch-push", "her");
+  her_carry.sac_options = {"finetune_replay=1"};
+  expect_usage_error(
+      her_carry, "--sac finetune_replay=1 needs shards=1 and no HER (this run is --method her)");
+  RunConfig sharded_carry = unset("fetch-push", "sac");
+  sharded_carry.sac_options = {"finetune_replay=1"};
+  sharded_carry.shards = 2;
+  expect_usage_error(
+      sharded_carry,
+      "--sac finetune_replay=1 needs shards=1 and no HER (this run has --shards > 1)");
   RunConfig unknown = unset("fetch-push", "sac");
   unknown.sac_options = {"lr=1"};
   expect_usage_error(unknown,

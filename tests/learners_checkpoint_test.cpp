@@ -337,6 +337,11 @@ TEST(Checkpoint, PoliciesSampleAsTheirLearnersAct) {
   }
 }
 
+// A reward kernel for the relabelling test: twice column 0 (the pendulum's theta).
+void twice_theta(const float* const* columns, int64_t begin, int64_t end, float* reward) {
+  for (int64_t i = begin; i < end; ++i) reward[i] = 2.0f * columns[0][i];
+}
+
 // finetune_replay: the fine-tune starts with the checkpoint's replay, every reward recomputed
 // by its own task code from the states kept with each transition (the pre-reset state where an
 // episode ended), acts with its policy from the first step and updates at once.
@@ -385,6 +390,16 @@ TEST(Checkpoint, SacFineTuneCarriesTheReplayWithItsRewardsRecomputed) {
   bool nonzero = false;
   for (int64_t r = 0; r < rows; ++r) nonzero = nonzero || trained.replay().reward(r) != 0.0f;
   EXPECT_TRUE(nonzero);
+  // A kernel of its own (twice the stored theta column) is run over every stored row.
+  SacLearner doubled(spec, 0, 2, carry, 6, 0);
+  doubled.init_from(path);
+  Env g(2, 9);
+  g.batch.set_reward(&twice_theta);
+  g.drive(doubled, 1);
+  for (int64_t r = 0; r < rows; ++r)
+    ASSERT_EQ(doubled.replay().reward(r),
+              2.0f * trained.replay().states().at(0, static_cast<int>(r)))
+        << r;
 
   // A checkpoint without states (a run without the option) is refused by name; so are HER and
   // shards, and a learner without the option keeps SB3's empty buffer.
@@ -393,8 +408,8 @@ TEST(Checkpoint, SacFineTuneCarriesTheReplayWithItsRewardsRecomputed) {
   EXPECT_EQ(error_of([&] { refused.init_from(plain); }),
             plain +
                 ": its replay buffer holds no env states (it was written without --sac "
-                "finetune_replay=1), so its rewards cannot be recomputed for another task "
-                "code");
+                "finetune_replay=1, which keeps them to recompute its rewards for another task "
+                "code)");
   SacLearner empty(spec, 0, 2, small_sac(), 6, 0);
   empty.init_from(path);
   EXPECT_EQ(empty.replay().size(), 0);
