@@ -128,6 +128,13 @@ RunConfig resolve_run_config(RunConfig c) {
     SacConfig checked_sac = SacConfig::preset(c.sac_preset);
     for (const std::string& option : c.sac_options) set_sac_option(checked_sac, option);
     check_sac_config(checked_sac);
+    // SacLearner refuses the same, but only when a candidate starts; refused here, before any
+    // run directory exists. The carried replay is one buffer whose rewards the task code
+    // recomputes (HER's are the env's own). 0 shards means 1.
+    if (checked_sac.finetune_replay && (c.method == Method::kHer || c.shards > 1))
+      throw std::invalid_argument(
+          "--sac finetune_replay=1 needs shards=1 and no HER (this run " +
+          std::string(c.method == Method::kHer ? "is --method her" : "has --shards > 1") + ")");
   }
   const bool llm = method_uses_llm(c.method);
   if (!llm) {
@@ -214,14 +221,6 @@ RunConfig resolve_run_config(RunConfig c) {
                                 " does not split into " + std::to_string(c.shards) +
                                 " equal shards (--shards)");
   if (c.threads < 0) throw std::invalid_argument("--threads must be >= 0");
-  if (c.algo == Algo::kSac && (c.method == Method::kHer || c.shards > 1)) {
-    SacConfig sac = SacConfig::preset(c.sac_preset);
-    for (const std::string& option : c.sac_options) set_sac_option(sac, option);
-    if (sac.finetune_replay)
-      throw std::invalid_argument(
-          "--sac finetune_replay=1 needs shards=1 and no HER (this run " +
-          std::string(c.method == Method::kHer ? "is --method her" : "has --shards > 1") + ")");
-  }
   return c;
 }
 
