@@ -189,8 +189,8 @@ std::string exit_text(int status) {
 
 // Env steps per second of training `groups` candidates of `config`'s learner at `threads`
 // threads, from a short warm-up with the env's built-in reward. SAC is timed only once each
-// learner is past learning_starts: before it no update runs, and updates are most of a SAC
-// learner's time (timing from the start read AntMaze at twice its real rate).
+// learner is past learning_starts (up to 20000 env steps): before it no update runs, and updates
+// are most of a SAC learner's time (timing from the start read AntMaze at twice its real rate).
 double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int groups,
                              int threads) {
   ThreadPool pool(threads);
@@ -203,7 +203,9 @@ double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int g
   GroupTrainer trainer(batch, make_group_learners(batch, run_learner_spec(config), 1));
   const LearnerSpec l = run_learner_spec(config);
   const int64_t warm = l.algo == Algo::kPpo ? int64_t{n} * l.ppo.steps_per_env : 300;
-  trainer.train(l.algo == Algo::kPpo ? warm : l.sac.learning_starts + warm);
+  // Capped: a `--sac learning_starts` far past it would otherwise make the warm-up a training.
+  const int64_t update_free = std::min<int64_t>(l.sac.learning_starts, 20000);
+  trainer.train(l.algo == Algo::kPpo ? warm : update_free + warm);
   SteadyClock::time_point t0 = SteadyClock::now();
   int64_t steps = 0;
   while (seconds_since(t0) < 1.5) {
