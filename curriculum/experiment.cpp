@@ -200,8 +200,8 @@ double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int g
   RewardKernel reward = builtin_reward_kernel(spec.human_reward);
   std::vector<EnvGroup> g(groups, EnvGroup{n, reward.fn(), {}});
   batch.set_groups(g);
-  GroupTrainer trainer(batch, make_group_learners(batch, run_learner_spec(config), 1));
   const LearnerSpec l = run_learner_spec(config);
+  GroupTrainer trainer(batch, make_group_learners(batch, l, 1));
   const int64_t warm = l.algo == Algo::kPpo ? int64_t{n} * l.ppo.steps_per_env : 300;
   // Capped: a `--sac learning_starts` far past it would otherwise make the warm-up a training.
   const int64_t update_free = std::min<int64_t>(l.sac.learning_starts, 20000);
