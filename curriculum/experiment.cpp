@@ -329,6 +329,8 @@ std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan) {
   return runs;
 }
 
+namespace {
+
 // Whether `name` starts a program as posix_spawnp would find it (a path, or a PATH entry).
 bool executable_in_path(const std::string& name) {
   if (name.find('/') != std::string::npos) return ::access(name.c_str(), X_OK) == 0;
@@ -345,6 +347,29 @@ bool executable_in_path(const std::string& name) {
   }
   return false;
 }
+
+// Whether the stored plan `stored` is part of the new one: the same env and budget, and each of
+// its runs in the new plan under the same name with the same configuration and env steps. More
+// seeds or methods then extend the experiment, its finished runs kept (a run's results depend on
+// its seed and configuration only).
+bool plan_extends(const rapidjson::Document& stored, const ExperimentPlan& plan,
+                  const std::vector<PlannedRun>& runs) {
+  rapidjson::Document next;
+  json_parse(next, plan_json(plan, runs), "experiment plan");
+  if (!stored.IsObject() || !stored.HasMember("env") || stored["env"] != next["env"] ||
+      !stored.HasMember("budget") || stored["budget"] != next["budget"] ||
+      !stored.HasMember("runs") || !stored["runs"].IsArray())
+    return false;
+  for (const rapidjson::Value& old_run : stored["runs"].GetArray()) {
+    bool found = false;
+    for (const rapidjson::Value& new_run : next["runs"].GetArray())
+      if (old_run == new_run) found = true;
+    if (!found) return false;
+  }
+  return true;
+}
+
+}  // namespace
 
 std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
   if (o.dir.empty()) throw std::invalid_argument("experiment: --out DIR is required");
@@ -367,10 +392,11 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
     if (const std::string error = json_try_parse(d, text); !error.empty())
       throw std::invalid_argument(plan_path + ": not valid JSON (" + error +
                                   "): the experiment's plan is damaged");
-    if (text != plan_json(o.plan, runs))
+    if (text != plan_json(o.plan, runs) && !plan_extends(d, o.plan, runs))
       throw std::invalid_argument(
           o.dir + " holds an experiment planned differently (" + plan_path +
-          "); give the same flags to continue it, or another --out for a new one");
+          "); give the same flags to continue it (more --seeds or --methods extend it), or "
+          "another --out for a new one");
   } else if (fs::exists(o.dir)) {
     // Its results.* and runs/ would go into someone else's directory.
     if (!fs::is_directory(o.dir))
@@ -390,6 +416,9 @@ ExperimentResult run_experiment(const ExperimentOptions& o) {
   if (!file_exists(plan_path)) {
     make_directories(o.dir + "/runs");
     write_file_atomic(plan_path, plan_text);
+  } else if (read_file(plan_path) != plan_text) {
+    write_file_atomic(plan_path, plan_text);  // check_experiment found it a part of this plan
+    if (o.log) o.log("extended the experiment's plan to " + std::to_string(runs.size()) + " runs");
   }
   const int threads =
       o.threads > 0 ? o.threads : std::max(1, ThreadPool::hardware_threads() / o.jobs);

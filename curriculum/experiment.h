@@ -19,7 +19,9 @@
 // `threads` threads (default: the cores split between the jobs). A run's results depend on its
 // seed and configuration only (never on threads), so they do not depend on `jobs` either. A run
 // that fails or is killed is reported and the others go on; re-running the same command resumes
-// it, so an experiment can span several sittings.
+// it, so an experiment can span several sittings. The same flags with more --seeds or more
+// --methods extend it: the stored plan's runs must each be in the new plan unchanged (same name,
+// configuration and env steps); their finished runs are kept and experiment.json is rewritten.
 //
 // Aggregation (one value per run, then across runs): a run's curve is its curve.csv (x = the
 // chosen lineage's env steps); the grid is the union of every run's x; at a grid point x a run
@@ -91,7 +93,8 @@ struct ExperimentResult {
 };
 
 // The usage errors of an experiment, before any work: options, every run's configuration, and
-// an existing DIR planned differently (std::invalid_argument naming the flag or the file).
+// an existing DIR planned differently and not extended by this plan (std::invalid_argument
+// naming the flag or the file).
 // Returns the planned runs.
 std::vector<PlannedRun> check_experiment(const ExperimentOptions& options);
 // Runs (or continues) the experiment (check_experiment first), then aggregates whatever runs

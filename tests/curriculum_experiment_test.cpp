@@ -262,6 +262,45 @@ TEST(ExperimentCli, KilledAndRerunEndsWithTheSameResultsAsUninterrupted) {
   EXPECT_EQ(html.find(" src="), std::string::npos);
 }
 
+// More seeds and another method extend an experiment: its finished run is kept, and the
+// extended experiment ends with the results of one planned whole from the start. Fewer seeds, or
+// a changed budget, are refused by name before anything runs.
+TEST(ExperimentCli, MoreSeedsAndMethodsExtendAnExperiment) {
+  const std::string whole = temp_dir("extend_whole"), grown = temp_dir("extended");
+  CommandResult reference =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--out " + whole);
+  ASSERT_EQ(reference.code, 0) << reference.out;
+  std::string first = kTinyExperiment;
+  first.replace(first.find("curricullm,her"), 14, "curricullm");
+  first.replace(first.find("--seeds 2"), 9, "--seeds 1");
+  CommandResult small = testing::run_curricullm(first + "--out " + grown);
+  ASSERT_EQ(small.code, 0) << small.out;
+  CommandResult extended = testing::run_curricullm(std::string(kTinyExperiment) + "--out " + grown);
+  ASSERT_EQ(extended.code, 0) << extended.out;
+  EXPECT_NE(extended.out.find("[experiment] extended the experiment's plan to 4 runs"),
+            std::string::npos)
+      << extended.out;
+  EXPECT_NE(extended.out.find("experiment " + grown +
+                              ": 4 runs, 1 already finished, 3 completed now, 0 failed"),
+            std::string::npos)
+      << extended.out;
+  EXPECT_EQ(read_file(grown + "/experiment.json"), read_file(whole + "/experiment.json"));
+  EXPECT_TRUE(results_without_timing(grown) == results_without_timing(whole));
+  const std::string refused_text =
+      "curricullm: " + grown + " holds an experiment planned differently (" + grown +
+      "/experiment.json); give the same flags to continue it (more --seeds or --methods extend "
+      "it), or another --out for a new one\n";
+  CommandResult fewer = testing::run_curricullm(first + "--plan --out " + grown);
+  EXPECT_EQ(fewer.code, 2);
+  EXPECT_EQ(fewer.out, refused_text);
+  std::string longer = kTinyExperiment;
+  longer.replace(longer.find("--final-steps 400"), 17, "--final-steps 800");
+  CommandResult changed = testing::run_curricullm(longer + "--seeds 3 --plan --out " + grown);
+  EXPECT_EQ(changed.code, 2);
+  EXPECT_EQ(changed.out, refused_text);
+  EXPECT_EQ(read_file(grown + "/experiment.json"), read_file(whole + "/experiment.json"));
+}
+
 // Methods run as separate experiments combine into the table one experiment of them all gives:
 // `report A B --out C` equals the joint experiment's results.json (less wall times) exactly.
 TEST(ExperimentCli, ReportCombinesExperimentsIntoTheJointResults) {
