@@ -1,6 +1,7 @@
 // `curricullm experiment`: methods x seeds on one env, each run a resumable run directory, then
 // the aggregate (results.json, results.csv, results.html). Flags in, curriculum/experiment.h
-// does the work. Re-running the same command skips finished runs and resumes the others.
+// does the work. Re-running the same command skips finished runs and resumes the others; more
+// --seeds or --methods extend the experiment, --only runs some of its runs now.
 #include <unistd.h>
 
 #include <algorithm>
@@ -27,6 +28,7 @@ struct ExperimentFlags {
   std::string env, methods, budget = "small", out;
   int seeds = 5, jobs = 1, threads = 0;
   std::string launcher;  // e.g. "mpirun -np 4 --bind-to none"
+  std::string only;      // run names, comma-separated
   bool plan_only = false, json = false;
   RunConfig overrides = no_overrides();
 };
@@ -89,6 +91,7 @@ void run(const ExperimentFlags& f) {
   o.jobs = f.jobs;
   o.threads = f.threads;
   o.executable = self_executable();
+  if (!f.only.empty()) o.only = split_commas(f.only);
   std::stringstream words(f.launcher);
   for (std::string w; words >> w;) o.launcher.push_back(w);
   o.log = [](const std::string& line) {
@@ -105,14 +108,17 @@ void run(const ExperimentFlags& f) {
   }
   ExperimentResult r = run_experiment(o);
   end_training_jobs();
-  std::printf("experiment %s: %d runs, %d already finished, %d completed now, %zu failed\n",
+  std::printf("experiment %s: %d runs, %d already finished, %d completed now, %zu failed",
               f.out.c_str(), r.runs, r.skipped, r.completed, r.failed.size());
+  if (!o.only.empty()) std::printf(", %d left for a later sitting (--only)", r.deferred);
+  std::printf("\n");
   for (const std::string& fail : r.failed) std::printf("  FAILED %s\n", fail.c_str());
   std::printf("wrote %s/results.json, results.csv and results.html\n", f.out.c_str());
   if (f.json) {
     JsonLine j;
     j.add("dir", f.out).add("runs", r.runs).add("skipped", r.skipped);
     j.add("completed", r.completed).add("failed", static_cast<int64_t>(r.failed.size()));
+    j.add("deferred", r.deferred);
     std::printf("%s\n", j.str().c_str());
   }
   if (!r.failed.empty()) command_exit_code() = 1;
@@ -142,6 +148,16 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_option("--launcher", f->launcher,
                   "Command words before every run, e.g. \"mpirun -np 4 --bind-to none\": each run "
                   "spans those ranks (candidates across ranks; same results)");
+  cmd->add_option("--only", f->only,
+                  "Comma-separated run names (<method>__seed<s>) to run now; the experiment's "
+                  "other runs wait for a later sitting")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            for (const std::string& name : split_commas(text))
+              if (name.empty()) return "an empty run name in '" + text + "'";
+            return "";
+          },
+          "LIST"));
   cmd->add_option("--threads", f->threads, "Threads per run (default: the cores / --jobs)")
       ->check(count_range(f->threads, 0));
   cmd->add_option("--out", f->out, "Experiment directory (created, or continued)")->required();

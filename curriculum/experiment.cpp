@@ -216,7 +216,7 @@ double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int g
 }
 
 void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
-              const std::set<std::string>& done, int threads) {
+              const std::set<std::string>& not_now, int threads) {
   if (!o.log) return;
   const EnvSpec& spec = find_env_spec(o.plan.env);
   int64_t lineage = 0, all = 0;
@@ -225,7 +225,7 @@ void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
   int todo = 0;
   for (const PlannedRun& r : runs) {
     lineage += r.lineage_steps, all += r.all_steps;
-    if (done.count(r.name)) continue;
+    if (not_now.count(r.name)) continue;  // finished, or left for a later sitting
     ++todo;
     const int groups = method_uses_llm(r.config.method) ? r.config.samples.value_or(1) : 1;
     const std::string key = algo_name(r.config.algo.value_or(Algo::kPpo)) + " x" +
@@ -369,6 +369,21 @@ bool plan_extends(const rapidjson::Document& stored, const ExperimentPlan& plan,
   return true;
 }
 
+void check_only(const std::vector<std::string>& only, const std::vector<PlannedRun>& runs) {
+  std::set<std::string> seen;
+  for (const std::string& name : only) {
+    if (!seen.insert(name).second)
+      throw std::invalid_argument("--only: '" + name + "' is listed twice");
+    bool planned = false;
+    for (const PlannedRun& r : runs) planned = planned || r.name == name;
+    if (planned) continue;
+    std::string names;
+    for (const PlannedRun& r : runs) names += (names.empty() ? "" : ", ") + r.name;
+    throw std::invalid_argument("--only: '" + name +
+                                "' is not a run of this experiment (its runs: " + names + ")");
+  }
+}
+
 }  // namespace
 
 std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
@@ -384,6 +399,7 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
     throw std::invalid_argument("--launcher: '" + o.launcher[0] +
                                 "' is not an executable file or a program in PATH");
   std::vector<PlannedRun> runs = plan_runs(o.plan);
+  check_only(o.only, runs);
   const std::string plan_path = o.dir + "/experiment.json";
   namespace fs = std::filesystem;
   if (file_exists(plan_path)) {
@@ -424,25 +440,32 @@ ExperimentResult run_experiment(const ExperimentOptions& o) {
       o.threads > 0 ? o.threads : std::max(1, ThreadPool::hardware_threads() / o.jobs);
   ExperimentResult result;
   result.runs = static_cast<int>(runs.size());
-  std::set<std::string> done;
   std::vector<std::pair<const PlannedRun*, bool>> todo;  // run, resume
+  std::set<std::string> not_now;  // finished or deferred: what the estimate leaves out
+  auto deferred = [&](const PlannedRun& r) {
+    if (o.only.empty() || std::count(o.only.begin(), o.only.end(), r.name)) return false;
+    ++result.deferred;
+    not_now.insert(r.name);
+    return true;
+  };
   for (const PlannedRun& r : runs) {
     const std::string dir = o.dir + "/runs/" + r.name;
     if (file_exists(dir + "/progress.json")) {
       RunProgress p = parse_run_progress(read_file(dir + "/progress.json"), dir + "/progress.json");
       if (p.final_done) {
-        done.insert(r.name);
+        not_now.insert(r.name);
         ++result.skipped;
         continue;
       }
+      if (deferred(r)) continue;
       todo.push_back({&r, true});
-    } else {
+    } else if (!deferred(r)) {
       std::error_code ec;
       fs::remove_all(dir, ec);  // created but never configured: nothing of value
       todo.push_back({&r, false});
     }
   }
-  estimate(o, runs, done, threads);
+  estimate(o, runs, not_now, threads);
   std::map<pid_t, std::pair<const PlannedRun*, SteadyClock::time_point>> running;
   size_t next = 0;
   auto log = [&](const std::string& line) {

@@ -83,11 +83,16 @@ struct ExperimentOptions {
   // curriculum/scale_out.h); jobs must be 1 and launcher empty. Results are the same.
   bool in_process = false;
   bool estimate = true;  // measure a short warm-up and print the estimated wall time
+  // Run names (`<method>__seed<s>`) to run in this sitting; empty: every unfinished run. The
+  // others stay planned for a later sitting (e.g. seed 2 before seed 1, or seeds split between
+  // machines whose run directories are copied together); results aggregate the finished ones.
+  std::vector<std::string> only;
   std::function<void(const std::string&)> log;
 };
 
 struct ExperimentResult {
   int runs = 0, skipped = 0, completed = 0;
+  int deferred = 0;                 // unfinished runs that `only` left for a later sitting
   std::vector<std::string> failed;  // "<name>: <why>"
   std::string results_json;         // path
 };

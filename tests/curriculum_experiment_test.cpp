@@ -301,6 +301,47 @@ TEST(ExperimentCli, MoreSeedsAndMethodsExtendAnExperiment) {
   EXPECT_EQ(read_file(grown + "/experiment.json"), read_file(whole + "/experiment.json"));
 }
 
+// --only runs the named runs now and leaves the others planned: seed 2's her first, then the
+// rest, ends with the results of the experiment run in one go. Unknown or repeated names are
+// refused before anything runs.
+TEST(ExperimentCli, OnlyRunsTheNamedRunsAndLeavesTheOthersForALaterSitting) {
+  const std::string whole = temp_dir("only_whole"), split = temp_dir("only_split");
+  CommandResult reference =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--out " + whole);
+  ASSERT_EQ(reference.code, 0) << reference.out;
+  CommandResult one =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--only her__seed2 --out " + split);
+  ASSERT_EQ(one.code, 0) << one.out;
+  EXPECT_NE(one.out.find("[experiment] plan: 4 runs (1 to do)"), std::string::npos) << one.out;
+  EXPECT_NE(one.out.find("experiment " + split +
+                         ": 4 runs, 0 already finished, 1 completed now, 0 failed, 3 left for a "
+                         "later sitting (--only)\n"),
+            std::string::npos)
+      << one.out;
+  EXPECT_TRUE(fs::exists(split + "/runs/her__seed2/progress.json"));
+  EXPECT_FALSE(fs::exists(split + "/runs/curricullm__seed1"));
+  rapidjson::Document partial = results_without_timing(split);
+  ASSERT_EQ(partial["methods"].Size(), 2u);
+  EXPECT_EQ(partial["methods"][1]["runs"].GetInt(), 1);
+  CommandResult rest = testing::run_curricullm(std::string(kTinyExperiment) + "--out " + split);
+  ASSERT_EQ(rest.code, 0) << rest.out;
+  EXPECT_NE(rest.out.find("experiment " + split +
+                          ": 4 runs, 1 already finished, 3 completed now, 0 failed\n"),
+            std::string::npos)
+      << rest.out;
+  EXPECT_TRUE(results_without_timing(split) == results_without_timing(whole));
+  CommandResult unknown = testing::run_curricullm(std::string(kTinyExperiment) +
+                                                  "--only her__seed3 --plan --out " + split);
+  EXPECT_EQ(unknown.code, 2);
+  EXPECT_EQ(unknown.out,
+            "curricullm: --only: 'her__seed3' is not a run of this experiment (its runs: "
+            "curricullm__seed1, her__seed1, curricullm__seed2, her__seed2)\n");
+  CommandResult twice = testing::run_curricullm(
+      std::string(kTinyExperiment) + "--only her__seed1,her__seed1 --plan --out " + split);
+  EXPECT_EQ(twice.code, 2);
+  EXPECT_EQ(twice.out, "curricullm: --only: 'her__seed1' is listed twice\n");
+}
+
 // Methods run as separate experiments combine into the table one experiment of them all gives:
 // `report A B --out C` equals the joint experiment's results.json (less wall times) exactly.
 TEST(ExperimentCli, ReportCombinesExperimentsIntoTheJointResults) {
