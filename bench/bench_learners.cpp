@@ -5,15 +5,23 @@
 //     AMX or AVX512-BF16: the label names it);
 //   BM_Sgemm/{width}/{batch}: the GEMMs of that pass alone (the baseline of the line above);
 //   BM_PpoUpdate/{envs}: a full PPO update (humanoid recipe) on a synthetic rollout;
-//   BM_SacGradientStep/{preset}: one SAC gradient step on pendulum (0 = pendulum, 1 = sb3).
+//   BM_SacGradientStep/{preset}: one SAC gradient step on pendulum (0 = pendulum, 1 = sb3);
+//   BM_CheckpointSave/{MiB}: a checkpoint of 20 fields of that many MiB in all (a SAC replay's
+//     shape: obs, next_obs, actions, ..., state columns) put and saved atomically (fsync), to
+//     $TMPDIR; BM_WriteFileAtomic/{MiB}: the same file's bytes written by write_file_atomic alone,
+//     the baseline (bytes_per_second of both).
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Core>
 
+#include <filesystem>
+#include <string>
 #include <vector>
 
 #include "core/batch_env.h"
+#include "core/io.h"
 #include "kernels/reward_kernel.h"
+#include "learners/checkpoint.h"
 #include "learners/matmul_bf16.h"
 #include "learners/mlp.h"
 #include "learners/ppo.h"
@@ -116,10 +124,48 @@ void BM_SacGradientStep(benchmark::State& state) {
       sac.gradient_step_flops() * 1e-9 * state.iterations(), benchmark::Counter::kIsRate);
 }
 
+std::string bench_file() {
+  return std::filesystem::temp_directory_path().string() + "/curricullm_bench_checkpoint.ckpt";
+}
+
+std::vector<char> replay_like_bytes(int64_t mib) {
+  std::vector<char> data(static_cast<size_t>(mib) << 20);
+  for (size_t i = 0; i < data.size(); ++i) data[i] = static_cast<char>((i * 2654435761u) >> 13);
+  return data;
+}
+
+void put_fields(CheckpointWriter& w, const std::vector<char>& data) {
+  const size_t field = data.size() / 20;
+  for (int f = 0; f < 20; ++f)
+    w.put_bytes("sac.replay.field" + std::to_string(f), data.data() + f * field, field);
+}
+
+void BM_CheckpointSave(benchmark::State& state) {
+  const std::vector<char> data = replay_like_bytes(state.range(0));
+  for (auto _ : state) {
+    CheckpointWriter w;
+    put_fields(w, data);
+    w.save(bench_file());
+  }
+  state.SetBytesProcessed(state.iterations() * static_cast<int64_t>(data.size()));
+  std::filesystem::remove(bench_file());
+}
+
+void BM_WriteFileAtomic(benchmark::State& state) {
+  CheckpointWriter w;
+  put_fields(w, replay_like_bytes(state.range(0)));
+  const std::string bytes = w.bytes();
+  for (auto _ : state) write_file_atomic(bench_file(), bytes);
+  state.SetBytesProcessed(state.iterations() * static_cast<int64_t>(bytes.size()));
+  std::filesystem::remove(bench_file());
+}
+
 BENCHMARK(BM_MlpForwardBackward)->ArgsProduct({{64, 128, 256}, {256, 512, 1024}, {0, 1}});
 BENCHMARK(BM_Sgemm)->ArgsProduct({{64, 128, 256}, {256, 512, 1024}});
 BENCHMARK(BM_PpoUpdate)->Arg(256)->Arg(1024)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SacGradientStep)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_CheckpointSave)->Arg(64)->Arg(320)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_WriteFileAtomic)->Arg(64)->Arg(320)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 

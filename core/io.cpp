@@ -4,11 +4,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 
 namespace curricullm {
@@ -41,12 +40,33 @@ std::string read_file(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec))
     throw std::runtime_error("cannot read " + path + ": is a directory, not a file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io_error("cannot read", path, errno ? errno : ENOENT);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw io_error("cannot read", path, errno);
-  return ss.str();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw io_error("cannot read", path, errno);
+  // Sized by fstat and read in place: a stream copy of a 300 MB checkpoint took seconds.
+  auto read_some = [&](char* to, size_t capacity) {
+    for (;;) {
+      const ssize_t n = ::read(fd, to, capacity);
+      if (n >= 0) return static_cast<size_t>(n);
+      if (errno == EINTR) continue;
+      const int err = errno;
+      ::close(fd);
+      throw io_error("cannot read", path, err);
+    }
+  };
+  struct stat st {};
+  std::string out(::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) ? st.st_size : 0, '\0');
+  size_t got = 0;
+  while (got < out.size()) {
+    const size_t n = read_some(out.data() + got, out.size() - got);
+    if (n == 0) break;
+    got += n;
+  }
+  out.resize(got);
+  // What fstat did not count: a file that grew meanwhile, or one without a size (a pipe).
+  char more[65536];
+  while (const size_t n = read_some(more, sizeof more)) out.append(more, n);
+  ::close(fd);
+  return out;
 }
 
 std::string input_file_problem(const std::string& path) {
@@ -107,12 +127,16 @@ void make_directories(const std::string& path) {
 }
 
 void write_file_atomic(const std::string& path, std::string_view data) {
+  write_file_atomic(path, std::span<const std::string_view>(&data, 1));
+}
+
+void write_file_atomic(const std::string& path, std::span<const std::string_view> pieces) {
   std::filesystem::path target(path);
   if (target.has_parent_path()) make_directories(target.parent_path().string());
   std::string tmp = path + ".tmp." + std::to_string(::getpid());
   int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw io_error("cannot create", tmp, errno);
-  write_all(fd, data, tmp);
+  for (std::string_view piece : pieces) write_all(fd, piece, tmp);
   if (::fsync(fd) != 0) {
     int err = errno;
     ::close(fd);

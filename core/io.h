@@ -3,6 +3,7 @@
 // holds a half-written file, even after kill -9.
 #pragma once
 
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -21,6 +22,8 @@ std::string read_file_limited(const std::string& path, size_t limit);
 std::string input_file_problem(const std::string& path);
 // Writes `data` to PATH atomically; creates parent directories. Throws std::runtime_error.
 void write_file_atomic(const std::string& path, std::string_view data);
+// The same for the concatenation of `pieces`, written one after another (never joined in memory).
+void write_file_atomic(const std::string& path, std::span<const std::string_view> pieces);
 // Appends one line (a '\n' is added) and flushes it to disk before returning.
 void append_line_durable(const std::string& path, std::string_view line);
 bool file_exists(const std::string& path);

@@ -25,24 +25,39 @@ T load(const char* p) {
 }  // namespace
 
 void CheckpointWriter::put_bytes(const std::string& name, const void* data, size_t bytes) {
-  append<uint32_t>(payload_, static_cast<uint32_t>(name.size()));
-  payload_.append(name);
-  append<uint64_t>(payload_, bytes);
-  payload_.append(static_cast<const char*>(data), bytes);
+  std::string record;
+  record.reserve(4 + name.size() + 8 + bytes);
+  append<uint32_t>(record, static_cast<uint32_t>(name.size()));
+  record.append(name);
+  append<uint64_t>(record, bytes);
+  record.append(static_cast<const char*>(data), bytes);
+  payload_bytes_ += record.size();
+  records_.push_back(std::move(record));
 }
 
-std::string CheckpointWriter::bytes() const {
+std::string CheckpointWriter::header() const {
+  uint64_t sum = fnv1a64("");  // the hash of nothing, chained over the records
+  for (const std::string& record : records_) sum = fnv1a64(record, sum);
   std::string out(kMagic, sizeof(kMagic));
   append<uint32_t>(out, kCheckpointVersion);
   append<uint32_t>(out, 0);
-  append<uint64_t>(out, payload_.size());
-  append<uint64_t>(out, fnv1a64(payload_));
-  out += payload_;
+  append<uint64_t>(out, payload_bytes_);
+  append<uint64_t>(out, sum);
+  return out;
+}
+
+std::string CheckpointWriter::bytes() const {
+  std::string out = header();
+  out.reserve(out.size() + payload_bytes_);
+  for (const std::string& record : records_) out += record;
   return out;
 }
 
 void CheckpointWriter::save(const std::string& path) const {
-  write_file_atomic(path, bytes());
+  const std::string head = header();
+  std::vector<std::string_view> pieces = {head};
+  for (const std::string& record : records_) pieces.push_back(record);
+  write_file_atomic(path, pieces);
 }
 
 CheckpointReader::CheckpointReader(const std::string& path) : path_(path) {

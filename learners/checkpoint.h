@@ -42,12 +42,19 @@ class CheckpointWriter {
   void put_string(const std::string& name, const std::string& s) {
     put_bytes(name, s.data(), s.size());
   }
-  // The whole file's bytes; save() writes them atomically (core/io.h).
+  // The whole file's bytes; save() writes the same bytes atomically (core/io.h) without joining
+  // them in memory.
   std::string bytes() const;
   void save(const std::string& path) const;
 
  private:
-  std::string payload_;
+  // The file header for the payload so far: magic, version, payload size and checksum.
+  std::string header() const;
+  // One per field, each its whole payload entry (name length, name, byte count, bytes): one
+  // allocation and copy per field, where a single growing payload string re-copied a 300 MB
+  // replay buffer as it grew (and bytes() copied it once more).
+  std::vector<std::string> records_;
+  size_t payload_bytes_ = 0;
 };
 
 class CheckpointReader {

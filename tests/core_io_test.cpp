@@ -1,10 +1,13 @@
-// File reads of user-named files: only regular files within a size limit, checked before
-// reading, so a FIFO cannot block and /dev/zero cannot exhaust memory.
+// File reads and writes: whole-file reads, atomic writes, and reads of user-named files (only
+// regular files within a size limit, checked before reading, so a FIFO cannot block and
+// /dev/zero cannot exhaust memory).
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include "core/io.h"
 
@@ -37,6 +40,38 @@ TEST(ReadFileLimited, RegularFilesWithinTheLimitOnly) {
   EXPECT_EQ(error_of(dir + "/fifo", 10), "cannot read " + dir + "/fifo: not a regular file");
   EXPECT_EQ(error_of(dir + "/missing", 10),
             "cannot read " + dir + "/missing: No such file or directory");
+}
+
+// read_file reads what fstat sizes in place and then to the end: a file whose size fstat
+// reports as 0 (/proc) still reads whole; pieces written atomically are their concatenation.
+TEST(ReadFile, WholeFilesOfAnySizeAndFilesWithoutASize) {
+  const std::string dir = fs::temp_directory_path().string() + "/curricullm_io_read";
+  fs::remove_all(dir);
+  std::string big(3 * 65536 + 17, '\0');
+  for (size_t i = 0; i < big.size(); ++i) big[i] = static_cast<char>(i * 131 % 251);
+  write_file_atomic(dir + "/big.bin", big);
+  EXPECT_TRUE(read_file(dir + "/big.bin") == big);
+  write_file_atomic(dir + "/empty", "");
+  EXPECT_EQ(read_file(dir + "/empty"), "");
+  const std::string status = read_file("/proc/self/status");  // fstat says 0 bytes
+  EXPECT_EQ(status.rfind("Name:", 0), 0u) << status.substr(0, 40);
+  EXPECT_NE(status.find("\nPid:"), std::string::npos);
+  const std::string_view pieces[] = {"head|", "", big, "|tail"};
+  write_file_atomic(dir + "/pieces.bin", pieces);
+  EXPECT_TRUE(read_file(dir + "/pieces.bin") == "head|" + big + "|tail");
+  EXPECT_FALSE(fs::exists(dir + "/pieces.bin.tmp." + std::to_string(::getpid())));
+  try {
+    read_file(dir + "/missing");
+    ADD_FAILURE() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_STREQ(e.what(), ("cannot read " + dir + "/missing: No such file or directory").c_str());
+  }
+  try {
+    read_file(dir);
+    ADD_FAILURE() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_STREQ(e.what(), ("cannot read " + dir + ": is a directory, not a file").c_str());
+  }
 }
 
 TEST(InputFileProblem, NamesWhatIsWrongWithoutOpeningSpecialFiles) {

@@ -11,6 +11,7 @@
 
 #include "core/io.h"
 #include "kernels/reward_kernel.h"
+#include "learners/checkpoint.h"
 #include "learners/ppo.h"
 #include "learners/sac.h"
 #include "robots/registry.h"
@@ -476,6 +477,30 @@ TEST(Checkpoint, PpoRefusesToSaveMidRollout) {
 }  // namespace
 // A type's persist() is one field list: the writer stores what the reader loads, and a
 // shape that does not fit is an error naming the file.
+// save() writes exactly bytes() (the header's checksum over the fields one by one), and a
+// reader gets every field back.
+TEST(CheckpointWriter, TheSavedFileIsItsBytesAndReadsBack) {
+  CheckpointWriter w;
+  std::vector<float> big(100000);
+  for (size_t i = 0; i < big.size(); ++i) big[i] = static_cast<float>(i) * 0.5f;
+  w.put("big", std::span<const float>(big));
+  w.put_string("empty", "");
+  w.put_value("count", int64_t{42});
+  const std::string path =
+      std::filesystem::temp_directory_path().string() + "/curricullm_writer_test.ckpt";
+  w.save(path);
+  const std::string file = read_file(path);
+  EXPECT_TRUE(file == w.bytes());
+  EXPECT_EQ(file.size(), 32u + (4 + 3 + 8 + 400000) + (4 + 5 + 8) + (4 + 5 + 8 + 8));
+  CheckpointReader r(path);
+  std::vector<float> back(big.size());
+  r.get("big", std::span<float>(back));
+  EXPECT_TRUE(back == big);
+  EXPECT_EQ(r.get_string("empty"), "");
+  EXPECT_EQ(r.get_value<int64_t>("count"), 42);
+  std::filesystem::remove(path);
+}
+
 TEST(CheckpointFields, OneListSavesAndLoadsAdamNormaliserAndRng) {
   AdamState adam;
   adam.resize(3);
