@@ -101,8 +101,9 @@ void run(const ExperimentFlags& f) {
   const std::vector<PlannedRun> runs = usage_checked([&] { return check_experiment(o); });
   if (f.plan_only) {
     for (const PlannedRun& r : runs)
-      std::printf("%-28s lineage %lld env steps, all candidates %lld\n", r.name.c_str(),
-                  static_cast<long long>(r.lineage_steps), static_cast<long long>(r.all_steps));
+      std::printf("%-28s lineage %lld env steps, all candidates %lld: %s\n", r.name.c_str(),
+                  static_cast<long long>(r.lineage_steps), static_cast<long long>(r.all_steps),
+                  run_status(f.out, r).c_str());
     end_training_jobs();
     return;
   }
@@ -161,7 +162,8 @@ void add_experiment_command(CLI::App& app) {
   cmd->add_option("--threads", f->threads, "Threads per run (default: the cores / --jobs)")
       ->check(count_range(f->threads, 0));
   cmd->add_option("--out", f->out, "Experiment directory (created, or continued)")->required();
-  cmd->add_flag("--plan", f->plan_only, "Print the planned runs and their env steps, run nothing");
+  cmd->add_flag("--plan", f->plan_only,
+                "Print the planned runs, their env steps and where each stands; run nothing");
   cmd->add_flag("--json", f->json, "One JSON object on the last line");
   // Every budget flag of `run`, applied to every run of the experiment.
   add_choice<Protocol>(cmd, "--protocol", c.protocol, protocol_names(),

@@ -425,6 +425,37 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
   return runs;
 }
 
+std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
+  const std::string dir = experiment_dir + "/runs/" + r.name;
+  if (!file_exists(dir + "/progress.json")) return "not started";
+  const RunProgress p =
+      parse_run_progress(read_file(dir + "/progress.json"), dir + "/progress.json");
+  if (p.final_done) return "finished";
+  const int subtasks = static_cast<int>(p.subtasks.size()), s = p.next_subtask();
+  std::string text = !p.curriculum_done ? "designing its curriculum"
+                     : s > subtasks
+                         ? "evaluating its final policy"
+                         : "subtask " + std::to_string(s) + " of " + std::to_string(subtasks);
+  if (p.curriculum_done && s <= subtasks) {
+    // The newest resume point every candidate still training holds (they write the same steps).
+    int64_t common = -1;
+    const std::vector<CandidateProgress>& candidates = p.subtasks[s - 1].candidates;
+    for (size_t k = 0; k < candidates.size(); ++k) {
+      if (candidates[k].state == CandidateState::kFailed) continue;
+      const std::vector<int64_t> steps = resume_steps(dir + "/subtask_" + std::to_string(s) +
+                                                      "/candidate_" + std::to_string(k + 1));
+      const int64_t newest = steps.empty() ? 0 : *std::max_element(steps.begin(), steps.end());
+      common = common < 0 ? newest : std::min(common, newest);
+    }
+    const int64_t per_candidate =
+        train_steps_per_candidate(subtask_training_options(r.config, s == subtasks, ""));
+    if (common > 0)
+      text += ", resume point at " + std::to_string(common) + " of " +
+              std::to_string(per_candidate) + " env steps per candidate";
+  }
+  return text + (RunLock::held_by_another_process(dir) ? " (running)" : " (interrupted)");
+}
+
 ExperimentResult run_experiment(const ExperimentOptions& o) {
   const std::vector<PlannedRun> runs = check_experiment(o);
   const std::string plan_text = plan_json(o.plan, runs);

@@ -102,6 +102,11 @@ struct ExperimentResult {
 // naming the flag or the file).
 // Returns the planned runs.
 std::vector<PlannedRun> check_experiment(const ExperimentOptions& options);
+// Where a planned run of the experiment in `dir` stands, for `--plan`: "not started",
+// "finished", or what an unfinished run was doing ("designing its curriculum", "subtask 3 of
+// 4, resume point at 600000 of 1000000 env steps per candidate", "evaluating its final policy")
+// followed by " (running)" when another process holds its run.lock, else " (interrupted)".
+std::string run_status(const std::string& dir, const PlannedRun& run);
 // Runs (or continues) the experiment (check_experiment first), then aggregates whatever runs
 // have finished.
 ExperimentResult run_experiment(const ExperimentOptions& options);

@@ -91,22 +91,6 @@ std::string resume_file(const std::string& dir, int64_t step, const char* ext) {
   return dir + "/resume_" + std::to_string(step) + ext;
 }
 
-// The steps at which `dir` holds both files of a resume point.
-std::vector<int64_t> resume_steps(const std::string& dir) {
-  namespace fs = std::filesystem;
-  static const std::regex re(R"(resume_(\d+)\.rows)");
-  std::vector<int64_t> out;
-  std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
-    std::smatch m;
-    const std::string name = e.path().filename().string();
-    if (!std::regex_match(name, m, re)) continue;
-    const int64_t step = std::stoll(m[1].str());
-    if (fs::exists(resume_file(dir, step, ".ckpt"))) out.push_back(step);
-  }
-  return out;
-}
-
 // Removes every resume_* file of `dir` but those of the steps `keep`.
 void remove_resume_points(const std::string& dir, std::initializer_list<int64_t> keep) {
   namespace fs = std::filesystem;
@@ -145,6 +129,21 @@ int64_t common_resume_step(const std::vector<TrainCandidate>& candidates,
 }
 
 }  // namespace
+
+std::vector<int64_t> resume_steps(const std::string& dir) {
+  namespace fs = std::filesystem;
+  static const std::regex re(R"(resume_(\d+)\.rows)");
+  std::vector<int64_t> out;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    std::smatch m;
+    const std::string name = e.path().filename().string();
+    if (!std::regex_match(name, m, re)) continue;
+    const int64_t step = std::stoll(m[1].str());
+    if (fs::exists(resume_file(dir, step, ".ckpt"))) out.push_back(step);
+  }
+  return out;
+}
 
 int balanced_block_size(int num_envs, int threads) {
   const int t = std::max(1, threads);

@@ -104,6 +104,9 @@ struct CandidateTrainingOptions {
 
 // Steps actually taken per candidate: PPO rounds up to whole rollouts (num_envs x steps_per_env).
 int64_t train_steps_per_candidate(const CandidateTrainingOptions& options);
+// The env steps at which the candidate directory `dir` holds a whole resume point (both files),
+// unsorted; none when it holds none or does not exist.
+std::vector<int64_t> resume_steps(const std::string& dir);
 
 struct CandidateOutcome {
   int agent = 0;

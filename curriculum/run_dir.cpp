@@ -502,6 +502,18 @@ RunLock::RunLock(const std::string& dir) : path_(dir + "/run.lock") {
   }
 }
 
+bool RunLock::held_by_another_process(const std::string& dir) {
+  const std::string path = dir + "/run.lock";
+  const int fd = ::open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (fd < 0) return false;
+  struct flock lock {};
+  lock.l_type = F_WRLCK;
+  lock.l_whence = SEEK_SET;
+  const bool held = ::fcntl(fd, F_GETLK, &lock) == 0 && lock.l_type != F_UNLCK;
+  ::close(fd);
+  return held;
+}
+
 RunLock::~RunLock() {
   ::close(fd_);
 }

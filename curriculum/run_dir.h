@@ -149,6 +149,9 @@ class RunDir {
 // process (DIR/run.lock is locked)") when another process holds it.
 class RunLock {
  public:
+  // Whether another process holds DIR/run.lock now (false when the file does not exist; a lock
+  // of this process does not count, as POSIX record locks go).
+  static bool held_by_another_process(const std::string& dir);
   explicit RunLock(const std::string& dir);
   ~RunLock();
   RunLock(const RunLock&) = delete;

@@ -71,6 +71,6 @@ add_dependencies(jit_cli_test curricullm)
 # The CurricuLLM loop: its pieces, whole runs in-process, and `curricullm run/eval/report`.
 curricullm_test(curriculum_loop_test curricullm_curriculum)
 curricullm_test(curriculum_loop_run_test curricullm_curriculum)
-curricullm_test(apps_run_test curricullm_test_cli)
+curricullm_test(apps_run_test curricullm_test_cli curricullm_curriculum)
 curricullm_test(bench_env_test curricullm_bench)
 add_dependencies(apps_run_test curricullm)

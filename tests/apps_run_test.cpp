@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "curriculum/run_dir.h"
 #include "tests/support/cli_runner.h"
 
 namespace {
@@ -165,10 +166,13 @@ TEST(RunCli, ASecondProcessCannotWorkOnALiveRun) {
   ASSERT_GT(pid, 0);
   ASSERT_TRUE(wait_for_file(d + "/transcript.jsonl"));  // created after the lock is taken
   CommandResult r = run("run --resume " + d);
+  EXPECT_TRUE(curricullm::RunLock::held_by_another_process(d));  // what `experiment --plan` reports
   kill(pid, SIGKILL);
   int status = 0;
   waitpid(pid, &status, 0);
   EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL);
+  EXPECT_FALSE(curricullm::RunLock::held_by_another_process(d));
+  EXPECT_FALSE(curricullm::RunLock::held_by_another_process(d + "/no_such_run"));
   EXPECT_EQ(r.code, 1) << r.out;
   EXPECT_EQ(r.out.substr(r.out.find("curricullm:")),
             "curricullm: error: run directory " + d + " is in use by another curricullm process (" +

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
 #include <string>
 
 #include "core/io.h"
@@ -179,8 +180,29 @@ TEST(ExperimentCli, KilledAndRerunEndsWithTheSameResultsAsUninterrupted) {
   EXPECT_NE(killed.out.find("0 completed now, 4 failed"), std::string::npos) << killed.out;
   EXPECT_NE(killed.out.find("FAILED her__seed2: killed by signal 9"), std::string::npos)
       << killed.out;
+  // --plan says where each run stands: all four stopped in their first subtask, before their
+  // first resume point.
+  CommandResult where = testing::run_curricullm(std::string(kTinyExperiment) + "--plan --out " + b);
+  ASSERT_EQ(where.code, 0) << where.out;
+  EXPECT_EQ(
+      where.out,
+      "curricullm__seed1            lineage 800 env steps, all candidates 2400: subtask 1 of "
+      "2 (interrupted)\n"
+      "her__seed1                   lineage 400 env steps, all candidates 400: subtask 1 of 1 "
+      "(interrupted)\n"
+      "curricullm__seed2            lineage 800 env steps, all candidates 2400: subtask 1 of "
+      "2 (interrupted)\n"
+      "her__seed2                   lineage 400 env steps, all candidates 400: subtask 1 of 1 "
+      "(interrupted)\n");
   CommandResult again = testing::run_curricullm(std::string(kTinyExperiment) + "--out " + b);
   ASSERT_EQ(again.code, 0) << again.out;
+  CommandResult finished =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--plan --out " + b);
+  std::istringstream lines(finished.out);
+  int finished_lines = 0;
+  for (std::string line; std::getline(lines, line);)
+    finished_lines += line.size() > 10 && line.substr(line.size() - 10) == ": finished";
+  EXPECT_EQ(finished_lines, 4) << finished.out;
   EXPECT_NE(again.out.find("resuming curricullm__seed1"), std::string::npos) << again.out;
   EXPECT_TRUE(results_without_timing(a) == results_without_timing(b));
   // A third time: everything is finished, nothing runs, the results stay.
@@ -340,6 +362,25 @@ TEST(ExperimentCli, OnlyRunsTheNamedRunsAndLeavesTheOthersForALaterSitting) {
       std::string(kTinyExperiment) + "--only her__seed1,her__seed1 --plan --out " + split);
   EXPECT_EQ(twice.code, 2);
   EXPECT_EQ(twice.out, "curricullm: --only: 'her__seed1' is listed twice\n");
+  // --plan reads where a run stands: not started, or its newest resume point (the runs killed at
+  // their third training report; her and curricullm report at their own spacing, so their newest
+  // resume points are at 40 and 80 of 400 env steps).
+  const std::string partial_dir = temp_dir("only_partial");
+  CommandResult killed = testing::run_curricullm(
+      std::string(kTinyExperiment) + "--only her__seed1,curricullm__seed2 --out " + partial_dir,
+      "CURRICULLM_TEST_KILL_AT=train:1:3");
+  EXPECT_EQ(killed.code, 1) << killed.out;
+  CommandResult where =
+      testing::run_curricullm(std::string(kTinyExperiment) + "--plan --out " + partial_dir);
+  ASSERT_EQ(where.code, 0) << where.out;
+  EXPECT_EQ(
+      where.out,
+      "curricullm__seed1            lineage 800 env steps, all candidates 2400: not started\n"
+      "her__seed1                   lineage 400 env steps, all candidates 400: subtask 1 of 1, "
+      "resume point at 40 of 400 env steps per candidate (interrupted)\n"
+      "curricullm__seed2            lineage 800 env steps, all candidates 2400: subtask 1 of "
+      "2, resume point at 80 of 400 env steps per candidate (interrupted)\n"
+      "her__seed2                   lineage 400 env steps, all candidates 400: not started\n");
 }
 
 // Methods run as separate experiments combine into the table one experiment of them all gives:
