@@ -189,8 +189,9 @@ std::string exit_text(int status) {
 
 // Env steps per second of training `groups` candidates of `config`'s learner at `threads`
 // threads, from a short warm-up with the env's built-in reward. SAC is timed only once each
-// learner is past learning_starts (up to 20000 env steps): before it no update runs, and updates
-// are most of a SAC learner's time (timing from the start read AntMaze at twice its real rate).
+// learner is past learning_starts and, with HER, its first finished episode (up to 20000 env
+// steps): before it no update runs, and updates are most of a SAC learner's time (timing from the
+// start read AntMaze at twice its real rate).
 double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int groups,
                              int threads) {
   ThreadPool pool(threads);
@@ -203,8 +204,13 @@ double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int g
   const LearnerSpec l = run_learner_spec(config);
   GroupTrainer trainer(batch, make_group_learners(batch, l, 1));
   const int64_t warm = l.algo == Algo::kPpo ? int64_t{n} * l.ppo.steps_per_env : 300;
-  // Capped: a `--sac learning_starts` far past it would otherwise make the warm-up a training.
-  const int64_t update_free = std::min<int64_t>(l.sac.learning_starts, 20000);
+  // HER's updates also wait for a finished episode: one whole episode per env first (AntMaze's
+  // 700 steps: before, the warm-up timed physics alone and read 7767 env steps/s where the run
+  // trains at about 1650). Capped: a `--sac learning_starts` far past it would otherwise make
+  // the warm-up a training.
+  int64_t update_free = l.sac.learning_starts;
+  if (l.sac.her) update_free = std::max<int64_t>(update_free, int64_t{spec.max_episode_steps} * n);
+  update_free = std::min<int64_t>(update_free, 20000);
   trainer.train(l.algo == Algo::kPpo ? warm : update_free + warm);
   SteadyClock::time_point t0 = SteadyClock::now();
   int64_t steps = 0;
@@ -228,8 +234,9 @@ void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
     if (not_now.count(r.name)) continue;  // finished, or left for a later sitting
     ++todo;
     const int groups = method_uses_llm(r.config.method) ? r.config.samples.value_or(1) : 1;
-    const std::string key = algo_name(r.config.algo.value_or(Algo::kPpo)) + " x" +
-                            std::to_string(groups) + " groups of " +
+    const bool her = run_learner_spec(r.config).sac.her;  // its updates start later
+    const std::string key = algo_name(r.config.algo.value_or(Algo::kPpo)) + (her ? "+her" : "") +
+                            " x" + std::to_string(groups) + " groups of " +
                             std::to_string(r.config.num_envs);
     if (!o.estimate) continue;
     if (!rates.count(key)) rates[key] = measure_training_rate(spec, r.config, groups, threads);
