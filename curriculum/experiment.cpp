@@ -359,10 +359,9 @@ bool executable_in_path(const std::string& name) {
 // its runs in the new plan under the same name with the same configuration and env steps. More
 // seeds or methods then extend the experiment, its finished runs kept (a run's results depend on
 // its seed and configuration only).
-bool plan_extends(const rapidjson::Document& stored, const ExperimentPlan& plan,
-                  const std::vector<PlannedRun>& runs) {
+bool plan_extends(const rapidjson::Document& stored, const std::string& plan_text) {
   rapidjson::Document next;
-  json_parse(next, plan_json(plan, runs), "experiment plan");
+  json_parse(next, plan_text, "experiment plan");
   if (!stored.IsObject() || !stored.HasMember("env") || stored["env"] != next["env"] ||
       !stored.HasMember("budget") || stored["budget"] != next["budget"] ||
       !stored.HasMember("runs") || !stored["runs"].IsArray())
@@ -391,9 +390,15 @@ void check_only(const std::vector<std::string>& only, const std::vector<PlannedR
   }
 }
 
-}  // namespace
+// The plan of `o` checked against the stored one: its runs, its experiment.json text, and
+// whether that text is new to the directory (an experiment begun or extended).
+struct CheckedPlan {
+  std::vector<PlannedRun> runs;
+  std::string text;
+  bool changes_stored = true;
+};
 
-std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
+CheckedPlan checked_plan(const ExperimentOptions& o) {
   if (o.dir.empty()) throw std::invalid_argument("experiment: --out DIR is required");
   if (o.jobs < 1) throw std::invalid_argument("--jobs must be >= 1");
   if (o.executable.empty()) throw std::invalid_argument("experiment: no curricullm executable");
@@ -405,8 +410,9 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
   if (!o.launcher.empty() && !executable_in_path(o.launcher[0]))
     throw std::invalid_argument("--launcher: '" + o.launcher[0] +
                                 "' is not an executable file or a program in PATH");
-  std::vector<PlannedRun> runs = plan_runs(o.plan);
-  check_only(o.only, runs);
+  CheckedPlan checked{plan_runs(o.plan), "", true};
+  check_only(o.only, checked.runs);
+  checked.text = plan_json(o.plan, checked.runs);
   const std::string plan_path = o.dir + "/experiment.json";
   namespace fs = std::filesystem;
   if (file_exists(plan_path)) {
@@ -415,7 +421,8 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
     if (const std::string error = json_try_parse(d, text); !error.empty())
       throw std::invalid_argument(plan_path + ": not valid JSON (" + error +
                                   "): the experiment's plan is damaged");
-    if (text != plan_json(o.plan, runs) && !plan_extends(d, o.plan, runs))
+    checked.changes_stored = text != checked.text;
+    if (checked.changes_stored && !plan_extends(d, checked.text))
       throw std::invalid_argument(
           o.dir + " holds an experiment planned differently (" + plan_path +
           "); give the same flags to continue it (more --seeds or --methods extend it), or "
@@ -429,7 +436,13 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
                                   " is not empty and holds no experiment (no experiment.json); "
                                   "give a new or empty directory");
   }
-  return runs;
+  return checked;
+}
+
+}  // namespace
+
+std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
+  return checked_plan(o).runs;
 }
 
 std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
@@ -449,8 +462,8 @@ std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
     const std::vector<CandidateProgress>& candidates = p.subtasks[s - 1].candidates;
     for (size_t k = 0; k < candidates.size(); ++k) {
       if (candidates[k].state == CandidateState::kFailed) continue;
-      const std::vector<int64_t> steps = resume_steps(dir + "/subtask_" + std::to_string(s) +
-                                                      "/candidate_" + std::to_string(k + 1));
+      const std::vector<int64_t> steps =
+          resume_steps(run_candidate_dir(dir, s, static_cast<int>(k) + 1));
       const int64_t newest = steps.empty() ? 0 : *std::max_element(steps.begin(), steps.end());
       common = common < 0 ? newest : std::min(common, newest);
     }
@@ -464,14 +477,14 @@ std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
 }
 
 ExperimentResult run_experiment(const ExperimentOptions& o) {
-  const std::vector<PlannedRun> runs = check_experiment(o);
-  const std::string plan_text = plan_json(o.plan, runs);
+  const CheckedPlan plan = checked_plan(o);
+  const std::vector<PlannedRun>& runs = plan.runs;
   const std::string plan_path = o.dir + "/experiment.json";
   if (!file_exists(plan_path)) {
     make_directories(o.dir + "/runs");
-    write_file_atomic(plan_path, plan_text);
-  } else if (read_file(plan_path) != plan_text) {
-    write_file_atomic(plan_path, plan_text);  // check_experiment found it a part of this plan
+    write_file_atomic(plan_path, plan.text);
+  } else if (plan.changes_stored) {
+    write_file_atomic(plan_path, plan.text);  // checked_plan found it a part of this plan
     if (o.log) o.log("extended the experiment's plan to " + std::to_string(runs.size()) + " runs");
   }
   const int threads =
