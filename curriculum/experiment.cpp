@@ -221,18 +221,24 @@ double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int g
   return groups * static_cast<double>(steps) / seconds_since(t0);
 }
 
+// The newest resume point of candidate k of subtask n in the run directory `dir` (0: none).
+int64_t newest_resume_point(const std::string& dir, int n, int k) {
+  const std::vector<int64_t> steps = resume_steps(run_candidate_dir(dir, n, k));
+  return steps.empty() ? 0 : *std::max_element(steps.begin(), steps.end());
+}
+
 void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
               const std::set<std::string>& not_now, int threads) {
   if (!o.log) return;
   const EnvSpec& spec = find_env_spec(o.plan.env);
-  int64_t lineage = 0, all = 0;
+  int64_t lineage = 0, all = 0, left = 0;
   std::map<std::string, double> rates;  // algo/groups -> steps/s
-  double seconds = 0;
-  int todo = 0;
+  std::vector<double> seconds;          // per run to do, in the order they start
   for (const PlannedRun& r : runs) {
     lineage += r.lineage_steps, all += r.all_steps;
     if (not_now.count(r.name)) continue;  // finished, or left for a later sitting
-    ++todo;
+    const int64_t run_left = steps_left(o.dir, r);
+    left += run_left;
     const int groups = method_uses_llm(r.config.method) ? r.config.samples.value_or(1) : 1;
     const bool her = run_learner_spec(r.config).sac.her;  // its updates start later
     const std::string key = algo_name(r.config.algo.value_or(Algo::kPpo)) + (her ? "+her" : "") +
@@ -240,18 +246,20 @@ void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
                             std::to_string(r.config.num_envs);
     if (!o.estimate) continue;
     if (!rates.count(key)) rates[key] = measure_training_rate(spec, r.config, groups, threads);
-    seconds += static_cast<double>(r.all_steps) / rates[key];
+    seconds.push_back(static_cast<double>(run_left) / rates[key]);
   }
+  const size_t todo = runs.size() - not_now.size();
   o.log("plan: " + std::to_string(runs.size()) + " runs (" + std::to_string(todo) + " to do), " +
         fmt(all / 1e6, "%.3g") + "M env steps over all candidates (" + fmt(lineage / 1e6, "%.3g") +
-        "M on the chosen lineages)");
+        "M on the chosen lineages), " + fmt(left / 1e6, "%.3g") +
+        "M of them to train now (what is left of the runs to do)");
   if (!o.estimate || todo == 0) return;
   std::string measured;
   for (const auto& [key, rate] : rates)
     measured += (measured.empty() ? "" : "; ") + key + ": " + fmt(rate, "%.0f") + " steps/s";
   o.log("warm-up at " + std::to_string(threads) + " thread(s) per run: " + measured);
-  o.log("estimated wall time: " + duration_text(seconds / std::max(1, o.jobs)) + " with " +
-        std::to_string(o.jobs) +
+  o.log("estimated wall time: " + duration_text(scheduled_wall_seconds(seconds, o.jobs)) +
+        " with " + std::to_string(o.jobs) +
         " job(s) (training only; evaluation rollouts and curve points add to it)");
 }
 
@@ -445,6 +453,41 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& o) {
   return checked_plan(o).runs;
 }
 
+double scheduled_wall_seconds(const std::vector<double>& seconds, int jobs) {
+  // What run_experiment does: each run starts, in order, when one of the J slots is free.
+  std::vector<double> free_at(static_cast<size_t>(std::max(1, jobs)), 0.0);
+  for (double run : seconds) {
+    auto slot = std::min_element(free_at.begin(), free_at.end());
+    *slot += run;
+  }
+  return *std::max_element(free_at.begin(), free_at.end());
+}
+
+int64_t steps_left(const std::string& experiment_dir, const PlannedRun& r) {
+  const std::string dir = experiment_dir + "/runs/" + r.name;
+  if (!file_exists(dir + "/progress.json")) return r.all_steps;
+  const RunProgress p =
+      parse_run_progress(read_file(dir + "/progress.json"), dir + "/progress.json");
+  if (p.final_done) return 0;
+  if (!p.curriculum_done) return r.all_steps;
+  const int subtasks = static_cast<int>(p.subtasks.size()), current = p.next_subtask();
+  int64_t left = 0;
+  for (int s = current; s <= subtasks; ++s) {
+    const int64_t per_candidate =
+        train_steps_per_candidate(subtask_training_options(r.config, s == subtasks, ""));
+    const std::vector<CandidateProgress>& candidates = p.subtasks[s - 1].candidates;
+    for (size_t k = 0; k < candidates.size(); ++k) {
+      const CandidateState state = candidates[k].state;
+      if (state == CandidateState::kFailed || state == CandidateState::kTrained ||
+          state == CandidateState::kEvaluated)
+        continue;
+      const int64_t done = s == current ? newest_resume_point(dir, s, static_cast<int>(k) + 1) : 0;
+      left += std::max<int64_t>(0, per_candidate - done);
+    }
+  }
+  return left;
+}
+
 std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
   const std::string dir = experiment_dir + "/runs/" + r.name;
   if (!file_exists(dir + "/progress.json")) return "not started";
@@ -462,9 +505,7 @@ std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
     const std::vector<CandidateProgress>& candidates = p.subtasks[s - 1].candidates;
     for (size_t k = 0; k < candidates.size(); ++k) {
       if (candidates[k].state == CandidateState::kFailed) continue;
-      const std::vector<int64_t> steps =
-          resume_steps(run_candidate_dir(dir, s, static_cast<int>(k) + 1));
-      const int64_t newest = steps.empty() ? 0 : *std::max_element(steps.begin(), steps.end());
+      const int64_t newest = newest_resume_point(dir, s, static_cast<int>(k) + 1);
       common = common < 0 ? newest : std::min(common, newest);
     }
     const int64_t per_candidate =

@@ -107,6 +107,14 @@ std::vector<PlannedRun> check_experiment(const ExperimentOptions& options);
 // 4, resume point at 600000 of 1000000 env steps per candidate", "evaluating its final policy")
 // followed by " (running)" when another process holds its run.lock, else " (interrupted)".
 std::string run_status(const std::string& dir, const PlannedRun& run);
+// Env steps over all candidates that planned run `run` of the experiment in `dir` still has to
+// train: none when finished, its whole plan when not started or still designing its
+// curriculum, else what its unfinished candidates lack of their subtasks' steps (counted from
+// their newest resume points).
+int64_t steps_left(const std::string& dir, const PlannedRun& run);
+// The wall time of runs taking `seconds` each when they start in order, each as soon as one of
+// `jobs` slots is free (as run_experiment starts them): at least the longest run.
+double scheduled_wall_seconds(const std::vector<double>& seconds, int jobs);
 // Runs (or continues) the experiment (check_experiment first), then aggregates whatever runs
 // have finished.
 ExperimentResult run_experiment(const ExperimentOptions& options);

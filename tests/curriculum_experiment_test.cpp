@@ -334,7 +334,11 @@ TEST(ExperimentCli, OnlyRunsTheNamedRunsAndLeavesTheOthersForALaterSitting) {
   CommandResult one =
       testing::run_curricullm(std::string(kTinyExperiment) + "--only her__seed2 --out " + split);
   ASSERT_EQ(one.code, 0) << one.out;
-  EXPECT_NE(one.out.find("[experiment] plan: 4 runs (1 to do)"), std::string::npos) << one.out;
+  EXPECT_NE(one.out.find("[experiment] plan: 4 runs (1 to do), 0.0056M env steps over all "
+                         "candidates (0.0024M on the chosen lineages), 0.0004M of them to train "
+                         "now (what is left of the runs to do)\n"),
+            std::string::npos)
+      << one.out;
   EXPECT_NE(one.out.find("experiment " + split +
                          ": 4 runs, 0 already finished, 1 completed now, 0 failed, 3 left for a "
                          "later sitting (--only)\n"),
@@ -381,6 +385,37 @@ TEST(ExperimentCli, OnlyRunsTheNamedRunsAndLeavesTheOthersForALaterSitting) {
       "curricullm__seed2            lineage 800 env steps, all candidates 2400: subtask 1 of "
       "2, resume point at 80 of 400 env steps per candidate (interrupted)\n"
       "her__seed2                   lineage 400 env steps, all candidates 400: not started\n");
+  // What the estimate counts as left: the whole plan of a run not started, the rest of its
+  // subtask from the newest resume points (3 candidates at 80 of 400) and the subtasks after it.
+  ExperimentPlan plan;
+  plan.env = "point-reach";
+  plan.methods = {*parse_method("curricullm"), *parse_method("her")};
+  plan.seeds = {1, 2};
+  plan.overrides.num_envs = 4;
+  plan.overrides.steps_per_subtask = 400;
+  plan.overrides.final_steps = 400;
+  plan.overrides.max_tasks = 2;
+  plan.overrides.eval_episodes = 2;
+  plan.overrides.final_episodes = 4;
+  plan.overrides.curve_episodes = 2;
+  const std::vector<PlannedRun> runs = plan_runs(plan);
+  ASSERT_EQ(runs.size(), 4u);
+  EXPECT_EQ(steps_left(partial_dir, runs[0]), 2400);
+  EXPECT_EQ(steps_left(partial_dir, runs[1]), 400 - 40);
+  EXPECT_EQ(steps_left(partial_dir, runs[2]), 3 * (400 - 80) + 3 * 400);
+  EXPECT_EQ(steps_left(partial_dir, runs[3]), 400);
+  EXPECT_EQ(steps_left(split, runs[3]), 0);  // finished
+}
+
+TEST(ExperimentEstimate, RunsStartInOrderWhenASlotIsFree) {
+  EXPECT_EQ(scheduled_wall_seconds({}, 2), 0.0);
+  EXPECT_EQ(scheduled_wall_seconds({7177, 2408}, 2), 7177.0);  // the longest run bounds it
+  EXPECT_EQ(scheduled_wall_seconds({7177, 2408}, 1), 9585.0);
+  EXPECT_EQ(scheduled_wall_seconds({1, 1, 1, 1}, 2), 2.0);
+  EXPECT_EQ(scheduled_wall_seconds({3, 3, 2, 2, 2}, 2), 7.0);  // 3+2+2 | 3+2
+  EXPECT_EQ(scheduled_wall_seconds({5, 1, 1, 1}, 2), 5.0);     // 5 | 1+1+1
+  EXPECT_EQ(scheduled_wall_seconds({4, 2}, 8), 4.0);
+  EXPECT_EQ(scheduled_wall_seconds({4, 2}, 0), 6.0);  // fewer than 1 job: one at a time
 }
 
 // Methods run as separate experiments combine into the table one experiment of them all gives:
