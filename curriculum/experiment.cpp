@@ -221,10 +221,31 @@ double measure_training_rate(const EnvSpec& spec, const RunConfig& config, int g
   return groups * static_cast<double>(steps) / seconds_since(t0);
 }
 
-// The newest resume point of candidate k of subtask n in the run directory `dir` (0: none).
-int64_t newest_resume_point(const std::string& dir, int n, int k) {
-  const std::vector<int64_t> steps = resume_steps(run_candidate_dir(dir, n, k));
-  return steps.empty() ? 0 : *std::max_element(steps.begin(), steps.end());
+// What a run directory holds on disk, read without opening the run (RunDir::open removes stale
+// temporary files, which a live run may be writing): its progress and, for the subtask it is
+// training, each candidate's newest resume point (0: none).
+struct RunOnDisk {
+  bool started = false;  // progress.json exists
+  RunProgress progress;
+  int current = 0;                     // progress.next_subtask()
+  std::vector<int64_t> newest_resume;  // [candidate of the current subtask]
+};
+
+RunOnDisk read_run_on_disk(const std::string& dir) {
+  RunOnDisk run;
+  if (!file_exists(dir + "/progress.json")) return run;
+  run.started = true;
+  run.progress = parse_run_progress(read_file(dir + "/progress.json"), dir + "/progress.json");
+  run.current = run.progress.next_subtask();
+  const int subtasks = static_cast<int>(run.progress.subtasks.size());
+  if (!run.progress.curriculum_done || run.current > subtasks) return run;
+  const size_t candidates = run.progress.subtasks[run.current - 1].candidates.size();
+  for (size_t k = 0; k < candidates; ++k) {
+    const std::vector<int64_t> steps =
+        resume_steps(run_candidate_dir(dir, run.current, static_cast<int>(k) + 1));
+    run.newest_resume.push_back(steps.empty() ? 0 : *std::max_element(steps.begin(), steps.end()));
+  }
+  return run;
 }
 
 void estimate(const ExperimentOptions& o, const std::vector<PlannedRun>& runs,
@@ -464,15 +485,14 @@ double scheduled_wall_seconds(const std::vector<double>& seconds, int jobs) {
 }
 
 int64_t steps_left(const std::string& experiment_dir, const PlannedRun& r) {
-  const std::string dir = experiment_dir + "/runs/" + r.name;
-  if (!file_exists(dir + "/progress.json")) return r.all_steps;
-  const RunProgress p =
-      parse_run_progress(read_file(dir + "/progress.json"), dir + "/progress.json");
+  const RunOnDisk run = read_run_on_disk(experiment_dir + "/runs/" + r.name);
+  const RunProgress& p = run.progress;
+  if (!run.started) return r.all_steps;
   if (p.final_done) return 0;
   if (!p.curriculum_done) return r.all_steps;
-  const int subtasks = static_cast<int>(p.subtasks.size()), current = p.next_subtask();
+  const int subtasks = static_cast<int>(p.subtasks.size());
   int64_t left = 0;
-  for (int s = current; s <= subtasks; ++s) {
+  for (int s = run.current; s <= subtasks; ++s) {
     const int64_t per_candidate =
         train_steps_per_candidate(subtask_training_options(r.config, s == subtasks, ""));
     const std::vector<CandidateProgress>& candidates = p.subtasks[s - 1].candidates;
@@ -481,7 +501,7 @@ int64_t steps_left(const std::string& experiment_dir, const PlannedRun& r) {
       if (state == CandidateState::kFailed || state == CandidateState::kTrained ||
           state == CandidateState::kEvaluated)
         continue;
-      const int64_t done = s == current ? newest_resume_point(dir, s, static_cast<int>(k) + 1) : 0;
+      const int64_t done = s == run.current ? run.newest_resume[k] : 0;
       left += std::max<int64_t>(0, per_candidate - done);
     }
   }
@@ -490,11 +510,11 @@ int64_t steps_left(const std::string& experiment_dir, const PlannedRun& r) {
 
 std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
   const std::string dir = experiment_dir + "/runs/" + r.name;
-  if (!file_exists(dir + "/progress.json")) return "not started";
-  const RunProgress p =
-      parse_run_progress(read_file(dir + "/progress.json"), dir + "/progress.json");
+  const RunOnDisk run = read_run_on_disk(dir);
+  const RunProgress& p = run.progress;
+  if (!run.started) return "not started";
   if (p.final_done) return "finished";
-  const int subtasks = static_cast<int>(p.subtasks.size()), s = p.next_subtask();
+  const int subtasks = static_cast<int>(p.subtasks.size()), s = run.current;
   std::string text = !p.curriculum_done ? "designing its curriculum"
                      : s > subtasks
                          ? "evaluating its final policy"
@@ -505,8 +525,7 @@ std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
     const std::vector<CandidateProgress>& candidates = p.subtasks[s - 1].candidates;
     for (size_t k = 0; k < candidates.size(); ++k) {
       if (candidates[k].state == CandidateState::kFailed) continue;
-      const int64_t newest = newest_resume_point(dir, s, static_cast<int>(k) + 1);
-      common = common < 0 ? newest : std::min(common, newest);
+      common = common < 0 ? run.newest_resume[k] : std::min(common, run.newest_resume[k]);
     }
     const int64_t per_candidate =
         train_steps_per_candidate(subtask_training_options(r.config, s == subtasks, ""));

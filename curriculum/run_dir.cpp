@@ -312,12 +312,16 @@ RunProgress RunDir::progress() const {
   return progress_;
 }
 
+std::string run_subtask_dir(const std::string& root, int n) {
+  return root + "/subtask_" + std::to_string(n);
+}
+
 std::string run_candidate_dir(const std::string& root, int n, int k) {
-  return root + "/subtask_" + std::to_string(n) + "/candidate_" + std::to_string(k);
+  return run_subtask_dir(root, n) + "/candidate_" + std::to_string(k);
 }
 
 std::string RunDir::subtask_dir(int n) const {
-  return root_ + "/subtask_" + std::to_string(n);
+  return run_subtask_dir(root_, n);
 }
 
 std::string RunDir::candidate_dir(int n, int k) const {

@@ -79,8 +79,10 @@ struct RunProgress {
 std::string run_progress_json(const RunProgress& p);
 RunProgress parse_run_progress(const std::string& json, const std::string& where);
 
-// Where candidate k of subtask n keeps its files in the run directory `root`, without opening
-// the run (RunDir::open tidies a run's stale temporary files, which a live run may be writing).
+// Where subtask n, and candidate k of it, keep their files in the run directory `root`, without
+// opening the run (RunDir::open tidies a run's stale temporary files, which a live run may be
+// writing).
+std::string run_subtask_dir(const std::string& root, int n);
 std::string run_candidate_dir(const std::string& root, int n, int k);
 
 class RunDir {
