@@ -14,6 +14,7 @@
 #include "apps/flags.h"
 #include "core/cluster.h"
 #include "core/json_line.h"
+#include "core/kernel_guard.h"
 #include "core/thread_pool.h"
 #include "curriculum/experiment.h"
 #include "curriculum/loop.h"
@@ -112,17 +113,32 @@ void run(const ExperimentFlags& f) {
   std::printf("experiment %s: %d runs, %d already finished, %d completed now, %zu failed",
               f.out.c_str(), r.runs, r.skipped, r.completed, r.failed.size());
   if (!o.only.empty()) std::printf(", %d left for a later sitting (--only)", r.deferred);
+  if (!r.elsewhere.empty()) std::printf(", %zu running elsewhere", r.elsewhere.size());
   std::printf("\n");
   for (const std::string& fail : r.failed) std::printf("  FAILED %s\n", fail.c_str());
+  for (const std::string& name : r.elsewhere)
+    std::printf("  %s is running in another curricullm process (its run.lock is held)\n",
+                name.c_str());
+  if (r.stop_signal != 0) {
+    std::printf(
+        "stopped by %s: %zu run(s) interrupted, %d not started; the same command resumes "
+        "them\n",
+        signal_name(r.stop_signal).c_str(), r.interrupted.size(), r.not_started);
+    for (const std::string& name : r.interrupted) std::printf("  interrupted %s\n", name.c_str());
+  }
   std::printf("wrote %s/results.json, results.csv and results.html\n", f.out.c_str());
   if (f.json) {
     JsonLine j;
     j.add("dir", f.out).add("runs", r.runs).add("skipped", r.skipped);
     j.add("completed", r.completed).add("failed", static_cast<int64_t>(r.failed.size()));
     j.add("deferred", r.deferred);
+    j.add("elsewhere", static_cast<int64_t>(r.elsewhere.size()));
+    j.add("interrupted", static_cast<int64_t>(r.interrupted.size()));
+    if (r.stop_signal != 0) j.add("stopped_by", signal_name(r.stop_signal));
     std::printf("%s\n", j.str().c_str());
   }
   if (!r.failed.empty()) command_exit_code() = 1;
+  if (r.stop_signal != 0) command_exit_code() = 128 + r.stop_signal;  // as if it had killed us
 }
 
 }  // namespace

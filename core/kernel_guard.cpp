@@ -85,6 +85,12 @@ std::string signal_name(int signal) {
       return "SIGKILL";
     case SIGXCPU:
       return "SIGXCPU";
+    case SIGTERM:
+      return "SIGTERM";
+    case SIGINT:
+      return "SIGINT";
+    case SIGHUP:
+      return "SIGHUP";
     default:
       return "signal " + std::to_string(signal);
   }

@@ -3,12 +3,15 @@
 #include "curriculum/budgets.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -22,6 +25,7 @@
 #include "core/clock.h"
 #include "core/cluster.h"
 #include "core/io.h"
+#include "core/kernel_guard.h"
 #include "core/thread_pool.h"
 #include "curriculum/builtin_designer.h"
 #include "curriculum/json_util.h"
@@ -134,9 +138,10 @@ std::vector<std::string> run_args(const RunConfig& c, const std::string& dir, in
   return a;
 }
 
-// `launcher` words (looked up in PATH), then `exe` and `args`.
+// `launcher` words (looked up in PATH), then `exe` and `args`, with signal mask `mask`.
 pid_t spawn(const std::vector<std::string>& launcher, const std::string& exe,
-            const std::vector<std::string>& args, const std::string& log_path) {
+            const std::vector<std::string>& args, const std::string& log_path,
+            const sigset_t& mask) {
   std::vector<std::string> copies = launcher;
   copies.push_back(exe);
   copies.insert(copies.end(), args.begin(), args.end());
@@ -149,14 +154,98 @@ pid_t spawn(const std::vector<std::string>& launcher, const std::string& exe,
                                    O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
   posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  posix_spawnattr_t attributes;
+  posix_spawnattr_init(&attributes);
+  posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETSIGMASK);
+  posix_spawnattr_setsigmask(&attributes, &mask);
   pid_t pid = 0;
   int rc = launcher.empty()
-               ? posix_spawn(&pid, exe.c_str(), &actions, nullptr, argv.data(), environ)
-               : posix_spawnp(&pid, copies[0].c_str(), &actions, nullptr, argv.data(), environ);
+               ? posix_spawn(&pid, exe.c_str(), &actions, &attributes, argv.data(), environ)
+               : posix_spawnp(&pid, copies[0].c_str(), &actions, &attributes, argv.data(), environ);
+  posix_spawnattr_destroy(&attributes);
   posix_spawn_file_actions_destroy(&actions);
   if (rc != 0) throw std::runtime_error("cannot start " + copies[0] + ": " + std::strerror(rc));
   return pid;
 }
+
+// The runs an experiment has started, for its stop handler: a SIGINT, SIGTERM or SIGHUP sent to
+// `experiment` alone (`kill PID`, a job scheduler's stop, a closed terminal) must reach its runs,
+// or they train on unseen, holding their run.lock against the next sitting. (Ctrl-C signals the
+// whole process group already; a second SIGINT to a run changes nothing.) The slots are
+// allocated before the handler is installed and never resized, so the handler only reads them.
+std::atomic<pid_t>* g_started_runs = nullptr;
+std::atomic<int> g_started_slots{0};
+volatile std::sig_atomic_t g_stop_signal = 0;
+constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP};
+
+void forward_stop(int signal) {
+  g_stop_signal = signal;
+  const int slots = g_started_slots.load();
+  for (int i = 0; i < slots; ++i)
+    if (const pid_t pid = g_started_runs[i].load(); pid > 0) ::kill(pid, signal);
+}
+
+// While alive: the stop signals are forwarded to the runs added (at most `slots` at once).
+class StopForwarding {
+ public:
+  explicit StopForwarding(int slots) : pids_(new std::atomic<pid_t>[static_cast<size_t>(slots)]) {
+    for (int i = 0; i < slots; ++i) pids_[i] = 0;
+    g_stop_signal = 0;
+    g_started_runs = pids_.get();
+    g_started_slots = slots;
+    struct sigaction action = {};
+    action.sa_handler = forward_stop;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = 0;  // no SA_RESTART: waitpid returns EINTR
+    for (size_t i = 0; i < std::size(kStopSignals); ++i)
+      sigaction(kStopSignals[i], &action, &previous_[i]);
+    sigemptyset(&stop_set_);
+    for (int signal : kStopSignals) sigaddset(&stop_set_, signal);
+  }
+  ~StopForwarding() {
+    for (size_t i = 0; i < std::size(kStopSignals); ++i)
+      sigaction(kStopSignals[i], &previous_[i], nullptr);
+    g_started_slots = 0;
+    g_started_runs = nullptr;
+  }
+  StopForwarding(const StopForwarding&) = delete;
+  StopForwarding& operator=(const StopForwarding&) = delete;
+
+  // Starts a run with the stop signals blocked until its pid is in a slot (a stop between the
+  // spawn and the store would miss it); the run itself starts with this thread's usual mask.
+  // Returns 0, starting nothing, once a stop has come.
+  pid_t start(const std::vector<std::string>& launcher, const std::string& exe,
+              const std::vector<std::string>& args, const std::string& log_path) {
+    sigset_t usual;
+    pthread_sigmask(SIG_BLOCK, &stop_set_, &usual);
+    pid_t pid = 0;
+    try {
+      if (g_stop_signal == 0) {
+        pid = spawn(launcher, exe, args, log_path, usual);
+        for (int i = 0; i < g_started_slots; ++i)
+          if (g_started_runs[i] == 0) {
+            g_started_runs[i] = pid;
+            break;
+          }
+      }
+    } catch (...) {
+      pthread_sigmask(SIG_SETMASK, &usual, nullptr);
+      throw;
+    }
+    pthread_sigmask(SIG_SETMASK, &usual, nullptr);
+    return pid;
+  }
+  void finished(pid_t pid) {
+    for (int i = 0; i < g_started_slots; ++i)
+      if (g_started_runs[i] == pid) g_started_runs[i] = 0;
+  }
+  int stop_signal() const { return g_stop_signal; }
+
+ private:
+  std::unique_ptr<std::atomic<pid_t>[]> pids_;
+  struct sigaction previous_[std::size(kStopSignals)];
+  sigset_t stop_set_;
+};
 
 // One run as a call of run_loop in this process (under mpirun its candidates train across the
 // job's ranks, curriculum/scale_out.h); its log lines go to `log_path` as a child's would.
@@ -356,8 +445,8 @@ std::vector<PlannedRun> plan_runs(const ExperimentPlan& plan) {
       r.config = resolve_run_config(c);
       r.config.threads = 0;  // chosen per sitting; results do not depend on it
       const int tasks = planned_subtasks(spec, r.config);
-      const int64_t sub = train_steps_per_candidate(subtask_training_options(r.config, false, ""));
-      const int64_t fin = train_steps_per_candidate(subtask_training_options(r.config, true, ""));
+      const int64_t sub = subtask_steps_per_candidate(r.config, false);
+      const int64_t fin = subtask_steps_per_candidate(r.config, true);
       r.lineage_steps = (tasks - 1) * sub + fin;
       r.all_steps = r.lineage_steps * (method_uses_llm(method) ? *r.config.samples : 1);
       runs.push_back(r);
@@ -493,8 +582,7 @@ int64_t steps_left(const std::string& experiment_dir, const PlannedRun& r) {
   const int subtasks = static_cast<int>(p.subtasks.size());
   int64_t left = 0;
   for (int s = run.current; s <= subtasks; ++s) {
-    const int64_t per_candidate =
-        train_steps_per_candidate(subtask_training_options(r.config, s == subtasks, ""));
+    const int64_t per_candidate = subtask_steps_per_candidate(r.config, s == subtasks);
     const std::vector<CandidateProgress>& candidates = p.subtasks[s - 1].candidates;
     for (size_t k = 0; k < candidates.size(); ++k) {
       const CandidateState state = candidates[k].state;
@@ -527,13 +615,80 @@ std::string run_status(const std::string& experiment_dir, const PlannedRun& r) {
       if (candidates[k].state == CandidateState::kFailed) continue;
       common = common < 0 ? run.newest_resume[k] : std::min(common, run.newest_resume[k]);
     }
-    const int64_t per_candidate =
-        train_steps_per_candidate(subtask_training_options(r.config, s == subtasks, ""));
+    const int64_t per_candidate = subtask_steps_per_candidate(r.config, s == subtasks);
     if (common > 0)
       text += ", resume point at " + std::to_string(common) + " of " +
               std::to_string(per_candidate) + " env steps per candidate";
   }
   return text + (RunLock::held_by_another_process(dir) ? " (running)" : " (interrupted)");
+}
+
+std::string held_elsewhere(const std::string& run) {
+  return run + " is running in another curricullm process (its run.lock is held): left to it";
+}
+
+// The runs of `todo` (run, resume) as child processes, at most o.jobs at once. After a stop
+// signal (StopForwarding) no run starts; the running ones get the signal and are counted as
+// interrupted, not failed: they resume from their last resume point.
+void run_children(const ExperimentOptions& o,
+                  const std::vector<std::pair<const PlannedRun*, bool>>& todo, int threads,
+                  ExperimentResult& result) {
+  auto log = [&](const std::string& line) {
+    if (o.log) o.log(line);
+  };
+  StopForwarding stop(o.jobs);
+  std::map<pid_t, std::pair<const PlannedRun*, SteadyClock::time_point>> running;
+  size_t next = 0;
+  while ((next < todo.size() && stop.stop_signal() == 0) || !running.empty()) {
+    while (next < todo.size() && static_cast<int>(running.size()) < o.jobs) {
+      const auto [r, resume] = todo[next];
+      const std::string dir = o.dir + "/runs/" + r->name;
+      std::vector<std::string> args =
+          resume ? std::vector<std::string>{"run", "--resume", dir, "--threads",
+                                            std::to_string(threads)}
+                 : run_args(r->config, dir, threads);
+      const pid_t pid = stop.start(o.launcher, o.executable, args, dir + ".log");
+      if (pid == 0) break;  // stopped
+      ++next;
+      running[pid] = {r, SteadyClock::now()};
+      log((resume ? "resuming " : "started ") + r->name + " (" + std::to_string(threads) +
+          " thread(s); log " + dir + ".log)");
+    }
+    if (running.empty()) break;
+    // The child that ended stays a zombie (its pid not reusable) until its slot is cleared:
+    // a stop forwarded meanwhile cannot reach an unrelated process that got the pid.
+    siginfo_t ended = {};
+    if (::waitid(P_ALL, 0, &ended, WEXITED | WNOWAIT) != 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(std::string("experiment: waitid: ") + std::strerror(errno));
+    }
+    const pid_t pid = ended.si_pid;
+    stop.finished(pid);
+    int status = 0;
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const PlannedRun* r = it->second.first;
+    const double wall = seconds_since(it->second.second);
+    running.erase(it);
+    const std::string dir = o.dir + "/runs/" + r->name;
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+      ++result.completed;
+      log("finished " + r->name + " in " + duration_text(wall));
+    } else if (stop.stop_signal() != 0) {
+      result.interrupted.push_back(r->name);
+      log("stopped " + r->name + " (" + exit_text(status) + ") after " + duration_text(wall));
+    } else if (RunLock::held_by_another_process(dir)) {  // took the lock after the listing
+      result.elsewhere.push_back(r->name);
+      log(held_elsewhere(r->name));
+    } else {
+      result.failed.push_back(r->name + ": " + exit_text(status) + " (see " + dir + ".log)");
+      log("FAILED " + result.failed.back());
+    }
+  }
+  result.stop_signal = stop.stop_signal();
+  result.not_started = static_cast<int>(todo.size() - next);
 }
 
 ExperimentResult run_experiment(const ExperimentOptions& o) {
@@ -569,6 +724,12 @@ ExperimentResult run_experiment(const ExperimentOptions& o) {
         continue;
       }
       if (deferred(r)) continue;
+      if (RunLock::held_by_another_process(dir)) {  // e.g. a second sitting's --only
+        not_now.insert(r.name);
+        result.elsewhere.push_back(r.name);
+        if (o.log) o.log(held_elsewhere(r.name));
+        continue;
+      }
       todo.push_back({&r, true});
     } else if (!deferred(r)) {
       std::error_code ec;
@@ -577,8 +738,6 @@ ExperimentResult run_experiment(const ExperimentOptions& o) {
     }
   }
   estimate(o, runs, not_now, threads);
-  std::map<pid_t, std::pair<const PlannedRun*, SteadyClock::time_point>> running;
-  size_t next = 0;
   auto log = [&](const std::string& line) {
     if (o.log) o.log(line);
   };
@@ -599,39 +758,7 @@ ExperimentResult run_experiment(const ExperimentOptions& o) {
       }
     }
   }
-  while (!o.in_process && (next < todo.size() || !running.empty())) {
-    while (next < todo.size() && static_cast<int>(running.size()) < o.jobs) {
-      const auto [r, resume] = todo[next++];
-      const std::string dir = o.dir + "/runs/" + r->name;
-      std::vector<std::string> args =
-          resume ? std::vector<std::string>{"run", "--resume", dir, "--threads",
-                                            std::to_string(threads)}
-                 : run_args(r->config, dir, threads);
-      pid_t pid = spawn(o.launcher, o.executable, args, o.dir + "/runs/" + r->name + ".log");
-      running[pid] = {r, SteadyClock::now()};
-      log((resume ? "resuming " : "started ") + r->name + " (" + std::to_string(threads) +
-          " thread(s); log " + o.dir + "/runs/" + r->name + ".log)");
-    }
-    int status = 0;
-    pid_t pid = ::waitpid(-1, &status, 0);
-    if (pid < 0) {
-      if (errno == EINTR) continue;
-      throw std::runtime_error(std::string("experiment: waitpid: ") + std::strerror(errno));
-    }
-    auto it = running.find(pid);
-    if (it == running.end()) continue;
-    const PlannedRun* r = it->second.first;
-    const double wall = seconds_since(it->second.second);
-    running.erase(it);
-    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
-      ++result.completed;
-      log("finished " + r->name + " in " + duration_text(wall));
-    } else {
-      result.failed.push_back(r->name + ": " + exit_text(status) + " (see " + o.dir + "/runs/" +
-                              r->name + ".log)");
-      log("FAILED " + result.failed.back());
-    }
-  }
+  if (!o.in_process) run_children(o, todo, threads, result);
   write_experiment_results(o.dir);
   result.results_json = o.dir + "/results.json";
   return result;

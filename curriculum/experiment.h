@@ -19,7 +19,10 @@
 // `threads` threads (default: the cores split between the jobs). A run's results depend on its
 // seed and configuration only (never on threads), so they do not depend on `jobs` either. A run
 // that fails or is killed is reported and the others go on; re-running the same command resumes
-// it, so an experiment can span several sittings. The same flags with more --seeds or more
+// it, so an experiment can span several sittings. A SIGINT, SIGTERM or SIGHUP to the experiment
+// reaches its running runs and starts no other (they resume later); an unfinished run that
+// another process holds (its run.lock, e.g. a second sitting with --only) is left to it, not
+// failed. The same flags with more --seeds or more
 // --methods extend it: the stored plan's runs must each be in the new plan unchanged (same name,
 // configuration and env steps); their finished runs are kept and experiment.json is rewritten.
 //
@@ -94,7 +97,14 @@ struct ExperimentResult {
   int runs = 0, skipped = 0, completed = 0;
   int deferred = 0;                 // unfinished runs that `only` left for a later sitting
   std::vector<std::string> failed;  // "<name>: <why>"
-  std::string results_json;         // path
+  // Unfinished runs that another curricullm process holds (their run.lock), left to it.
+  std::vector<std::string> elsewhere;
+  // A SIGINT, SIGTERM or SIGHUP to the experiment (0: none): no run started after it, and the
+  // running ones, stopped by the same signal, are `interrupted` (the same command resumes them).
+  int stop_signal = 0;
+  std::vector<std::string> interrupted;
+  int not_started = 0;       // runs to do that the stop kept from starting
+  std::string results_json;  // path
 };
 
 // The usage errors of an experiment, before any work: options, every run's configuration, and

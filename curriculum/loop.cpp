@@ -391,7 +391,7 @@ class Loop {
   }
 
   int64_t subtask_steps(int n) const {
-    return train_steps_per_candidate(subtask_training_options(config_, n == subtask_count(), ""));
+    return subtask_steps_per_candidate(config_, n == subtask_count());
   }
 
   // Env steps of the chosen lineage before subtask n (its predecessors' steps per candidate).
@@ -859,6 +859,10 @@ CandidateTrainingOptions subtask_training_options(const RunConfig& c, bool targe
   o.init_checkpoint = init_checkpoint;
   if (c.method == Method::kHuman) o.env_task = find_env_spec(c.env).human_task;
   return o;
+}
+
+int64_t subtask_steps_per_candidate(const RunConfig& config, bool target) {
+  return train_steps_per_candidate(subtask_training_options(config, target, ""));
 }
 
 namespace {

@@ -66,6 +66,9 @@ LearnerSpec run_learner_spec(const RunConfig& config);
 // the learner and the initial checkpoint.
 CandidateTrainingOptions subtask_training_options(const RunConfig& config, bool target,
                                                   const std::string& init_checkpoint);
+// The env steps each of a subtask's candidates trains (train_steps_per_candidate of the
+// options above): what the loop, the experiment's plan and estimate, and events.json count.
+int64_t subtask_steps_per_candidate(const RunConfig& config, bool target);
 
 // LoopTiming (timing.json) is in run_eval.h.
 

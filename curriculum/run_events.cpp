@@ -115,8 +115,7 @@ size_t write_run_events(const RunDir& dir, const LiveTraining* live) {
   int64_t offset = 0;
   for (int n = 1; n <= count; ++n) {
     const SubtaskProgress& sp = p.subtasks[n - 1];
-    const int64_t steps =
-        train_steps_per_candidate(subtask_training_options(config, n == count, ""));
+    const int64_t steps = subtask_steps_per_candidate(config, n == count);
     const bool in_flight = live && live->subtask == n;
     for (int k = 1; k <= static_cast<int>(sp.candidates.size()) && !in_flight; ++k) {
       CandidateState s = sp.candidates[k - 1].state;

@@ -1,14 +1,22 @@
 // Experiments: the aggregation maths on hand-made curves, the budgets, a whole 2 methods x 2
 // seeds experiment through the CLI that is killed, re-run and ends with the same results as an
-// uninterrupted one (with another --jobs), and results.html rendered by headless Chromium
-// without console errors.
+// uninterrupted one (with another --jobs), a SIGTERM to the experiment alone stopping its runs,
+// and results.html rendered by headless Chromium without console errors.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "core/io.h"
 #include "curriculum/budgets.h"
@@ -16,6 +24,8 @@
 #include "curriculum/json_util.h"
 #include "curriculum/loop.h"
 #include "tests/support/cli_runner.h"
+
+extern char** environ;
 
 namespace curricullm {
 namespace {
@@ -155,6 +165,25 @@ rapidjson::Document results_without_timing(const std::string& dir) {
   json_parse(d, read_file(dir + "/results.json"), dir);
   d.RemoveMember("timing");
   return d;
+}
+
+// The planned runs as the experiment in `dir` stored them (experiment.json).
+std::vector<PlannedRun> stored_runs(const std::string& dir) {
+  rapidjson::Document plan;
+  json_parse(plan, read_file(dir + "/experiment.json"), dir + "/experiment.json");
+  std::vector<PlannedRun> runs;
+  for (const rapidjson::Value& r : plan["runs"].GetArray()) {
+    PlannedRun run;
+    run.name = r["name"].GetString();
+    run.lineage_steps = r["lineage_steps"].GetInt64();
+    run.all_steps = r["all_candidates_steps"].GetInt64();
+    rapidjson::StringBuffer text;
+    rapidjson::Writer<rapidjson::StringBuffer> writer(text);
+    r["config"].Accept(writer);
+    run.config = parse_run_config(text.GetString(), run.name);
+    runs.push_back(run);
+  }
+  return runs;
 }
 
 const char* kTinyExperiment =
@@ -387,24 +416,104 @@ TEST(ExperimentCli, OnlyRunsTheNamedRunsAndLeavesTheOthersForALaterSitting) {
       "her__seed2                   lineage 400 env steps, all candidates 400: not started\n");
   // What the estimate counts as left: the whole plan of a run not started, the rest of its
   // subtask from the newest resume points (3 candidates at 80 of 400) and the subtasks after it.
-  ExperimentPlan plan;
-  plan.env = "point-reach";
-  plan.methods = {*parse_method("curricullm"), *parse_method("her")};
-  plan.seeds = {1, 2};
-  plan.overrides.num_envs = 4;
-  plan.overrides.steps_per_subtask = 400;
-  plan.overrides.final_steps = 400;
-  plan.overrides.max_tasks = 2;
-  plan.overrides.eval_episodes = 2;
-  plan.overrides.final_episodes = 4;
-  plan.overrides.curve_episodes = 2;
-  const std::vector<PlannedRun> runs = plan_runs(plan);
+  const std::vector<PlannedRun> runs = stored_runs(partial_dir);
   ASSERT_EQ(runs.size(), 4u);
   EXPECT_EQ(steps_left(partial_dir, runs[0]), 2400);
   EXPECT_EQ(steps_left(partial_dir, runs[1]), 400 - 40);
   EXPECT_EQ(steps_left(partial_dir, runs[2]), 3 * (400 - 80) + 3 * 400);
   EXPECT_EQ(steps_left(partial_dir, runs[3]), 400);
   EXPECT_EQ(steps_left(split, runs[3]), 0);  // finished
+}
+
+// `curricullm <args>` started in the background, stdout and stderr into `log`; its pid.
+pid_t start_curricullm(const std::vector<std::string>& args, const std::string& log) {
+  std::vector<std::string> words = {std::string(CURRICULLM_BINARY_DIR) + "/apps/curricullm"};
+  words.insert(words.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& w : words) argv.push_back(w.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, log.c_str(),
+                                   O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, words[0].c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  return rc == 0 ? pid : -1;
+}
+
+// Polls `ready` every 50 ms for at most a minute (a slow CI machine); whether it came true.
+template <typename Ready>
+bool eventually(Ready ready) {
+  for (int i = 0; i < 1200; ++i) {
+    if (ready()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
+// A SIGTERM to `experiment` alone (not its process group, as Ctrl-C would) reaches the run it
+// is training, which would otherwise train on, an orphan holding its run.lock: the experiment
+// starts nothing more, reports the run interrupted (not failed) and exits 128 + 15. A run that
+// another process holds is then left to it, not failed.
+TEST(ExperimentCli, AStopSignalReachesItsRunsAndARunHeldElsewhereIsLeftToIt) {
+  const std::string dir = temp_dir("stopped"), log = dir + ".out";
+  const std::vector<std::string> experiment = {
+      "experiment", "--env",     "point-reach", "--methods", "her,zeroshot",
+      "--seeds",    "1",         "--num-envs",  "4",         "--final-steps",
+      "100000000",  "--threads", "1",           "--jobs",    "1",
+      "--out",      dir};
+  const std::string run_dir = dir + "/runs/her__seed1";
+  const pid_t pid = start_curricullm(experiment, log);
+  ASSERT_GT(pid, 0);
+  // Its run has started and holds its lock: a live process to stop.
+  ASSERT_TRUE(eventually([&] { return RunLock::held_by_another_process(run_dir); }))
+      << testing::slurp(log);
+  ASSERT_EQ(::kill(pid, SIGTERM), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  const std::string out = testing::slurp(log);
+  ASSERT_TRUE(WIFEXITED(status)) << out;
+  EXPECT_EQ(WEXITSTATUS(status), 128 + SIGTERM) << out;
+  EXPECT_NE(out.find("[experiment] stopped her__seed1 (killed by signal 15) after "),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("experiment " + dir +
+                     ": 2 runs, 0 already finished, 0 completed now, 0 failed\n"
+                     "stopped by SIGTERM: 1 run(s) interrupted, 1 not started; the same command "
+                     "resumes them\n"
+                     "  interrupted her__seed1\n"),
+            std::string::npos)
+      << out;
+  EXPECT_FALSE(RunLock::held_by_another_process(run_dir));  // no orphan trains on
+  std::string plan_flags;
+  for (const std::string& w : experiment) plan_flags += "'" + w + "' ";
+  CommandResult where = testing::run_curricullm(plan_flags + "--plan");
+  EXPECT_EQ(where.out,
+            "her__seed1                   lineage 100000000 env steps, all candidates "
+            "100000000: subtask 1 of 1 (interrupted)\n"
+            "zeroshot__seed1              lineage 100000000 env steps, all candidates "
+            "300000000: not started\n");
+
+  // The run resumed by another process: the experiment leaves it to that process.
+  const pid_t holder =
+      start_curricullm({"run", "--resume", run_dir, "--threads", "1"}, dir + ".holder.out");
+  ASSERT_GT(holder, 0);
+  ASSERT_TRUE(eventually([&] { return RunLock::held_by_another_process(run_dir); }))
+      << testing::slurp(dir + ".holder.out");
+  CommandResult held = testing::run_curricullm(plan_flags + "--only her__seed1");
+  ::kill(holder, SIGKILL);
+  ::waitpid(holder, &status, 0);
+  EXPECT_EQ(held.code, 0) << held.out;
+  EXPECT_NE(held.out.find("[experiment] her__seed1 is running in another curricullm process "
+                          "(its run.lock is held): left to it\n"),
+            std::string::npos)
+      << held.out;
+  EXPECT_NE(held.out.find(": 2 runs, 0 already finished, 0 completed now, 0 failed, 1 left for "
+                          "a later sitting (--only), 1 running elsewhere\n"),
+            std::string::npos)
+      << held.out;
 }
 
 TEST(ExperimentEstimate, RunsStartInOrderWhenASlotIsFree) {
