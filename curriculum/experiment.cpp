@@ -185,6 +185,18 @@ void forward_stop(int signal) {
     if (const pid_t pid = g_started_runs[i].load(); pid > 0) ::kill(pid, signal);
 }
 
+// Blocks `signals` in this thread for its scope and restores the thread's mask after it, also
+// when what runs inside throws.
+struct ScopedSignalBlock {
+  explicit ScopedSignalBlock(const sigset_t& signals) {
+    pthread_sigmask(SIG_BLOCK, &signals, &usual);
+  }
+  ~ScopedSignalBlock() { pthread_sigmask(SIG_SETMASK, &usual, nullptr); }
+  ScopedSignalBlock(const ScopedSignalBlock&) = delete;
+  ScopedSignalBlock& operator=(const ScopedSignalBlock&) = delete;
+  sigset_t usual;  // the mask before the block: what a spawned run starts with
+};
+
 // While alive: the stop signals are forwarded to the runs added (at most `slots` at once).
 class StopForwarding {
  public:
@@ -216,23 +228,14 @@ class StopForwarding {
   // Returns 0, starting nothing, once a stop has come.
   pid_t start(const std::vector<std::string>& launcher, const std::string& exe,
               const std::vector<std::string>& args, const std::string& log_path) {
-    sigset_t usual;
-    pthread_sigmask(SIG_BLOCK, &stop_set_, &usual);
-    pid_t pid = 0;
-    try {
-      if (g_stop_signal == 0) {
-        pid = spawn(launcher, exe, args, log_path, usual);
-        for (int i = 0; i < g_started_slots; ++i)
-          if (g_started_runs[i] == 0) {
-            g_started_runs[i] = pid;
-            break;
-          }
+    ScopedSignalBlock blocked(stop_set_);
+    if (g_stop_signal != 0) return 0;
+    const pid_t pid = spawn(launcher, exe, args, log_path, blocked.usual);
+    for (int i = 0; i < g_started_slots; ++i)
+      if (g_started_runs[i] == 0) {
+        g_started_runs[i] = pid;
+        break;
       }
-    } catch (...) {
-      pthread_sigmask(SIG_SETMASK, &usual, nullptr);
-      throw;
-    }
-    pthread_sigmask(SIG_SETMASK, &usual, nullptr);
     return pid;
   }
   void finished(pid_t pid) {
