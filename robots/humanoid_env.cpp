@@ -274,12 +274,14 @@ void HumanoidEnv::step(int env, const float* action, Rng& rng, const GoalRanges&
       velocity_before[k] = v;
       // Motor: tau_m(v') = kp (q* - q - dt v') - kd v' = tau0 - gain v', bounded by +-effort.
       btScalar gain = a.kp * kDt + a.kd, tau0 = a.kp * (target[k] - q);
-      // Rotor + friction: A (v - v') / dt - (f0 + f1 v'), with the friction
-      // fs tanh(v'/va) + fd v' linearised at v (an explicit tanh, slope fs / va = 10 N m s/rad
-      // on the 0.1 kg ankle, would diverge).
+      // Rotor + friction: A (v - v') / dt - (f0 + f1 v'), the friction fs tanh(v/va) + fd v at
+      // the substep's start (Isaac Lab's) or linearised there (HumanoidConfig::friction).
       btScalar th = std::tanh(v / kActivationVelocity);
-      btScalar f1 = a.friction_dynamic + a.friction_static * (1 - th * th) / kActivationVelocity;
-      btScalar f0 = a.friction_static * th - (f1 - a.friction_dynamic) * v;
+      btScalar f1 = 0, f0 = a.friction_static * th + a.friction_dynamic * v;
+      if (config_.friction == JointFriction::kImplicit) {
+        f1 = a.friction_dynamic + a.friction_static * (1 - th * th) / kActivationVelocity;
+        f0 = a.friction_static * th - (f1 - a.friction_dynamic) * v;
+      }
       friction0[k] = f0, friction1[k] = f1;
       btScalar inertia = a.armature + kDt * f1;
       // Far from the effort bound (judged at v' = v) the two rows add up to one linear row; it

@@ -15,12 +15,13 @@
 // action_bound = 100, past where any PD saturates; see humanoid_spec.cpp), and per joint group
 // Isaac Lab's actuator: PD torque kp (q* - q) - kd v clipped to +-effort, minus joint friction fs
 // tanh(v / 0.1) + fd v, driving a joint with rotor inertia (armature) A. btMultiBody has no
-// armature, and explicit torques at these gains need one (and the friction's tanh, of slope
-// fs / 0.1 = 10 N m s/rad at the 0.1 kg ankle, would diverge explicitly), so each joint gets two
-// implicit JointDrive rows solved with the contacts:
+// armature, and explicit torques at these gains need one, so each joint gets two implicit
+// JointDrive rows solved with the contacts:
 //   motor row     impulse = dt * clip(kp (q* - q - dt v') - kd v', +-effort)  (bounded row)
 //   rotor row     impulse = A (v - v') - dt (f0 + f1 v')                       (unbounded row)
-// where v' is the velocity after the step and f0 + f1 v' the friction linearised at v. Their sum
+// where v' is the velocity after the step and f0 + f1 v' the friction (HumanoidConfig::
+// friction): by default Isaac Lab's explicit friction, f0 = fs tanh(v / 0.1) + fd v from the
+// velocity v at the substep's start and f1 = 0; or that friction linearised at v. Their sum
 // is the impulse the link receives: exactly the clipped PD, minus friction, minus what spins
 // the rotor. While the PD torque (judged at v' = v) is below 80% of the effort, the two rows
 // are merged into the one linear row they then add up to (half the solver rows; a step that
@@ -137,6 +138,17 @@ struct HumanoidActuator {
 // 0.30 on the target against 0.38-0.39, tracking error unchanged (1.58 against 1.59).
 enum class HumanoidTask { kCurriculum, kVelocity };
 
+// How the joints' friction fs tanh(v / 0.1) + fd v enters each 5 ms physics substep.
+// kExplicit (default): computed from the velocity at the substep's start and applied through it,
+// as Isaac Lab's IdentifiedActuator does. On the ankles its slope fs / 0.1 = 10 N m s/rad against
+// their few 1e-3 kg m^2 makes it overshoot and flip sign from substep to substep (bounded by
+// fs: tanh saturates), and that chatter lets an ankle under its 1 N m static friction move where
+// the continuous model holds it (tests/robots_humanoid_test.cpp measures both).
+// kImplicit: linearised at that velocity and solved with the substep's end velocity, the
+// continuous model's answer (the ankle creeps at the tanh's slope). Measured 2026-12-25 (README):
+// the velocity task from scratch learns about 1.6 x faster in env steps with kExplicit.
+enum class JointFriction { kExplicit, kImplicit };
+
 struct HumanoidConfig {
   std::array<HumanoidActuator, kHumanoidJoints> actuators;  // joint order
   HumanoidTask task = HumanoidTask::kCurriculum;
@@ -144,6 +156,7 @@ struct HumanoidConfig {
   // velocity components +- 0.5): 1 = official, 0 = the default pose at rest (the heading is
   // random either way).
   float reset_noise = 1;
+  JointFriction friction = JointFriction::kExplicit;
   bool pushes = true;          // interval pushes every 10-15 s
   int solver_iterations = 10;  // Bullet PGS iterations per physics step
   HumanoidConfig();            // the official setup

@@ -125,32 +125,62 @@ TEST(Humanoid, PdDrivesAJointTowardItsTargetWithinItsEffort) {
   for (int k : {0, 1, 4, 5}) EXPECT_LT(std::fabs(s10.q[k] - kHumanoidDefaultPose[k]), 0.05f) << k;
 }
 
+// How far LL_FFE moves in 0.1 s in the air under a constant action, for each of `actions`.
+std::vector<float> ankle_travel(JointFriction friction, const std::vector<float>& ankle_actions) {
+  ThreadPool pool(1);
+  HumanoidConfig config;
+  config.reset_noise = 0;
+  config.friction = friction;
+  const int n = static_cast<int>(ankle_actions.size());
+  auto batch = humanoid_batch(n, pool, 5, n, config);
+  batch->reset();
+  for (int i = 0; i < n; ++i)  // in the air: no contact, gravity moves every part alike
+    env_of(*batch).place_base(i, btQuaternion::getIdentity(), btVector3(3.0f * i, 0, 2));
+  std::vector<float> actions(static_cast<size_t>(n) * kJoints, 0.0f);
+  std::vector<float> start(n);
+  for (int i = 0; i < n; ++i) {
+    actions[static_cast<size_t>(i) * kJoints + 8] = ankle_actions[i];  // LL_FFE
+    start[i] = env_of(*batch).state(i).q[8];
+  }
+  for (int s = 0; s < 5; ++s) batch->step(actions);  // 0.1 s
+  std::vector<float> moved(n);
+  for (int i = 0; i < n; ++i) moved[i] = env_of(*batch).state(i).q[8] - start[i];
+  return moved;
+}
+
 TEST(Humanoid, AnkleActionsPastOneOvercomeTheAnklesStaticFriction) {
   // The ankles' PD (kp 1 N m/rad, scale 0.5) at |a| = 1 gives 0.5 N m, under their 1 N m
-  // static friction: the ankle creeps at the friction's tanh slope. Isaac Lab passes actions
-  // unclipped, so the batch must too (EnvSpec::action_bound), or the ankles cannot push.
+  // static friction. Isaac Lab passes actions unclipped, so the batch must too (EnvSpec::
+  // action_bound), or the ankles could not push past it.
   EXPECT_EQ(humanoid_velocity_spec().action_bound, 100.0f);
   ThreadPool pool(1);
   HumanoidConfig config;
   config.reset_noise = 0;
+  config.friction = JointFriction::kImplicit;
   auto batch = humanoid_batch(2, pool, 5, 2, config);
   batch->reset();
-  for (int i = 0; i < 2; ++i)  // in the air: no contact, gravity moves every part alike
+  for (int i = 0; i < 2; ++i)
     env_of(*batch).place_base(i, btQuaternion::getIdentity(), btVector3(3.0f * i, 0, 2));
   std::vector<float> actions(2 * kJoints, 0.0f);
   actions[8] = 1.0f;            // env 0, LL_FFE: 0.5 N m
   actions[kJoints + 8] = 6.0f;  // env 1, LL_FFE: 3 N m
-  const float start0 = env_of(*batch).state(0).q[8], start1 = env_of(*batch).state(1).q[8];
   batch->step(actions);
   // The actuator's output: the PD minus friction (at most 0.5 N m at a = 1, about 2 at a = 6).
   EXPECT_LT(env_of(*batch).state(0).torque[8], 0.5f);
   EXPECT_GT(env_of(*batch).state(1).torque[8], 1.5f);
-  for (int s = 1; s < 5; ++s) batch->step(actions);  // 0.1 s in all
-  const float moved0 = env_of(*batch).state(0).q[8] - start0;
-  const float moved1 = env_of(*batch).state(1).q[8] - start1;
-  EXPECT_GT(moved0, 0.0f);
-  EXPECT_LT(moved0, 0.02f);
-  EXPECT_GT(moved1, 0.5f);
+  // The continuous model (kImplicit): under the static friction the ankle creeps at the tanh's
+  // slope; past it, it moves.
+  const std::vector<float> implicit = ankle_travel(JointFriction::kImplicit, {1.0f, 6.0f});
+  EXPECT_GT(implicit[0], 0.0f);
+  EXPECT_LT(implicit[0], 0.02f);
+  EXPECT_GT(implicit[1], 0.5f);
+  // Isaac Lab's explicit friction (the default): its substep-to-substep chatter lets the ankle
+  // under its static friction move several times as far; past it, both move alike. (Measured:
+  // 0.0053 / 0.718 rad implicit, 0.0228 / 0.796 rad explicit at a = 1 / 6.)
+  const std::vector<float> explicit_ = ankle_travel(JointFriction::kExplicit, {1.0f, 6.0f});
+  EXPECT_GT(explicit_[0], 3 * implicit[0]);
+  EXPECT_GT(explicit_[1], 0.5f);
+  EXPECT_LT(std::fabs(explicit_[1] - implicit[1]), 0.2f * implicit[1]);
 }
 
 TEST(Humanoid, KnockedOverRobotTerminatesByTorsoContact) {
