@@ -146,7 +146,8 @@ enum class HumanoidTask { kCurriculum, kVelocity };
 // the continuous model holds it (tests/robots_humanoid_test.cpp measures both).
 // kImplicit: linearised at that velocity and solved with the substep's end velocity, the
 // continuous model's answer (the ankle creeps at the tanh's slope). Measured 2026-12-25 (README):
-// the velocity task from scratch learns about 1.6 x faster in env steps with kExplicit.
+// the velocity task from scratch reaches the same training returns, episode lengths and
+// failure rates in 1.3-1.5 x fewer env steps with kExplicit (at 6-12M instead of 8-17M).
 enum class JointFriction { kExplicit, kImplicit };
 
 struct HumanoidConfig {
