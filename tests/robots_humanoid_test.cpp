@@ -125,27 +125,32 @@ TEST(Humanoid, PdDrivesAJointTowardItsTargetWithinItsEffort) {
   for (int k : {0, 1, 4, 5}) EXPECT_LT(std::fabs(s10.q[k] - kHumanoidDefaultPose[k]), 0.05f) << k;
 }
 
-// How far LL_FFE moves in 0.1 s in the air under a constant action, for each of `actions`.
-std::vector<float> ankle_travel(JointFriction friction, const std::vector<float>& ankle_actions) {
+// LL_FFE in the air under a constant action (a = 1 in env 0, 6 in env 1): the actuator's output
+// after the first step and how far the joint moves in 0.1 s.
+struct AnkleResponse {
+  float torque[2];
+  float moved[2];
+};
+AnkleResponse ankle_response(JointFriction friction) {
   ThreadPool pool(1);
   HumanoidConfig config;
   config.reset_noise = 0;
   config.friction = friction;
-  const int n = static_cast<int>(ankle_actions.size());
-  auto batch = humanoid_batch(n, pool, 5, n, config);
+  auto batch = humanoid_batch(2, pool, 5, 2, config);
   batch->reset();
-  for (int i = 0; i < n; ++i)  // in the air: no contact, gravity moves every part alike
+  for (int i = 0; i < 2; ++i)  // in the air: no contact, gravity moves every part alike
     env_of(*batch).place_base(i, btQuaternion::getIdentity(), btVector3(3.0f * i, 0, 2));
-  std::vector<float> actions(static_cast<size_t>(n) * kJoints, 0.0f);
-  std::vector<float> start(n);
-  for (int i = 0; i < n; ++i) {
-    actions[static_cast<size_t>(i) * kJoints + 8] = ankle_actions[i];  // LL_FFE
-    start[i] = env_of(*batch).state(i).q[8];
-  }
-  for (int s = 0; s < 5; ++s) batch->step(actions);  // 0.1 s
-  std::vector<float> moved(n);
-  for (int i = 0; i < n; ++i) moved[i] = env_of(*batch).state(i).q[8] - start[i];
-  return moved;
+  std::vector<float> actions(2 * kJoints, 0.0f);
+  actions[8] = 1.0f;            // env 0, LL_FFE: 0.5 N m
+  actions[kJoints + 8] = 6.0f;  // env 1, LL_FFE: 3 N m
+  AnkleResponse r{};
+  float start[2];
+  for (int i = 0; i < 2; ++i) start[i] = env_of(*batch).state(i).q[8];
+  batch->step(actions);
+  for (int i = 0; i < 2; ++i) r.torque[i] = env_of(*batch).state(i).torque[8];
+  for (int s = 1; s < 5; ++s) batch->step(actions);  // 0.1 s in all
+  for (int i = 0; i < 2; ++i) r.moved[i] = env_of(*batch).state(i).q[8] - start[i];
+  return r;
 }
 
 TEST(Humanoid, AnkleActionsPastOneOvercomeTheAnklesStaticFriction) {
@@ -153,34 +158,22 @@ TEST(Humanoid, AnkleActionsPastOneOvercomeTheAnklesStaticFriction) {
   // static friction. Isaac Lab passes actions unclipped, so the batch must too (EnvSpec::
   // action_bound), or the ankles could not push past it.
   EXPECT_EQ(humanoid_velocity_spec().action_bound, 100.0f);
-  ThreadPool pool(1);
-  HumanoidConfig config;
-  config.reset_noise = 0;
-  config.friction = JointFriction::kImplicit;
-  auto batch = humanoid_batch(2, pool, 5, 2, config);
-  batch->reset();
-  for (int i = 0; i < 2; ++i)
-    env_of(*batch).place_base(i, btQuaternion::getIdentity(), btVector3(3.0f * i, 0, 2));
-  std::vector<float> actions(2 * kJoints, 0.0f);
-  actions[8] = 1.0f;            // env 0, LL_FFE: 0.5 N m
-  actions[kJoints + 8] = 6.0f;  // env 1, LL_FFE: 3 N m
-  batch->step(actions);
-  // The actuator's output: the PD minus friction (at most 0.5 N m at a = 1, about 2 at a = 6).
-  EXPECT_LT(env_of(*batch).state(0).torque[8], 0.5f);
-  EXPECT_GT(env_of(*batch).state(1).torque[8], 1.5f);
-  // The continuous model (kImplicit): under the static friction the ankle creeps at the tanh's
-  // slope; past it, it moves.
-  const std::vector<float> implicit = ankle_travel(JointFriction::kImplicit, {1.0f, 6.0f});
-  EXPECT_GT(implicit[0], 0.0f);
-  EXPECT_LT(implicit[0], 0.02f);
-  EXPECT_GT(implicit[1], 0.5f);
+  // The continuous model (kImplicit): the actuator's output is the PD minus friction (at most
+  // 0.5 N m at a = 1, about 2 at a = 6); under the static friction the ankle creeps at the
+  // tanh's slope; past it, it moves.
+  const AnkleResponse implicit = ankle_response(JointFriction::kImplicit);
+  EXPECT_LT(implicit.torque[0], 0.5f);
+  EXPECT_GT(implicit.torque[1], 1.5f);
+  EXPECT_GT(implicit.moved[0], 0.0f);
+  EXPECT_LT(implicit.moved[0], 0.02f);
+  EXPECT_GT(implicit.moved[1], 0.5f);
   // Isaac Lab's explicit friction (the default): its substep-to-substep chatter lets the ankle
   // under its static friction move several times as far; past it, both move alike. (Measured:
   // 0.0053 / 0.718 rad implicit, 0.0228 / 0.796 rad explicit at a = 1 / 6.)
-  const std::vector<float> explicit_ = ankle_travel(JointFriction::kExplicit, {1.0f, 6.0f});
-  EXPECT_GT(explicit_[0], 3 * implicit[0]);
-  EXPECT_GT(explicit_[1], 0.5f);
-  EXPECT_LT(std::fabs(explicit_[1] - implicit[1]), 0.2f * implicit[1]);
+  const AnkleResponse explicit_ = ankle_response(JointFriction::kExplicit);
+  EXPECT_GT(explicit_.moved[0], 3 * implicit.moved[0]);
+  EXPECT_GT(explicit_.moved[1], 0.5f);
+  EXPECT_LT(std::fabs(explicit_.moved[1] - implicit.moved[1]), 0.2f * implicit.moved[1]);
 }
 
 TEST(Humanoid, KnockedOverRobotTerminatesByTorsoContact) {
