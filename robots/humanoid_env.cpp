@@ -277,11 +277,10 @@ void HumanoidEnv::step(int env, const float* action, Rng& rng, const GoalRanges&
       // Rotor + friction: A (v - v') / dt - (f0 + f1 v'), the friction fs tanh(v/va) + fd v at
       // the substep's start (Isaac Lab's) or linearised there (HumanoidConfig::friction).
       btScalar th = std::tanh(v / kActivationVelocity);
-      btScalar f0, f1;
-      if (config_.friction == JointFriction::kExplicit) {
-        f1 = 0;
-        f0 = a.friction_static * th + a.friction_dynamic * v;
-      } else {
+      // (Kept in this shape: an if/else form rounds differently under FMA contraction, and the
+      // 2026-12-25 2-hour run was measured with this one, bit for bit.)
+      btScalar f1 = 0, f0 = a.friction_static * th + a.friction_dynamic * v;
+      if (config_.friction == JointFriction::kImplicit) {
         f1 = a.friction_dynamic + a.friction_static * (1 - th * th) / kActivationVelocity;
         f0 = a.friction_static * th - (f1 - a.friction_dynamic) * v;
       }
